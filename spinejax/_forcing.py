@@ -1,0 +1,255 @@
+"""Base-acceleration pulses a(t) (+Gz, headward), dimensional: seconds in, m/s^2 out.
+
+Every pulse is an ``eqx.Module`` whose ``amplitude`` [m/s^2] is a differentiable leaf.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from pathlib import Path
+
+import equinox as eqx
+import jax.numpy as jnp
+import numpy as np
+from jaxtyping import Array, Float
+
+from ._units import G0
+
+_asarray = jnp.asarray
+
+
+class Pulse(eqx.Module):
+    """Interface: ``pulse(t)`` gives a(t) [m/s^2] for t [s]; ``jump_times()`` lists the
+    instants [s] where a(t) or its slope jumps, so the step controller can step onto them."""
+
+    amplitude: eqx.AbstractVar[Float[Array, ""]]
+
+    def __call__(self, t):
+        raise NotImplementedError
+
+    def jump_times(self) -> list:
+        return []
+
+    @property
+    def peak_G(self) -> Float[Array, ""]:
+        return self.amplitude / G0
+
+
+class Constant(Pulse):
+    """The paper's forcing: a(t) = amplitude for t >= 0 (suddenly applied, then held)."""
+
+    amplitude: Float[Array, ""] = eqx.field(converter=_asarray)
+
+    def __call__(self, t):
+        return self.amplitude * jnp.ones_like(t)
+
+    def describe(self) -> str:
+        return "constant"
+
+
+class HalfSine(Pulse):
+    """a(t) = amplitude sin(pi t / duration) for 0 <= t <= duration, else 0."""
+
+    amplitude: Float[Array, ""] = eqx.field(converter=_asarray)
+    duration: Float[Array, ""] = eqx.field(converter=_asarray)
+
+    def __call__(self, t):
+        inside = (t >= 0) & (t <= self.duration)
+        return jnp.where(inside, self.amplitude * jnp.sin(jnp.pi * t / self.duration), 0.0)
+
+    def jump_times(self):
+        return [self.duration]
+
+    def describe(self) -> str:
+        return f"half-sine:{float(self.duration) * 1e3:g}"
+
+
+class Trapezoid(Pulse):
+    """Linear rise over ``rise`` [s], plateau ``plateau`` [s], linear fall over ``fall`` [s]."""
+
+    amplitude: Float[Array, ""] = eqx.field(converter=_asarray)
+    rise: Float[Array, ""] = eqx.field(converter=_asarray)
+    plateau: Float[Array, ""] = eqx.field(converter=_asarray)
+    fall: Float[Array, ""] = eqx.field(converter=_asarray)
+
+    def __call__(self, t):
+        t1 = self.rise
+        t2 = t1 + self.plateau
+        t3 = t2 + self.fall
+        up = jnp.clip(t / jnp.maximum(self.rise, 1e-300), 0.0, 1.0)
+        down = jnp.clip((t3 - t) / jnp.maximum(self.fall, 1e-300), 0.0, 1.0)
+        shape = jnp.where(t < t1, up, jnp.where(t <= t2, 1.0, down))
+        return self.amplitude * jnp.where(t >= 0, shape, 0.0)
+
+    def jump_times(self):
+        t1 = self.rise
+        t2 = t1 + self.plateau
+        return [t1, t2, t2 + self.fall]
+
+    def describe(self) -> str:
+        ms = [float(v) * 1e3 for v in (self.rise, self.plateau, self.fall)]
+        return "trapezoid:" + ",".join(f"{v:g}" for v in ms)
+
+
+class Tabulated(Pulse):
+    """A measured pulse: ``amplitude * shape(t)``, linear interpolation between samples,
+    zero outside the table. ``times`` [s] strictly increasing; ``shape`` dimensionless
+    (normalised to a peak |shape| of 1 by ``from_csv``, so ``amplitude`` is the peak)."""
+
+    amplitude: Float[Array, ""] = eqx.field(converter=_asarray)
+    times: Float[Array, " n"] = eqx.field(converter=_asarray)
+    shape: Float[Array, " n"] = eqx.field(converter=_asarray)
+    source: str = eqx.field(static=True, default="table")
+
+    def __call__(self, t):
+        inside = (t >= self.times[0]) & (t <= self.times[-1])
+        return jnp.where(inside, self.amplitude * jnp.interp(t, self.times, self.shape), 0.0)
+
+    def describe(self) -> str:
+        return self.source
+
+    @classmethod
+    def from_arrays(cls, times_s, accel_ms2, *, source: str = "table") -> Tabulated:
+        t = np.asarray(times_s, dtype=float)
+        a = np.asarray(accel_ms2, dtype=float)
+        _check_table(t, a, source)
+        peak = float(np.max(np.abs(a)))
+        if peak == 0:
+            raise ValueError(f"{source}: acceleration column is identically zero")
+        return cls(amplitude=peak, times=t, shape=a / peak, source=source)
+
+    @classmethod
+    def from_csv(cls, path: str | Path, *, unit: str | None = None) -> Tabulated:
+        """Read a pulse CSV: a time column ``t_ms`` (or ``t_s``) and one acceleration column
+        named ``a_G`` or ``a_m_s2`` (the unit is read from the name, or given by ``unit`` =
+        'G' | 'm/s2' when the column is just ``a``)."""
+        path = Path(path)
+        if not path.exists():
+            raise FileNotFoundError(f"pulse file {str(path)!r} does not exist")
+        with path.open(newline="") as fh:
+            rows = [r for r in csv.reader(fh) if r and not r[0].lstrip().startswith("#")]
+        if len(rows) < 3:
+            raise ValueError(f"pulse file {str(path)!r}: expected a header and at least 2 rows")
+        header = [h.strip() for h in rows[0]]
+        tcol = next((h for h in header if h in ("t_ms", "t_s")), None)
+        if tcol is None:
+            raise ValueError(
+                f"pulse file {str(path)!r}: no time column; expected 't_ms' or 't_s', got {header}"
+            )
+        acol = next((h for h in header if h in ("a_G", "a_m_s2", "a")), None)
+        if acol is None:
+            raise ValueError(
+                f"pulse file {str(path)!r}: no acceleration column; expected 'a_G', 'a_m_s2' "
+                f"or 'a' (with unit=...), got {header}"
+            )
+        if acol == "a":
+            if unit is None:
+                raise ValueError(
+                    f"pulse file {str(path)!r}: column 'a' has no unit; name it 'a_G' or "
+                    "'a_m_s2', or pass unit='G'|'m/s2'"
+                )
+            acol_unit = unit
+        else:
+            acol_unit = "G" if acol == "a_G" else "m/s2"
+        if acol_unit not in ("G", "m/s2"):
+            raise ValueError(f"pulse file {str(path)!r}: unknown unit {acol_unit!r}; expected 'G' or 'm/s2'")
+        ti, ai = header.index(tcol), header.index(acol)
+        t, a = [], []
+        for n, row in enumerate(rows[1:], start=2):
+            try:
+                t.append(float(row[ti]))
+                a.append(float(row[ai]))
+            except (ValueError, IndexError):
+                raise ValueError(
+                    f"pulse file {str(path)!r}, line {n}: non-numeric or missing value in {row}"
+                ) from None
+        t = np.asarray(t) * (1e-3 if tcol == "t_ms" else 1.0)
+        a = np.asarray(a) * (G0 if acol_unit == "G" else 1.0)
+        return cls.from_arrays(t, a, source=str(path))
+
+
+def _check_table(t, a, source):
+    if t.ndim != 1 or a.shape != t.shape:
+        raise ValueError(f"{source}: time and acceleration must be 1-D of equal length")
+    if t.size < 2:
+        raise ValueError(f"{source}: need at least 2 samples, got {t.size}")
+    if not np.all(np.isfinite(t)):
+        raise ValueError(f"{source}: time column has non-finite values at rows {np.where(~np.isfinite(t))[0].tolist()}")
+    if not np.all(np.isfinite(a)):
+        raise ValueError(
+            f"{source}: acceleration column has non-finite values at rows "
+            f"{np.where(~np.isfinite(a))[0].tolist()}"
+        )
+    bad = np.where(np.diff(t) <= 0)[0]
+    if bad.size:
+        raise ValueError(
+            f"{source}: time column must be strictly increasing; not at row {int(bad[0]) + 1} "
+            f"(t = {t[bad[0]]} then {t[bad[0] + 1]})"
+        )
+
+
+def constant(gz: float) -> Constant:
+    """The paper's suddenly applied, constant +Gz acceleration of ``gz`` G."""
+    return Constant(amplitude=_positive(gz, "gz") * G0)
+
+
+def half_sine(gz: float, duration_ms: float) -> HalfSine:
+    return HalfSine(amplitude=_positive(gz, "gz") * G0, duration=_positive(duration_ms, "duration_ms") * 1e-3)
+
+
+def trapezoid(gz: float, rise_ms: float, plateau_ms: float, fall_ms: float) -> Trapezoid:
+    return Trapezoid(
+        amplitude=_positive(gz, "gz") * G0,
+        rise=_positive(rise_ms, "rise_ms") * 1e-3,
+        plateau=_nonneg(plateau_ms, "plateau_ms") * 1e-3,
+        fall=_positive(fall_ms, "fall_ms") * 1e-3,
+    )
+
+
+def _positive(v, name):
+    v = float(v)
+    if not (math.isfinite(v) and v > 0):
+        raise ValueError(f"{name}: got {v}, expected a positive finite number")
+    return v
+
+
+def _nonneg(v, name):
+    v = float(v)
+    if not (math.isfinite(v) and v >= 0):
+        raise ValueError(f"{name}: got {v}, expected a non-negative finite number")
+    return v
+
+
+def parse_pulse(spec: str, gz: float) -> Pulse:
+    """Parse the CLI's ``--pulse`` string: ``constant``, ``half-sine:MS``,
+    ``trapezoid:RISE,PLATEAU,FALL`` (ms) or ``FILE.csv`` (scaled so its peak is ``gz`` G)."""
+    s = spec.strip()
+    if s == "constant":
+        return constant(gz)
+    if s.startswith("half-sine:"):
+        try:
+            ms = float(s.split(":", 1)[1])
+        except ValueError:
+            raise ValueError(f"--pulse {spec!r}: expected half-sine:MS, e.g. half-sine:100") from None
+        return half_sine(gz, ms)
+    if s.startswith("trapezoid:"):
+        parts = s.split(":", 1)[1].split(",")
+        try:
+            rise, plateau, fall = (float(p) for p in parts)
+        except ValueError:
+            raise ValueError(
+                f"--pulse {spec!r}: expected trapezoid:RISE,PLATEAU,FALL in ms, e.g. trapezoid:10,50,10"
+            ) from None
+        return trapezoid(gz, rise, plateau, fall)
+    if s.endswith(".csv"):
+        tab = Tabulated.from_csv(s)
+        return eqx.tree_at(lambda p: p.amplitude, tab, jnp.asarray(_positive(gz, "gz") * G0))
+    raise ValueError(
+        f"--pulse {spec!r}: unknown pulse; expected constant, half-sine:MS, "
+        "trapezoid:RISE,PLATEAU,FALL or FILE.csv"
+    )
+
+
+__all__ = ["Pulse", "Constant", "HalfSine", "Trapezoid", "Tabulated", "constant", "half_sine", "trapezoid", "parse_pulse"]
+_ = math

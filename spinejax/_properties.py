@@ -1,0 +1,256 @@
+"""Material and geometric properties of the curved spinal column (dimensional, SI)."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import equinox as eqx
+import jax.numpy as jnp
+from jaxtyping import Array, Float
+
+from ._units import to_si
+
+_asarray = jnp.asarray
+
+# name -> (unit kind, description) for the user-facing API and the CLI's --set.
+PROPERTY_FIELDS: dict[str, tuple[str, str]] = {
+    "E": ("pressure", "instantaneous Young's modulus"),
+    "A": ("area", "effective cross-sectional area"),
+    "r": ("length", "radius of gyration about the bending axis (I = A r^2)"),
+    "L": ("length", "effective spinal length L-bar (L4 to cervical)"),
+    "Y0": ("length", "eccentricity: mid-span amplitude of the initial curvature"),
+    "M": ("mass", "head and upper-torso mass at the top of the column"),
+    "lam_bar": ("dimensionless", "mass ratio lambda-bar = M / (mu A L-bar)"),
+    "d": ("length", "distance from the neutral axis to the extreme fibre"),
+    "zeta_axial": ("dimensionless", "modal damping ratio of the axial modes (paper: 0)"),
+    "zeta_bending": ("dimensionless", "modal damping ratio of the bending modes (paper: 0)"),
+}
+
+# Aliases users are likely to type.
+_ALIASES = {
+    "lambda_bar": "lam_bar",
+    "lambda": "lam_bar",
+    "length": "L",
+    "Lbar": "L",
+    "eccentricity": "Y0",
+    "modulus": "E",
+    "area": "A",
+    "mass": "M",
+}
+
+# The paper's Table (inch-pound-second) as given; converted exactly to SI below.
+PAPER_1970 = {
+    "E": "10000 psi",
+    "A": "1.8 in**2",
+    "r": "0.527 in",
+    "L": "18 in",
+    "Y0": "2 in",
+    "M": "0.055 lbf*s**2/in",
+    "lam_bar": 0.33,
+}
+
+
+class Properties(eqx.Module):
+    """Properties of the curved spinal column, in SI units.
+
+    Every field is a JAX array (a pytree leaf), so new values never recompile and
+    every field can be differentiated or vmapped over.
+
+    Fields (SI):
+        E: Young's modulus [Pa]
+        A: cross-sectional area [m^2]
+        r: radius of gyration [m]; I = A r^2
+        L: length L-bar [m]
+        Y0: eccentricity Y-bar_0 [m]: the mid-span offset of the stress-free shape
+        M: end (head + upper torso) mass [kg]
+        lam_bar: mass ratio M / (mu A L) [-]; the column density mu is derived from it
+        d: extreme-fibre distance [m] (default sqrt(3) r, a solid rectangle of the same A and r;
+           the paper does not state d)
+        zeta_axial, zeta_bending: modal damping ratios [-] (default 0, as in the paper)
+
+    Non-dimensionalisation (paper's list of symbols): length r, time r/c with c = sqrt(E/mu),
+    force A E, acceleration c^2/r; L = L-bar/r, lambda = M/(mu A r) = lam_bar L.
+    """
+
+    E: Float[Array, ""] = eqx.field(converter=_asarray)
+    A: Float[Array, ""] = eqx.field(converter=_asarray)
+    r: Float[Array, ""] = eqx.field(converter=_asarray)
+    L: Float[Array, ""] = eqx.field(converter=_asarray)
+    Y0: Float[Array, ""] = eqx.field(converter=_asarray)
+    M: Float[Array, ""] = eqx.field(converter=_asarray)
+    lam_bar: Float[Array, ""] = eqx.field(converter=_asarray)
+    d: Float[Array, ""] = eqx.field(converter=_asarray)
+    zeta_axial: Float[Array, ""] = eqx.field(converter=_asarray, default=0.0)
+    zeta_bending: Float[Array, ""] = eqx.field(converter=_asarray, default=0.0)
+
+    # ---- derived quantities (all differentiable) ----
+    @property
+    def mu(self) -> Float[Array, ""]:
+        """Column mass density mu = M / (lam_bar A L) [kg/m^3]."""
+        return self.M / (self.lam_bar * self.A * self.L)
+
+    @property
+    def wave_speed(self) -> Float[Array, ""]:
+        """Compressional wave speed c = sqrt(E/mu) [m/s]."""
+        return jnp.sqrt(self.E / self.mu)
+
+    @property
+    def EI(self) -> Float[Array, ""]:
+        """Flexural rigidity E A r^2 [N m^2]."""
+        return self.E * self.A * self.r**2
+
+    @property
+    def time_unit(self) -> Float[Array, ""]:
+        """r / c [s]."""
+        return self.r / self.wave_speed
+
+    @property
+    def accel_unit(self) -> Float[Array, ""]:
+        """c^2 / r [m/s^2]."""
+        return self.wave_speed**2 / self.r
+
+    @property
+    def force_unit(self) -> Float[Array, ""]:
+        """A E [N]."""
+        return self.A * self.E
+
+    @property
+    def L_nd(self) -> Float[Array, ""]:
+        return self.L / self.r
+
+    @property
+    def lam_nd(self) -> Float[Array, ""]:
+        """lambda = M/(mu A r) = lam_bar L/r."""
+        return self.lam_bar * self.L / self.r
+
+    @property
+    def Y0_nd(self) -> Float[Array, ""]:
+        return self.Y0 / self.r
+
+    @property
+    def euler_load(self) -> Float[Array, ""]:
+        """Pinned-pinned Euler load pi^2 EI / L^2 [N]."""
+        return math.pi**2 * self.EI / self.L**2
+
+    def lumped_axial_frequency(self) -> Float[Array, ""]:
+        """sqrt(k/m)/(2 pi) with k = EA/L and m = M + mu A L / 2 [Hz]: the 13.5 Hz of the paper."""
+        k = self.E * self.A / self.L
+        m = self.M + 0.5 * self.mu * self.A * self.L
+        return jnp.sqrt(k / m) / (2 * math.pi)
+
+    def axial_frequency(self) -> Float[Array, ""]:
+        """First axial frequency of the straight rod with end mass [Hz]:
+        beta tan beta = 1/lam_bar, f = beta c / (2 pi L)."""
+        from ._basis import axial_roots
+
+        beta = axial_roots(self.lam_bar, 1)[0]
+        return beta * self.wave_speed / (2 * math.pi * self.L)
+
+    # ---- constructors ----
+    @classmethod
+    def create(cls, **quantities: Any) -> Properties:
+        """Build from quantities with units (pint Quantities or strings such as
+        ``'10000 psi'``; plain numbers are taken as SI). Give ``lam_bar`` or the density
+        ``mu`` (one is derived from the other); ``d`` defaults to sqrt(3) r.
+
+        Raises ValueError naming the field for unknown names, bad units, or values that are
+        zero, negative, non-finite or outside the model's assumptions.
+        """
+        q = {_ALIASES.get(k, k): v for k, v in quantities.items()}
+        unknown = set(q) - set(PROPERTY_FIELDS) - {"mu"}
+        if unknown:
+            raise ValueError(
+                f"unknown property {sorted(unknown)}; expected one of "
+                f"{sorted(PROPERTY_FIELDS) + ['mu']}"
+            )
+        vals = {k: to_si(v, k, PROPERTY_FIELDS[k][0]) for k, v in q.items() if k != "mu"}
+        if "mu" in q:
+            mu = to_si(q["mu"], "mu", "density")
+            if "lam_bar" in vals:
+                raise ValueError("give either lam_bar or mu, not both (one is derived)")
+            for need in ("M", "A", "L"):
+                if need not in vals:
+                    raise ValueError(f"mu given: {need} is needed to derive lam_bar")
+            if not mu > 0:
+                raise ValueError(f"mu: got {mu} kg/m^3, expected a positive density")
+            vals["lam_bar"] = vals["M"] / (mu * vals["A"] * vals["L"])
+        missing = {"E", "A", "r", "L", "Y0", "M", "lam_bar"} - set(vals)
+        if missing:
+            raise ValueError(f"missing properties {sorted(missing)}")
+        vals.setdefault("d", math.sqrt(3.0) * vals["r"])
+        props = cls(**vals)
+        validate(props)
+        return props
+
+    @classmethod
+    def paper_1970(cls, **overrides: Any) -> Properties:
+        """The paper's compromise constants (E = 10,000 psi, A = 1.8 in^2, r = 0.527 in,
+        L = 18 in, Y0 = 2 in, M = 0.055 lb s^2/in, lam_bar = 0.33), optionally overridden."""
+        q = dict(PAPER_1970)
+        q.update({_ALIASES.get(k, k): v for k, v in overrides.items()})
+        if "mu" in q:
+            q.pop("lam_bar", None)
+        return cls.create(**q)
+
+    def replace(self, **values: Any) -> Properties:
+        """A copy with some fields replaced (SI floats or quantities with units)."""
+        new = {}
+        for k, v in values.items():
+            k = _ALIASES.get(k, k)
+            if k not in PROPERTY_FIELDS:
+                raise ValueError(f"unknown property {k!r}; expected one of {sorted(PROPERTY_FIELDS)}")
+            new[k] = v if hasattr(v, "shape") else to_si(v, k, PROPERTY_FIELDS[k][0])
+        out = eqx.tree_at(
+            lambda p: [getattr(p, k) for k in new], self, [jnp.asarray(v) for v in new.values()]
+        )
+        return out
+
+    def as_dict(self) -> dict[str, float]:
+        """Plain floats in SI, for JSON output (concrete values only)."""
+        return {k: float(getattr(self, k)) for k in PROPERTY_FIELDS}
+
+
+def validate(props: Properties) -> None:
+    """Raise ValueError naming the field when a concrete property is non-physical.
+
+    Skipped for traced values (inside jit/vmap), where checks cannot be made in Python.
+    """
+    import jax
+
+    leaves = [getattr(props, k) for k in PROPERTY_FIELDS]
+    if any(isinstance(v, jax.core.Tracer) for v in leaves):
+        return
+    import numpy as np
+
+    for k in PROPERTY_FIELDS:
+        v = np.asarray(getattr(props, k))
+        unit = {"pressure": "Pa", "area": "m^2", "length": "m", "mass": "kg"}.get(
+            PROPERTY_FIELDS[k][0], ""
+        )
+        if not np.all(np.isfinite(v)):
+            raise ValueError(f"{k}: got {v} {unit}, expected a finite value")
+        if k in ("zeta_axial", "zeta_bending"):
+            if np.any(v < 0) or np.any(v >= 1):
+                raise ValueError(f"{k}: got {v}, expected a damping ratio in [0, 1)")
+        elif k == "Y0":
+            if np.any(v < 0):
+                raise ValueError(
+                    f"Y0: got {v} m, expected a non-negative eccentricity (the sign of the "
+                    "curvature is set by the shape, not by Y0)"
+                )
+        elif np.any(v <= 0):
+            raise ValueError(f"{k}: got {v} {unit}, expected a positive value")
+    L = np.asarray(props.L)
+    y0 = np.asarray(props.Y0)
+    r = np.asarray(props.r)
+    # The moderate-rotation theory needs small initial slopes: pi Y0 / L is the half-sine's
+    # maximum slope; 0.5 rad is where tan and its small-angle form differ by 15 %.
+    if np.any(math.pi * y0 / L > 0.5):
+        raise ValueError(
+            f"Y0: got {y0} m with L = {L} m (initial slope pi Y0/L = {math.pi * y0 / L:.3g} rad); "
+            "expected Y0 small against L (initial slope <= 0.5 rad) for the moderate-rotation "
+            "theory"
+        )
+    if np.any(r >= L):
+        raise ValueError(f"r: got {r} m, expected the radius of gyration << L = {L} m (a slender column)")

@@ -1,0 +1,368 @@
+"""The jitted solve: diffrax over the modal system, dimensional outputs."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import diffrax as dfx
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jaxtyping import Array, Float, Int
+
+from ._forcing import Pulse
+from ._model import (
+    ModelConfig,
+    accelerations,
+    assemble,
+    axial_force_integral,
+    base_force,
+    energy_terms,
+    head_acceleration,
+    vector_field,
+)
+from ._properties import Properties, validate
+from ._units import UNIT_SYSTEMS
+
+# Moderate-rotation (von Karman) validity limits used for the flags. At a slope of 0.5 rad
+# the stretching term y'^2/2 overstates the exact 1 - cos(theta) by 2 % and tan(theta)
+# differs from theta by 9 % (the paper's own rest shape starts at 0.35 rad); 2 % strain bounds the linear-elastic, small-strain reading.
+SLOPE_LIMIT = 0.5
+STRAIN_LIMIT = 0.02
+
+# Output channels: name -> (physical kind for units, description). The CSV column is the
+# name plus the unit suffix of the chosen system ("" kinds have no suffix of their own).
+CHANNELS: dict[str, tuple[str, str]] = {
+    "midspan_deflection": ("length", "lateral deflection at mid-span, y - y0 (growth of the bow)"),
+    "midspan_offset": ("length", "total lateral offset y at mid-span"),
+    "head_displacement": ("length", "axial displacement of the head end u(L) (inertial)"),
+    "base_displacement": ("length", "axial displacement of the base (seat) U_b"),
+    "axial_shortening": ("length", "U_b - u(L): shortening of the column (compression > 0)"),
+    "base_force": ("force", "axial force at the base P(0), compression > 0 (momentum balance)"),
+    "head_force": ("force", "axial force at the head, M u_tt(L) (end-mass condition)"),
+    "midspan_force": ("force", "axial force at mid-span (momentum balance of the upper half)"),
+    "midspan_moment": ("moment", "bending moment EI (y'' - y0'') at mid-span"),
+    "midspan_stress_axial": ("stress", "axial part of the mid-span fibre stress P/A"),
+    "midspan_stress_bending": ("stress", "bending part |M_b| d / I at the more compressed fibre"),
+    "midspan_stress_anterior": ("stress", "compressive stress of the concave (anterior) fibre"),
+    "midspan_stress_posterior": ("stress", "compressive stress of the convex (posterior) fibre"),
+    "midspan_stress_total": ("stress", "maximum compressive fibre stress at mid-span"),
+    "kinetic_energy": ("energy", "kinetic energy of column and end mass (inertial frame)"),
+    "strain_energy": ("energy", "axial + bending strain energy"),
+    "base_work": ("energy", "work done on the column by the base, int P(0) v_b dt"),
+    "max_slope": ("rad", "maximum |y'(x)| over the column"),
+    "max_strain": ("strain", "maximum |axial strain| over the column"),
+}
+
+
+class SolveError(RuntimeError):
+    """The solve failed: the reason (step limit, non-finite state, ...) is in the message."""
+
+
+class Response(eqx.Module):
+    """Dimensional (SI) time histories at the saved times; every channel has shape (T,)
+    (or (batch, T) from the batched path). Compression positive for forces and stresses.
+
+    ``fields_x`` [m] (X,), ``deflection_field`` (T, X) [m] (y - y0) and ``force_field``
+    (T, X) [N] are filled when ``fields=True``; ``result`` is diffrax's result code
+    (0 = success) and ``ok`` says the solve succeeded and stayed finite.
+    """
+
+    t: Float[Array, " T"]
+    midspan_deflection: Float[Array, " T"]
+    midspan_offset: Float[Array, " T"]
+    head_displacement: Float[Array, " T"]
+    base_displacement: Float[Array, " T"]
+    axial_shortening: Float[Array, " T"]
+    base_force: Float[Array, " T"]
+    head_force: Float[Array, " T"]
+    midspan_force: Float[Array, " T"]
+    midspan_moment: Float[Array, " T"]
+    midspan_stress_axial: Float[Array, " T"]
+    midspan_stress_bending: Float[Array, " T"]
+    midspan_stress_anterior: Float[Array, " T"]
+    midspan_stress_posterior: Float[Array, " T"]
+    midspan_stress_total: Float[Array, " T"]
+    kinetic_energy: Float[Array, " T"]
+    strain_energy: Float[Array, " T"]
+    base_work: Float[Array, " T"]
+    max_slope: Float[Array, " T"]
+    max_strain: Float[Array, " T"]
+    axial_coords: Float[Array, "T na"]
+    bending_coords: Float[Array, "T nb"]
+    fields_x: Float[Array, " X"] | None
+    deflection_field: Float[Array, "T X"] | None
+    force_field: Float[Array, "T X"] | None
+    result: Int[Array, ""]
+    num_steps: Int[Array, ""]
+    ok: Any
+
+    @property
+    def valid(self):
+        """Moderate-rotation validity at every saved time (slope and strain within limits)."""
+        return (self.max_slope <= SLOPE_LIMIT) & (self.max_strain <= STRAIN_LIMIT)
+
+    def columns(self, units: str = "si") -> dict[str, np.ndarray]:
+        """The CSV columns: ``t_ms`` then every channel with its unit suffix."""
+        if units not in UNIT_SYSTEMS:
+            raise ValueError(f"units: got {units!r}, expected one of {sorted(UNIT_SYSTEMS)}")
+        sysu = UNIT_SYSTEMS[units]
+        out = {"t_ms": np.asarray(self.t) * 1e3}
+        for name, (kind, _) in CHANNELS.items():
+            v = np.asarray(getattr(self, name))
+            if kind in sysu:
+                suffix, scale = sysu[kind]
+                out[f"{name}_{suffix}"] = v * scale
+            elif kind == "rad":
+                out[f"{name}_rad"] = v
+            else:
+                out[name] = v
+        return out
+
+
+def _solver(name: str):
+    table = {
+        "tsit5": dfx.Tsit5,
+        "dopri5": dfx.Dopri5,
+        "dopri8": dfx.Dopri8,
+        "heun": dfx.Heun,
+        "bosh3": dfx.Bosh3,
+    }
+    if name not in table:
+        raise ValueError(f"solver: got {name!r}, expected one of {sorted(table)}")
+    return table[name]()
+
+
+def _observe(modal, pulse, tunit, aunit, t, state, xi_field):
+    """Non-dimensional outputs at one saved time."""
+    W, Wd, Y, Yd, aux = state
+    a = pulse(t * tunit) / aunit
+    Wdd, _, _ = accelerations(modal, a, W, Wd, Y, Yd)
+    L = modal.L
+    psi_mid, ddpsi_mid, psi_f, dpsi_f = _mode_values(modal, xi_field)
+    kin, strain = energy_terms(modal, state)
+    P_field = axial_force_integral(modal, a, Wdd, xi_field)
+    return dict(
+        midspan_y=psi_mid @ Y,
+        midspan_y0=psi_mid @ modal.Yrest,
+        head_u=aux[1] + modal.phiL @ W,
+        base_u=aux[1],
+        base_force=base_force(modal, a, Wdd),
+        head_force=modal.lam * head_acceleration(modal, a, Wdd),
+        midspan_force=axial_force_integral(modal, a, Wdd, jnp.asarray(0.5)),
+        midspan_curv=(ddpsi_mid @ (Y - modal.Yrest)) / L**2,
+        kinetic=kin,
+        strain=strain,
+        work=aux[2],
+        max_slope=jnp.max(jnp.abs(dpsi_f @ Y)) / L,
+        max_strain=jnp.max(jnp.abs(P_field)),
+        y_field=psi_f @ (Y - modal.Yrest),
+        P_field=P_field,
+        W=W,
+        Y=Y,
+    )
+
+
+def _mode_values(modal, xi_field):
+    from ._basis import bending_basis
+
+    dt = modal.L.dtype
+    pts = (0.5,) + tuple(float(v) for v in xi_field)
+    psi, dpsi, ddpsi, _, _ = bending_basis(modal.supports, modal.n_bending, pts)
+    psi, dpsi, ddpsi = (jnp.asarray(v, dt) for v in (psi, dpsi, ddpsi))
+    return psi[0], ddpsi[0], psi[1:], dpsi[1:]
+
+
+@eqx.filter_jit
+def _solve_jit(props, pulse, ts, shape, rtol, atol, *, config, solver, max_steps, adjoint,
+               n_field, fields, dt0):
+    dt = jnp.result_type(props.E)
+    modal = assemble(props, config, shape)
+    tunit = props.time_unit
+    aunit = props.accel_unit
+    ts_nd = ts.astype(dt) / tunit
+    na, nb = config.n_axial, config.n_bending
+    z = jnp.zeros
+    state0 = (z(na, dt), z(na, dt), modal.Yrest, z(nb, dt), z(3, dt))
+    args = (modal, pulse, tunit, aunit)
+    controller = dfx.PIDController(rtol=rtol, atol=atol)
+    jumps = pulse.jump_times()
+    if jumps:
+        controller = dfx.ClipStepSizeController(
+            controller, jump_ts=jnp.stack([jnp.asarray(j, dt) for j in jumps]) / tunit
+        )
+    sol = dfx.diffeqsolve(
+        dfx.ODETerm(vector_field),
+        solver,
+        t0=jnp.zeros((), dt),
+        t1=ts_nd[-1],
+        dt0=dt0,
+        y0=state0,
+        args=args,
+        saveat=dfx.SaveAt(ts=ts_nd),
+        stepsize_controller=controller,
+        adjoint=adjoint,
+        max_steps=max_steps,
+        throw=False,
+    )
+    xi_field = np.linspace(0.0, 1.0, n_field)
+    obs = jax.vmap(lambda t, s: _observe(modal, pulse, tunit, aunit, t, s, xi_field))(
+        ts_nd, sol.ys
+    )
+    r, E, F = props.r, props.E, props.force_unit
+    energy = F * r
+    kappa = obs["midspan_curv"] / r  # dimensional curvature change [1/m]
+    sig_a = E * obs["midspan_force"]
+    sig_b = E * props.d * kappa  # + on the convex side
+    out = dict(
+        t=ts,
+        midspan_deflection=r * (obs["midspan_y"] - obs["midspan_y0"]),
+        midspan_offset=r * obs["midspan_y"],
+        head_displacement=r * obs["head_u"],
+        base_displacement=r * obs["base_u"],
+        axial_shortening=r * (obs["base_u"] - obs["head_u"]),
+        base_force=F * obs["base_force"],
+        head_force=F * obs["head_force"],
+        midspan_force=F * obs["midspan_force"],
+        midspan_moment=props.EI * kappa,
+        midspan_stress_axial=sig_a,
+        midspan_stress_bending=jnp.abs(sig_b),
+        midspan_stress_anterior=sig_a - sig_b,
+        midspan_stress_posterior=sig_a + sig_b,
+        midspan_stress_total=sig_a + jnp.abs(sig_b),
+        kinetic_energy=energy * obs["kinetic"],
+        strain_energy=energy * obs["strain"],
+        base_work=energy * obs["work"],
+        max_slope=obs["max_slope"],
+        max_strain=obs["max_strain"],
+        axial_coords=obs["W"],
+        bending_coords=obs["Y"],
+    )
+    finite = jnp.all(
+        jnp.stack([jnp.all(jnp.isfinite(v)) for k, v in out.items() if k != "t"])
+    )
+    success = sol.result == dfx.RESULTS.successful
+    resp = Response(
+        **out,
+        fields_x=props.L * jnp.asarray(xi_field, dt) if fields else None,
+        deflection_field=r * obs["y_field"] if fields else None,
+        force_field=F * obs["P_field"] if fields else None,
+        result=jnp.asarray(sol.result._value, jnp.int32),
+        num_steps=jnp.asarray(sol.stats["num_steps"]),
+        ok=success & finite,
+    )
+    return resp
+
+
+def _time_grid(duration, ts, n_save):
+    if ts is not None:
+        ts = jnp.asarray(ts)
+        if ts.ndim != 1 or ts.shape[0] < 1:
+            raise ValueError(f"ts: expected a 1-D array of save times [s], got shape {ts.shape}")
+        tsn = np.asarray(ts)
+        if not np.all(np.isfinite(tsn)) or np.any(tsn < 0) or np.any(np.diff(tsn) <= 0):
+            raise ValueError("ts: expected finite, non-negative, strictly increasing save times [s]")
+        return ts
+    if duration is None:
+        duration = 0.040
+    duration = float(duration)
+    if not (math.isfinite(duration) and duration > 0):
+        raise ValueError(f"duration: got {duration} s, expected a positive finite time")
+    if not (isinstance(n_save, int) and n_save >= 2):
+        raise ValueError(f"n_save: got {n_save!r}, expected an integer >= 2")
+    return jnp.linspace(0.0, duration, n_save)
+
+
+def simulate(
+    props: Properties,
+    pulse: Pulse,
+    *,
+    duration: float | None = None,
+    ts: Float[Array, " T"] | None = None,
+    n_save: int = 401,
+    n_axial: int = 32,
+    n_bending: int = 16,
+    supports: str = "pinned",
+    n_quad: int = 0,
+    initial_shape: Float[Array, " nb"] | None = None,
+    rtol: float = 1e-8,
+    atol: float = 1e-10,
+    solver: str = "tsit5",
+    max_steps: int = 100_000,
+    adjoint: dfx.AbstractAdjoint | None = None,
+    fields: bool = False,
+    n_field: int = 65,
+    throw: bool = True,
+) -> Response:
+    """Solve the curved-column response to a base acceleration pulse.
+
+    Args:
+        props: ``Properties`` (SI). Scalars; for batches use ``simulate_batch``.
+        pulse: base acceleration a(t) [m/s^2] (``constant``, ``half_sine``, ``trapezoid``,
+            ``Tabulated``).
+        duration: end time [s] (default 0.040, the paper's window), saved at ``n_save`` points;
+            or ``ts``: save times [s], shape (T,).
+        n_axial, n_bending: mode counts; supports: 'pinned' (paper) | 'clamped'.
+        initial_shape: stress-free shape coefficients in the bending modes (shape (n_bending,)),
+            y0 = Y0 sum c_j psi_j; default the half-sine (pinned) or sin^2 (clamped) with unit
+            mid-span value.
+        rtol, atol: step-size control of the adaptive Runge-Kutta (``solver``, default Tsit5).
+        adjoint: diffrax adjoint; default ``RecursiveCheckpointAdjoint`` (reverse mode, for
+            ``jax.grad``); use ``diffrax.ForwardMode()`` for ``jax.jacfwd``/``jvp``.
+        fields: also return y(x, t) - y0 and P(x, t) on ``n_field`` stations.
+        throw: raise ``SolveError`` on failure (only with concrete inputs, outside jit).
+
+    Returns a ``Response`` with the channels of ``CHANNELS`` (SI) at the saved times.
+    """
+    validate(props)
+    config = ModelConfig(n_axial=n_axial, n_bending=n_bending, supports=supports, n_quad=n_quad)
+    tsv = _time_grid(duration, ts, n_save)
+    if not (isinstance(max_steps, int) and max_steps >= 1):
+        raise ValueError(f"max_steps: got {max_steps!r}, expected a positive integer")
+    for name, v in (("rtol", rtol), ("atol", atol)):
+        if not (isinstance(v, float | int) and 0 < v < 1):
+            raise ValueError(f"{name}: got {v!r}, expected a tolerance in (0, 1)")
+    resp = _solve_jit(
+        props,
+        pulse,
+        tsv,
+        None if initial_shape is None else jnp.asarray(initial_shape),
+        jnp.asarray(rtol, jnp.result_type(props.E)),
+        jnp.asarray(atol, jnp.result_type(props.E)),
+        config=config,
+        solver=_solver(solver),
+        max_steps=max_steps,
+        adjoint=adjoint if adjoint is not None else dfx.RecursiveCheckpointAdjoint(),
+        n_field=n_field,
+        fields=fields,
+        dt0=None,
+    )
+    if throw and not isinstance(resp.ok, jax.core.Tracer):
+        check(resp, max_steps=max_steps)
+    return resp
+
+
+def check(resp: Response, *, max_steps: int | None = None) -> None:
+    """Raise ``SolveError`` saying why when a (single, concrete) solve failed."""
+    if bool(resp.ok):
+        return
+    code = int(resp.result)
+    t = np.asarray(resp.t)
+    good = np.isfinite(np.asarray(resp.midspan_deflection)) & np.isfinite(
+        np.asarray(resp.base_force)
+    )
+    last = t[good][-1] * 1e3 if good.any() else 0.0
+    if code == int(dfx.RESULTS.max_steps_reached._value):
+        raise SolveError(
+            f"step limit reached: max_steps={max_steps} steps were not enough to reach "
+            f"t = {t[-1] * 1e3:.4g} ms (last saved time reached {last:.4g} ms); raise max_steps, "
+            "loosen rtol, or shorten the duration"
+        )
+    if code != 0:
+        raise SolveError(f"solve failed with diffrax result code {code} (last saved time {last:.4g} ms)")
+    raise SolveError(
+        f"non-finite state: the solution became NaN/inf after {last:.4g} ms; the response has "
+        "left the range the model can represent (check the properties and the pulse)"
+    )

@@ -1,0 +1,100 @@
+"""Units at the boundary: pint parses what users type; the JAX core sees SI floats."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import pint
+
+ureg = pint.UnitRegistry()
+Q_ = ureg.Quantity
+G0 = 9.80665  # m/s^2, standard gravity: the unit of "G" in +Gz
+
+# Base SI unit of each property dimension; parsed values are converted to these.
+_SI = {
+    "pressure": "Pa",
+    "length": "m",
+    "area": "m**2",
+    "mass": "kg",
+    "dimensionless": "dimensionless",
+    "time": "s",
+    "acceleration": "m/s**2",
+    "force": "N",
+    "density": "kg/m**3",
+    "velocity": "m/s",
+    "frequency": "Hz",
+    "flexural_rigidity": "N*m**2",
+}
+
+# Unit suffixes for output columns, per output system.
+UNIT_SYSTEMS = {
+    "si": {
+        "length": ("m", 1.0),
+        "force": ("N", 1.0),
+        "stress": ("Pa", 1.0),
+        "moment": ("N_m", 1.0),
+        "energy": ("J", 1.0),
+    },
+    "imperial": {
+        "length": ("in", 1.0 / 0.0254),
+        "force": ("lbf", 1.0 / 4.4482216152605),
+        "stress": ("psi", 1.0 / 6894.757293168361),
+        "moment": ("lbf_in", 1.0 / (4.4482216152605 * 0.0254)),
+        "energy": ("lbf_in", 1.0 / (4.4482216152605 * 0.0254)),
+    },
+}
+
+
+class UnitError(ValueError):
+    """A quantity with a missing, unknown or wrong-dimension unit."""
+
+
+def _parse(value: Any, field: str) -> pint.Quantity:
+    if isinstance(value, pint.Quantity):
+        return value
+    if isinstance(value, str):
+        text = value.strip()
+        # "G" is not a pint unit (pint's G is the gravitational constant); users mean standard g.
+        if text.endswith("G") and not text.endswith("psiG"):
+            number = text[:-1].strip()
+            try:
+                return float(number) * G0 * ureg("m/s**2")
+            except ValueError:
+                pass
+        try:
+            q = ureg(text)
+        except (pint.errors.UndefinedUnitError, pint.errors.DefinitionSyntaxError) as e:
+            raise UnitError(f"{field}: cannot parse {value!r} as a quantity ({e})") from None
+        except Exception as e:  # pint raises assorted errors on junk
+            raise UnitError(f"{field}: cannot parse {value!r} as a quantity ({e})") from None
+        if not isinstance(q, pint.Quantity):
+            q = Q_(float(q), "dimensionless")
+        return q
+    raise UnitError(
+        f"{field}: expected a quantity with a unit (e.g. '10000 psi' or a pint Quantity), "
+        f"got {value!r}"
+    )
+
+
+def to_si(value: Any, field: str, kind: str) -> float:
+    """Convert ``value`` (a pint Quantity, a string such as ``'7428 psi'``, or a plain number
+    already in SI) to a float in the SI unit of ``kind``.
+
+    Raises UnitError naming ``field`` when the unit is unknown or of the wrong dimension.
+    """
+    target = _SI[kind]
+    if isinstance(value, int | float) and not isinstance(value, bool):
+        out = float(value)
+    else:
+        q = _parse(value, field)
+        try:
+            out = float(q.to(target).magnitude)
+        except pint.errors.DimensionalityError:
+            raise UnitError(
+                f"{field}: {value!r} has dimension {q.dimensionality}, expected {kind} "
+                f"(convertible to {target})"
+            ) from None
+    if not math.isfinite(out):
+        raise UnitError(f"{field}: value {value!r} is not finite")
+    return out

@@ -1,0 +1,271 @@
+"""Independent finite-difference (method-of-lines) reference solver.
+
+Curved elastic column 0 <= x <= L (non-dimensional: EI = 1, mass/length = 1,
+EA = 1), lateral deflection y(x, t), axial displacement u(x, t) (inertial
+frame), stress-free shape y0(x):
+
+    (1) y'''' + (P y')' + y_tt = y0''''
+    (2) -P' = u_tt
+    (3) P = -(u' + 0.5*((y')**2 - (y0')**2))          (P > 0: compression)
+    (4) u(0,t) = U_b(t), U_b'' = a(t), U_b(0) = U_b'(0) = 0;  P(L,t) = lam*u_tt(L,t)
+        y(0,t) = y(L,t) = 0 and y'' = 0 (pinned) or y' = 0 (clamped) at both ends
+        u = u_t = y_t = 0, y = y0 at t = 0.
+    y0 = Y0*sin(pi x/L) (pinned) or Y0*sin(pi x/L)**2 (clamped).
+
+Scheme
+------
+Uniform grid x_i = i*h, h = L/N, i = 0..N (N even).
+
+* Axial: the unknown is w = u - U_b (base frame, w_0 = 0), stored at nodes
+  1..N.  Strain and force live on the staggered midpoints x_{i+1/2}:
+      eps_{i+1/2} = (w_{i+1}-w_i)/h + 0.5*(s_{i+1/2}**2 - s0_{i+1/2}**2),
+      s_{i+1/2} = (y_{i+1}-y_i)/h,   P = -eps.
+  Interior nodes (lumped mass h):       h*u_tt_i = eps_{i+1/2} - eps_{i-1/2}
+  Head node (half cell + end mass):     (lam + h/2)*u_tt_N = P_{N-1/2}
+  with u_tt = w_tt + a(t).
+* Bending: y at nodes, y_0 = y_N = 0, unknowns y_1..y_{N-1} (mass h).
+  With z = y - y0 the nodal curvature change
+      kappa_i = (z_{i+1} - 2 z_i + z_{i-1})/h**2
+  uses the ghost rule z_{-1} = -z_1 (pinned, gives kappa_0 = 0) or
+  z_{-1} = +z_1 (clamped, gives kappa_0 = 2 z_1/h**2), same at x = L.
+  The fourth difference is D4 z_j = (kappa_{j+1} - 2 kappa_j + kappa_{j-1})/h**2
+  (identical to the standard 5-point stencil with those ghosts), and
+      y_tt_j = -D4 z_j - [P_{j+1/2} s_{j+1/2} - P_{j-1/2} s_{j-1/2}]/h.
+* The semi-discrete system is exactly the Euler-Lagrange system of the
+  discrete Lagrangian with lumped masses and the discrete energy
+      E = 0.5*(h/2)*U_b'**2 + 0.5*sum_{i=1}^{N-1} h*u_t_i**2
+          + 0.5*(lam + h/2)*u_t_N**2 + 0.5*sum_{j=1}^{N-1} h*y_t_j**2
+          + 0.5*sum_{cells} h*eps**2 + 0.5*h*trapz_{i=0..N}(kappa_i**2),
+  so that dE/dt = F_b * U_b' exactly (semi-discretely), where the base force
+      F_b = (h/2)*a + sum_{i=1}^{N-1} h*u_tt_i + (lam + h/2)*u_tt_N
+          = P_{1/2} + (h/2)*a        (momentum balance with the lumped masses).
+  All spatial approximations are second order, O(h**2) (central differences,
+  staggered strain, ghost-point BCs of second order, trapezoidal lumping).
+* Time: method of lines with scipy.integrate.solve_ivp (DOP853 by default,
+  rtol 1e-10).  Extra ODE states U_b, U_b' and the base work
+  W = int_0^t F_b U_b' ds are integrated along.  The explicit step is limited
+  by the bending stiffness (omega_max ~ 4/h**2), which is affordable for
+  N <= 256.  Method "Radau"/"BDF" is supported too (a sparse Jacobian
+  sparsity pattern is passed).
+
+Outputs (at t_save): see fd_solve.  "midspan_force" is the average of the two
+staggered forces adjacent to mid-span, which is *identical* to the momentum
+balance of the upper half with the lumped masses,
+P(L/2) = (h/2)u_tt_{N/2} + sum_{i>N/2} h u_tt_i + lam*u_tt_N.
+"max_slope" is the maximum of |s_{i+1/2}| over the cell midpoints.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.integrate import solve_ivp
+from scipy.sparse import lil_matrix
+
+__all__ = ["fd_solve", "make_system"]
+
+
+def _accel_fun(a):
+    if callable(a):
+        return a
+    a_const = float(a)
+    return lambda t: a_const
+
+
+class _System:
+    """Semi-discrete system; state layout
+    [y_1..y_{N-1}, w_1..w_N, vy_1..vy_{N-1}, vw_1..vw_N, U_b, V_b, W]."""
+
+    def __init__(self, L, lam, Y0, a, supports="pinned", n_cells=128):
+        if supports not in ("pinned", "clamped"):
+            raise ValueError("supports must be 'pinned' or 'clamped'")
+        N = int(n_cells)
+        if N < 4 or N % 2:
+            raise ValueError("n_cells must be even and >= 4")
+        self.L, self.lam, self.Y0 = float(L), float(lam), float(Y0)
+        self.N, self.h = N, self.L / N
+        self.supports = supports
+        self.clamped = supports == "clamped"
+        self.afun = _accel_fun(a)
+        x = np.linspace(0.0, self.L, N + 1)
+        self.x = x
+        if self.clamped:
+            y0 = self.Y0 * np.sin(np.pi * x / self.L) ** 2
+        else:
+            y0 = self.Y0 * np.sin(np.pi * x / self.L)
+        y0[0] = y0[-1] = 0.0
+        self.y0 = y0
+        self.s0sq = (np.diff(y0) / self.h) ** 2
+        ny, nw = N - 1, N
+        self.sl_y = slice(0, ny)
+        self.sl_w = slice(ny, ny + nw)
+        self.sl_vy = slice(ny + nw, 2 * ny + nw)
+        self.sl_vw = slice(2 * ny + nw, 2 * ny + 2 * nw)
+        self.iUb, self.iVb, self.iW = 2 * (ny + nw), 2 * (ny + nw) + 1, 2 * (ny + nw) + 2
+        self.n_state = 2 * (ny + nw) + 3
+        self.m_head = self.lam + 0.5 * self.h
+
+    # -- kinematics -------------------------------------------------------
+    def fields(self, q):
+        """Nodal y (0..N), w (0..N), midpoint slope s, strain eps, kappa (0..N).
+        q may be (n_state,) or (n_state, k)."""
+        h, N = self.h, self.N
+        extra = q.shape[1:]
+        y = np.zeros((N + 1,) + extra)
+        y[1:N] = q[self.sl_y]
+        w = np.zeros((N + 1,) + extra)
+        w[1:] = q[self.sl_w]
+        s = np.diff(y, axis=0) / h
+        s0sq = self.s0sq.reshape((N,) + (1,) * len(extra))
+        eps = np.diff(w, axis=0) / h + 0.5 * (s * s - s0sq)
+        z = y - self.y0.reshape((N + 1,) + (1,) * len(extra))
+        kap = np.zeros((N + 1,) + extra)
+        kap[1:N] = (z[2:] - 2.0 * z[1:N] + z[:N - 1]) / h**2
+        if self.clamped:
+            kap[0] = 2.0 * z[1] / h**2
+            kap[N] = 2.0 * z[N - 1] / h**2
+        return y, w, s, eps, kap
+
+    # -- right-hand side --------------------------------------------------
+    def rhs(self, t, q):
+        h, N = self.h, self.N
+        at = self.afun(t)
+        y, w, s, eps, kap = self.fields(q)
+        dq = np.empty_like(q)
+        d4z = (kap[2:] - 2.0 * kap[1:N] + kap[:N - 1]) / h**2
+        Ps = -eps * s
+        ytt = -d4z - np.diff(Ps, axis=0) / h
+        utt_int = np.diff(eps, axis=0) / h
+        utt_N = -eps[N - 1] / self.m_head
+        dq[self.sl_y] = q[self.sl_vy]
+        dq[self.sl_w] = q[self.sl_vw]
+        dq[self.sl_vy] = ytt
+        vw_dot = np.empty((N,) + q.shape[1:])
+        vw_dot[:N - 1] = utt_int - at
+        vw_dot[N - 1] = utt_N - at
+        dq[self.sl_vw] = vw_dot
+        Fb = -eps[0] + 0.5 * h * at
+        dq[self.iUb] = q[self.iVb]
+        dq[self.iVb] = at
+        dq[self.iW] = Fb * q[self.iVb]
+        return dq
+
+    def jac_sparsity(self):
+        """Sparsity pattern of the Jacobian (for implicit methods)."""
+        N, n = self.N, self.n_state
+        S = lil_matrix((n, n), dtype=np.int8)
+        iy = lambda j: self.sl_y.start + j - 1       # y_j, j=1..N-1
+        iw = lambda i: self.sl_w.start + i - 1       # w_i, i=1..N
+        ivy = lambda j: self.sl_vy.start + j - 1
+        ivw = lambda i: self.sl_vw.start + i - 1
+        for j in range(1, N):
+            S[iy(j), ivy(j)] = 1
+            for k in range(j - 2, j + 3):
+                if 1 <= k <= N - 1:
+                    S[ivy(j), iy(k)] = 1
+            for k in range(j - 1, j + 2):
+                if 1 <= k <= N:
+                    S[ivy(j), iw(k)] = 1
+        for i in range(1, N + 1):
+            S[iw(i), ivw(i)] = 1
+            for k in range(i - 1, i + 2):
+                if 1 <= k <= N:
+                    S[ivw(i), iw(k)] = 1
+                if 1 <= k <= N - 1:
+                    S[ivw(i), iy(k)] = 1
+        S[self.iUb, self.iVb] = 1
+        for k in (1, 2):
+            S[self.iW, iw(k)] = 1
+        S[self.iW, iy(1)] = 1
+        S[self.iW, self.iVb] = 1
+        return S.tocsr()
+
+    def initial_state(self):
+        q = np.zeros(self.n_state)
+        q[self.sl_y] = self.y0[1:self.N]
+        return q
+
+    # -- diagnostics ------------------------------------------------------
+    def outputs(self, t, q):
+        """q: (n_state, k) at times t (k,)."""
+        h, N = self.h, self.N
+        t = np.asarray(t, float)
+        at = np.array([self.afun(tt) for tt in t], float)
+        y, w, s, eps, kap = self.fields(q)
+        Ub, Vb, W = q[self.iUb], q[self.iVb], q[self.iW]
+        P = -eps
+        utt_N = P[N - 1] / self.m_head
+        m = N // 2
+        vw = q[self.sl_vw]
+        vy = q[self.sl_vy]
+        ut = vw + Vb
+        ke = (0.5 * (0.5 * h) * Vb**2 + 0.5 * h * np.sum(ut[:N - 1] ** 2, axis=0)
+              + 0.5 * self.m_head * ut[N - 1] ** 2 + 0.5 * h * np.sum(vy**2, axis=0))
+        k2 = kap**2
+        se = 0.5 * h * np.sum(eps**2, axis=0) + 0.5 * h * (
+            np.sum(k2[1:N], axis=0) + 0.5 * (k2[0] + k2[N]))
+        z = y - self.y0[:, None]
+        return {
+            "t": t,
+            "midspan_deflection": y[m],
+            "head_displacement": w[N] + Ub,
+            "base_displacement": Ub,
+            "base_force": P[0] + 0.5 * h * at,
+            "head_force": self.lam * utt_N,
+            "midspan_force": 0.5 * (P[m - 1] + P[m]),
+            "midspan_curvature_change": (z[m + 1] - 2.0 * z[m] + z[m - 1]) / h**2,
+            "max_slope": np.max(np.abs(s), axis=0),
+            "energy": ke + se,
+            "work": W,
+        }
+
+
+def make_system(L, lam, Y0, a, *, supports="pinned", n_cells=128):
+    """Return the semi-discrete system object (rhs(t, q), initial_state(),
+    outputs(t, Q), state slices).  Exposed for self-checks."""
+    return _System(L, lam, Y0, a, supports=supports, n_cells=n_cells)
+
+
+def fd_solve(L, lam, Y0, a, t_save, *, supports="pinned", n_cells=128,
+             rtol=1e-10, atol=1e-12, method="DOP853", q_init=None) -> dict:
+    """Integrate the column from rest (y = y0, u = 0) and return diagnostics.
+
+    Parameters
+    ----------
+    L, lam, Y0 : float   column length, end mass, initial-shape amplitude
+    a : float or callable a(t)   base acceleration (constant from t = 0)
+    t_save : increasing 1-D array of output times (t_save[0] >= 0)
+    supports : "pinned" or "clamped";  n_cells : even number of cells N
+    rtol, atol, method : passed to scipy.integrate.solve_ivp
+    q_init : optional full initial state vector (layout of make_system);
+        default is the rest state of (4c).
+
+    Returns dict with arrays of shape (len(t_save),): t, midspan_deflection
+    (total y(L/2)), head_displacement u(L), base_displacement U_b,
+    base_force P(0) (lumped momentum balance), head_force lam*u_tt(L),
+    midspan_force P(L/2) (mean of adjacent staggered values = upper-half
+    momentum balance), midspan_curvature_change (y''-y0'')(L/2), max_slope
+    max|y'| over cell midpoints, energy (discrete kinetic + strain) and work
+    (int F_b U_b' dt, integrated as an ODE state).  Also "nfev" (int).
+    """
+    sysm = _System(L, lam, Y0, a, supports=supports, n_cells=n_cells)
+    t_save = np.asarray(t_save, float)
+    if t_save.ndim != 1 or t_save.size < 1 or np.any(np.diff(t_save) <= 0):
+        raise ValueError("t_save must be a 1-D strictly increasing array")
+    q0 = sysm.initial_state() if q_init is None else np.asarray(q_init, float).copy()
+    t0 = 0.0
+    if t_save[0] < t0:
+        raise ValueError("t_save[0] must be >= 0")
+    kw = {}
+    if method in ("Radau", "BDF", "LSODA"):
+        kw["jac_sparsity"] = sysm.jac_sparsity()
+    if t_save[-1] == t0:
+        Q = q0[:, None]
+    else:
+        sol = solve_ivp(sysm.rhs, (t0, float(t_save[-1])), q0, method=method,
+                        t_eval=t_save, rtol=rtol, atol=atol, **kw)
+        if not sol.success:
+            raise RuntimeError(f"solve_ivp failed: {sol.message}")
+        Q = sol.y
+    out = sysm.outputs(t_save, Q)
+    out["nfev"] = int(sol.nfev) if t_save[-1] != t0 else 0
+    return out
