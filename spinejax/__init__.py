@@ -23,6 +23,7 @@ from ._forcing import (
     parse_pulse as parse_pulse,
     trapezoid as trapezoid,
 )
+from ._linear import LinearModes as LinearModes, linear_modes as linear_modes
 from ._model import ModelConfig as ModelConfig, assemble as assemble
 from ._properties import PROPERTY_FIELDS as PROPERTY_FIELDS, Properties as Properties
 from ._solve import (
@@ -30,6 +31,7 @@ from ._solve import (
     Response as Response,
     SolveError as SolveError,
     simulate as simulate,
+    simulate_batch as simulate_batch,
 )
 from ._units import G0 as G0, UnitError as UnitError
 

@@ -6,9 +6,9 @@ which satisfy u(0) = 0 and the end-mass condition exactly for the linear rod; th
 on lam_bar, and beta_n is found by bisection (optimistix) with implicit differentiation,
 so d beta / d lam_bar is exact.
 
-Bending: the pinned modes sqrt(2) sin(j pi xi), or for clamped ends the Galerkin
-eigenvectors of the clamped beam in the admissible basis sin(pi xi) sin(j pi xi)
-(orthonormalised, so the bending mass matrix is the identity times L).
+Bending: the pinned modes sqrt(2) sin(j pi xi), or for clamped ends the exact
+clamped-clamped beam modes (cos k cosh k = 1), both orthonormal on [0, 1], so the bending
+mass matrix is L times the identity and the stiffness is diagonal (j pi)^4 or k_j^4.
 """
 
 from __future__ import annotations
@@ -95,38 +95,63 @@ def bending_basis(supports: str, n: int, xi: tuple[float, ...]):
         shape0[0] = 1.0 / s2
         return psi, dpsi, ddpsi, kappa, shape0
 
-    # Clamped: admissible functions g_j = sin(pi xi) sin(j pi xi)
-    #   = (cos((j-1) pi xi) - cos((j+1) pi xi)) / 2, each with g = g' = 0 at both ends.
-    def raw(xx, deriv):
-        jm = (np.arange(1, n + 1) - 1) * np.pi
-        jp = (np.arange(1, n + 1) + 1) * np.pi
-        X = np.asarray(xx)[:, None]
-        if deriv == 0:
-            return 0.5 * (np.cos(X * jm) - np.cos(X * jp))
-        if deriv == 1:
-            return 0.5 * (-jm * np.sin(X * jm) + jp * np.sin(X * jp))
-        return 0.5 * (-(jm**2) * np.cos(X * jm) + jp**2 * np.cos(X * jp))
+    psi, dpsi, ddpsi = _clamped_modes(n, x)
+    kappa = clamped_roots(n) ** 4
+    # Default shape sin^2(pi xi): project on the orthonormal modes with a fine Gauss rule.
+    xq, wq = gauss_legendre(8 * n + 64)
+    shape0 = _clamped_modes(n, xq)[0].T @ (wq * np.sin(np.pi * xq) ** 2)
+    # Scale the truncated projection so that Y0 stays the exact mid-span offset.
+    shape0 = shape0 / (_clamped_modes(n, np.array([0.5]))[0][0] @ shape0)
+    return psi, dpsi, ddpsi, kappa, shape0
 
-    # Exact (to round-off) Gram matrices from a fine Gauss rule, then the generalised
-    # eigenproblem K v = kappa M v gives the clamped-beam Galerkin modes.
-    xq, wq = gauss_legendre(4 * n + 40)
-    G0 = raw(xq, 0)
-    G2 = raw(xq, 2)
-    Mg = G0.T @ (wq[:, None] * G0)
-    Kg = G2.T @ (wq[:, None] * G2)
-    import scipy.linalg
 
-    kappa, V = scipy.linalg.eigh(Kg, Mg)
-    # Sign convention: positive mid-span value (or positive slope at 0 for antisymmetric modes).
-    mid = raw(np.array([0.5]), 0) @ V
-    slope = raw(np.array([0.25]), 0) @ V
-    sgn = np.where(np.abs(mid[0]) > 1e-8, np.sign(mid[0]), np.sign(slope[0]))
-    V = V * sgn
-    # sin^2(pi xi) is g_1 exactly: its coefficients in the eigenbasis are V^{-1} e_1.
-    e1 = np.zeros(n)
-    e1[0] = 1.0
-    shape0 = np.linalg.solve(V, e1)
-    return raw(x, 0) @ V, raw(x, 1) @ V, raw(x, 2) @ V, kappa, shape0
+def _clamped_modes(n: int, x: np.ndarray):
+    """The exact clamped-clamped beam modes, cos k cosh k = 1, orthonormal on [0, 1]:
+        phi = cosh(k xi) - cos(k xi) - s (sinh(k xi) - sin(k xi)),
+        s = (cosh k - cos k) / (sinh k - sin k),
+    evaluated without the cancellation of cosh against s sinh (which loses every digit by
+    k ~ 35): cosh z - s sinh z = ((1 + s) e^-z + (1 - s) e^z) / 2, with
+    (1 - s) e^z = (cos k - sin k - e^-k) e^(z - k) / D and D = (1 - e^-2k)/2 - sin k e^-k.
+    Signs: symmetric modes positive at mid-span, antisymmetric ones rising from x = 0."""
+    k = clamped_roots(n)
+
+    def at(X):
+        z = k * X
+        ek = np.exp(-k)
+        D = 0.5 * (1 - ek**2) - np.sin(k) * ek
+        num = np.cos(k) - np.sin(k) - ek
+        one_minus_s = num * ek / D
+        s_ = 1.0 - one_minus_s
+        grow = num * np.exp(z - k) / D
+        decay = (2.0 - one_minus_s) * np.exp(-z)
+        C = 0.5 * (decay + grow)
+        dC = 0.5 * (-decay + grow)
+        return (
+            C - np.cos(z) + s_ * np.sin(z),
+            k * (dC + np.sin(z) + s_ * np.cos(z)),
+            k**2 * (C + np.cos(z) - s_ * np.sin(z)),
+        )
+
+    mid, quarter = at(np.array([[0.5]]))[0][0], at(np.array([[0.25]]))[0][0]
+    sgn = np.where(np.abs(mid) > 1e-6, np.sign(mid), np.sign(quarter))
+    return tuple(v * sgn for v in at(np.asarray(x, dtype=float)[:, None]))
+
+
+@functools.lru_cache(maxsize=8)
+def _clamped_roots_cached(n: int) -> tuple[float, ...]:
+    from scipy.optimize import brentq
+
+    g = lambda b: np.cos(b) - 1.0 / np.cosh(b)  # noqa: E731  (cos k cosh k = 1, no overflow)
+    out = []
+    for j in range(1, n + 1):
+        c = (j + 0.5) * np.pi
+        out.append(brentq(g, c - 0.5, c + 0.5, xtol=1e-15, rtol=1e-15))
+    return tuple(out)
+
+
+def clamped_roots(n: int) -> np.ndarray:
+    """k_j of cos k cosh k = 1 (4.7300..., 7.8532..., ...)."""
+    return np.asarray(_clamped_roots_cached(n))
 
 
 def bending_modes_at(supports: str, n: int, xi) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -117,7 +117,7 @@ def assemble(
     k = (beta / L) ** 2 * m
     b = L * (1 - cb) / beta + lam * sb
     xq_j = jnp.asarray(xq, dt)
-    dphi = (beta / L) * jnp.cos(xq_j[:, None] * beta)
+    dphi = (beta / L)[None, :] * jnp.cos(xq_j[:, None] * beta[None, :])
     dpsi = jnp.asarray(dpsi_xi, dt) / L
     kb = jnp.asarray(kappa, dt) / L**3
     Yrest = props.Y0_nd * c
@@ -183,10 +183,12 @@ def axial_force_integral(modal: Modal, a, Wdd, xi):
     series -(w' + f) near the wave fronts sent out by a sudden onset."""
     xi = jnp.asarray(xi)
     head = modal.lam * head_acceleration(modal, a, Wdd)
-    integ = (modal.L / modal.beta) * (
-        jnp.cos(jnp.multiply.outer(xi, modal.beta)) - jnp.cos(modal.beta)
+    lead = (1,) * xi.ndim
+    shape = jnp.cos(jnp.multiply.outer(xi, modal.beta)) - jnp.cos(modal.beta).reshape(
+        lead + modal.beta.shape
     )
-    return head + a * modal.L * (1 - xi) + integ @ Wdd
+    weights = (modal.L / modal.beta).reshape(lead + modal.beta.shape)
+    return head + a * modal.L * (1 - xi) + (shape * weights) @ Wdd
 
 
 def energy_terms(modal: Modal, state):

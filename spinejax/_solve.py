@@ -175,9 +175,8 @@ def _mode_values(modal, xi_field):
     return psi[0], ddpsi[0], psi[1:], dpsi[1:]
 
 
-@eqx.filter_jit
-def _solve_jit(props, pulse, ts, shape, rtol, atol, *, config, solver, max_steps, adjoint,
-               n_field, fields, dt0):
+def _solve_core(props, pulse, ts, shape, rtol, atol, *, config, solver, max_steps, adjoint,
+                n_field, fields, dt0):
     dt = jnp.result_type(props.E)
     modal = assemble(props, config, shape)
     tunit = props.time_unit
@@ -256,6 +255,17 @@ def _solve_jit(props, pulse, ts, shape, rtol, atol, *, config, solver, max_steps
     return resp
 
 
+_solve_jit = eqx.filter_jit(_solve_core)
+
+
+@eqx.filter_jit
+def _solve_batch_jit(props, pulse, ts, shape, rtol, atol, pulse_axis, **static):
+    def one(p, pu):
+        return _solve_core(p, pu, ts, shape, rtol, atol, **static)
+
+    return jax.vmap(one, in_axes=(0, pulse_axis))(props, pulse)
+
+
 def _time_grid(duration, ts, n_save):
     if ts is not None:
         ts = jnp.asarray(ts)
@@ -316,6 +326,16 @@ def simulate(
 
     Returns a ``Response`` with the channels of ``CHANNELS`` (SI) at the saved times.
     """
+    args, static = _prepare(props, duration, ts, n_save, n_axial, n_bending, supports, n_quad,
+                            initial_shape, rtol, atol, solver, max_steps, adjoint, fields, n_field)
+    resp = _solve_jit(props, pulse, *args, **static)
+    if throw and not isinstance(resp.ok, jax.core.Tracer):
+        check(resp, max_steps=max_steps)
+    return resp
+
+
+def _prepare(props, duration, ts, n_save, n_axial, n_bending, supports, n_quad, initial_shape,
+             rtol, atol, solver, max_steps, adjoint, fields, n_field):
     validate(props)
     config = ModelConfig(n_axial=n_axial, n_bending=n_bending, supports=supports, n_quad=n_quad)
     tsv = _time_grid(duration, ts, n_save)
@@ -324,13 +344,16 @@ def simulate(
     for name, v in (("rtol", rtol), ("atol", atol)):
         if not (isinstance(v, float | int) and 0 < v < 1):
             raise ValueError(f"{name}: got {v!r}, expected a tolerance in (0, 1)")
-    resp = _solve_jit(
-        props,
-        pulse,
+    if not (isinstance(n_field, int) and n_field >= 2):
+        raise ValueError(f"n_field: got {n_field!r}, expected an integer >= 2")
+    dt = jnp.result_type(props.E)
+    args = (
         tsv,
         None if initial_shape is None else jnp.asarray(initial_shape),
-        jnp.asarray(rtol, jnp.result_type(props.E)),
-        jnp.asarray(atol, jnp.result_type(props.E)),
+        jnp.asarray(rtol, dt),
+        jnp.asarray(atol, dt),
+    )
+    static = dict(
         config=config,
         solver=_solver(solver),
         max_steps=max_steps,
@@ -339,9 +362,45 @@ def simulate(
         fields=fields,
         dt0=None,
     )
-    if throw and not isinstance(resp.ok, jax.core.Tracer):
-        check(resp, max_steps=max_steps)
-    return resp
+    return args, static
+
+
+def simulate_batch(
+    props: Properties,
+    pulse: Pulse,
+    *,
+    pulse_axis: int | None = None,
+    duration: float | None = None,
+    ts: Float[Array, " T"] | None = None,
+    n_save: int = 401,
+    n_axial: int = 32,
+    n_bending: int = 16,
+    supports: str = "pinned",
+    n_quad: int = 0,
+    initial_shape: Float[Array, " nb"] | None = None,
+    rtol: float = 1e-8,
+    atol: float = 1e-10,
+    solver: str = "tsit5",
+    max_steps: int = 100_000,
+    adjoint: dfx.AbstractAdjoint | None = None,
+    fields: bool = False,
+    n_field: int = 65,
+) -> Response:
+    """``simulate`` vmapped over a batch of properties (every field of ``props`` has a
+    leading batch axis of size B; ``pulse`` is shared, or batched too with ``pulse_axis=0``).
+
+    Never raises for a failed sample: each sample's ``ok`` (shape (B,)) and ``result`` say
+    whether it succeeded; a failed or non-finite sample does not touch the others. Channels
+    have shape (B, T). Options as for ``simulate``."""
+    leaves = jax.tree_util.tree_leaves(props)
+    if any(jnp.ndim(v) != 1 for v in leaves) or len({jnp.shape(v) for v in leaves}) != 1:
+        raise ValueError(
+            "props: simulate_batch expects every property with one leading batch axis of the "
+            f"same size, got shapes {[jnp.shape(v) for v in leaves]}"
+        )
+    args, static = _prepare(props, duration, ts, n_save, n_axial, n_bending, supports, n_quad,
+                            initial_shape, rtol, atol, solver, max_steps, adjoint, fields, n_field)
+    return _solve_batch_jit(props, pulse, *args, pulse_axis, **static)
 
 
 def check(resp: Response, *, max_steps: int | None = None) -> None:

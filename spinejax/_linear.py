@@ -1,0 +1,69 @@
+"""Linearised free vibration of the curved column about its stress-free rest state.
+
+About y = y0, w = 0 the stretching term couples the modes: the linear axial force is
+P = -(w' + y0' dy'), so curvature couples axial and bending modes and moves the coupled
+frequencies in both directions. The modal equations linearise to M q'' + K q = 0 with
+M = diag(m_n, L) and K = -M d(q'')/dq, computed here by forward-mode AD of the same
+accelerations the solver integrates (so the two cannot disagree).
+"""
+
+from __future__ import annotations
+
+import math
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+from jaxtyping import Array, Float
+
+from ._model import ModelConfig, accelerations, assemble
+from ._properties import Properties
+
+
+class LinearModes(eqx.Module):
+    """Coupled linear modes, sorted by frequency.
+
+    frequencies: [Hz], shape (n_axial + n_bending,)
+    axial_fraction: share of each mode's modal mass in the axial coordinates, in [0, 1]
+    vectors: mass-normalised eigenvectors over (W, Y), columns per mode
+    """
+
+    frequencies: Float[Array, " n"]
+    axial_fraction: Float[Array, " n"]
+    vectors: Float[Array, "n n"]
+
+
+@eqx.filter_jit
+def _linear_modes(props, config):
+    modal = assemble(props, config)
+    na = config.n_axial
+
+    def acc(q):
+        W, Y = q[:na], q[na:]
+        Wdd, Ydd, _ = accelerations(modal, 0.0, W, jnp.zeros_like(W), Y, jnp.zeros_like(Y))
+        return jnp.concatenate([Wdd, Ydd])
+
+    q0 = jnp.concatenate([jnp.zeros(na, modal.L.dtype), modal.Yrest])
+    J = jax.jacfwd(acc)(q0)
+    mass = jnp.concatenate([modal.m, jnp.full((config.n_bending,), modal.L)])
+    s = jnp.sqrt(mass)
+    K = -(mass[:, None] * J)
+    Ks = K / (s[:, None] * s[None, :])
+    Ks = 0.5 * (Ks + Ks.T)  # symmetric up to round-off (it is a Hessian of the energy)
+    w2, V = jnp.linalg.eigh(Ks)
+    omega_nd = jnp.sqrt(jnp.maximum(w2, 0.0))
+    freq = omega_nd / props.time_unit / (2 * math.pi)
+    frac = jnp.sum(V[:na] ** 2, axis=0)
+    return LinearModes(frequencies=freq, axial_fraction=frac, vectors=V / s[:, None])
+
+
+def linear_modes(
+    props: Properties, *, n_axial: int = 32, n_bending: int = 16, supports: str = "pinned"
+) -> LinearModes:
+    """Coupled natural frequencies [Hz] of the curved column about its rest shape (a = 0).
+
+    For Y0 = 0 they reduce to the straight rod with end mass, f = beta c / (2 pi L) with
+    beta tan beta = 1/lam_bar, and the beam's (j pi / L)^2 sqrt(EI / mu A) / (2 pi) (pinned).
+    Differentiable in every property."""
+    config = ModelConfig(n_axial=n_axial, n_bending=n_bending, supports=supports)
+    return _linear_modes(props, config)

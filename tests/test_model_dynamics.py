@@ -1,0 +1,105 @@
+"""Dynamic checks: energy balance, exact straight-rod waves, quasi-static amplification."""
+
+import math
+
+import numpy as np
+import pytest
+from exact_rod import straight_rod_step
+
+import spinejax as sj
+
+
+def test_work_energy_balance_paper_20g(paper):
+    # The semi-discrete Galerkin system is exactly Lagrangian (quadrature energy), so
+    # kinetic + strain energy - base work is zero up to the integrator's error; at rtol 1e-10
+    # the defect is ~1e-10 of the work. 1e-7 leaves margin without hiding a wrong term (a
+    # missing stretching or end-mass term breaks this at the 1e-2 level).
+    r = sj.simulate(paper, sj.constant(20), n_axial=16, n_bending=8, rtol=1e-10, atol=1e-12)
+    E = np.asarray(r.kinetic_energy + r.strain_energy)
+    W = np.asarray(r.base_work)
+    assert np.max(np.abs(E - W)) < 1e-7 * np.max(np.abs(W))
+    assert np.max(W) > 0
+
+
+def test_free_vibration_conserves_energy(paper):
+    # One full 10 ms sine period of base acceleration (peak 30 G, a tabulated pulse) leaves the
+    # seat at rest again and the column in large free vibration (slopes > 0.5 rad); from then
+    # on a = 0 and the base, at rest, does no work, so the energy is constant. 300 ms is ~4
+    # axial and >1 bending period (and many periods of the higher modes); drift must stay below
+    # 1e-6 (the issue's tolerance) at rtol 1e-11.
+    tp = np.linspace(0.0, 0.010, 401)
+    pulse = sj.Tabulated.from_arrays(tp, 30 * sj.G0 * np.sin(2 * np.pi * tp / 0.010))
+    ts = np.linspace(0.010, 0.300, 59)
+    r = sj.simulate(paper, pulse, ts=ts, n_axial=8, n_bending=6, rtol=1e-11, atol=1e-13)
+    E = np.asarray(r.kinetic_energy + r.strain_energy)
+    W = np.asarray(r.base_work)
+    # the seat velocity after the pulse is zero only to the integrator tolerance
+    assert np.ptp(W) < 1e-7 * abs(W[0])
+    assert np.max(np.abs(E - E[0])) / E[0] < 1e-6
+    # the perturbation is large: slopes swing well beyond the rest value pi Y0/L = 0.35 rad
+    assert float(np.max(r.max_slope)) > 0.42
+
+
+@pytest.fixture(scope="module")
+def straight_case(paper):
+    p = paper.replace(Y0=0.0)
+    ts = np.linspace(0.0, 0.040, 401)  # t = 0..3.1 L: three reflections at the head/base
+    L, lam = float(p.L_nd), float(p.lam_nd)
+    a = 20 * sj.G0 / float(p.accel_unit)
+    exact = straight_rod_step(L, lam, a, ts / float(p.time_unit))
+    return p, ts, exact
+
+
+def test_straight_rod_against_characteristics(straight_case):
+    # Y0 = 0: no bending; the axial problem is linear and the characteristics solution is
+    # exact. The modal base/head forces converge like 1/N (the onset kinks travelling along
+    # the rod give modal coefficients ~ 1/n^2); the head displacement, an integral quantity,
+    # much faster. Measured errors (fraction of peak) at N = 16, 32, 64: base force 5.2e-3,
+    # 2.5e-3, 1.3e-3; head displacement 1.5e-6, 1.9e-7, 2.4e-8.
+    p, ts, exact = straight_case
+    F, r = float(p.force_unit), float(p.r)
+    errs = {}
+    for na in (16, 32, 64):
+        res = sj.simulate(p, sj.constant(20), ts=ts, n_axial=na, n_bending=1, rtol=1e-10,
+                          atol=1e-12)
+        e = {}
+        for ch, scale in (("base_force", F), ("head_force", F), ("head_displacement", r)):
+            got = np.asarray(getattr(res, ch)) / scale
+            e[ch] = np.max(np.abs(got - exact[ch])) / np.max(np.abs(exact[ch]))
+        errs[na] = e
+    rate = {ch: math.log2(errs[32][ch] / errs[64][ch]) for ch in errs[64]}
+    print("modal error vs exact", errs, "observed rates", rate)
+    assert errs[64]["base_force"] < 2e-3
+    assert errs[64]["head_force"] < 5e-3
+    assert errs[64]["head_displacement"] < 1e-7
+    assert rate["base_force"] > 0.8  # first order, as the kink argument predicts
+    assert rate["head_displacement"] > 2.5
+
+
+@pytest.mark.parametrize("ratio", [0.5, 0.8])
+def test_quasi_static_amplification(paper, ratio):
+    # Below buckling a slowly-settled uniform compression P amplifies the initial bow by
+    # 1/(1 - P/P_cr). A heavy end mass (lam_bar = 100) makes P(x) = a (lam + L - x) uniform to
+    # 0.5 %, which moves the amplification only at second order (~1e-5); damping settles the
+    # transients (the static state does not depend on it); a tiny Y0 keeps the stretching
+    # nonlinearity ~1e-8. Tolerance 1e-4.
+    p = paper.replace(lam_bar=100.0, Y0=0.002 * 0.0254, zeta_axial=0.7, zeta_bending=0.5)
+    L, lam = float(p.L_nd), float(p.lam_nd)
+    a_nd = ratio * (math.pi / L) ** 2 / (lam + L / 2)  # P(L/2) = ratio * P_cr
+    ts = np.array([0.0, 40000 * float(p.time_unit)])
+    r = sj.simulate(p, sj.Constant(amplitude=a_nd * float(p.accel_unit)), ts=ts, n_axial=4,
+                    n_bending=3, rtol=1e-10, atol=1e-13)
+    amp = float(r.midspan_offset[-1] / p.Y0)
+    assert abs(amp - 1 / (1 - ratio)) < 1e-4 * (1 / (1 - ratio))
+
+
+def test_quadrature_is_converged(paper):
+    # The default Gauss rule integrates the modal products to round-off: doubling it changes
+    # nothing beyond the integrator's tolerance.
+    kw = dict(duration=0.02, n_save=21, n_axial=12, n_bending=6, rtol=1e-11, atol=1e-13)
+    a = sj.simulate(paper, sj.constant(20), **kw)
+    q = sj.ModelConfig(n_axial=12, n_bending=6).quad
+    b = sj.simulate(paper, sj.constant(20), n_quad=2 * q, **kw)
+    for ch in ("midspan_deflection", "base_force", "midspan_stress_total"):
+        x, y = np.asarray(getattr(a, ch)), np.asarray(getattr(b, ch))
+        assert np.max(np.abs(x - y)) < 1e-8 * np.max(np.abs(y))

@@ -1,0 +1,86 @@
+"""Linear checks of the modal model against analytic frequencies."""
+
+import math
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from scipy.optimize import brentq
+
+import spinejax as sj
+from spinejax._linear import linear_modes
+
+
+def _rod_roots(lam_bar, n):
+    g = lambda b: b * math.tan(b) - 1.0 / lam_bar  # noqa: E731
+    return np.array([brentq(g, k * math.pi + 1e-12, (k + 0.5) * math.pi - 1e-12, xtol=1e-15)
+                     for k in range(n)])
+
+
+@pytest.mark.parametrize("lam_bar", [0.05, 0.33, 3.0])
+def test_axial_roots_match_brentq(lam_bar):
+    # Bisection to 1e-15 against SciPy's brentq: agreement to round-off.
+    got = np.asarray(sj.axial_roots(jnp.asarray(lam_bar), 12))
+    np.testing.assert_allclose(got, _rod_roots(lam_bar, 12), rtol=1e-12)
+
+
+def test_axial_root_derivative_is_implicit_derivative():
+    # d beta / d lam_bar from implicit differentiation of beta tan beta = 1/lam_bar:
+    # (tan b + b sec^2 b) db = -dlam / lam^2.
+    lam = 0.33
+    d = np.asarray(jax.jacfwd(lambda l: sj.axial_roots(l, 5))(jnp.asarray(lam)))
+    b = _rod_roots(lam, 5)
+    expect = -1.0 / lam**2 / (np.tan(b) + b / np.cos(b) ** 2)
+    np.testing.assert_allclose(d, expect, rtol=1e-9)
+
+
+def test_straight_axial_frequencies(paper):
+    # The straight column's linear axial frequencies are the end-mass rod's:
+    # beta tan beta = 1/lam_bar, f = beta c / (2 pi L). rel 1e-6 is the issue's tolerance; the
+    # modal basis contains these modes exactly, so the agreement is to round-off.
+    p = paper.replace(Y0=0.0)
+    modes = linear_modes(p, n_axial=8, n_bending=4)
+    f = np.asarray(modes.frequencies)
+    axial = np.sort(f[np.asarray(modes.axial_fraction) > 0.5])
+    c, L = float(p.wave_speed), float(p.L)
+    expect = _rod_roots(0.33, 8) * c / (2 * math.pi * L)
+    np.testing.assert_allclose(axial, expect, rtol=1e-6)
+    # the property helper gives the same first mode
+    np.testing.assert_allclose(float(p.axial_frequency()), expect[0], rtol=1e-10)
+
+
+def test_pinned_bending_frequencies(paper):
+    # Unloaded pinned beam: f_j = (j pi / L)^2 sqrt(EI / (mu A)) / (2 pi); the sine modes are
+    # exact eigenfunctions, so rel 1e-4 is met with margin.
+    p = paper.replace(Y0=0.0)
+    modes = linear_modes(p, n_axial=4, n_bending=6)
+    f = np.asarray(modes.frequencies)
+    bend = np.sort(f[np.asarray(modes.axial_fraction) < 0.5])
+    EI, mu, A, L = float(p.EI), float(p.mu), float(p.A), float(p.L)
+    expect = (np.arange(1, 7) * math.pi / L) ** 2 * math.sqrt(EI / (mu * A)) / (2 * math.pi)
+    np.testing.assert_allclose(bend, expect, rtol=1e-4)
+
+
+def test_clamped_bending_frequencies(paper):
+    # Clamped-clamped beam: (k L) = 4.7300..., 7.8532..., 10.9956...; the Galerkin basis
+    # sin(pi x/L) sin(j pi x/L) converges fast, rel 1e-4 at n_bending = 16 for the first three.
+    p = paper.replace(Y0=0.0)
+    modes = linear_modes(p, n_axial=4, n_bending=16, supports="clamped")
+    f = np.asarray(modes.frequencies)
+    bend = np.sort(f[np.asarray(modes.axial_fraction) < 0.5])[:3]
+    EI, mu, A, L = float(p.EI), float(p.mu), float(p.A), float(p.L)
+    kl = np.array([4.730040744862704, 7.853204624095838, 10.995607838001671])
+    expect = (kl / L) ** 2 * math.sqrt(EI / (mu * A)) / (2 * math.pi)
+    np.testing.assert_allclose(bend, expect, rtol=1e-4)
+
+
+def test_curvature_couples_and_shifts_frequencies(paper):
+    # With Y0 = 2 in the axial and first bending modes mix (axial fraction strictly between 0
+    # and 1), and the first coupled axial-like mode moves away from the straight rod's value.
+    curved = linear_modes(paper, n_axial=16, n_bending=8)
+    straight = linear_modes(paper.replace(Y0=0.0), n_axial=16, n_bending=8)
+    frac = np.asarray(curved.axial_fraction)
+    assert np.any((frac > 0.05) & (frac < 0.95))
+    assert not np.allclose(np.asarray(curved.frequencies), np.asarray(straight.frequencies),
+                           rtol=1e-3)
