@@ -146,6 +146,7 @@ def dri(
     atol: float = 1e-12,
     n_save: int = 2001,
     newton_steps: int = 6,
+    max_steps: int = 100_000,
 ):
     """Dynamic Response Index of the base acceleration ``pulse``.
 
@@ -159,6 +160,7 @@ def dri(
         rtol, atol: step-size control; atol applies to x = omega^2 delta / g [G] and its
             tau-derivative.
         n_save: samples of delta returned (and used to bracket the peak).
+        newton_steps, max_steps: peak-refinement iterations; the solver's step limit.
 
     Returns:
         ``(dri_value, t, delta)``: the index [G] (a JAX scalar, differentiable), the sample
@@ -176,6 +178,7 @@ def dri(
         jnp.asarray(atol, float),
         n_save=int(n_save),
         newton_steps=int(newton_steps),
+        max_steps=int(max_steps),
     )
     if not isinstance(ok, jax.core.Tracer) and not bool(ok):
         raise RuntimeError("DRI: the single-degree-of-freedom solve failed (step limit)")

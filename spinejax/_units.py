@@ -84,8 +84,8 @@ def to_si(value: Any, field: str, kind: str) -> float:
     Raises UnitError naming ``field`` when the unit is unknown or of the wrong dimension.
     """
     target = _SI[kind]
-    if isinstance(value, int | float) and not isinstance(value, bool):
-        out = float(value)
+    if not isinstance(value, str | pint.Quantity | bool) and hasattr(value, "__float__"):
+        out = float(value)  # a plain number (Python, NumPy or JAX scalar) is taken as SI
     else:
         q = _parse(value, field)
         try:

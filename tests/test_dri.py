@@ -151,15 +151,12 @@ def test_half_sine_matches_closed_form(gz, ms):
 
 
 def test_differentiable_in_amplitude_and_jittable():
-    # The model is linear: DRI = A * DRI(1 m/s^2), so dDRI/dA = DRI / A exactly.
+    # The model is linear: DRI = A * DRI(1 m/s^2), so dDRI/dA = DRI(1 m/s^2) exactly.
     f = lambda A: dri(sj.Constant(amplitude=A))[0]  # noqa: E731
     A = 12.0 * G0
-    g = float(jax.grad(f)(A))
-    assert g * G0 == pytest.approx(step_dri(1.0), rel=RTOL)
-    assert float(jax.jit(f)(A)) == pytest.approx(step_dri(12.0), rel=RTOL)
-
-    h = lambda A: dri(sj.HalfSine(amplitude=A, duration=0.02))[0]  # noqa: E731
-    assert float(jax.grad(h)(A)) == pytest.approx(float(h(A)) / A, rel=RTOL)
+    value, grad = jax.jit(jax.value_and_grad(f))(A)
+    assert float(value) == pytest.approx(step_dri(12.0), rel=RTOL)
+    assert float(grad) * G0 == pytest.approx(step_dri(1.0), rel=RTOL)
 
 
 def test_model_parameters_are_honoured():

@@ -1,0 +1,109 @@
+"""Differentiability: AD through the solve against finite differences, forward = reverse,
+vmap/grad commute, and new parameter values never recompile."""
+
+import diffrax as dfx
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from helpers import finite_difference_jvp, tree_allclose
+
+import spinejax as sj
+from spinejax import _solve
+
+# Short window and few modes keep each compile cheap; rtol 1e-12 makes the solution smooth in
+# the parameters to ~1e-12, so a central difference with a relative step 1.5e-6 is accurate to
+# ~1e-7 and the issue's rel 1e-5 is a real test.
+KW = dict(duration=0.012, n_save=13, n_axial=6, n_bending=4, rtol=1e-12, atol=1e-14)
+
+
+def _loss(props, amplitude, adjoint=None):
+    r = sj.simulate(props, sj.Constant(amplitude=amplitude), adjoint=adjoint, **KW)
+    # fibre stress and deflection, each scaled to O(1)
+    return jnp.mean((r.midspan_stress_total / 1e6) ** 2) + jnp.mean(
+        (r.midspan_deflection / 0.01) ** 2
+    )
+
+
+@pytest.fixture(scope="module")
+def ad_grad(paper):
+    amp = jnp.asarray(20 * sj.G0)
+    return jax.grad(_loss, argnums=(0, 1))(paper, amp)
+
+
+@pytest.mark.parametrize("name", ["E", "lam_bar", "Y0", "L", "M", "amplitude"])
+def test_grad_matches_central_difference(paper, ad_grad, name):
+    amp0 = 20 * sj.G0
+    gp, ga = ad_grad
+    if name == "amplitude":
+        x0, g = amp0, float(ga)
+        f = lambda s: _loss(paper, amp0 * (1 + s))  # noqa: E731
+    else:
+        x0, g = float(getattr(paper, name)), float(getattr(gp, name))
+        f = lambda s: _loss(paper.replace(**{name: x0 * (1 + s)}), amp0)  # noqa: E731
+    fd = float(finite_difference_jvp(f, 0.0, 1.0, scale=100.0))  # d loss / d ln(x)
+    ad = g * x0
+    assert abs(ad - fd) <= 1e-5 * abs(fd), (name, ad, fd)
+
+
+def test_jacfwd_equals_grad(paper, ad_grad):
+    # Forward mode (diffrax.ForwardMode) and reverse mode must give the same gradient, to
+    # round-off of the two different linearisations (rel 1e-9).
+    names = ["E", "lam_bar", "Y0"]
+
+    def f(theta):
+        p = paper.replace(**dict(zip(names, theta)))
+        return _loss(p, jnp.asarray(20 * sj.G0), adjoint=dfx.ForwardMode())
+
+    theta = jnp.stack([getattr(paper, n) for n in names])
+    jf = jax.jacfwd(f)(theta)
+    gp, _ = ad_grad
+    rev = jnp.stack([getattr(gp, n) for n in names])
+    np.testing.assert_allclose(np.asarray(jf), np.asarray(rev), rtol=1e-9)
+
+
+def test_vmap_of_grad_equals_grad_of_vmap(paper):
+    amp = jnp.asarray(15 * sj.G0)
+    Es = jnp.array([8e6, 1e7, 1.3e7]) * 6894.757 / 1e4 * 1.0  # 8000..13000 psi in Pa
+
+    def loss_E(E):
+        return _loss(paper.replace(E=E), amp)
+
+    vg = jax.vmap(jax.grad(loss_E))(Es)
+    gv = jax.grad(lambda e: jnp.sum(jax.vmap(loss_E)(e)))(Es)
+    np.testing.assert_allclose(np.asarray(vg), np.asarray(gv), rtol=1e-10)
+    # and vmap equals a Python loop
+    loop = jnp.stack([loss_E(E) for E in Es])
+    np.testing.assert_allclose(np.asarray(jax.vmap(loss_E)(Es)), np.asarray(loop), rtol=1e-12)
+
+
+def test_new_property_values_do_not_recompile(paper):
+    kw = dict(duration=0.004, n_save=5, n_axial=5, n_bending=3)
+    sj.simulate(paper, sj.constant(20), **kw)
+    n0 = _solve._solve_jit._cached._cache_size()
+    for E, lam, y0, gz in [(5e7, 0.2, 0.03, 10.0), (8e7, 0.5, 0.01, 25.0)]:
+        p = paper.replace(E=E, lam_bar=lam, Y0=y0)
+        sj.simulate(p, sj.constant(gz), **kw)
+    assert _solve._solve_jit._cached._cache_size() == n0
+
+
+def test_batch_equals_single_and_isolates_failures(paper):
+    # A sample that cannot finish within max_steps (a 100x stiffer column needs ~220 steps,
+    # the others ~50) is flagged, and the other samples equal their single solves exactly
+    # (no NaN poisoning).
+    kw = dict(duration=0.01, n_save=6, n_axial=5, n_bending=3, max_steps=120)
+    Es = jnp.array([6.9e7, 6.9e9, 9e7])
+    batch = jax.tree_util.tree_map(lambda v: jnp.stack([v] * 3), paper)
+    batch = eqx.tree_at(lambda p: p.E, batch, Es)
+    pulses = sj.Constant(amplitude=jnp.array([20.0, 10.0, 15.0]) * sj.G0)
+    out = sj.simulate_batch(batch, pulses, pulse_axis=0, **kw)
+    ok = np.asarray(out.ok)
+    assert ok.tolist() == [True, False, True]
+    assert int(out.result[1]) == int(dfx.RESULTS.max_steps_reached._value)
+    for i in (0, 2):
+        single = sj.simulate(paper.replace(E=float(Es[i])),
+                             sj.Constant(amplitude=float(pulses.amplitude[i])), **kw)
+        got = jax.tree_util.tree_map(lambda v: v[i], out)
+        assert tree_allclose(got.midspan_stress_total, single.midspan_stress_total, rtol=1e-12)
+        assert np.all(np.isfinite(np.asarray(got.base_force)))
