@@ -25,11 +25,16 @@ class LinearModes(eqx.Module):
 
     frequencies: [Hz], shape (n_axial + n_bending,)
     axial_fraction: share of each mode's modal mass in the axial coordinates, in [0, 1]
+    effective_mass: effective modal mass for axial base excitation, as a fraction of the
+        total mass M + mu A L (sums to ~1 over all modes): (v_k . b)^2 / (L + lam) with v_k
+        mass-normalised and b the base-motion participation vector. The mode with the
+        largest share is the resonance a seat-to-head transmissibility test shows.
     vectors: mass-normalised eigenvectors over (W, Y), columns per mode
     """
 
     frequencies: Float[Array, " n"]
     axial_fraction: Float[Array, " n"]
+    effective_mass: Float[Array, " n"]
     vectors: Float[Array, "n n"]
 
 
@@ -54,7 +59,10 @@ def _linear_modes(props, config):
     omega_nd = jnp.sqrt(jnp.maximum(w2, 0.0))
     freq = omega_nd / props.time_unit / (2 * math.pi)
     frac = jnp.sum(V[:na] ** 2, axis=0)
-    return LinearModes(frequencies=freq, axial_fraction=frac, vectors=V / s[:, None])
+    vecs = V / s[:, None]
+    gamma = vecs[:na].T @ modal.b
+    meff = gamma**2 / (modal.L + modal.lam)
+    return LinearModes(frequencies=freq, axial_fraction=frac, effective_mass=meff, vectors=vecs)
 
 
 def linear_modes(

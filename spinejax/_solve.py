@@ -28,9 +28,11 @@ from ._units import UNIT_SYSTEMS
 
 # Moderate-rotation (von Karman) validity limits used for the flags. At a slope of 0.5 rad
 # the stretching term y'^2/2 overstates the exact 1 - cos(theta) by 2 % and tan(theta)
-# differs from theta by 9 % (the paper's own rest shape starts at 0.35 rad); 2 % strain bounds the linear-elastic, small-strain reading.
+# differs from theta by 9 % (the paper's own rest shape starts at 0.35 rad). 10 % axial strain
+# is where the linear strain measure u' misstates the Green strain by 5 % and linear
+# elasticity of disc tissue is no longer a fair reading (the paper's 20 G case reaches 9 %).
 SLOPE_LIMIT = 0.5
-STRAIN_LIMIT = 0.02
+STRAIN_LIMIT = 0.10
 
 # Output channels: name -> (physical kind for units, description). The CSV column is the
 # name plus the unit suffix of the chosen system ("" kinds have no suffix of their own).
@@ -271,6 +273,8 @@ def _time_grid(duration, ts, n_save):
         ts = jnp.asarray(ts)
         if ts.ndim != 1 or ts.shape[0] < 1:
             raise ValueError(f"ts: expected a 1-D array of save times [s], got shape {ts.shape}")
+        if isinstance(ts, jax.core.Tracer):
+            return ts
         tsn = np.asarray(ts)
         if not np.all(np.isfinite(tsn)) or np.any(tsn < 0) or np.any(np.diff(tsn) <= 0):
             raise ValueError("ts: expected finite, non-negative, strictly increasing save times [s]")

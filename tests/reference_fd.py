@@ -57,9 +57,18 @@ P(L/2) = (h/2)u_tt_{N/2} + sum_{i>N/2} h u_tt_i + lam*u_tt_N.
 
 from __future__ import annotations
 
+import os
+import sys
+
 import numpy as np
-from scipy.integrate import solve_ivp
+from scipy.integrate import BDF, DOP853, LSODA, RK23, RK45, Radau, solve_ivp
 from scipy.sparse import lil_matrix
+
+try:  # sibling module (closed-form straight rod), shares nothing with spinejax
+    from exact_rod import StraightRod
+except ImportError:  # pragma: no cover - imported from elsewhere
+    sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+    from exact_rod import StraightRod
 
 __all__ = ["fd_solve", "make_system"]
 
@@ -75,7 +84,8 @@ class _System:
     """Semi-discrete system; state layout
     [y_1..y_{N-1}, w_1..w_N, vy_1..vy_{N-1}, vw_1..vw_N, U_b, V_b, W]."""
 
-    def __init__(self, L, lam, Y0, a, supports="pinned", n_cells=128):
+    def __init__(self, L, lam, Y0, a, supports="pinned", n_cells=128, split=False,
+                 t_max=None):
         if supports not in ("pinned", "clamped"):
             raise ValueError("supports must be 'pinned' or 'clamped'")
         N = int(n_cells)
@@ -103,6 +113,37 @@ class _System:
         self.iUb, self.iVb, self.iW = 2 * (ny + nw), 2 * (ny + nw) + 1, 2 * (ny + nw) + 2
         self.n_state = 2 * (ny + nw) + 3
         self.m_head = self.lam + 0.5 * self.h
+        self.xm = 0.5 * (x[1:] + x[:-1])          # staggered points x_{i+1/2}
+        self.split = bool(split)
+        self.rod = None
+        if self.split:
+            if callable(a):
+                raise NotImplementedError("split=True supports a constant acceleration only")
+            if t_max is None:
+                raise ValueError("split=True needs t_max (range of the exact rod solution)")
+            self.rod = StraightRod(self.L, self.lam, float(a), float(t_max))
+            # fast (tabulated cubic Hermite) P_rod at [x=0, staggered points]
+            self._rod_force = self.rod.force_evaluator(np.concatenate([[0.0], self.xm]))
+
+    def kink_times(self, t_end):
+        """Times in (0, t_end) at which the RHS's P_rod(x, t) (x = 0 and the staggered
+        points) has a kink: t = x + 2 L k (wave p) and t = 2 L (k + 1) - x (wave q)."""
+        xs = np.concatenate([[0.0], self.xm])
+        L2 = 2.0 * self.L
+        K = int(np.ceil(t_end / L2)) + 1
+        k = np.arange(K)[:, None]
+        tk = np.concatenate([(xs[None, :] + L2 * k).ravel(), (L2 * (k + 1) - xs[None, :]).ravel()])
+        tk = np.unique(tk[(tk > 0) & (tk < t_end)])
+        if tk.size:  # merge (near-)coincident times
+            keep = np.concatenate([[True], np.diff(tk) > 1e-9 * max(1.0, t_end)])
+            tk = tk[keep]
+        return tk
+
+    def rod_force(self, t):
+        """Exact straight-rod force (P_rod(0, t), P_rod(x_{i+1/2}, t)): shapes () and (N,)
+        for a scalar t, (k,) and (N, k) for t of shape (k,)."""
+        P = self._rod_force(t)
+        return P[0], P[1:]
 
     # -- kinematics -------------------------------------------------------
     def fields(self, q):
@@ -132,7 +173,18 @@ class _System:
         y, w, s, eps, kap = self.fields(q)
         dq = np.empty_like(q)
         d4z = (kap[2:] - 2.0 * kap[1:N] + kap[:N - 1]) / h**2
-        Ps = -eps * s
+        if self.split:
+            # eps is the remainder strain w' + f; the full force adds the exact rod force.
+            Prod0, Prod = self.rod_force(t)
+            if q.ndim == 2:
+                Prod = Prod[:, None]
+            Ps = (Prod - eps) * s
+            a_frame = 0.0               # w is the remainder, no frame acceleration
+            Fb = Prod0 - eps[0]
+        else:
+            Ps = -eps * s
+            a_frame = at
+            Fb = -eps[0] + 0.5 * h * at
         ytt = -d4z - np.diff(Ps, axis=0) / h
         utt_int = np.diff(eps, axis=0) / h
         utt_N = -eps[N - 1] / self.m_head
@@ -140,10 +192,9 @@ class _System:
         dq[self.sl_w] = q[self.sl_vw]
         dq[self.sl_vy] = ytt
         vw_dot = np.empty((N,) + q.shape[1:])
-        vw_dot[:N - 1] = utt_int - at
-        vw_dot[N - 1] = utt_N - at
+        vw_dot[:N - 1] = utt_int - a_frame
+        vw_dot[N - 1] = utt_N - a_frame
         dq[self.sl_vw] = vw_dot
-        Fb = -eps[0] + 0.5 * h * at
         dq[self.iUb] = q[self.iVb]
         dq[self.iVb] = at
         dq[self.iW] = Fb * q[self.iVb]
@@ -192,26 +243,41 @@ class _System:
         at = np.array([self.afun(tt) for tt in t], float)
         y, w, s, eps, kap = self.fields(q)
         Ub, Vb, W = q[self.iUb], q[self.iVb], q[self.iW]
-        P = -eps
-        utt_N = P[N - 1] / self.m_head
+        P = -eps                     # full force (unsplit) or remainder Ptilde (split)
         m = N // 2
         vw = q[self.sl_vw]
         vy = q[self.sl_vy]
-        ut = vw + Vb
+        if self.split:
+            rod = self.rod
+            xn = self.x[1:, None]
+            ut = vw + rod.u_t(xn, t[None, :])                # nodal u_t, nodes 1..N
+            eps_full = eps - rod.P(self.xm[:, None], t[None, :])   # full strain -P
+            wtt_N = P[N - 1] / self.m_head
+            base_force = rod.P(0.0, t) + P[0]
+            head_force = rod.P(self.L, t) + self.lam * wtt_N
+            midspan_force = rod.P(0.5 * self.L, t) + 0.5 * (P[m - 1] + P[m])
+            head_disp = rod.u(self.L, t) + w[N]
+        else:
+            ut = vw + Vb
+            eps_full = eps
+            base_force = P[0] + 0.5 * h * at
+            head_force = self.lam * P[N - 1] / self.m_head
+            midspan_force = 0.5 * (P[m - 1] + P[m])
+            head_disp = w[N] + Ub
         ke = (0.5 * (0.5 * h) * Vb**2 + 0.5 * h * np.sum(ut[:N - 1] ** 2, axis=0)
               + 0.5 * self.m_head * ut[N - 1] ** 2 + 0.5 * h * np.sum(vy**2, axis=0))
         k2 = kap**2
-        se = 0.5 * h * np.sum(eps**2, axis=0) + 0.5 * h * (
+        se = 0.5 * h * np.sum(eps_full**2, axis=0) + 0.5 * h * (
             np.sum(k2[1:N], axis=0) + 0.5 * (k2[0] + k2[N]))
         z = y - self.y0[:, None]
         return {
             "t": t,
             "midspan_deflection": y[m],
-            "head_displacement": w[N] + Ub,
+            "head_displacement": head_disp,
             "base_displacement": Ub,
-            "base_force": P[0] + 0.5 * h * at,
-            "head_force": self.lam * utt_N,
-            "midspan_force": 0.5 * (P[m - 1] + P[m]),
+            "base_force": base_force,
+            "head_force": head_force,
+            "midspan_force": midspan_force,
             "midspan_curvature_change": (z[m + 1] - 2.0 * z[m] + z[m - 1]) / h**2,
             "max_slope": np.max(np.abs(s), axis=0),
             "energy": ke + se,
@@ -219,14 +285,18 @@ class _System:
         }
 
 
-def make_system(L, lam, Y0, a, *, supports="pinned", n_cells=128):
+def make_system(L, lam, Y0, a, *, supports="pinned", n_cells=128, split=False,
+                t_max=None):
     """Return the semi-discrete system object (rhs(t, q), initial_state(),
-    outputs(t, Q), state slices).  Exposed for self-checks."""
-    return _System(L, lam, Y0, a, supports=supports, n_cells=n_cells)
+    outputs(t, Q), state slices).  Exposed for self-checks.  split=True needs
+    t_max (the exact rod solution is built for 0 <= t <= t_max)."""
+    return _System(L, lam, Y0, a, supports=supports, n_cells=n_cells, split=split,
+                   t_max=t_max)
 
 
 def fd_solve(L, lam, Y0, a, t_save, *, supports="pinned", n_cells=128,
-             rtol=1e-10, atol=1e-12, method="DOP853", q_init=None) -> dict:
+             rtol=1e-10, atol=1e-12, method="DOP853", q_init=None,
+             split=False) -> dict:
     """Integrate the column from rest (y = y0, u = 0) and return diagnostics.
 
     Parameters
@@ -247,10 +317,11 @@ def fd_solve(L, lam, Y0, a, t_save, *, supports="pinned", n_cells=128,
     max|y'| over cell midpoints, energy (discrete kinetic + strain) and work
     (int F_b U_b' dt, integrated as an ODE state).  Also "nfev" (int).
     """
-    sysm = _System(L, lam, Y0, a, supports=supports, n_cells=n_cells)
     t_save = np.asarray(t_save, float)
     if t_save.ndim != 1 or t_save.size < 1 or np.any(np.diff(t_save) <= 0):
         raise ValueError("t_save must be a 1-D strictly increasing array")
+    sysm = _System(L, lam, Y0, a, supports=supports, n_cells=n_cells, split=split,
+                   t_max=float(t_save[-1]) if split else None)
     q0 = sysm.initial_state() if q_init is None else np.asarray(q_init, float).copy()
     t0 = 0.0
     if t_save[0] < t0:
@@ -258,14 +329,53 @@ def fd_solve(L, lam, Y0, a, t_save, *, supports="pinned", n_cells=128,
     kw = {}
     if method in ("Radau", "BDF", "LSODA"):
         kw["jac_sparsity"] = sysm.jac_sparsity()
+    nfev = 0
     if t_save[-1] == t0:
         Q = q0[:, None]
+    elif split:
+        Q, nfev = _integrate_piecewise(sysm.rhs, q0, t_save, sysm.kink_times(t_save[-1]),
+                                       method, rtol, atol, kw)
     else:
         sol = solve_ivp(sysm.rhs, (t0, float(t_save[-1])), q0, method=method,
                         t_eval=t_save, rtol=rtol, atol=atol, **kw)
         if not sol.success:
             raise RuntimeError(f"solve_ivp failed: {sol.message}")
-        Q = sol.y
+        Q, nfev = sol.y, int(sol.nfev)
     out = sysm.outputs(t_save, Q)
-    out["nfev"] = int(sol.nfev) if t_save[-1] != t0 else 0
+    out["nfev"] = nfev
     return out
+
+
+_SOLVERS = {"DOP853": DOP853, "RK45": RK45, "RK23": RK23, "Radau": Radau, "BDF": BDF,
+            "LSODA": LSODA}
+
+
+def _integrate_piecewise(fun, q0, t_save, breaks, method, rtol, atol, kw):
+    """Integrate from t = 0 to t_save[-1], restarting the (one-step) solver at each
+    break time, where the RHS is only C^0 in t, so that every step sees a smooth RHS.
+    The step size carries over a restart.  Returns (Q at t_save, nfev)."""
+    Solver = _SOLVERS[method]
+    T = float(t_save[-1])
+    Q = np.empty((q0.size, t_save.size))
+    idx = int(np.searchsorted(t_save, 0.0, side="right"))
+    Q[:, :idx] = q0[:, None]
+    t, q, h_next, nfev = 0.0, q0, None, 0
+    for tb in list(breaks) + [T]:
+        if tb <= t:
+            continue
+        opts = dict(rtol=rtol, atol=atol, **kw)
+        if h_next is not None:
+            opts["first_step"] = min(h_next, tb - t)
+        solver = Solver(fun, t, q, tb, **opts)
+        while solver.status == "running":
+            msg = solver.step()
+            if solver.status == "failed":
+                raise RuntimeError(f"{method} failed at t = {solver.t}: {msg}")
+            j = int(np.searchsorted(t_save, solver.t, side="right"))
+            if j > idx:
+                Q[:, idx:j] = solver.dense_output()(t_save[idx:j])
+                idx = j
+        nfev += solver.nfev
+        t, q = solver.t, solver.y
+        h_next = getattr(solver, "h_abs", None)
+    return Q, nfev

@@ -55,9 +55,8 @@ def half_sine_response(t, a0, T, omega=OMEGA, zeta=ZETA):
         e = np.exp(-z * w * t)
         c, s = np.cos(wd * t), np.sin(wd * t)
         d = p_s * np.sin(Om * t) + p_c * np.cos(Om * t) + e * (C1 * c + C2 * s)
-        v = (
-            Om * (p_s * np.cos(Om * t) - p_c * np.sin(Om * t))
-            + e * ((-z * w * C1 + wd * C2) * c + (-z * w * C2 - wd * C1) * s)
+        v = Om * (p_s * np.cos(Om * t) - p_c * np.sin(Om * t)) + e * (
+            (-z * w * C1 + wd * C2) * c + (-z * w * C2 - wd * C1) * s
         )
         return d, v
 
@@ -96,8 +95,11 @@ def test_half_sine_closed_form_is_the_duhamel_integral():
 
     def duhamel(t):
         f = lambda s: (  # noqa: E731
-            a0 * math.sin(math.pi * s / T) * math.exp(-ZETA * OMEGA * (t - s))
-            * math.sin(wd * (t - s)) / wd
+            a0
+            * math.sin(math.pi * s / T)
+            * math.exp(-ZETA * OMEGA * (t - s))
+            * math.sin(wd * (t - s))
+            / wd
         )
         return integrate.quad(f, 0.0, min(t, T), epsabs=1e-14, epsrel=1e-12, limit=200)[0]
 
@@ -115,8 +117,11 @@ def test_constant_step_matches_closed_form(gz):
     w, z = OMEGA, ZETA
     wd = w * math.sqrt(1 - z * z)
     t = np.asarray(t)
-    exact = gz * G0 / w**2 * (
-        1 - np.exp(-z * w * t) * (np.cos(wd * t) + z / math.sqrt(1 - z * z) * np.sin(wd * t))
+    exact = (
+        gz
+        * G0
+        / w**2
+        * (1 - np.exp(-z * w * t) * (np.cos(wd * t) + z / math.sqrt(1 - z * z) * np.sin(wd * t)))
     )
     np.testing.assert_allclose(np.asarray(delta), exact, rtol=RTOL, atol=RTOL * exact.max())
 

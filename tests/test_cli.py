@@ -1,0 +1,395 @@
+"""The ``spinejax`` console script: outputs, units, overrides, and one-line errors.
+
+Every solve compiles the model once per process and shape, so the successful runs share one
+small configuration (5 ms, 8 axial / 4 bending modes, 401 saved times) and are made once, in
+a module-scoped fixture; in-process runs after the first reuse the compiled solve. The error
+cases fail before any solve.
+"""
+
+from __future__ import annotations
+
+import csv
+import importlib.metadata
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import spinejax as sj
+from spinejax._cli import main
+from spinejax._dri import dri
+from spinejax._report import read_timeseries, run_simulation
+
+FAST = ["--duration-ms", "5", "--n-axial", "8", "--n-bending", "4"]
+IN, LBF, PSI = 0.0254, 4.4482216152605, 6894.757293168361
+
+
+def _sim(out: Path, *extra: str) -> int:
+    return main(["simulate", *FAST, "--out", str(out), *extra])
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    base = tmp_path_factory.mktemp("cli")
+    toml = base / "subject.toml"
+    toml.write_text('# overrides\nE = "7428 psi"\nY0 = 0.03\nd = "0.8 in"\n')
+    pulse = base / "seat.csv"
+    pulse.write_text("t_ms,a_G\n0,0\n2,10\n8,10\n10,0\n")
+    out = {"base": base}
+    codes = {
+        "imperial": _sim(base / "imperial"),
+        "si": _sim(base / "si", "--units", "si"),
+        "set": _sim(base / "set", "--set", "E=7428psi", "--set", "Y0=1.5in"),
+        # the file sets Y0 = 0.03 m; --set, applied last, wins
+        "file": _sim(base / "file", "--properties", str(toml), "--set", "Y0=1.5in"),
+        "pulsefile": _sim(base / "pulsefile", "--pulse", str(pulse), "--gz", "12"),
+        "paper": main(
+            ["paper", "--out", str(base / "paper"), "--n-axial", "8", "--n-bending", "4"]
+        ),
+    }
+    out["codes"] = codes
+    props, pulse20 = sj.Properties.paper_1970(), sj.constant(20.0)
+    out["api"] = run_simulation(
+        props, pulse20, out_dir=base / "api", duration=0.005, n_axial=8, n_bending=4
+    )
+    return out
+
+
+def _summary(d: Path) -> dict:
+    return json.loads((d / "summary.json").read_text())
+
+
+def test_all_runs_succeed(runs):
+    assert runs["codes"] == {k: 0 for k in runs["codes"]}
+    for name in ("imperial", "si", "set", "file", "pulsefile"):
+        d = runs["base"] / name
+        assert sorted(p.name for p in d.iterdir()) == [
+            "response.png",
+            "summary.json",
+            "timeseries.csv",
+        ]
+        assert (d / "response.png").stat().st_size > 10_000
+    # no staging folders left beside the outputs
+    assert not [p for p in runs["base"].iterdir() if ".partial-" in p.name or ".old-" in p.name]
+
+
+def test_console_script_entry_point_and_subprocess(runs, tmp_path):
+    eps = importlib.metadata.entry_points(group="console_scripts")
+    (ep,) = [e for e in eps if e.name == "spinejax"]
+    assert ep.value == "spinejax._cli:main"
+    script = Path(sys.executable).with_name("spinejax")
+    cmd = [str(script)] if script.exists() else [sys.executable, "-m", "spinejax._cli"]
+    out = tmp_path / "sub"
+    proc = subprocess.run(
+        [*cmd, "simulate", *FAST, "--out", str(out)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert "mid-span deflection" in proc.stdout and "DRI" in proc.stdout
+    # the separate process gives the same numbers as the in-process run
+    a = read_timeseries(out / "timeseries.csv")
+    b = read_timeseries(runs["base"] / "imperial" / "timeseries.csv")
+    assert list(a) == list(b)
+    for k in a:
+        np.testing.assert_allclose(a[k], b[k], rtol=1e-10, atol=1e-12, err_msg=k)
+
+
+def test_help_is_complete(capsys):
+    assert main(["simulate", "--help"]) == 0
+    text = capsys.readouterr().out
+    for opt in (
+        "--preset",
+        "--gz",
+        "--pulse",
+        "--duration-ms",
+        "--supports",
+        "--n-axial",
+        "--n-bending",
+        "--rtol",
+        "--set",
+        "--properties",
+        "--units",
+        "--out",
+        "examples:",
+    ):
+        assert opt in text
+    assert main(["paper", "--help"]) == 0
+    assert "examples:" in capsys.readouterr().out
+    assert main(["--help"]) == 0
+
+
+def test_timeseries_columns(runs):
+    resp, _ = runs["api"]
+    for units in ("imperial", "si"):
+        d = runs["base"] / units
+        with open(d / "timeseries.csv", newline="") as fh:
+            header = next(csv.reader(fh))
+        assert header == list(resp.columns(units)) + ["valid"]
+        assert header[0] == "t_ms"
+        data = read_timeseries(d / "timeseries.csv")
+        assert set(np.unique(data["valid"])) <= {0.0, 1.0}
+        assert len(data["t_ms"]) == 401 and data["t_ms"][-1] == pytest.approx(5.0)
+    assert "midspan_deflection_in" in header or "midspan_deflection_m" in header
+
+
+def test_imperial_and_si_scale_consistently(runs):
+    imp = read_timeseries(runs["base"] / "imperial" / "timeseries.csv")
+    si = read_timeseries(runs["base"] / "si" / "timeseries.csv")
+    np.testing.assert_array_equal(imp["t_ms"], si["t_ms"])
+    np.testing.assert_allclose(
+        imp["midspan_deflection_in"] * IN, si["midspan_deflection_m"], rtol=1e-12, atol=1e-15
+    )
+    np.testing.assert_allclose(
+        imp["axial_shortening_in"] * IN, si["axial_shortening_m"], rtol=1e-12
+    )
+    np.testing.assert_allclose(imp["base_force_lbf"] * LBF, si["base_force_N"], rtol=1e-12)
+    np.testing.assert_allclose(
+        imp["head_force_lbf"] * LBF, si["head_force_N"], rtol=1e-12, atol=1e-9
+    )
+    np.testing.assert_allclose(
+        imp["midspan_stress_total_psi"] * PSI, si["midspan_stress_total_Pa"], rtol=1e-12, atol=1e-9
+    )
+    np.testing.assert_allclose(
+        imp["midspan_moment_lbf_in"] * LBF * IN, si["midspan_moment_N_m"], rtol=1e-12, atol=1e-12
+    )
+    np.testing.assert_array_equal(imp["max_slope_rad"], si["max_slope_rad"])
+    np.testing.assert_array_equal(imp["valid"], si["valid"])
+    # the summaries agree too, in SI, and display their own units
+    s_imp, s_si = _summary(runs["base"] / "imperial"), _summary(runs["base"] / "si")
+    assert s_imp["peaks"]["base_force_max"]["unit"] == "lbf"
+    assert s_si["peaks"]["base_force_max"]["unit"] == "N"
+    assert s_imp["peaks"]["base_force_max"]["value_si"] == pytest.approx(
+        s_si["peaks"]["base_force_max"]["value"], rel=1e-12
+    )
+    assert s_imp["properties"]["display"]["E"] == {"value": pytest.approx(10_000), "unit": "psi"}
+    assert s_si["properties"]["display"]["E"]["unit"] == "Pa"
+
+
+def test_summary_contents(runs):
+    s = _summary(runs["base"] / "imperial")
+    assert s["spinejax_version"] == sj.__version__
+    assert s["units"] == "imperial"
+    for key in ("settings", "properties", "peaks", "bending_share", "validity", "dri", "channels"):
+        assert key in s
+    for key in (
+        "midspan_deflection_max",
+        "base_force_max",
+        "base_force_min",
+        "head_force_max",
+        "head_force_min",
+        "midspan_stress_total_max",
+    ):
+        assert set(s["peaks"][key]) == {"value", "unit", "value_si", "unit_si", "t_ms"}
+    assert set(s["channels"]) == set(sj.CHANNELS)
+    for key in ("at_end", "at_peak_total_stress"):
+        e = s["bending_share"][key]
+        assert e["share"] == pytest.approx(e["bending"] / e["total"])
+    assert s["bending_share"]["at_end"]["t_ms"] == pytest.approx(5.0)
+    v = s["validity"]
+    assert v["slope_limit_rad"] == 0.5
+    for key in ("first_invalid_t_ms", "first_slope_exceeded_t_ms", "first_strain_exceeded_t_ms"):
+        assert v[key] is None or 0 <= v[key] <= 5.0
+    assert v["valid_throughout"] == (v["first_invalid_t_ms"] is None)
+    assert s["dri"]["value"] == pytest.approx(float(dri(sj.constant(20.0))[0]), rel=1e-12)
+    assert s["dri"]["value"] == pytest.approx(
+        20 * (1 + math.exp(-0.224 * math.pi / math.sqrt(1 - 0.224**2))), rel=1e-6
+    )
+    st = s["settings"]
+    assert (st["preset"], st["pulse"], st["gz"], st["duration_ms"]) == (
+        "paper-1970",
+        "constant",
+        20.0,
+        5.0,
+    )
+    assert (st["supports"], st["n_axial"], st["n_bending"], st["rtol"]) == ("pinned", 8, 4, 1e-8)
+    si = s["properties"]["si"]
+    assert si == pytest.approx({**sj.Properties.paper_1970().as_dict(), "mu": si["mu"]})
+    assert set(s["properties"]["display"]) == set(sj.PROPERTY_FIELDS) | {"mu"}
+
+
+def test_cli_equals_python_api(runs):
+    resp, summary = runs["api"]
+    cli = read_timeseries(runs["base"] / "imperial" / "timeseries.csv")
+    api = read_timeseries(runs["base"] / "api" / "timeseries.csv")
+    direct = sj.simulate(
+        sj.Properties.paper_1970(), sj.constant(20.0), duration=0.005, n_axial=8, n_bending=4
+    ).columns("imperial")
+    for k, v in direct.items():
+        np.testing.assert_array_equal(cli[k], api[k], err_msg=k)
+        np.testing.assert_allclose(cli[k], v, rtol=1e-12, atol=1e-12, err_msg=k)
+    s = _summary(runs["base"] / "imperial")
+    assert s["peaks"] == summary["peaks"]
+    assert s["channels"] == summary["channels"]
+    assert s["dri"] == summary["dri"]
+
+
+def test_set_overrides(runs):
+    s = _summary(runs["base"] / "set")
+    assert s["properties"]["si"]["E"] == pytest.approx(7428 * PSI, rel=1e-12)
+    assert s["properties"]["si"]["Y0"] == pytest.approx(1.5 * IN, rel=1e-12)
+    assert s["properties"]["display"]["Y0"]["value"] == pytest.approx(1.5)
+    assert s["settings"]["overrides_set"] == {"E": "7428psi", "Y0": "1.5in"}
+    # the other properties keep the preset's values, and the response changes
+    assert s["properties"]["si"]["L"] == pytest.approx(18 * IN)
+    base = _summary(runs["base"] / "imperial")
+    assert s["peaks"]["base_force_max"]["value"] != base["peaks"]["base_force_max"]["value"]
+
+
+def test_properties_file_then_set(runs):
+    s = _summary(runs["base"] / "file")
+    si = s["properties"]["si"]
+    assert si["E"] == pytest.approx(7428 * PSI, rel=1e-12)  # from the file, with its unit
+    assert si["d"] == pytest.approx(0.8 * IN, rel=1e-12)  # from the file
+    assert si["Y0"] == pytest.approx(1.5 * IN, rel=1e-12)  # --set beats the file's 0.03 m
+    assert si["r"] == pytest.approx(0.527 * IN)  # the preset
+    assert s["settings"]["overrides_file"]["Y0"] == 0.03
+
+
+def test_pulse_file_run(runs):
+    s = _summary(runs["base"] / "pulsefile")
+    assert s["settings"]["gz"] == pytest.approx(12.0)
+    assert s["settings"]["pulse"].endswith("seat.csv")
+    # the file's shape scaled to 12 G: a 10 ms pulse, so its DRI is finite and below a step's
+    assert 0 < s["dri"]["value"] < 12 * 1.49
+
+
+def test_paper_command(runs):
+    d = runs["base"] / "paper"
+    names = {p.name for p in d.iterdir()}
+    assert {
+        "fig2_midspan_deflection.png",
+        "fig3_axial_force.png",
+        "fig4_fibre_stress.png",
+        "paper_summary.json",
+    } <= names
+    s = json.loads((d / "paper_summary.json").read_text())
+    assert set(s["levels"]) == {"10G", "20G"}
+    assert s["checks"]["wave_speed_ft_s"] == pytest.approx(116.19, abs=0.01)
+    assert s["checks"]["lumped_axial_frequency_Hz"] == pytest.approx(13.53, abs=0.01)
+    for lv in s["levels"].values():
+        assert lv["bending_share"]["at_end"]["t_ms"] == pytest.approx(40.0)
+        assert lv["base_force_max"]["ratio_curved_to_straight"] > 0
+
+
+def test_rerun_replaces_previous_output(runs, tmp_path):
+    out = tmp_path / "again"
+    assert _sim(out) == 0
+    first = (out / "timeseries.csv").read_text()
+    assert _sim(out, "--units", "si") == 0
+    assert (out / "timeseries.csv").read_text() != first
+    assert _summary(out)["units"] == "si"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["again"]
+
+
+# ---- bad inputs: one line on stderr, nonzero status, nothing written ------------------------
+
+
+def _bad_files(tmp: Path) -> dict[str, Path]:
+    files = {
+        "empty.csv": "",
+        "nonnum.csv": "t_ms,a_G\n0,0\n1,abc\n2,0\n",
+        "nonmono.csv": "t_ms,a_G\n0,0\n2,5\n1,5\n3,0\n",
+        "unitcol.csv": "t_ms,a_g\n0,0\n1,5\n2,0\n",
+        "bad.toml": "E = 7428 psi\n",
+        "unknown.toml": 'stiffness = "1 psi"\n',
+        "noun.toml": 'E = "10 furlongs"\n',
+    }
+    out = {}
+    for name, text in files.items():
+        (tmp / name).write_text(text)
+        out[name] = tmp / name
+    (tmp / "afile").write_text("not a folder\n")
+    return out
+
+
+BAD = [
+    (["simulate", "--bogus"], 2, "--bogus"),
+    (["simulate", "--preset", "paper-2020"], 2, "paper-2020"),
+    (["simulate", "--set", "E7428psi"], 2, "NAME=VALUE"),
+    (["simulate", "--set", "stiffness=3psi"], 2, "unknown property 'stiffness'"),
+    (["simulate", "--set", "E=7428psx"], 2, "psx"),
+    (["simulate", "--set", "E=7428"], 2, "needs a unit"),
+    (["simulate", "--set", "L=3psi"], 2, "expected length"),
+    (["simulate", "--set", "Y0=20in"], 2, "Y0"),
+    (["simulate", "--gz", "0"], 2, "--gz"),
+    (["simulate", "--duration-ms", "-5"], 2, "--duration-ms"),
+    (["simulate", "--units", "cgs"], 2, "--units"),
+    (["simulate", "--pulse", "{tmp}/missing.csv"], 2, "does not exist"),
+    (["simulate", "--pulse", "{tmp}/empty.csv"], 2, "empty.csv"),
+    (["simulate", "--pulse", "{tmp}/nonnum.csv"], 2, "non-numeric"),
+    (["simulate", "--pulse", "{tmp}/nonmono.csv"], 2, "strictly increasing"),
+    (["simulate", "--pulse", "{tmp}/unitcol.csv"], 2, "no acceleration column"),
+    (["simulate", "--pulse", "sawtooth:3"], 2, "unknown pulse"),
+    (["simulate", "--properties", "{tmp}/missing.toml"], 2, "does not exist"),
+    (["simulate", "--properties", "{tmp}/bad.toml"], 2, "invalid TOML"),
+    (["simulate", "--properties", "{tmp}/unknown.toml"], 2, "unknown property 'stiffness'"),
+    (["simulate", "--properties", "{tmp}/noun.toml"], 2, "furlongs"),
+    (["paper", "--n-axial", "0"], 2, "--n-axial"),
+    ([], 2, "choose a command"),
+]
+
+
+@pytest.mark.parametrize("argv, code, needle", BAD, ids=[" ".join(a[0]) or "none" for a in BAD])
+def test_bad_input_is_one_line_and_writes_nothing(argv, code, needle, tmp_path, capsys):
+    _bad_files(tmp_path)
+    out = tmp_path / "out"
+    argv = [a.replace("{tmp}", str(tmp_path)) for a in argv]
+    rc = main([*argv, *(["--out", str(out)] if argv else [])])
+    err = capsys.readouterr().err
+    assert rc == code
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    assert lines[0].startswith("spinejax") and ": error: " in lines[0]
+    assert needle in lines[0]
+    assert "Traceback" not in err
+    assert not out.exists()
+    assert not [p for p in tmp_path.iterdir() if ".partial-" in p.name]
+
+
+def test_unwritable_out(tmp_path, capsys, monkeypatch):
+    # under a regular file: no folder can be made there, even as root
+    (tmp_path / "afile").write_text("x")
+    out = tmp_path / "afile" / "run"
+    assert _sim(out) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--out" in err[0] and "cannot create" in err[0]
+    assert (tmp_path / "afile").read_text() == "x"
+    # an existing file as --out
+    assert _sim(tmp_path / "afile") == 1
+    assert "not a folder" in capsys.readouterr().err
+    # a folder of someone else's files is not overwritten
+    other = tmp_path / "notes"
+    other.mkdir()
+    (other / "mine.txt").write_text("keep")
+    assert _sim(other) == 1
+    err = capsys.readouterr().err
+    assert "did not write" in err and "mine.txt" in err
+    assert sorted(p.name for p in other.iterdir()) == ["mine.txt"]
+    # the current folder (or one above it) is never swapped out
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    monkeypatch.chdir(empty)
+    assert _sim(Path(".")) == 1
+    assert "current folder" in capsys.readouterr().err
+    assert list(empty.iterdir()) == []
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["afile", "empty", "notes"]
+
+
+def test_failure_while_writing_leaves_nothing(runs, tmp_path, capsys, monkeypatch):
+    import spinejax._report as rep
+
+    def broken(path, data):
+        raise OSError(28, "No space left on device", str(path))
+
+    monkeypatch.setattr(rep, "write_json", broken)
+    out = tmp_path / "deep" / "run"
+    assert _sim(out) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "No space left on device" in err[0]
+    assert list(tmp_path.iterdir()) == []  # neither the folder nor the parents made for it
