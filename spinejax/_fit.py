@@ -329,7 +329,7 @@ def fit(
     key = jax.random.PRNGKey(seed)
     spread = jnp.asarray([1.0 if f.bounded else 0.5 for f in problem.free])
     starts = jnp.concatenate(
-        [z0[None], z0[None] + spread * jax.random.normal(key, (multistart - 1, k))], axis=0
+        [z0[None], z0[None] + spread[None, :] * jax.random.normal(key, (multistart - 1, k))], axis=0
     )
     steps = _progress(progress, "multistart fit", 1)
     zs, chis, oks = eqx.filter_jit(jax.vmap(lambda s: _lm(fn, s, max_steps)))(starts)
@@ -404,7 +404,12 @@ def fit(
     chi2_data = float(np.sum(r[:n_data] ** 2))
     dof = n_data - k
     p_value = float(chi2_dist.sf(chi2_data, dof)) if dof > 0 else None
-    consistent = None if p_value is None else bool(p_value >= 0.01)
+    if p_value is not None:
+        consistent = bool(p_value >= 0.01)
+    else:
+        # dof <= 0: no test, but an exactly determined problem the model cannot match at all
+        # (chi2 left over) is inconsistent data all the same.
+        consistent = bool(chi2_data < 1e-6 * max(n_data, 1))
     dvec, svec = problem.data_vector()
     return FitResult(
         problem=problem,
@@ -486,3 +491,49 @@ def _progress(enabled, desc, total):
             bar.close()
 
     return tick
+
+
+def coverage_study(
+    problem: Problem,
+    truth: dict[str, float],
+    clean: np.ndarray,
+    *,
+    n_draws: int = 100,
+    seed: int = 0,
+    max_steps: int = 50,
+) -> dict[str, Any]:
+    """Frequentist check of the reported 95 % intervals: add ``n_draws`` Gaussian noise draws
+    (the problem's sigmas) to noise-free data ``clean`` made at ``truth`` (SI; ideally by an
+    independent solver), refit each (vmapped LM, started at the truth: the study is about the
+    intervals, not the global search), and count how often the Gauss-Newton (Wald, in the
+    unconstrained space) 95 % interval covers the truth.
+
+    Returns per parameter the coverage, its Monte Carlo standard error sqrt(p (1 - p) / n),
+    and the number of draws whose fit converged (only those are counted)."""
+    rfn = problem.residual_fn()
+    z_true = jnp.stack([f.to_z(jnp.asarray(truth[f.name])) for f in problem.free])
+    _, s = problem.data_vector()
+    clean = jnp.asarray(clean)
+    if clean.shape != s.shape:
+        raise ValueError(f"clean: got shape {clean.shape}, expected {s.shape} (the data vector)")
+    noise = jax.random.normal(jax.random.PRNGKey(seed), (n_draws, s.size)) * jnp.asarray(s)[None, :]
+
+    def one(data):
+        z, _, ok = _lm(lambda zz, a: rfn(zz, data), z_true, max_steps)
+        J = jax.jacfwd(lambda zz: rfn(zz, data))(z)
+        se = jnp.sqrt(jnp.diag(jnp.linalg.inv(J.T @ J)))
+        return jnp.abs(z - z_true) <= 1.959963984540054 * se, ok, z, se
+
+    covered, ok, zs, ses = eqx.filter_jit(jax.vmap(one))(clean[None, :] + noise)
+    covered, ok = np.asarray(covered), np.asarray(ok)
+    n = int(ok.sum())
+    out = {"n_draws": n_draws, "n_converged": n, "parameters": {}}
+    for i, f in enumerate(problem.free):
+        p = float(covered[ok, i].mean()) if n else float("nan")
+        out["parameters"][f.name] = {
+            "coverage": p,
+            "mc_standard_error": math.sqrt(p * (1 - p) / n) if n else float("nan"),
+            "mean_estimate": float(np.mean([float(f.from_z(z)) for z in np.asarray(zs)[ok, i]])),
+            "truth": float(truth[f.name]),
+        }
+    return out

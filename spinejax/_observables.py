@@ -32,6 +32,12 @@ OBSERVABLES: dict[str, tuple[str, str, str]] = {
         "first axial resonance: the coupled linear mode with the largest effective mass for "
         "axial base excitation (the peak a seat-to-head transmissibility test shows)",
     ),
+    "axial_frequency_rod": (
+        "frequency",
+        "Hz",
+        "first axial frequency of the straight (uniaxial) rod with end mass, beta c / (2 pi L) "
+        "with beta tan beta = 1/lam_bar: the uniaxial reading most literature values assume",
+    ),
     "bending_frequency": ("frequency", "Hz", "first coupled linear mode that is mostly bending"),
     "E": ("pressure", "Pa", "Young's modulus (a static or quasi-static test)"),
     "EI": ("flexural_rigidity", "N*m**2", "flexural rigidity E A r^2 (moment-curvature test)"),
@@ -110,6 +116,8 @@ def evaluate(name: str, props: Properties, **kw) -> Float[Array, ""]:
         return wave_speed_tof(props)
     if name == "axial_frequency":
         return axial_frequency(props, **kw)
+    if name == "axial_frequency_rod":
+        return props.axial_frequency()
     if name == "bending_frequency":
         return bending_frequency(props, **kw)
     if name == "E":

@@ -62,7 +62,8 @@ import sys
 
 import numpy as np
 from scipy.integrate import BDF, DOP853, LSODA, RK23, RK45, Radau, solve_ivp
-from scipy.sparse import lil_matrix
+from scipy.linalg import cho_solve_banded, cholesky_banded
+from scipy.sparse import csr_matrix, lil_matrix
 
 try:  # sibling module (closed-form straight rod), shares nothing with spinejax
     from exact_rod import StraightRod
@@ -82,38 +83,48 @@ def _accel_fun(a):
 
 class _System:
     """Semi-discrete system; state layout
-    [y_1..y_{N-1}, w_1..w_N, vy_1..vy_{N-1}, vw_1..vw_N, U_b, V_b, W]."""
+    [y_1..y_{N-1}, w_1..w_Nw, vy_1..vy_{N-1}, vw_1..vw_Nw, U_b, V_b, W]
+    with Nw = N (Nw = r*N for split=True, axial_refine=r)."""
 
     def __init__(self, L, lam, Y0, a, supports="pinned", n_cells=128, split=False,
-                 t_max=None):
+                 t_max=None, axial_refine=1):
         if supports not in ("pinned", "clamped"):
             raise ValueError("supports must be 'pinned' or 'clamped'")
         N = int(n_cells)
         if N < 4 or N % 2:
             raise ValueError("n_cells must be even and >= 4")
+        r = int(axial_refine)
+        if r < 1 or r != axial_refine:
+            raise ValueError("axial_refine must be a positive integer")
+        if r > 1 and not split:
+            raise ValueError("axial_refine > 1 needs split=True")
         self.L, self.lam, self.Y0 = float(L), float(lam), float(Y0)
         self.N, self.h = N, self.L / N
+        self.r, self.Nw, self.hw = r, N * r, self.L / (N * r)
         self.supports = supports
         self.clamped = supports == "clamped"
         self.afun = _accel_fun(a)
         x = np.linspace(0.0, self.L, N + 1)
         self.x = x
+        self.xw = np.linspace(0.0, self.L, self.Nw + 1)       # axial (w) nodes
+        self.xm = 0.5 * (self.xw[1:] + self.xw[:-1])          # staggered points x_{i+1/2}
         if self.clamped:
             y0 = self.Y0 * np.sin(np.pi * x / self.L) ** 2
         else:
             y0 = self.Y0 * np.sin(np.pi * x / self.L)
         y0[0] = y0[-1] = 0.0
         self.y0 = y0
-        self.s0sq = (np.diff(y0) / self.h) ** 2
-        ny, nw = N - 1, N
+        if r > 1:
+            self._setup_spline()
+        self.s0sq = self.slopes(y0) ** 2
+        ny, nw = N - 1, self.Nw
         self.sl_y = slice(0, ny)
         self.sl_w = slice(ny, ny + nw)
         self.sl_vy = slice(ny + nw, 2 * ny + nw)
         self.sl_vw = slice(2 * ny + nw, 2 * ny + 2 * nw)
         self.iUb, self.iVb, self.iW = 2 * (ny + nw), 2 * (ny + nw) + 1, 2 * (ny + nw) + 2
         self.n_state = 2 * (ny + nw) + 3
-        self.m_head = self.lam + 0.5 * self.h
-        self.xm = 0.5 * (x[1:] + x[:-1])          # staggered points x_{i+1/2}
+        self.m_head = self.lam + 0.5 * self.hw
         self.split = bool(split)
         self.rod = None
         if self.split:
@@ -124,6 +135,75 @@ class _System:
             self.rod = StraightRod(self.L, self.lam, float(a), float(t_max))
             # fast (tabulated cubic Hermite) P_rod at [x=0, staggered points]
             self._rod_force = self.rod.force_evaluator(np.concatenate([[0.0], self.xm]))
+
+    # -- slope operator (bending nodes -> axial staggered points) ---------
+    def _setup_spline(self):
+        """Cubic-spline slope operator for axial_refine r > 1: s = S'(x_{i+1/2}) on the
+        fine staggered points, S the interpolating cubic spline of the nodal y with the
+        support's end condition (natural S'' = 0: pinned; S' = 0: clamped), via the
+        moments m (S'' at the nodes): T m = D y, T SPD tridiagonal."""
+        N, h, r = self.N, self.h, self.r
+        th = (np.arange(r) + 0.5) / r
+        self._sa = 1.0 / 6.0 - 0.5 * (1.0 - th) ** 2        # weight of m_j in cell j
+        self._sb = 0.5 * th**2 - 1.0 / 6.0                   # weight of m_{j+1}
+        if self.clamped:
+            n = N + 1
+            diag = np.full(n, 2.0 * h / 3.0)
+            diag[0] = diag[-1] = h / 3.0
+            D = np.zeros((n, N + 1))
+            j = np.arange(1, N)
+            D[j, j - 1], D[j, j], D[j, j + 1] = 1.0 / h, -2.0 / h, 1.0 / h
+            D[0, 0], D[0, 1] = -1.0 / h, 1.0 / h
+            D[N, N - 1], D[N, N] = 1.0 / h, -1.0 / h
+            self._m_rows = slice(0, N + 1)
+        else:
+            n = N - 1
+            diag = np.full(n, 2.0 * h / 3.0)
+            D = np.zeros((n, N + 1))
+            j = np.arange(n)
+            D[j, j], D[j, j + 1], D[j, j + 2] = 1.0 / h, -2.0 / h, 1.0 / h
+            self._m_rows = slice(1, N)
+        ab = np.zeros((2, n))
+        ab[0, 1:] = h / 6.0
+        ab[1] = diag
+        self._Tchol = cholesky_banded(ab, lower=False)
+        self._D = csr_matrix(D)
+        self._DT = csr_matrix(D.T)
+
+    def slopes(self, y):
+        """Slopes at the axial staggered points from nodal y (N+1, ...)."""
+        N, h = self.N, self.h
+        dy = np.diff(y, axis=0) / h
+        if self.r == 1:
+            return dy
+        extra = y.shape[1:]
+        m = np.zeros(y.shape)
+        m[self._m_rows] = cho_solve_banded((self._Tchol, False), self._D @ y)
+        sh = (1, self.r) + (1,) * len(extra)
+        s = dy[:, None] + h * (m[:-1, None] * self._sa.reshape(sh)
+                               + m[1:, None] * self._sb.reshape(sh))
+        return s.reshape((self.Nw,) + extra)
+
+    def slopes_T(self, v):
+        """Transpose of :meth:`slopes`: (Nw, ...) -> nodal (N+1, ...)."""
+        N, h = self.N, self.h
+        extra = v.shape[1:]
+        g = np.zeros((N + 1,) + extra)
+        if self.r == 1:
+            g[:N] -= v / h
+            g[1:] += v / h
+            return g
+        vv = v.reshape((N, self.r) + extra)
+        sh = (1, self.r) + (1,) * len(extra)
+        c = vv.sum(axis=1)
+        g[:N] -= c / h
+        g[1:] += c / h
+        mu = np.zeros((N + 1,) + extra)
+        mu[:N] += h * (vv * self._sa.reshape(sh)).sum(axis=1)
+        mu[1:] += h * (vv * self._sb.reshape(sh)).sum(axis=1)
+        lam_m = cho_solve_banded((self._Tchol, False), mu[self._m_rows])
+        g += self._DT @ lam_m
+        return g
 
     def kink_times(self, t_end):
         """Times in (0, t_end) at which the RHS's P_rod(x, t) (x = 0 and the staggered
@@ -140,24 +220,24 @@ class _System:
         return tk
 
     def rod_force(self, t):
-        """Exact straight-rod force (P_rod(0, t), P_rod(x_{i+1/2}, t)): shapes () and (N,)
-        for a scalar t, (k,) and (N, k) for t of shape (k,)."""
+        """Exact straight-rod force (P_rod(0, t), P_rod(x_{i+1/2}, t)): shapes () and (Nw,)
+        for a scalar t, (k,) and (Nw, k) for t of shape (k,)."""
         P = self._rod_force(t)
         return P[0], P[1:]
 
     # -- kinematics -------------------------------------------------------
     def fields(self, q):
-        """Nodal y (0..N), w (0..N), midpoint slope s, strain eps, kappa (0..N).
-        q may be (n_state,) or (n_state, k)."""
-        h, N = self.h, self.N
+        """Nodal y (0..N), w (0..Nw), staggered slope s and strain eps (Nw),
+        kappa (0..N).  q may be (n_state,) or (n_state, k)."""
+        h, N, Nw = self.h, self.N, self.Nw
         extra = q.shape[1:]
         y = np.zeros((N + 1,) + extra)
         y[1:N] = q[self.sl_y]
-        w = np.zeros((N + 1,) + extra)
+        w = np.zeros((Nw + 1,) + extra)
         w[1:] = q[self.sl_w]
-        s = np.diff(y, axis=0) / h
-        s0sq = self.s0sq.reshape((N,) + (1,) * len(extra))
-        eps = np.diff(w, axis=0) / h + 0.5 * (s * s - s0sq)
+        s = self.slopes(y)
+        s0sq = self.s0sq.reshape((Nw,) + (1,) * len(extra))
+        eps = np.diff(w, axis=0) / self.hw + 0.5 * (s * s - s0sq)
         z = y - self.y0.reshape((N + 1,) + (1,) * len(extra))
         kap = np.zeros((N + 1,) + extra)
         kap[1:N] = (z[2:] - 2.0 * z[1:N] + z[:N - 1]) / h**2
@@ -168,7 +248,7 @@ class _System:
 
     # -- right-hand side --------------------------------------------------
     def rhs(self, t, q):
-        h, N = self.h, self.N
+        h, N, Nw, hw = self.h, self.N, self.Nw, self.hw
         at = self.afun(t)
         y, w, s, eps, kap = self.fields(q)
         dq = np.empty_like(q)
@@ -185,15 +265,18 @@ class _System:
             Ps = -eps * s
             a_frame = at
             Fb = -eps[0] + 0.5 * h * at
-        ytt = -d4z - np.diff(Ps, axis=0) / h
-        utt_int = np.diff(eps, axis=0) / h
-        utt_N = -eps[N - 1] / self.m_head
+        if self.r == 1:
+            ytt = -d4z - np.diff(Ps, axis=0) / h
+        else:  # h y_tt = -h D4 z + S^T (hw P s): transpose of the slope operator
+            ytt = -d4z + (hw / h) * self.slopes_T(Ps)[1:N]
+        utt_int = np.diff(eps, axis=0) / hw
+        utt_N = -eps[Nw - 1] / self.m_head
         dq[self.sl_y] = q[self.sl_vy]
         dq[self.sl_w] = q[self.sl_vw]
         dq[self.sl_vy] = ytt
-        vw_dot = np.empty((N,) + q.shape[1:])
-        vw_dot[:N - 1] = utt_int - a_frame
-        vw_dot[N - 1] = utt_N - a_frame
+        vw_dot = np.empty((Nw,) + q.shape[1:])
+        vw_dot[:Nw - 1] = utt_int - a_frame
+        vw_dot[Nw - 1] = utt_N - a_frame
         dq[self.sl_vw] = vw_dot
         dq[self.iUb] = q[self.iVb]
         dq[self.iVb] = at
@@ -201,7 +284,9 @@ class _System:
         return dq
 
     def jac_sparsity(self):
-        """Sparsity pattern of the Jacobian (for implicit methods)."""
+        """Sparsity pattern of the Jacobian (for implicit methods; axial_refine = 1)."""
+        if self.r != 1:
+            raise NotImplementedError("implicit methods need axial_refine = 1")
         N, n = self.N, self.n_state
         S = lil_matrix((n, n), dtype=np.int8)
         iy = lambda j: self.sl_y.start + j - 1       # y_j, j=1..N-1
@@ -238,25 +323,24 @@ class _System:
     # -- diagnostics ------------------------------------------------------
     def outputs(self, t, q):
         """q: (n_state, k) at times t (k,)."""
-        h, N = self.h, self.N
+        h, N, Nw, hw = self.h, self.N, self.Nw, self.hw
         t = np.asarray(t, float)
         at = np.array([self.afun(tt) for tt in t], float)
         y, w, s, eps, kap = self.fields(q)
         Ub, Vb, W = q[self.iUb], q[self.iVb], q[self.iW]
         P = -eps                     # full force (unsplit) or remainder Ptilde (split)
-        m = N // 2
+        m, mw = N // 2, Nw // 2
         vw = q[self.sl_vw]
         vy = q[self.sl_vy]
         if self.split:
             rod = self.rod
-            xn = self.x[1:, None]
-            ut = vw + rod.u_t(xn, t[None, :])                # nodal u_t, nodes 1..N
-            eps_full = eps - rod.P(self.xm[:, None], t[None, :])   # full strain -P
-            wtt_N = P[N - 1] / self.m_head
+            ut = vw + rod.u_t(self.xw[1:, None], t[None, :])    # nodal u_t, nodes 1..Nw
+            eps_full = eps - rod.P(self.xm[:, None], t[None, :])  # full strain -P
+            wtt_N = P[Nw - 1] / self.m_head
             base_force = rod.P(0.0, t) + P[0]
             head_force = rod.P(self.L, t) + self.lam * wtt_N
-            midspan_force = rod.P(0.5 * self.L, t) + 0.5 * (P[m - 1] + P[m])
-            head_disp = rod.u(self.L, t) + w[N]
+            midspan_force = rod.P(0.5 * self.L, t) + 0.5 * (P[mw - 1] + P[mw])
+            head_disp = rod.u(self.L, t) + w[Nw]
         else:
             ut = vw + Vb
             eps_full = eps
@@ -264,10 +348,10 @@ class _System:
             head_force = self.lam * P[N - 1] / self.m_head
             midspan_force = 0.5 * (P[m - 1] + P[m])
             head_disp = w[N] + Ub
-        ke = (0.5 * (0.5 * h) * Vb**2 + 0.5 * h * np.sum(ut[:N - 1] ** 2, axis=0)
-              + 0.5 * self.m_head * ut[N - 1] ** 2 + 0.5 * h * np.sum(vy**2, axis=0))
+        ke = (0.5 * (0.5 * hw) * Vb**2 + 0.5 * hw * np.sum(ut[:Nw - 1] ** 2, axis=0)
+              + 0.5 * self.m_head * ut[Nw - 1] ** 2 + 0.5 * h * np.sum(vy**2, axis=0))
         k2 = kap**2
-        se = 0.5 * h * np.sum(eps_full**2, axis=0) + 0.5 * h * (
+        se = 0.5 * hw * np.sum(eps_full**2, axis=0) + 0.5 * h * (
             np.sum(k2[1:N], axis=0) + 0.5 * (k2[0] + k2[N]))
         z = y - self.y0[:, None]
         return {
@@ -279,24 +363,24 @@ class _System:
             "head_force": head_force,
             "midspan_force": midspan_force,
             "midspan_curvature_change": (z[m + 1] - 2.0 * z[m] + z[m - 1]) / h**2,
-            "max_slope": np.max(np.abs(s), axis=0),
+            "max_slope": np.max(np.abs(np.diff(y, axis=0) / h), axis=0),
             "energy": ke + se,
             "work": W,
         }
 
 
 def make_system(L, lam, Y0, a, *, supports="pinned", n_cells=128, split=False,
-                t_max=None):
+                t_max=None, axial_refine=1):
     """Return the semi-discrete system object (rhs(t, q), initial_state(),
     outputs(t, Q), state slices).  Exposed for self-checks.  split=True needs
     t_max (the exact rod solution is built for 0 <= t <= t_max)."""
     return _System(L, lam, Y0, a, supports=supports, n_cells=n_cells, split=split,
-                   t_max=t_max)
+                   t_max=t_max, axial_refine=axial_refine)
 
 
 def fd_solve(L, lam, Y0, a, t_save, *, supports="pinned", n_cells=128,
              rtol=1e-10, atol=1e-12, method="DOP853", q_init=None,
-             split=False) -> dict:
+             split=False, axial_refine=1) -> dict:
     """Integrate the column from rest (y = y0, u = 0) and return diagnostics.
 
     Parameters
@@ -321,7 +405,7 @@ def fd_solve(L, lam, Y0, a, t_save, *, supports="pinned", n_cells=128,
     if t_save.ndim != 1 or t_save.size < 1 or np.any(np.diff(t_save) <= 0):
         raise ValueError("t_save must be a 1-D strictly increasing array")
     sysm = _System(L, lam, Y0, a, supports=supports, n_cells=n_cells, split=split,
-                   t_max=float(t_save[-1]) if split else None)
+                   t_max=float(t_save[-1]) if split else None, axial_refine=axial_refine)
     q0 = sysm.initial_state() if q_init is None else np.asarray(q_init, float).copy()
     t0 = 0.0
     if t_save[0] < t0:

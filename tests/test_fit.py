@@ -1,0 +1,193 @@
+"""Identification: observables, fits of the literature camps, identifiability verdicts,
+synthetic recovery from independent finite-difference data, coverage, bad campaigns."""
+
+import dataclasses
+import json
+import math
+from pathlib import Path
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from helpers import finite_difference_jvp
+
+import spinejax as sj
+from spinejax import _observables as ob
+from spinejax._campaign import load_campaign, read_series
+from spinejax._cli import main
+from spinejax._fit import coverage_study, fit
+
+ROOT = Path(__file__).resolve().parents[1]
+FT = 0.3048
+
+
+def test_time_of_flight_matches_wave_speed(paper):
+    # Exact rod: the head force starts as 2 mu A c a (t - L/c), so the 5 %-of-M a arrival is
+    # (L/c)(1 + 0.05 lam_bar / 2) to first order; the modal front at 32 modes is within 0.1 %.
+    t = float(ob.time_of_flight(paper))
+    expect = float(paper.L / paper.wave_speed) * (1 + 0.05 * 0.33 / 2)
+    assert abs(t - expect) < 1e-3 * expect
+
+
+def test_linear_frequency_matches_spectral_peak(paper):
+    # The coupled linear eigenproblem against the spectrum of a simulated free response after a
+    # small (0.05 G) 2 ms pulse: the shortening's dominant peak within 0.3 % (2 s record,
+    # zero-padded Hann spectrum; the residual is the small nonlinearity and the finite record).
+    fa = float(ob.axial_frequency(paper))
+    ts = np.linspace(0, 2.0, 8001)
+    r = sj.simulate(paper, sj.half_sine(0.05, 2), ts=ts, n_axial=16, n_bending=8)
+    x = np.asarray(r.axial_shortening)
+    x = x - x.mean()
+    X = np.abs(np.fft.rfft(x * np.hanning(x.size), n=8 * x.size))
+    f = np.fft.rfftfreq(8 * x.size, ts[1] - ts[0])
+    peak = f[np.argmax(X * (f > 8))]
+    assert abs(peak - fa) < 3e-3 * fa
+
+
+def _campaign(name, **replace):
+    prob, opts, _ = load_campaign(ROOT / "fit" / f"{name}.toml")
+    return (dataclasses.replace(prob, **replace) if replace else prob), opts
+
+
+def test_objective_gradient_matches_finite_difference():
+    # chi2 of the soft camp in the unconstrained space: AD against central differences.
+    prob, _ = _campaign("literature_soft")
+    rfn = prob.residual_fn()
+    chi2 = lambda z: jnp.sum(rfn(z) ** 2)  # noqa: E731
+    z0 = prob.z0() + jnp.array([0.3, -0.2])
+    g = jax.grad(chi2)(z0)
+    for i in range(2):
+        e = jnp.zeros(2).at[i].set(1.0)
+        fd = finite_difference_jvp(chi2, z0, e)
+        assert abs(float(g[i]) - float(fd)) < 1e-6 * abs(float(fd))
+
+
+def test_soft_camp_is_exactly_determined():
+    # Two data, two parameters: the fit must hit the closed form. beta = 2 pi L f / c,
+    # lam_bar = 1/(beta tan beta), E = c^2 M / (lam_bar A L).
+    prob, opts = _campaign("literature_soft")
+    res = fit(prob, **opts)
+    c, f = 100 * FT, 10.0
+    p = prob.base
+    beta = 2 * math.pi * float(p.L) * f / c
+    lam = 1 / (beta * math.tan(beta))
+    E = c**2 * float(p.M) / (lam * float(p.A) * float(p.L))
+    assert res.converged and res.dof == 0 and res.p_value is None
+    assert math.isclose(res.estimate["lam_bar"], lam, rel_tol=1e-6)
+    assert math.isclose(res.estimate["E"], E, rel_tol=1e-6)
+    assert res.chi2_data < 1e-12
+    for n in ("E", "lam_bar"):
+        lo, hi = res.profile95[n]
+        assert lo < res.estimate[n] < hi
+        assert res.verdict[n] == "identifiable"
+
+
+def test_both_camps_are_inconsistent():
+    # Four data, two parameters: the chi2 test must reject (p << 0.01).
+    prob, opts = _campaign("literature_both")
+    res = fit(prob, **opts)
+    assert res.dof == 2
+    assert res.p_value < 1e-6 and res.consistent is False
+
+
+def test_stiff_camp_cannot_be_fit():
+    # 44 Hz at 191 ft/s needs f > c / (4 L): the rod cannot; the fit says so.
+    prob, opts = _campaign("literature_stiff")
+    res = fit(prob, profile=False, **opts)
+    assert not res.converged or res.consistent is False
+    assert res.chi2_data > 1.0
+
+
+def test_under_determined_case_is_reported_non_identifiable():
+    prob, opts = _campaign("non_identifiable")
+    res = fit(prob, **opts)
+    assert res.verdict["E"] == "structurally non-identifiable"
+    assert res.verdict["M"] == "structurally non-identifiable"
+    # lam_bar is fixed by the ratio of frequency to wave speed alone
+    assert res.verdict["lam_bar"] == "identifiable"
+
+
+@pytest.fixture(scope="module")
+def drop():
+    prob, opts = _campaign("synthetic_drop", n_axial=8, n_bending=4)
+    meta = json.loads((ROOT / "data" / "synthetic_drop_truth.json").read_text())
+    return prob, opts, meta
+
+
+def test_synthetic_recovery_from_finite_difference_data(drop):
+    # Data made by the independent FD solver (no inverse crime) plus 2 % noise; 8 axial and 4
+    # bending modes differ from the FD data by < 0.1 sigma. The truth must lie inside the
+    # reported 95 % profile intervals, and the fit must pass its own chi2 test.
+    prob, opts, meta = drop
+    res = fit(prob, multistart=2, profile_points=9)
+    assert res.converged and res.consistent
+    for n, truth in meta["truth_si"].items():
+        lo, hi = res.profile95[n]
+        assert lo is not None and hi is not None
+        assert lo <= truth <= hi, (n, lo, truth, hi)
+        assert res.verdict[n] == "identifiable"
+
+
+def test_interval_coverage_over_noise_draws(drop):
+    # 100 vmapped noise draws on the noise-free FD data: the 95 % intervals must cover the
+    # truth at the nominal rate within 3 Monte Carlo standard errors (sqrt(.95 .05 / 100) =
+    # 0.022). Measured: E 0.94, lam_bar 0.98, Y0 0.96.
+    prob, _, meta = drop
+    clean = read_series(ROOT / "data" / "synthetic_drop_clean.csv", meta["sigma"],
+                        meta["pulse"], meta["gz"])
+    vec = np.concatenate([clean.channels[ch] for ch in prob.series[0].channels])
+    out = coverage_study(prob, meta["truth_si"], vec, n_draws=100, seed=3)
+    print(json.dumps(out, indent=1))
+    assert out["n_converged"] >= 95
+    for n, rec in out["parameters"].items():
+        assert abs(rec["coverage"] - 0.95) <= 3 * math.sqrt(0.95 * 0.05 / out["n_converged"]), n
+
+
+BAD = [
+    ("[free.E]\nstart='1 psi'\n[scalars]\nfile='d.csv'\n", "id,observable,value,unit\n",
+     "missing columns \\['sigma'\\]"),
+    ("[free.E]\nstart='1 psi'\n[scalars]\nfile='d.csv'\n",
+     "id,observable,value,sigma,unit\na,wave_velocity,1,1,m/s\n", "unknown observable"),
+    ("[free.E]\nstart='1 psi'\n[scalars]\nfile='d.csv'\n",
+     "id,observable,value,sigma,unit\na,wave_speed,1,1,blorps/s\n", "a value"),
+    ("[free.E]\nstart='1 psi'\n[scalars]\nfile='d.csv'\n",
+     "id,observable,value,sigma,unit\na,wave_speed,1,0,m/s\n", "sigma = 0.0 must be > 0"),
+    ("[free.E]\nstart='1 psi'\n[scalars]\nfile='d.csv'\n",
+     "id,observable,value,sigma,unit\na,wave_speed,nan,1,m/s\n", "not finite"),
+    ("[free.Q]\nstart='1 psi'\n[scalars]\nfile='d.csv'\n",
+     "id,observable,value,sigma,unit\na,wave_speed,1,1,m/s\n", "unknown property 'Q'"),
+    ("[free.E]\nstart='1 psi'\nlower='2 psi'\nupper='3 psi'\n[scalars]\nfile='d.csv'\n",
+     "id,observable,value,sigma,unit\na,wave_speed,1,1,m/s\n", "start .* outside the bounds"),
+    ("[free.E]\nstart='1 psi'\n[[series]]\nfile='s.csv'\npulse='constant'\ngz=10\n"
+     "sigma={base_force_lbf='1 lbf'}\n", None, "missing column 'base_force_lbf'"),
+]
+
+
+@pytest.mark.parametrize("toml, csvtext, match", BAD)
+def test_bad_campaigns_name_the_field(tmp_path, toml, csvtext, match):
+    (tmp_path / "c.toml").write_text(toml)
+    (tmp_path / "d.csv").write_text(csvtext or "")
+    (tmp_path / "s.csv").write_text("t_ms,head_force_lbf\n0,0\n1,1\n")
+    with pytest.raises(ValueError, match=match):
+        load_campaign(tmp_path / "c.toml")
+
+
+def test_cli_fit_writes_result_and_exit_codes(tmp_path, capsys):
+    out = tmp_path / "soft"
+    assert main(["fit", str(ROOT / "fit" / "literature_soft.toml"), "--out", str(out)]) == 0
+    doc = json.loads((out / "result.json").read_text())
+    for key in ("parameters", "correlation", "objective", "chi2", "p_value", "converged",
+                "settings", "version"):
+        assert key in doc
+    e = doc["parameters"]["E"]
+    assert set(e) >= {"estimate", "unit", "standard_error", "profile_95", "verdict"}
+    assert all((out / f).exists() for f in ("fit.png", "profiles.png", "correlation.png"))
+    # not converged -> exit 3, result still written
+    bad = tmp_path / "stiff"
+    rc = main(["fit", str(ROOT / "fit" / "literature_stiff.toml"), "--out", str(bad),
+               "--no-profile", "--no-figures"])
+    assert rc == 3 and json.loads((bad / "result.json").read_text())["converged"] is False
+    # bad input -> exit 2, one line
+    assert main(["fit", str(tmp_path / "nope.toml"), "--out", str(tmp_path / "x")]) != 0
+    assert not (tmp_path / "x").exists()
