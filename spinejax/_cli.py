@@ -476,8 +476,27 @@ def _fail(prog: str, message: str, code: int) -> int:
     return code
 
 
+def _enable_compilation_cache() -> None:
+    """Keep compiled solves between runs (JAX's persistent compilation cache), so a second
+    `spinejax simulate` skips the compile. SPINEJAX_CACHE_DIR moves it (default
+    ~/.cache/spinejax/jax); SPINEJAX_NO_CACHE=1 turns it off."""
+    import os
+
+    if os.environ.get("SPINEJAX_NO_CACHE") == "1":
+        return
+    d = os.environ.get("SPINEJAX_CACHE_DIR") or os.path.join(
+        os.path.expanduser("~"), ".cache", "spinejax", "jax"
+    )
+    import jax
+
+    jax.config.update("jax_compilation_cache_dir", d)
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
+    jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``spinejax`` console script; returns the exit status."""
+    _enable_compilation_cache()
     parser = build_parser()
     argv = sys.argv[1:] if argv is None else list(argv)
     prog = "spinejax"

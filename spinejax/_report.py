@@ -134,8 +134,12 @@ def _first_true(mask: np.ndarray, t_ms: np.ndarray) -> float | None:
     return float(t_ms[idx[0]]) if idx.size else None
 
 
-def _share(bending: float, total: float) -> float | None:
-    return _f(bending / total) if total != 0 else None
+def _share(bending: float, axial: float) -> float | None:
+    """Share of the fibre stress carried by bending, |sb| / (|sa| + |sb|), in [0, 1]: what the
+    paper's "bending moment stress contribution ... about 30 percent" measures when the axial
+    part is compressive, and still bounded when the axial part turns tensile."""
+    den = abs(axial) + abs(bending)
+    return _f(abs(bending) / den) if den != 0 else None
 
 
 # ---------------------------------------------------------------------------------------------
@@ -229,9 +233,8 @@ def validity_flags(resp: Response) -> dict[str, Any]:
 
 
 def bending_shares(resp: Response, units: str) -> dict[str, Any]:
-    """Bending part / total of the mid-span maximum fibre stress at the end time and at the
-    peak total stress (total = axial + |bending|, so the share exceeds 1 when the axial part
-    is tensile)."""
+    """Bending share |sb| / (|sa| + |sb|) of the mid-span maximum fibre stress at the end time
+    and at the peak total stress (see ``_share``)."""
     t_ms = np.asarray(resp.t) * 1e3
     sb = np.asarray(resp.midspan_stress_bending, dtype=float)
     sa = np.asarray(resp.midspan_stress_axial, dtype=float)
@@ -242,7 +245,7 @@ def bending_shares(resp: Response, units: str) -> dict[str, Any]:
     def at(i):
         return {
             "t_ms": float(t_ms[i]),
-            "share": _share(sb[i], st[i]),
+            "share": _share(sb[i], sa[i]),
             "bending": _f(sb[i] * scale),
             "axial": _f(sa[i] * scale),
             "total": _f(st[i] * scale),
@@ -808,9 +811,10 @@ def _share_timeline(resp: Response) -> dict[str, Any]:
     """Bending share of the mid-span fibre stress at a few times, and the time from which it
     stays at or above 30 % (the paper's figure) up to the end of the run."""
     t_ms = np.asarray(resp.t) * 1e3
-    sb = np.asarray(resp.midspan_stress_bending, dtype=float)
-    st = np.asarray(resp.midspan_stress_total, dtype=float)
-    share = np.where(st > 0, sb / np.where(st > 0, st, 1.0), np.inf)
+    sb = np.abs(np.asarray(resp.midspan_stress_bending, dtype=float))
+    sa = np.abs(np.asarray(resp.midspan_stress_axial, dtype=float))
+    den = sa + sb
+    share = np.where(den > 0, sb / np.where(den > 0, den, 1.0), 0.0)
     out: dict[str, Any] = {
         f"{tm:g}": _f(np.interp(tm, t_ms, share)) for tm in (10, 20, 25, 30, 35, 40)
     }

@@ -41,8 +41,7 @@ from ._units import G0, UnitError, to_si, ureg
 FIELDS = tuple(PROPERTY_FIELDS)  # column order of the property matrix
 EPS = 1e-12  # uniforms are kept in [EPS, 1 - EPS]; joint limits are checked at these quantiles
 DEFAULT_QUANTILES = (0.01, 0.05, 0.5, 0.95, 0.99)
-SLOPE_LIMIT = 0.5  # as spinejax._solve (validity of the moderate-rotation theory)
-STRAIN_LIMIT = 0.10
+from ._solve import SLOPE_LIMIT, STRAIN_LIMIT  # noqa: E402  (validity limits of the theory)
 
 # Outputs of one sample: name -> (kind, description). Kinds: stress, force, length, time,
 # dimensionless, G.
@@ -1465,7 +1464,8 @@ def _prepare_out(out_dir: Path, resume: bool, expect: dict) -> dict:
             )
         for key, value in expect.items():
             if man.get(key) != value:
-                what = "the spec" if key == "spec_sha256" else f"--{key}"
+                what = {"spec_sha256": "spec", "sampler": "sampler (--sobol)",
+                        "n_chunks": "--n / --chunk"}.get(key, f"--{key}")
                 raise OutputError(
                     f"--resume: {str(out_dir)!r} was started with a different {what} "
                     f"({man.get(key)!r}, now {value!r}); rerun with the same settings or "

@@ -62,8 +62,8 @@ import sys
 
 import numpy as np
 from scipy.integrate import BDF, DOP853, LSODA, RK23, RK45, Radau, solve_ivp
-from scipy.linalg import cho_solve_banded, cholesky_banded
-from scipy.sparse import csr_matrix, lil_matrix
+from scipy.linalg import lapack
+from scipy.sparse import lil_matrix
 
 try:  # sibling module (closed-form straight rod), shares nothing with spinejax
     from exact_rod import StraightRod
@@ -140,35 +140,59 @@ class _System:
     def _setup_spline(self):
         """Cubic-spline slope operator for axial_refine r > 1: s = S'(x_{i+1/2}) on the
         fine staggered points, S the interpolating cubic spline of the nodal y with the
-        support's end condition (natural S'' = 0: pinned; S' = 0: clamped), via the
-        moments m (S'' at the nodes): T m = D y, T SPD tridiagonal."""
+        support's end condition (natural S'' = 0: pinned; S' = 0: clamped).  With the
+        moments m = S'' at the nodes, T m = D y (T SPD tridiagonal, LAPACK pttrf/pttrs)
+        and, in cell j at theta = (x - x_j)/h,
+            S' = (y_{j+1} - y_j)/h + h*[m_j (1/6 - (1-theta)**2/2) + m_{j+1} (theta**2/2 - 1/6)].
+        """
         N, h, r = self.N, self.h, self.r
         th = (np.arange(r) + 0.5) / r
         self._sa = 1.0 / 6.0 - 0.5 * (1.0 - th) ** 2        # weight of m_j in cell j
         self._sb = 0.5 * th**2 - 1.0 / 6.0                   # weight of m_{j+1}
+        n = N + 1 if self.clamped else N - 1                 # unknown moments
+        diag = np.full(n, 2.0 * h / 3.0)
         if self.clamped:
-            n = N + 1
-            diag = np.full(n, 2.0 * h / 3.0)
             diag[0] = diag[-1] = h / 3.0
-            D = np.zeros((n, N + 1))
-            j = np.arange(1, N)
-            D[j, j - 1], D[j, j], D[j, j + 1] = 1.0 / h, -2.0 / h, 1.0 / h
-            D[0, 0], D[0, 1] = -1.0 / h, 1.0 / h
-            D[N, N - 1], D[N, N] = 1.0 / h, -1.0 / h
-            self._m_rows = slice(0, N + 1)
+        d, e, info = lapack.dpttrf(diag, np.full(n - 1, h / 6.0))
+        if info:
+            raise RuntimeError("spline matrix factorisation failed")
+        self._Td, self._Te = d, e
+
+    def _Tsolve(self, b):
+        x, info = lapack.dpttrs(self._Td, self._Te, b)
+        if info:
+            raise RuntimeError("spline solve failed")
+        return x
+
+    def _moments(self, y):
+        """S'' at the nodes (N+1, ...) from nodal y."""
+        h, N = self.h, self.N
+        m = np.zeros(y.shape)
+        d2 = (y[2:] - 2.0 * y[1:N] + y[:N - 1]) / h
+        if self.clamped:
+            b = np.concatenate([((y[1] - y[0]) / h)[None], d2, ((y[N - 1] - y[N]) / h)[None]])
+            m[:] = self._Tsolve(b)
         else:
-            n = N - 1
-            diag = np.full(n, 2.0 * h / 3.0)
-            D = np.zeros((n, N + 1))
-            j = np.arange(n)
-            D[j, j], D[j, j + 1], D[j, j + 2] = 1.0 / h, -2.0 / h, 1.0 / h
-            self._m_rows = slice(1, N)
-        ab = np.zeros((2, n))
-        ab[0, 1:] = h / 6.0
-        ab[1] = diag
-        self._Tchol = cholesky_banded(ab, lower=False)
-        self._D = csr_matrix(D)
-        self._DT = csr_matrix(D.T)
+            m[1:N] = self._Tsolve(d2)
+        return m
+
+    def _moments_T(self, mu):
+        """Transpose of :meth:`_moments`: (N+1, ...) -> nodal (N+1, ...)."""
+        h, N = self.h, self.N
+        g = np.zeros(mu.shape)
+        if self.clamped:
+            lam = self._Tsolve(mu)
+            li = lam[1:N] / h
+            g[0] -= lam[0] / h
+            g[1] += lam[0] / h
+            g[N - 1] += lam[N] / h
+            g[N] -= lam[N] / h
+        else:
+            li = self._Tsolve(mu[1:N]) / h
+        g[:N - 1] += li
+        g[1:N] -= 2.0 * li
+        g[2:] += li
+        return g
 
     def slopes(self, y):
         """Slopes at the axial staggered points from nodal y (N+1, ...)."""
@@ -177,8 +201,7 @@ class _System:
         if self.r == 1:
             return dy
         extra = y.shape[1:]
-        m = np.zeros(y.shape)
-        m[self._m_rows] = cho_solve_banded((self._Tchol, False), self._D @ y)
+        m = self._moments(y)
         sh = (1, self.r) + (1,) * len(extra)
         s = dy[:, None] + h * (m[:-1, None] * self._sa.reshape(sh)
                                + m[1:, None] * self._sb.reshape(sh))
@@ -194,16 +217,13 @@ class _System:
             g[1:] += v / h
             return g
         vv = v.reshape((N, self.r) + extra)
-        sh = (1, self.r) + (1,) * len(extra)
-        c = vv.sum(axis=1)
-        g[:N] -= c / h
-        g[1:] += c / h
+        c = vv.sum(axis=1) / h
+        g[:N] -= c
+        g[1:] += c
         mu = np.zeros((N + 1,) + extra)
-        mu[:N] += h * (vv * self._sa.reshape(sh)).sum(axis=1)
-        mu[1:] += h * (vv * self._sb.reshape(sh)).sum(axis=1)
-        lam_m = cho_solve_banded((self._Tchol, False), mu[self._m_rows])
-        g += self._DT @ lam_m
-        return g
+        mu[:N] += h * np.tensordot(self._sa, vv, axes=([0], [1]))
+        mu[1:] += h * np.tensordot(self._sb, vv, axes=([0], [1]))
+        return g + self._moments_T(mu)
 
     def kink_times(self, t_end):
         """Times in (0, t_end) at which the RHS's P_rod(x, t) (x = 0 and the staggered

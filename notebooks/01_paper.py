@@ -1,0 +1,85 @@
+# ---
+# jupyter:
+#   jupytext:
+#     formats: py:percent
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+# ---
+
+# %% [markdown]
+# # 01 — The 1970 curved-spine paper, reproduced
+#
+# The paper's figures are lost from our copy, so we recompute Figs. 2–4 from its equations
+# (1)–(4) and its table of constants, and set the numbers beside its claims
+# (docs/paper_comparison.md has the full discussion). Set `SPINEJAX_SMOKE=1` for a fast run
+# with fewer modes (what CI does).
+
+# %%
+import os
+
+import numpy as np
+
+import spinejax as sj
+
+SMOKE = os.environ.get("SPINEJAX_SMOKE") == "1"
+modes = dict(n_axial=8, n_bending=6) if SMOKE else dict(n_axial=32, n_bending=16)
+props = sj.Properties.paper_1970()
+print(f"c = sqrt(E/mu) = {float(props.wave_speed) / 0.3048:.1f} ft/s (paper: 120 ft/s)")
+print(f"lumped spring-mass frequency = {float(props.lumped_axial_frequency()):.2f} Hz (paper: 13.5 Hz)")
+print(f"continuum rod first axial mode = {float(props.axial_frequency()):.2f} Hz")
+
+# %% [markdown]
+# ## The 10 G and 20 G responses, curved and straight
+
+# %%
+runs = {}
+for gz in (10, 20):
+    runs[gz, "curved"] = sj.simulate(props, sj.constant(gz), **modes)
+    runs[gz, "straight"] = sj.simulate(props.replace(Y0=0.0), sj.constant(gz), **modes)
+
+for (gz, kind), r in runs.items():
+    c = r.columns("imperial")
+    i = int(np.argmax(c["midspan_stress_total_psi"]))
+    print(f"{gz:>2} G {kind:<8} peak base force {c['base_force_lbf'].max():7.0f} lbf, "
+          f"peak fibre stress {c['midspan_stress_total_psi'][i]:6.0f} psi at {c['t_ms'][i]:.1f} ms, "
+          f"deflection at 40 ms {c['midspan_deflection_in'][-1]:.2f} in")
+
+# %% [markdown]
+# ## Figures 2–4
+
+# %%
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+fig, ax = plt.subplots(1, 3, figsize=(13, 3.6), constrained_layout=True)
+for gz in (10, 20):
+    c = runs[gz, "curved"].columns("imperial")
+    ax[0].plot(c["t_ms"], c["midspan_deflection_in"], label=f"{gz} G deflection")
+    ax[0].plot(c["t_ms"], c["axial_shortening_in"], "--", label=f"{gz} G shortening")
+for kind, ls in (("curved", "-"), ("straight", ":")):
+    c = runs[20, kind].columns("imperial")
+    ax[1].plot(c["t_ms"], c["base_force_lbf"], ls, label=f"base, {kind}")
+    ax[1].plot(c["t_ms"], c["head_force_lbf"], ls, label=f"head, {kind}")
+c = runs[20, "curved"].columns("imperial")
+for k in ("total", "axial", "bending"):
+    ax[2].plot(c["t_ms"], c[f"midspan_stress_{k}_psi"], label=k)
+titles = ["Fig. 2 mid-span deflection [in]", "Fig. 3 axial force, 20 G [lbf]",
+          "Fig. 4 mid-span fibre stress, 20 G [psi]"]
+for a, t in zip(ax, titles):
+    a.set_title(t)
+    a.set_xlabel("t [ms]")
+    a.legend(fontsize=7)
+fig.savefig(os.environ.get("SPINEJAX_NB_OUT", "/tmp") + "/01_paper.png", dpi=90)
+
+# %% [markdown]
+# ## Validity
+# The slope leaves the moderate-rotation range (0.5 rad) well inside the 40 ms window at 20 G:
+# results after that time are flagged in `Response.valid` and in the CLI's summary.
+
+# %%
+r = runs[20, "curved"]
+t_bad = np.asarray(r.t)[~np.asarray(r.valid)]
+print("first invalid time at 20 G:", f"{t_bad[0] * 1e3:.1f} ms" if t_bad.size else "none")

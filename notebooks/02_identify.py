@@ -1,0 +1,60 @@
+# ---
+# jupyter:
+#   jupytext:
+#     formats: py:percent
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+# ---
+
+# %% [markdown]
+# # 02 — Identifying E, λ̄ and the eccentricity from data
+#
+# The literature the paper surveys disagrees by a factor of two (wave speed 100 vs 191 ft/s,
+# first axial resonance 10 vs 44 Hz). Here we fit each camp, then both together, then a
+# synthetic drop test computed by the independent finite-difference solver, and read the
+# uncertainty and identifiability verdicts. `SPINEJAX_SMOKE=1` runs a reduced version.
+
+# %%
+import json
+import os
+from pathlib import Path
+
+import spinejax as sj
+from spinejax._campaign import load_campaign
+from spinejax._fit import fit
+
+SMOKE = os.environ.get("SPINEJAX_SMOKE") == "1"
+ROOT = Path(__file__).resolve().parents[1] if "__file__" in globals() else Path("..")
+PSI = 6894.757293168361
+
+# %% [markdown]
+# ## The two literature camps, and both together
+
+# %%
+for name in ("literature_soft", "literature_both", "non_identifiable"):
+    problem, opts, _ = load_campaign(ROOT / "fit" / f"{name}.toml")
+    res = fit(problem, **opts)
+    est = {k: (f"{v / PSI:.0f} psi" if k == "E" else f"{v:.3g}") for k, v in res.estimate.items()}
+    p = "n/a" if res.p_value is None else f"{res.p_value:.2g}"
+    print(f"{name:<18} {est}  chi2={res.chi2_data:.3g} dof={res.dof} p={p}")
+    for k, v in res.verdict.items():
+        print(f"    {k:<8} {v}")
+
+# %% [markdown]
+# ## A synthetic drop test (data from the finite-difference solver)
+
+# %%
+problem, opts, _ = load_campaign(ROOT / "fit" / "synthetic_drop.toml")
+if SMOKE:
+    import dataclasses
+
+    problem = dataclasses.replace(problem, n_axial=8, n_bending=4)
+    opts = dict(opts, multistart=1, profile_points=7)
+res = fit(problem, **opts)
+truth = json.loads((ROOT / "data" / "synthetic_drop_truth.json").read_text())["truth_si"]
+for k in problem.names:
+    lo, hi = res.profile95[k]
+    print(f"{k:<8} estimate {res.estimate[k]:.5g}  truth {truth[k]:.5g}  95 % [{lo:.5g}, {hi:.5g}]"
+          f"  {res.verdict[k]}")
+print(f"chi2 = {res.chi2_data:.1f} for {res.dof} dof, p = {res.p_value:.2f}")
