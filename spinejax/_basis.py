@@ -62,12 +62,15 @@ def gauss_legendre(n: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 def default_quadrature(n_axial: int, n_bending: int) -> int:
-    """Nodes enough to integrate the cubic bending nonlinearity exactly to round-off.
+    """Default Gauss-Legendre node count: n_axial + 2 n_bending + 16.
 
-    The highest wavenumber in the integrands is about (n_axial + 4 n_bending) pi; Gauss-Legendre
-    resolves e^{i k xi} on [0, 1] to round-off with about k/2 + 20 nodes."""
-    kmax = (n_axial + 4 * n_bending + 2) * math.pi
-    return int(math.ceil(kmax / 2 + 24))
+    Every term uses the same rule, so the discrete system stays exactly Lagrangian (energy
+    conserving) whatever the count; the count only sets how closely the nonlinear integrals
+    match their exact values. The integrands' highest wavenumbers ((n_axial + 2 n_bending) pi
+    and 4 n_bending pi) carry only the tiny high-mode amplitudes: on the paper's 20 G case this
+    rule differs from a 4x finer one by < 3e-12 of peak (32/16, 16/8, 8/4, clamped, 64/24
+    measured), at half the cost of a rule exact for the top wavenumber."""
+    return n_axial + 2 * n_bending + 16
 
 
 @functools.lru_cache(maxsize=64)

@@ -486,20 +486,16 @@ def _figure(nrows: int, ncols: int, size: tuple[float, float]):
 
 
 def _shade_invalid(ax, resp: Response) -> None:
-    """Grey from the first saved time past the strain limit, darker past the slope limit."""
+    """Grey from the first saved time past either validity limit (slope or strain)."""
     t_ms = np.asarray(resp.t) * 1e3
-    for mask in (
-        np.asarray(resp.max_strain) > STRAIN_LIMIT,
-        np.asarray(resp.max_slope) > SLOPE_LIMIT,
-    ):
-        first = _first_true(mask, t_ms)
-        if first is not None:
-            ax.axvspan(first, t_ms[-1], color="0.5", alpha=0.18, zorder=0, lw=0)
+    first = _first_true(~np.asarray(resp.valid), t_ms)
+    if first is not None:
+        ax.axvspan(first, t_ms[-1], color="0.5", alpha=0.2, zorder=0, lw=0)
 
 
 _INVALID_NOTE = (
-    f"light grey: axial strain > {100 * STRAIN_LIMIT:g} %; dark grey: also slope > "
-    f"{SLOPE_LIMIT:g} rad (outside the moderate-rotation, small-strain theory)"
+    f"grey: outside the theory (slope > {SLOPE_LIMIT:g} rad or axial strain > "
+    f"{100 * STRAIN_LIMIT:g} %)"
 )
 
 

@@ -26,7 +26,6 @@ import json
 import math
 import os
 import shutil
-import sys
 import tempfile
 import time
 from collections.abc import Iterator
@@ -41,7 +40,6 @@ from ._uq import (
     Engine,
     Spec,
     _figure,
-    _input_kind_display,
     _jsonable,
     _nominal_shape,
     _progress,
@@ -261,6 +259,13 @@ def sobol_analysis(spec: Spec, n: int = 256, *, seed: int = 0, n_boot: int = 100
             result["outputs"][name] = {"note": "fewer than 2 usable base rows"}
             continue
         ya, yb, yab = y[:, 0], y[:, d + 1], y[:, 1 : d + 1]
+        var = float(np.var(np.concatenate([ya, yb])))
+        if not np.all(np.isfinite(y)) or not var > 0:
+            result["outputs"][name] = {
+                "note": "the output does not vary (or is not finite): indices undefined",
+                "variance_si": var,
+            }
+            continue
         s = sobol_indices(ya, yb, yab, n_boot=n_boot, conf=conf, seed=seed)
         entry = {}
         for i, inp in enumerate(spec.names):
@@ -271,12 +276,10 @@ def sobol_analysis(spec: Spec, n: int = 256, *, seed: int = 0, n_boot: int = 100
                 "ST_se": s.get("ST_se", np.full(d, np.nan))[i],
                 "S1_saltelli": s["S1_saltelli"][i],
             }
-        var = float(np.var(np.concatenate([ya, yb])))
         result["outputs"][name] = {
             "indices": entry,
             "ranking_by_ST": sorted(spec.names, key=lambda k: -np.nan_to_num(entry[k]["ST"])),
             "variance_si": var,
-            "note": None if var > 0 else "the output does not vary: indices undefined",
         }
     return result, df
 
@@ -731,8 +734,6 @@ def format_sensitivity(res: dict[str, Any]) -> str:
                 f"{n} {ind[n]['mu_star_relative']:.2f}" for n in v["ranking_by_mu_star"][:5]))
     return "\n".join(lines)
 
-
-_ = (sys, _input_kind_display)
 
 __all__ = [
     "METHODS", "saltelli_unit", "split_saltelli", "sobol_indices", "ishigami",

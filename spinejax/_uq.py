@@ -705,7 +705,8 @@ class _Parser:
         unknown = set(t) - allowed
         if unknown:
             raise self.err(
-                f"model.{sorted(unknown)[0]}", f"unknown option; expected {', '.join(sorted(allowed))}"
+                f"model.{sorted(unknown)[0]}",
+                f"unknown option; expected {', '.join(sorted(allowed))}",
             )
         kw: dict[str, Any] = {}
         if "t_end" in t:
@@ -775,7 +776,8 @@ class _Parser:
         allowed = {"pulse", "gz", "duration"}
         unknown = set(t) - allowed
         if unknown:
-            raise self.err(f"forcing.{sorted(unknown)[0]}", f"unknown key; expected {sorted(allowed)}")
+            raise self.err(f"forcing.{sorted(unknown)[0]}",
+                           f"unknown key; expected {sorted(allowed)}")
         pulse = t.get("pulse", "constant")
         if not isinstance(pulse, str):
             raise self.err("forcing.pulse", f"expected a string, got {pulse!r}")
@@ -831,7 +833,8 @@ class _Parser:
             raise self.err("failure", f"expected a table [failure], got {t!r}")
         unknown = set(t) - {"output", "strength"}
         if unknown:
-            raise self.err(f"failure.{sorted(unknown)[0]}", "unknown key; expected output, strength")
+            raise self.err(f"failure.{sorted(unknown)[0]}",
+                           "unknown key; expected output, strength")
         out = t.get("output", "peak_stress_total")
         if out not in OUTPUTS or OUTPUTS[out][0] not in LOAD_KINDS:
             loads = [k for k, (kind, _) in OUTPUTS.items() if kind in LOAD_KINDS]
@@ -1388,6 +1391,8 @@ def rank_correlations(spec: Spec, df) -> dict[str, dict[str, float | None]]:
         y = df[name].to_numpy(float)
         row = {}
         for inp in spec.names:
+            if inp == "strength":  # compared with the output, not an input of the model
+                continue
             x = df[inp].to_numpy(float)
             good = np.isfinite(y)
             if good.sum() < 3 or np.ptp(x[good]) == 0 or np.ptp(y[good]) == 0:
@@ -1754,12 +1759,14 @@ def plot_ecdf(spec, df, summary, path) -> Path:
 
 
 def plot_scatter(spec, df, summary, path, n_inputs: int = 3, n_outputs: int = 4) -> Path:
-    outs = list(spec.outputs)[:n_outputs]
     rc = summary["rank_correlations"]
+    outs = [o for o in spec.outputs if any(v is not None for v in rc[o].values())][:n_outputs]
     ok = df["ok"].to_numpy(bool)
     valid = df["valid"].to_numpy(bool)
     ncols = max(1, min(n_inputs, spec.dim))
-    fig, axes = _figure(len(outs), ncols, (3.6 * ncols, 2.9 * len(outs)))
+    fig, axes = _figure(max(len(outs), 1), ncols, (3.6 * ncols, 2.9 * max(len(outs), 1)))
+    if not outs:
+        axes[0, 0].text(0.5, 0.5, "no output varies", ha="center", va="center")
     for r, name in enumerate(outs):
         e = summary["outputs"][name]
         y = df[name].to_numpy(float) * e["si_to_unit"]

@@ -19,7 +19,8 @@ the spec (TOML; docs/uncertainty.md has the schema, uq/ the shipped specs):
                 duration = a distribution (pulses that end)
   [properties]  NAME = "VALUE UNIT" (fixed) or a distribution, e.g.
                 E  = {dist = "lognormal", median = "10000 psi", gsd = 1.3}
-                Y0 = {dist = "truncnormal", mean = "2 in", sd = "0.3 in", low = "1 in", high = "2.6 in"}
+                Y0 = {dist = "truncnormal", mean = "2 in", sd = "0.3 in",
+                      low = "1.4 in", high = "2.6 in"}
                 L  = {dist = "uniform", low = "17 in", high = "19 in"}
                 M  = {dist = "triangular", low = "0.045 lbf*s**2/in", mode = "0.055 lbf*s**2/in",
                       high = "0.065 lbf*s**2/in"}

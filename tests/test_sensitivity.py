@@ -75,8 +75,9 @@ def test_ishigami_indices_within_their_confidence_intervals(ishigami_run):
             # 99 % bootstrap intervals: all six contain the exact values (a correct estimator
             # misses one with probability ~6 %, fixed here by the seed)
             assert lo <= exact[key][i] <= hi, (key, i, lo, exact[key][i], hi)
-            # and the intervals are informative: 2^13 base rows give widths below 0.06
-            assert hi - lo < 0.06, (key, i, hi - lo)
+            # and informative: 2^13 base rows give SEs of 0.008-0.018 (the largest for Jansen's
+            # S1 of x3, zero first order but ST = 0.24), so 99 % widths stay below 0.1
+            assert hi - lo < 0.1, (key, i, hi - lo)
 
 
 def test_estimators_equal_salib_on_the_same_samples(ishigami_run):

@@ -240,8 +240,11 @@ def test_statistics_formulas():
     assert st["mean_se"] == pytest.approx(2.0 / 200, rel=0.02)
     # normal data: se(s) = sigma / sqrt(2 n) = 0.00707 (the kurtosis estimate is noisy: 5 %)
     assert st["std_se"] == pytest.approx(2.0 / math.sqrt(2 * 40000), rel=0.05)
-    # quantile SE of the median of a normal: sigma sqrt(pi / (2 n)) = 0.01253
-    assert st["quantiles"]["q50"]["se"] == pytest.approx(2 * math.sqrt(math.pi / 80000), rel=0.1)
+    # quantile SE of the median of a normal: sigma sqrt(pi / (2 n)) = 0.01253. The estimate
+    # comes from the width of an order-statistic interval, itself random (about 5 % SD over
+    # seeds at this n): 15 % is three of those
+    assert st["quantiles"]["q50"]["se"] == pytest.approx(2 * math.sqrt(math.pi / 80000),
+                                                         rel=0.15)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -428,5 +431,5 @@ def test_two_devices_equal_one_device(tmp_path):
         else:
             # each device vmaps 8 samples instead of 16: XLA may vectorise the arithmetic
             # differently, so agreement is to rounding (1e-13 seen), not bit for bit
-            scale = np.nanmax(np.abs(v)) or 1.0
+            scale = np.nanmax(np.abs(v)) if np.isfinite(v).any() else 1.0
             assert np.allclose(two[k], v, rtol=1e-10, atol=1e-10 * scale, equal_nan=True), k
