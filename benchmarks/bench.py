@@ -59,13 +59,18 @@ def batch_of(props, n, key=0):
     rng = np.random.default_rng(key)
     scale = rng.uniform(0.8, 1.2, size=(n, 3))
     b = jax.tree_util.tree_map(lambda v: jnp.full((n,), v), props)
-    b = eqx.tree_at(lambda p: (p.E, p.lam_bar, p.Y0), b,
-                    (props.E * scale[:, 0], props.lam_bar * scale[:, 1], props.Y0 * scale[:, 2]))
+    b = eqx.tree_at(
+        lambda p: (p.E, p.lam_bar, p.Y0),
+        b,
+        (props.E * scale[:, 0], props.lam_bar * scale[:, 1], props.Y0 * scale[:, 2]),
+    )
     return b
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--out", default=str(HERE / "results"))
     args = ap.parse_args(argv)
@@ -105,8 +110,12 @@ def main(argv=None):
         return jnp.mean((r.midspan_stress_total / 1e6) ** 2)
 
     def outputs(theta):
-        r = sj.simulate(p.replace(E=theta[0], lam_bar=theta[1], Y0=theta[2]), pulse,
-                        adjoint=dfx.ForwardMode(), **kw)
+        r = sj.simulate(
+            p.replace(E=theta[0], lam_bar=theta[1], Y0=theta[2]),
+            pulse,
+            adjoint=dfx.ForwardMode(),
+            **kw,
+        )
         return jnp.stack([r.midspan_deflection, r.base_force, r.midspan_stress_total])
 
     th = jnp.stack([p.E, p.lam_bar, p.Y0])
@@ -118,8 +127,10 @@ def main(argv=None):
     t_jac = timeit(lambda: jf(th))
     res["grad_over_forward"] = t_grad / t_fwd
     res["jacobian3_over_forward"] = t_jac / t_fwd
-    print(f"grad of scalar loss: {t_grad / t_fwd:.2f} x forward; full Jacobian (3 params, "
-          f"3x401 outputs, forward mode): {t_jac / t_fwd:.2f} x forward")
+    print(
+        f"grad of scalar loss: {t_grad / t_fwd:.2f} x forward; full Jacobian (3 params, "
+        f"3x401 outputs, forward mode): {t_jac / t_fwd:.2f} x forward"
+    )
 
     # --- 5. baselines: NumPy RHS under solve_ivp, and the FD reference at equal accuracy
     ref = sj.simulate(p, pulse, n_axial=64, n_bending=24, rtol=1e-11, atol=1e-13, n_save=401)
@@ -133,10 +144,17 @@ def main(argv=None):
         d, nfev = solve_numpy(p, 20, 0.040, NA, NB, method=method, rtol=1e-8, atol=1e-10)
         t = time.perf_counter() - t0
         e = float(np.max(np.abs(d - ref_defl)) / pk)
-        base[method] = dict(time_s=t, nfev=nfev, error=e, ratio_to_single=t / single,
-                            ratio_to_batched=t * thr[max(sizes)])
-        print(f"solve_ivp {method}: {t:.2f} s/sample (nfev {nfev}, err {e:.1e}); spinejax single "
-              f"{t / single:.0f}x faster, batched {t * thr[max(sizes)]:.0f}x faster per sample")
+        base[method] = dict(
+            time_s=t,
+            nfev=nfev,
+            error=e,
+            ratio_to_single=t / single,
+            ratio_to_batched=t * thr[max(sizes)],
+        )
+        print(
+            f"solve_ivp {method}: {t:.2f} s/sample (nfev {nfev}, err {e:.1e}); spinejax single "
+            f"{t / single:.0f}x faster, batched {t * thr[max(sizes)]:.0f}x faster per sample"
+        )
     from reference_fd import fd_solve
 
     T, L, lam, Y0 = (float(v) for v in (p.time_unit, p.L_nd, p.lam_nd, p.Y0_nd))
@@ -148,8 +166,10 @@ def main(argv=None):
         t = time.perf_counter() - t0
         e = float(np.max(np.abs((fd["midspan_deflection"] - Y0) * float(p.r) - ref_defl)) / pk)
         base[f"fd_{n_cells}"] = dict(time_s=t, error=e, ratio_to_single=t / single)
-        print(f"FD reference N={n_cells}: {t:.2f} s, deflection error {e:.1e} (spinejax "
-              f"default {err_ours:.1e} in {single * 1e3:.0f} ms)")
+        print(
+            f"FD reference N={n_cells}: {t:.2f} s, deflection error {e:.1e} (spinejax "
+            f"default {err_ours:.1e} in {single * 1e3:.0f} ms)"
+        )
     res["baselines"] = base
     res["spinejax_default_error"] = err_ours
 
@@ -162,10 +182,14 @@ def main(argv=None):
             t = timeit(lambda kk=kk: sj.simulate(p, pulse, **kk).ok, repeat=2)
             r = sj.simulate(p, pulse, **kk)
             ed = float(np.max(np.abs(np.asarray(r.midspan_deflection) - ref_defl)) / pk)
-            es = float(np.max(np.abs(np.asarray(r.midspan_stress_total) - stress_ref))
-                       / np.max(stress_ref))
-            rows.append(dict(n_axial=na, n_bending=nb, rtol=rtol, time_s=t, err_deflection=ed,
-                             err_stress=es))
+            es = float(
+                np.max(np.abs(np.asarray(r.midspan_stress_total) - stress_ref)) / np.max(stress_ref)
+            )
+            rows.append(
+                dict(
+                    n_axial=na, n_bending=nb, rtol=rtol, time_s=t, err_deflection=ed, err_stress=es
+                )
+            )
     res["accuracy_cost"] = rows
     _figure(rows, out / "accuracy_cost.png")
 
@@ -175,31 +199,45 @@ def main(argv=None):
     ts32 = jnp.linspace(0, 0.040, 401, dtype=jnp.float32)
     k32 = dict(n_axial=NA, n_bending=NB, rtol=1e-5, atol=1e-7)
     n = 100
-    b64, b32 = batch_of(p, n), jax.tree_util.tree_map(lambda v: v.astype(jnp.float32), batch_of(p, n))
+    b64, b32 = (
+        batch_of(p, n),
+        jax.tree_util.tree_map(lambda v: v.astype(jnp.float32), batch_of(p, n)),
+    )
     t64 = timeit(lambda: sj.simulate_batch(b64, pulse, ts=np.asarray(ts32, float), **k32).ok)
     t32 = timeit(lambda: sj.simulate_batch(b32, pulse32, ts=ts32, **k32).ok)
     r32 = sj.simulate(p32, pulse32, ts=ts32, **k32)
-    e32 = float(np.max(np.abs(np.asarray(r32.midspan_stress_total, float) - stress_ref))
-                / np.max(stress_ref))
+    e32 = float(
+        np.max(np.abs(np.asarray(r32.midspan_stress_total, float) - stress_ref))
+        / np.max(stress_ref)
+    )
     res["float32"] = dict(speedup_vs_float64=t64 / t32, stress_error=e32, rtol=1e-5)
-    print(f"float32 (rtol 1e-5): {t64 / t32:.2f}x float64 throughput at batch {n}, stress error "
-          f"{e32:.1e} of peak")
+    print(
+        f"float32 (rtol 1e-5): {t64 / t32:.2f}x float64 throughput at batch {n}, stress error "
+        f"{e32:.1e} of peak"
+    )
 
     # --- 4. cold start of the CLI, with and without the persistent compilation cache
     cache = tempfile.mkdtemp(prefix="spinejax-cache-")
     cold = {}
-    for label, env in (("no_cache", {"SPINEJAX_NO_CACHE": "1"}),
-                       ("cache_fill", {"SPINEJAX_CACHE_DIR": cache}),
-                       ("warm_cache", {"SPINEJAX_CACHE_DIR": cache})):
+    for label, env in (
+        ("no_cache", {"SPINEJAX_NO_CACHE": "1"}),
+        ("cache_fill", {"SPINEJAX_CACHE_DIR": cache}),
+        ("warm_cache", {"SPINEJAX_CACHE_DIR": cache}),
+    ):
         with tempfile.TemporaryDirectory() as d:
             t0 = time.perf_counter()
-            subprocess.run([sys.executable, "-m", "spinejax._cli", "simulate", "--out",
-                            str(Path(d) / "o")], check=True, capture_output=True,
-                           env=dict(os.environ, **env))
+            subprocess.run(
+                [sys.executable, "-m", "spinejax._cli", "simulate", "--out", str(Path(d) / "o")],
+                check=True,
+                capture_output=True,
+                env=dict(os.environ, **env),
+            )
             cold[label] = time.perf_counter() - t0
     res["cli_cold_start_s"] = cold
-    print(f"spinejax simulate end to end: {cold['no_cache']:.1f} s without cache, "
-          f"{cold['warm_cache']:.1f} s with a warm compilation cache")
+    print(
+        f"spinejax simulate end to end: {cold['no_cache']:.1f} s without cache, "
+        f"{cold['warm_cache']:.1f} s with a warm compilation cache"
+    )
     (out / "results.json").write_text(json.dumps(res, indent=2, default=float) + "\n")
     print("wrote", out / "results.json")
 
@@ -214,11 +252,18 @@ def _figure(rows, path):
     for key, a in (("err_deflection", ax[0]), ("err_stress", ax[1])):
         for rtol, mk in ((1e-5, "s"), (1e-6, "o"), (1e-8, "^")):
             rr = [r for r in rows if r["rtol"] == rtol]
-            a.loglog([r["time_s"] * 1e3 for r in rr], [max(r[key], 1e-12) for r in rr], mk + "-",
-                     label=f"rtol {rtol:g}")
+            a.loglog(
+                [r["time_s"] * 1e3 for r in rr],
+                [max(r[key], 1e-12) for r in rr],
+                mk + "-",
+                label=f"rtol {rtol:g}",
+            )
             for r in rr:
-                a.annotate(f"{r['n_axial']}/{r['n_bending']}", (r["time_s"] * 1e3, max(r[key], 1e-12)),
-                           fontsize=6)
+                a.annotate(
+                    f"{r['n_axial']}/{r['n_bending']}",
+                    (r["time_s"] * 1e3, max(r[key], 1e-12)),
+                    fontsize=6,
+                )
         a.set_xlabel("time per solve [ms]")
         a.set_ylabel("max error / peak")
         a.set_title(key.replace("err_", "") + " vs converged (64/24, rtol 1e-11)")

@@ -15,13 +15,20 @@ import spinejax as sj
 
 def numpy_system(props, n_axial, n_bending, supports="pinned"):
     m = sj.assemble(props, sj.ModelConfig(n_axial=n_axial, n_bending=n_bending, supports=supports))
-    M = {k: np.asarray(getattr(m, k)) for k in ("b", "k", "m", "wq", "dphi", "dpsi", "kb",
-                                               "Yrest", "dy0")}
+    M = {
+        k: np.asarray(getattr(m, k))
+        for k in ("b", "k", "m", "wq", "dphi", "dpsi", "kb", "Yrest", "dy0")
+    }
     L, lam = float(m.L), float(m.lam)
     na, nb = n_axial, n_bending
 
     def rhs(t, s, a):
-        W, Wd, Y, Yd = s[:na], s[na:2 * na], s[2 * na:2 * na + nb], s[2 * na + nb:2 * na + 2 * nb]
+        W, Wd, Y, Yd = (
+            s[:na],
+            s[na : 2 * na],
+            s[2 * na : 2 * na + nb],
+            s[2 * na + nb : 2 * na + 2 * nb],
+        )
         vb = s[-3]
         dy = M["dpsi"] @ Y
         f = 0.5 * (dy**2 - M["dy0"] ** 2)
@@ -35,16 +42,18 @@ def numpy_system(props, n_axial, n_bending, supports="pinned"):
     return rhs, y0, M
 
 
-def solve_numpy(props, gz, t_end_s, n_axial, n_bending, *, method="RK45", rtol=1e-8,
-                atol=1e-10, n_save=401):
+def solve_numpy(
+    props, gz, t_end_s, n_axial, n_bending, *, method="RK45", rtol=1e-8, atol=1e-10, n_save=401
+):
     """Mid-span deflection [m] and fibre-stress-free state at the save times, and nfev."""
     rhs, y0, M = numpy_system(props, n_axial, n_bending)
     T = float(props.time_unit)
     a = gz * sj.G0 / float(props.accel_unit)
     ts = np.linspace(0.0, t_end_s, n_save) / T
-    sol = solve_ivp(rhs, (0.0, ts[-1]), y0, method=method, rtol=rtol, atol=atol, t_eval=ts,
-                    args=(a,))
-    Y = sol.y[2 * n_axial:2 * n_axial + n_bending]
+    sol = solve_ivp(
+        rhs, (0.0, ts[-1]), y0, method=method, rtol=rtol, atol=atol, t_eval=ts, args=(a,)
+    )
+    Y = sol.y[2 * n_axial : 2 * n_axial + n_bending]
     psi_mid = sj._basis.bending_basis("pinned", n_bending, (0.5,))[0][0]
     defl = (psi_mid @ (Y - M["Yrest"][:, None])) * float(props.r)
     return defl, sol.nfev

@@ -26,7 +26,10 @@ SMOKE = os.environ.get("SPINEJAX_SMOKE") == "1"
 modes = dict(n_axial=8, n_bending=6) if SMOKE else dict(n_axial=32, n_bending=16)
 props = sj.Properties.paper_1970()
 print(f"c = sqrt(E/mu) = {float(props.wave_speed) / 0.3048:.1f} ft/s (paper: 120 ft/s)")
-print(f"lumped spring-mass frequency = {float(props.lumped_axial_frequency()):.2f} Hz (paper: 13.5 Hz)")
+print(
+    f"lumped spring-mass frequency = {float(props.lumped_axial_frequency()):.2f} Hz"
+    " (paper: 13.5 Hz)"
+)
 print(f"continuum rod first axial mode = {float(props.axial_frequency()):.2f} Hz")
 
 # %% [markdown]
@@ -41,9 +44,11 @@ for gz in (10, 20):
 for (gz, kind), r in runs.items():
     c = r.columns("imperial")
     i = int(np.argmax(c["midspan_stress_total_psi"]))
-    print(f"{gz:>2} G {kind:<8} peak base force {c['base_force_lbf'].max():7.0f} lbf, "
-          f"peak fibre stress {c['midspan_stress_total_psi'][i]:6.0f} psi at {c['t_ms'][i]:.1f} ms, "
-          f"deflection at 40 ms {c['midspan_deflection_in'][-1]:.2f} in")
+    print(
+        f"{gz:>2} G {kind:<8} peak base force {c['base_force_lbf'].max():7.0f} lbf, "
+        f"peak fibre stress {c['midspan_stress_total_psi'][i]:6.0f} psi at {c['t_ms'][i]:.1f} ms, "
+        f"deflection at 40 ms {c['midspan_deflection_in'][-1]:.2f} in"
+    )
 
 # %% [markdown]
 # ## Figures 2–4
@@ -66,8 +71,11 @@ for kind, ls in (("curved", "-"), ("straight", ":")):
 c = runs[20, "curved"].columns("imperial")
 for k in ("total", "axial", "bending"):
     ax[2].plot(c["t_ms"], c[f"midspan_stress_{k}_psi"], label=k)
-titles = ["Fig. 2 mid-span deflection [in]", "Fig. 3 axial force, 20 G [lbf]",
-          "Fig. 4 mid-span fibre stress, 20 G [psi]"]
+titles = [
+    "Fig. 2 mid-span deflection [in]",
+    "Fig. 3 axial force, 20 G [lbf]",
+    "Fig. 4 mid-span fibre stress, 20 G [psi]",
+]
 for a, t in zip(ax, titles):
     a.set_title(t)
     a.set_xlabel("t [ms]")

@@ -20,7 +20,6 @@ import json
 import os
 from pathlib import Path
 
-import spinejax as sj
 from spinejax._campaign import load_campaign
 from spinejax._fit import fit
 
@@ -55,6 +54,8 @@ res = fit(problem, **opts)
 truth = json.loads((ROOT / "data" / "synthetic_drop_truth.json").read_text())["truth_si"]
 for k in problem.names:
     lo, hi = res.profile95[k]
-    print(f"{k:<8} estimate {res.estimate[k]:.5g}  truth {truth[k]:.5g}  95 % [{lo:.5g}, {hi:.5g}]"
-          f"  {res.verdict[k]}")
+    print(
+        f"{k:<8} estimate {res.estimate[k]:.5g}  truth {truth[k]:.5g}  95 % [{lo:.5g}, {hi:.5g}]"
+        f"  {res.verdict[k]}"
+    )
 print(f"chi2 = {res.chi2_data:.1f} for {res.dof} dof, p = {res.p_value:.2f}")

@@ -12,28 +12,28 @@ import jax
 jax.config.update("jax_enable_x64", True)
 
 from ._basis import axial_roots as axial_roots
-from ._forcing import (
-    Constant as Constant,
-    HalfSine as HalfSine,
-    Pulse as Pulse,
-    Tabulated as Tabulated,
-    Trapezoid as Trapezoid,
-    constant as constant,
-    half_sine as half_sine,
-    parse_pulse as parse_pulse,
-    trapezoid as trapezoid,
-)
-from ._linear import LinearModes as LinearModes, linear_modes as linear_modes
-from ._model import ModelConfig as ModelConfig, assemble as assemble
-from ._properties import PROPERTY_FIELDS as PROPERTY_FIELDS, Properties as Properties
-from ._solve import (
-    CHANNELS as CHANNELS,
-    Response as Response,
-    SolveError as SolveError,
-    simulate as simulate,
-    simulate_batch as simulate_batch,
-)
-from ._units import G0 as G0, UnitError as UnitError
+from ._forcing import Constant as Constant
+from ._forcing import HalfSine as HalfSine
+from ._forcing import Pulse as Pulse
+from ._forcing import Tabulated as Tabulated
+from ._forcing import Trapezoid as Trapezoid
+from ._forcing import constant as constant
+from ._forcing import half_sine as half_sine
+from ._forcing import parse_pulse as parse_pulse
+from ._forcing import trapezoid as trapezoid
+from ._linear import LinearModes as LinearModes
+from ._linear import linear_modes as linear_modes
+from ._model import ModelConfig as ModelConfig
+from ._model import assemble as assemble
+from ._properties import PROPERTY_FIELDS as PROPERTY_FIELDS
+from ._properties import Properties as Properties
+from ._solve import CHANNELS as CHANNELS
+from ._solve import Response as Response
+from ._solve import SolveError as SolveError
+from ._solve import simulate as simulate
+from ._solve import simulate_batch as simulate_batch
+from ._units import G0 as G0
+from ._units import UnitError as UnitError
 
 try:
     __version__ = importlib.metadata.version("spinejax")

@@ -11,11 +11,11 @@ from __future__ import annotations
 
 import csv
 import math
-import tomllib
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+import tomllib
 
 from ._fit import FreeParameter, Problem, ScalarData, SeriesData
 from ._forcing import parse_pulse
@@ -84,7 +84,11 @@ def _channel_unit(column: str) -> tuple[str, float]:
 
 
 def read_series(
-    path: str | Path, sigma: dict[str, Any], pulse_spec: str, gz: float, id: str | None = None,
+    path: str | Path,
+    sigma: dict[str, Any],
+    pulse_spec: str,
+    gz: float,
+    id: str | None = None,
     overrides: dict[str, float] | None = None,
 ) -> SeriesData:
     """A measured time history: ``t_ms`` plus channel columns; ``sigma`` per column with unit."""
@@ -106,8 +110,12 @@ def read_series(
             raise ValueError(f"series file {str(path)!r}: missing column {c!r} (named in sigma)")
         cols[c] = header.index(c)
     try:
-        data = np.array([[float(r[header.index("t_ms")])] + [float(r[i]) for i in cols.values()]
-                         for r in rows[1:]])
+        data = np.array(
+            [
+                [float(r[header.index("t_ms")])] + [float(r[i]) for i in cols.values()]
+                for r in rows[1:]
+            ]
+        )
     except (ValueError, IndexError):
         raise ValueError(f"series file {str(path)!r}: non-numeric or missing values") from None
     if not np.all(np.isfinite(data)):
@@ -130,8 +138,14 @@ def read_series(
         if not (math.isfinite(s_si) and s_si > 0):
             raise ValueError(f"sigma of {c}: got {s!r}, expected a positive value")
         sigmas[ch] = s_si
-    return SeriesData(id=id or path.stem, pulse=parse_pulse(pulse_spec, gz), times=t,
-                      channels=channels, sigmas=sigmas, overrides=overrides or {})
+    return SeriesData(
+        id=id or path.stem,
+        pulse=parse_pulse(pulse_spec, gz),
+        times=t,
+        channels=channels,
+        sigmas=sigmas,
+        overrides=overrides or {},
+    )
 
 
 def _quantity(name: str, value: Any) -> float:
@@ -157,7 +171,9 @@ def load_campaign(path: str | Path) -> tuple[Problem, dict[str, Any], dict[str, 
     fixed = spec.get("fixed", {})
     for k in fixed:
         if k not in PROPERTY_FIELDS:
-            raise ValueError(f"[fixed]: unknown property {k!r}; expected one of {sorted(PROPERTY_FIELDS)}")
+            raise ValueError(
+                f"[fixed]: unknown property {k!r}; expected one of {sorted(PROPERTY_FIELDS)}"
+            )
     base = Properties.paper_1970(**fixed)
     free_spec = spec.get("free", {})
     if not free_spec:
@@ -165,20 +181,25 @@ def load_campaign(path: str | Path) -> tuple[Problem, dict[str, Any], dict[str, 
     free = []
     for name, f in free_spec.items():
         if name not in PROPERTY_FIELDS:
-            raise ValueError(f"[free.{name}]: unknown property {name!r}; expected one of {sorted(PROPERTY_FIELDS)}")
+            raise ValueError(
+                f"[free.{name}]: unknown property {name!r}; "
+                f"expected one of {sorted(PROPERTY_FIELDS)}"
+            )
         if "start" not in f:
             raise ValueError(f"[free.{name}]: missing 'start'")
         extra = set(f) - {"start", "lower", "upper", "prior_mean", "prior_sd"}
         if extra:
             raise ValueError(f"[free.{name}]: unknown keys {sorted(extra)}")
-        free.append(FreeParameter(
-            name=name,
-            start=_quantity(name, f["start"]),
-            lower=_quantity(name, f["lower"]) if "lower" in f else None,
-            upper=_quantity(name, f["upper"]) if "upper" in f else None,
-            prior_mean=_quantity(name, f["prior_mean"]) if "prior_mean" in f else None,
-            prior_sd=_quantity(name, f["prior_sd"]) if "prior_sd" in f else None,
-        ))
+        free.append(
+            FreeParameter(
+                name=name,
+                start=_quantity(name, f["start"]),
+                lower=_quantity(name, f["lower"]) if "lower" in f else None,
+                upper=_quantity(name, f["upper"]) if "upper" in f else None,
+                prior_mean=_quantity(name, f["prior_mean"]) if "prior_mean" in f else None,
+                prior_sd=_quantity(name, f["prior_sd"]) if "prior_sd" in f else None,
+            )
+        )
     scalars = []
     if "scalars" in spec:
         sc = spec["scalars"]
@@ -195,13 +216,26 @@ def load_campaign(path: str | Path) -> tuple[Problem, dict[str, Any], dict[str, 
             if need not in s:
                 raise ValueError(f"[[series]]: missing {need!r}")
         ov = {k: _quantity(k, v) for k, v in s.get("overrides", {}).items()}
-        series.append(read_series(here / s["file"], s["sigma"], s["pulse"], float(s["gz"]),
-                                  id=s.get("id"), overrides=ov))
+        series.append(
+            read_series(
+                here / s["file"],
+                s["sigma"],
+                s["pulse"],
+                float(s["gz"]),
+                id=s.get("id"),
+                overrides=ov,
+            )
+        )
     model = spec.get("model", {})
     problem = Problem(
-        base=base, free=tuple(free), scalars=tuple(scalars), series=tuple(series),
-        n_axial=int(model.get("n_axial", 16)), n_bending=int(model.get("n_bending", 8)),
-        supports=model.get("supports", "pinned"), name=spec.get("name", path.stem),
+        base=base,
+        free=tuple(free),
+        scalars=tuple(scalars),
+        series=tuple(series),
+        n_axial=int(model.get("n_axial", 16)),
+        n_bending=int(model.get("n_bending", 8)),
+        supports=model.get("supports", "pinned"),
+        name=spec.get("name", path.stem),
     )
     opts = dict(spec.get("fit", {}))
     bad = set(opts) - _FIT_KEYS

@@ -63,7 +63,9 @@ class FreeParameter:
             raise ValueError(f"{self.name}: start {self.start} is not finite")
         if self.lower is not None:
             if not self.lower < self.upper:
-                raise ValueError(f"{self.name}: lower bound {self.lower} >= upper bound {self.upper}")
+                raise ValueError(
+                    f"{self.name}: lower bound {self.lower} >= upper bound {self.upper}"
+                )
             if not self.lower < self.start < self.upper:
                 raise ValueError(
                     f"{self.name}: start {self.start} is outside the bounds "
@@ -138,10 +140,13 @@ class SeriesData:
         for ch, v in self.channels.items():
             if ch not in CHANNELS:
                 raise ValueError(
-                    f"series {self.id!r}: unknown channel {ch!r}; expected one of {sorted(CHANNELS)}"
+                    f"series {self.id!r}: unknown channel {ch!r}; "
+                    f"expected one of {sorted(CHANNELS)}"
                 )
             if np.shape(v) != t.shape or not np.all(np.isfinite(v)):
-                raise ValueError(f"series {self.id!r}, channel {ch}: values must be finite, one per time")
+                raise ValueError(
+                    f"series {self.id!r}, channel {ch}: values must be finite, one per time"
+                )
             s = self.sigmas.get(ch)
             if s is None or not (math.isfinite(s) and s > 0):
                 raise ValueError(f"series {self.id!r}, channel {ch}: sigma {s!r} must be > 0")
@@ -194,8 +199,9 @@ class Problem:
                 out.append(evaluate(d.observable, p)[None])
         for s in self.series:
             ps = p.replace(**s.overrides) if s.overrides else p
-            r = simulate(ps, s.pulse, ts=jnp.asarray(s.times), adjoint=dfx.ForwardMode(),
-                         throw=False, **kw)
+            r = simulate(
+                ps, s.pulse, ts=jnp.asarray(s.times), adjoint=dfx.ForwardMode(), throw=False, **kw
+            )
             for ch in s.channels:
                 out.append(getattr(r, ch))
         return jnp.concatenate(out)
@@ -281,7 +287,9 @@ class FitResult:
             )
         return dict(
             parameters=params,
-            correlation=dict(names=self.problem.names, matrix=np.asarray(self.correlation).tolist()),
+            correlation=dict(
+                names=self.problem.names, matrix=np.asarray(self.correlation).tolist()
+            ),
             objective=self.chi2,
             chi2=self.chi2_data,
             dof=self.dof,
@@ -388,7 +396,9 @@ def fit(
             )
         elif profile and (lo is None or hi is None):
             verdict[f.name] = "practically non-identifiable"
-            side = "both sides" if lo is None and hi is None else ("below" if lo is None else "above")
+            side = (
+                "both sides" if lo is None and hi is None else ("below" if lo is None else "above")
+            )
             evidence[f.name] = (
                 f"profile Delta chi2 stays below 3.84 {side} over the explored range "
                 f"{prof['value'][0]:.4g} .. {prof['value'][-1]:.4g}"

@@ -92,7 +92,9 @@ def run(args) -> int:
             dict(id=d.id, observable=d.observable, value=d.value, sigma=d.sigma, source=d.source)
             for d in problem.scalars
         ]
-        + [dict(id=s.id, channels=sorted(s.channels), n_times=len(s.times)) for s in problem.series],
+        + [
+            dict(id=s.id, channels=sorted(s.channels), n_times=len(s.times)) for s in problem.series
+        ],
         version=__version__,
     )
     parent = out.parent if str(out.parent) else Path(".")
@@ -110,8 +112,10 @@ def run(args) -> int:
         raise
     _print_table(res)
     if not res.converged:
-        print(f"{'spinejax fit'}: the fit did not converge (see {out / 'result.json'})",
-              file=sys.stderr)
+        print(
+            f"{'spinejax fit'}: the fit did not converge (see {out / 'result.json'})",
+            file=sys.stderr,
+        )
         return EXIT_NOT_CONVERGED
     return 0
 
@@ -134,8 +138,13 @@ def _print_table(res) -> None:
     print(f"{'parameter':<10} {'estimate':>12} {'std err':>11} {'95 % profile':>26}  verdict")
     for n in res.problem.names:
         lo, hi = res.profile95[n]
-        iv = f"[{lo:.4g}, {hi:.4g}]" if lo is not None and hi is not None else (
-            f"[{'open' if lo is None else f'{lo:.4g}'}, {'open' if hi is None else f'{hi:.4g}'}]"
+        iv = (
+            f"[{lo:.4g}, {hi:.4g}]"
+            if lo is not None and hi is not None
+            else (
+                f"[{'open' if lo is None else f'{lo:.4g}'}, "
+                f"{'open' if hi is None else f'{hi:.4g}'}]"
+            )
         )
         print(f"{n:<10} {res.estimate[n]:>12.5g} {res.se[n]:>11.3g} {iv:>26}  {res.verdict[n]}")
     p = "n/a (dof <= 0)" if res.p_value is None else f"{res.p_value:.3g}"
@@ -157,8 +166,9 @@ def _figures(res, folder: Path) -> None:
         ax = axes[k]
         rel = (res.data[:ns] - res.predictions[:ns]) / res.sigma[:ns]
         ax.bar(range(ns), rel)
-        ax.set_xticks(range(ns), [d.id for d in res.problem.scalars], rotation=30, ha="right",
-                      fontsize=7)
+        ax.set_xticks(
+            range(ns), [d.id for d in res.problem.scalars], rotation=30, ha="right", fontsize=7
+        )
         ax.axhline(0, color="k", lw=0.5)
         ax.set_ylabel("(data - model) / sigma")
         ax.set_title("scalar observations")
@@ -198,8 +208,9 @@ def _figures(res, folder: Path) -> None:
     ax.set_yticks(range(len(names)), names)
     for i in range(len(names)):
         for j in range(len(names)):
-            ax.text(j, i, f"{float(res.correlation[i, j]):.2f}", ha="center", va="center",
-                    fontsize=8)
+            ax.text(
+                j, i, f"{float(res.correlation[i, j]):.2f}", ha="center", va="center", fontsize=8
+            )
     fig.colorbar(im, ax=ax)
     ax.set_title("parameter correlation")
     fig.savefig(folder / "correlation.png", dpi=110)

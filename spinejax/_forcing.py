@@ -153,7 +153,9 @@ class Tabulated(Pulse):
         else:
             acol_unit = "G" if acol == "a_G" else "m/s2"
         if acol_unit not in ("G", "m/s2"):
-            raise ValueError(f"pulse file {str(path)!r}: unknown unit {acol_unit!r}; expected 'G' or 'm/s2'")
+            raise ValueError(
+                f"pulse file {str(path)!r}: unknown unit {acol_unit!r}; expected 'G' or 'm/s2'"
+            )
         ti, ai = header.index(tcol), header.index(acol)
         t, a = [], []
         for n, row in enumerate(rows[1:], start=2):
@@ -175,7 +177,10 @@ def _check_table(t, a, source):
     if t.size < 2:
         raise ValueError(f"{source}: need at least 2 samples, got {t.size}")
     if not np.all(np.isfinite(t)):
-        raise ValueError(f"{source}: time column has non-finite values at rows {np.where(~np.isfinite(t))[0].tolist()}")
+        raise ValueError(
+            f"{source}: time column has non-finite values at rows "
+            f"{np.where(~np.isfinite(t))[0].tolist()}"
+        )
     if not np.all(np.isfinite(a)):
         raise ValueError(
             f"{source}: acceleration column has non-finite values at rows "
@@ -185,7 +190,7 @@ def _check_table(t, a, source):
     if bad.size:
         raise ValueError(
             f"{source}: time column must be strictly increasing; not at row {int(bad[0]) + 1} "
-            f"(t = {t[bad[0]]} then {t[bad[0] + 1]})"
+            f"(t = {t[bad[0]]} s then {t[bad[0] + 1]} s)"
         )
 
 
@@ -195,7 +200,9 @@ def constant(gz: float) -> Constant:
 
 
 def half_sine(gz: float, duration_ms: float) -> HalfSine:
-    return HalfSine(amplitude=_positive(gz, "gz") * G0, duration=_positive(duration_ms, "duration_ms") * 1e-3)
+    return HalfSine(
+        amplitude=_positive(gz, "gz") * G0, duration=_positive(duration_ms, "duration_ms") * 1e-3
+    )
 
 
 def trapezoid(gz: float, rise_ms: float, plateau_ms: float, fall_ms: float) -> Trapezoid:
@@ -231,7 +238,9 @@ def parse_pulse(spec: str, gz: float) -> Pulse:
         try:
             ms = float(s.split(":", 1)[1])
         except ValueError:
-            raise ValueError(f"--pulse {spec!r}: expected half-sine:MS, e.g. half-sine:100") from None
+            raise ValueError(
+                f"--pulse {spec!r}: expected half-sine:MS, e.g. half-sine:100"
+            ) from None
         return half_sine(gz, ms)
     if s.startswith("trapezoid:"):
         parts = s.split(":", 1)[1].split(",")
@@ -239,7 +248,8 @@ def parse_pulse(spec: str, gz: float) -> Pulse:
             rise, plateau, fall = (float(p) for p in parts)
         except ValueError:
             raise ValueError(
-                f"--pulse {spec!r}: expected trapezoid:RISE,PLATEAU,FALL in ms, e.g. trapezoid:10,50,10"
+                f"--pulse {spec!r}: expected trapezoid:RISE,PLATEAU,FALL in ms, "
+                "e.g. trapezoid:10,50,10"
             ) from None
         return trapezoid(gz, rise, plateau, fall)
     if s.endswith(".csv"):
@@ -251,5 +261,15 @@ def parse_pulse(spec: str, gz: float) -> Pulse:
     )
 
 
-__all__ = ["Pulse", "Constant", "HalfSine", "Trapezoid", "Tabulated", "constant", "half_sine", "trapezoid", "parse_pulse"]
+__all__ = [
+    "Pulse",
+    "Constant",
+    "HalfSine",
+    "Trapezoid",
+    "Tabulated",
+    "constant",
+    "half_sine",
+    "trapezoid",
+    "parse_pulse",
+]
 _ = math

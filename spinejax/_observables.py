@@ -64,8 +64,15 @@ def time_of_flight(
     ts = jnp.linspace(0.0, 1.6, n_save) * t_front
     amp = 9.80665
     r = simulate(
-        p, Constant(amplitude=amp), ts=ts, n_axial=n_axial, n_bending=1, rtol=1e-9, atol=1e-12,
-        adjoint=dfx.ForwardMode(), throw=False,
+        p,
+        Constant(amplitude=amp),
+        ts=ts,
+        n_axial=n_axial,
+        n_bending=1,
+        rtol=1e-9,
+        atol=1e-12,
+        adjoint=dfx.ForwardMode(),
+        throw=False,
     )
     F = r.head_force
     thr = fraction * props.M * amp

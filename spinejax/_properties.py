@@ -199,7 +199,9 @@ class Properties(eqx.Module):
         for k, v in values.items():
             k = _ALIASES.get(k, k)
             if k not in PROPERTY_FIELDS:
-                raise ValueError(f"unknown property {k!r}; expected one of {sorted(PROPERTY_FIELDS)}")
+                raise ValueError(
+                    f"unknown property {k!r}; expected one of {sorted(PROPERTY_FIELDS)}"
+                )
             new[k] = v if hasattr(v, "shape") else to_si(v, k, PROPERTY_FIELDS[k][0])
         out = eqx.tree_at(
             lambda p: [getattr(p, k) for k in new], self, [jnp.asarray(v) for v in new.values()]
@@ -253,4 +255,6 @@ def validate(props: Properties) -> None:
             "theory"
         )
     if np.any(r >= L):
-        raise ValueError(f"r: got {r} m, expected the radius of gyration << L = {L} m (a slender column)")
+        raise ValueError(
+            f"r: got {r} m, expected the radius of gyration << L = {L} m (a slender column)"
+        )

@@ -177,8 +177,9 @@ def _mode_values(modal, xi_field):
     return psi[0], ddpsi[0], psi[1:], dpsi[1:]
 
 
-def _solve_core(props, pulse, ts, shape, rtol, atol, *, config, solver, max_steps, adjoint,
-                n_field, fields, dt0):
+def _solve_core(
+    props, pulse, ts, shape, rtol, atol, *, config, solver, max_steps, adjoint, n_field, fields, dt0
+):
     dt = jnp.result_type(props.E)
     modal = assemble(props, config, shape)
     tunit = props.time_unit
@@ -209,9 +210,7 @@ def _solve_core(props, pulse, ts, shape, rtol, atol, *, config, solver, max_step
         throw=False,
     )
     xi_field = np.linspace(0.0, 1.0, n_field)
-    obs = jax.vmap(lambda t, s: _observe(modal, pulse, tunit, aunit, t, s, xi_field))(
-        ts_nd, sol.ys
-    )
+    obs = jax.vmap(lambda t, s: _observe(modal, pulse, tunit, aunit, t, s, xi_field))(ts_nd, sol.ys)
     r, E, F = props.r, props.E, props.force_unit
     energy = F * r
     kappa = obs["midspan_curv"] / r  # dimensional curvature change [1/m]
@@ -241,9 +240,7 @@ def _solve_core(props, pulse, ts, shape, rtol, atol, *, config, solver, max_step
         axial_coords=obs["W"],
         bending_coords=obs["Y"],
     )
-    finite = jnp.all(
-        jnp.stack([jnp.all(jnp.isfinite(v)) for k, v in out.items() if k != "t"])
-    )
+    finite = jnp.all(jnp.stack([jnp.all(jnp.isfinite(v)) for k, v in out.items() if k != "t"]))
     success = sol.result == dfx.RESULTS.successful
     resp = Response(
         **out,
@@ -277,7 +274,9 @@ def _time_grid(duration, ts, n_save):
             return ts
         tsn = np.asarray(ts)
         if not np.all(np.isfinite(tsn)) or np.any(tsn < 0) or np.any(np.diff(tsn) <= 0):
-            raise ValueError("ts: expected finite, non-negative, strictly increasing save times [s]")
+            raise ValueError(
+                "ts: expected finite, non-negative, strictly increasing save times [s]"
+            )
         return ts
     if duration is None:
         duration = 0.040
@@ -330,16 +329,48 @@ def simulate(
 
     Returns a ``Response`` with the channels of ``CHANNELS`` (SI) at the saved times.
     """
-    args, static = _prepare(props, duration, ts, n_save, n_axial, n_bending, supports, n_quad,
-                            initial_shape, rtol, atol, solver, max_steps, adjoint, fields, n_field)
+    args, static = _prepare(
+        props,
+        duration,
+        ts,
+        n_save,
+        n_axial,
+        n_bending,
+        supports,
+        n_quad,
+        initial_shape,
+        rtol,
+        atol,
+        solver,
+        max_steps,
+        adjoint,
+        fields,
+        n_field,
+    )
     resp = _solve_jit(props, pulse, *args, **static)
     if throw and not isinstance(resp.ok, jax.core.Tracer):
         check(resp, max_steps=max_steps)
     return resp
 
 
-def _prepare(props, duration, ts, n_save, n_axial, n_bending, supports, n_quad, initial_shape,
-             rtol, atol, solver, max_steps, adjoint, fields, n_field):
+def _prepare(
+    props,
+    duration,
+    ts,
+    n_save,
+    n_axial,
+    n_bending,
+    supports,
+    n_quad,
+    initial_shape,
+    rtol,
+    atol,
+    solver,
+    max_steps,
+    adjoint,
+    fields,
+    n_field,
+):
     validate(props)
     config = ModelConfig(n_axial=n_axial, n_bending=n_bending, supports=supports, n_quad=n_quad)
     tsv = _time_grid(duration, ts, n_save)
@@ -402,8 +433,24 @@ def simulate_batch(
             "props: simulate_batch expects every property with one leading batch axis of the "
             f"same size, got shapes {[jnp.shape(v) for v in leaves]}"
         )
-    args, static = _prepare(props, duration, ts, n_save, n_axial, n_bending, supports, n_quad,
-                            initial_shape, rtol, atol, solver, max_steps, adjoint, fields, n_field)
+    args, static = _prepare(
+        props,
+        duration,
+        ts,
+        n_save,
+        n_axial,
+        n_bending,
+        supports,
+        n_quad,
+        initial_shape,
+        rtol,
+        atol,
+        solver,
+        max_steps,
+        adjoint,
+        fields,
+        n_field,
+    )
     return _solve_batch_jit(props, pulse, *args, pulse_axis, **static)
 
 
@@ -424,7 +471,9 @@ def check(resp: Response, *, max_steps: int | None = None) -> None:
             "loosen rtol, or shorten the duration"
         )
     if code != 0:
-        raise SolveError(f"solve failed with diffrax result code {code} (last saved time {last:.4g} ms)")
+        raise SolveError(
+            f"solve failed with diffrax result code {code} (last saved time {last:.4g} ms)"
+        )
     raise SolveError(
         f"non-finite state: the solution became NaN/inf after {last:.4g} ms; the response has "
         "left the range the model can represent (check the properties and the pulse)"

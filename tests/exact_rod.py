@@ -31,7 +31,7 @@ def straight_rod_step(L: float, lam: float, a: float, t: np.ndarray) -> dict[str
         s = np.atleast_1d(np.asarray(s, dtype=float))
         q = np.zeros_like(s)
         qd = np.zeros_like(s)
-        for (t0, t1, sol, pfun) in segments:
+        for t0, t1, sol, pfun in segments:
             m = (s > t0) & (s <= t1)
             if m.any():
                 q[m] = sol(s[m])[0]
@@ -45,13 +45,14 @@ def straight_rod_step(L: float, lam: float, a: float, t: np.ndarray) -> dict[str
             saved = segments[:prev_count]
             q, qd = _eval(saved, s - 2 * L)
             return Ub(s - L) - q, vb(s - L) - qd
+
         return pfun
 
     def _eval(segs, s):
         s = np.atleast_1d(np.asarray(s, dtype=float))
         q = np.zeros_like(s)
         qd = np.zeros_like(s)
-        for (t0, t1, sol, pfun) in segs:
+        for t0, t1, sol, pfun in segs:
             m = (s > t0) & (s <= t1)
             if m.any():
                 q[m] = sol(s[m])[0]
@@ -65,8 +66,9 @@ def straight_rod_step(L: float, lam: float, a: float, t: np.ndarray) -> dict[str
         pfun = make_p(len(segments))
         rhs = lambda s, q, pfun=pfun: [(pfun(s)[0][0] - lam * pfun(s)[1][0] - q[0]) / lam]  # noqa: E731
         q0 = segments[-1][2](t0)[0] if segments else 0.0
-        sol = solve_ivp(rhs, (t0, t1), [q0], method="DOP853", rtol=1e-13, atol=1e-16,
-                        dense_output=True)
+        sol = solve_ivp(
+            rhs, (t0, t1), [q0], method="DOP853", rtol=1e-13, atol=1e-16, dense_output=True
+        )
         segments.append((t0, t1, sol.sol, pfun))
         t0 = t1
 
@@ -74,7 +76,7 @@ def straight_rod_step(L: float, lam: float, a: float, t: np.ndarray) -> dict[str
         s = np.atleast_1d(np.asarray(s, dtype=float))
         out_p = np.zeros_like(s)
         out_pd = np.zeros_like(s)
-        for (a0, a1, _, pfun) in segments:
+        for a0, a1, _, pfun in segments:
             m = (s > a0) & (s <= a1)
             if m.any():
                 out_p[m], out_pd[m] = pfun(s[m])
@@ -156,7 +158,7 @@ class StraightRod:
         for name, segs in (("p", segs_p), ("q", segs_q)):
             for d in (0, 1, 2):
                 A_list, B_list = [], []
-                for (A, B) in segs:
+                for A, B in segs:
                     # d-th derivative of A + B e, e = exp(-s/lam): A^(d) + B_d e,
                     # B_{d+1} = B_d' - B_d/lam
                     Ad = A.deriv(d) if d else A
@@ -172,7 +174,7 @@ class StraightRod:
         D = max(len(c) for c in coefs)
         out = np.zeros((len(coefs), D))
         for i, c in enumerate(coefs):
-            out[i, :len(c)] = c
+            out[i, : len(c)] = c
         return out
 
     def wave(self, name: str, d: int, tau):
@@ -218,7 +220,7 @@ class StraightRod:
         ds = self.L2 / M
         tabs = {}
         for name in ("p", "q"):
-            c = np.zeros((4, self.K * M + 1))   # cell j: [s_j, s_j + ds], last cell pad
+            c = np.zeros((4, self.K * M + 1))  # cell j: [s_j, s_j + ds], last cell pad
             for k in range(self.K):
                 s0 = ds * np.arange(M)
                 s1 = s0 + ds

@@ -9,7 +9,9 @@ def tree_allclose(x, y, *, rtol=1e-8, atol=1e-12):
     lx, ly = jax.tree_util.tree_leaves(x), jax.tree_util.tree_leaves(y)
     if len(lx) != len(ly):
         return False
-    return all(np.allclose(np.asarray(a), np.asarray(b), rtol=rtol, atol=atol) for a, b in zip(lx, ly))
+    return all(
+        np.allclose(np.asarray(a), np.asarray(b), rtol=rtol, atol=atol) for a, b in zip(lx, ly)
+    )
 
 
 def finite_difference_jvp(fn, x, t, *, scale=None):

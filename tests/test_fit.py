@@ -134,8 +134,9 @@ def test_interval_coverage_over_noise_draws(drop):
     # truth at the nominal rate within 3 Monte Carlo standard errors (sqrt(.95 .05 / 100) =
     # 0.022). Measured: E 0.94, lam_bar 0.98, Y0 0.96.
     prob, _, meta = drop
-    clean = read_series(ROOT / "data" / "synthetic_drop_clean.csv", meta["sigma"],
-                        meta["pulse"], meta["gz"])
+    clean = read_series(
+        ROOT / "data" / "synthetic_drop_clean.csv", meta["sigma"], meta["pulse"], meta["gz"]
+    )
     vec = np.concatenate([clean.channels[ch] for ch in prob.series[0].channels])
     out = coverage_study(prob, meta["truth_si"], vec, n_draws=100, seed=3)
     print(json.dumps(out, indent=1))
@@ -145,22 +146,47 @@ def test_interval_coverage_over_noise_draws(drop):
 
 
 BAD = [
-    ("[free.E]\nstart='1 psi'\n[scalars]\nfile='d.csv'\n", "id,observable,value,unit\n",
-     "missing columns \\['sigma'\\]"),
-    ("[free.E]\nstart='1 psi'\n[scalars]\nfile='d.csv'\n",
-     "id,observable,value,sigma,unit\na,wave_velocity,1,1,m/s\n", "unknown observable"),
-    ("[free.E]\nstart='1 psi'\n[scalars]\nfile='d.csv'\n",
-     "id,observable,value,sigma,unit\na,wave_speed,1,1,blorps/s\n", "a value"),
-    ("[free.E]\nstart='1 psi'\n[scalars]\nfile='d.csv'\n",
-     "id,observable,value,sigma,unit\na,wave_speed,1,0,m/s\n", "sigma = 0.0 must be > 0"),
-    ("[free.E]\nstart='1 psi'\n[scalars]\nfile='d.csv'\n",
-     "id,observable,value,sigma,unit\na,wave_speed,nan,1,m/s\n", "not finite"),
-    ("[free.Q]\nstart='1 psi'\n[scalars]\nfile='d.csv'\n",
-     "id,observable,value,sigma,unit\na,wave_speed,1,1,m/s\n", "unknown property 'Q'"),
-    ("[free.E]\nstart='1 psi'\nlower='2 psi'\nupper='3 psi'\n[scalars]\nfile='d.csv'\n",
-     "id,observable,value,sigma,unit\na,wave_speed,1,1,m/s\n", "start .* outside the bounds"),
-    ("[free.E]\nstart='1 psi'\n[[series]]\nfile='s.csv'\npulse='constant'\ngz=10\n"
-     "sigma={base_force_lbf='1 lbf'}\n", None, "missing column 'base_force_lbf'"),
+    (
+        "[free.E]\nstart='1 psi'\n[scalars]\nfile='d.csv'\n",
+        "id,observable,value,unit\n",
+        "missing columns \\['sigma'\\]",
+    ),
+    (
+        "[free.E]\nstart='1 psi'\n[scalars]\nfile='d.csv'\n",
+        "id,observable,value,sigma,unit\na,wave_velocity,1,1,m/s\n",
+        "unknown observable",
+    ),
+    (
+        "[free.E]\nstart='1 psi'\n[scalars]\nfile='d.csv'\n",
+        "id,observable,value,sigma,unit\na,wave_speed,1,1,blorps/s\n",
+        "a value",
+    ),
+    (
+        "[free.E]\nstart='1 psi'\n[scalars]\nfile='d.csv'\n",
+        "id,observable,value,sigma,unit\na,wave_speed,1,0,m/s\n",
+        "sigma = 0.0 must be > 0",
+    ),
+    (
+        "[free.E]\nstart='1 psi'\n[scalars]\nfile='d.csv'\n",
+        "id,observable,value,sigma,unit\na,wave_speed,nan,1,m/s\n",
+        "not finite",
+    ),
+    (
+        "[free.Q]\nstart='1 psi'\n[scalars]\nfile='d.csv'\n",
+        "id,observable,value,sigma,unit\na,wave_speed,1,1,m/s\n",
+        "unknown property 'Q'",
+    ),
+    (
+        "[free.E]\nstart='1 psi'\nlower='2 psi'\nupper='3 psi'\n[scalars]\nfile='d.csv'\n",
+        "id,observable,value,sigma,unit\na,wave_speed,1,1,m/s\n",
+        "start .* outside the bounds",
+    ),
+    (
+        "[free.E]\nstart='1 psi'\n[[series]]\nfile='s.csv'\npulse='constant'\ngz=10\n"
+        "sigma={base_force_lbf='1 lbf'}\n",
+        None,
+        "missing column 'base_force_lbf'",
+    ),
 ]
 
 
@@ -177,16 +203,32 @@ def test_cli_fit_writes_result_and_exit_codes(tmp_path, capsys):
     out = tmp_path / "soft"
     assert main(["fit", str(ROOT / "fit" / "literature_soft.toml"), "--out", str(out)]) == 0
     doc = json.loads((out / "result.json").read_text())
-    for key in ("parameters", "correlation", "objective", "chi2", "p_value", "converged",
-                "settings", "version"):
+    for key in (
+        "parameters",
+        "correlation",
+        "objective",
+        "chi2",
+        "p_value",
+        "converged",
+        "settings",
+        "version",
+    ):
         assert key in doc
     e = doc["parameters"]["E"]
     assert set(e) >= {"estimate", "unit", "standard_error", "profile_95", "verdict"}
     assert all((out / f).exists() for f in ("fit.png", "profiles.png", "correlation.png"))
     # not converged -> exit 3, result still written
     bad = tmp_path / "stiff"
-    rc = main(["fit", str(ROOT / "fit" / "literature_stiff.toml"), "--out", str(bad),
-               "--no-profile", "--no-figures"])
+    rc = main(
+        [
+            "fit",
+            str(ROOT / "fit" / "literature_stiff.toml"),
+            "--out",
+            str(bad),
+            "--no-profile",
+            "--no-figures",
+        ]
+    )
     assert rc == 3 and json.loads((bad / "result.json").read_text())["converged"] is False
     # bad input -> exit 2, one line
     assert main(["fit", str(tmp_path / "nope.toml"), "--out", str(tmp_path / "x")]) != 0

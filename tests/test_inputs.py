@@ -19,10 +19,24 @@ def test_paper_preset_in_si(paper):
 
 
 def test_si_and_imperial_agree():
-    a = sj.Properties.create(E="10000 psi", A="1.8 in^2", r="0.527 in", L="18 in",
-                             Y0="2 in", M="0.055 lbf*s^2/in", lam_bar=0.33)
-    b = sj.Properties.create(E="68.94757293168361 MPa", A=1.8 * 0.0254**2, r="13.3858 mm",
-                             L="0.4572 m", Y0="50.8 mm", M=a.M, lam_bar=0.33)
+    a = sj.Properties.create(
+        E="10000 psi",
+        A="1.8 in^2",
+        r="0.527 in",
+        L="18 in",
+        Y0="2 in",
+        M="0.055 lbf*s^2/in",
+        lam_bar=0.33,
+    )
+    b = sj.Properties.create(
+        E="68.94757293168361 MPa",
+        A=1.8 * 0.0254**2,
+        r="13.3858 mm",
+        L="0.4572 m",
+        Y0="50.8 mm",
+        M=a.M,
+        lam_bar=0.33,
+    )
     for k in ("E", "A", "L", "Y0", "M"):
         assert math.isclose(float(getattr(a, k)), float(getattr(b, k)), rel_tol=1e-9)
 
@@ -120,8 +134,12 @@ def test_pulse_shapes():
     assert math.isclose(float(hs(0.025)), 10 * sj.G0, rel_tol=1e-12)
     assert float(hs(0.06)) == 0.0
     tr = sj.trapezoid(8, 10, 20, 5)
-    np.testing.assert_allclose(np.asarray(tr(np.array([0.005, 0.02, 0.0325, 0.04]))),
-                               np.array([4, 8, 4, 0]) * sj.G0, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(
+        np.asarray(tr(np.array([0.005, 0.02, 0.0325, 0.04]))),
+        np.array([4, 8, 4, 0]) * sj.G0,
+        rtol=1e-12,
+        atol=1e-12,
+    )
     with pytest.raises(ValueError, match="gz: got -1"):
         sj.constant(-1)
     with pytest.raises(ValueError, match="unknown pulse"):

@@ -60,8 +60,9 @@ def test_straight_rod_against_characteristics(straight_case):
     F, r = float(p.force_unit), float(p.r)
     errs = {}
     for na in (16, 32, 64):
-        res = sj.simulate(p, sj.constant(20), ts=ts, n_axial=na, n_bending=1, rtol=1e-10,
-                          atol=1e-12)
+        res = sj.simulate(
+            p, sj.constant(20), ts=ts, n_axial=na, n_bending=1, rtol=1e-10, atol=1e-12
+        )
         e = {}
         for ch, scale in (("base_force", F), ("head_force", F), ("head_displacement", r)):
             got = np.asarray(getattr(res, ch)) / scale
@@ -87,8 +88,15 @@ def test_quasi_static_amplification(paper, ratio):
     L, lam = float(p.L_nd), float(p.lam_nd)
     a_nd = ratio * (math.pi / L) ** 2 / (lam + L / 2)  # P(L/2) = ratio * P_cr
     ts = np.array([0.0, 40000 * float(p.time_unit)])
-    r = sj.simulate(p, sj.Constant(amplitude=a_nd * float(p.accel_unit)), ts=ts, n_axial=4,
-                    n_bending=3, rtol=1e-10, atol=1e-13)
+    r = sj.simulate(
+        p,
+        sj.Constant(amplitude=a_nd * float(p.accel_unit)),
+        ts=ts,
+        n_axial=4,
+        n_bending=3,
+        rtol=1e-10,
+        atol=1e-13,
+    )
     amp = float(r.midspan_offset[-1] / p.Y0)
     assert abs(amp - 1 / (1 - ratio)) < 1e-4 * (1 / (1 - ratio))
 
@@ -103,3 +111,22 @@ def test_quadrature_is_converged(paper):
     for ch in ("midspan_deflection", "base_force", "midspan_stress_total"):
         x, y = np.asarray(getattr(a, ch)), np.asarray(getattr(b, ch))
         assert np.max(np.abs(x - y)) < 1e-8 * np.max(np.abs(y))
+
+
+def test_float32_option_error_is_small(paper):
+    # float32 is a throughput option: at rtol 1e-5 (float32 cannot honour much tighter) the
+    # paper's 20 G fibre stress stays within 1 % of the float64 answer (measured 0.2 %).
+    import jax
+    import jax.numpy as jnp
+
+    p32 = jax.tree_util.tree_map(lambda v: v.astype(jnp.float32), paper)
+    ts = jnp.linspace(0, 0.040, 81, dtype=jnp.float32)
+    kw = dict(n_axial=16, n_bending=8)
+    r32 = sj.simulate(
+        p32, sj.Constant(amplitude=jnp.float32(20 * sj.G0)), ts=ts, rtol=1e-5, atol=1e-7, **kw
+    )
+    r64 = sj.simulate(paper, sj.constant(20), ts=np.asarray(ts, float), **kw)
+    assert r32.midspan_stress_total.dtype == jnp.float32
+    s64 = np.asarray(r64.midspan_stress_total)
+    err = np.max(np.abs(np.asarray(r32.midspan_stress_total, float) - s64)) / np.max(s64)
+    assert err < 1e-2

@@ -102,8 +102,9 @@ def test_batch_equals_single_and_isolates_failures(paper):
     assert ok.tolist() == [True, False, True]
     assert int(out.result[1]) == int(dfx.RESULTS.max_steps_reached._value)
     for i in (0, 2):
-        single = sj.simulate(paper.replace(E=float(Es[i])),
-                             sj.Constant(amplitude=float(pulses.amplitude[i])), **kw)
+        single = sj.simulate(
+            paper.replace(E=float(Es[i])), sj.Constant(amplitude=float(pulses.amplitude[i])), **kw
+        )
         got = jax.tree_util.tree_map(lambda v: v[i], out)
         assert tree_allclose(got.midspan_stress_total, single.midspan_stress_total, rtol=1e-12)
         assert np.all(np.isfinite(np.asarray(got.base_force)))

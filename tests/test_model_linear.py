@@ -14,8 +14,9 @@ from spinejax._linear import linear_modes
 
 def _rod_roots(lam_bar, n):
     g = lambda b: b * math.tan(b) - 1.0 / lam_bar  # noqa: E731
-    return np.array([brentq(g, k * math.pi + 1e-12, (k + 0.5) * math.pi - 1e-12, xtol=1e-15)
-                     for k in range(n)])
+    return np.array(
+        [brentq(g, k * math.pi + 1e-12, (k + 0.5) * math.pi - 1e-12, xtol=1e-15) for k in range(n)]
+    )
 
 
 @pytest.mark.parametrize("lam_bar", [0.05, 0.33, 3.0])
@@ -82,5 +83,6 @@ def test_curvature_couples_and_shifts_frequencies(paper):
     straight = linear_modes(paper.replace(Y0=0.0), n_axial=16, n_bending=8)
     frac = np.asarray(curved.axial_fraction)
     assert np.any((frac > 0.05) & (frac < 0.95))
-    assert not np.allclose(np.asarray(curved.frequencies), np.asarray(straight.frequencies),
-                           rtol=1e-3)
+    assert not np.allclose(
+        np.asarray(curved.frequencies), np.asarray(straight.frequencies), rtol=1e-3
+    )

@@ -334,14 +334,17 @@ def test_split_matches_unsplit_deflection(paper_runs):
     print(f"20G pinned N=256 split vs unsplit midspan_deflection {diff:.2e} (unsplit 128-256 {d_un[1]:.2e})")
     assert diff < 1e-4
     assert diff < d_un[1]
-    # energy balance of the split scheme is O(h^2), not exact
+    # energy balance of the split scheme is O(h^2) (3e-6 at N = 256), not exact
     W = r1["work"]
     assert np.max(np.abs(r1["energy"] - W)) / np.max(np.abs(W)) < 1e-5
 
 
 def test_split_grid_convergence_forces(paper_runs):
     # With the exact rod carrying the onset kinks, the pointwise force error
-    # converges at ~h^1.2-1.3 (unsplit: ~h^0.4-0.75) on N = 64, 128, 256.
+    # converges at ~h^1.25 on N = 64, 128, 256 (unsplit: h^0.4-0.75).  Not
+    # h^2: the remainder force inherits a jump in its second derivative along
+    # the characteristics (nonlinear coupling), dispersed by the discrete wave
+    # equation (N = 512, 1024 measured: base ~h^1.1, head ~h^0.3-0.8).
     sp = {n: paper_runs[n, True] for n in (64, 128, 256)}
     un = {n: paper_runs[n, False] for n in (64, 128, 256)}
     for key in ("base_force", "head_force", "midspan_force", "midspan_deflection"):
@@ -355,3 +358,86 @@ def test_split_grid_convergence_forces(paper_runs):
             assert p[0] > 1.0
             assert p[0] > pu[0] + 0.4
             assert d[1] < 0.75 * du[1]
+
+
+# --------------------------------------------------------------------------
+# split=True, axial_refine=r: remainder w on an r-times finer grid
+# --------------------------------------------------------------------------
+@pytest.mark.parametrize("supports", ["pinned", "clamped"])
+def test_spline_slope_operator(supports):
+    rng = np.random.default_rng(1)
+    s = make_system(L, LAM, Y0, A20X, supports=supports, n_cells=16, split=True, t_max=1.0,
+                    axial_refine=4)
+    y = rng.standard_normal((17, 3))
+    y[0] = y[-1] = 0.0
+    v = rng.standard_normal((s.Nw, 3))
+    # slopes_T is the exact transpose of slopes (the y-force is its adjoint)
+    lhs = np.sum(s.slopes(y) * v, axis=0)
+    rhs = np.sum(y * s.slopes_T(v), axis=0)
+    np.testing.assert_allclose(lhs, rhs, rtol=0, atol=1e-12 * np.max(np.abs(lhs)))
+    np.testing.assert_allclose(s.slopes(y[:, 0]), s.slopes(y)[:, 0], rtol=0, atol=1e-14)
+    # spline slopes of the initial shape are far more accurate (O(h^4)) than the
+    # cell differences of the r = 1 scheme (O(h^2) at the cell midpoints)
+    s64 = make_system(L, LAM, Y0, A20X, supports=supports, n_cells=64, split=True, t_max=1.0,
+                      axial_refine=4)
+    k = np.pi / L
+    dy0 = (lambda x: Y0 * k * np.cos(k * x)) if supports == "pinned" else (
+        lambda x: Y0 * k * np.sin(2 * k * x))
+    y0 = s64.y0
+    e_spline = np.max(np.abs(s64.slopes(y0) - dy0(s64.xm)))
+    e_diff = np.max(np.abs(np.diff(y0) / s64.h - dy0(0.5 * (s64.x[1:] + s64.x[:-1]))))
+    print(f"{supports}: slope error spline {e_spline:.1e}, cell differences {e_diff:.1e}")
+    assert e_spline < 1e-5 * Y0 * k
+    assert e_spline < 0.05 * e_diff
+
+
+@pytest.mark.parametrize("supports", ["pinned", "clamped"])
+def test_refined_split_free_vibration_energy(supports):
+    # a = 0: the rod part vanishes and the refined split scheme is exactly
+    # Lagrangian (slope operator and its transpose), so the discrete energy is
+    # conserved from a perturbed state to the integrator's tolerance.
+    s = make_system(L, LAM, Y0, 0.0, supports=supports, n_cells=16, split=True, t_max=60.0,
+                    axial_refine=3)
+    q = s.initial_state()
+    q[s.sl_y] += 0.5 * np.sin(2 * np.pi * s.x[1:-1] / L)
+    q[s.sl_vw] = 0.01 * s.xw[1:] / L
+    ts = np.linspace(0.0, 60.0, 301)
+    r = fd_solve(L, LAM, Y0, 0.0, ts, supports=supports, n_cells=16, split=True,
+                 axial_refine=3, q_init=q)
+    E = r["energy"]
+    assert E[0] > 1e-4
+    assert np.max(np.abs(E - E[0])) / E[0] < 1e-8
+
+
+def test_refined_split_straight_rod_is_exact():
+    ts = np.linspace(0.0, 3.2 * L, 401)
+    r = fd_solve(L, LAM, 0.0, A20X, ts, n_cells=16, split=True, axial_refine=4)
+    cf = straight_rod_exact(L, LAM, A20X, ts)
+    for k in ("base_force", "head_force", "head_displacement", "midspan_force"):
+        np.testing.assert_array_equal(r[k], cf[k])
+
+
+def test_refined_split_grid_convergence_forces(paper_runs):
+    # The remainder's dispersion error dominates the split scheme's force error;
+    # on an axial grid 4x finer (w: 256..1024 cells, y: N = 64..256) the base and
+    # mid-span forces converge at ~h^2 (1.8 here; 2.1 on 128-256-512), with N = 256
+    # about 6e-4 of the peak from the converged value.  The head force stays ~h^1
+    # (corner of the characteristics at the pinned, mass-loaded end).
+    rf = {n: fd_solve(L, LAM, Y0, A20X, TSP, n_cells=n, split=True, axial_refine=4)
+          for n in (64, 128, 256)}
+    sp = {n: paper_runs[n, True] for n in (64, 128, 256)}
+    for key in ("base_force", "midspan_force", "head_force", "midspan_deflection"):
+        d, p = _rel_orders(rf, key)
+        d1, _ = _rel_orders(sp, key)
+        print(f"20G pinned {key}: split r=4 diffs/peak {d[0]:.2e} {d[1]:.2e} order {p[0]:.2f} "
+              f"(r=1 128-256 {d1[1]:.2e})")
+        if key in ("base_force", "midspan_force"):
+            assert p[0] > 1.6
+            assert d[1] < 0.65 * d1[1]
+        elif key == "head_force":
+            assert d[1] < d1[1]
+        else:
+            assert p[0] > 1.8
+    # same deflection as r = 1 to well inside either's O(h^2) error
+    pk = np.max(np.abs(sp[256]["midspan_deflection"]))
+    assert np.max(np.abs(rf[256]["midspan_deflection"] - sp[256]["midspan_deflection"])) < 2e-5 * pk
