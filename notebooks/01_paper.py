@@ -23,7 +23,7 @@ import numpy as np
 import spinejax as sj
 
 SMOKE = os.environ.get("SPINEJAX_SMOKE") == "1"
-modes = dict(n_axial=8, n_bending=6) if SMOKE else dict(n_axial=32, n_bending=16)
+modes = dict(n_axial=8, n_bending=6) if SMOKE else dict(n_axial=32, n_bending=32)
 props = sj.Properties.paper_1970()
 print(f"c = sqrt(E/mu) = {float(props.wave_speed) / 0.3048:.1f} ft/s (paper: 120 ft/s)")
 print(

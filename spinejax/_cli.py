@@ -193,7 +193,7 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument(
         "--n-bending",
         type=_positive_int,
-        default=16,
+        default=32,
         metavar="N",
         help="number of bending modes (default: %(default)s)",
     )
@@ -257,7 +257,7 @@ def build_parser() -> argparse.ArgumentParser:
     pap.add_argument(
         "--n-bending",
         type=_positive_int,
-        default=16,
+        default=32,
         metavar="N",
         help="number of bending modes (default: %(default)s)",
     )

@@ -31,6 +31,12 @@ class Pulse(eqx.Module):
     def jump_times(self) -> list:
         return []
 
+    def steps(self) -> list:
+        """Discontinuities of a(t) itself, as (time [s], jump [m/s^2]) pairs. A jump excites
+        every axial mode at once; the solver adds the response of the modes beyond the
+        truncation to the force outputs in closed form (see ``_solve._tail_forces``)."""
+        return []
+
     @property
     def peak_G(self) -> Float[Array, ""]:
         return self.amplitude / G0
@@ -43,6 +49,9 @@ class Constant(Pulse):
 
     def __call__(self, t):
         return self.amplitude * jnp.ones_like(t)
+
+    def steps(self):
+        return [(jnp.zeros_like(self.amplitude), self.amplitude)]
 
     def describe(self) -> str:
         return "constant"
@@ -108,6 +117,12 @@ class Tabulated(Pulse):
 
     def describe(self) -> str:
         return self.source
+
+    def steps(self):
+        return [
+            (self.times[0], self.amplitude * self.shape[0]),
+            (self.times[-1], -self.amplitude * self.shape[-1]),
+        ]
 
     @classmethod
     def from_arrays(cls, times_s, accel_ms2, *, source: str = "table") -> Tabulated:

@@ -35,7 +35,7 @@ class ModelConfig(eqx.Module):
     """Discretisation sizes (static: they shape arrays; changing them recompiles)."""
 
     n_axial: int = eqx.field(static=True, default=32)
-    n_bending: int = eqx.field(static=True, default=16)
+    n_bending: int = eqx.field(static=True, default=32)
     supports: str = eqx.field(static=True, default="pinned")
     n_quad: int = eqx.field(static=True, default=0)  # 0: default_quadrature(...)
 

@@ -260,7 +260,8 @@ def sobol_analysis(spec: Spec, n: int = 256, *, seed: int = 0, n_boot: int = 100
             continue
         ya, yb, yab = y[:, 0], y[:, d + 1], y[:, 1 : d + 1]
         var = float(np.var(np.concatenate([ya, yb])))
-        if not np.all(np.isfinite(y)) or not var > 0:
+        flat = np.ptp(y) <= 1e-12 * np.max(np.abs(y)) if np.all(np.isfinite(y)) else True
+        if flat:  # e.g. the DRI of a fixed pulse: the same number in every sample
             result["outputs"][name] = {
                 "note": "the output does not vary (or is not finite): indices undefined",
                 "variance_si": var,
@@ -341,7 +342,7 @@ def morris_analysis(spec: Spec, r: int = 20, *, seed: int = 0, levels: int = 4,
     }
     for name in _outputs_of(spec):
         y = df[name].to_numpy(float)[keep]
-        if ok.sum() < 2 or np.ptp(y) == 0:
+        if ok.sum() < 2 or not np.all(np.isfinite(y)) or np.ptp(y) <= 1e-12 * np.max(np.abs(y)):
             result["outputs"][name] = {"note": "too few trajectories, or the output is constant"}
             continue
         s = morris_analyze.analyze(problem, grid[keep], y, num_resamples=n_boot,

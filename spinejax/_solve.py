@@ -12,6 +12,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float, Int
 
+from ._basis import axial_roots
 from ._forcing import Pulse
 from ._model import (
     ModelConfig,
@@ -177,8 +178,48 @@ def _mode_values(modal, xi_field):
     return psi[0], ddpsi[0], psi[1:], dpsi[1:]
 
 
+def _tail_forces(props, n_axial, n_tail, pulse, ts_nd, tunit, aunit, xi_field):
+    """Force recovery from the axial modes n_axial+1 .. n_axial+n_tail after jumps of a(t).
+
+    A jump da at time tau gives every axial mode the acceleration -g_n da cos(w_n (t - tau))
+    (g_n = b_n/m_n): the truncated modes' share of it is what makes a modal force series ring
+    and converge like 1/N after a sudden onset (the residual mass a (L + lam - sum b^2/m) at
+    t = 0+, and the refocused fronts at t = 2L, 4L, ...). Those modes see the nonlinear
+    coupling only through the slowly varying stretching term, to which they respond
+    quasi-statically with negligible acceleration; their response to the jump is linear and is
+    added here in closed form to the momentum-balance forces at the base, head and mid-span
+    (and the force field). Exact for the straight rod up to the modes beyond n_axial + n_tail.
+    """
+    dt = jnp.result_type(props.E)
+    L, lam = props.L_nd, props.lam_nd
+    beta = axial_roots(props.lam_bar.astype(dt), n_axial + n_tail)[n_axial:]
+    sb = jnp.sin(beta)
+    m = L * (0.5 - jnp.sin(2 * beta) / (4 * beta)) + lam * sb**2
+    b = L * (1 - jnp.cos(beta)) / beta + lam * sb
+    g = b / m
+    omega = beta / L
+    xi = jnp.asarray(xi_field, dt)
+    # momentum-balance weights: P(x) = lam u_tt(L) + int_x^L u_tt dx'
+    w_field = lam * sb[None, :] + (L / beta)[None, :] * (
+        jnp.cos(xi[:, None] * beta[None, :]) - jnp.cos(beta)[None, :]
+    )
+    w_mid = lam * sb + (L / beta) * (jnp.cos(0.5 * beta) - jnp.cos(beta))
+    zeros = jnp.zeros_like(ts_nd)
+    out = [zeros, zeros, zeros, jnp.zeros((ts_nd.shape[0], xi.shape[0]), dt)]
+    for tau, da in pulse.steps():
+        s = ts_nd - jnp.asarray(tau, dt) / tunit
+        c = jnp.where(s[:, None] >= 0, jnp.cos(omega[None, :] * s[:, None]), 0.0)  # (T, K)
+        acc = -(jnp.asarray(da, dt) / aunit) * c * g[None, :]  # tail modal accelerations
+        out[0] = out[0] + acc @ b
+        out[1] = out[1] + lam * (acc @ sb)
+        out[2] = out[2] + acc @ w_mid
+        out[3] = out[3] + acc @ w_field.T
+    return out
+
+
 def _solve_core(
-    props, pulse, ts, shape, rtol, atol, *, config, solver, max_steps, adjoint, n_field, fields, dt0
+    props, pulse, ts, shape, rtol, atol, *, config, solver, max_steps, adjoint, n_field, fields, dt0,
+    n_tail=512,
 ):
     dt = jnp.result_type(props.E)
     modal = assemble(props, config, shape)
@@ -211,6 +252,12 @@ def _solve_core(
     )
     xi_field = np.linspace(0.0, 1.0, n_field)
     obs = jax.vmap(lambda t, s: _observe(modal, pulse, tunit, aunit, t, s, xi_field))(ts_nd, sol.ys)
+    if n_tail and pulse.steps():
+        tail = _tail_forces(props, config.n_axial, n_tail, pulse, ts_nd, tunit, aunit, xi_field)
+        obs["base_force"] = obs["base_force"] + tail[0]
+        obs["head_force"] = obs["head_force"] + tail[1]
+        obs["midspan_force"] = obs["midspan_force"] + tail[2]
+        obs["P_field"] = obs["P_field"] + tail[3]
     r, E, F = props.r, props.E, props.force_unit
     energy = F * r
     kappa = obs["midspan_curv"] / r  # dimensional curvature change [1/m]
@@ -296,7 +343,7 @@ def simulate(
     ts: Float[Array, " T"] | None = None,
     n_save: int = 401,
     n_axial: int = 32,
-    n_bending: int = 16,
+    n_bending: int = 32,
     supports: str = "pinned",
     n_quad: int = 0,
     initial_shape: Float[Array, " nb"] | None = None,
@@ -409,7 +456,7 @@ def simulate_batch(
     ts: Float[Array, " T"] | None = None,
     n_save: int = 401,
     n_axial: int = 32,
-    n_bending: int = 16,
+    n_bending: int = 32,
     supports: str = "pinned",
     n_quad: int = 0,
     initial_shape: Float[Array, " nb"] | None = None,

@@ -51,7 +51,7 @@ OUTPUTS: dict[str, tuple[str, str]] = {
     "peak_stress_axial": ("stress", "peak of the axial part P / A at mid-span"),
     "bending_share": (
         "dimensionless",
-        "bending part / total of the mid-span fibre stress at the time of its peak",
+        "bending share |sb| / (|sa| + |sb|) of the mid-span fibre stress at the time of its peak",
     ),
     "t_peak_stress": ("time", "time of the peak total fibre stress"),
     "peak_base_force": ("force", "peak axial force at the base (compression)"),
@@ -219,7 +219,7 @@ class ModelSettings:
     t_end: float = 0.040
     n_save: int = 401
     n_axial: int = 32
-    n_bending: int = 16
+    n_bending: int = 32
     supports: str = "pinned"
     rtol: float = 1e-8
     atol: float = 1e-10
@@ -355,6 +355,8 @@ class Spec:
             z = norm.ppf(np.clip(u, EPS, 1 - EPS)) @ chol.T
             u = norm.cdf(z)
         u = np.clip(u, EPS, 1 - EPS)
+        if self.dim == 0:
+            return np.zeros((u.shape[0], 0))
         return np.stack([inp.dist.ppf(u[:, k]) for k, inp in enumerate(self.inputs)], axis=1)
 
     def columns(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
@@ -781,6 +783,10 @@ class _Parser:
         pulse = t.get("pulse", "constant")
         if not isinstance(pulse, str):
             raise self.err("forcing.pulse", f"expected a string, got {pulse!r}")
+        if pulse.strip().endswith(".csv") and not Path(pulse.strip()).is_absolute():
+            beside = Path(self.source).parent / pulse.strip()  # relative to the spec file
+            if beside.is_file():
+                pulse = str(beside)
         inputs: list[Input] = []
         gz_v = t.get("gz", 20.0)
         if isinstance(gz_v, dict):
@@ -985,7 +991,8 @@ def _reduce(resp, window: str):
         peak_stress_total=st[k],
         peak_stress_bending=pk(resp.midspan_stress_bending),
         peak_stress_axial=pk(resp.midspan_stress_axial),
-        bending_share=resp.midspan_stress_bending[k] / st[k],
+        bending_share=jnp.abs(resp.midspan_stress_bending[k])
+        / (jnp.abs(resp.midspan_stress_axial[k]) + jnp.abs(resp.midspan_stress_bending[k])),
         t_peak_stress=t[k],
         peak_base_force=pk(resp.base_force),
         peak_head_force=pk(resp.head_force),
@@ -1517,6 +1524,11 @@ def run_mc(
         raise ValueError(f"--n: got {n!r}, expected at least 2 samples")
     if not (isinstance(chunk, int) and chunk >= 1):
         raise ValueError(f"--chunk: got {chunk!r}, expected a positive integer")
+    if spec.dim == 0:
+        raise ValueError(
+            f"{spec.source}: no uncertain inputs (no distribution in [properties], [forcing] or "
+            "[failure]): nothing to sample; use spinejax simulate for one run"
+        )
     out_dir = Path(out_dir)
     lead = jax.process_index() == 0
     n_chunks = -(-n // chunk)

@@ -8,7 +8,12 @@ the head condition integrates once to
     lam q' + q = p - lam p',   q = 0 for t <= L,
 
 and the base condition gives p(t) = U_b(t - L) - q(t - 2 L): a delay equation solved
-by the method of steps, one interval of length 2 L at a time, with DOP853 at rtol 1e-13.
+by the method of steps, one interval of length 2 L at a time, with DOP853 at rtol 1e-13
+(:func:`straight_rod_step`).  :class:`StraightRod` solves the same recursion in closed
+form (polynomial x exponential on each interval) and evaluates u, u_t, u_tt and P = -u_x
+at any (x, t) arrays, with a fast tabulated P for ODE right-hand sides
+(:meth:`StraightRod.force_evaluator`); :func:`straight_rod_exact` gives the outputs of
+:func:`straight_rod_step` from it (the two agree to ~1e-10 of the peak over 6 reflections).
 Independent of the modal code: it shares no function with spinejax.
 """
 
@@ -212,8 +217,8 @@ class StraightRod:
         Hermite interpolant of the exact values and one-sided slopes (p'', q'' from the
         closed form).  Interpolation error <= ds**4/384 max|p^(5)|; measured at the paper's
         parameters with ds = 0.05: < 1e-15 of a*L for t < 2 L, 1.3e-12 for t < 3 L, 6e-11 by
-        t = 8 L (the higher derivatives grow with each reflection).  Returns f(t) giving an array shaped like x for
-        scalar t, (len(x), k) for t of shape (k,).
+        t = 8 L (the higher derivatives grow with each reflection).  Returns f(t) giving an
+        array shaped like x for scalar t, (len(x), k) for t of shape (k,).
         """
         x = np.asarray(x, dtype=float)
         M = max(1, int(np.ceil(self.L2 / ds_target)))

@@ -53,6 +53,61 @@ staggered forces adjacent to mid-span, which is *identical* to the momentum
 balance of the upper half with the lumped masses,
 P(L/2) = (h/2)u_tt_{N/2} + sum_{i>N/2} h u_tt_i + lam*u_tt_N.
 "max_slope" is the maximum of |s_{i+1/2}| over the cell midpoints.
+
+Split mode (split=True, constant a only)
+----------------------------------------
+The onset of a constant base acceleration sends kinks in P (jumps in u_tt)
+along the rod; dispersed by the discrete wave equation they limit the
+pointwise force error of the scheme above to ~h^0.5.  With split=True
+    u = u_rod + w,
+u_rod the EXACT straight-rod solution (Y0 = 0 problem: u_rod_tt = u_rod'',
+u_rod(0,t) = U_b, -u_rod'(L) = lam u_rod_tt(L), rest at t = 0; closed form of
+exact_rod.StraightRod), which carries all the base forcing and the kinks.
+The remainder obeys, with f = 0.5*((y')**2 - (y0')**2) and Ptilde = -(w' + f),
+    w_tt = -Ptilde',  w(0,t) = 0,  Ptilde(L,t) = lam w_tt(L,t),  rest at t = 0,
+discretised exactly like the axial problem above (state w at nodes 1..N, no
+frame acceleration: eps_{i+1/2} = (w_{i+1}-w_i)/h + f_{i+1/2},
+h w_tt_i = eps_{i+1/2} - eps_{i-1/2}, (lam + h/2) w_tt_N = -eps_{N-1/2}).
+The bending equation uses the full force at the staggered points,
+    P_{i+1/2} = P_rod(x_{i+1/2}, t) - eps_{i+1/2},
+P_rod = -u_rod' from a cubic-Hermite table of the closed form (<~1e-12 of
+a*L).  P_rod(x_{i+1/2}, t) is only C^0 in t (kink when a front crosses the
+point), so the integration restarts (carrying the step size) at every such
+crossing time (kink_times).  Outputs: base_force = P_rod(0,t) + Ptilde_{1/2}
+(w_tt(0) = 0, so this is the lumped momentum balance of w), head_force =
+P_rod(L,t) + lam w_tt_N, midspan_force = P_rod(L/2,t) + mean of the two
+Ptilde adjacent to L/2, head_displacement = u_rod(L,t) + w_N.  energy uses
+the same quadrature with u_t = u_rod_t + w_t and the full strain at the
+staggered points; it is no longer an exact invariant of the semi-discrete
+system: |E - W|/max W = 5e-5, 1.2e-5, 3e-6, 8e-7 at N = 64..512 (O(h^2)).
+For Y0 = 0, f = 0 and w stays exactly 0: the outputs are the exact rod.
+
+Measured on the 20 G pinned paper case (L = 34.156, lam = 0.33 L, Y0 =
+3.795, a = 0.0020933, t <= 105.82), pointwise max differences between
+successive grids as fractions of the peak (N = 64-128, 128-256, 256-512,
+512-1024):
+    base_force     9.3e-3 3.8e-3 1.7e-3 7.9e-4   (unsplit: 9.0e-3 6.2e-3 4.7e-3)
+    midspan_force  7.3e-3 3.1e-3 1.8e-3 7.9e-4   (unsplit: 7.1e-3 4.2e-3 3.0e-3)
+    head_force     1.2e-2 5.3e-3 5.9e-3 3.3e-3   (unsplit: 1.5e-2 1.1e-2 8.2e-3)
+i.e. ~h^1.1-1.3 instead of ~h^0.5.  The remaining error is local to the
+fronts: the nonlinear coupling (y answers the kink in P_rod with a jump in
+its fourth derivative, hence in f''') gives Ptilde a jump in its second
+derivative that travels with the fronts and grows along them, again
+dispersed by the discrete wave equation; worst where a front meets the
+mass-loaded head.
+
+axial_refine = r > 1 (split only) puts w on a grid r times finer (Nw = rN
+cells, h_w = h/r, head mass lam + h_w/2) at little cost (the time step stays
+limited by the bending stiffness).  Slopes at the fine staggered points come
+from the interpolating cubic spline S of the nodal y (natural end conditions
+for pinned, S' = 0 for clamped; slopes(), also applied to y0 so that f = 0
+at rest), and the y-equation uses its exact transpose,
+    h y_tt = -h D4 z + S^T(h_w P s),
+so the a = 0 system is again exactly Lagrangian.  With r = 4 the base and
+mid-span forces converge at ~h^2 (successive differences 7.3e-3, 2.0e-3,
+4.8e-4 for N = 64..512, base; 5.8e-3, 1.6e-3, 3.6e-4 mid-span), N = 256 being
+~5e-4 of the peak from N = 512, r = 8; the head force stays ~h^1 (2.2e-3
+between N = 256 and 512).
 """
 
 from __future__ import annotations
@@ -196,7 +251,7 @@ class _System:
 
     def slopes(self, y):
         """Slopes at the axial staggered points from nodal y (N+1, ...)."""
-        N, h = self.N, self.h
+        h = self.h
         dy = np.diff(y, axis=0) / h
         if self.r == 1:
             return dy
@@ -409,9 +464,15 @@ def fd_solve(L, lam, Y0, a, t_save, *, supports="pinned", n_cells=128,
     a : float or callable a(t)   base acceleration (constant from t = 0)
     t_save : increasing 1-D array of output times (t_save[0] >= 0)
     supports : "pinned" or "clamped";  n_cells : even number of cells N
-    rtol, atol, method : passed to scipy.integrate.solve_ivp
+    rtol, atol, method : passed to scipy.integrate.solve_ivp (split: to the
+        scipy solver class, restarted at the kink times)
     q_init : optional full initial state vector (layout of make_system);
-        default is the rest state of (4c).
+        default is the rest state of (4c).  With split=True its w entries are
+        the remainder u - u_rod.
+    split : use the exact straight rod plus an FD remainder (module docstring);
+        constant a only (NotImplementedError for a callable).
+    axial_refine : int r >= 1, split only: the remainder w on r*N cells
+        (explicit methods only for r > 1).
 
     Returns dict with arrays of shape (len(t_save),): t, midspan_deflection
     (total y(L/2)), head_displacement u(L), base_displacement U_b,

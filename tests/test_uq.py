@@ -171,6 +171,28 @@ def test_unknown_output_and_sample_count(tmp_path):
     assert not (tmp_path / "never").exists()
 
 
+def test_forcing_columns_and_csv_beside_the_spec(tmp_path):
+    (tmp_path / "seat.csv").write_text("t_ms,a_G\n0,0\n10,1\n50,1\n60,0\n")
+    spec_file = tmp_path / "p.toml"
+    spec_file.write_text(small("""
+        [forcing]
+        pulse = "seat.csv"
+        gz = {dist = "uniform", low = 10, high = 20}
+        duration = {dist = "uniform", low = "30 ms", high = "90 ms"}
+        """))
+    spec = load_spec(spec_file)  # the CSV is found beside the spec, not in the cwd
+    assert spec.names == ["gz", "duration"]
+    x = np.array([[12.0, 0.030], [18.0, 0.090]])
+    props, forcing, strength = spec.columns(x)
+    assert strength is None and props.shape == (2, 10)
+    # amplitude in m/s^2; the table's times scaled so the pulse ends at the sampled duration
+    assert np.allclose(forcing[:, 0], x[:, 0] * 9.80665, rtol=1e-15)
+    assert np.allclose(forcing[:, 1], x[:, 1] / 0.060, rtol=1e-12)
+    fixed = parse_spec(small("[forcing]\ngz = 20\n"), "fixed")
+    with pytest.raises(ValueError, match="no uncertain inputs"):
+        run_mc(fixed, 10, tmp_path / "never")
+
+
 def test_cli_bad_input_is_one_line_exit_2(tmp_path, capsys):
     bad = tmp_path / "bad.toml"
     bad.write_text(small('[properties]\nE = {dist = "normal", mean = "1e4 psi", sd = "5e3 psi"}'))
@@ -335,7 +357,8 @@ def test_resume_after_a_kill_gives_the_uninterrupted_result(kd, tmp_path):
                      resume=True)
     a = pd.read_parquet(tmp_path / "full" / "samples.parquet")
     b = pd.read_parquet(tmp_path / "cut" / "samples.parquet")
-    pd.testing.assert_frame_equal(a, b)  # bit for bit: same samples, same compiled solve
+    # bit for bit: the same samples through the same compiled solve
+    pd.testing.assert_frame_equal(a, b, check_exact=True)
     assert _strip_times(full) == _strip_times(resumed)
     for f in ("summary.json", "histograms.png", "ecdf.png", "scatter.png", "manifest.json"):
         assert (tmp_path / "cut" / f).is_file(), f
