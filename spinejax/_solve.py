@@ -354,6 +354,7 @@ def simulate(
     adjoint: dfx.AbstractAdjoint | None = None,
     fields: bool = False,
     n_field: int = 65,
+    n_tail: int = 512,
     throw: bool = True,
 ) -> Response:
     """Solve the curved-column response to a base acceleration pulse.
@@ -372,6 +373,9 @@ def simulate(
         adjoint: diffrax adjoint; default ``RecursiveCheckpointAdjoint`` (reverse mode, for
             ``jax.grad``); use ``diffrax.ForwardMode()`` for ``jax.jacfwd``/``jvp``.
         fields: also return y(x, t) - y0 and P(x, t) on ``n_field`` stations.
+        n_tail: axial modes beyond ``n_axial`` whose response to jumps of a(t) (the sudden
+            onset) is added to the force outputs in closed form (0 turns it off); see
+            ``_tail_forces``. It removes the 1/N ringing of the modal forces after a step.
         throw: raise ``SolveError`` on failure (only with concrete inputs, outside jit).
 
     Returns a ``Response`` with the channels of ``CHANNELS`` (SI) at the saved times.
@@ -393,6 +397,7 @@ def simulate(
         adjoint,
         fields,
         n_field,
+        n_tail,
     )
     resp = _solve_jit(props, pulse, *args, **static)
     if throw and not isinstance(resp.ok, jax.core.Tracer):
@@ -417,8 +422,11 @@ def _prepare(
     adjoint,
     fields,
     n_field,
+    n_tail=512,
 ):
     validate(props)
+    if not (isinstance(n_tail, int) and n_tail >= 0):
+        raise ValueError(f"n_tail: got {n_tail!r}, expected an integer >= 0 (0 = off)")
     config = ModelConfig(n_axial=n_axial, n_bending=n_bending, supports=supports, n_quad=n_quad)
     tsv = _time_grid(duration, ts, n_save)
     if not (isinstance(max_steps, int) and max_steps >= 1):
@@ -443,6 +451,7 @@ def _prepare(
         n_field=n_field,
         fields=fields,
         dt0=None,
+        n_tail=n_tail,
     )
     return args, static
 
@@ -467,6 +476,7 @@ def simulate_batch(
     adjoint: dfx.AbstractAdjoint | None = None,
     fields: bool = False,
     n_field: int = 65,
+    n_tail: int = 512,
 ) -> Response:
     """``simulate`` vmapped over a batch of properties (every field of ``props`` has a
     leading batch axis of size B; ``pulse`` is shared, or batched too with ``pulse_axis=0``).
@@ -497,6 +507,7 @@ def simulate_batch(
         adjoint,
         fields,
         n_field,
+        n_tail,
     )
     return _solve_batch_jit(props, pulse, *args, pulse_axis, **static)
 

@@ -52,29 +52,34 @@ def straight_case(paper):
 
 def test_straight_rod_against_characteristics(straight_case):
     # Y0 = 0: no bending; the axial problem is linear and the characteristics solution is
-    # exact. The modal base/head forces converge like 1/N (the onset kinks travelling along
-    # the rod give modal coefficients ~ 1/n^2); the head displacement, an integral quantity,
-    # much faster. Measured errors (fraction of peak) at N = 16, 32, 64: base force 5.2e-3,
-    # 2.5e-3, 1.3e-3; head displacement 1.5e-6, 1.9e-7, 2.4e-8.
+    # exact. Plain modal forces converge like 1/N (the onset kinks travelling along the rod
+    # give modal coefficients ~ 1/n^2; measured base force 5.2e-3, 2.5e-3, 1.3e-3 of peak at
+    # N = 16, 32, 64); the head displacement, an integral quantity, much faster. With the
+    # closed-form response of the next 512 modes to the onset (the default), the forces are
+    # accurate at any N: measured 1.5e-4 (base), 1.2e-4 (head) from N = 8 to 64, the rest being
+    # the modes beyond N + 512.
     p, ts, exact = straight_case
     F, r = float(p.force_unit), float(p.r)
-    errs = {}
-    for na in (16, 32, 64):
-        res = sj.simulate(
-            p, sj.constant(20), ts=ts, n_axial=na, n_bending=1, rtol=1e-10, atol=1e-12
-        )
+
+    def errors(na, n_tail):
+        res = sj.simulate(p, sj.constant(20), ts=ts, n_axial=na, n_bending=1, rtol=1e-10,
+                          atol=1e-12, n_tail=n_tail)
         e = {}
         for ch, scale in (("base_force", F), ("head_force", F), ("head_displacement", r)):
             got = np.asarray(getattr(res, ch)) / scale
             e[ch] = np.max(np.abs(got - exact[ch])) / np.max(np.abs(exact[ch]))
-        errs[na] = e
-    rate = {ch: math.log2(errs[32][ch] / errs[64][ch]) for ch in errs[64]}
-    print("modal error vs exact", errs, "observed rates", rate)
-    assert errs[64]["base_force"] < 2e-3
-    assert errs[64]["head_force"] < 5e-3
-    assert errs[64]["head_displacement"] < 1e-7
+        return e
+
+    plain = {na: errors(na, 0) for na in (32, 64)}
+    rate = {ch: math.log2(plain[32][ch] / plain[64][ch]) for ch in plain[64]}
+    print("plain modal error vs exact", plain, "observed rates", rate)
     assert rate["base_force"] > 0.8  # first order, as the kink argument predicts
     assert rate["head_displacement"] > 2.5
+    assert plain[64]["head_displacement"] < 1e-7
+    for na in (8, 32):
+        e = errors(na, 512)
+        print("with tail modes", na, e)
+        assert e["base_force"] < 3e-4 and e["head_force"] < 3e-4
 
 
 @pytest.mark.parametrize("ratio", [0.5, 0.8])

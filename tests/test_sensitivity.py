@@ -157,9 +157,12 @@ def test_local_sensitivities_match_finite_differences(spec3, local3):
     res = local3
     names = res["inputs"]
     assert {"E", "Y0", "d", "gz", "L"} <= set(names)
-    # central differences in ln(input) through the same compiled (sharded) solve; step 1e-3:
-    # truncation ~1e-6, and the adaptive stepping at rtol 1e-9 adds noise ~rtol / h = 1e-6
-    h = 1e-3
+    # central differences in ln(input) through the same compiled (sharded) solve; step 1e-4:
+    # the closed-form tail modes of the force recovery oscillate at up to ~50 (r/c)^-1, so a
+    # relative step of 1e-3 in E moves their phase by ~2.6 rad at 40 ms and the difference
+    # quotient no longer resolves them; at 1e-4 the truncation is ~1e-6 and the adaptive
+    # stepping at rtol 1e-9 adds noise ~rtol / h = 1e-5
+    h = 1e-4
     nominal = res["nominal_si"]
     picks = ["E", "Y0", "gz"]
     x0 = spec3.transform(np.full((1, spec3.dim), 0.5))
