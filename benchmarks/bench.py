@@ -80,7 +80,7 @@ def main(argv=None):
     print("machine:", res["machine"])
     p = sj.Properties.paper_1970()
     pulse = sj.constant(20)
-    NA, NB = 32, 16
+    NA, NB = 32, 32  # the defaults
     kw = dict(n_axial=NA, n_bending=NB, n_save=401)
 
     # --- 2. single-solve latency and compile time
@@ -96,10 +96,13 @@ def main(argv=None):
 
     # --- 1. vmapped throughput
     sizes = [1, 100, 1000] if args.quick else [1, 100, 10_000]
+    # throughput runs save 41 points: a (10,000 x 401)-point batch of every channel and state
+    # would not fit this machine's memory (use chunks, as `spinejax mc` does)
     thr = {}
     for n in sizes:
         b = batch_of(p, n)
-        t = timeit(lambda b=b: sj.simulate_batch(b, pulse, **kw).ok, repeat=1 if n > 1000 else 3)
+        kb = dict(kw, n_save=41)
+        t = timeit(lambda b=b: sj.simulate_batch(b, pulse, **kb).ok, repeat=1 if n > 1000 else 3)
         thr[n] = n / t
         print(f"batch {n:>6}: {n / t:8.1f} samples/s ({thr[n] * single:.2f} x single-solve rate)")
     res["throughput_samples_per_s"] = thr

@@ -8,8 +8,9 @@ physical values stay physical everywhere else.
 
 Solver: optimistix's Levenberg-Marquardt on the whitened residuals (a least-squares problem,
 so Gauss-Newton curvature is the right tool), forward-mode Jacobians through diffrax
-(``ForwardMode``: few parameters, many residuals), vmapped multistart. Optionally an optax
-first-order polish (``method='adam'``) for users who want it; LM is the default.
+(``ForwardMode``: few parameters, many residuals), vmapped multistart. ``method='adam'``
+minimises the same chi^2 with optax's Adam instead (any differentiable objective, e.g. with
+non-Gaussian priors added by the user); LM is the default and converges in far fewer solves.
 
 Uncertainty: the Laplace / Gauss-Newton covariance (J^T J)^-1 in z, mapped to physical
 units by the delta method; profile likelihoods (each parameter fixed on a grid, the others
@@ -246,6 +247,24 @@ def _lm(fn, z0, max_steps, args=None):
     return sol.value, jnp.sum(r**2), sol.result == optx.RESULTS.successful
 
 
+def _adam(rfn, z0, steps, learning_rate):
+    """optax Adam on chi^2(z), a fixed number of steps in a lax.scan (vmappable)."""
+    import optax
+
+    opt = optax.adam(learning_rate)
+    loss = lambda z: jnp.sum(rfn(z) ** 2)  # noqa: E731
+
+    def step(carry, _):
+        z, state = carry
+        g = jax.grad(loss)(z)
+        upd, state = opt.update(g, state, z)
+        return (optax.apply_updates(z, upd), state), None
+
+    (z, _), _ = jax.lax.scan(step, (z0, opt.init(z0)), None, length=steps)
+    c = loss(z)
+    return z, c, jnp.isfinite(c)
+
+
 @dataclasses.dataclass
 class FitResult:
     problem: Problem
@@ -321,8 +340,12 @@ def fit(
     profile_points: int = 21,
     profile: bool = True,
     progress: bool = False,
+    method: str = "lm",
+    learning_rate: float = 0.05,
 ) -> FitResult:
-    """Fit ``problem`` by vmapped multistart Levenberg-Marquardt; then uncertainty.
+    """Fit ``problem`` by vmapped multistart Levenberg-Marquardt (``method='lm'``) or optax
+    Adam on chi^2 (``method='adam'``, ``max_steps`` iterations at ``learning_rate`` in the
+    unconstrained space); then uncertainty.
 
     Returns a ``FitResult`` (estimates in SI, standard errors, Wald and profile 95 %
     intervals, verdicts, correlations, chi^2 and its p-value, a converged flag)."""
@@ -340,7 +363,14 @@ def fit(
         [z0[None], z0[None] + spread[None, :] * jax.random.normal(key, (multistart - 1, k))], axis=0
     )
     steps = _progress(progress, "multistart fit", 1)
-    zs, chis, oks = eqx.filter_jit(jax.vmap(lambda s: _lm(fn, s, max_steps)))(starts)
+    if method == "lm":
+        zs, chis, oks = eqx.filter_jit(jax.vmap(lambda s: _lm(fn, s, max_steps)))(starts)
+    elif method == "adam":
+        zs, chis, oks = eqx.filter_jit(
+            jax.vmap(lambda s: _adam(rfn, s, max_steps, learning_rate))
+        )(starts)
+    else:
+        raise ValueError(f"method: got {method!r}, expected 'lm' or 'adam'")
     steps()
     chis_np = np.where(np.asarray(oks) & np.isfinite(np.asarray(chis)), np.asarray(chis), np.inf)
     best = int(np.argmin(chis_np))

@@ -206,20 +206,22 @@ def _tail_forces(props, n_axial, n_tail, pulse, ts_nd, tunit, aunit, xi_field):
     w_mid = lam * sb + (L / beta) * (jnp.cos(0.5 * beta) - jnp.cos(beta))
     zeros = jnp.zeros_like(ts_nd)
     out = [zeros, zeros, zeros, jnp.zeros((ts_nd.shape[0], xi.shape[0]), dt)]
+    # Written as broadcast-multiply-sum (not matmuls) so XLA fuses the cosines into the
+    # reductions: a (T, K) or (T, X, K) intermediate per sample would not fit a large batch.
     for tau, da in pulse.steps():
         s = ts_nd - jnp.asarray(tau, dt) / tunit
+        amp = -(jnp.asarray(da, dt) / aunit) * g  # tail modal acceleration amplitudes (K,)
         c = jnp.where(s[:, None] >= 0, jnp.cos(omega[None, :] * s[:, None]), 0.0)  # (T, K)
-        acc = -(jnp.asarray(da, dt) / aunit) * c * g[None, :]  # tail modal accelerations
-        out[0] = out[0] + acc @ b
-        out[1] = out[1] + lam * (acc @ sb)
-        out[2] = out[2] + acc @ w_mid
-        out[3] = out[3] + acc @ w_field.T
+        out[0] = out[0] + jnp.sum(c * (amp * b)[None, :], axis=-1)
+        out[1] = out[1] + lam * jnp.sum(c * (amp * sb)[None, :], axis=-1)
+        out[2] = out[2] + jnp.sum(c * (amp * w_mid)[None, :], axis=-1)
+        out[3] = out[3] + jnp.sum(c[:, None, :] * (amp[None, :] * w_field)[None, :, :], axis=-1)
     return out
 
 
 def _solve_core(
-    props, pulse, ts, shape, rtol, atol, *, config, solver, max_steps, adjoint, n_field, fields, dt0,
-    n_tail=512,
+    props, pulse, ts, shape, rtol, atol, *, config, solver, max_steps, adjoint, n_field, fields,
+    dt0, n_tail=512,
 ):
     dt = jnp.result_type(props.E)
     modal = assemble(props, config, shape)

@@ -189,7 +189,8 @@ def test_summary_contents(runs):
     assert set(s["channels"]) == set(sj.CHANNELS)
     for key in ("at_end", "at_peak_total_stress"):
         e = s["bending_share"][key]
-        assert e["share"] == pytest.approx(abs(e["bending"]) / (abs(e["axial"]) + abs(e["bending"])))
+        mag = abs(e["axial"]) + abs(e["bending"])
+        assert e["share"] == pytest.approx(abs(e["bending"]) / mag)
     assert s["bending_share"]["at_end"]["t_ms"] == pytest.approx(5.0)
     v = s["validity"]
     assert v["slope_limit_rad"] == 0.5

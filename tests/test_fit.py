@@ -233,3 +233,15 @@ def test_cli_fit_writes_result_and_exit_codes(tmp_path, capsys):
     # bad input -> exit 2, one line
     assert main(["fit", str(tmp_path / "nope.toml"), "--out", str(tmp_path / "x")]) != 0
     assert not (tmp_path / "x").exists()
+
+
+def test_optax_adam_reaches_the_least_squares_solution():
+    # The optax path minimises the same chi2: on the exactly determined soft camp it must land
+    # on the LM/closed-form solution (chi2 -> 0); 1500 Adam steps at lr 0.05 in log space get
+    # the estimates to ~1e-4 relative.
+    prob, _ = _campaign("literature_soft")
+    lm = fit(prob, multistart=1, profile=False)
+    ad = fit(prob, multistart=1, profile=False, method="adam", max_steps=1500)
+    for n in ("E", "lam_bar"):
+        assert math.isclose(ad.estimate[n], lm.estimate[n], rel_tol=1e-3)
+    assert ad.chi2_data < 1e-4
