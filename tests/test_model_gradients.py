@@ -106,5 +106,9 @@ def test_batch_equals_single_and_isolates_failures(paper):
             paper.replace(E=float(Es[i])), sj.Constant(amplitude=float(pulses.amplitude[i])), **kw
         )
         got = jax.tree_util.tree_map(lambda v: v[i], out)
-        assert tree_allclose(got.midspan_stress_total, single.midspan_stress_total, rtol=1e-12)
+        # equal to round-off: vmapped reductions sum in another order, and the early values
+        # (~1 Pa) are a cancellation of terms of the peak's size (~1e6 Pa)
+        peak = float(np.max(np.abs(single.midspan_stress_total)))
+        assert tree_allclose(got.midspan_stress_total, single.midspan_stress_total, rtol=1e-10,
+                             atol=1e-12 * peak)
         assert np.all(np.isfinite(np.asarray(got.base_force)))
