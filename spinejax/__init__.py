@@ -6,6 +6,26 @@ it); pass float32 properties for throughput.
 """
 
 import importlib.metadata
+import os
+import sys
+
+
+def _is_cli_process() -> bool:
+    # `spinejax ...` (console script) or `python -m spinejax._cli ...`
+    argv = list(getattr(sys, "orig_argv", ()))
+    if "-m" in argv[:-1] and argv[argv.index("-m") + 1] in ("spinejax", "spinejax._cli"):
+        return True
+    return len(argv) > 1 and os.path.basename(argv[1]) == "spinejax"
+
+
+if _is_cli_process() and "equinox" not in sys.modules:
+    # equinox's runtime checks (diffrax's own "saveat.ts must lie between t0 and t1", ...)
+    # are host callbacks, and JAX never stores a program with a host callback in its
+    # persistent compilation cache: every CLI run recompiled the solve (3 s). The CLI
+    # validates its inputs on the host before any solve, so it asks equinox to turn a failed
+    # check into NaN instead (documented equinox setting), which check() then reports as a
+    # failed solve. The Python API keeps equinox's default (raise).
+    os.environ.setdefault("EQX_ON_ERROR", "nan")
 
 import jax
 

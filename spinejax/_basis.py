@@ -3,8 +3,8 @@
 Axial: the eigenfunctions of the straight rod with an end mass,
     phi_n(xi) = sin(beta_n xi),   beta_n tan beta_n = 1 / lam_bar,
 which satisfy u(0) = 0 and the end-mass condition exactly for the linear rod; they depend
-on lam_bar, and beta_n is found by bisection (optimistix) with implicit differentiation,
-so d beta / d lam_bar is exact.
+on lam_bar, and beta_n is found by a fixed number of safeguarded Newton steps whose last one
+carries the implicit-function derivative, so d beta / d lam_bar is exact.
 
 Bending: the pinned modes sqrt(2) sin(j pi xi), or for clamped ends the exact
 clamped-clamped beam modes (cos k cosh k = 1), both orthonormal on [0, 1], so the bending
@@ -19,40 +19,54 @@ import math
 import jax
 import jax.numpy as jnp
 import numpy as np
-import optimistix as optx
 from jaxtyping import Array, Float
 
 SUPPORTS = ("pinned", "clamped")
 
 
-def _root_fn(beta, lam_bar):
-    # beta sin(beta) - cos(beta) / lam_bar: the same roots as beta tan beta = 1/lam_bar
-    # without the poles of tan.
-    return beta * jnp.sin(beta) - jnp.cos(beta) / lam_bar
+def _newton_roots(lam_bar, k, iters):
+    c = 1.0 / lam_bar
+    # beta = k pi + eps, eps in (0, pi/2):  h(eps) = eps - atan2(c, k pi + eps) = 0.
+    # h is increasing (h' = 1 + c / (beta^2 + c^2) >= 1) and concave, so Newton converges
+    # monotonically from any start; the start is within a few per cent of the root
+    # (k = 0: sqrt(c) for small c, pi/2 for large c; k >= 1: the one-term asymptote).
+    eps0 = jnp.where(
+        k == 0,
+        jnp.sqrt(c / (1.0 + 4.0 * c / jnp.pi**2)),
+        jnp.arctan2(c, k * jnp.pi),
+    )
+
+    def step(eps):
+        beta = k * jnp.pi + eps
+        h = eps - jnp.arctan2(c, beta)
+        return eps - h / (1.0 + c / (beta**2 + c**2))
+
+    eps = jax.lax.stop_gradient(eps0)
+    for _ in range(iters):
+        eps = step(eps)
+    return eps
 
 
 def axial_roots(lam_bar: Float[Array, ""], n: int) -> Float[Array, " n"]:
     """The first ``n`` roots of beta tan beta = 1/lam_bar, beta_k in ((k-1) pi, (k-1/2) pi).
 
-    Differentiable in ``lam_bar`` (implicit function theorem, via optimistix)."""
+    Solved as beta = k pi + eps with eps - atan(1 / (lam_bar beta)) = 0: a monotone, concave
+    scalar equation on which Newton's method converges monotonically from any start. Eight
+    iterations from the asymptotic start reach round-off for every root and every
+    lam_bar in [1e-4, 1e4] (tests/test_model_basics.py checks against brentq), with no data-
+    dependent loop: as a while loop (bisection, previously via optimistix) the 544 roots of
+    the default tail recovery cost 5 ms per solve, more than the solve's post-processing.
+
+    Differentiable in ``lam_bar``: the iterations run on a stopped gradient and one last
+    Newton step carries it, which gives the implicit-function derivative exactly at the root
+    (the Newton map has zero derivative in eps there)."""
     lam_bar = jnp.asarray(lam_bar)
     k = jnp.arange(n, dtype=lam_bar.dtype)
-    lo = k * jnp.pi
-    hi = (k + 0.5) * jnp.pi
-
-    def one(lo_k, hi_k):
-        sol = optx.root_find(
-            _root_fn,
-            optx.Bisection(rtol=1e-15, atol=1e-15, flip="detect"),
-            0.5 * (lo_k + hi_k),
-            args=lam_bar,
-            options=dict(lower=lo_k, upper=hi_k),
-            max_steps=200,
-            throw=False,
-        )
-        return sol.value
-
-    return jax.vmap(one)(lo, hi)
+    eps = jax.lax.stop_gradient(_newton_roots(jax.lax.stop_gradient(lam_bar), k, 8))
+    c = 1.0 / lam_bar
+    beta = k * jnp.pi + eps
+    eps = eps - (eps - jnp.arctan2(c, beta)) / (1.0 + c / (beta**2 + c**2))
+    return k * jnp.pi + eps
 
 
 def gauss_legendre(n: int) -> tuple[np.ndarray, np.ndarray]:

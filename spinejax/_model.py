@@ -66,7 +66,8 @@ class Modal(eqx.Module):
     phiL: Float[Array, " na"]  # phi_n(L)
     wq: Float[Array, " q"]  # quadrature weights in x (sum = L)
     dphi: Float[Array, "q na"]  # phi_n'(x_q)
-    dpsi: Float[Array, "q nb"]  # psi_j'(x_q)
+    dphiT: Float[Array, "na q"]  # its transpose, stored (see accelerations)
+    dpsi_xi: Float[Array, "q nb"]  # d psi_j / d xi at xi_q (property-independent)
     kb: Float[Array, " nb"]  # bending modal stiffnesses (modal mass is L)
     Yrest: Float[Array, " nb"]  # coefficients of the stress-free shape y0
     dy0: Float[Array, " q"]  # y0'(x_q)
@@ -74,6 +75,11 @@ class Modal(eqx.Module):
     zeta_b: Float[Array, ""]
     supports: str = eqx.field(static=True)
     n_bending: int = eqx.field(static=True)
+
+    @property
+    def dpsi(self):
+        """psi_j'(x_q) = (d psi_j / d xi) / L."""
+        return self.dpsi_xi / self.L
 
     @property
     def omega_a(self):
@@ -118,7 +124,7 @@ def assemble(
     b = L * (1 - cb) / beta + lam * sb
     xq_j = jnp.asarray(xq, dt)
     dphi = (beta / L)[None, :] * jnp.cos(xq_j[:, None] * beta[None, :])
-    dpsi = jnp.asarray(dpsi_xi, dt) / L
+    dpsi_xi = np.asarray(dpsi_xi, dt)
     kb = jnp.asarray(kappa, dt) / L**3
     Yrest = props.Y0_nd * c
     return Modal(
@@ -131,10 +137,11 @@ def assemble(
         phiL=sb,
         wq=jnp.asarray(wq, dt) * L,
         dphi=dphi,
-        dpsi=dpsi,
+        dphiT=dphi.T,
+        dpsi_xi=dpsi_xi,
         kb=kb,
         Yrest=Yrest,
-        dy0=dpsi @ Yrest,
+        dy0=(dpsi_xi @ Yrest) / L,
         zeta_a=props.zeta_axial.astype(dt),
         zeta_b=props.zeta_bending.astype(dt),
         supports=config.supports,
@@ -143,27 +150,52 @@ def assemble(
 
 
 def accelerations(modal: Modal, a, W, Wd, Y, Yd):
-    """Modal accelerations (W'', Y'') and the quadrature-point axial force P(x_q)."""
-    dy = modal.dpsi @ Y
+    """Modal accelerations (W'', Y'') and the quadrature-point axial force P(x_q).
+
+    The four quadrature mat-vecs are the cost of a step. The bending ones use the
+    property-independent d psi / d xi (then divide by L), so a batch over properties shares
+    one matrix and vmap turns them into matrix-matrix products; the axial matrix depends on
+    lam_bar through beta and is per sample, stored in both layouts so that neither product
+    transposes it at every stage."""
+    dy = (modal.dpsi_xi @ Y) / modal.L
     f = 0.5 * (dy**2 - modal.dy0**2)
     P = -(modal.dphi @ W + f)
-    Fa = -a * modal.b - modal.k * W - modal.dphi.T @ (modal.wq * f)
+    Fa = -a * modal.b - modal.k * W - modal.dphiT @ (modal.wq * f)
     Fa = Fa - 2 * modal.zeta_a * modal.omega_a * modal.m * Wd
-    Fb = -modal.kb * (Y - modal.Yrest) + modal.dpsi.T @ (modal.wq * P * dy)
+    Fb = -modal.kb * (Y - modal.Yrest) + (modal.wq * P * dy) @ modal.dpsi_xi / modal.L
     Fb = Fb - 2 * modal.zeta_b * modal.omega_b * modal.L * Yd
     return Fa / modal.m, Fb / modal.L, P
 
 
+def split_state(modal: Modal, state: Float[Array, " n"]):
+    """(W, W', Y, Y', [v_b, U_b, work]) from the flat state vector."""
+    na, nb = modal.beta.shape[0], modal.n_bending
+    W, Wd, Y, Yd, aux = jnp.split(state, np.cumsum([na, na, nb, nb]))
+    return W, Wd, Y, Yd, aux
+
+
 def vector_field(t, state, args):
-    """diffrax vector field. state = (W, W', Y, Y', [v_b, U_b, work]); time non-dimensional."""
+    """diffrax vector field on the flat state [W, W', Y, Y', v_b, U_b, work] (length
+    2 na + 2 nb + 3); time non-dimensional.
+
+    One flat array rather than a tuple of five: the solver's own per-step arithmetic (stage
+    sums, error norm, interpolation, the vmapped while loop's selects) is one op per leaf, and
+    at these sizes that bookkeeping costs as much as the right-hand side (benchmarks/)."""
     modal, pulse, tunit, aunit = args
-    W, Wd, Y, Yd, aux = state
+    W, Wd, Y, Yd, aux = split_state(modal, state)
     a = pulse(t * tunit) / aunit
     Wdd, Ydd, _ = accelerations(modal, a, W, Wd, Y, Yd)
     P0 = base_force(modal, a, Wdd)
     vb = aux[0]
-    daux = jnp.stack([a, vb, P0 * vb])
-    return (Wd, Wdd, Yd, Ydd, daux)
+    return jnp.concatenate([Wd, Wdd, Yd, Ydd, jnp.stack([a, vb, P0 * vb])])
+
+
+def initial_state(modal: Modal) -> Float[Array, " n"]:
+    """At rest in the stress-free shape: W = W' = 0, Y = Y_rest, Y' = 0, base at rest."""
+    na, nb = modal.beta.shape[0], modal.n_bending
+    z = jnp.zeros
+    dt = modal.L.dtype
+    return jnp.concatenate([z(2 * na, dt), modal.Yrest, z(nb + 3, dt)])
 
 
 def base_force(modal: Modal, a, Wdd):
@@ -192,8 +224,9 @@ def axial_force_integral(modal: Modal, a, Wdd, xi):
 
 
 def energy_terms(modal: Modal, state):
-    """(kinetic, strain) energy of the discrete system, non-dimensional (unit A E r)."""
-    W, Wd, Y, Yd, aux = state
+    """(kinetic, strain) energy of the discrete system, non-dimensional (unit A E r);
+    ``state`` is the flat state vector of ``vector_field``."""
+    W, Wd, Y, Yd, aux = split_state(modal, state)
     vb = aux[0]
     kinetic = (
         0.5 * vb**2 * (modal.L + modal.lam)
@@ -201,7 +234,7 @@ def energy_terms(modal: Modal, state):
         + 0.5 * jnp.sum(modal.m * Wd**2)
         + 0.5 * modal.L * jnp.sum(Yd**2)
     )
-    dy = modal.dpsi @ Y
+    dy = (modal.dpsi_xi @ Y) / modal.L
     f = 0.5 * (dy**2 - modal.dy0**2)
     dw = modal.dphi @ W
     strain = (

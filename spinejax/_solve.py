@@ -22,6 +22,8 @@ from ._model import (
     base_force,
     energy_terms,
     head_acceleration,
+    initial_state,
+    split_state,
     vector_field,
 )
 from ._properties import Properties, validate
@@ -140,7 +142,7 @@ def _solver(name: str):
 
 def _observe(modal, pulse, tunit, aunit, t, state, xi_field):
     """Non-dimensional outputs at one saved time."""
-    W, Wd, Y, Yd, aux = state
+    W, Wd, Y, Yd, aux = split_state(modal, state)
     a = pulse(t * tunit) / aunit
     Wdd, _, _ = accelerations(modal, a, W, Wd, Y, Yd)
     L = modal.L
@@ -228,9 +230,7 @@ def _solve_core(
     tunit = props.time_unit
     aunit = props.accel_unit
     ts_nd = ts.astype(dt) / tunit
-    na, nb = config.n_axial, config.n_bending
-    z = jnp.zeros
-    state0 = (z(na, dt), z(na, dt), modal.Yrest, z(nb, dt), z(3, dt))
+    state0 = initial_state(modal)
     args = (modal, pulse, tunit, aunit)
     controller = dfx.PIDController(rtol=rtol, atol=atol)
     jumps = pulse.jump_times()

@@ -19,21 +19,25 @@ def _rod_roots(lam_bar, n):
     )
 
 
-@pytest.mark.parametrize("lam_bar", [0.05, 0.33, 3.0])
+@pytest.mark.parametrize("lam_bar", [1e-4, 0.05, 0.33, 3.0, 1e4])
 def test_axial_roots_match_brentq(lam_bar):
-    # Bisection to 1e-15 against SciPy's brentq: agreement to round-off.
-    got = np.asarray(sj.axial_roots(jnp.asarray(lam_bar), 12))
-    np.testing.assert_allclose(got, _rod_roots(lam_bar, 12), rtol=1e-12)
+    # Fixed-count Newton against SciPy's brentq (xtol 1e-15), over the range of lam_bar and
+    # every root the tail recovery uses (32 + 512): agreement to round-off of beta (~1e-16
+    # relative; 4 ulp of the largest beta allowed).
+    got = np.asarray(sj.axial_roots(jnp.asarray(lam_bar), 544))
+    np.testing.assert_allclose(got, _rod_roots(lam_bar, 544), rtol=1e-15, atol=4e-16 * 544 * 4)
 
 
-def test_axial_root_derivative_is_implicit_derivative():
+@pytest.mark.parametrize("lam", [1e-3, 0.33, 30.0])
+def test_axial_root_derivative_is_implicit_derivative(lam):
     # d beta / d lam_bar from implicit differentiation of beta tan beta = 1/lam_bar:
-    # (tan b + b sec^2 b) db = -dlam / lam^2.
-    lam = 0.33
-    d = np.asarray(jax.jacfwd(lambda l: sj.axial_roots(l, 5))(jnp.asarray(lam)))
-    b = _rod_roots(lam, 5)
+    # (tan b + b sec^2 b) db = -dlam / lam^2; forward and reverse mode alike.
+    d = np.asarray(jax.jacfwd(lambda l: sj.axial_roots(l, 40))(jnp.asarray(lam)))
+    b = _rod_roots(lam, 40)
     expect = -1.0 / lam**2 / (np.tan(b) + b / np.cos(b) ** 2)
     np.testing.assert_allclose(d, expect, rtol=1e-9)
+    g = jax.grad(lambda l: sj.axial_roots(l, 40).sum())(jnp.asarray(lam))
+    np.testing.assert_allclose(float(g), expect.sum(), rtol=1e-9)
 
 
 def test_straight_axial_frequencies(paper):
