@@ -307,11 +307,11 @@ _solve_jit = eqx.filter_jit(_solve_core)
 
 
 @eqx.filter_jit
-def _solve_batch_jit(props, pulse, ts, shape, rtol, atol, pulse_axis, **static):
+def _solve_batch_jit(props, pulse, ts, shape, rtol, atol, props_axes, pulse_axis, **static):
     def one(p, pu):
         return _solve_core(p, pu, ts, shape, rtol, atol, **static)
 
-    return jax.vmap(one, in_axes=(0, pulse_axis))(props, pulse)
+    return jax.vmap(one, in_axes=(props_axes, pulse_axis))(props, pulse)
 
 
 def _time_grid(duration, ts, n_save):
@@ -480,18 +480,26 @@ def simulate_batch(
     n_field: int = 65,
     n_tail: int = 512,
 ) -> Response:
-    """``simulate`` vmapped over a batch of properties (every field of ``props`` has a
-    leading batch axis of size B; ``pulse`` is shared, or batched too with ``pulse_axis=0``).
+    """``simulate`` vmapped over a batch of properties: each field of ``props`` is either a
+    scalar (shared by the batch) or has one leading batch axis of size B, the same for all
+    batched fields; ``pulse`` is shared, or batched too with ``pulse_axis=0``.
+
+    Keep the fields that do not vary as scalars: quantities that depend only on them are
+    then computed once for the batch (with lam_bar and L shared, every quadrature matrix is
+    one matrix and the right-hand side runs as matrix-matrix products).
 
     Never raises for a failed sample: each sample's ``ok`` (shape (B,)) and ``result`` say
     whether it succeeded; a failed or non-finite sample does not touch the others. Channels
     have shape (B, T). Options as for ``simulate``."""
     leaves = jax.tree_util.tree_leaves(props)
-    if any(jnp.ndim(v) != 1 for v in leaves) or len({jnp.shape(v) for v in leaves}) != 1:
+    batched = {jnp.shape(v) for v in leaves if jnp.ndim(v) != 0}
+    if any(jnp.ndim(v) > 1 for v in leaves) or len(batched) != 1:
         raise ValueError(
-            "props: simulate_batch expects every property with one leading batch axis of the "
-            f"same size, got shapes {[jnp.shape(v) for v in leaves]}"
+            "props: simulate_batch expects each property either scalar or with one leading "
+            "batch axis of the same size (at least one batched), got shapes "
+            f"{[jnp.shape(v) for v in leaves]}"
         )
+    props_axes = jax.tree_util.tree_map(lambda v: 0 if jnp.ndim(v) == 1 else None, props)
     args, static = _prepare(
         props,
         duration,
@@ -511,7 +519,7 @@ def simulate_batch(
         n_field,
         n_tail,
     )
-    return _solve_batch_jit(props, pulse, *args, pulse_axis, **static)
+    return _solve_batch_jit(props, pulse, *args, props_axes, pulse_axis, **static)
 
 
 def check(resp: Response, *, max_steps: int | None = None) -> None:

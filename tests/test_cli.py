@@ -12,6 +12,7 @@ import csv
 import importlib.metadata
 import json
 import math
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -84,14 +85,22 @@ def test_console_script_entry_point_and_subprocess(runs, tmp_path):
     script = Path(sys.executable).with_name("spinejax")
     cmd = [str(script)] if script.exists() else [sys.executable, "-m", "spinejax._cli"]
     out = tmp_path / "sub"
+    cache = tmp_path / "cache"
+    env = {k: v for k, v in os.environ.items() if k not in ("SPINEJAX_NO_CACHE", "EQX_ON_ERROR")}
     proc = subprocess.run(
         [*cmd, "simulate", *FAST, "--out", str(out)],
         capture_output=True,
         text=True,
         timeout=300,
+        env=dict(env, SPINEJAX_CACHE_DIR=str(cache)),
     )
     assert proc.returncode == 0, proc.stderr
     assert "mid-span deflection" in proc.stdout and "DRI" in proc.stdout
+    # the solve and the DRI programs went into the persistent compilation cache (JAX skips
+    # any program with a host callback, which equinox's runtime checks are unless the CLI
+    # process turns them into NaN): the next run loads them instead of compiling
+    names = sorted(p.name.split("-")[0] for p in cache.iterdir())
+    assert "jit__solve_core" in names and "jit__dri_jit" in names, names
     # the separate process gives the same numbers as the in-process run
     a = read_timeseries(out / "timeseries.csv")
     b = read_timeseries(runs["base"] / "imperial" / "timeseries.csv")

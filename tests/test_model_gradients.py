@@ -112,3 +112,30 @@ def test_batch_equals_single_and_isolates_failures(paper):
         assert tree_allclose(got.midspan_stress_total, single.midspan_stress_total, rtol=1e-10,
                              atol=1e-12 * peak)
         assert np.all(np.isfinite(np.asarray(got.base_force)))
+
+
+def test_batch_with_shared_scalar_fields_equals_single(paper):
+    # Fields left scalar are shared by the batch (computed once, one quadrature matrix); the
+    # samples must still equal their single solves, to round-off (measured 1.6e-15 of peak;
+    # 1e-12 as above). Over long runs the different operation order can change an adaptive
+    # step decision and then move results by up to ~rtol of the peak; not on this short case.
+    kw = dict(duration=0.01, n_save=6, n_axial=5, n_bending=3)
+    Es = jnp.array([6.9e7, 9e7])
+    y0s = jnp.array([0.03, 0.04])
+    batch = eqx.tree_at(lambda p: (p.E, p.Y0), paper, (Es, y0s))
+    out = sj.simulate_batch(batch, sj.constant(20), **kw)
+    assert out.midspan_stress_total.shape == (2, 6)
+    for i in range(2):
+        single = sj.simulate(paper.replace(E=float(Es[i]), Y0=float(y0s[i])), sj.constant(20),
+                             **kw)
+        peak = float(np.max(np.abs(single.midspan_stress_total)))
+        np.testing.assert_allclose(np.asarray(out.midspan_stress_total[i]),
+                                   np.asarray(single.midspan_stress_total), rtol=0,
+                                   atol=1e-12 * peak)
+
+
+def test_batch_rejects_mismatched_batch_sizes(paper):
+    bad = eqx.tree_at(lambda p: (p.E, p.Y0), paper, (jnp.array([6.9e7, 9e7]),
+                                                      jnp.array([0.03, 0.04, 0.05])))
+    with pytest.raises(ValueError, match="same size"):
+        sj.simulate_batch(bad, sj.constant(20), duration=0.01, n_save=6)
