@@ -45,8 +45,9 @@ def machine() -> str:
     return f"{os.cpu_count()} cores, {cpu}, {jax.devices()[0].platform}"
 
 
-def timeit(fn, repeat=3):
-    fn()  # compile / warm
+def timeit(fn, repeat=3, warm=True):
+    if warm:
+        jax.block_until_ready(fn())  # compile / warm caches
     best = float("inf")
     for _ in range(repeat):
         t0 = time.perf_counter()
@@ -55,9 +56,16 @@ def timeit(fn, repeat=3):
     return best
 
 
-def batch_of(props, n, key=0):
+def batch_of(props, n, key=0, shared=False):
+    """E, lam_bar, Y0 scaled by U(0.8, 1.2), every other field batched too (what a Monte
+    Carlo over all properties does); ``shared``: only E and Y0 vary and the rest stay
+    scalar, so lam_bar and L (hence the quadrature matrices) are shared by the batch."""
     rng = np.random.default_rng(key)
     scale = rng.uniform(0.8, 1.2, size=(n, 3))
+    if shared:
+        return eqx.tree_at(
+            lambda p: (p.E, p.Y0), props, (props.E * scale[:, 0], props.Y0 * scale[:, 2])
+        )
     b = jax.tree_util.tree_map(lambda v: jnp.full((n,), v), props)
     b = eqx.tree_at(
         lambda p: (p.E, p.lam_bar, p.Y0),
@@ -67,11 +75,44 @@ def batch_of(props, n, key=0):
     return b
 
 
+_PER_CORE = """
+import sys, time, jax, numpy as np
+from jax.sharding import Mesh, PartitionSpec as P
+import spinejax as sj
+sys.path.insert(0, {here!r})
+from bench import batch_of
+p, pulse, n = sj.Properties.paper_1970(), sj.constant(20), {n}
+mesh = Mesh(np.asarray(jax.devices()), ("s",))
+b = batch_of(p, n)
+f = jax.jit(jax.shard_map(lambda b: sj.simulate_batch(b, pulse, n_save=41, chunk=1).ok,
+            mesh=mesh, in_specs=(P("s"),), out_specs=P("s"), check_vma=False))
+jax.block_until_ready(f(batch_of(p, 2 * len(jax.devices()))))  # compile on a small batch
+f = f.lower(b).compile()
+t0 = time.perf_counter(); jax.block_until_ready(f(b)); t = time.perf_counter() - t0
+print(len(jax.devices()), n / t)
+"""
+
+
+def _per_core_devices(n):
+    """Throughput with one XLA CPU device per core (what `spinejax mc` sets up), in a fresh
+    process since the device count is fixed when JAX starts."""
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    env = dict(os.environ, XLA_FLAGS=f"--xla_force_host_platform_device_count={cores}")
+    proc = subprocess.run(
+        [sys.executable, "-c", _PER_CORE.format(here=str(HERE), n=n)],
+        capture_output=True, text=True, check=True, env=env,
+    )
+    devices, rate = proc.stdout.split()[-2:]
+    return dict(devices=int(devices), samples=n, samples_per_s=float(rate))
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--full-vmap", action="store_true",
+                    help="also time the vmapped paths at batch 10,000 (~10 min more)")
     ap.add_argument("--out", default=str(HERE / "results"))
     args = ap.parse_args(argv)
     out = Path(args.out)
@@ -94,18 +135,49 @@ def main(argv=None):
     res["steps"] = steps
     print(f"single solve {single * 1e3:.1f} ms ({steps} steps); compile {first - single:.1f} s")
 
-    # --- 1. vmapped throughput
+    # --- 1. throughput over property samples
     sizes = [1, 100, 1000] if args.quick else [1, 100, 10_000]
     # throughput runs save 41 points: a (10,000 x 401)-point batch of every channel and state
     # would not fit this machine's memory (use chunks, as `spinejax mc` does)
-    thr = {}
+    kb = dict(kw, n_save=41)
+    thr = {"default": {}, "vmap": {}, "vmap_shared_lam": {}}
     for n in sizes:
-        b = batch_of(p, n)
-        kb = dict(kw, n_save=41)
-        t = timeit(lambda b=b: sj.simulate_batch(b, pulse, **kb).ok, repeat=1 if n > 1000 else 3)
-        thr[n] = n / t
-        print(f"batch {n:>6}: {n / t:8.1f} samples/s ({thr[n] * single:.2f} x single-solve rate)")
+        for label, shared, chunk in (
+            ("default", False, "auto"),  # lax.map of single solves on a CPU
+            ("vmap", False, None),
+            ("vmap_shared_lam", True, None),
+        ):
+            if label != "default" and n > 1000 and not args.full_vmap:
+                continue
+            b = batch_of(p, n, shared=shared)
+            # compile ahead of time, so the big batch runs once, not twice
+            run = (
+                jax.jit(lambda b, c=chunk: sj.simulate_batch(b, pulse, chunk=c, **kb).ok)
+                .lower(b)
+                .compile()
+            )
+            t = timeit(lambda b=b, run=run: run(b), repeat=1 if n > 1000 else 3, warm=n <= 1000)
+            thr[label][n] = n / t
+        print(
+            f"batch {n:>6}: {thr['default'][n]:8.1f} samples/s (default, "
+            f"{thr['default'][n] * single:.2f} x single-solve rate); vmapped "
+            f"{thr['vmap'].get(n, float('nan')):.1f}, vmapped with lam_bar, L shared "
+            f"{thr['vmap_shared_lam'].get(n, float('nan')):.1f}"
+        )
     res["throughput_samples_per_s"] = thr
+    res["throughput_per_core_devices"] = _per_core_devices(400 if args.quick else 2000)
+    print(
+        f"one XLA device per core ({res['throughput_per_core_devices']['devices']} devices, "
+        f"lax.map per device): {res['throughput_per_core_devices']['samples_per_s']:.1f} "
+        "samples/s"
+    )
+    best = max(res["throughput_per_core_devices"]["samples_per_s"], thr["default"][max(sizes)])
+    # the same solve with the 8th-order Dormand-Prince pair: fewer, dearer steps
+    k8 = dict(kw, solver="dopri8")
+    res["single_solve_dopri8_s"] = timeit(lambda: sj.simulate(p, pulse, **k8).ok, repeat=5)
+    res["steps_dopri8"] = int(sj.simulate(p, pulse, **k8).num_steps)
+    print(f"dopri8 single solve {res['single_solve_dopri8_s'] * 1e3:.1f} ms "
+          f"({res['steps_dopri8']} steps)")
 
     # --- 3. gradient and Jacobian cost
     def loss(E, lam, y0):
@@ -152,11 +224,11 @@ def main(argv=None):
             nfev=nfev,
             error=e,
             ratio_to_single=t / single,
-            ratio_to_batched=t * thr[max(sizes)],
+            ratio_to_batched=t * best,
         )
         print(
             f"solve_ivp {method}: {t:.2f} s/sample (nfev {nfev}, err {e:.1e}); spinejax single "
-            f"{t / single:.0f}x faster, batched {t * thr[max(sizes)]:.0f}x faster per sample"
+            f"{t / single:.0f}x faster, best batched {t * best:.0f}x faster per sample"
         )
     from reference_fd import fd_solve
 

@@ -26,6 +26,13 @@ if _is_cli_process() and "equinox" not in sys.modules:
     # check into NaN instead (documented equinox setting), which check() then reports as a
     # failed solve. The Python API keeps equinox's default (raise).
     os.environ.setdefault("EQX_ON_ERROR", "nan")
+    # One XLA device per CPU core, so `spinejax mc` / `sensitivity` run one solve per core
+    # (on a CPU that beats vmapping a batch on one device; see batch_chunk). Accelerators are
+    # unaffected, and a device count already in XLA_FLAGS is kept.
+    _flags = os.environ.get("XLA_FLAGS", "")
+    if "xla_force_host_platform_device_count" not in _flags:
+        _n = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+        os.environ["XLA_FLAGS"] = f"{_flags} --xla_force_host_platform_device_count={_n or 1}"
 
 import jax
 

@@ -307,11 +307,40 @@ _solve_jit = eqx.filter_jit(_solve_core)
 
 
 @eqx.filter_jit
-def _solve_batch_jit(props, pulse, ts, shape, rtol, atol, props_axes, pulse_axis, **static):
+def _solve_batch_jit(props, pulse, ts, shape, rtol, atol, props_axes, pulse_axis, chunk,
+                     **static):
     def one(p, pu):
         return _solve_core(p, pu, ts, shape, rtol, atol, **static)
 
-    return jax.vmap(one, in_axes=(props_axes, pulse_axis))(props, pulse)
+    if chunk is None:
+        return jax.vmap(one, in_axes=(props_axes, pulse_axis))(props, pulse)
+    # lax.map over the batched fields (chunks of `chunk` samples vmapped together)
+    dyn, shared = eqx.partition(props, lambda v: jnp.ndim(v) == 1)
+    xs = (dyn, pulse if pulse_axis == 0 else None)
+
+    def body(x):
+        d, pu = x
+        return one(eqx.combine(d, shared), pulse if pu is None else pu)
+
+    return jax.lax.map(body, xs, batch_size=None if chunk == 1 else chunk)
+
+
+def batch_chunk(n: int, chunk: int | str | None = "auto") -> int | None:
+    """How many samples ``simulate_batch`` solves together under vmap (None: all of them).
+
+    'auto': one at a time on a CPU, the whole batch on an accelerator. On a CPU a vmapped
+    adaptive solve is slower per sample than a single one (benchmarks/profile_solve.py):
+    every sample waits for the batch's slowest, each step selects over the whole batch, and
+    the per-sample axial quadrature matrices (lam_bar varies) stream from memory at every
+    stage; the CPU's parallelism is better used by one solve per device (XLA_FLAGS=
+    --xla_force_host_platform_device_count, as `spinejax mc` does)."""
+    if chunk == "auto":
+        return 1 if jax.default_backend() == "cpu" else None
+    if chunk is None:
+        return None
+    if not (isinstance(chunk, int) and chunk >= 1):
+        raise ValueError(f"chunk: got {chunk!r}, expected a positive integer, None or 'auto'")
+    return None if chunk >= n else chunk
 
 
 def _time_grid(duration, ts, n_save):
@@ -382,33 +411,23 @@ def simulate(
 
     Returns a ``Response`` with the channels of ``CHANNELS`` (SI) at the saved times.
     """
-    args, static = _prepare(
-        props,
-        duration,
-        ts,
-        n_save,
-        n_axial,
-        n_bending,
-        supports,
-        n_quad,
-        initial_shape,
-        rtol,
-        atol,
-        solver,
-        max_steps,
-        adjoint,
-        fields,
-        n_field,
-        n_tail,
-    )
+    options = {k: v for k, v in locals().items() if k in _OPTIONS}
+    args, static = _prepare(props, **options)
     resp = _solve_jit(props, pulse, *args, **static)
     if throw and not isinstance(resp.ok, jax.core.Tracer):
         check(resp, max_steps=max_steps)
     return resp
 
 
+_OPTIONS = (
+    "duration", "ts", "n_save", "n_axial", "n_bending", "supports", "n_quad", "initial_shape",
+    "rtol", "atol", "solver", "max_steps", "adjoint", "fields", "n_field", "n_tail",
+)
+
+
 def _prepare(
     props,
+    *,
     duration,
     ts,
     n_save,
@@ -424,8 +443,10 @@ def _prepare(
     adjoint,
     fields,
     n_field,
-    n_tail=512,
+    n_tail,
 ):
+    """Validate the options shared by simulate and simulate_batch (same names, same
+    defaults) and split them into traced arguments and static settings."""
     validate(props)
     if not (isinstance(n_tail, int) and n_tail >= 0):
         raise ValueError(f"n_tail: got {n_tail!r}, expected an integer >= 0 (0 = off)")
@@ -479,6 +500,7 @@ def simulate_batch(
     fields: bool = False,
     n_field: int = 65,
     n_tail: int = 512,
+    chunk: int | str | None = "auto",
 ) -> Response:
     """``simulate`` vmapped over a batch of properties: each field of ``props`` is either a
     scalar (shared by the batch) or has one leading batch axis of size B, the same for all
@@ -487,6 +509,11 @@ def simulate_batch(
     Keep the fields that do not vary as scalars: quantities that depend only on them are
     then computed once for the batch (with lam_bar and L shared, every quadrature matrix is
     one matrix and the right-hand side runs as matrix-matrix products).
+
+    ``chunk``: samples solved together under vmap, the batch going through ``lax.map`` in
+    chunks of that size; None vmaps the whole batch; 'auto' (default) is 1 on a CPU and the
+    whole batch on an accelerator (see ``batch_chunk``). Results do not depend on it beyond
+    round-off.
 
     Never raises for a failed sample: each sample's ``ok`` (shape (B,)) and ``result`` say
     whether it succeeded; a failed or non-finite sample does not touch the others. Channels
@@ -500,26 +527,12 @@ def simulate_batch(
             f"{[jnp.shape(v) for v in leaves]}"
         )
     props_axes = jax.tree_util.tree_map(lambda v: 0 if jnp.ndim(v) == 1 else None, props)
-    args, static = _prepare(
-        props,
-        duration,
-        ts,
-        n_save,
-        n_axial,
-        n_bending,
-        supports,
-        n_quad,
-        initial_shape,
-        rtol,
-        atol,
-        solver,
-        max_steps,
-        adjoint,
-        fields,
-        n_field,
-        n_tail,
+    options = {k: v for k, v in locals().items() if k in _OPTIONS}
+    args, static = _prepare(props, **options)
+    (n,) = batched.pop()
+    return _solve_batch_jit(
+        props, pulse, *args, props_axes, pulse_axis, batch_chunk(n, chunk), **static
     )
-    return _solve_batch_jit(props, pulse, *args, props_axes, pulse_axis, **static)
 
 
 def check(resp: Response, *, max_steps: int | None = None) -> None:

@@ -1032,7 +1032,11 @@ def _sharded(settings: ModelSettings, devices: tuple):
 
     mesh = Mesh(np.asarray(devices, dtype=object), ("samples",))
 
+    cpu = all(d.platform == "cpu" for d in devices)
+
     def local(P, F, pulse):
+        if cpu:  # one sample at a time per device: faster than vmap on a CPU (batch_chunk)
+            return jax.lax.map(lambda pf: _one_sample(settings, pf[0], pf[1], pulse), (P, F))
         return jax.vmap(lambda p, f: _one_sample(settings, p, f, pulse))(P, F)
 
     fn = jax.shard_map(

@@ -88,16 +88,18 @@ def test_new_property_values_do_not_recompile(paper):
     assert _solve._solve_jit._cached._cache_size() == n0
 
 
-def test_batch_equals_single_and_isolates_failures(paper):
+@pytest.mark.parametrize("chunk", [None, 1, 2])
+def test_batch_equals_single_and_isolates_failures(paper, chunk):
     # A sample that cannot finish within max_steps (a 100x stiffer column needs ~220 steps,
     # the others ~50) is flagged, and the other samples equal their single solves exactly
-    # (no NaN poisoning).
+    # (no NaN poisoning): whole batch vmapped (None), one at a time (1, the CPU default),
+    # and chunks of 2 with a remainder.
     kw = dict(duration=0.01, n_save=6, n_axial=5, n_bending=3, max_steps=120)
     Es = jnp.array([6.9e7, 6.9e9, 9e7])
     batch = jax.tree_util.tree_map(lambda v: jnp.stack([v] * 3), paper)
     batch = eqx.tree_at(lambda p: p.E, batch, Es)
     pulses = sj.Constant(amplitude=jnp.array([20.0, 10.0, 15.0]) * sj.G0)
-    out = sj.simulate_batch(batch, pulses, pulse_axis=0, **kw)
+    out = sj.simulate_batch(batch, pulses, pulse_axis=0, chunk=chunk, **kw)
     ok = np.asarray(out.ok)
     assert ok.tolist() == [True, False, True]
     assert int(out.result[1]) == int(dfx.RESULTS.max_steps_reached._value)
@@ -114,7 +116,8 @@ def test_batch_equals_single_and_isolates_failures(paper):
         assert np.all(np.isfinite(np.asarray(got.base_force)))
 
 
-def test_batch_with_shared_scalar_fields_equals_single(paper):
+@pytest.mark.parametrize("chunk", [None, 1])
+def test_batch_with_shared_scalar_fields_equals_single(paper, chunk):
     # Fields left scalar are shared by the batch (computed once, one quadrature matrix); the
     # samples must still equal their single solves, to round-off (measured 1.6e-15 of peak;
     # 1e-12 as above). Over long runs the different operation order can change an adaptive
@@ -123,7 +126,7 @@ def test_batch_with_shared_scalar_fields_equals_single(paper):
     Es = jnp.array([6.9e7, 9e7])
     y0s = jnp.array([0.03, 0.04])
     batch = eqx.tree_at(lambda p: (p.E, p.Y0), paper, (Es, y0s))
-    out = sj.simulate_batch(batch, sj.constant(20), **kw)
+    out = sj.simulate_batch(batch, sj.constant(20), chunk=chunk, **kw)
     assert out.midspan_stress_total.shape == (2, 6)
     for i in range(2):
         single = sj.simulate(paper.replace(E=float(Es[i]), Y0=float(y0s[i])), sj.constant(20),
@@ -139,3 +142,6 @@ def test_batch_rejects_mismatched_batch_sizes(paper):
                                                       jnp.array([0.03, 0.04, 0.05])))
     with pytest.raises(ValueError, match="same size"):
         sj.simulate_batch(bad, sj.constant(20), duration=0.01, n_save=6)
+    with pytest.raises(ValueError, match="chunk"):
+        sj.simulate_batch(eqx.tree_at(lambda p: p.E, paper, jnp.array([6.9e7, 9e7])),
+                          sj.constant(20), duration=0.01, n_save=6, chunk=0)

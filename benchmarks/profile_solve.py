@@ -1,0 +1,206 @@
+"""Where the time of a solve goes (the profile behind the README's "what bounds it").
+
+    python benchmarks/profile_solve.py [--trace] [--out benchmarks/results]
+
+Measures, on the paper's 20 G, 40 ms case at the defaults (32 axial / 32 bending, rtol 1e-8):
+  1. the right-hand side alone: one evaluation, and per sample under vmap with the axial
+     quadrature matrix per sample (lam_bar varies) or shared (lam_bar fixed);
+  2. diffrax's own cost per step: the same loop (Tsit5, PID, same state size, 41 saves) on a
+     trivial linear right-hand side, state as one flat array or as five arrays, single and
+     vmapped;
+  3. the split of a single solve: the bare diffeqsolve vs assembly and output recovery;
+  4. accepted steps against rtol and the number of bending modes (where the step is set by
+     stability on the stiffest bending mode rather than by accuracy);
+  5. with --trace: the XLA ops that take the time in a vmapped solve (jax.profiler).
+Writes profile.json to --out.
+"""
+
+from __future__ import annotations
+
+import argparse
+import collections
+import gzip
+import json
+import sys
+import tempfile
+from pathlib import Path
+
+import diffrax as dfx
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+import spinejax as sj
+from spinejax._model import ModelConfig, assemble, initial_state, vector_field
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+from bench import batch_of, machine, timeit  # noqa: E402
+
+
+def _rhs_loop(args, n=100):
+    def loop(y):
+        return jax.lax.fori_loop(0, n, lambda i, y: y + 1e-12 * vector_field(0.1, y, args), y)
+
+    return loop
+
+
+def rhs_cost(p, pulse):
+    cfg = ModelConfig()
+    out = {}
+    m = assemble(p, cfg)
+    y = initial_state(m) + 1e-4
+    args = (m, pulse, p.time_unit, p.accel_unit)
+    f = jax.jit(_rhs_loop(args))
+    out["single_us"] = timeit(lambda: f(y), repeat=10) / 100 * 1e6
+    for B in (100, 1000):
+        yb = jnp.tile(y, (B, 1))
+        for shared in (False, True):
+            b = batch_of(p, B, shared=shared)
+
+            def one(q, y):
+                mq = assemble(q, cfg)
+                return _rhs_loop((mq, pulse, q.time_unit, q.accel_unit))(y)
+
+            axes = jax.tree_util.tree_map(lambda v: 0 if jnp.ndim(v) == 1 else None, b)
+            g = jax.jit(jax.vmap(one, in_axes=(axes, 0)))
+            t = timeit(lambda g=g, b=b: g(b, yb), repeat=5) / 100 / B * 1e6
+            out[f"batch{B}_{'shared' if shared else 'per_sample'}_us_per_sample"] = t
+    return out
+
+
+def solver_overhead(n_state=131, n_steps_T=20.0):
+    """Per-step cost of diffrax's loop with a right-hand side that costs nothing."""
+    w = jnp.linspace(0.1, 8.66, n_state // 2)
+    n = w.shape[0]
+
+    def vf_flat(t, y, a):
+        return jnp.concatenate([y[n:], -(a**2) * y[:n]])
+
+    def vf_tuple(t, y, a):
+        q1, q2, v1, v2, aux = y
+        h = n // 2
+        return (v1, v2, -(a[:h] ** 2) * q1, -(a[h:] ** 2) * q2, aux * 0)
+
+    def solve(s, flat):
+        h = n // 2
+        y0 = (
+            jnp.concatenate([jnp.full(n, 1e-3), jnp.zeros(n)])
+            if flat
+            else (jnp.full(h, 1e-3), jnp.full(n - h, 1e-3), jnp.zeros(h), jnp.zeros(n - h),
+                  jnp.zeros(3))
+        )
+        ctrl = dfx.ClipStepSizeController(
+            dfx.PIDController(rtol=1e-8, atol=1e-10), jump_ts=jnp.array([0.0])
+        )
+        sol = dfx.diffeqsolve(
+            dfx.ODETerm(vf_flat if flat else vf_tuple), dfx.Tsit5(), 0.0, n_steps_T, None, y0,
+            args=w * s, saveat=dfx.SaveAt(ts=jnp.linspace(0, n_steps_T, 41)),
+            stepsize_controller=ctrl, max_steps=100_000, throw=False,
+        )
+        return sol.stats["num_steps"]
+
+    out = {}
+    for B in (1, 100, 1000):
+        s = jnp.asarray(np.random.default_rng(0).uniform(0.9, 1.1, B))
+        for flat in (True, False):
+            f = jax.jit(jax.vmap(lambda s, flat=flat: solve(s, flat)))
+            t = timeit(lambda f=f: f(s), repeat=2)
+            steps = int(f(s).max())
+            out[f"batch{B}_{'flat' if flat else 'five_arrays'}_us_per_sample_step"] = (
+                t / B / steps * 1e6
+            )
+    return out
+
+
+def split_single(p, pulse):
+    cfg = ModelConfig()
+
+    def bare(q):
+        m = assemble(q, cfg)
+        T = 0.04 / q.time_unit
+        ctrl = dfx.ClipStepSizeController(
+            dfx.PIDController(rtol=1e-8, atol=1e-10), jump_ts=jnp.zeros(1)
+        )
+        sol = dfx.diffeqsolve(
+            dfx.ODETerm(vector_field), dfx.Tsit5(), 0.0, T, None, initial_state(m),
+            args=(m, pulse, q.time_unit, q.accel_unit),
+            saveat=dfx.SaveAt(ts=jnp.linspace(0, T, 401)), stepsize_controller=ctrl,
+            max_steps=100_000, throw=False,
+        )
+        return sol.ys
+
+    f = jax.jit(bare)
+    t_bare = timeit(lambda: f(p), repeat=7)
+    t_full = timeit(lambda: sj.simulate(p, pulse).ok, repeat=7)
+    t_notail = timeit(lambda: sj.simulate(p, pulse, n_tail=0).ok, repeat=7)
+    return dict(diffeqsolve_s=t_bare, simulate_s=t_full, simulate_no_tail_s=t_notail)
+
+
+def step_counts(p, pulse):
+    rows = []
+    for nb in (8, 16, 24, 32):
+        omega = float(assemble(p, ModelConfig(n_bending=nb)).omega_b.max())
+        for rtol in (1e-6, 1e-8):
+            r = sj.simulate(p, pulse, n_bending=nb, rtol=rtol, atol=rtol * 1e-2, n_save=41)
+            rows.append(dict(n_bending=nb, rtol=rtol, steps=int(r.num_steps),
+                             omega_max_nd=omega))
+    T = 0.040 / float(p.time_unit)
+    for r in rows:
+        # Tsit5 is stable for |h omega| up to ~3.5 on the imaginary axis
+        r["stability_bound_steps"] = T * r["omega_max_nd"] / 3.5
+    return rows
+
+
+def xla_trace(p, pulse, B=100):
+    b = batch_of(p, B)
+    run = jax.jit(lambda b: sj.simulate_batch(b, pulse, n_save=41).ok).lower(b).compile()
+    jax.block_until_ready(run(b))
+    with tempfile.TemporaryDirectory() as d:
+        jax.profiler.start_trace(d)
+        jax.block_until_ready(run(b))
+        jax.profiler.stop_trace()
+        (path,) = Path(d).rglob("*.trace.json.gz")
+        events = json.load(gzip.open(path))["traceEvents"]
+    tot, cnt = collections.Counter(), collections.Counter()
+    for e in events:
+        if e.get("ph") == "X" and not e["name"].startswith(("$", "Thunk", "Pjit", "Common")):
+            tot[e["name"]] += e["dur"]
+            cnt[e["name"]] += 1
+    return [dict(op=k, ms=v / 1e3, calls=cnt[k]) for k, v in tot.most_common(15)]
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    ap.add_argument("--trace", action="store_true")
+    ap.add_argument("--out", default=str(HERE / "results"))
+    args = ap.parse_args(argv)
+    p = sj.Properties.paper_1970()
+    pulse = sj.constant(20)
+    res = {"machine": machine()}
+    print("machine:", res["machine"])
+    res["rhs"] = rhs_cost(p, pulse)
+    print("right-hand side [us]:", {k: round(v, 2) for k, v in res["rhs"].items()})
+    res["solver_overhead"] = solver_overhead()
+    print("diffrax loop, trivial RHS [us per sample-step]:",
+          {k: round(v, 2) for k, v in res["solver_overhead"].items()})
+    res["split"] = split_single(p, pulse)
+    print("single solve [ms]:", {k: round(v * 1e3, 1) for k, v in res["split"].items()})
+    res["steps"] = step_counts(p, pulse)
+    for r in res["steps"]:
+        print(f"  n_bending {r['n_bending']:>2} rtol {r['rtol']:g}: {r['steps']} steps "
+              f"(stability bound ~{r['stability_bound_steps']:.0f})")
+    if args.trace:
+        res["xla_ops_vmapped_batch100"] = xla_trace(p, pulse)
+        for r in res["xla_ops_vmapped_batch100"]:
+            print(f"  {r['ms']:8.1f} ms {r['calls']:6d}  {r['op']}")
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "profile.json").write_text(json.dumps(res, indent=2) + "\n")
+    print("wrote", out / "profile.json")
+
+
+if __name__ == "__main__":
+    main()
