@@ -200,10 +200,22 @@ def main(argv=None):
     t_fwd = timeit(lambda: fwd(th))
     t_grad = timeit(lambda: g(p.E, p.lam_bar, p.Y0))
     t_jac = timeit(lambda: jf(th))
+    # more checkpoints: less recomputation in the reverse pass (memory ~ checkpoints x state)
+    adj = dfx.RecursiveCheckpointAdjoint(checkpoints=4096)
+
+    def loss_ck(E, lam, y0):
+        r = sj.simulate(p.replace(E=E, lam_bar=lam, Y0=y0), pulse, adjoint=adj, max_steps=4096,
+                        **kw)
+        return jnp.mean((r.midspan_stress_total / 1e6) ** 2)
+
+    g_ck = jax.jit(jax.grad(loss_ck, argnums=(0, 1, 2)))
+    res["grad_checkpoints4096_over_forward"] = timeit(lambda: g_ck(p.E, p.lam_bar, p.Y0)) / t_fwd
     res["grad_over_forward"] = t_grad / t_fwd
     res["jacobian3_over_forward"] = t_jac / t_fwd
     print(
-        f"grad of scalar loss: {t_grad / t_fwd:.2f} x forward; full Jacobian (3 params, "
+        f"grad of scalar loss: {t_grad / t_fwd:.2f} x forward "
+        f"({res['grad_checkpoints4096_over_forward']:.2f} x with 4096 checkpoints); "
+        "full Jacobian (3 params, "
         f"3x401 outputs, forward mode): {t_jac / t_fwd:.2f} x forward"
     )
 

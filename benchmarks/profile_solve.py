@@ -147,14 +147,16 @@ def step_counts(p, pulse):
                              omega_max_nd=omega))
     T = 0.040 / float(p.time_unit)
     for r in rows:
-        # Tsit5 is stable for |h omega| up to ~3.5 on the imaginary axis
-        r["stability_bound_steps"] = T * r["omega_max_nd"] / 3.5
+        # radians the stiffest bending mode turns through in 40 ms: an explicit method's
+        # steps must grow with it once stability, not accuracy, sets the step
+        r["stiffest_mode_radians"] = T * r["omega_max_nd"]
     return rows
 
 
 def xla_trace(p, pulse, B=100):
     b = batch_of(p, B)
-    run = jax.jit(lambda b: sj.simulate_batch(b, pulse, n_save=41).ok).lower(b).compile()
+    run = jax.jit(lambda b: sj.simulate_batch(b, pulse, n_save=41, chunk=None).ok).lower(b)
+    run = run.compile()
     jax.block_until_ready(run(b))
     with tempfile.TemporaryDirectory() as d:
         jax.profiler.start_trace(d)
@@ -191,7 +193,7 @@ def main(argv=None):
     res["steps"] = step_counts(p, pulse)
     for r in res["steps"]:
         print(f"  n_bending {r['n_bending']:>2} rtol {r['rtol']:g}: {r['steps']} steps "
-              f"(stability bound ~{r['stability_bound_steps']:.0f})")
+              f"(stiffest mode turns {r['stiffest_mode_radians']:.0f} rad in 40 ms)")
     if args.trace:
         res["xla_ops_vmapped_batch100"] = xla_trace(p, pulse)
         for r in res["xla_ops_vmapped_batch100"]:

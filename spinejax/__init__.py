@@ -11,11 +11,19 @@ import sys
 
 
 def _is_cli_process() -> bool:
-    # `spinejax ...` (console script) or `python -m spinejax._cli ...`
-    argv = list(getattr(sys, "orig_argv", ()))
-    if "-m" in argv[:-1] and argv[argv.index("-m") + 1] in ("spinejax", "spinejax._cli"):
-        return True
-    return len(argv) > 1 and os.path.basename(argv[1]) == "spinejax"
+    """True for `spinejax ...` (the console script) and `python -m spinejax._cli ...`."""
+    args = list(getattr(sys, "orig_argv", ()))[1:]
+    while args:
+        a = args.pop(0)
+        if a in ("-W", "-X", "--check-hash-based-pycs"):  # interpreter options with a value
+            args = args[1:]
+        elif a.startswith("-m"):
+            return (a[2:] or (args[0] if args else "")) == "spinejax._cli"
+        elif a.startswith("-c") or a == "-":
+            return False
+        elif not a.startswith("-"):  # the script: bin/spinejax, Scripts/spinejax.exe
+            return os.path.splitext(os.path.basename(a))[0] == "spinejax"
+    return False
 
 
 if _is_cli_process() and "equinox" not in sys.modules:

@@ -24,26 +24,26 @@ from jaxtyping import Array, Float
 SUPPORTS = ("pinned", "clamped")
 
 
+def _newton_step(eps, k, c):
+    beta = k * jnp.pi + eps
+    h = eps - jnp.arctan2(c, beta)
+    return eps - h / (1.0 + c / (beta**2 + c**2))
+
+
 def _newton_roots(lam_bar, k, iters):
     c = 1.0 / lam_bar
     # beta = k pi + eps, eps in (0, pi/2):  h(eps) = eps - atan2(c, k pi + eps) = 0.
-    # h is increasing (h' = 1 + c / (beta^2 + c^2) >= 1) and concave, so Newton converges
-    # monotonically from any start; the start is within a few per cent of the root
-    # (k = 0: sqrt(c) for small c, pi/2 for large c; k >= 1: the one-term asymptote).
-    eps0 = jnp.where(
+    # h is increasing (h' = 1 + c / (beta^2 + c^2) >= 1) and concave, so every Newton iterate
+    # after the first lies below the root and they increase to it; the start is within a few
+    # per cent of the root (k = 0: sqrt(c) for small c, pi/2 for large c; k >= 1: the
+    # one-term asymptote).
+    eps = jnp.where(
         k == 0,
         jnp.sqrt(c / (1.0 + 4.0 * c / jnp.pi**2)),
         jnp.arctan2(c, k * jnp.pi),
     )
-
-    def step(eps):
-        beta = k * jnp.pi + eps
-        h = eps - jnp.arctan2(c, beta)
-        return eps - h / (1.0 + c / (beta**2 + c**2))
-
-    eps = jax.lax.stop_gradient(eps0)
     for _ in range(iters):
-        eps = step(eps)
+        eps = _newton_step(eps, k, c)
     return eps
 
 
@@ -51,21 +51,22 @@ def axial_roots(lam_bar: Float[Array, ""], n: int) -> Float[Array, " n"]:
     """The first ``n`` roots of beta tan beta = 1/lam_bar, beta_k in ((k-1) pi, (k-1/2) pi).
 
     Solved as beta = k pi + eps with eps - atan(1 / (lam_bar beta)) = 0: a monotone, concave
-    scalar equation on which Newton's method converges monotonically from any start. Eight
-    iterations from the asymptotic start reach round-off for every root and every
-    lam_bar in [1e-4, 1e4] (tests/test_model_basics.py checks against brentq), with no data-
-    dependent loop: as a while loop (bisection, previously via optimistix) the 544 roots of
-    the default tail recovery cost 5 ms per solve, more than the solve's post-processing.
+    scalar equation on which Newton's method converges from any start. Eight iterations from
+    the asymptotic start reach round-off (3 suffice) for every root and every lam_bar in
+    [1e-4, 1e4] (tests/test_model_linear.py checks all 544 roots of the default force
+    recovery against brentq), with no data-dependent loop: as a bisection while loop
+    (previously via optimistix) the 544 roots cost 5 ms per solve, more than the solve's whole
+    output stage.
 
-    Differentiable in ``lam_bar``: the iterations run on a stopped gradient and one last
-    Newton step carries it, which gives the implicit-function derivative exactly at the root
-    (the Newton map has zero derivative in eps there)."""
+    Differentiable in ``lam_bar``: the iterations run on a stopped gradient and two last
+    Newton steps carry it. The Newton map has zero derivative in eps at the root, so one step
+    gives the implicit-function first derivative exactly and two give the second derivative
+    exactly too (tested)."""
     lam_bar = jnp.asarray(lam_bar)
     k = jnp.arange(n, dtype=lam_bar.dtype)
     eps = jax.lax.stop_gradient(_newton_roots(jax.lax.stop_gradient(lam_bar), k, 8))
     c = 1.0 / lam_bar
-    beta = k * jnp.pi + eps
-    eps = eps - (eps - jnp.arctan2(c, beta)) / (1.0 + c / (beta**2 + c**2))
+    eps = _newton_step(_newton_step(eps, k, c), k, c)
     return k * jnp.pi + eps
 
 

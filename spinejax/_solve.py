@@ -502,7 +502,7 @@ def simulate_batch(
     n_tail: int = 512,
     chunk: int | str | None = "auto",
 ) -> Response:
-    """``simulate`` vmapped over a batch of properties: each field of ``props`` is either a
+    """``simulate`` over a batch of properties: each field of ``props`` is either a
     scalar (shared by the batch) or has one leading batch axis of size B, the same for all
     batched fields; ``pulse`` is shared, or batched too with ``pulse_axis=0``.
 
@@ -527,6 +527,11 @@ def simulate_batch(
             f"{[jnp.shape(v) for v in leaves]}"
         )
     props_axes = jax.tree_util.tree_map(lambda v: 0 if jnp.ndim(v) == 1 else None, props)
+    if pulse_axis not in (None, 0):
+        raise ValueError(
+            f"pulse_axis: got {pulse_axis!r}, expected None (one pulse for the batch) or 0 "
+            "(a pulse per sample, batch axis first)"
+        )
     options = {k: v for k, v in locals().items() if k in _OPTIONS}
     args, static = _prepare(props, **options)
     (n,) = batched.pop()

@@ -6,7 +6,8 @@ a G level, each fixed or uncertain), the outputs of interest and an optional fai
 
 ``load_spec`` parses and checks a spec (every error is a ``ValueError`` naming the field);
 ``run_mc`` draws the samples (seeded; plain or scrambled-Sobol), evaluates them chunk by
-chunk on every device JAX sees (``jax.shard_map`` over the sample axis, ``vmap`` inside) and
+chunk on every device JAX sees (``jax.shard_map`` over the sample axis; inside, ``vmap`` on an
+accelerator and ``lax.map``, one sample at a time, on a CPU) and
 streams each chunk to a parquet file listed in ``manifest.json``, so a run that was stopped
 resumes where it stopped. When every chunk is done it writes ``samples.parquet``,
 ``summary.json`` and the figures.
@@ -964,7 +965,7 @@ def _scaled_pulse(pulse, amplitude, scale):
 
 
 # ---------------------------------------------------------------------------------------------
-# the engine: jit(shard_map(vmap(solve))) over every device
+# the engine: jit(shard_map(vmap or lax.map(solve))) over every device
 
 
 def _reduce(resp, window: str):

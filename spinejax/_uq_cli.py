@@ -41,8 +41,9 @@ output (--out DIR; written chunk by chunk, so an interrupted run resumes with --
 
 devices: the samples are sharded over every device JAX sees: the GPUs, or on a CPU one XLA
 device per core (the CLI sets XLA_FLAGS=--xla_force_host_platform_device_count=<cores> unless
-XLA_FLAGS already names a count), each solving its samples one at a time; --distributed joins a multi-host run
-(jax.distributed.initialize; every host runs the same command, process 0 writes).
+XLA_FLAGS already names a count), each solving its samples one at a time; --distributed
+joins a multi-host run (jax.distributed.initialize; every host runs the same command,
+process 0 writes).
 
 examples:
   spinejax mc uq/paper_20g.toml --n 2000 --out mc20

@@ -403,3 +403,26 @@ def test_failure_while_writing_leaves_nothing(runs, tmp_path, capsys, monkeypatc
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "No space left on device" in err[0]
     assert list(tmp_path.iterdir()) == []  # neither the folder nor the parents made for it
+
+
+@pytest.mark.parametrize(
+    "argv, cli",
+    [
+        (["py", "/venv/bin/spinejax", "simulate"], True),
+        (["py", "-sE", "/venv/bin/spinejax", "mc"], True),
+        (["py", "-m", "spinejax._cli", "simulate"], True),
+        (["py", "-mspinejax._cli"], True),
+        (["py", "-X", "importtime", "-m", "spinejax._cli"], True),
+        (["py", "script.py", "-m", "spinejax._cli"], False),
+        (["py", "-m", "pytest", "-q"], False),
+        (["py", "-c", "import spinejax"], False),
+        (["py"], False),
+    ],
+)
+def test_cli_process_detection(monkeypatch, argv, cli):
+    # Only the CLI process switches equinox's checks to NaN and adds per-core CPU devices
+    # (spinejax/__init__.py); a Python program that imports spinejax keeps the defaults.
+    import spinejax
+
+    monkeypatch.setattr(sys, "orig_argv", argv)
+    assert spinejax._is_cli_process() is cli

@@ -38,6 +38,17 @@ def test_axial_root_derivative_is_implicit_derivative(lam):
     np.testing.assert_allclose(d, expect, rtol=1e-9)
     g = jax.grad(lambda l: sj.axial_roots(l, 40).sum())(jnp.asarray(lam))
     np.testing.assert_allclose(float(g), expect.sum(), rtol=1e-9)
+    # second derivative (jacfwd of jacfwd) against a central difference of the first
+    # derivative, itself exact as just checked; h = 1e-4 lam: truncation ~1e-8, round-off
+    # ~1e-12 relative (a difference of the closed form above is too ill-conditioned near
+    # beta = (k + 1/2) pi at small lam). One differentiable Newton step would be off by ~2 %.
+    def d1(lv):
+        return np.asarray(jax.jacfwd(lambda l: sj.axial_roots(l, 40))(jnp.asarray(lv)))
+
+    h = 1e-4 * lam
+    d2_fd = (d1(lam + h) - d1(lam - h)) / (2 * h)
+    d2 = np.asarray(jax.jacfwd(jax.jacfwd(lambda l: sj.axial_roots(l, 40)))(jnp.asarray(lam)))
+    np.testing.assert_allclose(d2, d2_fd, rtol=1e-6, atol=1e-9 * np.max(np.abs(d2_fd)))
 
 
 def test_straight_axial_frequencies(paper):
