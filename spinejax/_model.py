@@ -77,11 +77,6 @@ class Modal(eqx.Module):
     n_bending: int = eqx.field(static=True)
 
     @property
-    def dpsi(self):
-        """psi_j'(x_q) = (d psi_j / d xi) / L."""
-        return self.dpsi_xi / self.L
-
-    @property
     def omega_a(self):
         return self.beta / self.L
 

@@ -307,12 +307,12 @@ _solve_jit = eqx.filter_jit(_solve_core)
 
 
 @eqx.filter_jit
-def _solve_batch_jit(props, pulse, ts, shape, rtol, atol, props_axes, pulse_axis, chunk,
-                     **static):
+def _solve_batch_jit(props, pulse, ts, shape, rtol, atol, pulse_axis, chunk, **static):
     def one(p, pu):
         return _solve_core(p, pu, ts, shape, rtol, atol, **static)
 
-    if chunk is None:
+    if chunk is None:  # batched fields have one axis, shared ones none
+        props_axes = jax.tree_util.tree_map(lambda v: 0 if jnp.ndim(v) == 1 else None, props)
         return jax.vmap(one, in_axes=(props_axes, pulse_axis))(props, pulse)
     # lax.map over the batched fields (chunks of `chunk` samples vmapped together)
     dyn, shared = eqx.partition(props, lambda v: jnp.ndim(v) == 1)
@@ -526,7 +526,6 @@ def simulate_batch(
             "batch axis of the same size (at least one batched), got shapes "
             f"{[jnp.shape(v) for v in leaves]}"
         )
-    props_axes = jax.tree_util.tree_map(lambda v: 0 if jnp.ndim(v) == 1 else None, props)
     if pulse_axis not in (None, 0):
         raise ValueError(
             f"pulse_axis: got {pulse_axis!r}, expected None (one pulse for the batch) or 0 "
@@ -536,7 +535,7 @@ def simulate_batch(
     args, static = _prepare(props, **options)
     (n,) = batched.pop()
     return _solve_batch_jit(
-        props, pulse, *args, props_axes, pulse_axis, batch_chunk(n, chunk), **static
+        props, pulse, *args, pulse_axis, batch_chunk(n, chunk), **static
     )
 
 
