@@ -36,11 +36,14 @@ from numpy_baseline import solve_numpy  # noqa: E402
 def machine() -> str:
     cpu = platform.processor() or platform.machine()
     try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
+        info = Path("/proc/cpuinfo").read_text().splitlines()
+        name = [ln.split(":", 1)[1].strip() for ln in info if ln.startswith("model name")]
+        mhz = [float(ln.split(":", 1)[1]) for ln in info if ln.startswith("cpu MHz")]
+        if name:
+            cpu = name[0]
+            if "@" not in cpu and mhz:  # some VMs drop the clock from the model name
+                cpu += f" @ {mhz[0] / 1000:.2f}GHz"
+    except (OSError, ValueError):
         pass
     return f"{os.cpu_count()} cores, {cpu}, {jax.devices()[0].platform}"
 

@@ -11,7 +11,13 @@ Measures, on the paper's 20 G, 40 ms case at the defaults (32 axial / 32 bending
   3. the split of a single solve: the bare diffeqsolve vs assembly and output recovery;
   4. accepted steps against rtol and the number of bending modes (where the step is set by
      stability on the stiffest bending mode rather than by accuracy);
-  5. with --trace: the XLA ops that take the time in a vmapped solve (jax.profiler).
+  5. what bounds the derivatives: the right-hand side's tangent (jvp) and cotangent (vjp) per
+     direction against one evaluation, and the Jacobian of the saved states with respect to
+     (E, lam_bar, Y0) by diffrax.ForwardMode against a hand-built forward-sensitivity ODE
+     (state and three tangents in one diffeqsolve, error control on the state only) that
+     shares one step sequence and loop among the four: if the loop were the bound, that
+     variant would be much cheaper;
+  6. with --trace: the XLA ops that take the time in a vmapped solve (jax.profiler).
 Writes profile.json to --out.
 """
 
@@ -26,9 +32,11 @@ import tempfile
 from pathlib import Path
 
 import diffrax as dfx
+import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
+import optimistix as optx
 
 import spinejax as sj
 from spinejax._model import ModelConfig, assemble, initial_state, vector_field
@@ -153,6 +161,124 @@ def step_counts(p, pulse):
     return rows
 
 
+def _theta_args(p, pulse, ts, theta):
+    q = p.replace(E=theta[0], lam_bar=theta[1], Y0=theta[2])
+    return (assemble(q, ModelConfig()), pulse, q.time_unit, q.accel_unit), ts / q.time_unit
+
+
+def _bare_solve(y0, args, ts_nd, rhs, norm, adjoint=None):
+    ctrl = dfx.ClipStepSizeController(
+        dfx.PIDController(rtol=1e-8, atol=1e-10, norm=norm), jump_ts=jnp.zeros(1)
+    )
+    return dfx.diffeqsolve(
+        dfx.ODETerm(rhs), dfx.Tsit5(), 0.0, ts_nd[-1], None, y0, args=args,
+        saveat=dfx.SaveAt(ts=ts_nd), stepsize_controller=ctrl, max_steps=100_000,
+        throw=False, adjoint=adjoint or dfx.RecursiveCheckpointAdjoint(),
+    )
+
+
+def _sensitivity_jacobian(p, pulse, ts, theta):
+    """Saved states and their Jacobian in theta from one augmented solve: y' = f(y, theta),
+    S_i' = f_y S_i + f_theta e_i, each tangent its own jvp (unrolled; XLA merges the
+    repeated primal), error control on y alone so the steps are the forward solve's."""
+    k = theta.shape[0]
+    (args, ts_nd), lin = jax.linearize(lambda t: _theta_args(p, pulse, ts, t), theta)
+    dirs = [lin(e) for e in jnp.eye(k, dtype=theta.dtype)]
+    dyn, stat = eqx.partition(args, eqx.is_inexact_array)
+    ddyn = [eqx.filter(d[0], eqx.is_inexact_array) for d in dirs]
+
+    def y0_of(d):
+        return initial_state(eqx.combine(d, stat)[0])
+
+    S0 = [jax.jvp(y0_of, (dyn,), (dd,))[1] for dd in ddyn]
+
+    def aug(t, z, a):
+        (y, S), (d, dd) = z, a
+
+        def f(yy, ddd):
+            return vector_field(t, yy, eqx.combine(ddd, stat))
+
+        outs = [jax.jvp(f, (y, d), (S[i], dd[i])) for i in range(k)]
+        return outs[0][0], [o[1] for o in outs]
+
+    sol = _bare_solve((y0_of(dyn), S0), (dyn, ddyn), ts_nd, aug, lambda e: optx.rms_norm(e[0]))
+    ys, Ss = sol.ys
+    # the save times are t / (r/c) and move with E: add f(t_i) d t_i
+    fs = jax.vmap(lambda t, y: vector_field(t, y, args))(ts_nd, ys)
+    return ys, jnp.stack([Ss[i] + fs * dirs[i][1][:, None] for i in range(k)], -1)
+
+
+def derivative_costs(p, pulse):
+    """Costs of the tangent and cotangent of the right-hand side, and of the Jacobian of the
+    saved states by two forward-mode routes, as ratios to the primal."""
+    out = {}
+    theta = jnp.stack([p.E, p.lam_bar, p.Y0])
+    ts = jnp.linspace(0.0, 0.040, 401)
+    (args, _), lin = jax.linearize(lambda t: _theta_args(p, pulse, ts, t), theta)
+    dyn, stat = eqx.partition(args, eqx.is_inexact_array)
+    dd = [eqx.filter(lin(e)[0], eqx.is_inexact_array) for e in jnp.eye(3)]
+    y = initial_state(args[0]) + 1e-4
+    S = [y * (1 + 0.1 * i) for i in range(3)]
+    n = 100
+
+    def f(yy, d):
+        return vector_field(0.1, yy, eqx.combine(d, stat))
+
+    def loop(body, init):
+        g = jax.jit(lambda z: jax.lax.fori_loop(0, n, lambda i, z: body(z), z))
+        return timeit(lambda: g(init), repeat=10) / n * 1e6
+
+    t1 = loop(lambda z: z + 1e-12 * f(z, dyn), y)
+
+    def jvp1(z):
+        a, b = jax.jvp(f, (z[0], dyn), (z[1], dd[0]))
+        return z[0] + 1e-12 * a, z[1] + 1e-12 * b
+
+    def jvp3_vmap(z):
+        a, b = jax.vmap(lambda s, q: jax.jvp(f, (z[0], dyn), (s, q)), out_axes=(None, 0))(
+            z[1], jax.tree_util.tree_map(lambda *x: jnp.stack(x), *dd)
+        )
+        return z[0] + 1e-12 * a, z[1] + 1e-12 * b
+
+    def jvp3_unrolled(z):
+        outs = [jax.jvp(f, (z[0], dyn), (z[1][i], dd[i])) for i in range(3)]
+        return z[0] + 1e-12 * outs[0][0], [s + 1e-12 * o[1] for s, o in zip(z[1], outs)]
+
+    def vjp1(z):
+        a, back = jax.vjp(f, z[0], dyn)
+        gy, _ = back(z[1])
+        return z[0] + 1e-12 * a, z[1] + 1e-12 * gy
+
+    out["rhs_us"] = t1
+    out["rhs_jvp1_over_rhs"] = loop(jvp1, (y, S[0])) / t1
+    out["rhs_jvp3_vmapped_over_rhs"] = loop(jvp3_vmap, (y, jnp.stack(S))) / t1
+    out["rhs_jvp3_unrolled_over_rhs"] = loop(jvp3_unrolled, (y, S)) / t1
+    out["rhs_vjp1_over_rhs"] = loop(vjp1, (y, S[0])) / t1
+
+    def fwd(th):
+        a, ts_nd = _theta_args(p, pulse, ts, th)
+        return _bare_solve(initial_state(a[0]), a, ts_nd, vector_field, optx.rms_norm).ys
+
+    def fwd_fm(th):
+        a, ts_nd = _theta_args(p, pulse, ts, th)
+        return _bare_solve(initial_state(a[0]), a, ts_nd, vector_field, optx.rms_norm,
+                           dfx.ForwardMode()).ys
+
+    g = jax.jit(fwd)
+    t_fwd = timeit(lambda: g(theta), repeat=5)
+    jf = jax.jit(jax.jacfwd(fwd_fm))
+    js = jax.jit(lambda th: _sensitivity_jacobian(p, pulse, ts, th))
+    out["solve_s"] = t_fwd
+    out["jacfwd_forwardmode_over_solve"] = timeit(lambda: jf(theta), repeat=5) / t_fwd
+    out["sensitivity_ode_over_solve"] = timeit(lambda: js(theta), repeat=5) / t_fwd
+    a, b = jf(theta), js(theta)[1]
+    scale = jnp.max(jnp.abs(a), axis=(0, 1))
+    out["sensitivity_ode_vs_forwardmode_max_rel_diff"] = float(
+        jnp.max(jnp.max(jnp.abs(a - b), axis=(0, 1)) / scale)
+    )
+    return out
+
+
 def xla_trace(p, pulse, B=100):
     b = batch_of(p, B)
     run = jax.jit(lambda b: sj.simulate_batch(b, pulse, n_save=41, chunk=None).ok).lower(b)
@@ -194,6 +320,8 @@ def main(argv=None):
     for r in res["steps"]:
         print(f"  n_bending {r['n_bending']:>2} rtol {r['rtol']:g}: {r['steps']} steps "
               f"(stiffest mode turns {r['stiffest_mode_radians']:.0f} rad in 40 ms)")
+    res["derivatives"] = derivative_costs(p, pulse)
+    print("derivatives:", {k: float(f"{v:.3g}") for k, v in res["derivatives"].items()})
     if args.trace:
         res["xla_ops_vmapped_batch100"] = xla_trace(p, pulse)
         for r in res["xla_ops_vmapped_batch100"]:

@@ -29,7 +29,7 @@ from ._dri import OMEGA, ZETA, dri
 from ._forcing import Pulse
 from ._properties import PROPERTY_FIELDS, Properties
 from ._solve import CHANNELS, SLOPE_LIMIT, STRAIN_LIMIT, Response, simulate
-from ._units import G0, UNIT_SYSTEMS, ureg
+from ._units import G0, UNIT_SYSTEMS, display_unit, si_label
 
 UNITS = ("imperial", "si")
 
@@ -48,46 +48,6 @@ OUTPUT_FILES = {
     "paper_timeseries_20G_straight.csv",
 }
 
-# Display units of the properties and derived quantities: kind -> (pint unit, label).
-_DISPLAY = {
-    "imperial": {
-        "pressure": ("psi", "psi"),
-        "area": ("in**2", "in^2"),
-        "length": ("in", "in"),
-        "mass": ("lbf*s**2/in", "lbf s^2/in"),
-        "density": ("lbf*s**2/in**4", "lbf s^2/in^4"),
-        "velocity": ("ft/s", "ft/s"),
-        "force": ("lbf", "lbf"),
-        "flexural_rigidity": ("lbf*in**2", "lbf in^2"),
-        "frequency": ("Hz", "Hz"),
-        "dimensionless": ("dimensionless", ""),
-    },
-    "si": {
-        "pressure": ("Pa", "Pa"),
-        "area": ("m**2", "m^2"),
-        "length": ("m", "m"),
-        "mass": ("kg", "kg"),
-        "density": ("kg/m**3", "kg/m^3"),
-        "velocity": ("m/s", "m/s"),
-        "force": ("N", "N"),
-        "flexural_rigidity": ("N*m**2", "N m^2"),
-        "frequency": ("Hz", "Hz"),
-        "dimensionless": ("dimensionless", ""),
-    },
-}
-_SI_UNIT = {
-    "pressure": "Pa",
-    "area": "m**2",
-    "length": "m",
-    "mass": "kg",
-    "density": "kg/m**3",
-    "velocity": "m/s",
-    "force": "N",
-    "flexural_rigidity": "N*m**2",
-    "frequency": "Hz",
-    "dimensionless": "dimensionless",
-}
-_SI_LABEL = {k: v[1] for k, v in _DISPLAY["si"].items()}
 
 
 class OutputError(OSError):
@@ -116,11 +76,8 @@ def channel_unit(name: str, units: str) -> tuple[str, float]:
 
 
 def _convert(value_si: float, kind: str, units: str) -> tuple[float, str]:
-    unit, label = _DISPLAY[units][kind]
-    if kind == "dimensionless":
-        return float(value_si), label
-    q = ureg.Quantity(float(value_si), _SI_UNIT[kind]).to(unit)
-    return float(q.magnitude), label
+    label, factor = display_unit(kind, units)
+    return float(value_si) * factor, label
 
 
 def _f(x) -> float | None:
@@ -166,7 +123,7 @@ def property_table(props: Properties, units: str) -> dict[str, Any]:
     derived = {}
     for k, (v, kind) in derived_si.items():
         value, label = _convert(v, kind, units)
-        derived[k] = {"value": value, "unit": label, "value_si": v, "unit_si": _SI_LABEL[kind]}
+        derived[k] = {"value": value, "unit": label, "value_si": v, "unit_si": si_label(kind)}
     derived["wave_speed"]["note"] = "sqrt(E/mu), the continuum compressional wave speed"
     derived["lumped_axial_frequency"]["note"] = (
         "sqrt(k/m)/(2 pi), k = EA/L, m = M + mu A L/2: the paper's 13.5 Hz"
@@ -704,7 +661,7 @@ def run_simulation(
             title = (
                 f"{record['pulse']} pulse, {record['gz']:g} G, {supports} ends, "
                 f"Y0 = {_convert(float(props.Y0), 'length', units)[0]:.3g} "
-                f"{_DISPLAY[units]['length'][1]}"
+                f"{display_unit('length', units)[0]}"
             )
             plot_response(resp, tmp / "response.png", units=units, title=title)
     _echo(echo, format_peaks(summary) + f"\nwrote {out_dir}/ ({', '.join(files)})")

@@ -325,6 +325,15 @@ def _solve_batch_jit(props, pulse, ts, shape, rtol, atol, pulse_axis, chunk, **s
     return jax.lax.map(body, xs, batch_size=None if chunk == 1 else chunk)
 
 
+def serial_is_faster(devices=None) -> bool:
+    """Whether adaptive solves run faster one sample at a time than vmapped on ``devices``
+    (default: JAX's default backend): true on CPUs (see ``batch_chunk``). The one place this
+    choice is made, for ``simulate_batch`` and the Monte Carlo engine alike."""
+    if devices is None:
+        return jax.default_backend() == "cpu"
+    return all(d.platform == "cpu" for d in devices)
+
+
 def batch_chunk(n: int, chunk: int | str | None = "auto") -> int | None:
     """How many samples ``simulate_batch`` solves together under vmap (None: all of them).
 
@@ -335,7 +344,7 @@ def batch_chunk(n: int, chunk: int | str | None = "auto") -> int | None:
     stage; the CPU's parallelism is better used by one solve per device (XLA_FLAGS=
     --xla_force_host_platform_device_count, as `spinejax mc` does)."""
     if chunk == "auto":
-        return 1 if jax.default_backend() == "cpu" else None
+        return 1 if serial_is_faster() else None
     if chunk is None:
         return None
     if not (isinstance(chunk, int) and chunk >= 1):

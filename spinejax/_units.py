@@ -25,7 +25,55 @@ _SI = {
     "velocity": "m/s",
     "frequency": "Hz",
     "flexural_rigidity": "N*m**2",
+    "stress": "Pa",
 }
+
+# Display units of reports and tables, per unit system (pint spellings). A kind a system does
+# not list is shown in SI. The one table behind spinejax simulate's summary, the fit reports
+# and the uncertainty/sensitivity tables.
+_DISPLAY = {
+    "si": {"time": "ms"},
+    "imperial": {
+        "pressure": "psi",
+        "stress": "psi",
+        "area": "in**2",
+        "length": "in",
+        "mass": "lbf*s**2/in",
+        "density": "lbf*s**2/in**4",
+        "velocity": "ft/s",
+        "force": "lbf",
+        "flexural_rigidity": "lbf*in**2",
+        "time": "ms",
+    },
+}
+
+
+def unit_label(unit: str) -> str:
+    """A pint unit spelled for a table header: 'kg/m**3' -> 'kg/m^3', 'N*m**2' -> 'N m^2'."""
+    return "" if unit == "dimensionless" else unit.replace("**", "^").replace("*", " ")
+
+
+def si_label(kind: str) -> str:
+    """Label of the SI unit of ``kind`` ('' for dimensionless or unknown kinds, 'G' for G)."""
+    if kind == "G":
+        return "G"
+    return unit_label(_SI[kind]) if kind in _SI else ""
+
+
+def display_unit(kind: str, units: str) -> tuple[str, float]:
+    """(label, factor from SI) of ``kind`` in the ``units`` system ('si' | 'imperial').
+
+    ``value_si * factor`` is the displayed value. 'G' stays G; unknown kinds get ('', 1)."""
+    if units not in _DISPLAY:
+        raise ValueError(f"units: got {units!r}, expected one of {sorted(_DISPLAY)}")
+    if kind == "G":
+        return "G", 1.0
+    if kind not in _SI:
+        return "", 1.0
+    unit = _DISPLAY[units].get(kind, _SI[kind])
+    if unit == _SI[kind]:
+        return unit_label(unit), 1.0
+    return unit_label(unit), float(ureg.Quantity(1.0, _SI[kind]).to(unit).magnitude)
 
 # Unit suffixes for output columns, per output system.
 UNIT_SYSTEMS = {

@@ -34,7 +34,8 @@ from typing import Any
 import numpy as np
 
 from ._properties import _ALIASES, PAPER_1970, PROPERTY_FIELDS
-from ._units import G0, UnitError, to_si, ureg
+from ._units import G0, UnitError, display_unit, to_si
+from ._units import si_label as unit_si
 
 # ---------------------------------------------------------------------------------------------
 # constants
@@ -42,7 +43,8 @@ from ._units import G0, UnitError, to_si, ureg
 FIELDS = tuple(PROPERTY_FIELDS)  # column order of the property matrix
 EPS = 1e-12  # uniforms are kept in [EPS, 1 - EPS]; joint limits are checked at these quantiles
 DEFAULT_QUANTILES = (0.01, 0.05, 0.5, 0.95, 0.99)
-from ._solve import SLOPE_LIMIT, STRAIN_LIMIT  # noqa: E402  (validity limits of the theory)
+# validity limits of the theory, and the one-sample-at-a-time choice on CPUs
+from ._solve import SLOPE_LIMIT, STRAIN_LIMIT, serial_is_faster  # noqa: E402
 
 # Outputs of one sample: name -> (kind, description). Kinds: stress, force, length, time,
 # dimensionless, G.
@@ -72,59 +74,6 @@ DEFAULT_OUTPUTS = (
     "dri",
 )
 LOAD_KINDS = {"stress": "pressure", "force": "force", "length": "length"}
-
-# Display units per system: kind -> (label, pint unit).
-_DISPLAY = {
-    "imperial": {
-        "stress": ("psi", "psi"),
-        "pressure": ("psi", "psi"),
-        "force": ("lbf", "lbf"),
-        "length": ("in", "in"),
-        "area": ("in^2", "in**2"),
-        "mass": ("lbf s^2/in", "lbf*s**2/in"),
-        "density": ("lbf s^2/in^4", "lbf*s**2/in**4"),
-        "time": ("ms", "ms"),
-    },
-    "si": {
-        "stress": ("Pa", "Pa"),
-        "pressure": ("Pa", "Pa"),
-        "force": ("N", "N"),
-        "length": ("m", "m"),
-        "area": ("m^2", "m**2"),
-        "mass": ("kg", "kg"),
-        "density": ("kg/m^3", "kg/m**3"),
-        "time": ("ms", "ms"),
-    },
-}
-_SI = {
-    "stress": ("Pa", "Pa"),
-    "pressure": ("Pa", "Pa"),
-    "force": ("N", "N"),
-    "length": ("m", "m"),
-    "area": ("m^2", "m**2"),
-    "mass": ("kg", "kg"),
-    "density": ("kg/m^3", "kg/m**3"),
-    "time": ("s", "s"),
-    "acceleration": ("m/s^2", "m/s**2"),
-}
-
-
-def unit_si(kind: str) -> str:
-    if kind == "G":
-        return "G"
-    return _SI[kind][0] if kind in _SI else ""
-
-
-def display_unit(kind: str, units: str) -> tuple[str, float]:
-    """(label, factor from SI) of a kind in the display system."""
-    if kind == "G":
-        return "G", 1.0
-    if kind not in _DISPLAY[units]:
-        return "", 1.0
-    label, pint_unit = _DISPLAY[units][kind]
-    factor = float(ureg.Quantity(1.0, _SI[kind][1]).to(pint_unit).magnitude)
-    return label, factor
-
 
 class SpecError(ValueError):
     """A bad uncertainty spec; the message names the file and the field."""
@@ -1033,10 +982,10 @@ def _sharded(settings: ModelSettings, devices: tuple):
 
     mesh = Mesh(np.asarray(devices, dtype=object), ("samples",))
 
-    cpu = all(d.platform == "cpu" for d in devices)
+    serial = serial_is_faster(devices)
 
     def local(P, F, pulse):
-        if cpu:  # one sample at a time per device: faster than vmap on a CPU (batch_chunk)
+        if serial:  # one sample at a time per device on a CPU (see batch_chunk)
             return jax.lax.map(lambda pf: _one_sample(settings, pf[0], pf[1], pulse), (P, F))
         return jax.vmap(lambda p, f: _one_sample(settings, p, f, pulse))(P, F)
 

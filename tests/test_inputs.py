@@ -144,3 +144,26 @@ def test_pulse_shapes():
         sj.constant(-1)
     with pytest.raises(ValueError, match="unknown pulse"):
         sj.parse_pulse("square:3", 10)
+
+
+def test_display_units_are_one_table_and_exact():
+    # One table serves the simulate summary, the fit reports and the UQ/sensitivity tables;
+    # the factors are pint's, checked here against the defining constants (in = 0.0254 m,
+    # lbf = 4.4482216152605 N), to round-off.
+    from spinejax._units import display_unit, si_label
+
+    lbf, inch = 4.4482216152605, 0.0254
+    assert display_unit("stress", "imperial") == ("psi", pytest.approx(inch**2 / lbf, rel=1e-14))
+    assert display_unit("pressure", "si") == ("Pa", 1.0)
+    assert display_unit("length", "imperial") == ("in", pytest.approx(1 / inch, rel=1e-14))
+    label, f = display_unit("density", "imperial")
+    assert label == "lbf s^2/in^4" and f == pytest.approx(inch**4 / lbf, rel=1e-13)
+    assert display_unit("flexural_rigidity", "si") == ("N m^2", 1.0)
+    assert display_unit("time", "si") == ("ms", pytest.approx(1e3, rel=1e-15))
+    assert display_unit("velocity", "imperial") == ("ft/s", pytest.approx(1 / 0.3048, rel=1e-14))
+    assert display_unit("frequency", "imperial") == ("Hz", 1.0)  # no imperial entry: SI
+    assert display_unit("dimensionless", "imperial") == ("", 1.0)
+    assert display_unit("G", "si") == ("G", 1.0) and si_label("G") == "G"
+    assert si_label("density") == "kg/m^3" and si_label("acceleration") == "m/s^2"
+    with pytest.raises(ValueError, match="units: got 'cgs'"):
+        display_unit("length", "cgs")

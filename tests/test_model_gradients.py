@@ -145,3 +145,20 @@ def test_batch_rejects_mismatched_batch_sizes(paper):
     with pytest.raises(ValueError, match="chunk"):
         sj.simulate_batch(eqx.tree_at(lambda p: p.E, paper, jnp.array([6.9e7, 9e7])),
                           sj.constant(20), duration=0.01, n_save=6, chunk=0)
+
+
+def test_one_sample_at_a_time_is_chosen_per_platform():
+    # The single rule behind simulate_batch's chunk='auto' and the Monte Carlo engine's
+    # per-device loop: lax.map on CPUs (faster there, benchmarks/profile_solve.py), vmap on
+    # accelerators, and vmap for a mixed set (an accelerator among them sets the pace).
+    from types import SimpleNamespace
+
+    from spinejax._solve import batch_chunk, serial_is_faster
+
+    cpu, gpu = SimpleNamespace(platform="cpu"), SimpleNamespace(platform="gpu")
+    assert serial_is_faster([cpu, cpu])
+    assert not serial_is_faster([gpu])
+    assert not serial_is_faster([cpu, gpu])
+    assert serial_is_faster() == (jax.default_backend() == "cpu")
+    assert batch_chunk(10, "auto") == (1 if jax.default_backend() == "cpu" else None)
+    assert batch_chunk(10, 4) == 4 and batch_chunk(3, 4) is None and batch_chunk(3, None) is None
