@@ -175,12 +175,12 @@ def main(argv=None):
         "samples/s"
     )
     best = max(res["throughput_per_core_devices"]["samples_per_s"], thr["default"][max(sizes)])
-    # the same solve with the 8th-order Dormand-Prince pair: fewer, dearer steps
-    k8 = dict(kw, solver="dopri8")
-    res["single_solve_dopri8_s"] = timeit(lambda: sj.simulate(p, pulse, **k8).ok, repeat=5)
-    res["steps_dopri8"] = int(sj.simulate(p, pulse, **k8).num_steps)
-    print(f"dopri8 single solve {res['single_solve_dopri8_s'] * 1e3:.1f} ms "
-          f"({res['steps_dopri8']} steps)")
+    # the same solve with Tsit5 (the default before dopri8): more, cheaper steps
+    k5 = dict(kw, solver="tsit5")
+    res["single_solve_tsit5_s"] = timeit(lambda: sj.simulate(p, pulse, **k5).ok, repeat=5)
+    res["steps_tsit5"] = int(sj.simulate(p, pulse, **k5).num_steps)
+    print(f"tsit5 single solve {res['single_solve_tsit5_s'] * 1e3:.1f} ms "
+          f"({res['steps_tsit5']} steps)")
 
     # --- 3. gradient and Jacobian cost
     def loss(E, lam, y0):

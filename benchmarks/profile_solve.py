@@ -5,7 +5,7 @@
 Measures, on the paper's 20 G, 40 ms case at the defaults (32 axial / 32 bending, rtol 1e-8):
   1. the right-hand side alone: one evaluation, and per sample under vmap with the axial
      quadrature matrix per sample (lam_bar varies) or shared (lam_bar fixed);
-  2. diffrax's own cost per step: the same loop (Tsit5, PID, same state size, 41 saves) on a
+  2. diffrax's own cost per step: the same loop (Dopri8, PID, same state size, 41 saves) on a
      trivial linear right-hand side, state as one flat array or as five arrays, single and
      vmapped;
   3. the split of a single solve: the bare diffeqsolve vs assembly and output recovery;
@@ -102,7 +102,7 @@ def solver_overhead(n_state=131, n_steps_T=20.0):
             dfx.PIDController(rtol=1e-8, atol=1e-10), jump_ts=jnp.array([0.0])
         )
         sol = dfx.diffeqsolve(
-            dfx.ODETerm(vf_flat if flat else vf_tuple), dfx.Tsit5(), 0.0, n_steps_T, None, y0,
+            dfx.ODETerm(vf_flat if flat else vf_tuple), dfx.Dopri8(), 0.0, n_steps_T, None, y0,
             args=w * s, saveat=dfx.SaveAt(ts=jnp.linspace(0, n_steps_T, 41)),
             stepsize_controller=ctrl, max_steps=100_000, throw=False,
         )
@@ -131,7 +131,7 @@ def split_single(p, pulse):
             dfx.PIDController(rtol=1e-8, atol=1e-10), jump_ts=jnp.zeros(1)
         )
         sol = dfx.diffeqsolve(
-            dfx.ODETerm(vector_field), dfx.Tsit5(), 0.0, T, None, initial_state(m),
+            dfx.ODETerm(vector_field), dfx.Dopri8(), 0.0, T, None, initial_state(m),
             args=(m, pulse, q.time_unit, q.accel_unit),
             saveat=dfx.SaveAt(ts=jnp.linspace(0, T, 401)), stepsize_controller=ctrl,
             max_steps=100_000, throw=False,
@@ -171,7 +171,7 @@ def _bare_solve(y0, args, ts_nd, rhs, norm, adjoint=None):
         dfx.PIDController(rtol=1e-8, atol=1e-10, norm=norm), jump_ts=jnp.zeros(1)
     )
     return dfx.diffeqsolve(
-        dfx.ODETerm(rhs), dfx.Tsit5(), 0.0, ts_nd[-1], None, y0, args=args,
+        dfx.ODETerm(rhs), dfx.Dopri8(), 0.0, ts_nd[-1], None, y0, args=args,
         saveat=dfx.SaveAt(ts=ts_nd), stepsize_controller=ctrl, max_steps=100_000,
         throw=False, adjoint=adjoint or dfx.RecursiveCheckpointAdjoint(),
     )

@@ -163,7 +163,7 @@ def _clamped_roots_cached(n: int) -> tuple[float, ...]:
     out = []
     for j in range(1, n + 1):
         c = (j + 0.5) * np.pi
-        out.append(brentq(g, c - 0.5, c + 0.5, xtol=1e-15, rtol=1e-15))
+        out.append(brentq(g, c - 0.5, c + 0.5, xtol=1e-15, rtol=1e-15))  # pyright: ignore[reportArgumentType]
     return tuple(out)
 
 

@@ -48,6 +48,7 @@ import math
 import diffrax as dfx
 import equinox as eqx
 import jax
+import jax.core
 import jax.numpy as jnp
 
 from ._forcing import Constant, HalfSine, Pulse, Tabulated, Trapezoid
@@ -116,6 +117,7 @@ def _dri_jit(pulse, duration, omega, zeta, rtol, atol, *, n_save, newton_steps, 
         max_steps=max_steps,
         throw=False,
     )
+    assert sol.ys is not None  # SaveAt(ts=...) always saves
     x, _ = sol.ys
     i = jnp.argmax(x)
     lo = taus[jnp.maximum(i - 1, 0)]

@@ -119,7 +119,7 @@ def assemble(
     b = L * (1 - cb) / beta + lam * sb
     xq_j = jnp.asarray(xq, dt)
     dphi = (beta / L)[None, :] * jnp.cos(xq_j[:, None] * beta[None, :])
-    dpsi_xi = np.asarray(dpsi_xi, dt)
+    dpsi_xi = jnp.asarray(dpsi_xi, dt)
     kb = jnp.asarray(kappa, dt) / L**3
     Yrest = props.Y0_nd * c
     return Modal(

@@ -219,6 +219,7 @@ def validate(props: Properties) -> None:
     Skipped for traced values (inside jit/vmap), where checks cannot be made in Python.
     """
     import jax
+    import jax.core
 
     leaves = [getattr(props, k) for k in PROPERTY_FIELDS]
     if any(isinstance(v, jax.core.Tracer) for v in leaves):

@@ -8,6 +8,7 @@ from typing import Any
 import diffrax as dfx
 import equinox as eqx
 import jax
+import jax.core
 import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float, Int
@@ -389,7 +390,7 @@ def simulate(
     initial_shape: Float[Array, " nb"] | None = None,
     rtol: float = 1e-8,
     atol: float = 1e-10,
-    solver: str = "tsit5",
+    solver: str = "dopri8",
     max_steps: int = 100_000,
     adjoint: dfx.AbstractAdjoint | None = None,
     fields: bool = False,
@@ -409,7 +410,10 @@ def simulate(
         initial_shape: stress-free shape coefficients in the bending modes (shape (n_bending,)),
             y0 = Y0 sum c_j psi_j; default the half-sine (pinned) or sin^2 (clamped) with unit
             mid-span value.
-        rtol, atol: step-size control of the adaptive Runge-Kutta (``solver``, default Tsit5).
+        rtol, atol: step-size control of the adaptive Runge-Kutta (``solver``: 'dopri8', the
+            default, 8th-order Dormand-Prince; 'tsit5', 'dopri5', 'bosh3', 'heun'). Dopri8 is
+            1.2-1.3x faster than Tsit5 here and 1.5-10x more accurate at equal rtol (fewer,
+            dearer steps on a step size capped by the stiffest bending mode; benchmarks/).
         adjoint: diffrax adjoint; default ``RecursiveCheckpointAdjoint`` (reverse mode, for
             ``jax.grad``); use ``diffrax.ForwardMode()`` for ``jax.jacfwd``/``jvp``.
         fields: also return y(x, t) - y0 and P(x, t) on ``n_field`` stations.
@@ -420,7 +424,7 @@ def simulate(
 
     Returns a ``Response`` with the channels of ``CHANNELS`` (SI) at the saved times.
     """
-    options = {k: v for k, v in locals().items() if k in _OPTIONS}
+    options: dict[str, Any] = {k: v for k, v in locals().items() if k in _OPTIONS}
     args, static = _prepare(props, **options)
     resp = _solve_jit(props, pulse, *args, **static)
     if throw and not isinstance(resp.ok, jax.core.Tracer):
@@ -453,7 +457,7 @@ def _prepare(
     fields,
     n_field,
     n_tail,
-):
+) -> tuple[tuple, dict[str, Any]]:
     """Validate the options shared by simulate and simulate_batch (same names, same
     defaults) and split them into traced arguments and static settings."""
     validate(props)
@@ -503,7 +507,7 @@ def simulate_batch(
     initial_shape: Float[Array, " nb"] | None = None,
     rtol: float = 1e-8,
     atol: float = 1e-10,
-    solver: str = "tsit5",
+    solver: str = "dopri8",
     max_steps: int = 100_000,
     adjoint: dfx.AbstractAdjoint | None = None,
     fields: bool = False,
@@ -540,11 +544,11 @@ def simulate_batch(
             f"pulse_axis: got {pulse_axis!r}, expected None (one pulse for the batch) or 0 "
             "(a pulse per sample, batch axis first)"
         )
-    options = {k: v for k, v in locals().items() if k in _OPTIONS}
+    options: dict[str, Any] = {k: v for k, v in locals().items() if k in _OPTIONS}
     args, static = _prepare(props, **options)
     (n,) = batched.pop()
     return _solve_batch_jit(
-        props, pulse, *args, pulse_axis, batch_chunk(n, chunk), **static
+        props, pulse, *args, pulse_axis=pulse_axis, chunk=batch_chunk(n, chunk), **static
     )
 
 

@@ -3,12 +3,11 @@
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, cast
 
 import pint
 
 ureg = pint.UnitRegistry()
-Q_ = ureg.Quantity
 G0 = 9.80665  # m/s^2, standard gravity: the unit of "G" in +Gz
 
 # Base SI unit of each property dimension; parsed values are converted to these.
@@ -117,8 +116,8 @@ def _parse(value: Any, field: str) -> pint.Quantity:
         except Exception as e:  # pint raises assorted errors on junk
             raise UnitError(f"{field}: cannot parse {value!r} as a quantity ({e})") from None
         if not isinstance(q, pint.Quantity):
-            q = Q_(float(q), "dimensionless")
-        return q
+            q = ureg.Quantity(float(q), "dimensionless")
+        return cast(pint.Quantity, q)
     raise UnitError(
         f"{field}: expected a quantity with a unit (e.g. '10000 psi' or a pint Quantity), "
         f"got {value!r}"

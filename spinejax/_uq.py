@@ -174,7 +174,7 @@ class ModelSettings:
     rtol: float = 1e-8
     atol: float = 1e-10
     max_steps: int = 100_000
-    solver: str = "tsit5"
+    solver: str = "dopri8"
     peak_window: str = "full"
     dtype: str = "float64"
 

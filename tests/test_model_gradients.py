@@ -73,9 +73,19 @@ def test_vmap_of_grad_equals_grad_of_vmap(paper):
     vg = jax.vmap(jax.grad(loss_E))(Es)
     gv = jax.grad(lambda e: jnp.sum(jax.vmap(loss_E)(e)))(Es)
     np.testing.assert_allclose(np.asarray(vg), np.asarray(gv), rtol=1e-10)
-    # and vmap equals a Python loop
+    # and vmap equals a Python loop: the same steps, so the last save (a step end) agrees to
+    # round-off (1e-12); the saves in between come from Dopri8's degree-7 dense output,
+    # whose large coefficients turn the batched arithmetic's round-off into ~1e-12 of the
+    # deflection and ~1e-10 of the stress. Cross-talk between samples would be O(1).
     loop = jnp.stack([loss_E(E) for E in Es])
-    np.testing.assert_allclose(np.asarray(jax.vmap(loss_E)(Es)), np.asarray(loop), rtol=1e-12)
+    np.testing.assert_allclose(np.asarray(jax.vmap(loss_E)(Es)), np.asarray(loop), rtol=1e-9)
+
+    def last(E):
+        r = sj.simulate(paper.replace(E=E), sj.Constant(amplitude=amp), **KW)
+        return r.midspan_deflection[-1]
+
+    np.testing.assert_allclose(np.asarray(jax.vmap(last)(Es)),
+                               np.asarray(jnp.stack([last(E) for E in Es])), rtol=1e-12)
 
 
 def test_new_property_values_do_not_recompile(paper):
@@ -90,11 +100,11 @@ def test_new_property_values_do_not_recompile(paper):
 
 @pytest.mark.parametrize("chunk", [None, 1, 2])
 def test_batch_equals_single_and_isolates_failures(paper, chunk):
-    # A sample that cannot finish within max_steps (a 100x stiffer column needs ~220 steps,
-    # the others ~50) is flagged, and the other samples equal their single solves exactly
+    # A sample that cannot finish within max_steps (a 100x stiffer column needs 65 Dopri8
+    # steps, the others 14) is flagged, and the other samples equal their single solves exactly
     # (no NaN poisoning): whole batch vmapped (None), one at a time (1, the CPU default),
     # and chunks of 2 with a remainder.
-    kw = dict(duration=0.01, n_save=6, n_axial=5, n_bending=3, max_steps=120)
+    kw = dict(duration=0.01, n_save=6, n_axial=5, n_bending=3, max_steps=35)
     Es = jnp.array([6.9e7, 6.9e9, 9e7])
     batch = jax.tree_util.tree_map(lambda v: jnp.stack([v] * 3), paper)
     batch = eqx.tree_at(lambda p: p.E, batch, Es)
