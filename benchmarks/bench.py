@@ -200,9 +200,10 @@ def main(argv=None):
     g = jax.jit(jax.grad(loss, argnums=(0, 1, 2)))
     jf = jax.jit(jax.jacfwd(outputs))
     fwd = jax.jit(lambda t: loss(t[0], t[1], t[2]))
-    t_fwd = timeit(lambda: fwd(th))
-    t_grad = timeit(lambda: g(p.E, p.lam_bar, p.Y0))
-    t_jac = timeit(lambda: jf(th))
+    # best of 7: the ratios are of ~10-100 ms runs, which a busy 2-core machine perturbs
+    t_fwd = timeit(lambda: fwd(th), repeat=7)
+    t_grad = timeit(lambda: g(p.E, p.lam_bar, p.Y0), repeat=7)
+    t_jac = timeit(lambda: jf(th), repeat=7)
     # more checkpoints: less recomputation in the reverse pass (memory ~ checkpoints x state)
     adj = dfx.RecursiveCheckpointAdjoint(checkpoints=4096)
 
@@ -212,7 +213,9 @@ def main(argv=None):
         return jnp.mean((r.midspan_stress_total / 1e6) ** 2)
 
     g_ck = jax.jit(jax.grad(loss_ck, argnums=(0, 1, 2)))
-    res["grad_checkpoints4096_over_forward"] = timeit(lambda: g_ck(p.E, p.lam_bar, p.Y0)) / t_fwd
+    res["grad_checkpoints4096_over_forward"] = (
+        timeit(lambda: g_ck(p.E, p.lam_bar, p.Y0), repeat=7) / t_fwd
+    )
     res["grad_over_forward"] = t_grad / t_fwd
     res["jacobian3_over_forward"] = t_jac / t_fwd
     print(

@@ -14,12 +14,15 @@ import spinejax as sj
 
 
 def numpy_system(props, n_axial, n_bending, supports="pinned"):
+    """(rhs(t, state, a), initial state, modal arrays): undamped, a = base acceleration
+    (non-dimensional); the state is laid out as spinejax's flat state."""
     m = sj.assemble(props, sj.ModelConfig(n_axial=n_axial, n_bending=n_bending, supports=supports))
     M = {
         k: np.asarray(getattr(m, k))
-        for k in ("b", "k", "m", "wq", "dphi", "dpsi", "kb", "Yrest", "dy0")
+        for k in ("b", "k", "m", "wq", "dphi", "kb", "Yrest", "dy0")
     }
     L, lam = float(m.L), float(m.lam)
+    M["dpsi"] = np.asarray(m.dpsi_xi) / L  # d psi / dx at the quadrature points
     na, nb = n_axial, n_bending
 
     def rhs(t, s, a):

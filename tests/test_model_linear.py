@@ -101,3 +101,25 @@ def test_curvature_couples_and_shifts_frequencies(paper):
     assert not np.allclose(
         np.asarray(curved.frequencies), np.asarray(straight.frequencies), rtol=1e-3
     )
+
+
+def test_numpy_baseline_integrates_the_same_equations(paper):
+    # benchmarks/numpy_baseline.py is the solve_ivp baseline of the performance table; its
+    # claim to integrate the identical ODE is checked here, at a random state, to round-off.
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+    from numpy_baseline import numpy_system
+
+    from spinejax._model import initial_state, vector_field
+
+    na, nb = 6, 4
+    rhs, y0, _ = numpy_system(paper, na, nb)
+    m = sj.assemble(paper, sj.ModelConfig(n_axial=na, n_bending=nb))
+    np.testing.assert_allclose(y0, np.asarray(initial_state(m)), rtol=0, atol=0)
+    s = y0 + 1e-2 * np.random.default_rng(0).standard_normal(y0.shape)
+    a = 0.37
+    ours = vector_field(0.1, jnp.asarray(s), (m, sj.Constant(amplitude=a * paper.accel_unit),
+                                              paper.time_unit, paper.accel_unit))
+    np.testing.assert_allclose(rhs(0.1, s, a), np.asarray(ours), rtol=1e-12, atol=1e-14)
