@@ -412,7 +412,7 @@ def simulate(
             mid-span value.
         rtol, atol: step-size control of the adaptive Runge-Kutta (``solver``: 'dopri8', the
             default, 8th-order Dormand-Prince; 'tsit5', 'dopri5', 'bosh3', 'heun'). Dopri8 is
-            1.2-1.3x faster than Tsit5 here and 1.5-10x more accurate at equal rtol (fewer,
+            1.2-1.4x faster than Tsit5 here and 1.5-60x more accurate at equal rtol (fewer,
             dearer steps on a step size capped by the stiffest bending mode; benchmarks/).
         adjoint: diffrax adjoint; default ``RecursiveCheckpointAdjoint`` (reverse mode, for
             ``jax.grad``); use ``diffrax.ForwardMode()`` for ``jax.jacfwd``/``jvp``.
