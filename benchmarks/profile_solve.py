@@ -177,15 +177,29 @@ def _bare_solve(y0, args, ts_nd, rhs, norm, adjoint=None):
     )
 
 
-def _sensitivity_jacobian(p, pulse, ts, theta):
+def _moving(p, pulse, ts, theta):
+    """Filter spec of the solver arguments that move with theta. The others (the
+    property-independent bending matrix, the quadrature weights, L, and for E every modal
+    matrix) have a zero tangent in every direction; passed as dense zeros they would be
+    multiplied out like any other array, which jax.jacfwd's symbolic zeros avoid."""
+    (args, _), lin = jax.linearize(lambda t: _theta_args(p, pulse, ts, t), theta)
+    tans = [lin(e)[0] for e in jnp.eye(theta.shape[0], dtype=theta.dtype)]
+    return jax.tree_util.tree_map(
+        lambda a, *t: bool(eqx.is_inexact_array(a) and any(bool(jnp.any(x != 0)) for x in t)),
+        args, *tans,
+    )
+
+
+def _sensitivity_jacobian(p, pulse, ts, theta, moving):
     """Saved states and their Jacobian in theta from one augmented solve: y' = f(y, theta),
     S_i' = f_y S_i + f_theta e_i, each tangent its own jvp (unrolled; XLA merges the
-    repeated primal), error control on y alone so the steps are the forward solve's."""
+    repeated primal), error control on y alone so the steps are the forward solve's.
+    ``moving``: ``_moving(...)``, so that only arguments with a tangent carry one."""
     k = theta.shape[0]
     (args, ts_nd), lin = jax.linearize(lambda t: _theta_args(p, pulse, ts, t), theta)
     dirs = [lin(e) for e in jnp.eye(k, dtype=theta.dtype)]
-    dyn, stat = eqx.partition(args, eqx.is_inexact_array)
-    ddyn = [eqx.filter(d[0], eqx.is_inexact_array) for d in dirs]
+    dyn, stat = eqx.partition(args, moving)
+    ddyn = [eqx.filter(d[0], moving) for d in dirs]
 
     def y0_of(d):
         return initial_state(eqx.combine(d, stat)[0])
@@ -215,8 +229,11 @@ def derivative_costs(p, pulse):
     theta = jnp.stack([p.E, p.lam_bar, p.Y0])
     ts = jnp.linspace(0.0, 0.040, 401)
     (args, _), lin = jax.linearize(lambda t: _theta_args(p, pulse, ts, t), theta)
-    dyn, stat = eqx.partition(args, eqx.is_inexact_array)
-    dd = [eqx.filter(lin(e)[0], eqx.is_inexact_array) for e in jnp.eye(3)]
+    moving = _moving(p, pulse, ts, theta)
+    dyn, stat = eqx.partition(args, moving)
+    dd = [eqx.filter(lin(e)[0], moving) for e in jnp.eye(3)]
+    flags = jax.tree_util.tree_leaves(moving)
+    out["solver_args_with_a_tangent"] = f"{sum(flags)} of {len(flags)}"
     y = initial_state(args[0]) + 1e-4
     S = [y * (1 + 0.1 * i) for i in range(3)]
     n = 100
@@ -230,8 +247,8 @@ def derivative_costs(p, pulse):
 
     t1 = loop(lambda z: z + 1e-12 * f(z, dyn), y)
 
-    def jvp1(z):
-        a, b = jax.jvp(f, (z[0], dyn), (z[1], dd[0]))
+    def jvp1(z):  # the lam_bar direction: it moves every axial modal matrix
+        a, b = jax.jvp(f, (z[0], dyn), (z[1], dd[1]))
         return z[0] + 1e-12 * a, z[1] + 1e-12 * b
 
     def jvp3_vmap(z):
@@ -267,7 +284,7 @@ def derivative_costs(p, pulse):
     g = jax.jit(fwd)
     t_fwd = timeit(lambda: g(theta), repeat=5)
     jf = jax.jit(jax.jacfwd(fwd_fm))
-    js = jax.jit(lambda th: _sensitivity_jacobian(p, pulse, ts, th))
+    js = jax.jit(lambda th: _sensitivity_jacobian(p, pulse, ts, th, moving))
     out["solve_s"] = t_fwd
     out["jacfwd_forwardmode_over_solve"] = timeit(lambda: jf(theta), repeat=5) / t_fwd
     out["sensitivity_ode_over_solve"] = timeit(lambda: js(theta), repeat=5) / t_fwd
@@ -321,7 +338,8 @@ def main(argv=None):
         print(f"  n_bending {r['n_bending']:>2} rtol {r['rtol']:g}: {r['steps']} steps "
               f"(stiffest mode turns {r['stiffest_mode_radians']:.0f} rad in 40 ms)")
     res["derivatives"] = derivative_costs(p, pulse)
-    print("derivatives:", {k: float(f"{v:.3g}") for k, v in res["derivatives"].items()})
+    print("derivatives:", {k: v if isinstance(v, str) else float(f"{v:.3g}")
+                           for k, v in res["derivatives"].items()})
     if args.trace:
         res["xla_ops_vmapped_batch100"] = xla_trace(p, pulse)
         for r in res["xla_ops_vmapped_batch100"]:

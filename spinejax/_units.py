@@ -28,8 +28,9 @@ _SI = {
 }
 
 # Display units of reports and tables, per unit system (pint spellings). A kind a system does
-# not list is shown in SI. The one table behind spinejax simulate's summary, the fit reports
-# and the uncertainty/sensitivity tables.
+# not list is shown in SI. The one table behind spinejax simulate's summary and the
+# uncertainty/sensitivity tables (UNIT_SYSTEMS above names output columns; a test keeps its
+# factors equal to these).
 _DISPLAY = {
     "si": {"time": "ms"},
     "imperial": {

@@ -147,7 +147,7 @@ def test_pulse_shapes():
 
 
 def test_display_units_are_one_table_and_exact():
-    # One table serves the simulate summary, the fit reports and the UQ/sensitivity tables;
+    # One table serves the simulate summary and the UQ/sensitivity tables;
     # the factors are pint's, checked here against the defining constants (in = 0.0254 m,
     # lbf = 4.4482216152605 N), to round-off.
     from spinejax._units import display_unit, si_label
@@ -167,3 +167,18 @@ def test_display_units_are_one_table_and_exact():
     assert si_label("density") == "kg/m^3" and si_label("acceleration") == "m/s^2"
     with pytest.raises(ValueError, match="units: got 'cgs'"):
         display_unit("length", "cgs")
+
+
+def test_output_column_units_agree_with_the_display_table():
+    # UNIT_SYSTEMS names the CSV columns (midspan_deflection_in, ...) and scales them; its
+    # hand-written factors must be the display table's (pint's) to round-off.
+    from spinejax._units import UNIT_SYSTEMS, display_unit
+
+    kinds = {"length": "length", "force": "force", "stress": "stress"}
+    for system, table in UNIT_SYSTEMS.items():
+        for kind, display_kind in kinds.items():
+            assert table[kind][1] == pytest.approx(display_unit(display_kind, system)[1],
+                                                   rel=1e-14)
+    lbf_in = display_unit("force", "imperial")[1] * display_unit("length", "imperial")[1]
+    assert UNIT_SYSTEMS["imperial"]["moment"][1] == pytest.approx(lbf_in, rel=1e-14)
+    assert UNIT_SYSTEMS["imperial"]["energy"][1] == pytest.approx(lbf_in, rel=1e-14)

@@ -103,13 +103,12 @@ def test_curvature_couples_and_shifts_frequencies(paper):
     )
 
 
-def test_numpy_baseline_integrates_the_same_equations(paper):
+def test_numpy_baseline_integrates_the_same_equations(paper, monkeypatch):
     # benchmarks/numpy_baseline.py is the solve_ivp baseline of the performance table; its
     # claim to integrate the identical ODE is checked here, at a random state, to round-off.
-    import sys
     from pathlib import Path
 
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+    monkeypatch.syspath_prepend(str(Path(__file__).resolve().parents[1] / "benchmarks"))
     from numpy_baseline import numpy_system
 
     from spinejax._model import initial_state, vector_field
