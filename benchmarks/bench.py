@@ -48,6 +48,22 @@ def machine() -> str:
     return f"{os.cpu_count()} cores, {cpu}, {jax.devices()[0].platform}"
 
 
+def script_parser(doc: str) -> argparse.ArgumentParser:
+    """The benchmark scripts' command line: the docstring as help, and --out."""
+    ap = argparse.ArgumentParser(
+        description=doc, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    ap.add_argument("--out", default=str(HERE / "results"))
+    return ap
+
+
+def write_results(out, name: str, res: dict) -> None:
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / name).write_text(json.dumps(res, indent=2, default=float) + "\n")
+    print("wrote", out / name)
+
+
 def timeit(fn, repeat=3, warm=True):
     if warm:
         jax.block_until_ready(fn())  # compile / warm caches
@@ -110,16 +126,13 @@ def _per_core_devices(n):
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(
-        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
-    )
+    ap = script_parser(__doc__)
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--full-vmap", action="store_true",
                     help="also time the vmapped paths at batch 10,000 (~10 min more)")
-    ap.add_argument("--out", default=str(HERE / "results"))
     args = ap.parse_args(argv)
     out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    out.mkdir(parents=True, exist_ok=True)  # the figure goes there too
     res: dict = {"machine": machine(), "jax": jax.__version__, "diffrax": dfx.__version__}
     print("machine:", res["machine"])
     p = sj.Properties.paper_1970()
@@ -331,8 +344,7 @@ def main(argv=None):
         f"spinejax simulate end to end: {cold['no_cache']:.1f} s without cache, "
         f"{cold['warm_cache']:.1f} s with a warm compilation cache"
     )
-    (out / "results.json").write_text(json.dumps(res, indent=2, default=float) + "\n")
-    print("wrote", out / "results.json")
+    write_results(out, "results.json", res)
 
 
 def _figure(rows, path):

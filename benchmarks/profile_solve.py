@@ -23,7 +23,6 @@ Writes profile.json to --out.
 
 from __future__ import annotations
 
-import argparse
 import collections
 import gzip
 import json
@@ -43,7 +42,7 @@ from spinejax._model import ModelConfig, assemble, initial_state, vector_field
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
-from bench import batch_of, machine, timeit  # noqa: E402
+from bench import batch_of, machine, script_parser, timeit, write_results  # noqa: E402
 
 
 def _rhs_loop(args, n=100):
@@ -121,22 +120,30 @@ def solver_overhead(n_state=131, n_steps_T=20.0):
     return out
 
 
+def _theta_args(p, pulse, ts, theta):
+    q = p.replace(E=theta[0], lam_bar=theta[1], Y0=theta[2])
+    return (assemble(q, ModelConfig()), pulse, q.time_unit, q.accel_unit), ts / q.time_unit
+
+
+def _bare_solve(y0, args, ts_nd, rhs, norm, adjoint=None):
+    ctrl = dfx.ClipStepSizeController(
+        dfx.PIDController(rtol=1e-8, atol=1e-10, norm=norm), jump_ts=jnp.zeros(1)
+    )
+    return dfx.diffeqsolve(
+        dfx.ODETerm(rhs), dfx.Dopri8(), 0.0, ts_nd[-1], None, y0, args=args,
+        saveat=dfx.SaveAt(ts=ts_nd), stepsize_controller=ctrl, max_steps=100_000,
+        throw=False, adjoint=adjoint or dfx.RecursiveCheckpointAdjoint(),
+    )
+
+
 def split_single(p, pulse):
     cfg = ModelConfig()
 
     def bare(q):
         m = assemble(q, cfg)
-        T = 0.04 / q.time_unit
-        ctrl = dfx.ClipStepSizeController(
-            dfx.PIDController(rtol=1e-8, atol=1e-10), jump_ts=jnp.zeros(1)
-        )
-        sol = dfx.diffeqsolve(
-            dfx.ODETerm(vector_field), dfx.Dopri8(), 0.0, T, None, initial_state(m),
-            args=(m, pulse, q.time_unit, q.accel_unit),
-            saveat=dfx.SaveAt(ts=jnp.linspace(0, T, 401)), stepsize_controller=ctrl,
-            max_steps=100_000, throw=False,
-        )
-        return sol.ys
+        ts_nd = jnp.linspace(0, 0.04 / q.time_unit, 401)
+        args = (m, pulse, q.time_unit, q.accel_unit)
+        return _bare_solve(initial_state(m), args, ts_nd, vector_field, optx.rms_norm).ys
 
     f = jax.jit(bare)
     t_bare = timeit(lambda: f(p), repeat=7)
@@ -161,29 +168,12 @@ def step_counts(p, pulse):
     return rows
 
 
-def _theta_args(p, pulse, ts, theta):
-    q = p.replace(E=theta[0], lam_bar=theta[1], Y0=theta[2])
-    return (assemble(q, ModelConfig()), pulse, q.time_unit, q.accel_unit), ts / q.time_unit
-
-
-def _bare_solve(y0, args, ts_nd, rhs, norm, adjoint=None):
-    ctrl = dfx.ClipStepSizeController(
-        dfx.PIDController(rtol=1e-8, atol=1e-10, norm=norm), jump_ts=jnp.zeros(1)
-    )
-    return dfx.diffeqsolve(
-        dfx.ODETerm(rhs), dfx.Dopri8(), 0.0, ts_nd[-1], None, y0, args=args,
-        saveat=dfx.SaveAt(ts=ts_nd), stepsize_controller=ctrl, max_steps=100_000,
-        throw=False, adjoint=adjoint or dfx.RecursiveCheckpointAdjoint(),
-    )
-
-
-def _moving(p, pulse, ts, theta):
-    """Filter spec of the solver arguments that move with theta. The others (the
-    property-independent bending matrix, the quadrature weights, L, and for E every modal
-    matrix) have a zero tangent in every direction; passed as dense zeros they would be
-    multiplied out like any other array, which jax.jacfwd's symbolic zeros avoid."""
-    (args, _), lin = jax.linearize(lambda t: _theta_args(p, pulse, ts, t), theta)
-    tans = [lin(e)[0] for e in jnp.eye(theta.shape[0], dtype=theta.dtype)]
+def _moving(args, tans):
+    """Filter spec of the solver arguments ``args`` that move with theta (``tans``: their
+    tangents, one per direction, concrete). The others (the property-independent bending
+    matrix, the quadrature weights, L, and for E every modal matrix) have a zero tangent in
+    every direction; passed as dense zeros they would be multiplied out like any other
+    array, which jax.jacfwd's symbolic zeros avoid."""
     return jax.tree_util.tree_map(
         lambda a, *t: bool(eqx.is_inexact_array(a) and any(bool(jnp.any(x != 0)) for x in t)),
         args, *tans,
@@ -229,9 +219,10 @@ def derivative_costs(p, pulse):
     theta = jnp.stack([p.E, p.lam_bar, p.Y0])
     ts = jnp.linspace(0.0, 0.040, 401)
     (args, _), lin = jax.linearize(lambda t: _theta_args(p, pulse, ts, t), theta)
-    moving = _moving(p, pulse, ts, theta)
+    tans = [lin(e)[0] for e in jnp.eye(3, dtype=theta.dtype)]
+    moving = _moving(args, tans)
     dyn, stat = eqx.partition(args, moving)
-    dd = [eqx.filter(lin(e)[0], moving) for e in jnp.eye(3)]
+    dd = [eqx.filter(t, moving) for t in tans]
     flags = jax.tree_util.tree_leaves(moving)
     out["solver_args_with_a_tangent"] = f"{sum(flags)} of {len(flags)}"
     y = initial_state(args[0]) + 1e-4
@@ -316,11 +307,8 @@ def xla_trace(p, pulse, B=100):
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(
-        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
-    )
+    ap = script_parser(__doc__)
     ap.add_argument("--trace", action="store_true")
-    ap.add_argument("--out", default=str(HERE / "results"))
     args = ap.parse_args(argv)
     p = sj.Properties.paper_1970()
     pulse = sj.constant(20)
@@ -344,10 +332,7 @@ def main(argv=None):
         res["xla_ops_vmapped_batch100"] = xla_trace(p, pulse)
         for r in res["xla_ops_vmapped_batch100"]:
             print(f"  {r['ms']:8.1f} ms {r['calls']:6d}  {r['op']}")
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "profile.json").write_text(json.dumps(res, indent=2) + "\n")
-    print("wrote", out / "profile.json")
+    write_results(args.out, "profile.json", res)
 
 
 if __name__ == "__main__":

@@ -9,8 +9,6 @@ Writes solvers.json to --out.
 
 from __future__ import annotations
 
-import argparse
-import json
 import sys
 from pathlib import Path
 
@@ -21,7 +19,7 @@ import spinejax as sj
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
-from bench import machine, timeit  # noqa: E402
+from bench import machine, script_parser, timeit, write_results  # noqa: E402
 
 SOLVERS = ("tsit5", "dopri8")
 
@@ -76,11 +74,7 @@ def gradient_cost(p):
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(
-        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
-    )
-    ap.add_argument("--out", default=str(HERE / "results"))
-    args = ap.parse_args(argv)
+    args = script_parser(__doc__).parse_args(argv)
     p = sj.Properties.paper_1970()
     res = {"machine": machine(), "accuracy_time": accuracy_and_time(p),
            "gradient": gradient_cost(p)}
@@ -94,10 +88,7 @@ def main(argv=None):
                           accuracy_gain_min=min(acc), accuracy_gain_max=max(acc))
     print("dopri8 vs tsit5: speed-up {speedup_min:.2f}-{speedup_max:.2f}x, error ratio "
           "{accuracy_gain_min:.1f}-{accuracy_gain_max:.0f}x".format(**res["summary"]))
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "solvers.json").write_text(json.dumps(res, indent=2) + "\n")
-    print("wrote", out / "solvers.json")
+    write_results(args.out, "solvers.json", res)
 
 
 if __name__ == "__main__":

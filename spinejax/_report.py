@@ -49,7 +49,6 @@ OUTPUT_FILES = {
 }
 
 
-
 class OutputError(OSError):
     """The output folder cannot be written (or would overwrite files spinejax did not write)."""
 

@@ -412,8 +412,9 @@ def simulate(
             mid-span value.
         rtol, atol: step-size control of the adaptive Runge-Kutta (``solver``: 'dopri8', the
             default, 8th-order Dormand-Prince; 'tsit5', 'dopri5', 'bosh3', 'heun'). Dopri8 is
-            1.2-1.4x faster than Tsit5 here and 1.5-60x more accurate at equal rtol (fewer,
-            dearer steps on a step size capped by the stiffest bending mode; benchmarks/).
+            1.2-1.8x faster than Tsit5 here and 1.4-44x more accurate at equal rtol (fewer,
+            dearer steps on a step size capped by the stiffest bending mode;
+            benchmarks/solvers.py).
         adjoint: diffrax adjoint; default ``RecursiveCheckpointAdjoint`` (reverse mode, for
             ``jax.grad``); use ``diffrax.ForwardMode()`` for ``jax.jacfwd``/``jvp``.
         fields: also return y(x, t) - y0 and P(x, t) on ``n_field`` stations.

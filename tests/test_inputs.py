@@ -174,11 +174,9 @@ def test_output_column_units_agree_with_the_display_table():
     # hand-written factors must be the display table's (pint's) to round-off.
     from spinejax._units import UNIT_SYSTEMS, display_unit
 
-    kinds = {"length": "length", "force": "force", "stress": "stress"}
     for system, table in UNIT_SYSTEMS.items():
-        for kind, display_kind in kinds.items():
-            assert table[kind][1] == pytest.approx(display_unit(display_kind, system)[1],
-                                                   rel=1e-14)
+        for kind in ("length", "force", "stress"):
+            assert table[kind][1] == pytest.approx(display_unit(kind, system)[1], rel=1e-14)
     lbf_in = display_unit("force", "imperial")[1] * display_unit("length", "imperial")[1]
     assert UNIT_SYSTEMS["imperial"]["moment"][1] == pytest.approx(lbf_in, rel=1e-14)
     assert UNIT_SYSTEMS["imperial"]["energy"][1] == pytest.approx(lbf_in, rel=1e-14)
