@@ -21,6 +21,8 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
 
+from ._errors import OptionError
+
 SUPPORTS = ("pinned", "clamped")
 
 
@@ -98,9 +100,9 @@ def bending_basis(supports: str, n: int, xi: tuple[float, ...]):
     stress-free shape with unit mid-span offset: sin(pi xi) (pinned) or sin^2(pi xi) (clamped).
     """
     if supports not in SUPPORTS:
-        raise ValueError(f"supports: got {supports!r}, expected one of {SUPPORTS}")
+        raise OptionError(f"supports: got {supports!r}, expected one of {SUPPORTS}")
     if n < 1:
-        raise ValueError(f"n_bending: got {n}, expected >= 1")
+        raise OptionError(f"n_bending: got {n}, expected >= 1")
     x = np.asarray(xi)
     if supports == "pinned":
         j = np.arange(1, n + 1) * np.pi

@@ -14,6 +14,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
 
+from ._errors import PulseError
 from ._units import G0
 
 _asarray = jnp.asarray
@@ -131,7 +132,7 @@ class Tabulated(Pulse):
         _check_table(t, a, source)
         peak = float(np.max(np.abs(a)))
         if peak == 0:
-            raise ValueError(f"{source}: acceleration column is identically zero")
+            raise PulseError(f"{source}: acceleration column is identically zero")
         return cls(amplitude=peak, times=t, shape=a / peak, source=source)
 
     @classmethod
@@ -145,22 +146,22 @@ class Tabulated(Pulse):
         with path.open(newline="") as fh:
             rows = [r for r in csv.reader(fh) if r and not r[0].lstrip().startswith("#")]
         if len(rows) < 3:
-            raise ValueError(f"pulse file {str(path)!r}: expected a header and at least 2 rows")
+            raise PulseError(f"pulse file {str(path)!r}: expected a header and at least 2 rows")
         header = [h.strip() for h in rows[0]]
         tcol = next((h for h in header if h in ("t_ms", "t_s")), None)
         if tcol is None:
-            raise ValueError(
+            raise PulseError(
                 f"pulse file {str(path)!r}: no time column; expected 't_ms' or 't_s', got {header}"
             )
         acol = next((h for h in header if h in ("a_G", "a_m_s2", "a")), None)
         if acol is None:
-            raise ValueError(
+            raise PulseError(
                 f"pulse file {str(path)!r}: no acceleration column; expected 'a_G', 'a_m_s2' "
                 f"or 'a' (with unit=...), got {header}"
             )
         if acol == "a":
             if unit is None:
-                raise ValueError(
+                raise PulseError(
                     f"pulse file {str(path)!r}: column 'a' has no unit; name it 'a_G' or "
                     "'a_m_s2', or pass unit='G'|'m/s2'"
                 )
@@ -168,7 +169,7 @@ class Tabulated(Pulse):
         else:
             acol_unit = "G" if acol == "a_G" else "m/s2"
         if acol_unit not in ("G", "m/s2"):
-            raise ValueError(
+            raise PulseError(
                 f"pulse file {str(path)!r}: unknown unit {acol_unit!r}; expected 'G' or 'm/s2'"
             )
         ti, ai = header.index(tcol), header.index(acol)
@@ -178,7 +179,7 @@ class Tabulated(Pulse):
                 t.append(float(row[ti]))
                 a.append(float(row[ai]))
             except (ValueError, IndexError):
-                raise ValueError(
+                raise PulseError(
                     f"pulse file {str(path)!r}, line {n}: non-numeric or missing value in {row}"
                 ) from None
         t = np.asarray(t) * (1e-3 if tcol == "t_ms" else 1.0)
@@ -188,22 +189,22 @@ class Tabulated(Pulse):
 
 def _check_table(t, a, source):
     if t.ndim != 1 or a.shape != t.shape:
-        raise ValueError(f"{source}: time and acceleration must be 1-D of equal length")
+        raise PulseError(f"{source}: time and acceleration must be 1-D of equal length")
     if t.size < 2:
-        raise ValueError(f"{source}: need at least 2 samples, got {t.size}")
+        raise PulseError(f"{source}: need at least 2 samples, got {t.size}")
     if not np.all(np.isfinite(t)):
-        raise ValueError(
+        raise PulseError(
             f"{source}: time column has non-finite values at rows "
             f"{np.where(~np.isfinite(t))[0].tolist()}"
         )
     if not np.all(np.isfinite(a)):
-        raise ValueError(
+        raise PulseError(
             f"{source}: acceleration column has non-finite values at rows "
             f"{np.where(~np.isfinite(a))[0].tolist()}"
         )
     bad = np.where(np.diff(t) <= 0)[0]
     if bad.size:
-        raise ValueError(
+        raise PulseError(
             f"{source}: time column must be strictly increasing; not at row {int(bad[0]) + 1} "
             f"(t = {t[bad[0]]} s then {t[bad[0] + 1]} s)"
         )
@@ -232,14 +233,14 @@ def trapezoid(gz: float, rise_ms: float, plateau_ms: float, fall_ms: float) -> T
 def _positive(v, name):
     v = float(v)
     if not (math.isfinite(v) and v > 0):
-        raise ValueError(f"{name}: got {v}, expected a positive finite number")
+        raise PulseError(f"{name}: got {v}, expected a positive finite number")
     return v
 
 
 def _nonneg(v, name):
     v = float(v)
     if not (math.isfinite(v) and v >= 0):
-        raise ValueError(f"{name}: got {v}, expected a non-negative finite number")
+        raise PulseError(f"{name}: got {v}, expected a non-negative finite number")
     return v
 
 
@@ -253,7 +254,7 @@ def parse_pulse(spec: str, gz: float) -> Pulse:
         try:
             ms = float(s.split(":", 1)[1])
         except ValueError:
-            raise ValueError(
+            raise PulseError(
                 f"--pulse {spec!r}: expected half-sine:MS, e.g. half-sine:100"
             ) from None
         return half_sine(gz, ms)
@@ -262,7 +263,7 @@ def parse_pulse(spec: str, gz: float) -> Pulse:
         try:
             rise, plateau, fall = (float(p) for p in parts)
         except ValueError:
-            raise ValueError(
+            raise PulseError(
                 f"--pulse {spec!r}: expected trapezoid:RISE,PLATEAU,FALL in ms, "
                 "e.g. trapezoid:10,50,10"
             ) from None
@@ -270,7 +271,7 @@ def parse_pulse(spec: str, gz: float) -> Pulse:
     if s.endswith(".csv"):
         tab = Tabulated.from_csv(s)
         return eqx.tree_at(lambda p: p.amplitude, tab, jnp.asarray(_positive(gz, "gz") * G0))
-    raise ValueError(
+    raise PulseError(
         f"--pulse {spec!r}: unknown pulse; expected constant, half-sine:MS, "
         "trapezoid:RISE,PLATEAU,FALL or FILE.csv"
     )

@@ -28,6 +28,7 @@ import numpy as np
 from jaxtyping import Array, Float
 
 from ._basis import axial_roots, bending_basis, default_quadrature, gauss_legendre
+from ._errors import OptionError
 from ._properties import Properties
 
 
@@ -41,13 +42,13 @@ class ModelConfig(eqx.Module):
 
     def __check_init__(self):
         if not isinstance(self.n_axial, int) or self.n_axial < 1:
-            raise ValueError(f"n_axial: got {self.n_axial!r}, expected an integer >= 1")
+            raise OptionError(f"n_axial: got {self.n_axial!r}, expected an integer >= 1")
         if not isinstance(self.n_bending, int) or self.n_bending < 1:
-            raise ValueError(f"n_bending: got {self.n_bending!r}, expected an integer >= 1")
+            raise OptionError(f"n_bending: got {self.n_bending!r}, expected an integer >= 1")
         if self.supports not in ("pinned", "clamped"):
-            raise ValueError(f"supports: got {self.supports!r}, expected 'pinned' or 'clamped'")
+            raise OptionError(f"supports: got {self.supports!r}, expected 'pinned' or 'clamped'")
         if not isinstance(self.n_quad, int) or self.n_quad < 0:
-            raise ValueError(f"n_quad: got {self.n_quad!r}, expected an integer >= 0 (0 = auto)")
+            raise OptionError(f"n_quad: got {self.n_quad!r}, expected an integer >= 0 (0 = auto)")
 
     @property
     def quad(self) -> int:
@@ -107,7 +108,7 @@ def assemble(
     psi, dpsi_xi, _, kappa, shape0 = bending_basis(config.supports, config.n_bending, tuple(xq))
     c = jnp.asarray(shape0 if shape is None else shape, dt)
     if c.shape != (config.n_bending,):
-        raise ValueError(
+        raise OptionError(
             f"initial_shape: got {c.shape} coefficients, expected ({config.n_bending},) "
             "(one per bending mode)"
         )

@@ -12,6 +12,7 @@ import diffrax as dfx
 import jax.numpy as jnp
 from jaxtyping import Array, Float
 
+from ._errors import OptionError
 from ._forcing import Constant
 from ._linear import linear_modes
 from ._properties import Properties
@@ -131,7 +132,7 @@ def evaluate(name: str, props: Properties, **kw) -> Float[Array, ""]:
         return props.E
     if name == "EI":
         return props.EI
-    raise ValueError(f"observable: got {name!r}, expected one of {sorted(OBSERVABLES)}")
+    raise OptionError(f"observable: got {name!r}, expected one of {sorted(OBSERVABLES)}")
 
 
 _ = math

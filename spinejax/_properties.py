@@ -3,12 +3,17 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from typing import Any
 
 import equinox as eqx
+import jax
+import jax.core
 import jax.numpy as jnp
+import numpy as np
 from jaxtyping import Array, Float
 
+from ._errors import PropertyError
 from ._units import to_si
 
 _asarray = jnp.asarray
@@ -154,13 +159,14 @@ class Properties(eqx.Module):
         ``'10000 psi'``; plain numbers are taken as SI). Give ``lam_bar`` or the density
         ``mu`` (one is derived from the other); ``d`` defaults to sqrt(3) r.
 
-        Raises ValueError naming the field for unknown names, bad units, or values that are
-        zero, negative, non-finite or outside the model's assumptions.
+        Raises ``PropertyError`` (a ValueError) naming the field for unknown names or
+        values that are zero, negative, non-finite or outside the model's assumptions, and
+        ``UnitError`` for bad units.
         """
         q = {_ALIASES.get(k, k): v for k, v in quantities.items()}
         unknown = set(q) - set(PROPERTY_FIELDS) - {"mu"}
         if unknown:
-            raise ValueError(
+            raise PropertyError(
                 f"unknown property {sorted(unknown)}; expected one of "
                 f"{sorted(PROPERTY_FIELDS) + ['mu']}"
             )
@@ -168,16 +174,16 @@ class Properties(eqx.Module):
         if "mu" in q:
             mu = to_si(q["mu"], "mu", "density")
             if "lam_bar" in vals:
-                raise ValueError("give either lam_bar or mu, not both (one is derived)")
+                raise PropertyError("give either lam_bar or mu, not both (one is derived)")
             for need in ("M", "A", "L"):
                 if need not in vals:
-                    raise ValueError(f"mu given: {need} is needed to derive lam_bar")
+                    raise PropertyError(f"mu given: {need} is needed to derive lam_bar")
             if not mu > 0:
-                raise ValueError(f"mu: got {mu} kg/m^3, expected a positive density")
+                raise PropertyError(f"mu: got {mu} kg/m^3, expected a positive density")
             vals["lam_bar"] = vals["M"] / (mu * vals["A"] * vals["L"])
         missing = {"E", "A", "r", "L", "Y0", "M", "lam_bar"} - set(vals)
         if missing:
-            raise ValueError(f"missing properties {sorted(missing)}")
+            raise PropertyError(f"missing properties {sorted(missing)}")
         vals.setdefault("d", math.sqrt(3.0) * vals["r"])
         props = cls(**vals)
         validate(props)
@@ -199,7 +205,7 @@ class Properties(eqx.Module):
         for k, v in values.items():
             k = _ALIASES.get(k, k)
             if k not in PROPERTY_FIELDS:
-                raise ValueError(
+                raise PropertyError(
                     f"unknown property {k!r}; expected one of {sorted(PROPERTY_FIELDS)}"
                 )
             new[k] = v if hasattr(v, "shape") else to_si(v, k, PROPERTY_FIELDS[k][0])
@@ -213,49 +219,97 @@ class Properties(eqx.Module):
         return {k: float(getattr(self, k)) for k in PROPERTY_FIELDS}
 
 
-def validate(props: Properties) -> None:
-    """Raise ValueError naming the field when a concrete property is non-physical.
+# The physical range of each property: (low, high, low included, high included, expected).
+# The one statement of these rules: single runs (``validate``), sample batches (Monte Carlo,
+# sensitivity) and distribution supports (uncertainty specs) all read it.
+_POSITIVE = (0.0, math.inf, False, False, "a positive value")
+PROPERTY_RANGES: dict[str, tuple[float, float, bool, bool, str]] = {
+    **{k: _POSITIVE for k in PROPERTY_FIELDS},
+    "mu": _POSITIVE,
+    "Y0": (
+        0.0,
+        math.inf,
+        True,
+        False,
+        "a non-negative eccentricity (the sign of the curvature is set by the shape, not by Y0)",
+    ),
+    "zeta_axial": (0.0, 1.0, True, False, "a damping ratio in [0, 1)"),
+    "zeta_bending": (0.0, 1.0, True, False, "a damping ratio in [0, 1)"),
+}
+# The moderate-rotation theory needs small initial slopes: pi Y0 / L is the half-sine's
+# maximum slope; 0.5 rad is where tan and its small-angle form differ by 15 %.
+MAX_INITIAL_SLOPE = 0.5
+_SI_UNIT = {"pressure": "Pa", "area": "m^2", "length": "m", "mass": "kg", "density": "kg/m^3"}
 
-    Skipped for traced values (inside jit/vmap), where checks cannot be made in Python.
+
+def _unit(name: str) -> str:
+    kind = "density" if name == "mu" else PROPERTY_FIELDS.get(name, ("",))[0]
+    u = _SI_UNIT.get(kind, "")
+    return f" {u}" if u else ""
+
+
+def _shown(v: np.ndarray, mask: np.ndarray) -> str:
+    bad = v[mask] if v.ndim else v
+    if v.ndim == 0:
+        return f"{float(v):.6g}"
+    return f"{int(mask.sum())} of {mask.size} samples (e.g. {float(bad.flat[0]):.6g})"
+
+
+def in_range(name: str, v: Any) -> np.ndarray:
+    """Elementwise: whether value(s) ``v`` (SI) of property ``name`` lie in its range."""
+    lo, hi, lo_in, hi_in, _ = PROPERTY_RANGES[name]
+    v = np.asarray(v, dtype=float)
+    return np.isfinite(v) & ((v > lo) | (lo_in & (v == lo))) & ((v < hi) | (hi_in & (v == hi)))
+
+
+def check_properties(
+    values: Mapping[str, Any], *, prefix: str = "", error: type[Exception] = PropertyError
+) -> None:
+    """Raise ``error`` naming the field when any value is non-physical.
+
+    ``values``: property name -> SI value(s), each a scalar or an array of samples (all of
+    one shape); the names a mapping lacks are not checked. Vectorised: the same rules for a
+    single run and a batch of 10^5 samples. Besides each property's range, the joint limits
+    pi Y0 / L <= 0.5 (initial slope, moderate-rotation theory) and r < L (slender column).
+    ``prefix`` is put before the field name in the message (e.g. ``'properties.'``).
     """
-    import jax
-    import jax.core
+    arrays = {k: np.asarray(v, dtype=float) for k, v in values.items()}
+    for k, v in arrays.items():
+        if k not in PROPERTY_RANGES:
+            continue
+        bad = ~in_range(k, v)
+        if bad.any():
+            expected = (
+                "a finite value"
+                if not np.isfinite(v[bad] if v.ndim else v).all()
+                else (PROPERTY_RANGES[k][4])
+            )
+            raise error(f"{prefix}{k}: got {_shown(v, bad)}{_unit(k)}, expected {expected}")
+    if "Y0" in arrays and "L" in arrays:
+        slope = math.pi * arrays["Y0"] / arrays["L"]
+        bad = np.asarray(slope > MAX_INITIAL_SLOPE)
+        if bad.any():
+            s = slope[bad].flat[0] if slope.ndim else float(slope)
+            raise error(
+                f"{prefix}Y0: got {_shown(arrays['Y0'], bad)} m with L = "
+                f"{_shown(np.broadcast_to(arrays['L'], slope.shape), bad)} m (initial slope "
+                f"pi Y0/L = {s:.3g} rad); expected Y0 small against L (initial slope <= "
+                f"{MAX_INITIAL_SLOPE} rad) for the moderate-rotation theory"
+            )
+    if "r" in arrays and "L" in arrays:
+        bad = np.asarray(arrays["r"] >= arrays["L"])
+        if bad.any():
+            raise error(
+                f"{prefix}r: got {_shown(np.broadcast_to(arrays['r'], bad.shape), bad)} m, "
+                f"expected the radius of gyration << L (a slender column)"
+            )
 
+
+def validate(props: Properties) -> None:
+    """Raise ``PropertyError`` naming the field when a concrete property is non-physical
+    (``check_properties`` on every field). Skipped for traced values (inside jit/vmap),
+    where checks cannot be made in Python."""
     leaves = [getattr(props, k) for k in PROPERTY_FIELDS]
     if any(isinstance(v, jax.core.Tracer) for v in leaves):
         return
-    import numpy as np
-
-    for k in PROPERTY_FIELDS:
-        v = np.asarray(getattr(props, k))
-        unit = {"pressure": "Pa", "area": "m^2", "length": "m", "mass": "kg"}.get(
-            PROPERTY_FIELDS[k][0], ""
-        )
-        if not np.all(np.isfinite(v)):
-            raise ValueError(f"{k}: got {v} {unit}, expected a finite value")
-        if k in ("zeta_axial", "zeta_bending"):
-            if np.any(v < 0) or np.any(v >= 1):
-                raise ValueError(f"{k}: got {v}, expected a damping ratio in [0, 1)")
-        elif k == "Y0":
-            if np.any(v < 0):
-                raise ValueError(
-                    f"Y0: got {v} m, expected a non-negative eccentricity (the sign of the "
-                    "curvature is set by the shape, not by Y0)"
-                )
-        elif np.any(v <= 0):
-            raise ValueError(f"{k}: got {v} {unit}, expected a positive value")
-    L = np.asarray(props.L)
-    y0 = np.asarray(props.Y0)
-    r = np.asarray(props.r)
-    # The moderate-rotation theory needs small initial slopes: pi Y0 / L is the half-sine's
-    # maximum slope; 0.5 rad is where tan and its small-angle form differ by 15 %.
-    if np.any(math.pi * y0 / L > 0.5):
-        raise ValueError(
-            f"Y0: got {y0} m with L = {L} m (initial slope pi Y0/L = {math.pi * y0 / L:.3g} rad); "
-            "expected Y0 small against L (initial slope <= 0.5 rad) for the moderate-rotation "
-            "theory"
-        )
-    if np.any(r >= L):
-        raise ValueError(
-            f"r: got {r} m, expected the radius of gyration << L = {L} m (a slender column)"
-        )
+    check_properties({k: getattr(props, k) for k in PROPERTY_FIELDS})

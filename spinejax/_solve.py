@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import diffrax as dfx
@@ -11,12 +10,11 @@ import jax
 import jax.core
 import jax.numpy as jnp
 import numpy as np
-from jaxtyping import Array, Float, Int
 
 from ._basis import axial_roots
+from ._errors import OptionError, PropertyError, SolveError
 from ._forcing import Pulse
 from ._model import (
-    ModelConfig,
     accelerations,
     assemble,
     axial_force_integral,
@@ -27,118 +25,12 @@ from ._model import (
     split_state,
     vector_field,
 )
+from ._options import SolveOptions
 from ._properties import Properties, validate
-from ._units import UNIT_SYSTEMS
-
-# Moderate-rotation (von Karman) validity limits used for the flags. At a slope of 0.5 rad
-# the stretching term y'^2/2 overstates the exact 1 - cos(theta) by 2 % and tan(theta)
-# differs from theta by 9 % (the paper's own rest shape starts at 0.35 rad). 10 % axial strain
-# is where the linear strain measure u' misstates the Green strain by 5 % and linear
-# elasticity of disc tissue is no longer a fair reading (the paper's 20 G case reaches 9 %).
-SLOPE_LIMIT = 0.5
-STRAIN_LIMIT = 0.10
-
-# Output channels: name -> (physical kind for units, description). The CSV column is the
-# name plus the unit suffix of the chosen system ("" kinds have no suffix of their own).
-CHANNELS: dict[str, tuple[str, str]] = {
-    "midspan_deflection": ("length", "lateral deflection at mid-span, y - y0 (growth of the bow)"),
-    "midspan_offset": ("length", "total lateral offset y at mid-span"),
-    "head_displacement": ("length", "axial displacement of the head end u(L) (inertial)"),
-    "base_displacement": ("length", "axial displacement of the base (seat) U_b"),
-    "axial_shortening": ("length", "U_b - u(L): shortening of the column (compression > 0)"),
-    "base_force": ("force", "axial force at the base P(0), compression > 0 (momentum balance)"),
-    "head_force": ("force", "axial force at the head, M u_tt(L) (end-mass condition)"),
-    "midspan_force": ("force", "axial force at mid-span (momentum balance of the upper half)"),
-    "midspan_moment": ("moment", "bending moment EI (y'' - y0'') at mid-span"),
-    "midspan_stress_axial": ("stress", "axial part of the mid-span fibre stress P/A"),
-    "midspan_stress_bending": ("stress", "bending part |M_b| d / I at the more compressed fibre"),
-    "midspan_stress_anterior": ("stress", "compressive stress of the concave (anterior) fibre"),
-    "midspan_stress_posterior": ("stress", "compressive stress of the convex (posterior) fibre"),
-    "midspan_stress_total": ("stress", "maximum compressive fibre stress at mid-span"),
-    "kinetic_energy": ("energy", "kinetic energy of column and end mass (inertial frame)"),
-    "strain_energy": ("energy", "axial + bending strain energy"),
-    "base_work": ("energy", "work done on the column by the base, int P(0) v_b dt"),
-    "max_slope": ("rad", "maximum |y'(x)| over the column"),
-    "max_strain": ("strain", "maximum |axial strain| over the column"),
-}
-
-
-class SolveError(RuntimeError):
-    """The solve failed: the reason (step limit, non-finite state, ...) is in the message."""
-
-
-class Response(eqx.Module):
-    """Dimensional (SI) time histories at the saved times; every channel has shape (T,)
-    (or (batch, T) from the batched path). Compression positive for forces and stresses.
-
-    ``fields_x`` [m] (X,), ``deflection_field`` (T, X) [m] (y - y0) and ``force_field``
-    (T, X) [N] are filled when ``fields=True``; ``result`` is diffrax's result code
-    (0 = success) and ``ok`` says the solve succeeded and stayed finite.
-    """
-
-    t: Float[Array, " T"]
-    midspan_deflection: Float[Array, " T"]
-    midspan_offset: Float[Array, " T"]
-    head_displacement: Float[Array, " T"]
-    base_displacement: Float[Array, " T"]
-    axial_shortening: Float[Array, " T"]
-    base_force: Float[Array, " T"]
-    head_force: Float[Array, " T"]
-    midspan_force: Float[Array, " T"]
-    midspan_moment: Float[Array, " T"]
-    midspan_stress_axial: Float[Array, " T"]
-    midspan_stress_bending: Float[Array, " T"]
-    midspan_stress_anterior: Float[Array, " T"]
-    midspan_stress_posterior: Float[Array, " T"]
-    midspan_stress_total: Float[Array, " T"]
-    kinetic_energy: Float[Array, " T"]
-    strain_energy: Float[Array, " T"]
-    base_work: Float[Array, " T"]
-    max_slope: Float[Array, " T"]
-    max_strain: Float[Array, " T"]
-    axial_coords: Float[Array, "T na"]
-    bending_coords: Float[Array, "T nb"]
-    fields_x: Float[Array, " X"] | None
-    deflection_field: Float[Array, "T X"] | None
-    force_field: Float[Array, "T X"] | None
-    result: Int[Array, ""]
-    num_steps: Int[Array, ""]
-    ok: Any
-
-    @property
-    def valid(self):
-        """Moderate-rotation validity at every saved time (slope and strain within limits)."""
-        return (self.max_slope <= SLOPE_LIMIT) & (self.max_strain <= STRAIN_LIMIT)
-
-    def columns(self, units: str = "si") -> dict[str, np.ndarray]:
-        """The CSV columns: ``t_ms`` then every channel with its unit suffix."""
-        if units not in UNIT_SYSTEMS:
-            raise ValueError(f"units: got {units!r}, expected one of {sorted(UNIT_SYSTEMS)}")
-        sysu = UNIT_SYSTEMS[units]
-        out = {"t_ms": np.asarray(self.t) * 1e3}
-        for name, (kind, _) in CHANNELS.items():
-            v = np.asarray(getattr(self, name))
-            if kind in sysu:
-                suffix, scale = sysu[kind]
-                out[f"{name}_{suffix}"] = v * scale
-            elif kind == "rad":
-                out[f"{name}_rad"] = v
-            else:
-                out[name] = v
-        return out
-
-
-def _solver(name: str):
-    table = {
-        "tsit5": dfx.Tsit5,
-        "dopri5": dfx.Dopri5,
-        "dopri8": dfx.Dopri8,
-        "heun": dfx.Heun,
-        "bosh3": dfx.Bosh3,
-    }
-    if name not in table:
-        raise ValueError(f"solver: got {name!r}, expected one of {sorted(table)}")
-    return table[name]()
+from ._response import CHANNELS as CHANNELS
+from ._response import SLOPE_LIMIT as SLOPE_LIMIT
+from ._response import STRAIN_LIMIT as STRAIN_LIMIT
+from ._response import Response
 
 
 def _observe(modal, pulse, tunit, aunit, t, state, xi_field):
@@ -223,8 +115,21 @@ def _tail_forces(props, n_axial, n_tail, pulse, ts_nd, tunit, aunit, xi_field):
 
 
 def _solve_core(
-    props, pulse, ts, shape, rtol, atol, *, config, solver, max_steps, adjoint, n_field, fields,
-    dt0, n_tail=512,
+    props,
+    pulse,
+    ts,
+    shape,
+    rtol,
+    atol,
+    *,
+    config,
+    solver,
+    max_steps,
+    adjoint,
+    n_field,
+    fields,
+    dt0,
+    n_tail=512,
 ):
     dt = jnp.result_type(props.E)
     modal = assemble(props, config, shape)
@@ -326,6 +231,15 @@ def _solve_batch_jit(props, pulse, ts, shape, rtol, atol, pulse_axis, chunk, **s
     return jax.lax.map(body, xs, batch_size=None if chunk == 1 else chunk)
 
 
+def compile_count() -> int:
+    """How many programs ``simulate`` and ``simulate_batch`` have compiled in this process.
+
+    New property values, pulses of the same kind and new tolerances or save times of the
+    same length reuse a program; new mode counts, solvers or output shapes compile a new
+    one. Tests and benchmarks read this to prove that nothing recompiles."""
+    return _solve_jit._cached._cache_size() + _solve_batch_jit._cached._cache_size()
+
+
 def serial_is_faster(devices=None) -> bool:
     """Whether adaptive solves run faster one sample at a time than vmapped on ``devices``
     (default: JAX's default backend): true on CPUs (see ``batch_chunk``). The one place this
@@ -349,172 +263,82 @@ def batch_chunk(n: int, chunk: int | str | None = "auto") -> int | None:
     if chunk is None:
         return None
     if not (isinstance(chunk, int) and chunk >= 1):
-        raise ValueError(f"chunk: got {chunk!r}, expected a positive integer, None or 'auto'")
+        raise OptionError(f"chunk: got {chunk!r}, expected a positive integer, None or 'auto'")
     return None if chunk >= n else chunk
 
 
-def _time_grid(duration, ts, n_save):
-    if ts is not None:
-        ts = jnp.asarray(ts)
-        if ts.ndim != 1 or ts.shape[0] < 1:
-            raise ValueError(f"ts: expected a 1-D array of save times [s], got shape {ts.shape}")
-        if isinstance(ts, jax.core.Tracer):
-            return ts
-        tsn = np.asarray(ts)
-        if not np.all(np.isfinite(tsn)) or np.any(tsn < 0) or np.any(np.diff(tsn) <= 0):
-            raise ValueError(
-                "ts: expected finite, non-negative, strictly increasing save times [s]"
-            )
-        return ts
-    if duration is None:
-        duration = 0.040
-    duration = float(duration)
-    if not (math.isfinite(duration) and duration > 0):
-        raise ValueError(f"duration: got {duration} s, expected a positive finite time")
-    if not (isinstance(n_save, int) and n_save >= 2):
-        raise ValueError(f"n_save: got {n_save!r}, expected an integer >= 2")
-    return jnp.linspace(0.0, duration, n_save)
+def _options(options: SolveOptions | None, changes: dict[str, Any]) -> SolveOptions:
+    if options is not None and not isinstance(options, SolveOptions):
+        raise OptionError(f"options: got {type(options).__name__}, expected a SolveOptions")
+    return (
+        (options or SolveOptions()).replace(**changes) if changes else (options or SolveOptions())
+    )
+
+
+def _prepare(props: Properties, opts: SolveOptions) -> tuple[tuple, dict[str, Any]]:
+    """Split validated options into the traced arguments of the jitted solve (save times,
+    shape, tolerances: new values do not recompile) and its static settings."""
+    validate(props)
+    dt = jnp.result_type(props.E)
+    args = (
+        opts.save_times(),
+        None if opts.initial_shape is None else jnp.asarray(opts.initial_shape),
+        jnp.asarray(opts.rtol, dt),
+        jnp.asarray(opts.atol, dt),
+    )
+    static = dict(
+        config=opts.config,
+        solver=opts.diffrax_solver,
+        max_steps=opts.max_steps,
+        adjoint=opts.diffrax_adjoint,
+        n_field=opts.n_field,
+        fields=opts.fields,
+        dt0=None,
+        n_tail=opts.n_tail,
+    )
+    return args, static
 
 
 def simulate(
     props: Properties,
     pulse: Pulse,
     *,
-    duration: float | None = None,
-    ts: Float[Array, " T"] | None = None,
-    n_save: int = 401,
-    n_axial: int = 32,
-    n_bending: int = 32,
-    supports: str = "pinned",
-    n_quad: int = 0,
-    initial_shape: Float[Array, " nb"] | None = None,
-    rtol: float = 1e-8,
-    atol: float = 1e-10,
-    solver: str = "dopri8",
-    max_steps: int = 100_000,
-    adjoint: dfx.AbstractAdjoint | None = None,
-    fields: bool = False,
-    n_field: int = 65,
-    n_tail: int = 512,
+    options: SolveOptions | None = None,
     throw: bool = True,
+    **changes: Any,
 ) -> Response:
     """Solve the curved-column response to a base acceleration pulse.
 
-    Args:
+    The paper's equations (1)-(4) (see the README's *The model*) in modal form, integrated
+    by diffrax. Args:
         props: ``Properties`` (SI). Scalars; for batches use ``simulate_batch``.
         pulse: base acceleration a(t) [m/s^2] (``constant``, ``half_sine``, ``trapezoid``,
             ``Tabulated``).
-        duration: end time [s] (default 0.040, the paper's window), saved at ``n_save`` points;
-            or ``ts``: save times [s], shape (T,).
-        n_axial, n_bending: mode counts; supports: 'pinned' (paper) | 'clamped'.
-        initial_shape: stress-free shape coefficients in the bending modes (shape (n_bending,)),
-            y0 = Y0 sum c_j psi_j; default the half-sine (pinned) or sin^2 (clamped) with unit
-            mid-span value.
-        rtol, atol: step-size control of the adaptive Runge-Kutta (``solver``: 'dopri8', the
-            default, 8th-order Dormand-Prince; 'tsit5', 'dopri5', 'bosh3', 'heun'). Dopri8 is
-            1.2-1.8x faster than Tsit5 here and 1.4-44x more accurate at equal rtol (fewer,
-            dearer steps on a step size capped by the stiffest bending mode;
-            benchmarks/solvers.py).
-        adjoint: diffrax adjoint; default ``RecursiveCheckpointAdjoint`` (reverse mode, for
-            ``jax.grad``); use ``diffrax.ForwardMode()`` for ``jax.jacfwd``/``jvp``.
-        fields: also return y(x, t) - y0 and P(x, t) on ``n_field`` stations.
-        n_tail: axial modes beyond ``n_axial`` whose response to jumps of a(t) (the sudden
-            onset) is added to the force outputs in closed form (0 turns it off); see
-            ``_tail_forces``. It removes the 1/N ringing of the modal forces after a step.
+        options: a ``SolveOptions`` (default ``SolveOptions()``: 40 ms saved at 401 points,
+            32 axial / 32 bending modes, pinned ends, Dopri8 at rtol 1e-8).
+        **changes: any ``SolveOptions`` field by name, applied on top of ``options``
+            (``duration=0.02, n_bending=16``, ...).
         throw: raise ``SolveError`` on failure (only with concrete inputs, outside jit).
 
-    Returns a ``Response`` with the channels of ``CHANNELS`` (SI) at the saved times.
+    Returns a ``Response`` with the channels of ``CHANNELS`` (SI) at the saved times, each
+    of shape (T,).
     """
-    options: dict[str, Any] = {k: v for k, v in locals().items() if k in _OPTIONS}
-    args, static = _prepare(props, **options)
+    opts = _options(options, changes)
+    args, static = _prepare(props, opts)
     resp = _solve_jit(props, pulse, *args, **static)
     if throw and not isinstance(resp.ok, jax.core.Tracer):
-        check(resp, max_steps=max_steps)
+        check(resp, max_steps=opts.max_steps)
     return resp
-
-
-_OPTIONS = (
-    "duration", "ts", "n_save", "n_axial", "n_bending", "supports", "n_quad", "initial_shape",
-    "rtol", "atol", "solver", "max_steps", "adjoint", "fields", "n_field", "n_tail",
-)
-
-
-def _prepare(
-    props,
-    *,
-    duration,
-    ts,
-    n_save,
-    n_axial,
-    n_bending,
-    supports,
-    n_quad,
-    initial_shape,
-    rtol,
-    atol,
-    solver,
-    max_steps,
-    adjoint,
-    fields,
-    n_field,
-    n_tail,
-) -> tuple[tuple, dict[str, Any]]:
-    """Validate the options shared by simulate and simulate_batch (same names, same
-    defaults) and split them into traced arguments and static settings."""
-    validate(props)
-    if not (isinstance(n_tail, int) and n_tail >= 0):
-        raise ValueError(f"n_tail: got {n_tail!r}, expected an integer >= 0 (0 = off)")
-    config = ModelConfig(n_axial=n_axial, n_bending=n_bending, supports=supports, n_quad=n_quad)
-    tsv = _time_grid(duration, ts, n_save)
-    if not (isinstance(max_steps, int) and max_steps >= 1):
-        raise ValueError(f"max_steps: got {max_steps!r}, expected a positive integer")
-    for name, v in (("rtol", rtol), ("atol", atol)):
-        if not (isinstance(v, float | int) and 0 < v < 1):
-            raise ValueError(f"{name}: got {v!r}, expected a tolerance in (0, 1)")
-    if not (isinstance(n_field, int) and n_field >= 2):
-        raise ValueError(f"n_field: got {n_field!r}, expected an integer >= 2")
-    dt = jnp.result_type(props.E)
-    args = (
-        tsv,
-        None if initial_shape is None else jnp.asarray(initial_shape),
-        jnp.asarray(rtol, dt),
-        jnp.asarray(atol, dt),
-    )
-    static = dict(
-        config=config,
-        solver=_solver(solver),
-        max_steps=max_steps,
-        adjoint=adjoint if adjoint is not None else dfx.RecursiveCheckpointAdjoint(),
-        n_field=n_field,
-        fields=fields,
-        dt0=None,
-        n_tail=n_tail,
-    )
-    return args, static
 
 
 def simulate_batch(
     props: Properties,
     pulse: Pulse,
     *,
+    options: SolveOptions | None = None,
     pulse_axis: int | None = None,
-    duration: float | None = None,
-    ts: Float[Array, " T"] | None = None,
-    n_save: int = 401,
-    n_axial: int = 32,
-    n_bending: int = 32,
-    supports: str = "pinned",
-    n_quad: int = 0,
-    initial_shape: Float[Array, " nb"] | None = None,
-    rtol: float = 1e-8,
-    atol: float = 1e-10,
-    solver: str = "dopri8",
-    max_steps: int = 100_000,
-    adjoint: dfx.AbstractAdjoint | None = None,
-    fields: bool = False,
-    n_field: int = 65,
-    n_tail: int = 512,
     chunk: int | str | None = "auto",
+    **changes: Any,
 ) -> Response:
     """``simulate`` over a batch of properties: each field of ``props`` is either a
     scalar (shared by the batch) or has one leading batch axis of size B, the same for all
@@ -531,22 +355,22 @@ def simulate_batch(
 
     Never raises for a failed sample: each sample's ``ok`` (shape (B,)) and ``result`` say
     whether it succeeded; a failed or non-finite sample does not touch the others. Channels
-    have shape (B, T). Options as for ``simulate``."""
+    have shape (B, T). ``options`` and ``**changes`` as for ``simulate``."""
     leaves = jax.tree_util.tree_leaves(props)
     batched = {jnp.shape(v) for v in leaves if jnp.ndim(v) != 0}
     if any(jnp.ndim(v) > 1 for v in leaves) or len(batched) != 1:
-        raise ValueError(
+        raise PropertyError(
             "props: simulate_batch expects each property either scalar or with one leading "
             "batch axis of the same size (at least one batched), got shapes "
             f"{[jnp.shape(v) for v in leaves]}"
         )
     if pulse_axis not in (None, 0):
-        raise ValueError(
+        raise OptionError(
             f"pulse_axis: got {pulse_axis!r}, expected None (one pulse for the batch) or 0 "
             "(a pulse per sample, batch axis first)"
         )
-    options: dict[str, Any] = {k: v for k, v in locals().items() if k in _OPTIONS}
-    args, static = _prepare(props, **options)
+    opts = _options(options, changes)
+    args, static = _prepare(props, opts)
     (n,) = batched.pop()
     return _solve_batch_jit(
         props, pulse, *args, pulse_axis=pulse_axis, chunk=batch_chunk(n, chunk), **static

@@ -7,6 +7,8 @@ from typing import Any, cast
 
 import pint
 
+from ._errors import OptionError, UnitError
+
 ureg = pint.UnitRegistry()
 G0 = 9.80665  # m/s^2, standard gravity: the unit of "G" in +Gz
 
@@ -65,7 +67,7 @@ def display_unit(kind: str, units: str) -> tuple[str, float]:
 
     ``value_si * factor`` is the displayed value. 'G' stays G; unknown kinds get ('', 1)."""
     if units not in _DISPLAY:
-        raise ValueError(f"units: got {units!r}, expected one of {sorted(_DISPLAY)}")
+        raise OptionError(f"units: got {units!r}, expected one of {sorted(_DISPLAY)}")
     if kind == "G":
         return "G", 1.0
     if kind not in _SI:
@@ -74,6 +76,7 @@ def display_unit(kind: str, units: str) -> tuple[str, float]:
     if unit == _SI[kind]:
         return unit_label(unit), 1.0
     return unit_label(unit), float(ureg.Quantity(1.0, _SI[kind]).to(unit).magnitude)
+
 
 # Unit suffixes for output columns, per output system.
 UNIT_SYSTEMS = {
@@ -92,10 +95,6 @@ UNIT_SYSTEMS = {
         "energy": ("lbf_in", 1.0 / (4.4482216152605 * 0.0254)),
     },
 }
-
-
-class UnitError(ValueError):
-    """A quantity with a missing, unknown or wrong-dimension unit."""
 
 
 def _parse(value: Any, field: str) -> pint.Quantity:

@@ -1,0 +1,160 @@
+"""The one copy of each output helper: the staged output folder, the JSON writer, the
+progress bar and the figure factory, shared by every command."""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import math
+import os
+import shutil
+import sys
+import tempfile
+from collections.abc import Iterable, Iterator
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ._errors import OutputError
+
+
+@contextlib.contextmanager
+def staged_output(out_dir: str | Path, known: Iterable[str]) -> Iterator[Path]:
+    """Yield a fresh staging folder beside ``out_dir``; on success rename it to ``out_dir``.
+
+    An existing ``out_dir`` is replaced only when it is empty or holds nothing but files in
+    ``known`` (what the command writes: a previous run); otherwise ``OutputError`` is raised
+    before anything is computed. The finished folder gets the permissions the umask allows.
+    On any failure (an exception, Ctrl-C) the staging folder and any parent folders created
+    for it are removed, so nothing is left under the target's name and a previous run stays.
+    """
+    known = set(known)
+    target = Path(out_dir).absolute()
+    here = Path.cwd().resolve()
+    if target.resolve() in (here, *here.parents):
+        raise OutputError(
+            f"--out {str(out_dir)!r} is the current folder or above it; name a new folder"
+        )
+    if target.exists() or target.is_symlink():
+        if not target.is_dir():
+            raise OutputError(f"--out {str(out_dir)!r} exists and is not a folder")
+        foreign = sorted(p.name for p in target.iterdir() if p.name not in known)
+        if foreign:
+            shown = ", ".join(foreign[:3]) + (", ..." if len(foreign) > 3 else "")
+            raise OutputError(
+                f"--out {str(out_dir)!r} already holds files spinejax did not write ({shown}); "
+                "choose a new folder or empty it"
+            )
+    parent = target.parent
+    created = []
+    p = parent
+    while not p.exists():
+        created.append(p)
+        p = p.parent
+    try:
+        for d in reversed(created):
+            d.mkdir()
+        tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.partial-", dir=parent))
+    except OSError as e:
+        _remove_created(created)
+        raise OutputError(
+            f"--out {str(out_dir)!r}: cannot create the output folder ({e.strerror or e})"
+        ) from None
+    try:
+        yield tmp
+        os.chmod(tmp, 0o777 & ~_umask())  # mkdtemp makes 0o700
+        if target.exists():
+            old = Path(tempfile.mkdtemp(prefix=f".{target.name}.old-", dir=parent))
+            os.rename(target, old / "previous")
+            os.rename(tmp, target)
+            shutil.rmtree(old, ignore_errors=True)
+        else:
+            os.rename(tmp, target)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        _remove_created(created)
+        raise
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def _remove_created(created: list[Path]) -> None:
+    for d in created:  # deepest first
+        with contextlib.suppress(OSError):
+            d.rmdir()
+
+
+def jsonable(x: Any) -> Any:
+    """``x`` with NumPy/JAX scalars and arrays as Python numbers and lists, dataclasses
+    and tuples as dicts and lists, and non-finite floats as None (JSON has no NaN)."""
+    if isinstance(x, dict):
+        return {str(k): jsonable(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [jsonable(v) for v in x]
+    if isinstance(x, bool | str) or x is None:
+        return x
+    if isinstance(x, int | np.integer) and not isinstance(x, bool):
+        return int(x)
+    if isinstance(x, np.bool_):
+        return bool(x)
+    if hasattr(x, "shape") and np.ndim(x) > 0:
+        return [jsonable(v) for v in np.asarray(x).tolist()]
+    if hasattr(x, "__float__"):
+        v = float(x)
+        return v if math.isfinite(v) else None
+    return x
+
+
+def write_json(path: str | Path, data: Any) -> None:
+    """Write ``data`` as indented JSON (through ``jsonable``; NaN and inf become null)."""
+    with open(path, "w") as fh:
+        json.dump(jsonable(data), fh, indent=2, allow_nan=False)
+        fh.write("\n")
+
+
+class _NoBar:
+    n = 0
+
+    def update(self, k: int = 1) -> None:
+        self.n += k
+
+    def close(self) -> None:
+        pass
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+def progress(total: int, *, desc: str, enabled: bool = True, initial: int = 0, unit: str = "it"):
+    """A tqdm bar on stderr (``update(k)``, ``close()``, usable as a context manager), or a
+    silent stand-in when ``enabled`` is False."""
+    if not enabled:
+        bar = _NoBar()
+        bar.n = initial
+        return bar
+    from tqdm import tqdm
+
+    return tqdm(
+        total=total, initial=initial, unit=unit, file=sys.stderr, dynamic_ncols=True,
+        desc=desc, leave=False,
+    )
+
+
+def new_figure(nrows: int, ncols: int, size: tuple[float, float]):
+    """A matplotlib figure on the Agg canvas (no pyplot, no global state) and its axes as a
+    (nrows, ncols) array; save with ``fig.savefig(path)``."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=size, layout="constrained")
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(nrows, ncols, squeeze=False)
+    return fig, axes

@@ -1,0 +1,296 @@
+"""The one options object of a solve: every setting of ``simulate`` and ``simulate_batch``,
+validated once, read by the Monte Carlo engine, the fits, the reports and the CLI.
+
+Adding an option is one edit here: a field with its default and its metadata (unit kind,
+range, help text). The TOML readers (``SolveOptions.from_table``) and the command line
+(``add_option_arguments``) are generated from these fields.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Iterable, Mapping
+from typing import Any
+
+import diffrax as dfx
+import equinox as eqx
+import jax
+import jax.core
+import jax.numpy as jnp
+import numpy as np
+from jaxtyping import Array, Float
+
+from ._basis import SUPPORTS
+from ._errors import OptionError
+from ._model import ModelConfig
+from ._units import to_si
+
+# Solvers by name; a diffrax solver object is accepted as it is.
+SOLVERS: dict[str, type[dfx.AbstractSolver]] = {
+    "dopri8": dfx.Dopri8,
+    "tsit5": dfx.Tsit5,
+    "dopri5": dfx.Dopri5,
+    "bosh3": dfx.Bosh3,
+    "heun": dfx.Heun,
+}
+
+
+def _opt(default: Any, help: str, *, kind: str, static: bool = True, **meta: Any):
+    """A field with its metadata: ``kind`` is how a file or the command line writes it
+    ('time' = a quantity with a time unit, 'int', 'tolerance', 'choice', 'bool', 'array',
+    'object'); ``lo`` is an integer's minimum, ``choices`` a choice's values, ``cli`` False
+    keeps it off the command line."""
+    return eqx.field(default=default, static=static, metadata=dict(kind=kind, help=help, **meta))
+
+
+class SolveOptions(eqx.Module):
+    """Every option of one solve (``simulate``, ``simulate_batch``; the CLI, Monte Carlo,
+    sensitivity and fitting campaigns build one of these from their files and flags).
+
+    Fields (units in brackets):
+        duration: end time [s] (default 0.040, the paper's window), saved at ``n_save``
+            equally spaced times from 0; ignored when ``ts`` is given.
+        ts: save times [s], shape (T,), finite, non-negative, strictly increasing.
+        n_axial, n_bending: mode counts (static: they shape arrays, a change recompiles).
+        supports: 'pinned' (the paper's) or 'clamped'.
+        n_quad: Gauss-Legendre points of the nonlinear terms (0: enough to be exact for the
+            modal wavenumbers, ``default_quadrature``).
+        initial_shape: stress-free shape coefficients in the bending modes, shape
+            (n_bending,), y0 = Y0 sum c_j psi_j; default the half-sine (pinned) or sin^2
+            (clamped) with unit mid-span value.
+        rtol, atol: step-size control of the adaptive Runge-Kutta.
+        solver: 'dopri8' (default, 8th-order Dormand-Prince), 'tsit5', 'dopri5', 'bosh3',
+            'heun', or a diffrax solver object. Dopri8 measured 1.2-1.8x faster than Tsit5
+            here and 1.4-44x more accurate at equal rtol (benchmarks/solvers.py).
+        max_steps: step limit; reaching it is reported as a failed solve, saying so.
+        adjoint: diffrax adjoint; default ``RecursiveCheckpointAdjoint`` (reverse mode, for
+            ``jax.grad``); ``diffrax.ForwardMode()`` for ``jax.jacfwd``/``jvp``.
+        fields: also return y(x, t) - y0 [m] and P(x, t) [N] on ``n_field`` stations.
+        n_tail: axial modes beyond ``n_axial`` whose response to jumps of a(t) is added to
+            the force outputs in closed form (0 turns it off); removes the 1/N ringing of
+            the modal forces after a sudden onset.
+
+    Construction validates every field (``OptionError`` names the field, the value and
+    what was expected); ``replace(**changes)`` returns a validated copy.
+    """
+
+    duration: float = _opt(0.040, "simulated time", kind="time", static=False)
+    n_save: int = _opt(401, "number of saved times", kind="int", lo=2)
+    ts: Float[Array, " T"] | None = _opt(
+        None, "save times [s]", kind="array", static=False, cli=False
+    )
+    n_axial: int = _opt(32, "number of axial modes", kind="int", lo=1)
+    n_bending: int = _opt(32, "number of bending modes", kind="int", lo=1)
+    supports: str = _opt("pinned", "end restraint of the column", kind="choice", choices=SUPPORTS)
+    n_quad: int = _opt(0, "quadrature points (0 = exact for the modes)", kind="int", lo=0)
+    initial_shape: Float[Array, " nb"] | None = _opt(
+        None, "stress-free shape coefficients", kind="array", static=False, cli=False
+    )
+    rtol: float = _opt(
+        1e-8, "relative tolerance of the time stepping", kind="tolerance", static=False
+    )
+    atol: float = _opt(
+        1e-10, "absolute tolerance of the time stepping", kind="tolerance", static=False
+    )
+    solver: Any = _opt("dopri8", "Runge-Kutta solver", kind="choice", choices=tuple(SOLVERS))
+    max_steps: int = _opt(100_000, "step limit of the solve", kind="int", lo=1)
+    adjoint: Any = _opt(None, "diffrax adjoint", kind="object", cli=False)
+    fields: bool = _opt(False, "also return the span-wise fields", kind="bool", cli=False)
+    n_field: int = _opt(65, "stations of the span-wise fields", kind="int", lo=2, cli=False)
+    n_tail: int = _opt(512, "closed-form tail modes of the forces (0 = off)", kind="int", lo=0)
+
+    def __check_init__(self):
+        for f in dataclasses.fields(self):
+            _check_field(f, getattr(self, f.name))
+        ModelConfig(self.n_axial, self.n_bending, self.supports, self.n_quad)
+
+    # ---- derived -----------------------------------------------------------------------
+    @property
+    def config(self) -> ModelConfig:
+        """The discretisation part (mode counts, supports, quadrature)."""
+        return ModelConfig(self.n_axial, self.n_bending, self.supports, self.n_quad)
+
+    @property
+    def diffrax_solver(self) -> dfx.AbstractSolver:
+        return SOLVERS[self.solver]() if isinstance(self.solver, str) else self.solver
+
+    @property
+    def diffrax_adjoint(self) -> dfx.AbstractAdjoint:
+        return dfx.RecursiveCheckpointAdjoint() if self.adjoint is None else self.adjoint
+
+    def save_times(self) -> Float[Array, " T"]:
+        """The save times [s], shape (T,): ``ts`` or ``n_save`` points over ``duration``."""
+        if self.ts is not None:
+            return jnp.asarray(self.ts)
+        return jnp.linspace(0.0, self.duration, self.n_save)
+
+    @property
+    def t_end(self) -> float:
+        """The last save time [s] (concrete options only)."""
+        return float(np.asarray(self.ts)[-1]) if self.ts is not None else float(self.duration)
+
+    # ---- building ----------------------------------------------------------------------
+    def replace(self, **changes: Any) -> SolveOptions:
+        """A validated copy with some fields changed; unknown names raise ``TypeError``."""
+        unknown = set(changes) - set(OPTION_NAMES)
+        if unknown:
+            raise TypeError(
+                f"unknown solve option {sorted(unknown)[0]!r}; the options are "
+                f"{', '.join(OPTION_NAMES)} (see SolveOptions)"
+            )
+        return dataclasses.replace(self, **changes)
+
+    @classmethod
+    def from_table(
+        cls,
+        table: Mapping[str, Any],
+        *,
+        where: str = "model",
+        base: SolveOptions | None = None,
+        aliases: Mapping[str, str] | None = None,
+        error: type[Exception] = OptionError,
+    ) -> SolveOptions:
+        """Options from a file's table (a TOML ``[model]`` section): times are quantities
+        with a unit ("40 ms"); other fields as in ``SolveOptions``. Unknown keys and bad
+        values raise ``error`` naming ``where.key``."""
+        aliases = dict(aliases or {})
+        kw: dict[str, Any] = {}
+        for key, value in table.items():
+            name = aliases.get(key, key)
+            f = _FIELDS.get(name)
+            if f is None or not f.metadata.get("file", f.metadata.get("cli", True)):
+                known = sorted(
+                    set(n for n, g in _FIELDS.items() if g.metadata.get("cli", True)) | set(aliases)
+                )
+                raise error(f"{where}.{key}: unknown option; expected one of {', '.join(known)}")
+            try:
+                kw[name] = _from_text(f, value, f"{where}.{key}")
+            except OptionError as e:
+                raise error(str(e)) from None
+        try:
+            return (base or cls()).replace(**kw)
+        except OptionError as e:
+            raise error(f"{where}.{e}") from None
+
+
+OPTION_NAMES: tuple[str, ...] = tuple(f.name for f in dataclasses.fields(SolveOptions))
+_FIELDS = {f.name: f for f in dataclasses.fields(SolveOptions)}
+
+
+def _from_text(f: dataclasses.Field, value: Any, where: str) -> Any:
+    """A file's or the command line's value of field ``f`` as the field takes it."""
+    kind = f.metadata["kind"]
+    if kind == "time":
+        if isinstance(value, int | float) and not isinstance(value, bool):
+            raise OptionError(
+                f"{where}: got the bare number {value!r}, expected a time with its unit "
+                f'(e.g. "{value} ms")'
+            )
+        try:
+            return to_si(value, where, "time")
+        except ValueError as e:
+            raise OptionError(str(e)) from None
+    if kind == "tolerance" and isinstance(value, int) and not isinstance(value, bool):
+        return float(value)
+    return value
+
+
+def _check_field(f: dataclasses.Field, v: Any) -> None:
+    name, kind = f.name, f.metadata["kind"]
+    if isinstance(v, jax.core.Tracer):
+        return
+    if kind == "int":
+        lo = f.metadata["lo"]
+        if isinstance(v, bool) or not isinstance(v, int | np.integer) or v < lo:
+            raise OptionError(f"{name}: got {v!r}, expected an integer >= {lo}")
+    elif kind == "tolerance":
+        if isinstance(v, bool) or not isinstance(v, float | int) or not 0 < v < 1:
+            raise OptionError(f"{name}: got {v!r}, expected a tolerance in (0, 1)")
+    elif kind == "time":
+        if (
+            isinstance(v, bool)
+            or not isinstance(v, float | int)
+            or not (math.isfinite(v) and v > 0)
+        ):
+            raise OptionError(f"{name}: got {v!r} s, expected a positive finite time")
+    elif kind == "bool":
+        if not isinstance(v, bool):
+            raise OptionError(f"{name}: got {v!r}, expected True or False")
+    elif kind == "choice":
+        if name == "solver" and isinstance(v, dfx.AbstractSolver):
+            return
+        if v not in f.metadata["choices"]:
+            extra = " or a diffrax solver" if name == "solver" else ""
+            raise OptionError(
+                f"{name}: got {v!r}, expected one of {list(f.metadata['choices'])}{extra}"
+            )
+    elif name == "adjoint":
+        if v is not None and not isinstance(v, dfx.AbstractAdjoint):
+            raise OptionError(f"adjoint: got {v!r}, expected a diffrax adjoint or None")
+    elif name == "ts" and v is not None:
+        ts = np.asarray(v)
+        if ts.ndim != 1 or ts.shape[0] < 1:
+            raise OptionError(f"ts: expected a 1-D array of save times [s], got shape {ts.shape}")
+        if not np.all(np.isfinite(ts)) or np.any(ts < 0) or np.any(np.diff(ts) <= 0):
+            raise OptionError(
+                "ts: expected finite, non-negative, strictly increasing save times [s]"
+            )
+    elif name == "initial_shape" and v is not None:
+        if np.ndim(v) != 1:
+            raise OptionError(
+                f"initial_shape: got shape {np.shape(v)}, expected (n_bending,) coefficients"
+            )
+
+
+def option_help(name: str) -> str:
+    """The help text of option ``name`` (for the CLI and docs)."""
+    return _FIELDS[name].metadata["help"]
+
+
+def add_option_arguments(parser, names: Iterable[str], defaults: SolveOptions | None = None):
+    """Add ``--NAME`` flags for the given options to an argparse parser, parsed and range-
+    checked by ``SolveOptions`` itself (``options_from_args`` builds the object). Times are
+    given in milliseconds (``--duration-ms``), as the paper's figures are."""
+    d = defaults or SolveOptions()
+    for name in names:
+        f = _FIELDS[name]
+        meta = f.metadata
+        kind = meta["kind"]
+        default = getattr(d, name)
+        if kind == "time":
+            parser.add_argument(
+                f"--{name.replace('_', '-')}-ms",
+                dest=name,
+                type=float,
+                default=default * 1e3,
+                metavar="T",
+                help=f"{meta['help']} in milliseconds (default: %(default)g)",
+            )
+        elif kind == "choice":
+            parser.add_argument(
+                f"--{name.replace('_', '-')}",
+                dest=name,
+                choices=meta["choices"],
+                default=default,
+                help=f"{meta['help']} (default: %(default)s)",
+            )
+        else:
+            conv = {"int": int, "tolerance": float}[kind]
+            parser.add_argument(
+                f"--{name.replace('_', '-')}",
+                dest=name,
+                type=conv,
+                default=default,
+                metavar="N" if kind == "int" else "R",
+                help=f"{meta['help']} (default: %(default)s)",
+            )
+
+
+def options_from_args(args: Any, names: Iterable[str], base: SolveOptions | None = None):
+    """The ``SolveOptions`` from the flags ``add_option_arguments`` added (validated)."""
+    kw = {}
+    for name in names:
+        v = getattr(args, name)
+        kw[name] = v * 1e-3 if _FIELDS[name].metadata["kind"] == "time" else v
+    return (base or SolveOptions()).replace(**kw)

@@ -1,0 +1,105 @@
+"""What a solve returns: the output channels, their units, and the ``Response`` pytree."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import equinox as eqx
+import numpy as np
+from jaxtyping import Array, Float, Int
+
+from ._errors import OptionError
+from ._units import UNIT_SYSTEMS
+
+# Moderate-rotation (von Karman) validity limits used for the flags. At a slope of 0.5 rad
+# the stretching term y'^2/2 overstates the exact 1 - cos(theta) by 2 % and tan(theta)
+# differs from theta by 9 % (the paper's own rest shape starts at 0.35 rad). 10 % axial strain
+# is where the linear strain measure u' misstates the Green strain by 5 % and linear
+# elasticity of disc tissue is no longer a fair reading (the paper's 20 G case reaches 9 %).
+SLOPE_LIMIT = 0.5
+STRAIN_LIMIT = 0.10
+
+# Output channels: name -> (physical kind for units, description). The CSV column is the
+# name plus the unit suffix of the chosen system ("" kinds have no suffix of their own).
+CHANNELS: dict[str, tuple[str, str]] = {
+    "midspan_deflection": ("length", "lateral deflection at mid-span, y - y0 (growth of the bow)"),
+    "midspan_offset": ("length", "total lateral offset y at mid-span"),
+    "head_displacement": ("length", "axial displacement of the head end u(L) (inertial)"),
+    "base_displacement": ("length", "axial displacement of the base (seat) U_b"),
+    "axial_shortening": ("length", "U_b - u(L): shortening of the column (compression > 0)"),
+    "base_force": ("force", "axial force at the base P(0), compression > 0 (momentum balance)"),
+    "head_force": ("force", "axial force at the head, M u_tt(L) (end-mass condition)"),
+    "midspan_force": ("force", "axial force at mid-span (momentum balance of the upper half)"),
+    "midspan_moment": ("moment", "bending moment EI (y'' - y0'') at mid-span"),
+    "midspan_stress_axial": ("stress", "axial part of the mid-span fibre stress P/A"),
+    "midspan_stress_bending": ("stress", "bending part |M_b| d / I at the more compressed fibre"),
+    "midspan_stress_anterior": ("stress", "compressive stress of the concave (anterior) fibre"),
+    "midspan_stress_posterior": ("stress", "compressive stress of the convex (posterior) fibre"),
+    "midspan_stress_total": ("stress", "maximum compressive fibre stress at mid-span"),
+    "kinetic_energy": ("energy", "kinetic energy of column and end mass (inertial frame)"),
+    "strain_energy": ("energy", "axial + bending strain energy"),
+    "base_work": ("energy", "work done on the column by the base, int P(0) v_b dt"),
+    "max_slope": ("rad", "maximum |y'(x)| over the column"),
+    "max_strain": ("strain", "maximum |axial strain| over the column"),
+}
+
+
+class Response(eqx.Module):
+    """Dimensional (SI) time histories at the saved times; every channel has shape (T,)
+    (or (batch, T) from the batched path). Compression positive for forces and stresses.
+
+    ``fields_x`` [m] (X,), ``deflection_field`` (T, X) [m] (y - y0) and ``force_field``
+    (T, X) [N] are filled when ``fields=True``; ``result`` is diffrax's result code
+    (0 = success) and ``ok`` says the solve succeeded and stayed finite.
+    """
+
+    t: Float[Array, " T"]
+    midspan_deflection: Float[Array, " T"]
+    midspan_offset: Float[Array, " T"]
+    head_displacement: Float[Array, " T"]
+    base_displacement: Float[Array, " T"]
+    axial_shortening: Float[Array, " T"]
+    base_force: Float[Array, " T"]
+    head_force: Float[Array, " T"]
+    midspan_force: Float[Array, " T"]
+    midspan_moment: Float[Array, " T"]
+    midspan_stress_axial: Float[Array, " T"]
+    midspan_stress_bending: Float[Array, " T"]
+    midspan_stress_anterior: Float[Array, " T"]
+    midspan_stress_posterior: Float[Array, " T"]
+    midspan_stress_total: Float[Array, " T"]
+    kinetic_energy: Float[Array, " T"]
+    strain_energy: Float[Array, " T"]
+    base_work: Float[Array, " T"]
+    max_slope: Float[Array, " T"]
+    max_strain: Float[Array, " T"]
+    axial_coords: Float[Array, "T na"]
+    bending_coords: Float[Array, "T nb"]
+    fields_x: Float[Array, " X"] | None
+    deflection_field: Float[Array, "T X"] | None
+    force_field: Float[Array, "T X"] | None
+    result: Int[Array, ""]
+    num_steps: Int[Array, ""]
+    ok: Any
+
+    @property
+    def valid(self):
+        """Moderate-rotation validity at every saved time (slope and strain within limits)."""
+        return (self.max_slope <= SLOPE_LIMIT) & (self.max_strain <= STRAIN_LIMIT)
+
+    def columns(self, units: str = "si") -> dict[str, np.ndarray]:
+        """The CSV columns: ``t_ms`` then every channel with its unit suffix."""
+        if units not in UNIT_SYSTEMS:
+            raise OptionError(f"units: got {units!r}, expected one of {sorted(UNIT_SYSTEMS)}")
+        sysu = UNIT_SYSTEMS[units]
+        out = {"t_ms": np.asarray(self.t) * 1e3}
+        for name, (kind, _) in CHANNELS.items():
+            v = np.asarray(getattr(self, name))
+            if kind in sysu:
+                suffix, scale = sysu[kind]
+                out[f"{name}_{suffix}"] = v * scale
+            elif kind == "rad":
+                out[f"{name}_rad"] = v
+            else:
+                out[name] = v
+        return out
