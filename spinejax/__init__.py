@@ -50,6 +50,11 @@ from ._solve import simulate as simulate
 from ._solve import simulate_batch as simulate_batch
 from ._units import G0 as G0
 
+# ---- fitting (spinejax._fit) ----
+# ---- uncertainty (spinejax._uq) ----
+# ---- sensitivity (spinejax._sensitivity) ----
+# ---- reports (spinejax._report), DRI, observables ----
+
 try:
     __version__ = importlib.metadata.version("spinejax")
 except importlib.metadata.PackageNotFoundError:  # running from a source tree

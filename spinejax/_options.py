@@ -248,9 +248,36 @@ def option_help(name: str) -> str:
     return _FIELDS[name].metadata["help"]
 
 
+def _converter(f: dataclasses.Field):
+    """argparse type of a field: parses and range-checks, so the error names the flag."""
+    import argparse
+
+    meta = f.metadata
+
+    def conv(text: str):
+        try:
+            v = float(text) if meta["kind"] in ("time", "tolerance") else int(text)
+        except ValueError:
+            v = None
+        try:
+            if v is None:
+                raise OptionError("")
+            _check_field(f, v * 1e-3 if meta["kind"] == "time" else v)
+        except OptionError:
+            expected = {
+                "int": f"an integer >= {meta.get('lo')}",
+                "tolerance": "a tolerance in (0, 1)",
+                "time": "a positive time in ms",
+            }[meta["kind"]]
+            raise argparse.ArgumentTypeError(f"expected {expected}, got {text!r}") from None
+        return v
+
+    return conv
+
+
 def add_option_arguments(parser, names: Iterable[str], defaults: SolveOptions | None = None):
     """Add ``--NAME`` flags for the given options to an argparse parser, parsed and range-
-    checked by ``SolveOptions`` itself (``options_from_args`` builds the object). Times are
+    checked by the field's own rule (``options_from_args`` builds the object). Times are
     given in milliseconds (``--duration-ms``), as the paper's figures are."""
     d = defaults or SolveOptions()
     for name in names:
@@ -258,29 +285,29 @@ def add_option_arguments(parser, names: Iterable[str], defaults: SolveOptions | 
         meta = f.metadata
         kind = meta["kind"]
         default = getattr(d, name)
+        flag = f"--{name.replace('_', '-')}"
         if kind == "time":
             parser.add_argument(
-                f"--{name.replace('_', '-')}-ms",
+                f"{flag}-ms",
                 dest=name,
-                type=float,
+                type=_converter(f),
                 default=default * 1e3,
                 metavar="T",
                 help=f"{meta['help']} in milliseconds (default: %(default)g)",
             )
         elif kind == "choice":
             parser.add_argument(
-                f"--{name.replace('_', '-')}",
+                flag,
                 dest=name,
                 choices=meta["choices"],
                 default=default,
                 help=f"{meta['help']} (default: %(default)s)",
             )
         else:
-            conv = {"int": int, "tolerance": float}[kind]
             parser.add_argument(
-                f"--{name.replace('_', '-')}",
+                flag,
                 dest=name,
-                type=conv,
+                type=_converter(f),
                 default=default,
                 metavar="N" if kind == "int" else "R",
                 help=f"{meta['help']} (default: %(default)s)",

@@ -33,7 +33,7 @@ PROPERTY_FIELDS: dict[str, tuple[str, str]] = {
 }
 
 # Aliases users are likely to type.
-_ALIASES = {
+PROPERTY_ALIASES = {
     "lambda_bar": "lam_bar",
     "lambda": "lam_bar",
     "length": "L",
@@ -163,7 +163,7 @@ class Properties(eqx.Module):
         values that are zero, negative, non-finite or outside the model's assumptions, and
         ``UnitError`` for bad units.
         """
-        q = {_ALIASES.get(k, k): v for k, v in quantities.items()}
+        q = {PROPERTY_ALIASES.get(k, k): v for k, v in quantities.items()}
         unknown = set(q) - set(PROPERTY_FIELDS) - {"mu"}
         if unknown:
             raise PropertyError(
@@ -194,7 +194,7 @@ class Properties(eqx.Module):
         """The paper's compromise constants (E = 10,000 psi, A = 1.8 in^2, r = 0.527 in,
         L = 18 in, Y0 = 2 in, M = 0.055 lb s^2/in, lam_bar = 0.33), optionally overridden."""
         q = dict(PAPER_1970)
-        q.update({_ALIASES.get(k, k): v for k, v in overrides.items()})
+        q.update({PROPERTY_ALIASES.get(k, k): v for k, v in overrides.items()})
         if "mu" in q:
             q.pop("lam_bar", None)
         return cls.create(**q)
@@ -203,7 +203,7 @@ class Properties(eqx.Module):
         """A copy with some fields replaced (SI floats or quantities with units)."""
         new = {}
         for k, v in values.items():
-            k = _ALIASES.get(k, k)
+            k = PROPERTY_ALIASES.get(k, k)
             if k not in PROPERTY_FIELDS:
                 raise PropertyError(
                     f"unknown property {k!r}; expected one of {sorted(PROPERTY_FIELDS)}"

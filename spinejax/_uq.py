@@ -33,7 +33,7 @@ from typing import Any
 
 import numpy as np
 
-from ._properties import _ALIASES, PAPER_1970, PROPERTY_FIELDS
+from ._properties import PROPERTY_ALIASES, PAPER_1970, PROPERTY_FIELDS
 from ._units import G0, UnitError, display_unit, to_si
 from ._units import si_label as unit_si
 
@@ -694,7 +694,7 @@ class _Parser:
             raise self.err("properties.preset", f"got {preset!r}, expected 'paper-1970'")
         names = {k: k for k in PROPERTY_FIELDS}
         names["mu"] = "mu"
-        names.update(_ALIASES)
+        names.update(PROPERTY_ALIASES)
         fixed: dict[str, float] = {}
         inputs: list[Input] = []
         seen = set()
@@ -817,7 +817,7 @@ class _Parser:
         cn, m = t["names"], t["matrix"]
         if not isinstance(cn, list) or not all(isinstance(s, str) for s in cn) or len(cn) < 2:
             raise self.err("correlation.names", f"expected a list of 2 or more names, got {cn!r}")
-        alias = {**{k: k for k in names}, **{a: c for a, c in _ALIASES.items() if c in names}}
+        alias = {**{k: k for k in names}, **{a: c for a, c in PROPERTY_ALIASES.items() if c in names}}
         for s in cn:
             if s not in alias:
                 raise self.err(

@@ -1,0 +1,233 @@
+"""What the commands share: the one-line-error parser, argument types, the property and
+pulse inputs, and the output/units/solve-option flags."""
+
+from __future__ import annotations
+
+import argparse
+import math
+from pathlib import Path
+from typing import Any
+
+import tomllib
+
+from .._errors import SpinejaxInputError, UnitError
+from .._forcing import parse_pulse
+from .._options import SolveOptions, add_option_arguments, options_from_args
+from .._properties import PROPERTY_ALIASES, PROPERTY_FIELDS, Properties
+from .._units import to_si
+
+PRESETS = ("paper-1970",)
+UNITS = ("imperial", "si")
+
+
+class CLIError(SpinejaxInputError):
+    """A bad command line or input: reported as one line, exit status 2."""
+
+    def __init__(self, message: str, prog: str | None = None):
+        super().__init__(message)
+        self.prog = prog
+
+
+class Parser(argparse.ArgumentParser):
+    """argparse, but errors are one line naming the problem (and where to get help)."""
+
+    def error(self, message: str):
+        raise CLIError(f"{message} (see '{self.prog} --help')", prog=self.prog)
+
+
+def positive_float(what: str):
+    def conv(text: str) -> float:
+        try:
+            v = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected {what}, got {text!r}") from None
+        if not (math.isfinite(v) and v > 0):
+            raise argparse.ArgumentTypeError(f"expected {what}, got {text!r}")
+        return v
+
+    return conv
+
+
+def positive_int(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
+    return v
+
+
+def tolerance(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a tolerance in (0, 1), got {text!r}") from None
+    if not 0 < v < 1:
+        raise argparse.ArgumentTypeError(f"expected a tolerance in (0, 1), got {text!r}")
+    return v
+
+
+def at_least(lo: int, what: str):
+    def conv(text: str) -> int:
+        try:
+            v = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected {what}, got {text!r}") from None
+        if v < lo:
+            raise argparse.ArgumentTypeError(f"expected {what}, got {text!r}")
+        return v
+
+    return conv
+
+
+def add_out(p, default: str) -> None:
+    p.add_argument(
+        "--out",
+        default=default,
+        metavar="DIR",
+        help="output folder, written complete or not at all (default: %(default)s)",
+    )
+
+
+def add_units(p, default: str | None = "imperial", help: str | None = None) -> None:
+    p.add_argument(
+        "--units",
+        choices=UNITS,
+        default=default,
+        help=help or "units of the output files and table (default: %(default)s)",
+    )
+
+
+def add_solve_options(p, names, defaults: SolveOptions | None = None) -> None:
+    """``--NAME`` flags for these ``SolveOptions`` fields (one definition: SolveOptions)."""
+    add_option_arguments(p, names, defaults)
+
+
+def solve_options(args, names, base: SolveOptions | None = None) -> SolveOptions:
+    return options_from_args(args, names, base)
+
+
+def property_names() -> dict[str, str]:
+    """Accepted names (and aliases) -> canonical property name."""
+    names = {k: k for k in PROPERTY_FIELDS}
+    names["mu"] = "mu"
+    names.update(PROPERTY_ALIASES)
+    return names
+
+
+def _kind(name: str) -> str:
+    return "density" if name == "mu" else PROPERTY_FIELDS[name][0]
+
+
+def parse_set(items: list[str]) -> dict[str, str]:
+    """``--set NAME=VALUE`` items -> {canonical name: value string}; unknown names and
+    unit-less dimensional values are errors."""
+    names = property_names()
+    out: dict[str, str] = {}
+    for item in items:
+        if "=" not in item:
+            raise CLIError(f"--set {item!r}: expected NAME=VALUE, e.g. --set E=7428psi")
+        name, value = (s.strip() for s in item.split("=", 1))
+        if name not in names:
+            raise CLIError(
+                f"--set {item!r}: unknown property {name!r}; expected one of "
+                f"{', '.join(sorted(set(names.values())))}"
+            )
+        if not value:
+            raise CLIError(f"--set {item!r}: no value after '='")
+        canon = names[name]
+        try:
+            float(value)
+            bare = True
+        except ValueError:
+            bare = False
+        if bare and _kind(canon) != "dimensionless":
+            raise CLIError(
+                f"--set {item!r}: {canon} needs a unit (bare numbers are ambiguous), "
+                f"e.g. {_example(canon)}"
+            )
+        _check_value(f"--set {item!r}", canon, value)
+        out[canon] = value
+    return out
+
+
+def _example(name: str) -> str:
+    return {
+        "E": "E=7428psi",
+        "A": "A=1.8in**2",
+        "r": "r=0.527in",
+        "L": "L=18in",
+        "Y0": "Y0=1.5in",
+        "M": "M=0.055lbf*s**2/in",
+        "d": "d=0.9in",
+        "mu": "mu=1100kg/m**3",
+    }.get(name, f"{name}=VALUE UNIT")
+
+
+def read_properties_file(path: str) -> dict[str, Any]:
+    """A TOML table of NAME = "VALUE UNIT" strings or SI numbers (top level, or under a
+    ``[properties]`` table)."""
+    p = Path(path)
+    if not p.is_file():
+        what = "is not a file" if p.exists() else "does not exist"
+        raise CLIError(f"--properties {path!r}: the file {what}")
+    try:
+        data = tomllib.loads(p.read_text())
+    except tomllib.TOMLDecodeError as e:
+        raise CLIError(f"--properties {path!r}: invalid TOML ({e})") from None
+    except (OSError, UnicodeDecodeError) as e:
+        raise CLIError(f"--properties {path!r}: cannot read it ({e})") from None
+    if set(data) == {"properties"} and isinstance(data["properties"], dict):
+        data = data["properties"]
+    names = property_names()
+    out: dict[str, Any] = {}
+    for key, value in data.items():
+        if key not in names:
+            raise CLIError(
+                f"--properties {path!r}: unknown property {key!r}; expected one of "
+                f"{', '.join(sorted(set(names.values())))}"
+            )
+        if isinstance(value, bool) or not isinstance(value, str | int | float):
+            raise CLIError(
+                f"--properties {path!r}: {key} = {value!r}; expected a string with a unit "
+                '("7428 psi") or a number in SI'
+            )
+        _check_value(f"--properties {path!r}", names[key], value)
+        out[names[key]] = value
+    return out
+
+
+def _check_value(where: str, name: str, value: Any) -> None:
+    """The value parses as a quantity of the property's dimension (ranges are checked by
+    ``Properties.create`` once every value is known)."""
+    try:
+        to_si(value, name, _kind(name))
+    except UnitError as e:
+        raise CLIError(f"{where}: {e}") from None
+
+
+def build_properties(preset: str, file_values: dict[str, Any], set_values: dict[str, str]):
+    if preset != "paper-1970":  # argparse's choices already enforce this
+        raise CLIError(f"--preset {preset!r}: unknown preset; expected one of {', '.join(PRESETS)}")
+    merged = dict(file_values)
+    merged.update(set_values)
+    if "mu" in merged and "lam_bar" in merged:
+        # the later source wins: --set over the file
+        if "mu" in set_values and "lam_bar" not in set_values:
+            merged.pop("lam_bar")
+        elif "lam_bar" in set_values and "mu" not in set_values:
+            merged.pop("mu")
+    return Properties.paper_1970(**merged)
+
+
+def build_pulse(spec: str, gz: float):
+    try:
+        return parse_pulse(spec, gz)
+    except FileNotFoundError as e:
+        raise CLIError(f"--pulse: {e}") from None
+    except (ValueError, IndexError) as e:
+        msg = str(e)
+        raise CLIError(msg if msg.startswith("--pulse") else f"--pulse: {msg}") from None
+    except (OSError, UnicodeDecodeError) as e:
+        raise CLIError(f"--pulse {spec!r}: cannot read the file ({e})") from None

@@ -1,0 +1,140 @@
+"""``spinejax simulate``: one run of the model, written as CSV, JSON and a figure."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from .._report import run_simulation
+from .common import (
+    PRESETS,
+    add_solve_options,
+    build_properties,
+    build_pulse,
+    parse_set,
+    positive_float,
+    read_properties_file,
+    solve_options,
+)
+
+NAME = "simulate"
+SOLVE_FLAGS = ("duration", "supports", "n_axial", "n_bending", "rtol")
+
+EPILOG = """\
+properties (--set NAME=VALUE and --properties FILE.toml; VALUE needs a unit):
+  E        Young's modulus               e.g. E=7428psi, E=51.2MPa
+  A        cross-sectional area          e.g. A=1.8in**2, A=11.6cm**2
+  r        radius of gyration (I = A r^2) e.g. r=0.527in
+  L        effective spinal length       e.g. L=18in
+  Y0       eccentricity of the curve     e.g. Y0=1.5in (Y0=0in: a straight column)
+  M        head + upper-torso mass       e.g. M=0.055lbf*s**2/in, M=9.6kg
+  lam_bar  mass ratio M/(mu A L)         e.g. lam_bar=0.33 (or give mu, a density)
+  d        extreme-fibre distance        e.g. d=0.9in (default sqrt(3) r; not in the paper)
+  zeta_axial, zeta_bending  modal damping ratios (default 0)
+  A properties file holds NAME = "VALUE UNIT" lines (a plain number is taken as SI):
+      E = "7428 psi"
+      Y0 = 0.0381
+  The preset is applied first, then the file, then each --set.
+
+pulses (--pulse; the peak is --gz G):
+  constant                    suddenly applied and held (the paper's case)
+  half-sine:MS                a half sine lasting MS milliseconds
+  trapezoid:RISE,PLATEAU,FALL ramps and plateau in milliseconds
+  FILE.csv                    a measured pulse: columns t_ms (or t_s) and a_G (or a_m_s2),
+                              scaled so that its peak is --gz G
+
+output (--out DIR, written complete or not at all):
+  timeseries.csv   every channel with its unit in the column name, and valid (0/1)
+  summary.json     peaks and their times, bending share, validity flags, DRI, settings
+  response.png     deflection, forces, stresses and slope with its validity limit
+
+examples:
+  spinejax simulate                                  # the paper: 20 G, 40 ms, pinned
+  spinejax simulate --gz 10 --units si --out run10
+  spinejax simulate --set E=7428psi --set Y0=1.5in --supports clamped
+  spinejax simulate --pulse half-sine:100 --gz 15 --duration-ms 120
+  spinejax simulate --pulse seat.csv --gz 18 --properties subject.toml
+
+exit status: 0 success, 2 bad input, 1 the run failed.
+"""
+
+
+def add_parser(sub) -> None:
+    sim = sub.add_parser(
+        NAME,
+        help="solve one run and write timeseries.csv, summary.json and response.png",
+        description=(
+            "Solve the curved column under a base acceleration pulse and write the time\n"
+            "series, a JSON summary and a figure, and print a table of the peaks.\n"
+            "With no options: the paper's properties, a constant 20 G pulse, 40 ms, pinned ends."
+        ),
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    sim.add_argument(
+        "--preset",
+        choices=PRESETS,
+        default="paper-1970",
+        help="starting property set (default: %(default)s, the paper's table)",
+    )
+    sim.add_argument(
+        "--gz",
+        type=positive_float("a positive acceleration in G"),
+        default=20.0,
+        metavar="G",
+        help="peak base acceleration in G (default: %(default)g)",
+    )
+    sim.add_argument(
+        "--pulse",
+        default="constant",
+        metavar="constant|half-sine:MS|trapezoid:RISE,PLATEAU,FALL|FILE.csv",
+        help="pulse shape (default: constant); see 'pulses' below",
+    )
+    add_solve_options(sim, SOLVE_FLAGS)
+    sim.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        dest="set",
+        help="override one property, with its unit (repeatable), e.g. "
+        "--set E=7428psi --set Y0=1.5in",
+    )
+    sim.add_argument(
+        "--properties",
+        metavar="FILE.toml",
+        help='TOML file of NAME = "VALUE UNIT" overrides (applied before --set)',
+    )
+    sim.add_argument(
+        "--units",
+        choices=("si", "imperial"),
+        default="imperial",
+        help="units of the output files and table (default: %(default)s, as the paper)",
+    )
+    sim.add_argument(
+        "--out", default="spinejax-out", metavar="DIR", help="output folder (default: %(default)s)"
+    )
+
+
+def run(args) -> int:
+    set_values = parse_set(args.set)
+    file_values = read_properties_file(args.properties) if args.properties else {}
+    props = build_properties(args.preset, file_values, set_values)
+    pulse = build_pulse(args.pulse, args.gz)
+    settings = {
+        "preset": args.preset,
+        "properties_file": args.properties,
+        "overrides_file": {k: v for k, v in file_values.items()},
+        "overrides_set": dict(set_values),
+        "command": "spinejax simulate",
+    }
+    run_simulation(
+        props,
+        pulse,
+        options=solve_options(args, SOLVE_FLAGS),
+        out_dir=args.out,
+        units=args.units,
+        settings=settings,
+        echo=sys.stdout,
+    )
+    return 0
