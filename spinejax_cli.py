@@ -32,6 +32,7 @@ def configure_environment(environ=os.environ) -> None:
 def main() -> int:
     if "jax" not in sys.modules:
         configure_environment()
+    # imported only now: importing spinejax imports JAX, which reads the environment once
     from spinejax._cli import main as cli_main
 
     return cli_main()

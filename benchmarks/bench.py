@@ -31,6 +31,7 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 sys.path.insert(0, str(HERE.parent / "tests"))
 from numpy_baseline import solve_numpy  # noqa: E402
+from reference_fd import fd_solve  # noqa: E402  # pyright: ignore[reportMissingImports]
 
 
 def machine() -> str:
@@ -119,17 +120,23 @@ def _per_core_devices(n):
     env = dict(os.environ, XLA_FLAGS=f"--xla_force_host_platform_device_count={cores}")
     proc = subprocess.run(
         [sys.executable, "-c", _PER_CORE.format(here=str(HERE), n=n)],
-        capture_output=True, text=True, check=True, env=env,
+        capture_output=True,
+        text=True,
+        check=True,
+        env=env,
     )
     devices, rate = proc.stdout.split()[-2:]
     return dict(devices=int(devices), samples=n, samples_per_s=float(rate))
 
 
 def main(argv=None):
-    ap = script_parser(__doc__)
+    ap = script_parser(__doc__ or "")
     ap.add_argument("--quick", action="store_true")
-    ap.add_argument("--full-vmap", action="store_true",
-                    help="also time the vmapped paths at batch 10,000 (~10 min more)")
+    ap.add_argument(
+        "--full-vmap",
+        action="store_true",
+        help="also time the vmapped paths at batch 10,000 (~10 min more)",
+    )
     args = ap.parse_args(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)  # the figure goes there too
@@ -137,17 +144,19 @@ def main(argv=None):
     print("machine:", res["machine"])
     p = sj.Properties.paper_1970()
     pulse = sj.constant(20)
-    NA, NB = 32, 32  # the defaults
-    kw = dict(n_axial=NA, n_bending=NB, n_save=401)
+    opts = sj.SolveOptions(n_save=401)  # the defaults: 32 axial / 32 bending modes, Dopri8
+    NA, NB = opts.n_axial, opts.n_bending
 
     # --- 2. single-solve latency and compile time
     t0 = time.perf_counter()
-    jax.block_until_ready(sj.simulate(p, pulse, **kw).ok)
+    jax.block_until_ready(sj.simulate(p, pulse, options=opts).ok)
     first = time.perf_counter() - t0
-    single = timeit(lambda: sj.simulate(p, pulse, **kw).ok, repeat=5)
+    compiled = sj.compile_count()
+    single = timeit(lambda: sj.simulate(p, pulse, options=opts).ok, repeat=5)
+    assert sj.compile_count() == compiled, "the timed solves recompiled"
     res["single_solve_s"] = single
     res["compile_s"] = first - single
-    steps = int(sj.simulate(p, pulse, **kw).num_steps)
+    steps = int(sj.simulate(p, pulse, options=opts).num_steps)
     res["steps"] = steps
     print(f"single solve {single * 1e3:.1f} ms ({steps} steps); compile {first - single:.1f} s")
 
@@ -155,7 +164,7 @@ def main(argv=None):
     sizes = [1, 100, 1000] if args.quick else [1, 100, 10_000]
     # throughput runs save 41 points: a (10,000 x 401)-point batch of every channel and state
     # would not fit this machine's memory (use chunks, as `spinejax mc` does)
-    kb = dict(kw, n_save=41)
+    ob = opts.replace(n_save=41)
     thr = {"default": {}, "vmap": {}, "vmap_shared_lam": {}}
     for n in sizes:
         for label, shared, chunk in (
@@ -168,7 +177,7 @@ def main(argv=None):
             b = batch_of(p, n, shared=shared)
             # compile ahead of time, so the big batch runs once, not twice
             run = (
-                jax.jit(lambda b, c=chunk: sj.simulate_batch(b, pulse, chunk=c, **kb).ok)
+                jax.jit(lambda b, c=chunk: sj.simulate_batch(b, pulse, chunk=c, options=ob).ok)
                 .lower(b)
                 .compile()
             )
@@ -189,23 +198,25 @@ def main(argv=None):
     )
     best = max(res["throughput_per_core_devices"]["samples_per_s"], thr["default"][max(sizes)])
     # the same solve with Tsit5 (the default before dopri8): more, cheaper steps
-    k5 = dict(kw, solver="tsit5")
-    res["single_solve_tsit5_s"] = timeit(lambda: sj.simulate(p, pulse, **k5).ok, repeat=5)
-    res["steps_tsit5"] = int(sj.simulate(p, pulse, **k5).num_steps)
-    print(f"tsit5 single solve {res['single_solve_tsit5_s'] * 1e3:.1f} ms "
-          f"({res['steps_tsit5']} steps)")
+    o5 = opts.replace(solver="tsit5")
+    res["single_solve_tsit5_s"] = timeit(lambda: sj.simulate(p, pulse, options=o5).ok, repeat=5)
+    res["steps_tsit5"] = int(sj.simulate(p, pulse, options=o5).num_steps)
+    print(
+        f"tsit5 single solve {res['single_solve_tsit5_s'] * 1e3:.1f} ms "
+        f"({res['steps_tsit5']} steps)"
+    )
 
     # --- 3. gradient and Jacobian cost
     def loss(E, lam, y0):
-        r = sj.simulate(p.replace(E=E, lam_bar=lam, Y0=y0), pulse, **kw)
+        r = sj.simulate(p.replace(E=E, lam_bar=lam, Y0=y0), pulse, options=opts)
         return jnp.mean((r.midspan_stress_total / 1e6) ** 2)
 
     def outputs(theta):
         r = sj.simulate(
             p.replace(E=theta[0], lam_bar=theta[1], Y0=theta[2]),
             pulse,
+            options=opts,
             adjoint=dfx.ForwardMode(),
-            **kw,
         )
         return jnp.stack([r.midspan_deflection, r.base_force, r.midspan_stress_total])
 
@@ -221,8 +232,9 @@ def main(argv=None):
     adj = dfx.RecursiveCheckpointAdjoint(checkpoints=4096)
 
     def loss_ck(E, lam, y0):
-        r = sj.simulate(p.replace(E=E, lam_bar=lam, Y0=y0), pulse, adjoint=adj, max_steps=4096,
-                        **kw)
+        r = sj.simulate(
+            p.replace(E=E, lam_bar=lam, Y0=y0), pulse, options=opts, adjoint=adj, max_steps=4096
+        )
         return jnp.mean((r.midspan_stress_total / 1e6) ** 2)
 
     g_ck = jax.jit(jax.grad(loss_ck, argnums=(0, 1, 2)))
@@ -239,10 +251,12 @@ def main(argv=None):
     )
 
     # --- 5. baselines: NumPy RHS under solve_ivp, and the FD reference at equal accuracy
-    ref = sj.simulate(p, pulse, n_axial=64, n_bending=24, rtol=1e-11, atol=1e-13, n_save=401)
+    ref = sj.simulate(
+        p, pulse, options=opts.replace(n_axial=64, n_bending=24, rtol=1e-11, atol=1e-13)
+    )
     ref_defl = np.asarray(ref.midspan_deflection)
     pk = np.max(np.abs(ref_defl))
-    ours = sj.simulate(p, pulse, **kw)
+    ours = sj.simulate(p, pulse, options=opts)
     err_ours = float(np.max(np.abs(np.asarray(ours.midspan_deflection) - ref_defl)) / pk)
     base = {}
     for method in ("RK45", "DOP853"):
@@ -261,8 +275,6 @@ def main(argv=None):
             f"solve_ivp {method}: {t:.2f} s/sample (nfev {nfev}, err {e:.1e}); spinejax single "
             f"{t / single:.0f}x faster, best batched {t * best:.0f}x faster per sample"
         )
-    from reference_fd import fd_solve
-
     T, L, lam, Y0 = (float(v) for v in (p.time_unit, p.L_nd, p.lam_nd, p.Y0_nd))
     a = 20 * sj.G0 / float(p.accel_unit)
     ts = np.linspace(0, 0.040, 401) / T
@@ -284,9 +296,9 @@ def main(argv=None):
     stress_ref = np.asarray(ref.midspan_stress_total)
     for na, nb in ((8, 4), (16, 8), (24, 12), (32, 16), (48, 20)):
         for rtol in (1e-5, 1e-6, 1e-8):
-            kk = dict(n_axial=na, n_bending=nb, n_save=401, rtol=rtol, atol=rtol * 1e-2)
-            t = timeit(lambda kk=kk: sj.simulate(p, pulse, **kk).ok, repeat=2)
-            r = sj.simulate(p, pulse, **kk)
+            o_nr = opts.replace(n_axial=na, n_bending=nb, rtol=rtol, atol=rtol * 1e-2)
+            t = timeit(lambda o_nr=o_nr: sj.simulate(p, pulse, options=o_nr).ok, repeat=2)
+            r = sj.simulate(p, pulse, options=o_nr)
             ed = float(np.max(np.abs(np.asarray(r.midspan_deflection) - ref_defl)) / pk)
             es = float(
                 np.max(np.abs(np.asarray(r.midspan_stress_total) - stress_ref)) / np.max(stress_ref)
@@ -303,15 +315,15 @@ def main(argv=None):
     p32 = jax.tree_util.tree_map(lambda v: v.astype(jnp.float32), p)
     pulse32 = sj.Constant(amplitude=jnp.float32(20 * sj.G0))
     ts32 = jnp.linspace(0, 0.040, 401, dtype=jnp.float32)
-    k32 = dict(n_axial=NA, n_bending=NB, rtol=1e-5, atol=1e-7)
+    o32 = sj.SolveOptions(n_axial=NA, n_bending=NB, rtol=1e-5, atol=1e-7)
     n = 100
     b64, b32 = (
         batch_of(p, n),
         jax.tree_util.tree_map(lambda v: v.astype(jnp.float32), batch_of(p, n)),
     )
-    t64 = timeit(lambda: sj.simulate_batch(b64, pulse, ts=np.asarray(ts32, float), **k32).ok)
-    t32 = timeit(lambda: sj.simulate_batch(b32, pulse32, ts=ts32, **k32).ok)
-    r32 = sj.simulate(p32, pulse32, ts=ts32, **k32)
+    t64 = timeit(lambda: sj.simulate_batch(b64, pulse, options=o32, ts=np.asarray(ts32, float)).ok)
+    t32 = timeit(lambda: sj.simulate_batch(b32, pulse32, options=o32, ts=ts32).ok)
+    r32 = sj.simulate(p32, pulse32, options=o32, ts=ts32)
     e32 = float(
         np.max(np.abs(np.asarray(r32.midspan_stress_total, float) - stress_ref))
         / np.max(stress_ref)
@@ -333,7 +345,8 @@ def main(argv=None):
         with tempfile.TemporaryDirectory() as d:
             t0 = time.perf_counter()
             subprocess.run(
-                [sys.executable, "-m", "spinejax._cli", "simulate", "--out", str(Path(d) / "o")],
+                # the console script's launcher: it sets the CLI's environment first
+                [sys.executable, "-m", "spinejax_cli", "simulate", "--out", str(Path(d) / "o")],
                 check=True,
                 capture_output=True,
                 env=dict(os.environ, **env),

@@ -17,10 +17,7 @@ def numpy_system(props, n_axial, n_bending, supports="pinned"):
     """(rhs(t, state, a), initial state, modal arrays): undamped, a = base acceleration
     (non-dimensional); the state is laid out as spinejax's flat state."""
     m = sj.assemble(props, sj.ModelConfig(n_axial=n_axial, n_bending=n_bending, supports=supports))
-    M = {
-        k: np.asarray(getattr(m, k))
-        for k in ("b", "k", "m", "wq", "dphi", "kb", "Yrest", "dy0")
-    }
+    M = {k: np.asarray(getattr(m, k)) for k in ("b", "k", "m", "wq", "dphi", "kb", "Yrest", "dy0")}
     L, lam = float(m.L), float(m.lam)
     M["dpsi"] = np.asarray(m.dpsi_xi) / L  # d psi / dx at the quadrature points
     na, nb = n_axial, n_bending
@@ -57,6 +54,7 @@ def solve_numpy(
         rhs, (0.0, ts[-1]), y0, method=method, rtol=rtol, atol=atol, t_eval=ts, args=(a,)
     )
     Y = sol.y[2 * n_axial : 2 * n_axial + n_bending]
-    psi_mid = sj._basis.bending_basis("pinned", n_bending, (0.5,))[0][0]
+    # the pinned modes sqrt(2) sin(j pi x / L) at mid-span
+    psi_mid = np.sqrt(2.0) * np.sin(np.arange(1, n_bending + 1) * np.pi * 0.5)
     defl = (psi_mid @ (Y - M["Yrest"][:, None])) * float(props.r)
     return defl, sol.nfev

@@ -29,6 +29,7 @@ import json
 import sys
 import tempfile
 from pathlib import Path
+from typing import Any
 
 import diffrax as dfx
 import equinox as eqx
@@ -38,11 +39,19 @@ import numpy as np
 import optimistix as optx
 
 import spinejax as sj
-from spinejax._model import ModelConfig, assemble, initial_state, vector_field
+from spinejax import assemble
+
+# The model's right-hand side and rest state are internals on purpose: this profile times
+# them alone and runs diffeqsolve on them without simulate's assembly and output recovery.
+from spinejax._model import initial_state, vector_field
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 from bench import batch_of, machine, script_parser, timeit, write_results  # noqa: E402
+
+# simulate's defaults (32 axial / 32 bending modes, Dopri8, rtol 1e-8): the bare solves below
+# use the same discretisation, solver, tolerances and step limit.
+DEFAULTS = sj.SolveOptions()
 
 
 def _rhs_loop(args, n=100):
@@ -53,7 +62,7 @@ def _rhs_loop(args, n=100):
 
 
 def rhs_cost(p, pulse):
-    cfg = ModelConfig()
+    cfg = DEFAULTS.config
     out = {}
     m = assemble(p, cfg)
     y = initial_state(m) + 1e-4
@@ -94,16 +103,29 @@ def solver_overhead(n_state=131, n_steps_T=20.0):
         y0 = (
             jnp.concatenate([jnp.full(n, 1e-3), jnp.zeros(n)])
             if flat
-            else (jnp.full(h, 1e-3), jnp.full(n - h, 1e-3), jnp.zeros(h), jnp.zeros(n - h),
-                  jnp.zeros(3))
+            else (
+                jnp.full(h, 1e-3),
+                jnp.full(n - h, 1e-3),
+                jnp.zeros(h),
+                jnp.zeros(n - h),
+                jnp.zeros(3),
+            )
         )
         ctrl = dfx.ClipStepSizeController(
             dfx.PIDController(rtol=1e-8, atol=1e-10), jump_ts=jnp.array([0.0])
         )
         sol = dfx.diffeqsolve(
-            dfx.ODETerm(vf_flat if flat else vf_tuple), dfx.Dopri8(), 0.0, n_steps_T, None, y0,
-            args=w * s, saveat=dfx.SaveAt(ts=jnp.linspace(0, n_steps_T, 41)),
-            stepsize_controller=ctrl, max_steps=100_000, throw=False,
+            dfx.ODETerm(vf_flat if flat else vf_tuple),
+            dfx.Dopri8(),
+            0.0,
+            n_steps_T,
+            None,
+            y0,
+            args=w * s,
+            saveat=dfx.SaveAt(ts=jnp.linspace(0, n_steps_T, 41)),
+            stepsize_controller=ctrl,
+            max_steps=100_000,
+            throw=False,
         )
         return sol.stats["num_steps"]
 
@@ -122,22 +144,31 @@ def solver_overhead(n_state=131, n_steps_T=20.0):
 
 def _theta_args(p, pulse, ts, theta):
     q = p.replace(E=theta[0], lam_bar=theta[1], Y0=theta[2])
-    return (assemble(q, ModelConfig()), pulse, q.time_unit, q.accel_unit), ts / q.time_unit
+    return (assemble(q, DEFAULTS.config), pulse, q.time_unit, q.accel_unit), ts / q.time_unit
 
 
 def _bare_solve(y0, args, ts_nd, rhs, norm, adjoint=None):
     ctrl = dfx.ClipStepSizeController(
-        dfx.PIDController(rtol=1e-8, atol=1e-10, norm=norm), jump_ts=jnp.zeros(1)
+        dfx.PIDController(rtol=DEFAULTS.rtol, atol=DEFAULTS.atol, norm=norm), jump_ts=jnp.zeros(1)
     )
     return dfx.diffeqsolve(
-        dfx.ODETerm(rhs), dfx.Dopri8(), 0.0, ts_nd[-1], None, y0, args=args,
-        saveat=dfx.SaveAt(ts=ts_nd), stepsize_controller=ctrl, max_steps=100_000,
-        throw=False, adjoint=adjoint or dfx.RecursiveCheckpointAdjoint(),
+        dfx.ODETerm(rhs),
+        DEFAULTS.diffrax_solver,
+        0.0,
+        ts_nd[-1],
+        None,
+        y0,
+        args=args,
+        saveat=dfx.SaveAt(ts=ts_nd),
+        stepsize_controller=ctrl,
+        max_steps=DEFAULTS.max_steps,
+        throw=False,
+        adjoint=adjoint or DEFAULTS.diffrax_adjoint,
     )
 
 
 def split_single(p, pulse):
-    cfg = ModelConfig()
+    cfg = DEFAULTS.config
 
     def bare(q):
         m = assemble(q, cfg)
@@ -155,11 +186,10 @@ def split_single(p, pulse):
 def step_counts(p, pulse):
     rows = []
     for nb in (8, 16, 24, 32):
-        omega = float(assemble(p, ModelConfig(n_bending=nb)).omega_b.max())
+        omega = float(assemble(p, DEFAULTS.replace(n_bending=nb).config).omega_b.max())
         for rtol in (1e-6, 1e-8):
             r = sj.simulate(p, pulse, n_bending=nb, rtol=rtol, atol=rtol * 1e-2, n_save=41)
-            rows.append(dict(n_bending=nb, rtol=rtol, steps=int(r.num_steps),
-                             omega_max_nd=omega))
+            rows.append(dict(n_bending=nb, rtol=rtol, steps=int(r.num_steps), omega_max_nd=omega))
     T = 0.040 / float(p.time_unit)
     for r in rows:
         # radians the stiffest bending mode turns through in 40 ms: an explicit method's
@@ -176,7 +206,8 @@ def _moving(args, tans):
     array, which jax.jacfwd's symbolic zeros avoid."""
     return jax.tree_util.tree_map(
         lambda a, *t: bool(eqx.is_inexact_array(a) and any(bool(jnp.any(x != 0)) for x in t)),
-        args, *tans,
+        args,
+        *tans,
     )
 
 
@@ -206,7 +237,7 @@ def _sensitivity_jacobian(p, pulse, ts, theta, moving):
         return outs[0][0], [o[1] for o in outs]
 
     sol = _bare_solve((y0_of(dyn), S0), (dyn, ddyn), ts_nd, aug, lambda e: optx.rms_norm(e[0]))
-    ys, Ss = sol.ys
+    ys, Ss = sol.ys  # pyright: ignore[reportGeneralTypeIssues]  (saved: SaveAt(ts=...))
     # the save times are t / (r/c) and move with E: add f(t_i) d t_i
     fs = jax.vmap(lambda t, y: vector_field(t, y, args))(ts_nd, ys)
     return ys, jnp.stack([Ss[i] + fs * dirs[i][1][:, None] for i in range(k)], -1)
@@ -269,8 +300,9 @@ def derivative_costs(p, pulse):
 
     def fwd_fm(th):
         a, ts_nd = _theta_args(p, pulse, ts, th)
-        return _bare_solve(initial_state(a[0]), a, ts_nd, vector_field, optx.rms_norm,
-                           dfx.ForwardMode()).ys
+        return _bare_solve(
+            initial_state(a[0]), a, ts_nd, vector_field, optx.rms_norm, dfx.ForwardMode()
+        ).ys
 
     g = jax.jit(fwd)
     t_fwd = timeit(lambda: g(theta), repeat=5)
@@ -307,27 +339,33 @@ def xla_trace(p, pulse, B=100):
 
 
 def main(argv=None):
-    ap = script_parser(__doc__)
+    ap = script_parser(__doc__ or "")
     ap.add_argument("--trace", action="store_true")
     args = ap.parse_args(argv)
     p = sj.Properties.paper_1970()
     pulse = sj.constant(20)
-    res = {"machine": machine()}
+    res: dict[str, Any] = {"machine": machine()}
     print("machine:", res["machine"])
     res["rhs"] = rhs_cost(p, pulse)
     print("right-hand side [us]:", {k: round(v, 2) for k, v in res["rhs"].items()})
     res["solver_overhead"] = solver_overhead()
-    print("diffrax loop, trivial RHS [us per sample-step]:",
-          {k: round(v, 2) for k, v in res["solver_overhead"].items()})
+    print(
+        "diffrax loop, trivial RHS [us per sample-step]:",
+        {k: round(v, 2) for k, v in res["solver_overhead"].items()},
+    )
     res["split"] = split_single(p, pulse)
     print("single solve [ms]:", {k: round(v * 1e3, 1) for k, v in res["split"].items()})
     res["steps"] = step_counts(p, pulse)
     for r in res["steps"]:
-        print(f"  n_bending {r['n_bending']:>2} rtol {r['rtol']:g}: {r['steps']} steps "
-              f"(stiffest mode turns {r['stiffest_mode_radians']:.0f} rad in 40 ms)")
+        print(
+            f"  n_bending {r['n_bending']:>2} rtol {r['rtol']:g}: {r['steps']} steps "
+            f"(stiffest mode turns {r['stiffest_mode_radians']:.0f} rad in 40 ms)"
+        )
     res["derivatives"] = derivative_costs(p, pulse)
-    print("derivatives:", {k: v if isinstance(v, str) else float(f"{v:.3g}")
-                           for k, v in res["derivatives"].items()})
+    print(
+        "derivatives:",
+        {k: v if isinstance(v, str) else float(f"{v:.3g}") for k, v in res["derivatives"].items()},
+    )
     if args.trace:
         res["xla_ops_vmapped_batch100"] = xla_trace(p, pulse)
         for r in res["xla_ops_vmapped_batch100"]:

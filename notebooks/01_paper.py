@@ -23,7 +23,8 @@ import numpy as np
 import spinejax as sj
 
 SMOKE = os.environ.get("SPINEJAX_SMOKE") == "1"
-modes = dict(n_axial=8, n_bending=6) if SMOKE else dict(n_axial=32, n_bending=32)
+# one options object for every solve: 40 ms, 401 saved times, pinned ends by default
+options = sj.SolveOptions(n_axial=8, n_bending=6) if SMOKE else sj.SolveOptions()
 props = sj.Properties.paper_1970()
 print(f"c = sqrt(E/mu) = {float(props.wave_speed) / 0.3048:.1f} ft/s (paper: 120 ft/s)")
 print(
@@ -38,8 +39,8 @@ print(f"continuum rod first axial mode = {float(props.axial_frequency()):.2f} Hz
 # %%
 runs = {}
 for gz in (10, 20):
-    runs[gz, "curved"] = sj.simulate(props, sj.constant(gz), **modes)
-    runs[gz, "straight"] = sj.simulate(props.replace(Y0=0.0), sj.constant(gz), **modes)
+    runs[gz, "curved"] = sj.simulate(props, sj.constant(gz), options=options)
+    runs[gz, "straight"] = sj.simulate(props.replace(Y0=0.0), sj.constant(gz), options=options)
 
 for (gz, kind), r in runs.items():
     c = r.columns("imperial")
@@ -84,10 +85,30 @@ fig.savefig(os.environ.get("SPINEJAX_NB_OUT", "/tmp") + "/01_paper.png", dpi=90)
 
 # %% [markdown]
 # ## Validity
-# The slope leaves the moderate-rotation range (0.5 rad) well inside the 40 ms window at 20 G:
-# results after that time are flagged in `Response.valid` and in the CLI's summary.
+# The slope leaves the moderate-rotation range (`sj.SLOPE_LIMIT` = 0.5 rad) well inside the
+# 40 ms window at 20 G: results after that time are flagged in `Response.valid` and in the
+# CLI's summary.
 
 # %%
 r = runs[20, "curved"]
 t_bad = np.asarray(r.t)[~np.asarray(r.valid)]
+print(f"slope limit {sj.SLOPE_LIMIT} rad, axial strain limit {sj.STRAIN_LIMIT:.0%}")
 print("first invalid time at 20 G:", f"{t_bad[0] * 1e3:.1f} ms" if t_bad.size else "none")
+
+# %% [markdown]
+# ## The numbers of docs/paper_comparison.md, and the DRI
+# `sj.paper_numbers` turns the four responses into the per-level table that
+# `spinejax paper` writes to `paper_summary.json`, with the Stech-Payne DRI (`sj.dri`) of
+# each pulse.
+
+# %%
+curved = {float(gz): runs[gz, "curved"] for gz in (10, 20)}
+straight = {float(gz): runs[gz, "straight"] for gz in (10, 20)}
+numbers = sj.paper_numbers(curved, straight, props, "imperial")
+for level, n in numbers.items():
+    b = n["base_force_max"]
+    print(
+        f"{level}: base force max {b['curved']:.0f} {b['unit']} curved vs "
+        f"{b['straight']:.0f} straight; bending share at 40 ms "
+        f"{n['bending_share']['at_end']['share']:.0%}; DRI {n['dri']['value']:.2f} G"
+    )

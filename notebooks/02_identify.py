@@ -20,8 +20,7 @@ import json
 import os
 from pathlib import Path
 
-from spinejax._campaign import load_campaign
-from spinejax._fit import fit
+from spinejax import fit, load_campaign
 
 SMOKE = os.environ.get("SPINEJAX_SMOKE") == "1"
 ROOT = Path(__file__).resolve().parents[1] if "__file__" in globals() else Path("..")
@@ -46,9 +45,7 @@ for name in ("literature_soft", "literature_both", "non_identifiable"):
 # %%
 problem, opts, _ = load_campaign(ROOT / "fit" / "synthetic_drop.toml")
 if SMOKE:
-    import dataclasses
-
-    problem = dataclasses.replace(problem, n_axial=8, n_bending=4)
+    problem = problem.replace(n_axial=8, n_bending=4)  # SolveOptions fields by name
     opts = dict(opts, multistart=1, profile_points=7)
 res = fit(problem, **opts)
 truth = json.loads((ROOT / "data" / "synthetic_drop_truth.json").read_text())["truth_si"]

@@ -42,15 +42,22 @@ from pathlib import Path
 
 import numpy as np
 
-from spinejax._sensitivity import local_sensitivity, sobol_analysis
-from spinejax._uq import display_unit, load_spec, run_mc
+from spinejax import (
+    format_summary,
+    load_spec,
+    local_sensitivity,
+    plot_global,
+    plot_local_series,
+    run_mc,
+    sobol_analysis,
+)
 
 SMOKE = os.environ.get("SPINEJAX_SMOKE") == "1"
 try:
     ROOT = Path(__file__).resolve().parents[1]
 except NameError:  # in Jupyter: the notebook's folder is the working directory
     ROOT = Path.cwd().resolve().parent
-OUT = Path(os.environ.get("SPINEJAX_NOTEBOOK_OUT") or tempfile.mkdtemp(prefix="spinejax-nb03-"))
+OUT = Path(os.environ.get("SPINEJAX_NB_OUT") or tempfile.mkdtemp(prefix="spinejax-nb03-"))
 OUT.mkdir(parents=True, exist_ok=True)
 
 spec = load_spec(ROOT / "uq" / "paper_20g.toml")
@@ -85,10 +92,11 @@ def show(path):
 
 # %%
 for inp in spec.inputs:
-    kind = {"pressure": "stress"}.get(inp.kind, inp.kind)
-    label, f = display_unit(kind, spec.units)
-    print(f"{inp.name:>9}: {inp.dist.describe(label, f):<70} median {inp.dist.median() * f:.4g} "
-          f"{label}")
+    label, f = inp.display_unit(spec.units)
+    print(
+        f"{inp.name:>9}: {inp.dist.describe(label, f):<70} median {inp.dist.median() * f:.4g} "
+        f"{label}"
+    )
 print(f"failure: {spec.failure.output} > strength")
 
 # %% [markdown]
@@ -104,22 +112,26 @@ print(f"failure: {spec.failure.output} > strength")
 t = time.time()
 loc = local_sensitivity(spec)
 print(f"local sensitivities in {time.time() - t:.1f} s")
-names = loc["inputs"]
-outs = ["peak_stress_total", "bending_share", "peak_base_force", "peak_head_force",
-        "peak_deflection"]
+names = loc.inputs
+outs = [
+    "peak_stress_total",
+    "bending_share",
+    "peak_base_force",
+    "peak_head_force",
+    "peak_deflection",
+]
 print(f"{'':>20}" + "".join(f"{n:>9}" for n in names))
 for o in outs:
-    e = loc["elasticity"][o]
-    print(f"{o:>20}" + "".join(f"{e[n]:>+9.2f}" if e[n] is not None else f"{'-':>9}"
-                               for n in names))
+    e = loc.elasticity[o]
+    print(
+        f"{o:>20}" + "".join(f"{e[n]:>+9.2f}" if e[n] is not None else f"{'-':>9}" for n in names)
+    )
 
 # %% [markdown]
 # The time histories p dy(t)/dp / max|y| show *when* a property matters: E and the mass
 # terms set the axial wave (its arrival and reflections), Y0 and r the growth of the bow.
 
 # %%
-from spinejax._sensitivity import plot_local_series  # noqa: E402
-
 show(plot_local_series(spec, loc, OUT / "local_timeseries.png"))
 
 # %% [markdown]
@@ -135,23 +147,27 @@ show(plot_local_series(spec, loc, OUT / "local_timeseries.png"))
 
 # %%
 t = time.time()
-summary = run_mc(spec, N_MC, OUT / "mc", seed=1, chunk=CHUNK, progress=False)
+mc = run_mc(spec, N_MC, OUT / "mc", seed=1, chunk=CHUNK, progress=False)
+summary = mc.summary
 print(f"{N_MC} samples in {time.time() - t:.1f} s")
-from spinejax._uq import format_summary  # noqa: E402
-
 print(format_summary(summary))
-c = summary["counts"]
-print(f"failed: {c['failed']} {c['failed_by_reason']}; outside validity: {c['invalid']} "
-      f"{c['invalid_by_reason']}")
+c = summary.counts
+print(
+    f"failed: {c['failed']} {c['failed_by_reason']}; outside validity: {c['invalid']} "
+    f"{c['invalid_by_reason']}"
+)
 
 # %%
-st = summary["outputs"]["peak_stress_total"]["stats"]
+st = summary.outputs["peak_stress_total"].stats
 q = st["quantiles"]
-print(f"peak mid-span fibre stress: mean {st['mean']:.0f} +- {st['mean_se']:.0f} psi (MC SE), "
-      f"90 % of samples between {q['q05']['value']:.0f} and {q['q95']['value']:.0f} psi")
-ex = summary["exceedance"]
-print(f"P(stress > strength) = {ex['probability']:.3f}, 95 % Wilson CI "
-      f"[{ex['ci'][0]:.3f}, {ex['ci'][1]:.3f}]")
+print(
+    f"peak mid-span fibre stress: mean {st['mean']:.0f} +- {st['mean_se']:.0f} psi (MC SE), "
+    f"90 % of samples between {q['q05']['value']:.0f} and {q['q95']['value']:.0f} psi"
+)
+ex = summary.exceedance
+print(
+    f"P(stress > strength) = {ex.probability:.3f}, 95 % Wilson CI [{ex.ci[0]:.3f}, {ex.ci[1]:.3f}]"
+)
 show(OUT / "mc" / "histograms.png")
 show(OUT / "mc" / "ecdf.png")
 
@@ -165,22 +181,24 @@ show(OUT / "mc" / "ecdf.png")
 
 # %%
 t = time.time()
-sob, _ = sobol_analysis(spec, N_SOBOL, seed=2, n_boot=500, chunk=CHUNK)
-print(f"Sobol: {sob['evaluations']} solves in {time.time() - t:.1f} s "
-      f"({sob['base_rows_dropped_failed']} base rows dropped for failed solves)")
+sob = sobol_analysis(spec, N_SOBOL, seed=2, n_boot=500, chunk=CHUNK)
+print(
+    f"Sobol: {sob.evaluations} solves in {time.time() - t:.1f} s "
+    f"({sob.base_rows_dropped_failed} base rows dropped for failed solves)"
+)
 for o in ("peak_stress_total", "bending_share", "peak_base_force", "load_ratio"):
-    v = sob["outputs"][o]
-    if "indices" not in v:
-        print(o, v["note"])
+    v = sob.outputs[o]
+    if v.indices is None:
+        print(o, v.note)
         continue
-    ind = v["indices"]
-    row = ", ".join(f"{k} {ind[k]['ST']:.2f} [{ind[k]['ST_ci'][0]:.2f}, {ind[k]['ST_ci'][1]:.2f}]"
-                    for k in v["ranking_by_ST"][:4])
+    ind = v.indices
+    row = ", ".join(
+        f"{k} {ind[k].ST:.2f} [{ind[k].ST_ci[0]:.2f}, {ind[k].ST_ci[1]:.2f}]"
+        for k in v.ranking_by_ST[:4]
+    )
     print(f"{o:>18}  ST: {row}")
 
 # %%
-from spinejax._sensitivity import plot_global  # noqa: E402
-
 show(plot_global(spec, sob, OUT / "sobol.png"))
 
 # %% [markdown]
@@ -192,18 +210,16 @@ show(plot_global(spec, sob, OUT / "sobol.png"))
 # buckling bounded only by stretching).
 
 # %%
-rc = summary["rank_correlations"]["peak_stress_total"]
+rc = summary.rank_correlations["peak_stress_total"]
 xs = {}
-import pandas as pd  # noqa: E402
-
-df = pd.read_parquet(OUT / "mc" / "samples.parquet")
+df = mc.samples  # the sample table, as in samples.parquet
 for k in rc:
     xs[k] = float(np.std(np.log(df[k])))
-ind = sob["outputs"]["peak_stress_total"].get("indices", {})
+ind = sob.outputs["peak_stress_total"].indices or {}
 print(f"{'input':>8}{'elast x sd(ln)':>16}{'Spearman':>10}{'Sobol ST':>10}")
 for k in sorted(rc, key=lambda k: -abs(rc[k] or 0)):
-    e = loc["elasticity"]["peak_stress_total"].get(k)
+    e = loc.elasticity["peak_stress_total"].get(k)
     lin = e * xs[k] if e is not None else float("nan")
-    stv = ind.get(k, {}).get("ST", float("nan"))
+    stv = ind[k].ST if k in ind else float("nan")
     print(f"{k:>8}{lin:>+16.3f}{rc[k]:>+10.2f}{stv:>10.2f}")
 print(f"total time {time.time() - T0:.1f} s")

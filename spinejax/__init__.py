@@ -1,20 +1,59 @@
 """spinejax: differentiable dynamics of the curved human spine under +Gz acceleration.
 
 A modal Galerkin model of the 1970 curved-spine paper's equations (1)-(4), integrated with
-diffrax, differentiable in every property. float64 is enabled on import (the science needs
-it); pass float32 properties for throughput.
-"""
+diffrax, differentiable in every property, with fitting, uncertainty and sensitivity tools
+on top. Every public name is re-exported here (the modules behind them are private):
 
-import importlib.metadata
+- the model: ``Properties``, pulses (``constant``, ``half_sine``, ``trapezoid``,
+  ``Tabulated``), ``SolveOptions``, ``simulate``, ``simulate_batch``, ``Response``,
+  ``CHANNELS``, ``linear_modes``, ``dri``, the observables (``observe``, ``OBSERVABLES``);
+- identification: ``load_campaign``, ``fit``, ``FitResult``, ``coverage_study``;
+- uncertainty: ``load_spec``, ``run_mc``, ``McResult``, ``evaluate_samples``, ...;
+- sensitivity: ``local_sensitivity``, ``sobol_analysis``, ``morris_analysis``, ...;
+- reports: ``run_simulation``, ``run_paper``, ``paper_numbers``, ``plot_response``, ...;
+- errors: ``SpinejaxInputError`` (bad input; subclasses ``UnitError``, ``PropertyError``,
+  ``OptionError``, ``PulseError``, ``SpecError``, ``CampaignError``), ``SolveError``,
+  ``OutputError``.
+
+Importing spinejax turns on JAX's float64 mode for the process (``jax_enable_x64``), a
+deliberate choice: the science needs it (tests/test_api.py checks it). float32 stays
+available per call by passing float32 properties. Nothing else changes on import: the
+command line's environment (``EQX_ON_ERROR``, ``XLA_FLAGS``) is set by its launcher,
+``spinejax_cli``, not here.
+"""
 
 import jax
 
-# Deliberate and documented (README, tests/test_api.py): the science needs float64, so
-# importing spinejax turns on JAX's x64 mode for the process. float32 stays available per
-# call (pass float32 properties); nothing else is changed on import.
 jax.config.update("jax_enable_x64", True)
 
 from ._basis import axial_roots as axial_roots
+from ._dri import dri as dri
+from ._dri import pulse_end as pulse_end
+from ._errors import CampaignError as CampaignError
+from ._errors import OptionError as OptionError
+from ._errors import OutputError as OutputError
+from ._errors import PropertyError as PropertyError
+from ._errors import PulseError as PulseError
+from ._errors import SolveError as SolveError
+from ._errors import SpecError as SpecError
+from ._errors import SpinejaxInputError as SpinejaxInputError
+from ._errors import UnitError as UnitError
+from ._fit import Campaign as Campaign
+from ._fit import CoverageStudy as CoverageStudy
+from ._fit import FitResult as FitResult
+from ._fit import FreeParameter as FreeParameter
+from ._fit import ParameterCoverage as ParameterCoverage
+from ._fit import ParameterFit as ParameterFit
+from ._fit import Problem as Problem
+from ._fit import Profile as Profile
+from ._fit import ScalarData as ScalarData
+from ._fit import SeriesData as SeriesData
+from ._fit import Verdict as Verdict
+from ._fit import coverage_study as coverage_study
+from ._fit import fit as fit
+from ._fit import load_campaign as load_campaign
+from ._fit import read_scalar_data as read_scalar_data
+from ._fit import read_series as read_series
 from ._forcing import Constant as Constant
 from ._forcing import HalfSine as HalfSine
 from ._forcing import Pulse as Pulse
@@ -26,36 +65,81 @@ from ._forcing import parse_pulse as parse_pulse
 from ._forcing import trapezoid as trapezoid
 from ._linear import LinearModes as LinearModes
 from ._linear import linear_modes as linear_modes
-from ._errors import CampaignError as CampaignError
-from ._errors import OptionError as OptionError
-from ._errors import OutputError as OutputError
-from ._errors import PropertyError as PropertyError
-from ._errors import PulseError as PulseError
-from ._errors import SolveError as SolveError
-from ._errors import SpecError as SpecError
-from ._errors import SpinejaxInputError as SpinejaxInputError
-from ._errors import UnitError as UnitError
 from ._model import ModelConfig as ModelConfig
 from ._model import assemble as assemble
-from ._properties import PROPERTY_FIELDS as PROPERTY_FIELDS
+from ._observables import FIT_OPTIONS as FIT_OPTIONS
+from ._observables import OBSERVABLES as OBSERVABLES
+from ._observables import axial_frequency as axial_frequency
+from ._observables import bending_frequency as bending_frequency
+from ._observables import observe as observe
+from ._observables import time_of_flight as time_of_flight
+from ._observables import wave_speed_tof as wave_speed_tof
 from ._options import SolveOptions as SolveOptions
+from ._properties import PROPERTY_FIELDS as PROPERTY_FIELDS
 from ._properties import Properties as Properties
 from ._properties import check_properties as check_properties
+from ._report import OUTPUT_FILES as OUTPUT_FILES
+from ._report import format_paper as format_paper
+from ._report import format_peaks as format_peaks
+from ._report import paper_numbers as paper_numbers
+from ._report import plot_fig2 as plot_fig2
+from ._report import plot_fig3 as plot_fig3
+from ._report import plot_fig4 as plot_fig4
+from ._report import plot_response as plot_response
+from ._report import read_timeseries as read_timeseries
+from ._report import run_paper as run_paper
+from ._report import run_simulation as run_simulation
+from ._report import summarize_run as summarize_run
+from ._report import write_timeseries as write_timeseries
 from ._response import CHANNELS as CHANNELS
 from ._response import SLOPE_LIMIT as SLOPE_LIMIT
 from ._response import STRAIN_LIMIT as STRAIN_LIMIT
 from ._response import Response as Response
+from ._sensitivity import LocalSensitivity as LocalSensitivity
+from ._sensitivity import MorrisResult as MorrisResult
+from ._sensitivity import SobolEstimates as SobolEstimates
+from ._sensitivity import SobolResult as SobolResult
+from ._sensitivity import format_sensitivity as format_sensitivity
+from ._sensitivity import ishigami as ishigami
+from ._sensitivity import ishigami_indices as ishigami_indices
+from ._sensitivity import local_sensitivity as local_sensitivity
+from ._sensitivity import morris_analysis as morris_analysis
+from ._sensitivity import plot_global as plot_global
+from ._sensitivity import plot_local as plot_local
+from ._sensitivity import plot_local_series as plot_local_series
+from ._sensitivity import run_sensitivity as run_sensitivity
+from ._sensitivity import saltelli_unit as saltelli_unit
+from ._sensitivity import sobol_analysis as sobol_analysis
+from ._sensitivity import sobol_indices as sobol_indices
+from ._sensitivity import split_saltelli as split_saltelli
 from ._solve import compile_count as compile_count
 from ._solve import simulate as simulate
 from ._solve import simulate_batch as simulate_batch
 from ._units import G0 as G0
-
-# ---- fitting (spinejax._fit) ----
-# ---- uncertainty (spinejax._uq) ----
-# ---- sensitivity (spinejax._sensitivity) ----
-# ---- reports (spinejax._report), DRI, observables ----
-
-try:
-    __version__ = importlib.metadata.version("spinejax")
-except importlib.metadata.PackageNotFoundError:  # running from a source tree
-    __version__ = "0.0.0+unknown"
+from ._uq import OUTPUTS as OUTPUTS
+from ._uq import Dist as Dist
+from ._uq import Engine as Engine
+from ._uq import Exceedance as Exceedance
+from ._uq import Failure as Failure
+from ._uq import Input as Input
+from ._uq import McResult as McResult
+from ._uq import McSettings as McSettings
+from ._uq import McSummary as McSummary
+from ._uq import OutputSummary as OutputSummary
+from ._uq import Spec as Spec
+from ._uq import evaluate_samples as evaluate_samples
+from ._uq import format_summary as format_summary
+from ._uq import load_spec as load_spec
+from ._uq import parse_spec as parse_spec
+from ._uq import plot_ecdf as plot_ecdf
+from ._uq import plot_histograms as plot_histograms
+from ._uq import plot_scatter as plot_scatter
+from ._uq import quantile_ci as quantile_ci
+from ._uq import rank_correlations as rank_correlations
+from ._uq import run_mc as run_mc
+from ._uq import sample_statistics as sample_statistics
+from ._uq import sample_table as sample_table
+from ._uq import sample_unit as sample_unit
+from ._uq import summarize_samples as summarize_samples
+from ._uq import wilson_interval as wilson_interval
+from ._version import __version__ as __version__

@@ -51,6 +51,7 @@ import jax
 import jax.core
 import jax.numpy as jnp
 
+from ._errors import SolveError
 from ._forcing import Constant, HalfSine, Pulse, Tabulated, Trapezoid
 from ._units import G0
 
@@ -60,7 +61,13 @@ FREE_PERIODS = 3  # damped periods integrated after a finite pulse ends
 
 
 def pulse_end(pulse: Pulse):
-    """End time [s] of a finite pulse, or None for a sustained one."""
+    """End time [s] of a finite pulse, or None for a sustained one.
+
+    ``HalfSine``: its duration; ``Trapezoid``: rise + plateau + fall; ``Tabulated``: the
+    last tabulated time (the table holds zero after it); ``Constant``: None. Another pulse
+    ends at its last jump time when it declares any (``jump_times()``), else None. A JAX
+    scalar for the finite pulses (traceable, so a pulse's durations may be traced).
+    """
     if isinstance(pulse, Constant):
         return None
     if isinstance(pulse, HalfSine):
@@ -84,9 +91,9 @@ def _field(tau, y, args):
 
 @eqx.filter_jit
 def _dri_jit(pulse, duration, omega, zeta, rtol, atol, *, n_save, newton_steps, max_steps):
-    dt = jnp.result_type(float)
-    omega = jnp.asarray(omega, dt)
-    zeta = jnp.asarray(zeta, dt)
+    dtype = jnp.result_type(float)
+    omega = jnp.asarray(omega, dtype)
+    zeta = jnp.asarray(zeta, dtype)
     period = 2.0 * math.pi / (omega * jnp.sqrt(1.0 - zeta**2))
     end = pulse_end(pulse)
     if end is None:
@@ -101,16 +108,16 @@ def _dri_jit(pulse, duration, omega, zeta, rtol, atol, *, n_save, newton_steps, 
         jumps.append(end)
     if jumps:
         controller = dfx.ClipStepSizeController(
-            controller, jump_ts=omega * jnp.stack([jnp.asarray(j, dt) for j in jumps])
+            controller, jump_ts=omega * jnp.stack([jnp.asarray(j, dtype) for j in jumps])
         )
     args = (pulse, omega, zeta)
     sol = dfx.diffeqsolve(
         dfx.ODETerm(_field),
         dfx.Tsit5(),
-        t0=jnp.zeros((), dt),
+        t0=jnp.zeros((), dtype),
         t1=tau1,
         dt0=None,
-        y0=(jnp.zeros((), dt), jnp.zeros((), dt)),
+        y0=(jnp.zeros((), dtype), jnp.zeros((), dtype)),
         args=args,
         saveat=dfx.SaveAt(ts=taus, dense=True),
         stepsize_controller=controller,
@@ -169,7 +176,7 @@ def dri(
         times [s] and the spinal compression delta(t) [m] at them.
 
     Jittable and differentiable in the pulse's leaves (amplitude, durations), omega and zeta.
-    Outside a trace a failed solve raises ``RuntimeError``.
+    Outside a trace a failed solve raises ``SolveError`` (a ``RuntimeError``).
     """
     value, t, delta, ok = _dri_jit(
         pulse,
@@ -183,7 +190,7 @@ def dri(
         max_steps=int(max_steps),
     )
     if not isinstance(ok, jax.core.Tracer) and not bool(ok):
-        raise RuntimeError("DRI: the single-degree-of-freedom solve failed (step limit)")
+        raise SolveError("DRI: the single-degree-of-freedom solve failed (step limit)")
     return value, t, delta
 
 

@@ -216,12 +216,15 @@ def constant(gz: float) -> Constant:
 
 
 def half_sine(gz: float, duration_ms: float) -> HalfSine:
+    """A half-sine pulse of peak ``gz`` G lasting ``duration_ms`` milliseconds (from t = 0)."""
     return HalfSine(
         amplitude=_positive(gz, "gz") * G0, duration=_positive(duration_ms, "duration_ms") * 1e-3
     )
 
 
 def trapezoid(gz: float, rise_ms: float, plateau_ms: float, fall_ms: float) -> Trapezoid:
+    """A trapezoid of peak ``gz`` G: linear rise over ``rise_ms``, plateau ``plateau_ms``
+    (may be 0), linear fall over ``fall_ms`` (milliseconds, from t = 0)."""
     return Trapezoid(
         amplitude=_positive(gz, "gz") * G0,
         rise=_positive(rise_ms, "rise_ms") * 1e-3,
@@ -288,4 +291,3 @@ __all__ = [
     "trapezoid",
     "parse_pulse",
 ]
-_ = math

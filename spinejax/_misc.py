@@ -1,5 +1,6 @@
 """The one copy of each output helper: the staged output folder, the JSON writer, the
-progress bar and the figure factory, shared by every command."""
+progress bar and the figure factory, shared by every command; and the reader of the TOML
+input files."""
 
 from __future__ import annotations
 
@@ -10,6 +11,7 @@ import os
 import shutil
 import sys
 import tempfile
+import tomllib
 from collections.abc import Iterable, Iterator
 from pathlib import Path
 from typing import Any
@@ -143,8 +145,13 @@ def progress(total: int, *, desc: str, enabled: bool = True, initial: int = 0, u
     from tqdm import tqdm
 
     return tqdm(
-        total=total, initial=initial, unit=unit, file=sys.stderr, dynamic_ncols=True,
-        desc=desc, leave=False,
+        total=total,
+        initial=initial,
+        unit=unit,
+        file=sys.stderr,
+        dynamic_ncols=True,
+        desc=desc,
+        leave=False,
     )
 
 
@@ -158,3 +165,18 @@ def new_figure(nrows: int, ncols: int, size: tuple[float, float]):
     FigureCanvasAgg(fig)
     axes = fig.subplots(nrows, ncols, squeeze=False)
     return fig, axes
+
+
+def read_toml(path: str | Path, where: str, error: type[Exception]) -> dict[str, Any]:
+    """The parsed TOML file at ``path``; ``error("WHERE: ...")`` when it is missing, not a
+    file, not valid TOML or unreadable."""
+    p = Path(path)
+    if not p.is_file():
+        what = "is not a file" if p.exists() else "does not exist"
+        raise error(f"{where}: the file {what}")
+    try:
+        return tomllib.loads(p.read_text())
+    except tomllib.TOMLDecodeError as e:
+        raise error(f"{where}: invalid TOML ({e})") from None
+    except (OSError, UnicodeDecodeError) as e:
+        raise error(f"{where}: cannot read it ({e})") from None

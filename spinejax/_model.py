@@ -101,27 +101,27 @@ def assemble(
     ``shape``: coefficients c_j of the stress-free shape in the bending modes, scaled so that
     y0(x) = Y0 sum_j c_j psi_j(x) / r (non-dimensional); default: ``default_shape(config)``.
     """
-    dt = jnp.result_type(props.E)
+    dtype = jnp.result_type(props.E)
     L = props.L_nd
     lam = props.lam_nd
     xq, wq = gauss_legendre(config.quad)
     psi, dpsi_xi, _, kappa, shape0 = bending_basis(config.supports, config.n_bending, tuple(xq))
-    c = jnp.asarray(shape0 if shape is None else shape, dt)
+    c = jnp.asarray(shape0 if shape is None else shape, dtype)
     if c.shape != (config.n_bending,):
         raise OptionError(
             f"initial_shape: got {c.shape} coefficients, expected ({config.n_bending},) "
             "(one per bending mode)"
         )
 
-    beta = axial_roots(props.lam_bar.astype(dt), config.n_axial)
+    beta = axial_roots(props.lam_bar.astype(dtype), config.n_axial)
     sb, cb = jnp.sin(beta), jnp.cos(beta)
     m = L * (0.5 - jnp.sin(2 * beta) / (4 * beta)) + lam * sb**2
     k = (beta / L) ** 2 * m
     b = L * (1 - cb) / beta + lam * sb
-    xq_j = jnp.asarray(xq, dt)
+    xq_j = jnp.asarray(xq, dtype)
     dphi = (beta / L)[None, :] * jnp.cos(xq_j[:, None] * beta[None, :])
-    dpsi_xi = jnp.asarray(dpsi_xi, dt)
-    kb = jnp.asarray(kappa, dt) / L**3
+    dpsi_xi = jnp.asarray(dpsi_xi, dtype)
+    kb = jnp.asarray(kappa, dtype) / L**3
     Yrest = props.Y0_nd * c
     return Modal(
         L=L,
@@ -131,15 +131,15 @@ def assemble(
         k=k,
         b=b,
         phiL=sb,
-        wq=jnp.asarray(wq, dt) * L,
+        wq=jnp.asarray(wq, dtype) * L,
         dphi=dphi,
         dphiT=dphi.T,
         dpsi_xi=dpsi_xi,
         kb=kb,
         Yrest=Yrest,
         dy0=(dpsi_xi @ Yrest) / L,
-        zeta_a=props.zeta_axial.astype(dt),
-        zeta_b=props.zeta_bending.astype(dt),
+        zeta_a=props.zeta_axial.astype(dtype),
+        zeta_b=props.zeta_bending.astype(dtype),
         supports=config.supports,
         n_bending=config.n_bending,
     )
@@ -190,8 +190,8 @@ def initial_state(modal: Modal) -> Float[Array, " n"]:
     """At rest in the stress-free shape: W = W' = 0, Y = Y_rest, Y' = 0, base at rest."""
     na, nb = modal.beta.shape[0], modal.n_bending
     z = jnp.zeros
-    dt = modal.L.dtype
-    return jnp.concatenate([z(2 * na, dt), modal.Yrest, z(nb + 3, dt)])
+    dtype = modal.L.dtype
+    return jnp.concatenate([z(2 * na, dtype), modal.Yrest, z(nb + 3, dtype)])
 
 
 def base_force(modal: Modal, a, Wdd):
@@ -209,7 +209,7 @@ def axial_force_integral(modal: Modal, a, Wdd, xi):
 
     Converges like the modal accelerations integrated once, much faster than the modal
     series -(w' + f) near the wave fronts sent out by a sudden onset."""
-    xi = jnp.asarray(xi)
+    xi = jnp.asarray(xi, modal.beta.dtype)
     head = modal.lam * head_acceleration(modal, a, Wdd)
     lead = (1,) * xi.ndim
     shape = jnp.cos(jnp.multiply.outer(xi, modal.beta)) - jnp.cos(modal.beta).reshape(

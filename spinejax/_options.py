@@ -8,6 +8,7 @@ range, help text). The TOML readers (``SolveOptions.from_table``) and the comman
 
 from __future__ import annotations
 
+import argparse
 import dataclasses
 import math
 from collections.abc import Iterable, Mapping
@@ -250,8 +251,6 @@ def option_help(name: str) -> str:
 
 def _converter(f: dataclasses.Field):
     """argparse type of a field: parses and range-checks, so the error names the flag."""
-    import argparse
-
     meta = f.metadata
 
     def conv(text: str):

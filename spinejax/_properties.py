@@ -13,12 +13,14 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
 
+from ._basis import axial_roots
 from ._errors import PropertyError
 from ._units import to_si
 
 _asarray = jnp.asarray
 
-# name -> (unit kind, description) for the user-facing API and the CLI's --set.
+#: The properties of the column: name -> (unit kind, description), in field order; the
+#: unit kind is what a quantity given for it must convert to (``to_si``), e.g. 'pressure'.
 PROPERTY_FIELDS: dict[str, tuple[str, str]] = {
     "E": ("pressure", "instantaneous Young's modulus"),
     "A": ("area", "effective cross-sectional area"),
@@ -147,8 +149,6 @@ class Properties(eqx.Module):
     def axial_frequency(self) -> Float[Array, ""]:
         """First axial frequency of the straight rod with end mass [Hz]:
         beta tan beta = 1/lam_bar, f = beta c / (2 pi L)."""
-        from ._basis import axial_roots
-
         beta = axial_roots(self.lam_bar, 1)[0]
         return beta * self.wave_speed / (2 * math.pi * self.L)
 

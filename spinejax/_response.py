@@ -16,11 +16,14 @@ from ._units import UNIT_SYSTEMS
 # differs from theta by 9 % (the paper's own rest shape starts at 0.35 rad). 10 % axial strain
 # is where the linear strain measure u' misstates the Green strain by 5 % and linear
 # elasticity of disc tissue is no longer a fair reading (the paper's 20 G case reaches 9 %).
+#: Largest slope |y'| [rad] within the moderate-rotation theory (``Response.valid``).
 SLOPE_LIMIT = 0.5
+#: Largest |axial strain| [-] within the linear strain measure (``Response.valid``).
 STRAIN_LIMIT = 0.10
 
-# Output channels: name -> (physical kind for units, description). The CSV column is the
-# name plus the unit suffix of the chosen system ("" kinds have no suffix of their own).
+#: Output channels of a solve: name -> (physical kind for units, description); each is a
+#: ``Response`` field. The CSV column is the name plus the unit suffix of the chosen system
+#: (``Response.columns``; 'rad' channels end in '_rad', 'strain' ones have no suffix).
 CHANNELS: dict[str, tuple[str, str]] = {
     "midspan_deflection": ("length", "lateral deflection at mid-span, y - y0 (growth of the bow)"),
     "midspan_offset": ("length", "total lateral offset y at mid-span"),
@@ -41,6 +44,20 @@ CHANNELS: dict[str, tuple[str, str]] = {
     "base_work": ("energy", "work done on the column by the base, int P(0) v_b dt"),
     "max_slope": ("rad", "maximum |y'(x)| over the column"),
     "max_strain": ("strain", "maximum |axial strain| over the column"),
+    # The column's critical section (spinejax/_stress.py): each maximum over the span and
+    # where it is, at every saved time.
+    "max_stress": ("stress", "largest compressive fibre stress over the column (either fibre)"),
+    "max_stress_x": ("length", "where max_stress is: distance from the base"),
+    "max_stress_anterior": ("stress", "largest compressive stress of the anterior (concave) fibre"),
+    "max_stress_anterior_x": ("length", "where max_stress_anterior is: distance from the base"),
+    "max_stress_posterior": (
+        "stress",
+        "largest compressive stress of the posterior (convex) fibre",
+    ),
+    "max_stress_posterior_x": ("length", "where max_stress_posterior is: distance from the base"),
+    "max_tensile_stress": ("stress", "largest tensile fibre stress (tension > 0; < 0: none)"),
+    "max_tensile_stress_x": ("length", "where max_tensile_stress is: distance from the base"),
+    "base_accel": ("accel", "base (seat) acceleration a(t), the input pulse"),
 }
 
 
@@ -48,8 +65,9 @@ class Response(eqx.Module):
     """Dimensional (SI) time histories at the saved times; every channel has shape (T,)
     (or (batch, T) from the batched path). Compression positive for forces and stresses.
 
-    ``fields_x`` [m] (X,), ``deflection_field`` (T, X) [m] (y - y0) and ``force_field``
-    (T, X) [N] are filled when ``fields=True``; ``result`` is diffrax's result code
+    ``fields_x`` [m] (X,), ``deflection_field`` (T, X) [m] (y - y0), ``force_field``
+    (T, X) [N] and ``stress_field`` (T, X) [Pa] (largest compressive fibre stress of the
+    section, either fibre) are filled when ``fields=True``; ``result`` is diffrax's result code
     (0 = success) and ``ok`` says the solve succeeded and stayed finite.
     """
 
@@ -73,11 +91,21 @@ class Response(eqx.Module):
     base_work: Float[Array, " T"]
     max_slope: Float[Array, " T"]
     max_strain: Float[Array, " T"]
+    max_stress: Float[Array, " T"]
+    max_stress_x: Float[Array, " T"]
+    max_stress_anterior: Float[Array, " T"]
+    max_stress_anterior_x: Float[Array, " T"]
+    max_stress_posterior: Float[Array, " T"]
+    max_stress_posterior_x: Float[Array, " T"]
+    max_tensile_stress: Float[Array, " T"]
+    max_tensile_stress_x: Float[Array, " T"]
+    base_accel: Float[Array, " T"]
     axial_coords: Float[Array, "T na"]
     bending_coords: Float[Array, "T nb"]
     fields_x: Float[Array, " X"] | None
     deflection_field: Float[Array, "T X"] | None
     force_field: Float[Array, "T X"] | None
+    stress_field: Float[Array, "T X"] | None
     result: Int[Array, ""]
     num_steps: Int[Array, ""]
     ok: Any

@@ -11,7 +11,7 @@ import jax.core
 import jax.numpy as jnp
 import numpy as np
 
-from ._basis import axial_roots
+from ._basis import axial_roots, bending_basis
 from ._errors import OptionError, PropertyError, SolveError
 from ._forcing import Pulse
 from ._model import (
@@ -31,6 +31,7 @@ from ._response import CHANNELS as CHANNELS
 from ._response import SLOPE_LIMIT as SLOPE_LIMIT
 from ._response import STRAIN_LIMIT as STRAIN_LIMIT
 from ._response import Response
+from ._stress import span_maxima
 
 
 def _observe(modal, pulse, tunit, aunit, t, state, xi_field):
@@ -39,7 +40,7 @@ def _observe(modal, pulse, tunit, aunit, t, state, xi_field):
     a = pulse(t * tunit) / aunit
     Wdd, _, _ = accelerations(modal, a, W, Wd, Y, Yd)
     L = modal.L
-    psi_mid, ddpsi_mid, psi_f, dpsi_f = _mode_values(modal, xi_field)
+    psi_mid, ddpsi_mid, psi_f, dpsi_f, ddpsi_f = _mode_values(modal, xi_field)
     kin, strain = energy_terms(modal, state)
     P_field = axial_force_integral(modal, a, Wdd, xi_field)
     return dict(
@@ -57,6 +58,7 @@ def _observe(modal, pulse, tunit, aunit, t, state, xi_field):
         max_slope=jnp.max(jnp.abs(dpsi_f @ Y)) / L,
         max_strain=jnp.max(jnp.abs(P_field)),
         y_field=psi_f @ (Y - modal.Yrest),
+        curv_field=(ddpsi_f @ (Y - modal.Yrest)) / L**2,
         P_field=P_field,
         W=W,
         Y=Y,
@@ -64,13 +66,11 @@ def _observe(modal, pulse, tunit, aunit, t, state, xi_field):
 
 
 def _mode_values(modal, xi_field):
-    from ._basis import bending_basis
-
-    dt = modal.L.dtype
+    dtype = modal.L.dtype
     pts = (0.5,) + tuple(float(v) for v in xi_field)
     psi, dpsi, ddpsi, _, _ = bending_basis(modal.supports, modal.n_bending, pts)
-    psi, dpsi, ddpsi = (jnp.asarray(v, dt) for v in (psi, dpsi, ddpsi))
-    return psi[0], ddpsi[0], psi[1:], dpsi[1:]
+    psi, dpsi, ddpsi = (jnp.asarray(v, dtype) for v in (psi, dpsi, ddpsi))
+    return psi[0], ddpsi[0], psi[1:], dpsi[1:], ddpsi[1:]
 
 
 def _tail_forces(props, n_axial, n_tail, pulse, ts_nd, tunit, aunit, xi_field):
@@ -85,27 +85,27 @@ def _tail_forces(props, n_axial, n_tail, pulse, ts_nd, tunit, aunit, xi_field):
     added here in closed form to the momentum-balance forces at the base, head and mid-span
     (and the force field). Exact for the straight rod up to the modes beyond n_axial + n_tail.
     """
-    dt = jnp.result_type(props.E)
+    dtype = jnp.result_type(props.E)
     L, lam = props.L_nd, props.lam_nd
-    beta = axial_roots(props.lam_bar.astype(dt), n_axial + n_tail)[n_axial:]
+    beta = axial_roots(props.lam_bar.astype(dtype), n_axial + n_tail)[n_axial:]
     sb = jnp.sin(beta)
     m = L * (0.5 - jnp.sin(2 * beta) / (4 * beta)) + lam * sb**2
     b = L * (1 - jnp.cos(beta)) / beta + lam * sb
     g = b / m
     omega = beta / L
-    xi = jnp.asarray(xi_field, dt)
+    xi = jnp.asarray(xi_field, dtype)
     # momentum-balance weights: P(x) = lam u_tt(L) + int_x^L u_tt dx'
     w_field = lam * sb[None, :] + (L / beta)[None, :] * (
         jnp.cos(xi[:, None] * beta[None, :]) - jnp.cos(beta)[None, :]
     )
     w_mid = lam * sb + (L / beta) * (jnp.cos(0.5 * beta) - jnp.cos(beta))
     zeros = jnp.zeros_like(ts_nd)
-    out = [zeros, zeros, zeros, jnp.zeros((ts_nd.shape[0], xi.shape[0]), dt)]
+    out = [zeros, zeros, zeros, jnp.zeros((ts_nd.shape[0], xi.shape[0]), dtype)]
     # Written as broadcast-multiply-sum (not matmuls) so XLA fuses the cosines into the
     # reductions: a (T, K) or (T, X, K) intermediate per sample would not fit a large batch.
     for tau, da in pulse.steps():
-        s = ts_nd - jnp.asarray(tau, dt) / tunit
-        amp = -(jnp.asarray(da, dt) / aunit) * g  # tail modal acceleration amplitudes (K,)
+        s = ts_nd - jnp.asarray(tau, dtype) / tunit
+        amp = -(jnp.asarray(da, dtype) / aunit) * g  # tail modal acceleration amplitudes (K,)
         c = jnp.where(s[:, None] >= 0, jnp.cos(omega[None, :] * s[:, None]), 0.0)  # (T, K)
         out[0] = out[0] + jnp.sum(c * (amp * b)[None, :], axis=-1)
         out[1] = out[1] + lam * jnp.sum(c * (amp * sb)[None, :], axis=-1)
@@ -131,23 +131,23 @@ def _solve_core(
     dt0,
     n_tail=512,
 ):
-    dt = jnp.result_type(props.E)
+    dtype = jnp.result_type(props.E)
     modal = assemble(props, config, shape)
     tunit = props.time_unit
     aunit = props.accel_unit
-    ts_nd = ts.astype(dt) / tunit
+    ts_nd = ts.astype(dtype) / tunit
     state0 = initial_state(modal)
     args = (modal, pulse, tunit, aunit)
     controller = dfx.PIDController(rtol=rtol, atol=atol)
     jumps = pulse.jump_times()
     if jumps:
         controller = dfx.ClipStepSizeController(
-            controller, jump_ts=jnp.stack([jnp.asarray(j, dt) for j in jumps]) / tunit
+            controller, jump_ts=jnp.stack([jnp.asarray(j, dtype) for j in jumps]) / tunit
         )
     sol = dfx.diffeqsolve(
         dfx.ODETerm(vector_field),
         solver,
-        t0=jnp.zeros((), dt),
+        t0=jnp.zeros((), dtype),
         t1=ts_nd[-1],
         dt0=dt0,
         y0=state0,
@@ -171,6 +171,9 @@ def _solve_core(
     kappa = obs["midspan_curv"] / r  # dimensional curvature change [1/m]
     sig_a = E * obs["midspan_force"]
     sig_b = E * props.d * kappa  # + on the convex side
+    x_field = props.L * jnp.asarray(xi_field, dtype)
+    sig_a_field = E * obs["P_field"]
+    sig_b_field = E * props.d * obs["curv_field"] / r
     out = dict(
         t=ts,
         midspan_deflection=r * (obs["midspan_y"] - obs["midspan_y0"]),
@@ -192,6 +195,8 @@ def _solve_core(
         base_work=energy * obs["work"],
         max_slope=obs["max_slope"],
         max_strain=obs["max_strain"],
+        **span_maxima(sig_a_field, sig_b_field, x_field),
+        base_accel=jax.vmap(pulse)(ts.astype(dtype)),
         axial_coords=obs["W"],
         bending_coords=obs["Y"],
     )
@@ -199,9 +204,10 @@ def _solve_core(
     success = sol.result == dfx.RESULTS.successful
     resp = Response(
         **out,
-        fields_x=props.L * jnp.asarray(xi_field, dt) if fields else None,
+        fields_x=x_field if fields else None,
         deflection_field=r * obs["y_field"] if fields else None,
         force_field=F * obs["P_field"] if fields else None,
+        stress_field=sig_a_field + jnp.abs(sig_b_field) if fields else None,
         result=jnp.asarray(sol.result._value, jnp.int32),
         num_steps=jnp.asarray(sol.stats["num_steps"]),
         ok=success & finite,
@@ -279,12 +285,12 @@ def _prepare(props: Properties, opts: SolveOptions) -> tuple[tuple, dict[str, An
     """Split validated options into the traced arguments of the jitted solve (save times,
     shape, tolerances: new values do not recompile) and its static settings."""
     validate(props)
-    dt = jnp.result_type(props.E)
+    dtype = jnp.result_type(props.E)
     args = (
         opts.save_times(),
         None if opts.initial_shape is None else jnp.asarray(opts.initial_shape),
-        jnp.asarray(opts.rtol, dt),
-        jnp.asarray(opts.atol, dt),
+        jnp.asarray(opts.rtol, dtype),
+        jnp.asarray(opts.atol, dtype),
     )
     static = dict(
         config=opts.config,

@@ -10,7 +10,8 @@ import pint
 from ._errors import OptionError, UnitError
 
 ureg = pint.UnitRegistry()
-G0 = 9.80665  # m/s^2, standard gravity: the unit of "G" in +Gz
+#: Standard gravity [m/s^2]: the unit of "G" in +Gz (``constant(20)`` is 20 G0).
+G0 = 9.80665
 
 # Base SI unit of each property dimension; parsed values are converted to these.
 _SI = {
@@ -86,6 +87,7 @@ UNIT_SYSTEMS = {
         "stress": ("Pa", 1.0),
         "moment": ("N_m", 1.0),
         "energy": ("J", 1.0),
+        "accel": ("g", 1.0 / G0),
     },
     "imperial": {
         "length": ("in", 1.0 / 0.0254),
@@ -93,6 +95,7 @@ UNIT_SYSTEMS = {
         "stress": ("psi", 1.0 / 6894.757293168361),
         "moment": ("lbf_in", 1.0 / (4.4482216152605 * 0.0254)),
         "energy": ("lbf_in", 1.0 / (4.4482216152605 * 0.0254)),
+        "accel": ("g", 1.0 / G0),
     },
 }
 
@@ -145,3 +148,64 @@ def to_si(value: Any, field: str, kind: str) -> float:
     if not math.isfinite(out):
         raise UnitError(f"{field}: value {value!r} is not finite")
     return out
+
+
+#: An example of a value with its unit, per kind, for error messages.
+UNIT_EXAMPLES = {
+    "pressure": "7428 psi",
+    "stress": "1000 psi",
+    "length": "1.5 in",
+    "area": "1.8 in**2",
+    "mass": "0.055 lbf*s**2/in",
+    "density": "1100 kg/m**3",
+    "time": "40 ms",
+    "force": "500 lbf",
+    "velocity": "100 ft/s",
+    "frequency": "10 Hz",
+    "flexural_rigidity": "6000 lbf*in**2",
+    "acceleration": "20 G",
+}
+
+
+def from_text(value: Any, field: str, kind: str) -> float:
+    """A value a user wrote in a file or on the command line, in SI: the one unit rule.
+
+    Dimensional kinds need a unit (``'7428 psi'``): a bare number is refused with an error
+    naming ``field`` and an example, since it cannot be known which unit was meant.
+    Dimensionless kinds (lambda-bar, damping ratios) stay bare numbers. The Python API
+    (``to_si``) keeps taking plain numbers as SI, as documented there."""
+    if kind == "dimensionless":
+        if isinstance(value, str):
+            return to_si(value, field, kind)
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise UnitError(f"{field}: got {value!r}, expected a number")
+        return to_si(value, field, kind)
+    if isinstance(value, bool) or isinstance(value, int | float):
+        example = UNIT_EXAMPLES.get(kind, "VALUE UNIT")
+        raise UnitError(
+            f"{field}: got the bare number {value!r}, expected a {kind.replace('_', ' ')} with "
+            f'its unit, e.g. {field.rsplit(".", 1)[-1]} = "{example}"'
+        )
+    return to_si(value, field, kind)
+
+
+def in_user_unit(value_si: float, written: Any, kind: str) -> str:
+    """``value_si`` shown in the unit the user wrote ``written`` in (``'-0.18 in**2'`` ->
+    ``'-0.18 in**2'``), for error messages; SI with its label when ``written`` has no unit."""
+    unit = None
+    if isinstance(written, pint.Quantity):
+        unit = written.units
+    elif isinstance(written, str):
+        try:
+            q = _parse(written, "value")
+            unit = q.units
+        except UnitError:
+            unit = None
+    if unit is not None and str(unit) != "dimensionless":
+        try:
+            v = ureg.Quantity(value_si, _SI[kind]).to(unit).magnitude
+            return f"{v:.6g} {unit:~C}"
+        except (pint.errors.DimensionalityError, KeyError):
+            pass
+    label = si_label(kind)
+    return f"{value_si:.6g} {label}".strip()

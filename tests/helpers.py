@@ -1,8 +1,18 @@
-"""Test helpers: tree comparison and a finite-difference JVP."""
+"""Test helpers shared by the test files: tree comparison, central differences, the
+straight rod's axial roots by brentq, and the small solve settings of the quick tests."""
+
+import math
 
 import jax
 import jax.numpy as jnp
 import numpy as np
+from scipy.optimize import brentq
+
+import spinejax as sj
+
+# The quick solves of the batching, recompile and failure tests: 10 ms at 6 saved times,
+# 5 axial / 3 bending modes (a Dopri8 solve of the paper's column takes 14 steps).
+SHORT = sj.SolveOptions(duration=0.01, n_save=6, n_axial=5, n_bending=3)
 
 
 def tree_allclose(x, y, *, rtol=1e-8, atol=1e-12):
@@ -14,6 +24,12 @@ def tree_allclose(x, y, *, rtol=1e-8, atol=1e-12):
     )
 
 
+def central_difference(fn, x, t, h):
+    """(fn(x + h t) - fn(x - h t)) / (2 h): the directional derivative of ``fn`` at ``x``
+    along ``t``, with truncation error O(h^2)."""
+    return (fn(x + h * t) - fn(x - h * t)) / (2 * h)
+
+
 def finite_difference_jvp(fn, x, t, *, scale=None):
     """Central difference (fn(x + eps t) - fn(x - eps t)) / (2 eps), eps = sqrt(eps_mach) * scale.
 
@@ -23,4 +39,13 @@ def finite_difference_jvp(fn, x, t, *, scale=None):
     if scale is None:
         scale = max(float(jnp.max(jnp.abs(x))), 1.0)
     eps = float(np.sqrt(np.finfo(np.float64).eps)) * scale
-    return (fn(x + eps * t) - fn(x - eps * t)) / (2 * eps)
+    return central_difference(fn, x, t, eps)
+
+
+def rod_roots(lam_bar, n):
+    """The first ``n`` roots of beta tan beta = 1 / lam_bar (the straight rod with an end
+    mass), by SciPy's brentq to xtol 1e-15, one per interval (k pi, (k + 1/2) pi)."""
+    g = lambda b: b * math.tan(b) - 1.0 / lam_bar  # noqa: E731
+    return np.array(
+        [brentq(g, k * math.pi + 1e-12, (k + 0.5) * math.pi - 1e-12, xtol=1e-15) for k in range(n)]
+    )

@@ -141,8 +141,9 @@ class _System:
     [y_1..y_{N-1}, w_1..w_Nw, vy_1..vy_{N-1}, vw_1..vw_Nw, U_b, V_b, W]
     with Nw = N (Nw = r*N for split=True, axial_refine=r)."""
 
-    def __init__(self, L, lam, Y0, a, supports="pinned", n_cells=128, split=False,
-                 t_max=None, axial_refine=1):
+    def __init__(
+        self, L, lam, Y0, a, supports="pinned", n_cells=128, split=False, t_max=None, axial_refine=1
+    ):
         if supports not in ("pinned", "clamped"):
             raise ValueError("supports must be 'pinned' or 'clamped'")
         N = int(n_cells)
@@ -161,8 +162,8 @@ class _System:
         self.afun = _accel_fun(a)
         x = np.linspace(0.0, self.L, N + 1)
         self.x = x
-        self.xw = np.linspace(0.0, self.L, self.Nw + 1)       # axial (w) nodes
-        self.xm = 0.5 * (self.xw[1:] + self.xw[:-1])          # staggered points x_{i+1/2}
+        self.xw = np.linspace(0.0, self.L, self.Nw + 1)  # axial (w) nodes
+        self.xm = 0.5 * (self.xw[1:] + self.xw[:-1])  # staggered points x_{i+1/2}
         if self.clamped:
             y0 = self.Y0 * np.sin(np.pi * x / self.L) ** 2
         else:
@@ -202,9 +203,9 @@ class _System:
         """
         N, h, r = self.N, self.h, self.r
         th = (np.arange(r) + 0.5) / r
-        self._sa = 1.0 / 6.0 - 0.5 * (1.0 - th) ** 2        # weight of m_j in cell j
-        self._sb = 0.5 * th**2 - 1.0 / 6.0                   # weight of m_{j+1}
-        n = N + 1 if self.clamped else N - 1                 # unknown moments
+        self._sa = 1.0 / 6.0 - 0.5 * (1.0 - th) ** 2  # weight of m_j in cell j
+        self._sb = 0.5 * th**2 - 1.0 / 6.0  # weight of m_{j+1}
+        n = N + 1 if self.clamped else N - 1  # unknown moments
         diag = np.full(n, 2.0 * h / 3.0)
         if self.clamped:
             diag[0] = diag[-1] = h / 3.0
@@ -223,7 +224,7 @@ class _System:
         """S'' at the nodes (N+1, ...) from nodal y."""
         h, N = self.h, self.N
         m = np.zeros(y.shape)
-        d2 = (y[2:] - 2.0 * y[1:N] + y[:N - 1]) / h
+        d2 = (y[2:] - 2.0 * y[1:N] + y[: N - 1]) / h
         if self.clamped:
             b = np.concatenate([((y[1] - y[0]) / h)[None], d2, ((y[N - 1] - y[N]) / h)[None]])
             m[:] = self._Tsolve(b)
@@ -244,7 +245,7 @@ class _System:
             g[N] -= lam[N] / h
         else:
             li = self._Tsolve(mu[1:N]) / h
-        g[:N - 1] += li
+        g[: N - 1] += li
         g[1:N] -= 2.0 * li
         g[2:] += li
         return g
@@ -258,8 +259,9 @@ class _System:
         extra = y.shape[1:]
         m = self._moments(y)
         sh = (1, self.r) + (1,) * len(extra)
-        s = dy[:, None] + h * (m[:-1, None] * self._sa.reshape(sh)
-                               + m[1:, None] * self._sb.reshape(sh))
+        s = dy[:, None] + h * (
+            m[:-1, None] * self._sa.reshape(sh) + m[1:, None] * self._sb.reshape(sh)
+        )
         return s.reshape((self.Nw,) + extra)
 
     def slopes_T(self, v):
@@ -315,7 +317,7 @@ class _System:
         eps = np.diff(w, axis=0) / self.hw + 0.5 * (s * s - s0sq)
         z = y - self.y0.reshape((N + 1,) + (1,) * len(extra))
         kap = np.zeros((N + 1,) + extra)
-        kap[1:N] = (z[2:] - 2.0 * z[1:N] + z[:N - 1]) / h**2
+        kap[1:N] = (z[2:] - 2.0 * z[1:N] + z[: N - 1]) / h**2
         if self.clamped:
             kap[0] = 2.0 * z[1] / h**2
             kap[N] = 2.0 * z[N - 1] / h**2
@@ -327,14 +329,14 @@ class _System:
         at = self.afun(t)
         y, w, s, eps, kap = self.fields(q)
         dq = np.empty_like(q)
-        d4z = (kap[2:] - 2.0 * kap[1:N] + kap[:N - 1]) / h**2
+        d4z = (kap[2:] - 2.0 * kap[1:N] + kap[: N - 1]) / h**2
         if self.split:
             # eps is the remainder strain w' + f; the full force adds the exact rod force.
             Prod0, Prod = self.rod_force(t)
             if q.ndim == 2:
                 Prod = Prod[:, None]
             Ps = (Prod - eps) * s
-            a_frame = 0.0               # w is the remainder, no frame acceleration
+            a_frame = 0.0  # w is the remainder, no frame acceleration
             Fb = Prod0 - eps[0]
         else:
             Ps = -eps * s
@@ -350,7 +352,7 @@ class _System:
         dq[self.sl_w] = q[self.sl_vw]
         dq[self.sl_vy] = ytt
         vw_dot = np.empty((Nw,) + q.shape[1:])
-        vw_dot[:Nw - 1] = utt_int - a_frame
+        vw_dot[: Nw - 1] = utt_int - a_frame
         vw_dot[Nw - 1] = utt_N - a_frame
         dq[self.sl_vw] = vw_dot
         dq[self.iUb] = q[self.iVb]
@@ -364,8 +366,8 @@ class _System:
             raise NotImplementedError("implicit methods need axial_refine = 1")
         N, n = self.N, self.n_state
         S = lil_matrix((n, n), dtype=np.int8)
-        iy = lambda j: self.sl_y.start + j - 1       # y_j, j=1..N-1
-        iw = lambda i: self.sl_w.start + i - 1       # w_i, i=1..N
+        iy = lambda j: self.sl_y.start + j - 1  # y_j, j=1..N-1
+        iw = lambda i: self.sl_w.start + i - 1  # w_i, i=1..N
         ivy = lambda j: self.sl_vy.start + j - 1
         ivw = lambda i: self.sl_vw.start + i - 1
         for j in range(1, N):
@@ -392,7 +394,7 @@ class _System:
 
     def initial_state(self):
         q = np.zeros(self.n_state)
-        q[self.sl_y] = self.y0[1:self.N]
+        q[self.sl_y] = self.y0[1 : self.N]
         return q
 
     # -- diagnostics ------------------------------------------------------
@@ -403,13 +405,13 @@ class _System:
         at = np.array([self.afun(tt) for tt in t], float)
         y, w, s, eps, kap = self.fields(q)
         Ub, Vb, W = q[self.iUb], q[self.iVb], q[self.iW]
-        P = -eps                     # full force (unsplit) or remainder Ptilde (split)
+        P = -eps  # full force (unsplit) or remainder Ptilde (split)
         m, mw = N // 2, Nw // 2
         vw = q[self.sl_vw]
         vy = q[self.sl_vy]
         if self.split:
             rod = self.rod
-            ut = vw + rod.u_t(self.xw[1:, None], t[None, :])    # nodal u_t, nodes 1..Nw
+            ut = vw + rod.u_t(self.xw[1:, None], t[None, :])  # nodal u_t, nodes 1..Nw
             eps_full = eps - rod.P(self.xm[:, None], t[None, :])  # full strain -P
             wtt_N = P[Nw - 1] / self.m_head
             base_force = rod.P(0.0, t) + P[0]
@@ -423,11 +425,16 @@ class _System:
             head_force = self.lam * P[N - 1] / self.m_head
             midspan_force = 0.5 * (P[m - 1] + P[m])
             head_disp = w[N] + Ub
-        ke = (0.5 * (0.5 * hw) * Vb**2 + 0.5 * hw * np.sum(ut[:Nw - 1] ** 2, axis=0)
-              + 0.5 * self.m_head * ut[Nw - 1] ** 2 + 0.5 * h * np.sum(vy**2, axis=0))
+        ke = (
+            0.5 * (0.5 * hw) * Vb**2
+            + 0.5 * hw * np.sum(ut[: Nw - 1] ** 2, axis=0)
+            + 0.5 * self.m_head * ut[Nw - 1] ** 2
+            + 0.5 * h * np.sum(vy**2, axis=0)
+        )
         k2 = kap**2
         se = 0.5 * hw * np.sum(eps_full**2, axis=0) + 0.5 * h * (
-            np.sum(k2[1:N], axis=0) + 0.5 * (k2[0] + k2[N]))
+            np.sum(k2[1:N], axis=0) + 0.5 * (k2[0] + k2[N])
+        )
         z = y - self.y0[:, None]
         return {
             "t": t,
@@ -444,18 +451,41 @@ class _System:
         }
 
 
-def make_system(L, lam, Y0, a, *, supports="pinned", n_cells=128, split=False,
-                t_max=None, axial_refine=1):
+def make_system(
+    L, lam, Y0, a, *, supports="pinned", n_cells=128, split=False, t_max=None, axial_refine=1
+):
     """Return the semi-discrete system object (rhs(t, q), initial_state(),
     outputs(t, Q), state slices).  Exposed for self-checks.  split=True needs
     t_max (the exact rod solution is built for 0 <= t <= t_max)."""
-    return _System(L, lam, Y0, a, supports=supports, n_cells=n_cells, split=split,
-                   t_max=t_max, axial_refine=axial_refine)
+    return _System(
+        L,
+        lam,
+        Y0,
+        a,
+        supports=supports,
+        n_cells=n_cells,
+        split=split,
+        t_max=t_max,
+        axial_refine=axial_refine,
+    )
 
 
-def fd_solve(L, lam, Y0, a, t_save, *, supports="pinned", n_cells=128,
-             rtol=1e-10, atol=1e-12, method="DOP853", q_init=None,
-             split=False, axial_refine=1) -> dict:
+def fd_solve(
+    L,
+    lam,
+    Y0,
+    a,
+    t_save,
+    *,
+    supports="pinned",
+    n_cells=128,
+    rtol=1e-10,
+    atol=1e-12,
+    method="DOP853",
+    q_init=None,
+    split=False,
+    axial_refine=1,
+) -> dict:
     """Integrate the column from rest (y = y0, u = 0) and return diagnostics.
 
     Parameters
@@ -485,8 +515,17 @@ def fd_solve(L, lam, Y0, a, t_save, *, supports="pinned", n_cells=128,
     t_save = np.asarray(t_save, float)
     if t_save.ndim != 1 or t_save.size < 1 or np.any(np.diff(t_save) <= 0):
         raise ValueError("t_save must be a 1-D strictly increasing array")
-    sysm = _System(L, lam, Y0, a, supports=supports, n_cells=n_cells, split=split,
-                   t_max=float(t_save[-1]) if split else None, axial_refine=axial_refine)
+    sysm = _System(
+        L,
+        lam,
+        Y0,
+        a,
+        supports=supports,
+        n_cells=n_cells,
+        split=split,
+        t_max=float(t_save[-1]) if split else None,
+        axial_refine=axial_refine,
+    )
     q0 = sysm.initial_state() if q_init is None else np.asarray(q_init, float).copy()
     t0 = 0.0
     if t_save[0] < t0:
@@ -498,11 +537,20 @@ def fd_solve(L, lam, Y0, a, t_save, *, supports="pinned", n_cells=128,
     if t_save[-1] == t0:
         Q = q0[:, None]
     elif split:
-        Q, nfev = _integrate_piecewise(sysm.rhs, q0, t_save, sysm.kink_times(t_save[-1]),
-                                       method, rtol, atol, kw)
+        Q, nfev = _integrate_piecewise(
+            sysm.rhs, q0, t_save, sysm.kink_times(t_save[-1]), method, rtol, atol, kw
+        )
     else:
-        sol = solve_ivp(sysm.rhs, (t0, float(t_save[-1])), q0, method=method,
-                        t_eval=t_save, rtol=rtol, atol=atol, **kw)
+        sol = solve_ivp(
+            sysm.rhs,
+            (t0, float(t_save[-1])),
+            q0,
+            method=method,
+            t_eval=t_save,
+            rtol=rtol,
+            atol=atol,
+            **kw,
+        )
         if not sol.success:
             raise RuntimeError(f"solve_ivp failed: {sol.message}")
         Q, nfev = sol.y, int(sol.nfev)
@@ -511,8 +559,14 @@ def fd_solve(L, lam, Y0, a, t_save, *, supports="pinned", n_cells=128,
     return out
 
 
-_SOLVERS = {"DOP853": DOP853, "RK45": RK45, "RK23": RK23, "Radau": Radau, "BDF": BDF,
-            "LSODA": LSODA}
+_SOLVERS = {
+    "DOP853": DOP853,
+    "RK45": RK45,
+    "RK23": RK23,
+    "Radau": Radau,
+    "BDF": BDF,
+    "LSODA": LSODA,
+}
 
 
 def _integrate_piecewise(fun, q0, t_save, breaks, method, rtol, atol, kw):

@@ -21,8 +21,7 @@ def test_modal_defaults_agree_with_finite_differences(paper, supports):
     ts = np.linspace(0.0, 0.040, 201)
     T, L, lam, Y0 = (float(v) for v in (p.time_unit, p.L_nd, p.lam_nd, p.Y0_nd))
     a = 20 * sj.G0 / float(p.accel_unit)
-    fd = fd_solve(L, lam, Y0, a, ts / T, supports=supports, n_cells=256, split=True,
-                  axial_refine=4)
+    fd = fd_solve(L, lam, Y0, a, ts / T, supports=supports, n_cells=256, split=True, axial_refine=4)
     r = sj.simulate(p, sj.constant(20), ts=ts, supports=supports)
     d_r = float(p.d / p.r)
     ref = {

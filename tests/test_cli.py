@@ -21,9 +21,9 @@ import numpy as np
 import pytest
 
 import spinejax as sj
+import spinejax_cli
+from spinejax import dri, read_timeseries, run_simulation
 from spinejax._cli import main
-from spinejax._dri import dri
-from spinejax._report import read_timeseries, run_simulation
 
 FAST = ["--duration-ms", "5", "--n-axial", "8", "--n-bending", "4"]
 IN, LBF, PSI = 0.0254, 4.4482216152605, 6894.757293168361
@@ -55,7 +55,10 @@ def runs(tmp_path_factory):
     out["codes"] = codes
     props, pulse20 = sj.Properties.paper_1970(), sj.constant(20.0)
     out["api"] = run_simulation(
-        props, pulse20, out_dir=base / "api", duration=0.005, n_axial=8, n_bending=4
+        props,
+        pulse20,
+        out_dir=base / "api",
+        options=sj.SolveOptions(duration=0.005, n_axial=8, n_bending=4),
     )
     return out
 
@@ -81,9 +84,9 @@ def test_all_runs_succeed(runs):
 def test_console_script_entry_point_and_subprocess(runs, tmp_path):
     eps = importlib.metadata.entry_points(group="console_scripts")
     (ep,) = [e for e in eps if e.name == "spinejax"]
-    assert ep.value == "spinejax._cli:main"
+    assert ep.value == "spinejax_cli:main"
     script = Path(sys.executable).with_name("spinejax")
-    cmd = [str(script)] if script.exists() else [sys.executable, "-m", "spinejax._cli"]
+    cmd = [str(script)] if script.exists() else [sys.executable, "-m", "spinejax_cli"]
     out = tmp_path / "sub"
     cache = tmp_path / "cache"
     env = {k: v for k, v in os.environ.items() if k not in ("SPINEJAX_NO_CACHE", "EQX_ON_ERROR")}
@@ -392,12 +395,11 @@ def test_unwritable_out(tmp_path, capsys, monkeypatch):
 
 
 def test_failure_while_writing_leaves_nothing(runs, tmp_path, capsys, monkeypatch):
-    import spinejax._report as rep
-
     def broken(path, data):
         raise OSError(28, "No space left on device", str(path))
 
-    monkeypatch.setattr(rep, "write_json", broken)
+    # the name run_simulation looks up (spinejax._report.single imports it from _misc)
+    monkeypatch.setattr("spinejax._report.single.write_json", broken)
     out = tmp_path / "deep" / "run"
     assert _sim(out) == 1
     err = capsys.readouterr().err.strip().splitlines()
@@ -405,24 +407,105 @@ def test_failure_while_writing_leaves_nothing(runs, tmp_path, capsys, monkeypatc
     assert list(tmp_path.iterdir()) == []  # neither the folder nor the parents made for it
 
 
-@pytest.mark.parametrize(
-    "argv, cli",
-    [
-        (["py", "/venv/bin/spinejax", "simulate"], True),
-        (["py", "-sE", "/venv/bin/spinejax", "mc"], True),
-        (["py", "-m", "spinejax._cli", "simulate"], True),
-        (["py", "-mspinejax._cli"], True),
-        (["py", "-X", "importtime", "-m", "spinejax._cli"], True),
-        (["py", "script.py", "-m", "spinejax._cli"], False),
-        (["py", "-m", "pytest", "-q"], False),
-        (["py", "-c", "import spinejax"], False),
-        (["py"], False),
-    ],
-)
-def test_cli_process_detection(monkeypatch, argv, cli):
-    # Only the CLI process switches equinox's checks to NaN and adds per-core CPU devices
-    # (spinejax/__init__.py); a Python program that imports spinejax keeps the defaults.
-    import spinejax
+# ---- the process environment: set by the console script's launcher, never by the import ----
 
-    monkeypatch.setattr(sys, "orig_argv", argv)
-    assert spinejax._is_cli_process() is cli
+
+def test_configure_environment_sets_the_cli_defaults():
+    env: dict[str, str] = {}
+    spinejax_cli.configure_environment(env)
+    assert env["EQX_ON_ERROR"] == "nan"
+    n = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    assert env["XLA_FLAGS"] == f"--xla_force_host_platform_device_count={n}"
+
+
+def test_configure_environment_keeps_what_the_user_set():
+    env = {"EQX_ON_ERROR": "raise", "XLA_FLAGS": "--xla_force_host_platform_device_count=3"}
+    spinejax_cli.configure_environment(env)
+    assert env == {"EQX_ON_ERROR": "raise", "XLA_FLAGS": "--xla_force_host_platform_device_count=3"}
+    # other XLA flags of the user's stay, the device count is added after them
+    env = {"XLA_FLAGS": "--xla_cpu_enable_fast_math=false"}
+    spinejax_cli.configure_environment(env)
+    flags = env["XLA_FLAGS"].split()
+    assert flags[0] == "--xla_cpu_enable_fast_math=false"
+    assert flags[1].startswith("--xla_force_host_platform_device_count=")
+
+
+def test_import_spinejax_leaves_the_environment_alone():
+    env = {k: v for k, v in os.environ.items() if k not in ("EQX_ON_ERROR", "XLA_FLAGS")}
+    code = (
+        "import os, sys, spinejax\n"
+        "print(os.environ.get('EQX_ON_ERROR'), os.environ.get('XLA_FLAGS'))\n"
+        "print('spinejax_cli' in sys.modules)"
+    )
+    proc = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=120, env=env
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.split() == ["None", "None", "False"]
+
+
+# ---- exit statuses: only bad input is 2; anything unexpected is an internal error -----------
+
+
+def _raise(exc: BaseException):
+    def run(args):
+        raise exc
+
+    return run
+
+
+@pytest.mark.parametrize(
+    "exc, code",
+    [
+        (sj.SpinejaxInputError("E: got -1 Pa, expected a positive modulus"), 2),
+        (sj.PropertyError("Y0: got 1 m, expected below the slope limit"), 2),
+        (sj.OptionError("n_axial: got 0, expected an integer >= 1"), 2),
+        (sj.SolveError("step limit reached"), 1),
+    ],
+    ids=["SpinejaxInputError", "PropertyError", "OptionError", "SolveError"],
+)
+def test_error_classes_map_to_exit_statuses(exc, code, monkeypatch, capsys):
+    monkeypatch.setattr("spinejax._cli.simulate.run", _raise(exc))
+    assert main(["simulate"]) == code
+    err = capsys.readouterr().err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    assert lines[0].startswith("spinejax simulate: error: ") and str(exc) in lines[0]
+    assert "internal error" not in err and "Traceback" not in err
+
+
+@pytest.mark.parametrize(
+    "exc",
+    [ZeroDivisionError("division by zero"), ValueError("a bare ValueError"), KeyError("k")],
+    ids=["ZeroDivisionError", "ValueError", "KeyError"],
+)
+def test_internal_error_exits_70_with_a_traceback_file(exc, monkeypatch, capsys, tmp_path):
+    monkeypatch.setattr("spinejax._cli.simulate.run", _raise(exc))
+    monkeypatch.setattr("tempfile.tempdir", str(tmp_path))
+    assert main(["simulate"]) == 70
+    err = capsys.readouterr().err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    assert lines[0].startswith("spinejax simulate: error: internal error")
+    assert type(exc).__name__ in lines[0] and "--debug" in lines[0]
+    assert "Traceback" not in err
+    (tb,) = tmp_path.glob("spinejax-traceback-*.txt")
+    assert str(tb) in lines[0]
+    text = tb.read_text()
+    assert text.startswith("Traceback") and type(exc).__name__ in text
+    assert "in run" in text  # the frame that raised
+
+
+@pytest.mark.parametrize(
+    "argv", [["--debug", "simulate"], ["simulate", "--debug"]], ids=["before", "after"]
+)
+def test_debug_prints_the_traceback(argv, monkeypatch, capsys, tmp_path):
+    monkeypatch.setattr("spinejax._cli.simulate.run", _raise(ZeroDivisionError("boom")))
+    monkeypatch.setattr("tempfile.tempdir", str(tmp_path))
+    assert main(argv) == 70
+    err = capsys.readouterr().err
+    assert err.startswith("Traceback (most recent call last):")
+    assert "ZeroDivisionError: boom" in err
+    last = err.strip().splitlines()[-1]
+    assert "internal error" in last and "traceback is above" in last
+    assert list(tmp_path.iterdir()) == []  # no file when it is printed

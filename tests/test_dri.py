@@ -18,7 +18,8 @@ import pytest
 from scipy import integrate, optimize
 
 import spinejax as sj
-from spinejax._dri import OMEGA, ZETA, dri
+from spinejax import dri
+from spinejax._dri import OMEGA, ZETA
 
 G0 = 9.80665
 RTOL = 1e-6

@@ -1,7 +1,6 @@
 """Identification: observables, fits of the literature camps, identifiability verdicts,
 synthetic recovery from independent finite-difference data, coverage, bad campaigns."""
 
-import dataclasses
 import json
 import math
 from pathlib import Path
@@ -13,10 +12,8 @@ import pytest
 from helpers import finite_difference_jvp
 
 import spinejax as sj
-from spinejax import _observables as ob
-from spinejax._campaign import load_campaign, read_series
+from spinejax import coverage_study, fit, load_campaign, read_series
 from spinejax._cli import main
-from spinejax._fit import coverage_study, fit
 
 ROOT = Path(__file__).resolve().parents[1]
 FT = 0.3048
@@ -25,7 +22,7 @@ FT = 0.3048
 def test_time_of_flight_matches_wave_speed(paper):
     # Exact rod: the head force starts as 2 mu A c a (t - L/c), so the 5 %-of-M a arrival is
     # (L/c)(1 + 0.05 lam_bar / 2) to first order; the modal front at 32 modes is within 0.1 %.
-    t = float(ob.time_of_flight(paper))
+    t = float(sj.time_of_flight(paper))
     expect = float(paper.L / paper.wave_speed) * (1 + 0.05 * 0.33 / 2)
     assert abs(t - expect) < 1e-3 * expect
 
@@ -34,7 +31,7 @@ def test_linear_frequency_matches_spectral_peak(paper):
     # The coupled linear eigenproblem against the spectrum of a simulated free response after a
     # small (0.05 G) 2 ms pulse: the shortening's dominant peak within 0.3 % (2 s record,
     # zero-padded Hann spectrum; the residual is the small nonlinearity and the finite record).
-    fa = float(ob.axial_frequency(paper))
+    fa = float(sj.axial_frequency(paper))
     ts = np.linspace(0, 2.0, 8001)
     r = sj.simulate(paper, sj.half_sine(0.05, 2), ts=ts, n_axial=16, n_bending=8)
     x = np.asarray(r.axial_shortening)
@@ -47,7 +44,7 @@ def test_linear_frequency_matches_spectral_peak(paper):
 
 def _campaign(name, **replace):
     prob, opts, _ = load_campaign(ROOT / "fit" / f"{name}.toml")
-    return (dataclasses.replace(prob, **replace) if replace else prob), opts
+    return (prob.replace(**replace) if replace else prob), opts
 
 
 def test_objective_gradient_matches_finite_difference():
@@ -138,7 +135,7 @@ def test_interval_coverage_over_noise_draws(drop):
         ROOT / "data" / "synthetic_drop_clean.csv", meta["sigma"], meta["pulse"], meta["gz"]
     )
     vec = np.concatenate([clean.channels[ch] for ch in prob.series[0].channels])
-    out = coverage_study(prob, meta["truth_si"], vec, n_draws=100, seed=3)
+    out = coverage_study(prob, meta["truth_si"], vec, n_draws=100, seed=3).to_json()
     print(json.dumps(out, indent=1))
     assert out["n_converged"] >= 95
     for n, rec in out["parameters"].items():

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 import spinejax as sj
+from spinejax._units import UNIT_SYSTEMS, display_unit, si_label
 
 
 def test_paper_preset_in_si(paper):
@@ -150,8 +151,6 @@ def test_display_units_are_one_table_and_exact():
     # One table serves the simulate summary and the UQ/sensitivity tables;
     # the factors are pint's, checked here against the defining constants (in = 0.0254 m,
     # lbf = 4.4482216152605 N), to round-off.
-    from spinejax._units import display_unit, si_label
-
     lbf, inch = 4.4482216152605, 0.0254
     assert display_unit("stress", "imperial") == ("psi", pytest.approx(inch**2 / lbf, rel=1e-14))
     assert display_unit("pressure", "si") == ("Pa", 1.0)
@@ -172,8 +171,6 @@ def test_display_units_are_one_table_and_exact():
 def test_output_column_units_agree_with_the_display_table():
     # UNIT_SYSTEMS names the CSV columns (midspan_deflection_in, ...) and scales them; its
     # hand-written factors must be the display table's (pint's) to round-off.
-    from spinejax._units import UNIT_SYSTEMS, display_unit
-
     for system, table in UNIT_SYSTEMS.items():
         for kind in ("length", "force", "stress"):
             assert table[kind][1] == pytest.approx(display_unit(kind, system)[1], rel=1e-14)

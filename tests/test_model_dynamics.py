@@ -2,6 +2,8 @@
 
 import math
 
+import jax
+import jax.numpy as jnp
 import numpy as np
 import pytest
 from exact_rod import straight_rod_step
@@ -41,8 +43,8 @@ def test_free_vibration_conserves_energy(paper):
 
 
 @pytest.fixture(scope="module")
-def straight_case(paper):
-    p = paper.replace(Y0=0.0)
+def straight_case(straight):
+    p = straight
     ts = np.linspace(0.0, 0.040, 401)  # t = 0..3.1 L: three reflections at the head/base
     L, lam = float(p.L_nd), float(p.lam_nd)
     a = 20 * sj.G0 / float(p.accel_unit)
@@ -62,8 +64,16 @@ def test_straight_rod_against_characteristics(straight_case):
     F, r = float(p.force_unit), float(p.r)
 
     def errors(na, n_tail):
-        res = sj.simulate(p, sj.constant(20), ts=ts, n_axial=na, n_bending=1, rtol=1e-10,
-                          atol=1e-12, n_tail=n_tail)
+        res = sj.simulate(
+            p,
+            sj.constant(20),
+            ts=ts,
+            n_axial=na,
+            n_bending=1,
+            rtol=1e-10,
+            atol=1e-12,
+            n_tail=n_tail,
+        )
         e = {}
         for ch, scale in (("base_force", F), ("head_force", F), ("head_displacement", r)):
             got = np.asarray(getattr(res, ch)) / scale
@@ -121,9 +131,6 @@ def test_quadrature_is_converged(paper):
 def test_float32_option_error_is_small(paper):
     # float32 is a throughput option: at rtol 1e-5 (float32 cannot honour much tighter) the
     # paper's 20 G fibre stress stays within 1 % of the float64 answer (measured 0.2 %).
-    import jax
-    import jax.numpy as jnp
-
     p32 = jax.tree_util.tree_map(lambda v: v.astype(jnp.float32), paper)
     ts = jnp.linspace(0, 0.040, 81, dtype=jnp.float32)
     kw = dict(n_axial=16, n_bending=8)

@@ -7,19 +7,19 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from helpers import finite_difference_jvp, tree_allclose
+from helpers import SHORT, finite_difference_jvp, tree_allclose
 
 import spinejax as sj
-from spinejax import _solve
+from spinejax._solve import batch_chunk, serial_is_faster
 
 # Short window and few modes keep each compile cheap; rtol 1e-12 makes the solution smooth in
 # the parameters to ~1e-12, so a central difference with a relative step 1.5e-6 is accurate to
 # ~1e-7 and the rel 1e-5 is a real test.
-KW = dict(duration=0.012, n_save=13, n_axial=6, n_bending=4, rtol=1e-12, atol=1e-14)
+SMOOTH = sj.SolveOptions(duration=0.012, n_save=13, n_axial=6, n_bending=4, rtol=1e-12, atol=1e-14)
 
 
 def _loss(props, amplitude, adjoint=None):
-    r = sj.simulate(props, sj.Constant(amplitude=amplitude), adjoint=adjoint, **KW)
+    r = sj.simulate(props, sj.Constant(amplitude=amplitude), options=SMOOTH, adjoint=adjoint)
     # fibre stress and deflection, each scaled to O(1)
     return jnp.mean((r.midspan_stress_total / 1e6) ** 2) + jnp.mean(
         (r.midspan_deflection / 0.01) ** 2
@@ -65,7 +65,7 @@ def test_jacfwd_equals_grad(paper, ad_grad):
 
 def test_vmap_of_grad_equals_grad_of_vmap(paper):
     amp = jnp.asarray(15 * sj.G0)
-    Es = jnp.array([8e6, 1e7, 1.3e7]) * 6894.757 / 1e4 * 1.0  # 8000..13000 psi in Pa
+    Es = jnp.array([8e6, 1e7, 1.3e7]) * 6894.757 / 1e4 * 1.0  # 800..1300 psi in Pa
 
     def loss_E(E):
         return _loss(paper.replace(E=E), amp)
@@ -81,21 +81,22 @@ def test_vmap_of_grad_equals_grad_of_vmap(paper):
     np.testing.assert_allclose(np.asarray(jax.vmap(loss_E)(Es)), np.asarray(loop), rtol=1e-9)
 
     def last(E):
-        r = sj.simulate(paper.replace(E=E), sj.Constant(amplitude=amp), **KW)
+        r = sj.simulate(paper.replace(E=E), sj.Constant(amplitude=amp), options=SMOOTH)
         return r.midspan_deflection[-1]
 
-    np.testing.assert_allclose(np.asarray(jax.vmap(last)(Es)),
-                               np.asarray(jnp.stack([last(E) for E in Es])), rtol=1e-12)
+    np.testing.assert_allclose(
+        np.asarray(jax.vmap(last)(Es)), np.asarray(jnp.stack([last(E) for E in Es])), rtol=1e-12
+    )
 
 
 def test_new_property_values_do_not_recompile(paper):
     kw = dict(duration=0.004, n_save=5, n_axial=5, n_bending=3)
     sj.simulate(paper, sj.constant(20), **kw)
-    n0 = _solve._solve_jit._cached._cache_size()
+    n0 = sj.compile_count()
     for E, lam, y0, gz in [(5e7, 0.2, 0.03, 10.0), (8e7, 0.5, 0.01, 25.0)]:
         p = paper.replace(E=E, lam_bar=lam, Y0=y0)
         sj.simulate(p, sj.constant(gz), **kw)
-    assert _solve._solve_jit._cached._cache_size() == n0
+    assert sj.compile_count() == n0
 
 
 @pytest.mark.parametrize("chunk", [None, 1, 2])
@@ -104,25 +105,28 @@ def test_batch_equals_single_and_isolates_failures(paper, chunk):
     # steps, the others 14) is flagged, and the other samples equal their single solves exactly
     # (no NaN poisoning): whole batch vmapped (None), one at a time (1, the CPU default),
     # and chunks of 2 with a remainder.
-    kw = dict(duration=0.01, n_save=6, n_axial=5, n_bending=3, max_steps=35)
+    opts = SHORT.replace(max_steps=35)
     Es = jnp.array([6.9e7, 6.9e9, 9e7])
     batch = jax.tree_util.tree_map(lambda v: jnp.stack([v] * 3), paper)
     batch = eqx.tree_at(lambda p: p.E, batch, Es)
     pulses = sj.Constant(amplitude=jnp.array([20.0, 10.0, 15.0]) * sj.G0)
-    out = sj.simulate_batch(batch, pulses, pulse_axis=0, chunk=chunk, **kw)
+    out = sj.simulate_batch(batch, pulses, pulse_axis=0, chunk=chunk, options=opts)
     ok = np.asarray(out.ok)
     assert ok.tolist() == [True, False, True]
     assert int(out.result[1]) == int(dfx.RESULTS.max_steps_reached._value)
     for i in (0, 2):
         single = sj.simulate(
-            paper.replace(E=float(Es[i])), sj.Constant(amplitude=float(pulses.amplitude[i])), **kw
+            paper.replace(E=float(Es[i])),
+            sj.Constant(amplitude=float(pulses.amplitude[i])),
+            options=opts,
         )
         got = jax.tree_util.tree_map(lambda v: v[i], out)
         # equal to round-off: vmapped reductions sum in another order, and the early values
         # (~1 Pa) are a cancellation of terms of the peak's size (~1e6 Pa)
         peak = float(np.max(np.abs(single.midspan_stress_total)))
-        assert tree_allclose(got.midspan_stress_total, single.midspan_stress_total, rtol=1e-10,
-                             atol=1e-12 * peak)
+        assert tree_allclose(
+            got.midspan_stress_total, single.midspan_stress_total, rtol=1e-10, atol=1e-12 * peak
+        )
         assert np.all(np.isfinite(np.asarray(got.base_force)))
 
 
@@ -132,29 +136,38 @@ def test_batch_with_shared_scalar_fields_equals_single(paper, chunk):
     # samples must still equal their single solves, to round-off (measured 1.6e-15 of peak;
     # 1e-12 as above). Over long runs the different operation order can change an adaptive
     # step decision and then move results by up to ~rtol of the peak; not on this short case.
-    kw = dict(duration=0.01, n_save=6, n_axial=5, n_bending=3)
     Es = jnp.array([6.9e7, 9e7])
     y0s = jnp.array([0.03, 0.04])
     batch = eqx.tree_at(lambda p: (p.E, p.Y0), paper, (Es, y0s))
-    out = sj.simulate_batch(batch, sj.constant(20), chunk=chunk, **kw)
+    out = sj.simulate_batch(batch, sj.constant(20), chunk=chunk, options=SHORT)
     assert out.midspan_stress_total.shape == (2, 6)
     for i in range(2):
-        single = sj.simulate(paper.replace(E=float(Es[i]), Y0=float(y0s[i])), sj.constant(20),
-                             **kw)
+        single = sj.simulate(
+            paper.replace(E=float(Es[i]), Y0=float(y0s[i])), sj.constant(20), options=SHORT
+        )
         peak = float(np.max(np.abs(single.midspan_stress_total)))
-        np.testing.assert_allclose(np.asarray(out.midspan_stress_total[i]),
-                                   np.asarray(single.midspan_stress_total), rtol=0,
-                                   atol=1e-12 * peak)
+        np.testing.assert_allclose(
+            np.asarray(out.midspan_stress_total[i]),
+            np.asarray(single.midspan_stress_total),
+            rtol=0,
+            atol=1e-12 * peak,
+        )
 
 
 def test_batch_rejects_mismatched_batch_sizes(paper):
-    bad = eqx.tree_at(lambda p: (p.E, p.Y0), paper, (jnp.array([6.9e7, 9e7]),
-                                                      jnp.array([0.03, 0.04, 0.05])))
+    bad = eqx.tree_at(
+        lambda p: (p.E, p.Y0), paper, (jnp.array([6.9e7, 9e7]), jnp.array([0.03, 0.04, 0.05]))
+    )
     with pytest.raises(ValueError, match="same size"):
         sj.simulate_batch(bad, sj.constant(20), duration=0.01, n_save=6)
     with pytest.raises(ValueError, match="chunk"):
-        sj.simulate_batch(eqx.tree_at(lambda p: p.E, paper, jnp.array([6.9e7, 9e7])),
-                          sj.constant(20), duration=0.01, n_save=6, chunk=0)
+        sj.simulate_batch(
+            eqx.tree_at(lambda p: p.E, paper, jnp.array([6.9e7, 9e7])),
+            sj.constant(20),
+            duration=0.01,
+            n_save=6,
+            chunk=0,
+        )
 
 
 def test_one_sample_at_a_time_is_chosen_per_platform():
@@ -162,8 +175,6 @@ def test_one_sample_at_a_time_is_chosen_per_platform():
     # per-device loop: lax.map on CPUs (faster there, benchmarks/profile_solve.py), vmap on
     # accelerators, and vmap for a mixed set (an accelerator among them sets the pace).
     from types import SimpleNamespace
-
-    from spinejax._solve import batch_chunk, serial_is_faster
 
     cpu, gpu = SimpleNamespace(platform="cpu"), SimpleNamespace(platform="gpu")
     assert serial_is_faster([cpu, cpu])

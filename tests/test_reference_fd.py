@@ -2,23 +2,18 @@
 (tests/reference_fd.py) and of the closed-form straight rod (tests/exact_rod.py).
 Pure NumPy/SciPy; the whole file runs in under two minutes on 2 cores (~105 s)."""
 
-import os
-import sys
-
 import numpy as np
 import pytest
-from scipy.optimize import brentq
-
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from exact_rod import StraightRod, straight_rod_exact, straight_rod_step  # noqa: E402
-from reference_fd import fd_solve, make_system  # noqa: E402
+from exact_rod import StraightRod, straight_rod_exact, straight_rod_step
+from helpers import central_difference, rod_roots
+from reference_fd import fd_solve, make_system
 
 L = 34.15559772296015
 LAM = 0.33 * L
 Y0 = 3.795066413662239
-A20 = 0.0020937          # 20 G
-A10 = 0.00104685         # 10 G
-T = 105.8                # 40 ms
+A20 = 0.0020937  # 20 G
+A10 = 0.00104685  # 10 G
+T = 105.8  # 40 ms
 TS = np.linspace(0.0, T, 1059)
 
 
@@ -27,10 +22,8 @@ def _jacobian(sysm):
     (a = 0).  The RHS is a cubic polynomial in the state, so with d = 1e-6 the
     truncation error is ~d**2 (negligible)."""
     q0 = sysm.initial_state()
-    n = q0.size
-    d = 1e-6
-    E = np.eye(n) * d
-    return (sysm.rhs(0.0, q0[:, None] + E) - sysm.rhs(0.0, q0[:, None] - E)) / (2 * d)
+    # one column per direction: rhs is vectorised over the trailing axis
+    return central_difference(lambda q: sysm.rhs(0.0, q), q0[:, None], np.eye(q0.size), 1e-6)
 
 
 def _omegas(A):
@@ -53,7 +46,7 @@ def _axial_omega1(n):
 
 def test_axial_frequency_straight_rod():
     # continuous: u = sin(beta x/L), beta*tan(beta) = L/lam, omega = beta/L
-    beta = brentq(lambda b: b * np.tan(b) - L / LAM, 1e-6, np.pi / 2 - 1e-9)
+    beta = rod_roots(LAM / L, 1)[0]
     w_ex = beta / L
     e64 = abs(_axial_omega1(64) / w_ex - 1)
     e128 = abs(_axial_omega1(128) / w_ex - 1)
@@ -98,7 +91,7 @@ def test_straight_rod_base_force_exact():
     errs = {}
     for n in (64, 128):
         r = fd_solve(L, LAM, 0.0, A20, ts, n_cells=n)
-        assert np.all(r["midspan_deflection"] == 0.0)   # straight stays straight
+        assert np.all(r["midspan_deflection"] == 0.0)  # straight stays straight
         e = np.abs(r["base_force"] - A20 * ts) / A20
         h = L / n
         # The half-cell base mass gives F_b(0) = a h/2 exactly; the error is
@@ -209,8 +202,9 @@ def test_grid_convergence_forces_smooth_ramp():
         s = t / tau
         return A20 * s**3 * (10 - 15 * s + 6 * s * s)
 
-    runs = {n: fd_solve(L, LAM, Y0, aramp, TS, supports="pinned", n_cells=n)
-            for n in (64, 128, 256)}
+    runs = {
+        n: fd_solve(L, LAM, Y0, aramp, TS, supports="pinned", n_cells=n) for n in (64, 128, 256)
+    }
     for key in ("midspan_deflection", "base_force", "head_force", "midspan_force"):
         d, p = _orders(runs, key)
         print(f"20G-ramp pinned {key}: max diffs {d[0]:.3e} {d[1]:.3e}, observed order {p[0]:.2f}")
@@ -263,7 +257,7 @@ def test_closed_form_rod_matches_method_of_steps():
 # --------------------------------------------------------------------------
 # split=True: u = u_rod (exact) + w (FD)
 # --------------------------------------------------------------------------
-A20X = 0.002093299208548005     # 20 G, exact non-dimensional value
+A20X = 0.002093299208548005  # 20 G, exact non-dimensional value
 TP = 105.82
 TSP = np.linspace(0.0, TP, 1059)
 
@@ -312,8 +306,9 @@ def paper_runs():
     runs = {}
     for n in (64, 128, 256):
         for split in (False, True):
-            runs[n, split] = fd_solve(L, LAM, Y0, A20X, TSP, supports="pinned", n_cells=n,
-                                      split=split)
+            runs[n, split] = fd_solve(
+                L, LAM, Y0, A20X, TSP, supports="pinned", n_cells=n, split=split
+            )
     return runs
 
 
@@ -332,8 +327,10 @@ def test_split_matches_unsplit_deflection(paper_runs):
     r0, r1 = paper_runs[256, False], paper_runs[256, True]
     pk = np.max(np.abs(r0["midspan_deflection"]))
     diff = np.max(np.abs(r1["midspan_deflection"] - r0["midspan_deflection"])) / pk
-    print(f"20G pinned N=256 split vs unsplit midspan_deflection {diff:.2e} "
-          f"(unsplit 128-256 {d_un[1]:.2e})")
+    print(
+        f"20G pinned N=256 split vs unsplit midspan_deflection {diff:.2e} "
+        f"(unsplit 128-256 {d_un[1]:.2e})"
+    )
     assert diff < 1e-4
     assert diff < d_un[1]
     # energy balance of the split scheme is O(h^2) (3e-6 at N = 256), not exact
@@ -352,8 +349,10 @@ def test_split_grid_convergence_forces(paper_runs):
     for key in ("base_force", "head_force", "midspan_force", "midspan_deflection"):
         d, p = _rel_orders(sp, key)
         du, pu = _rel_orders(un, key)
-        print(f"20G pinned {key}: split diffs/peak {d[0]:.2e} {d[1]:.2e} order {p[0]:.2f}; "
-              f"unsplit {du[0]:.2e} {du[1]:.2e} order {pu[0]:.2f}")
+        print(
+            f"20G pinned {key}: split diffs/peak {d[0]:.2e} {d[1]:.2e} order {p[0]:.2f}; "
+            f"unsplit {du[0]:.2e} {du[1]:.2e} order {pu[0]:.2f}"
+        )
         if key == "midspan_deflection":
             assert p[0] > 1.8
         else:
@@ -368,8 +367,9 @@ def test_split_grid_convergence_forces(paper_runs):
 @pytest.mark.parametrize("supports", ["pinned", "clamped"])
 def test_spline_slope_operator(supports):
     rng = np.random.default_rng(1)
-    s = make_system(L, LAM, Y0, A20X, supports=supports, n_cells=16, split=True, t_max=1.0,
-                    axial_refine=4)
+    s = make_system(
+        L, LAM, Y0, A20X, supports=supports, n_cells=16, split=True, t_max=1.0, axial_refine=4
+    )
     y = rng.standard_normal((17, 3))
     y[0] = y[-1] = 0.0
     v = rng.standard_normal((s.Nw, 3))
@@ -380,11 +380,15 @@ def test_spline_slope_operator(supports):
     np.testing.assert_allclose(s.slopes(y[:, 0]), s.slopes(y)[:, 0], rtol=0, atol=1e-14)
     # spline slopes of the initial shape are far more accurate (O(h^4)) than the
     # cell differences of the r = 1 scheme (O(h^2) at the cell midpoints)
-    s64 = make_system(L, LAM, Y0, A20X, supports=supports, n_cells=64, split=True, t_max=1.0,
-                      axial_refine=4)
+    s64 = make_system(
+        L, LAM, Y0, A20X, supports=supports, n_cells=64, split=True, t_max=1.0, axial_refine=4
+    )
     k = np.pi / L
-    dy0 = (lambda x: Y0 * k * np.cos(k * x)) if supports == "pinned" else (
-        lambda x: Y0 * k * np.sin(2 * k * x))
+    dy0 = (
+        (lambda x: Y0 * k * np.cos(k * x))
+        if supports == "pinned"
+        else (lambda x: Y0 * k * np.sin(2 * k * x))
+    )
     y0 = s64.y0
     e_spline = np.max(np.abs(s64.slopes(y0) - dy0(s64.xm)))
     e_diff = np.max(np.abs(np.diff(y0) / s64.h - dy0(0.5 * (s64.x[1:] + s64.x[:-1]))))
@@ -398,14 +402,16 @@ def test_refined_split_free_vibration_energy(supports):
     # a = 0: the rod part vanishes and the refined split scheme is exactly
     # Lagrangian (slope operator and its transpose), so the discrete energy is
     # conserved from a perturbed state to the integrator's tolerance.
-    s = make_system(L, LAM, Y0, 0.0, supports=supports, n_cells=16, split=True, t_max=60.0,
-                    axial_refine=3)
+    s = make_system(
+        L, LAM, Y0, 0.0, supports=supports, n_cells=16, split=True, t_max=60.0, axial_refine=3
+    )
     q = s.initial_state()
     q[s.sl_y] += 0.5 * np.sin(2 * np.pi * s.x[1:-1] / L)
     q[s.sl_vw] = 0.01 * s.xw[1:] / L
     ts = np.linspace(0.0, 60.0, 301)
-    r = fd_solve(L, LAM, Y0, 0.0, ts, supports=supports, n_cells=16, split=True,
-                 axial_refine=3, q_init=q)
+    r = fd_solve(
+        L, LAM, Y0, 0.0, ts, supports=supports, n_cells=16, split=True, axial_refine=3, q_init=q
+    )
     E = r["energy"]
     assert E[0] > 1e-4
     assert np.max(np.abs(E - E[0])) / E[0] < 1e-8
@@ -425,14 +431,18 @@ def test_refined_split_grid_convergence_forces(paper_runs):
     # mid-span forces converge at ~h^2 (1.8 here; 2.1 on 128-256-512), with N = 256
     # about 6e-4 of the peak from the converged value.  The head force stays ~h^1
     # (corner of the characteristics at the pinned, mass-loaded end).
-    rf = {n: fd_solve(L, LAM, Y0, A20X, TSP, n_cells=n, split=True, axial_refine=4)
-          for n in (64, 128, 256)}
+    rf = {
+        n: fd_solve(L, LAM, Y0, A20X, TSP, n_cells=n, split=True, axial_refine=4)
+        for n in (64, 128, 256)
+    }
     sp = {n: paper_runs[n, True] for n in (64, 128, 256)}
     for key in ("base_force", "midspan_force", "head_force", "midspan_deflection"):
         d, p = _rel_orders(rf, key)
         d1, _ = _rel_orders(sp, key)
-        print(f"20G pinned {key}: split r=4 diffs/peak {d[0]:.2e} {d[1]:.2e} order {p[0]:.2f} "
-              f"(r=1 128-256 {d1[1]:.2e})")
+        print(
+            f"20G pinned {key}: split r=4 diffs/peak {d[0]:.2e} {d[1]:.2e} order {p[0]:.2f} "
+            f"(r=1 128-256 {d1[1]:.2e})"
+        )
         if key in ("base_force", "midspan_force"):
             assert p[0] > 1.6
             assert d[1] < 0.65 * d1[1]

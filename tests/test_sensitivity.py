@@ -14,33 +14,24 @@ import numpy as np
 import pytest
 from SALib.analyze import sobol as salib_sobol
 
-from spinejax._cli import main
-from spinejax._sensitivity import (
+from spinejax import (
+    Engine,
+    evaluate_samples,
     ishigami,
     ishigami_indices,
     local_sensitivity,
     morris_analysis,
+    parse_spec,
     saltelli_unit,
     sobol_analysis,
     sobol_indices,
     split_saltelli,
 )
-from spinejax._uq import Engine, evaluate, parse_spec
+from spinejax._cli import main
 
-CHUNK = 16
-SMALL_MODEL = """
-[model]
-t_end = "8 ms"
-n_save = 33
-n_axial = 6
-n_bending = 3
-rtol = 1e-9
-max_steps = 300
-"""
-SPEC3 = (
-    'outputs = ["peak_stress_total", "peak_stress_bending", "peak_base_force"]\n'
-    + SMALL_MODEL
-    + """
+CHUNK = 16  # the chunk of every run (the small model is conftest's uq_small)
+SPEC3_OUTPUTS = '["peak_stress_total", "peak_stress_bending", "peak_base_force"]'
+SPEC3_BODY = """
 [forcing]
 gz = 20
 [properties]
@@ -51,7 +42,6 @@ d = {dist = "uniform", low = "0.8 in", high = "1.0 in"}
 output = "peak_stress_total"
 strength = {dist = "lognormal", median = "150 psi", gsd = 1.2}
 """
-)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -71,7 +61,7 @@ def test_ishigami_indices_within_their_confidence_intervals(ishigami_run):
     exact = ishigami_indices()
     for key in ("S1", "ST"):
         for i in range(d):
-            lo, hi = res[f"{key}_ci"][i]
+            lo, hi = getattr(res, f"{key}_ci")[i]
             # 99 % bootstrap intervals: all six contain the exact values (a correct estimator
             # misses one with probability ~6 %, fixed here by the seed)
             assert lo <= exact[key][i] <= hi, (key, i, lo, exact[key][i], hi)
@@ -85,11 +75,11 @@ def test_estimators_equal_salib_on_the_same_samples(ishigami_run):
     problem = {"num_vars": d, "names": ["x1", "x2", "x3"], "bounds": [[-math.pi, math.pi]] * d}
     s = salib_sobol.analyze(problem, y, calc_second_order=False, num_resamples=100, seed=3)
     # same formulas on the same numbers: equal to rounding (SALib standardizes y first)
-    assert np.allclose(res["S1_saltelli"], s["S1"], rtol=0, atol=1e-12)
-    assert np.allclose(res["ST"], s["ST"], rtol=0, atol=1e-12)
+    assert np.allclose(res.S1_saltelli, s["S1"], rtol=0, atol=1e-12)
+    assert np.allclose(res.ST, s["ST"], rtol=0, atol=1e-12)
     # Jansen's first order against Saltelli's: two estimators of one quantity agree within
     # the (95 %) SALib confidence half-widths, doubled for the two estimators' own errors
-    assert np.all(np.abs(res["S1"] - s["S1"]) <= 2 * s["S1_conf"])
+    assert np.all(np.abs(res.S1 - s["S1"]) <= 2 * s["S1_conf"])
 
 
 def test_saltelli_layout_matches_salib():
@@ -104,46 +94,55 @@ def test_saltelli_layout_matches_salib():
 
 
 @pytest.fixture(scope="module")
-def spec3():
-    return parse_spec(SPEC3, "s3")
+def spec3_text(uq_small):
+    return uq_small(SPEC3_BODY, outputs=SPEC3_OUTPUTS)
+
+
+@pytest.fixture(scope="module")
+def spec3(spec3_text):
+    return parse_spec(spec3_text, "s3")
 
 
 def test_model_sobol_indices_agree_with_salib(spec3):
     n = 16
-    res, df = sobol_analysis(spec3, n, seed=4, n_boot=200, chunk=CHUNK)
+    res = sobol_analysis(spec3, n, seed=4, n_boot=200, chunk=CHUNK)
+    df = res.samples
     d = spec3.dim
-    assert res["base_rows_used"] == n and len(df) == n * (d + 2)
+    assert res.base_rows_used == n and len(df) == n * (d + 2)
     # the strength changes no model output: its AB rows were not solved but copied from A
-    assert res["evaluations"] == n * (d + 1)
+    assert res.evaluations == n * (d + 1)
     problem = {"num_vars": d, "names": spec3.names, "bounds": [[0, 1]] * d}
     for name in ("peak_stress_total", "peak_stress_bending", "load_ratio"):
         y = df[name].to_numpy(float)
         s = salib_sobol.analyze(problem, y, calc_second_order=False, num_resamples=50, seed=1)
-        ind = res["outputs"][name]["indices"]
-        mine_s1 = np.array([ind[k]["S1_saltelli"] for k in spec3.names])
-        mine_st = np.array([ind[k]["ST"] for k in spec3.names])
+        ind = res.outputs[name].indices
+        mine_s1 = np.array([ind[k].S1_saltelli for k in spec3.names])
+        mine_st = np.array([ind[k].ST for k in spec3.names])
         # same estimators on the same model outputs: equal to rounding
         assert np.allclose(mine_s1, s["S1"], rtol=0, atol=1e-10), name
         assert np.allclose(mine_st, s["ST"], rtol=0, atol=1e-10), name
     # a model output does not depend on the strength: its total index is exactly 0
-    assert res["outputs"]["peak_stress_total"]["indices"]["strength"]["ST"] == 0.0
-    assert res["outputs"]["load_ratio"]["indices"]["strength"]["ST"] > 0
+    assert res.outputs["peak_stress_total"].indices["strength"].ST == 0.0
+    assert res.outputs["load_ratio"].indices["strength"].ST > 0
     # the bending stress is E d kappa: d has a clear total effect on it
-    assert res["outputs"]["peak_stress_bending"]["indices"]["d"]["ST"] > 0.01
+    assert res.outputs["peak_stress_bending"].indices["d"].ST > 0.01
 
 
 def test_model_morris_screening(spec3):
-    res, df = morris_analysis(spec3, 4, seed=0, n_boot=50, chunk=CHUNK)
-    assert res["trajectories_used"] == 4 and len(df) == 4 * (spec3.dim + 1)
-    ind = res["outputs"]["peak_stress_total"]["indices"]
-    assert ind["strength"]["mu_star"] == 0.0  # no effect at all
-    assert res["outputs"]["peak_stress_total"]["ranking_by_mu_star"][0] == "E"
-    assert all(math.isfinite(v["mu_star"]) for v in ind.values())
+    res = morris_analysis(spec3, 4, seed=0, n_boot=50, chunk=CHUNK)
+    df = res.samples
+    assert res.trajectories_used == 4 and len(df) == 4 * (spec3.dim + 1)
+    ind = res.outputs["peak_stress_total"].indices
+    assert ind["strength"].mu_star == 0.0  # no effect at all
+    assert res.outputs["peak_stress_total"].ranking_by_mu_star[0] == "E"
+    assert all(math.isfinite(v.mu_star) for v in ind.values())
 
 
-def test_global_methods_refuse_correlated_inputs():
-    spec = parse_spec(SPEC3 + '[correlation]\nnames = ["E", "Y0"]\nmatrix = [[1, 0.3], '
-                      "[0.3, 1]]\n", "corr.toml")
+def test_global_methods_refuse_correlated_inputs(spec3_text):
+    spec = parse_spec(
+        spec3_text + '[correlation]\nnames = ["E", "Y0"]\nmatrix = [[1, 0.3], [0.3, 1]]\n',
+        "corr.toml",
+    )
     with pytest.raises(ValueError, match="independent inputs.*E, Y0"):
         sobol_analysis(spec, 8)
 
@@ -155,7 +154,7 @@ def local3(spec3):
 
 def test_local_sensitivities_match_finite_differences(spec3, local3):
     res = local3
-    names = res["inputs"]
+    names = res.inputs
     assert {"E", "Y0", "d", "gz", "L"} <= set(names)
     # central differences in ln(input) through the same compiled (sharded) solve; step 1e-4:
     # the closed-form tail modes of the force recovery oscillate at up to ~50 (r/c)^-1, so a
@@ -163,7 +162,7 @@ def test_local_sensitivities_match_finite_differences(spec3, local3):
     # quotient no longer resolves them; at 1e-4 the truncation is ~1e-6 and the adaptive
     # stepping at rtol 1e-9 adds noise ~rtol / h = 1e-5
     h = 1e-4
-    nominal = res["nominal_si"]
+    nominal = res.nominal_si
     picks = ["E", "Y0", "gz"]
     x0 = spec3.transform(np.full((1, spec3.dim), 0.5))
     rows = []
@@ -180,51 +179,83 @@ def test_local_sensitivities_match_finite_differences(spec3, local3):
         if gscale is not None:
             forcing[i, 0] *= gscale
     engine = Engine(spec3.model)
-    from spinejax._uq import _nominal_shape
-
-    out = engine(props, forcing, _nominal_shape(spec3), pad_to=CHUNK)
+    out = engine(props, forcing, spec3.unit_pulse, pad_to=CHUNK)
     for k, name in enumerate(picks):
         for o in ("peak_stress_total", "peak_base_force"):
             up, dn = out[o][2 * k], out[o][2 * k + 1]
             fd = (math.log(up) - math.log(dn)) / (2 * h)
-            ad = res["elasticity"][o][name]
+            ad = res.elasticity[o][name]
             # 1e-4 absolute on elasticities of order 1: well above the FD error above
             assert ad == pytest.approx(fd, abs=1e-4), (o, name, ad, fd)
     assert nominal["gz"] == pytest.approx(20.0)
 
 
 def test_local_exact_relations(local3):
-    e = local3["elasticity"]
+    e = local3.elasticity
     # sigma_b = E d kappa, kappa independent of d: d ln(sigma_b) / d ln(d) = 1 exactly
     assert e["peak_stress_bending"]["d"] == pytest.approx(1.0, abs=1e-9)
     # load ratio = stress / strength
     assert e["load_ratio"]["strength"] == -1.0
     # the time history of the same relation: p d sigma_b(t)/dp / max|sigma_b| = sigma_b/max
-    j = local3["inputs"].index("d")
-    s = local3["series"]["midspan_stress_bending"]
-    sens = local3["series_sensitivity"]["midspan_stress_bending"][:, j]
+    j = local3.inputs.index("d")
+    s = local3.series["midspan_stress_bending"]
+    sens = local3.series_sensitivity["midspan_stress_bending"][:, j]
     assert np.allclose(sens, s / np.max(np.abs(s)), atol=1e-9)
-    assert sens.shape == local3["t"].shape
+    assert sens.shape == local3.t.shape
 
 
-def test_cli_sensitivity(tmp_path, capsys):
+def test_cli_sensitivity(tmp_path, capsys, spec3_text):
     spec_file = tmp_path / "s.toml"
-    spec_file.write_text(SPEC3)
+    spec_file.write_text(spec3_text)
     out = tmp_path / "sobol"
-    assert main(["sensitivity", str(spec_file), "--method", "sobol", "--n", "8", "--quiet",
-                 "--out", str(out), "--bootstrap", "50", "--chunk", str(CHUNK)]) == 0
+    assert (
+        main(
+            [
+                "sensitivity",
+                str(spec_file),
+                "--method",
+                "sobol",
+                "--n",
+                "8",
+                "--quiet",
+                "--out",
+                str(out),
+                "--bootstrap",
+                "50",
+                "--chunk",
+                str(CHUNK),
+            ]
+        )
+        == 0
+    )
     res = json.loads((out / "sensitivity.json").read_text())
     assert res["method"] == "sobol" and res["n_base"] == 8
     assert (out / "sensitivity.png").is_file() and (out / "sobol_samples.parquet").is_file()
     assert "Sobol indices" in capsys.readouterr().out
-    assert main(["sensitivity", str(spec_file), "--method", "morris", "--n", "3", "--quiet",
-                 "--out", str(tmp_path / "m"), "--chunk", str(CHUNK)]) == 0
+    assert (
+        main(
+            [
+                "sensitivity",
+                str(spec_file),
+                "--method",
+                "morris",
+                "--n",
+                "3",
+                "--quiet",
+                "--out",
+                str(tmp_path / "m"),
+                "--chunk",
+                str(CHUNK),
+            ]
+        )
+        == 0
+    )
     assert main(["sensitivity", str(spec_file), "--method", "bogus"]) == 2
     assert "invalid choice" in capsys.readouterr().err
 
 
 def test_evaluate_matches_the_local_nominal(spec3, local3):
-    out = evaluate(spec3, spec3.transform(np.full((1, spec3.dim), 0.5)), pad_to=CHUNK)
+    out = evaluate_samples(spec3, spec3.transform(np.full((1, spec3.dim), 0.5)), pad_to=CHUNK)
     for o in ("peak_stress_total", "peak_base_force"):
         # the same solve, once by vmap/shard_map and once under jacfwd: rounding only
-        assert out[o][0] == pytest.approx(local3["outputs_si"][o], rel=1e-10)
+        assert out[o][0] == pytest.approx(local3.outputs_si[o], rel=1e-10)

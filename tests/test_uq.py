@@ -12,7 +12,6 @@ import math
 import os
 import subprocess
 import sys
-import textwrap
 from pathlib import Path
 
 import numpy as np
@@ -20,38 +19,25 @@ import pandas as pd
 import pytest
 from scipy import stats
 
-from spinejax._cli import main
-from spinejax._dri import OMEGA, ZETA
-from spinejax._report import OutputError
-from spinejax._uq import (
+from spinejax import (
     Engine,
+    OutputError,
     SpecError,
-    describe,
-    evaluate,
+    evaluate_samples,
     load_spec,
     parse_spec,
     run_mc,
+    sample_statistics,
     sample_unit,
     wilson_interval,
 )
+from spinejax._cli import main
+from spinejax._dri import OMEGA, ZETA
 
 REPO = Path(__file__).resolve().parents[1]
-CHUNK = 16
-SMALL_MODEL = """
-[model]
-t_end = "8 ms"
-n_save = 33
-n_axial = 6
-n_bending = 3
-rtol = 1e-9
-max_steps = 300
-"""
+CHUNK = 16  # the chunk of every run (the small model is conftest's uq_small)
 PSI = 6894.757293168361
 IN = 0.0254
-
-
-def small(body: str, outputs='["peak_stress_total", "peak_stress_bending", "dri"]') -> str:
-    return f"outputs = {outputs}\n" + SMALL_MODEL + textwrap.dedent(body)
 
 
 # The known-answer specs. (a) d lognormal, everything else fixed: the bending stress is
@@ -59,7 +45,7 @@ def small(body: str, outputs='["peak_stress_total", "peak_stress_bending", "dri"
 # lognormal with median K * median(d) and the same gsd. (b) gz lognormal: the DRI of a constant
 # pulse is the step response's overshoot, DRI = gz (1 + exp(-zeta pi / sqrt(1 - zeta^2))).
 D_MEDIAN, D_GSD, STRENGTH_PSI = 0.9 * IN, 1.25, None
-SPEC_D = small("""
+SPEC_D_BODY = """
 [forcing]
 gz = 20
 [properties]
@@ -67,26 +53,37 @@ d = {dist = "lognormal", median = "0.9 in", gsd = 1.25}
 [failure]
 output = "peak_stress_bending"
 strength = "STRENGTH psi"
-""")
-SPEC_G = small("""
+"""
+SPEC_G_BODY = """
 [forcing]
 gz = {dist = "lognormal", median = 10, gsd = 1.2}
-""", outputs='["dri"]')
+"""
 
 
 @pytest.fixture(scope="module")
-def kd():
+def spec_d_text(uq_small):
+    return uq_small(SPEC_D_BODY)
+
+
+@pytest.fixture(scope="module")
+def kd(spec_d_text):
     """K = peak bending stress per unit d [Pa/m] at the fixed properties (one tiny run)."""
-    spec = parse_spec(SPEC_D.replace("STRENGTH", "1000"), "d")
+    spec = parse_spec(spec_d_text.replace("STRENGTH", "1000"), "d")
     x = np.asarray([[D_MEDIAN]])
-    out = evaluate(spec, x, pad_to=CHUNK)
+    out = evaluate_samples(spec, x, pad_to=CHUNK)
     return float(out["peak_stress_bending"][0] / D_MEDIAN)
 
 
-def spec_d(kd, strength_ratio=1.3):
-    """The d spec with the strength at ``strength_ratio`` times the median bending stress."""
-    s = strength_ratio * kd * D_MEDIAN / PSI
-    return parse_spec(SPEC_D.replace("STRENGTH", f"{s:.17g}"), "d")
+@pytest.fixture(scope="module")
+def spec_d(kd, spec_d_text):
+    """``spec_d(strength_ratio)``: the d spec with the strength at ``strength_ratio`` times
+    the median bending stress."""
+
+    def make(strength_ratio=1.3):
+        s = strength_ratio * kd * D_MEDIAN / PSI
+        return parse_spec(spec_d_text.replace("STRENGTH", f"{s:.17g}"), "d")
+
+    return make
 
 
 # ---------------------------------------------------------------------------------------------
@@ -96,32 +93,46 @@ def spec_d(kd, strength_ratio=1.3):
 BAD = [
     ('E = {dist = "gamma", median = "1 psi"}', "properties.E.dist", "unknown distribution"),
     ('foo = {dist = "uniform", low = "1 in", high = "2 in"}', "properties.foo", "unknown property"),
-    ('A = {dist = "truncnormal", mean = "1.8 in**2", sd = "-0.1 in**2", low = "1 in**2"}',
-     "properties.A.sd", "positive standard deviation"),
+    (
+        'A = {dist = "truncnormal", mean = "1.8 in**2", sd = "-0.1 in**2", low = "1 in**2"}',
+        "properties.A.sd",
+        "positive standard deviation",
+    ),
     ('E = {dist = "lognormal", median = "10000 psi", gsd = 0.8}', "properties.E.gsd", "> 1"),
     ('L = {dist = "uniform", low = "19 in", high = "17 in"}', "properties.L", "must be below"),
-    ('L = {dist = "triangular", low = "17 in", mode = "20 in", high = "19 in"}',
-     "properties.L.mode", "outside"),
-    ('E = {dist = "normal", mean = "10000 psi", sd = "1000 psi"}', "properties.E",
-     "non-physical"),
+    (
+        'L = {dist = "triangular", low = "17 in", mode = "20 in", high = "19 in"}',
+        "properties.L.mode",
+        "outside",
+    ),
+    ('E = {dist = "normal", mean = "10000 psi", sd = "1000 psi"}', "properties.E", "non-physical"),
     ('A = {dist = "uniform", low = "0 in**2", high = "2 in**2"}', "properties.A", "non-physical"),
-    ('zeta_axial = {dist = "uniform", low = 0, high = 1.2}', "properties.zeta_axial",
-     "non-physical"),
+    (
+        'zeta_axial = {dist = "uniform", low = 0, high = 1.2}',
+        "properties.zeta_axial",
+        "non-physical",
+    ),
     ('E = {dist = "lognormal", median = 10000, gsd = 1.3}', "properties.E.median", "needs a unit"),
-    ('E = {dist = "lognormal", median = "10000 in", gsd = 1.3}', "properties.E.median",
-     "dimension"),
+    (
+        'E = {dist = "lognormal", median = "10000 in", gsd = 1.3}',
+        "properties.E.median",
+        "dimension",
+    ),
     ('Y0 = {dist = "lognormal", median = "2 in", gsd = 1.3}', "properties.Y0", "initial slope"),
     ('E = {dist = "uniform", low = "5000 psi"}', "properties.E", "needs ['high']"),
-    ('E = {dist = "uniform", low = "5000 psi", high = "9000 psi", sd = "1 psi"}', "properties.E",
-     "does not take"),
+    (
+        'E = {dist = "uniform", low = "5000 psi", high = "9000 psi", sd = "1 psi"}',
+        "properties.E",
+        "does not take",
+    ),
     ('E = "-5 psi"', "properties.E", "expected E > 0"),
 ]
 
 
 @pytest.mark.parametrize("line, field, words", BAD)
-def test_bad_property_specs_name_the_field(line, field, words):
+def test_bad_property_specs_name_the_field(line, field, words, uq_small):
     with pytest.raises(SpecError) as e:
-        parse_spec(small(f"[properties]\n{line}\n"), "bad.toml")
+        parse_spec(uq_small(f"[properties]\n{line}\n"), "bad.toml")
     msg = str(e.value)
     assert msg.startswith("bad.toml: ")
     assert field in msg and words in msg, msg
@@ -131,55 +142,73 @@ def test_bad_property_specs_name_the_field(line, field, words):
 @pytest.mark.parametrize(
     "body, field, words",
     [
-        ('[properties]\nE = {dist = "lognormal", median = "1e4 psi", gsd = 1.2}\n'
-         '[correlation]\nnames = ["E", "A"]\nmatrix = [[1, 0.5], [0.5, 1]]',
-         "correlation.names", "not an uncertain input"),
-        ('[properties]\nE = {dist = "lognormal", median = "1e4 psi", gsd = 1.2}\n'
-         'A = {dist = "uniform", low = "1.6 in**2", high = "2 in**2"}\n'
-         '[correlation]\nnames = ["E", "A"]\nmatrix = [[1, 1.5], [1.5, 1]]',
-         "correlation.matrix", "[-1, 1]"),
-        ('[properties]\nE = {dist = "lognormal", median = "1e4 psi", gsd = 1.2}\n'
-         'A = {dist = "uniform", low = "1.6 in**2", high = "2 in**2"}\n'
-         'L = {dist = "uniform", low = "17 in", high = "19 in"}\n'
-         '[correlation]\nnames = ["E", "A", "L"]\n'
-         'matrix = [[1, 0.9, -0.9], [0.9, 1, 0.9], [-0.9, 0.9, 1]]',
-         "correlation.matrix", "positive definite"),
-        ('[forcing]\npulse = "constant"\nduration = {dist = "uniform", low = "1 ms", '
-         'high = "2 ms"}', "forcing.duration", "sustained"),
+        (
+            '[properties]\nE = {dist = "lognormal", median = "1e4 psi", gsd = 1.2}\n'
+            '[correlation]\nnames = ["E", "A"]\nmatrix = [[1, 0.5], [0.5, 1]]',
+            "correlation.names",
+            "not an uncertain input",
+        ),
+        (
+            '[properties]\nE = {dist = "lognormal", median = "1e4 psi", gsd = 1.2}\n'
+            'A = {dist = "uniform", low = "1.6 in**2", high = "2 in**2"}\n'
+            '[correlation]\nnames = ["E", "A"]\nmatrix = [[1, 1.5], [1.5, 1]]',
+            "correlation.matrix",
+            "[-1, 1]",
+        ),
+        (
+            '[properties]\nE = {dist = "lognormal", median = "1e4 psi", gsd = 1.2}\n'
+            'A = {dist = "uniform", low = "1.6 in**2", high = "2 in**2"}\n'
+            'L = {dist = "uniform", low = "17 in", high = "19 in"}\n'
+            '[correlation]\nnames = ["E", "A", "L"]\n'
+            "matrix = [[1, 0.9, -0.9], [0.9, 1, 0.9], [-0.9, 0.9, 1]]",
+            "correlation.matrix",
+            "positive definite",
+        ),
+        (
+            '[forcing]\npulse = "constant"\nduration = {dist = "uniform", low = "1 ms", '
+            'high = "2 ms"}',
+            "forcing.duration",
+            "sustained",
+        ),
         ('[forcing]\ngz = {dist = "normal", mean = 20, sd = 2}', "forcing.gz", "non-physical"),
         ('[forcing]\npulse = "sawtooth"', "forcing.pulse", "unknown pulse"),
         ('[failure]\noutput = "bending_share"\nstrength = "1 psi"', "failure.output", "expected"),
         ('[failure]\nstrength = "1000 lbf"', "failure.strength", "dimension"),
-        ('[model]\nn_axial = 0', "model", ""),
-        ('[bogus]\nx = 1', "bogus", "unknown section"),
+        ("[model]\nn_axial = 0", "model", ""),
+        ("[bogus]\nx = 1", "bogus", "unknown section"),
     ],
 )
-def test_bad_specs_name_the_field(body, field, words):
-    text = "outputs = [\"peak_stress_total\"]\n" + body if "[model]" in body else small(body)
+def test_bad_specs_name_the_field(body, field, words, uq_small):
+    text = 'outputs = ["peak_stress_total"]\n' + body if "[model]" in body else uq_small(body)
     with pytest.raises(SpecError) as e:
         parse_spec(text, "bad.toml")
     assert field in str(e.value) and words in str(e.value), str(e.value)
 
 
-def test_unknown_output_and_sample_count(tmp_path):
+def test_unknown_output_and_sample_count(tmp_path, uq_small):
+    small = uq_small
     with pytest.raises(SpecError, match="outputs: unknown output 'peak_stress'"):
         parse_spec(small("", outputs='["peak_stress"]'), "x")
-    spec = parse_spec(small('[properties]\nE = {dist = "lognormal", median = "1e4 psi", '
-                            'gsd = 1.2}'), "x")
+    spec = parse_spec(
+        small('[properties]\nE = {dist = "lognormal", median = "1e4 psi", gsd = 1.2}'), "x"
+    )
     with pytest.raises(ValueError, match="--n: got 1, expected at least 2"):
         run_mc(spec, 1, tmp_path / "never")
     assert not (tmp_path / "never").exists()
 
 
-def test_forcing_columns_and_csv_beside_the_spec(tmp_path):
+def test_forcing_columns_and_csv_beside_the_spec(tmp_path, uq_small):
+    small = uq_small
     (tmp_path / "seat.csv").write_text("t_ms,a_G\n0,0\n10,1\n50,1\n60,0\n")
     spec_file = tmp_path / "p.toml"
-    spec_file.write_text(small("""
+    spec_file.write_text(
+        small("""
         [forcing]
         pulse = "seat.csv"
         gz = {dist = "uniform", low = 10, high = 20}
         duration = {dist = "uniform", low = "30 ms", high = "90 ms"}
-        """))
+        """)
+    )
     spec = load_spec(spec_file)  # the CSV is found beside the spec, not in the cwd
     assert spec.names == ["gz", "duration"]
     x = np.array([[12.0, 0.030], [18.0, 0.090]])
@@ -193,7 +222,8 @@ def test_forcing_columns_and_csv_beside_the_spec(tmp_path):
         run_mc(fixed, 10, tmp_path / "never")
 
 
-def test_cli_bad_input_is_one_line_exit_2(tmp_path, capsys):
+def test_cli_bad_input_is_one_line_exit_2(tmp_path, capsys, uq_small):
+    small = uq_small
     bad = tmp_path / "bad.toml"
     bad.write_text(small('[properties]\nE = {dist = "normal", mean = "1e4 psi", sd = "5e3 psi"}'))
     assert main(["mc", str(bad), "--n", "10", "--out", str(tmp_path / "o")]) == 2
@@ -222,7 +252,8 @@ def test_shipped_specs_parse():
 # sampling and statistics (no solves)
 
 
-def test_sampling_is_seeded_and_the_copula_correlates():
+def test_sampling_is_seeded_and_the_copula_correlates(uq_small):
+    small = uq_small
     a, b = sample_unit(500, 3, seed=7), sample_unit(500, 3, seed=7)
     assert np.array_equal(a, b)
     assert not np.array_equal(a, sample_unit(500, 3, seed=8))
@@ -230,14 +261,17 @@ def test_sampling_is_seeded_and_the_copula_correlates():
     assert np.array_equal(q, sample_unit(512, 3, seed=7, sobol=True))
     # the Sobol points fill each axis evenly: 512 points, 64 per 1/64 interval
     assert np.all(np.histogram(q[:, 0], bins=64, range=(0, 1))[0] == 8)
-    spec = parse_spec(small("""
+    spec = parse_spec(
+        small("""
         [properties]
         E = {dist = "lognormal", median = "1e4 psi", gsd = 1.3}
         A = {dist = "uniform", low = "1.6 in**2", high = "2 in**2"}
         [correlation]
         names = ["E", "A"]
         matrix = [[1, 0.6], [0.6, 1]]
-        """), "c")
+        """),
+        "c",
+    )
     x = spec.transform(spec.sample_unit(20000, seed=1))
     rho = stats.spearmanr(x[:, 0], x[:, 1]).statistic
     # Gaussian copula: Spearman = (6 / pi) asin(rho / 2) = 0.5840; its sampling SD at n = 20000
@@ -255,18 +289,18 @@ def test_statistics_formulas():
     lo, hi = wilson_interval(0, 10)
     assert lo == 0 and hi == pytest.approx(1.959964**2 / (10 + 1.959964**2), rel=1e-6)
     lo, hi = wilson_interval(50, 100)
-    assert (lo + hi) / 2 == pytest.approx(0.5, abs=1e-12) and hi - lo == pytest.approx(0.1924,
-                                                                                        abs=1e-3)
+    assert (lo + hi) / 2 == pytest.approx(0.5, abs=1e-12) and hi - lo == pytest.approx(
+        0.1924, abs=1e-3
+    )
     x = np.random.default_rng(0).normal(3.0, 2.0, 40000)
-    st = describe(x)
+    st = sample_statistics(x)
     assert st["mean_se"] == pytest.approx(2.0 / 200, rel=0.02)
     # normal data: se(s) = sigma / sqrt(2 n) = 0.00707 (the kurtosis estimate is noisy: 5 %)
     assert st["std_se"] == pytest.approx(2.0 / math.sqrt(2 * 40000), rel=0.05)
     # quantile SE of the median of a normal: sigma sqrt(pi / (2 n)) = 0.01253. The estimate
     # comes from the width of an order-statistic interval, itself random (about 5 % SD over
     # seeds at this n): 15 % is three of those
-    assert st["quantiles"]["q50"]["se"] == pytest.approx(2 * math.sqrt(math.pi / 80000),
-                                                         rel=0.15)
+    assert st["quantiles"]["q50"]["se"] == pytest.approx(2 * math.sqrt(math.pi / 80000), rel=0.15)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -278,11 +312,12 @@ def _close_in_se(value, exact, se, k=3.0):
     return abs(value - exact) <= k * se
 
 
-def test_mc_bending_stress_is_lognormal_like_d(kd, tmp_path):
-    spec = spec_d(kd, strength_ratio=1.3)
-    summary = run_mc(spec, 400, tmp_path / "d", seed=11, chunk=CHUNK, progress=False,
-                     figures=False)
+def test_mc_bending_stress_is_lognormal_like_d(kd, spec_d, tmp_path):
+    spec = spec_d(strength_ratio=1.3)
+    res = run_mc(spec, 400, tmp_path / "d", seed=11, chunk=CHUNK, progress=False, figures=False)
+    summary = res.summary
     df = pd.read_parquet(tmp_path / "d" / "samples.parquet")
+    pd.testing.assert_frame_equal(res.samples, df)
     assert df["ok"].all() and len(df) == 400
     # sigma_b = E d kappa with kappa independent of d: exact up to rounding (1e-12)
     ratio = df["peak_stress_bending"] / df["d"]
@@ -291,31 +326,32 @@ def test_mc_bending_stress_is_lognormal_like_d(kd, tmp_path):
     med = kd * D_MEDIAN
     exact_mean = med * math.exp(s**2 / 2)
     exact_sd = exact_mean * math.sqrt(math.exp(s**2) - 1)
-    st = summary["outputs"]["peak_stress_bending"]["stats_si"]
+    st = summary.outputs["peak_stress_bending"].stats_si
     assert _close_in_se(st["mean"], exact_mean, st["mean_se"])
     assert _close_in_se(st["std"], exact_sd, st["std_se"])
     for q in st["quantiles"].values():
         exact_q = med * math.exp(s * stats.norm.ppf(q["p"]))
         assert _close_in_se(q["value"], exact_q, q["se"]), q
     # P(K d > 1.3 K d_median) = 1 - Phi(ln 1.3 / ln gsd) = 0.0658; Wilson interval at 95 %
-    ex = summary["exceedance"]
+    ex = summary.exceedance
     exact_p = 1 - stats.norm.cdf(math.log(1.3) / s)
-    assert ex["ci"][0] <= exact_p <= ex["ci"][1], (ex, exact_p)
-    assert ex["n"] == 400 and ex["k"] == int(df["exceeds"].sum())
-    c = summary["counts"]
+    assert ex.ci[0] <= exact_p <= ex.ci[1], (ex, exact_p)
+    assert ex.n == 400 and ex.k == int(df["exceeds"].sum())
+    c = summary.counts
     assert c["total"] == 400 and c["ok"] == 400 and c["failed"] == 0
 
 
-def test_mc_dri_of_a_lognormal_level(tmp_path):
-    spec = parse_spec(SPEC_G, "g")
-    summary = run_mc(spec, 200, tmp_path / "g", seed=3, chunk=CHUNK, progress=False,
-                     figures=False, sobol=True)
+def test_mc_dri_of_a_lognormal_level(tmp_path, uq_small):
+    spec = parse_spec(uq_small(SPEC_G_BODY, outputs='["dri"]'), "g")
+    summary = run_mc(
+        spec, 200, tmp_path / "g", seed=3, chunk=CHUNK, progress=False, figures=False, sobol=True
+    ).summary
     df = pd.read_parquet(tmp_path / "g" / "samples.parquet")
     overshoot = 1 + math.exp(-ZETA * math.pi / math.sqrt(1 - ZETA**2))
     # the DRI solve runs at rtol 1e-10 with a Newton-refined peak: 1e-7 covers it
     assert np.allclose(df["dri"] / df["gz"], overshoot, rtol=1e-7)
     s = math.log(1.2)
-    st = summary["outputs"]["dri"]["stats_si"]
+    st = summary.outputs["dri"].stats_si
     exact_mean = 10 * overshoot * math.exp(s**2 / 2)
     # Sobol points: the i.i.d. standard error is conservative, so 3 of them is generous
     assert _close_in_se(st["mean"], exact_mean, st["mean_se"])
@@ -326,24 +362,26 @@ def test_mc_dri_of_a_lognormal_level(tmp_path):
 # resume, outputs, failures
 
 
-def _strip_times(summary):
-    s = json.loads(json.dumps(summary))
+def _strip_times(result):
+    s = json.loads(json.dumps(result.to_json()))
     s.pop("compute_seconds", None)
     return s
 
 
-def test_resume_after_a_kill_gives_the_uninterrupted_result(kd, tmp_path):
-    spec = spec_d(kd)
+def test_resume_after_a_kill_gives_the_uninterrupted_result(spec_d, tmp_path):
+    spec = spec_d()
     n = 40  # three chunks of 16, 16, 8
     full = run_mc(spec, n, tmp_path / "full", seed=5, chunk=CHUNK, progress=False)
-    assert run_mc(spec, n, tmp_path / "cut", seed=5, chunk=CHUNK, progress=False,
-                  stop_after=1) is None
+    assert (
+        run_mc(spec, n, tmp_path / "cut", seed=5, chunk=CHUNK, progress=False, stop_after=1) is None
+    )
     man = json.loads((tmp_path / "cut" / "manifest.json").read_text())
     assert sorted(man["chunks"]) == ["0"] and not man["complete"]
     assert not (tmp_path / "cut" / "summary.json").exists()
     # a second kill, then a chunk file lost (e.g. a kill between write and manifest update)
-    run_mc(spec, n, tmp_path / "cut", seed=5, chunk=CHUNK, progress=False, resume=True,
-           stop_after=1)
+    run_mc(
+        spec, n, tmp_path / "cut", seed=5, chunk=CHUNK, progress=False, resume=True, stop_after=1
+    )
     (tmp_path / "cut" / "chunks" / "chunk-00001.parquet").unlink()
     # without --resume a started folder is refused; with other settings too
     with pytest.raises(OutputError, match="--resume"):
@@ -351,10 +389,8 @@ def test_resume_after_a_kill_gives_the_uninterrupted_result(kd, tmp_path):
     with pytest.raises(OutputError, match="different --seed"):
         run_mc(spec, n, tmp_path / "cut", seed=6, chunk=CHUNK, progress=False, resume=True)
     with pytest.raises(OutputError, match="different spec"):
-        run_mc(spec_d(kd, 1.1), n, tmp_path / "cut", seed=5, chunk=CHUNK, progress=False,
-               resume=True)
-    resumed = run_mc(spec, n, tmp_path / "cut", seed=5, chunk=CHUNK, progress=False,
-                     resume=True)
+        run_mc(spec_d(1.1), n, tmp_path / "cut", seed=5, chunk=CHUNK, progress=False, resume=True)
+    resumed = run_mc(spec, n, tmp_path / "cut", seed=5, chunk=CHUNK, progress=False, resume=True)
     a = pd.read_parquet(tmp_path / "full" / "samples.parquet")
     b = pd.read_parquet(tmp_path / "cut" / "samples.parquet")
     # bit for bit: the same samples through the same compiled solve
@@ -364,35 +400,54 @@ def test_resume_after_a_kill_gives_the_uninterrupted_result(kd, tmp_path):
         assert (tmp_path / "cut" / f).is_file(), f
 
 
-def test_failed_and_invalid_samples_are_counted_not_dropped(tmp_path):
+def test_failed_and_invalid_samples_are_counted_not_dropped(tmp_path, uq_small):
+    small = uq_small
     # E spread over four decades at 20 G: the soft columns leave the validity range within
     # 8 ms, the stiffest need more than max_steps = 300 steps (their solves fail). Both kinds
     # stay in the table and are counted.
-    spec = parse_spec(small("""
+    spec = parse_spec(
+        small("""
         [forcing]
         gz = 20
         [properties]
         E = {dist = "lognormal", median = "1e5 psi", gsd = 30}
-        """), "f")
-    df_summary = run_mc(spec, 32, tmp_path / "f", seed=0, chunk=CHUNK, progress=False)
+        """),
+        "f",
+    )
+    df_summary = run_mc(spec, 32, tmp_path / "f", seed=0, chunk=CHUNK, progress=False).summary
     df = pd.read_parquet(tmp_path / "f" / "samples.parquet")
-    c = df_summary["counts"]
+    c = df_summary.counts
     assert len(df) == 32 and c["total"] == 32
     assert c["failed"] == int((~df["ok"]).sum()) > 0
     assert c["failed_by_reason"] == {"max_steps_reached": c["failed"]}
     assert c["invalid"] == int((df["ok"] & ~df["valid"]).sum()) > 0
     assert sum(c["invalid_by_reason"].values()) == c["invalid"]
-    st = df_summary["outputs"]["peak_stress_total"]["stats_si"]
+    st = df_summary.outputs["peak_stress_total"].stats_si
     assert st["n"] == c["ok"] and math.isfinite(st["mean"])  # over the successful samples
-    assert df_summary["outputs"]["peak_stress_total"]["valid_only"]["n"] == c["valid"]
+    assert df_summary.outputs["peak_stress_total"].valid_only["n"] == c["valid"]
 
 
-def test_cli_mc_writes_the_run_folder(kd, tmp_path, capsys):
+def test_cli_mc_writes_the_run_folder(kd, spec_d_text, tmp_path, capsys):
     spec_file = tmp_path / "d.toml"
-    spec_file.write_text(SPEC_D.replace("STRENGTH", "1000"))
+    spec_file.write_text(spec_d_text.replace("STRENGTH", "1000"))
     out = tmp_path / "run"
-    rc = main(["mc", str(spec_file), "--n", "20", "--chunk", str(CHUNK), "--out", str(out),
-               "--seed", "2", "--quiet", "--units", "si"])
+    rc = main(
+        [
+            "mc",
+            str(spec_file),
+            "--n",
+            "20",
+            "--chunk",
+            str(CHUNK),
+            "--out",
+            str(out),
+            "--seed",
+            "2",
+            "--quiet",
+            "--units",
+            "si",
+        ]
+    )
     assert rc == 0
     text = capsys.readouterr().out
     assert "peak_stress_bending" in text and "P(peak_stress_bending > strength)" in text
@@ -412,37 +467,49 @@ def test_cli_mc_writes_the_run_folder(kd, tmp_path, capsys):
 _SHARD_SCRIPT = """
 import sys, numpy as np, jax
 jax.config.update("jax_numpy_rank_promotion", "raise")
-from spinejax._uq import parse_spec, Engine, evaluate
+from spinejax import parse_spec, Engine, evaluate_samples
 spec = parse_spec(open(sys.argv[1]).read(), "s")
 x = np.load(sys.argv[2])
 engine = Engine(spec.model)
 assert jax.device_count() == 2 and engine.ndev == 2, jax.devices()
-out = evaluate(spec, x, engine=engine, pad_to=int(sys.argv[4]))
+out = evaluate_samples(spec, x, engine=engine, pad_to=int(sys.argv[4]))
 np.savez(sys.argv[3], **out)
 """
 
-SPEC_SHARD = small("""
+SPEC_SHARD_BODY = """
 [forcing]
 gz = 20
 [properties]
 E = {dist = "lognormal", median = "10000 psi", gsd = 1.3}
 Y0 = {dist = "uniform", low = "1.5 in", high = "2.5 in"}
-""", outputs='["peak_stress_total", "peak_stress_bending", "peak_base_force", "bending_share"]')
+"""
+SHARD_OUTPUTS = '["peak_stress_total", "peak_stress_bending", "peak_base_force", "bending_share"]'
 
 
-def test_two_devices_equal_one_device(tmp_path):
-    spec = parse_spec(SPEC_SHARD, "s")
+def test_two_devices_equal_one_device(tmp_path, uq_small):
+    text = uq_small(SPEC_SHARD_BODY, outputs=SHARD_OUTPUTS)
+    spec = parse_spec(text, "s")
     x = spec.transform(spec.sample_unit(7, seed=3))  # odd: padded to a multiple of 2
-    one = evaluate(spec, x, engine=Engine(spec.model), pad_to=CHUNK)
-    (tmp_path / "s.toml").write_text(SPEC_SHARD)
+    one = evaluate_samples(spec, x, engine=Engine(spec.model), pad_to=CHUNK)
+    (tmp_path / "s.toml").write_text(text)
     np.save(tmp_path / "x.npy", x)
     (tmp_path / "run.py").write_text(_SHARD_SCRIPT)
-    env = dict(os.environ, XLA_FLAGS="--xla_force_host_platform_device_count=2",
-               JAX_PLATFORMS="cpu")
+    env = dict(
+        os.environ, XLA_FLAGS="--xla_force_host_platform_device_count=2", JAX_PLATFORMS="cpu"
+    )
     r = subprocess.run(
-        [sys.executable, str(tmp_path / "run.py"), str(tmp_path / "s.toml"),
-         str(tmp_path / "x.npy"), str(tmp_path / "two.npz"), str(CHUNK)],
-        env=env, capture_output=True, text=True, timeout=300,
+        [
+            sys.executable,
+            str(tmp_path / "run.py"),
+            str(tmp_path / "s.toml"),
+            str(tmp_path / "x.npy"),
+            str(tmp_path / "two.npz"),
+            str(CHUNK),
+        ],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,
     )
     assert r.returncode == 0, r.stderr[-3000:]
     two = dict(np.load(tmp_path / "two.npz"))

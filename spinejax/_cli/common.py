@@ -5,19 +5,19 @@ from __future__ import annotations
 
 import argparse
 import math
-from pathlib import Path
 from typing import Any
-
-import tomllib
 
 from .._errors import SpinejaxInputError, UnitError
 from .._forcing import parse_pulse
+from .._misc import read_toml
 from .._options import SolveOptions, add_option_arguments, options_from_args
 from .._properties import PROPERTY_ALIASES, PROPERTY_FIELDS, Properties
 from .._units import to_si
 
 PRESETS = ("paper-1970",)
 UNITS = ("imperial", "si")
+#: The last line of the help of a command that runs once (``main`` maps the errors).
+EXIT_STATUS = "exit status: 0 success, 2 bad input, 1 the run failed, 70 internal error (a bug).\n"
 
 
 class CLIError(SpinejaxInputError):
@@ -35,59 +35,70 @@ class Parser(argparse.ArgumentParser):
         raise CLIError(f"{message} (see '{self.prog} --help')", prog=self.prog)
 
 
-def positive_float(what: str):
-    def conv(text: str) -> float:
+def checked(cast, ok, what: str):
+    """An argparse type: ``cast(text)`` where ``ok`` holds of it, else the error
+    "expected WHAT, got TEXT"."""
+
+    def conv(text: str):
         try:
-            v = float(text)
+            v = cast(text)
         except ValueError:
             raise argparse.ArgumentTypeError(f"expected {what}, got {text!r}") from None
-        if not (math.isfinite(v) and v > 0):
+        if not ok(v):
             raise argparse.ArgumentTypeError(f"expected {what}, got {text!r}")
         return v
 
     return conv
 
 
-def positive_int(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
-    return v
-
-
-def tolerance(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a tolerance in (0, 1), got {text!r}") from None
-    if not 0 < v < 1:
-        raise argparse.ArgumentTypeError(f"expected a tolerance in (0, 1), got {text!r}")
-    return v
+def positive_float(what: str):
+    """A finite float > 0 (``what`` names it in the error)."""
+    return checked(float, lambda v: math.isfinite(v) and v > 0, what)
 
 
 def at_least(lo: int, what: str):
-    def conv(text: str) -> int:
-        try:
-            v = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"expected {what}, got {text!r}") from None
-        if v < lo:
-            raise argparse.ArgumentTypeError(f"expected {what}, got {text!r}")
-        return v
-
-    return conv
+    """An integer >= ``lo`` (``what`` names it in the error)."""
+    return checked(int, lambda v: v >= lo, what)
 
 
-def add_out(p, default: str) -> None:
-    p.add_argument(
-        "--out",
-        default=default,
-        metavar="DIR",
-        help="output folder, written complete or not at all (default: %(default)s)",
+positive_int = at_least(1, "a positive integer")
+
+
+def add_int(
+    p,
+    flag: str,
+    lo: int,
+    default: int | None,
+    metavar: str,
+    help: str | None = None,
+    *,
+    what: str | None = None,
+) -> None:
+    """An integer option of at least ``lo``; ``what`` names the bound in the error (by
+    default 'a non-negative integer' for 0, 'a positive integer' for 1)."""
+    what = what or {0: "a non-negative integer", 1: "a positive integer"}[lo]
+    p.add_argument(flag, type=at_least(lo, what), default=default, metavar=metavar, help=help)
+
+
+def add_switches(p, helps: dict[str, str]) -> None:
+    """An on/off (store_true) option for each ``flag: help``."""
+    for flag, help in helps.items():
+        p.add_argument(flag, action="store_true", help=help)
+
+
+def add_command(sub, name: str, help: str, description: str, epilog: str | None = None):
+    """A command's parser, its description and epilog printed as written."""
+    return sub.add_parser(
+        name,
+        help=help,
+        description=description,
+        epilog=epilog,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
+
+
+def add_out(p, default: str, help: str = "output folder, written complete or not at all") -> None:
+    p.add_argument("--out", default=default, metavar="DIR", help=f"{help} (default: %(default)s)")
 
 
 def add_units(p, default: str | None = "imperial", help: str | None = None) -> None:
@@ -168,16 +179,7 @@ def _example(name: str) -> str:
 def read_properties_file(path: str) -> dict[str, Any]:
     """A TOML table of NAME = "VALUE UNIT" strings or SI numbers (top level, or under a
     ``[properties]`` table)."""
-    p = Path(path)
-    if not p.is_file():
-        what = "is not a file" if p.exists() else "does not exist"
-        raise CLIError(f"--properties {path!r}: the file {what}")
-    try:
-        data = tomllib.loads(p.read_text())
-    except tomllib.TOMLDecodeError as e:
-        raise CLIError(f"--properties {path!r}: invalid TOML ({e})") from None
-    except (OSError, UnicodeDecodeError) as e:
-        raise CLIError(f"--properties {path!r}: cannot read it ({e})") from None
+    data = read_toml(path, f"--properties {path!r}", CLIError)
     if set(data) == {"properties"} and isinstance(data["properties"], dict):
         data = data["properties"]
     names = property_names()

@@ -14,8 +14,10 @@ import sys
 import tempfile
 import traceback
 
-from .. import __version__
+import jax
+
 from .._errors import OutputError, SolveError, SpinejaxInputError
+from .._version import __version__
 from . import fit, mc, paper, sensitivity, simulate
 from .common import CLIError, Parser
 
@@ -42,7 +44,9 @@ def build_parser() -> Parser:
     )
     top.add_argument("--version", action="version", version=f"spinejax {__version__}")
     top.add_argument(
-        "--debug", action="store_true", help="print the traceback of an internal error"
+        "--debug",
+        action="store_true",
+        help="print the traceback of an internal error (accepted anywhere on the line)",
     )
     sub = top.add_subparsers(
         dest="command", metavar="{" + ",".join(COMMANDS) + "}", parser_class=Parser
@@ -84,8 +88,6 @@ def enable_compilation_cache() -> None:
     d = os.environ.get("SPINEJAX_CACHE_DIR") or os.path.join(
         os.path.expanduser("~"), ".cache", "spinejax", "jax"
     )
-    import jax
-
     jax.config.update("jax_compilation_cache_dir", d)
     jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
     jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
@@ -100,7 +102,10 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     argv = sys.argv[1:] if argv is None else list(argv)
     prog = "spinejax"
+    # --debug is taken anywhere (the internal-error message says "rerun with --debug", and
+    # users append it to the command they ran), so it is removed before the subparsers see it
     debug = "--debug" in argv
+    argv = [a for a in argv if a != "--debug"]
     try:
         args, extra = parser.parse_known_args(argv)
     except CLIError as e:

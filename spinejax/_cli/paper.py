@@ -2,16 +2,16 @@
 
 from __future__ import annotations
 
-import argparse
 import sys
 
 from .._report import run_paper
-from .common import add_solve_options, solve_options
+from .common import EXIT_STATUS, add_command, add_out, add_solve_options, add_units, solve_options
 
 NAME = "paper"
 SOLVE_FLAGS = ("n_axial", "n_bending", "rtol")
 
-EPILOG = """\
+EPILOG = (
+    """\
 The paper's case as its figures show it: constant 10 G and 20 G, 40 ms, pinned ends, the
 curved column and the straight one (Y0 = 0). Writes fig2_midspan_deflection.png,
 fig3_axial_force.png, fig4_fibre_stress.png, the four time series and paper_summary.json
@@ -20,29 +20,23 @@ fig3_axial_force.png, fig4_fibre_stress.png, the four time series and paper_summ
 examples:
   spinejax paper
   spinejax paper --out paper-si --units si
+  spinejax paper --n-axial 16 --n-bending 16     # a quicker, coarser check
+
 """
+    + EXIT_STATUS
+)
 
 
 def add_parser(sub) -> None:
-    pap = sub.add_parser(
+    pap = add_command(
+        sub,
         NAME,
-        help="reproduce the paper's Figs. 2-4 and write paper_summary.json",
-        description="Reproduce the 1970 paper's Figs. 2-4 with this model.",
-        epilog=EPILOG,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
+        "reproduce the paper's Figs. 2-4 and write paper_summary.json",
+        "Reproduce the 1970 paper's Figs. 2-4 with this model.",
+        EPILOG,
     )
-    pap.add_argument(
-        "--out",
-        default="spinejax-paper",
-        metavar="DIR",
-        help="output folder (default: %(default)s)",
-    )
-    pap.add_argument(
-        "--units",
-        choices=("si", "imperial"),
-        default="imperial",
-        help="units of the figures and files (default: %(default)s)",
-    )
+    add_out(pap, "spinejax-paper")
+    add_units(pap, help="units of the figures and files (default: %(default)s)")
     add_solve_options(pap, SOLVE_FLAGS)
 
 

@@ -2,13 +2,16 @@
 
 from __future__ import annotations
 
-import argparse
 import sys
 
 from .._report import run_simulation
 from .common import (
+    EXIT_STATUS,
     PRESETS,
+    add_command,
+    add_out,
     add_solve_options,
+    add_units,
     build_properties,
     build_pulse,
     parse_set,
@@ -20,7 +23,8 @@ from .common import (
 NAME = "simulate"
 SOLVE_FLAGS = ("duration", "supports", "n_axial", "n_bending", "rtol")
 
-EPILOG = """\
+EPILOG = (
+    """\
 properties (--set NAME=VALUE and --properties FILE.toml; VALUE needs a unit):
   E        Young's modulus               e.g. E=7428psi, E=51.2MPa
   A        cross-sectional area          e.g. A=1.8in**2, A=11.6cm**2
@@ -55,21 +59,22 @@ examples:
   spinejax simulate --pulse half-sine:100 --gz 15 --duration-ms 120
   spinejax simulate --pulse seat.csv --gz 18 --properties subject.toml
 
-exit status: 0 success, 2 bad input, 1 the run failed.
 """
+    + EXIT_STATUS
+)
 
 
 def add_parser(sub) -> None:
-    sim = sub.add_parser(
+    sim = add_command(
+        sub,
         NAME,
-        help="solve one run and write timeseries.csv, summary.json and response.png",
-        description=(
+        "solve one run and write timeseries.csv, summary.json and response.png",
+        (
             "Solve the curved column under a base acceleration pulse and write the time\n"
             "series, a JSON summary and a figure, and print a table of the peaks.\n"
             "With no options: the paper's properties, a constant 20 G pulse, 40 ms, pinned ends."
         ),
-        epilog=EPILOG,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
+        EPILOG,
     )
     sim.add_argument(
         "--preset",
@@ -105,15 +110,8 @@ def add_parser(sub) -> None:
         metavar="FILE.toml",
         help='TOML file of NAME = "VALUE UNIT" overrides (applied before --set)',
     )
-    sim.add_argument(
-        "--units",
-        choices=("si", "imperial"),
-        default="imperial",
-        help="units of the output files and table (default: %(default)s, as the paper)",
-    )
-    sim.add_argument(
-        "--out", default="spinejax-out", metavar="DIR", help="output folder (default: %(default)s)"
-    )
+    add_units(sim, help="units of the output files and table (default: %(default)s, as the paper)")
+    add_out(sim, "spinejax-out")
 
 
 def run(args) -> int:
@@ -124,7 +122,7 @@ def run(args) -> int:
     settings = {
         "preset": args.preset,
         "properties_file": args.properties,
-        "overrides_file": {k: v for k, v in file_values.items()},
+        "overrides_file": dict(file_values),
         "overrides_set": dict(set_values),
         "command": "spinejax simulate",
     }

@@ -1,0 +1,368 @@
+"""Fitting campaigns (TOML) and the data formats they read.
+
+A campaign names the preset and fixed properties, the free parameters (start, optional
+bounds and prior, with units), the scalar observations (rows of a data CSV, by id) and the
+measured time histories (a CSV with ``t_ms`` and channels named as ``spinejax simulate``
+names its columns, with sigma per channel and the experiment's pulse), and optionally the
+discretisation (``[model]``, any ``SolveOptions`` field) and the fit settings (``[fit]``).
+Paths are relative to the campaign file. See fit/README.md for the schema. Every problem is
+a ``CampaignError`` naming the file and the key.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import tomllib
+from pathlib import Path
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from .._errors import CampaignError, SpinejaxInputError
+from .._forcing import parse_pulse
+from .._observables import FIT_OPTIONS, OBSERVABLES
+from .._options import SolveOptions
+from .._properties import PROPERTY_FIELDS, Properties
+from .._response import CHANNELS
+from .._units import UNIT_SYSTEMS, to_si
+from .problem import FreeParameter, Problem, ScalarData, SeriesData
+
+SCALAR_COLUMNS = ("id", "observable", "value", "sigma", "unit")
+SECTIONS = ("name", "description", "preset", "fixed", "model", "free", "scalars", "series", "fit")
+FREE_KEYS = ("start", "lower", "upper", "prior_mean", "prior_sd")
+SERIES_KEYS = ("id", "file", "pulse", "gz", "sigma", "overrides")
+# [fit] key -> (test, what is expected): the settings of ``fit`` a campaign may carry
+FIT_KEYS: dict[str, tuple[Any, str]] = {
+    "multistart": (lambda v: _is_int(v) and v >= 1, "an integer >= 1"),
+    "seed": (lambda v: _is_int(v), "an integer"),
+    "max_steps": (lambda v: _is_int(v) and v >= 1, "an integer >= 1"),
+    "profile_points": (lambda v: _is_int(v) and v >= 2, "an integer >= 2"),
+    "profile": (lambda v: isinstance(v, bool), "true or false"),
+}
+
+
+class Campaign(NamedTuple):
+    """What ``load_campaign`` returns (unpacks as ``problem, fit_options, spec``):
+    ``problem`` the ``Problem``; ``fit_options`` the ``[fit]`` settings, keyword arguments
+    of ``fit``; ``spec`` the campaign file as parsed (a dict)."""
+
+    problem: Problem
+    fit_options: dict[str, Any]
+    spec: dict[str, Any]
+
+
+def _is_int(v: Any) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool)
+
+
+def _quote(path: Path) -> str:
+    return repr(str(path))
+
+
+def read_scalar_data(path: str | Path) -> dict[str, dict[str, str]]:
+    """Rows of a scalar-observation CSV (columns id, observable, value, sigma, unit, and
+    optional others such as source), keyed by id."""
+    path = Path(path)
+    where = f"data file {_quote(path)}"
+    if not path.is_file():
+        raise CampaignError(f"{where} does not exist")
+    with path.open(newline="") as fh:
+        reader = csv.DictReader(fh)
+        header = list(reader.fieldnames or [])
+        rows = list(reader)
+    missing = [c for c in SCALAR_COLUMNS if c not in header]
+    if missing:
+        raise CampaignError(f"{where}: missing columns {missing}")
+    if not rows:
+        raise CampaignError(f"{where}: no rows")
+    out: dict[str, dict[str, str]] = {}
+    for r in rows:
+        if r["id"] in out:
+            raise CampaignError(f"{where}: id {r['id']!r} appears twice")
+        out[r["id"]] = r
+    return out
+
+
+def scalar_from_row(
+    row: dict[str, str], observable: str | None = None, *, where: str = "data"
+) -> ScalarData:
+    """A ``ScalarData`` from one row of a scalar-observation CSV, read as ``observable``
+    (default the row's own); value and sigma are converted to SI with the row's unit.
+    ``where`` (e.g. the file) starts the message of any error."""
+    rid = row["id"]
+    obs = observable or row["observable"]
+    if obs not in OBSERVABLES:
+        raise CampaignError(
+            f"{where}: data {rid!r}: unknown observable {obs!r}; expected one of "
+            f"{sorted(OBSERVABLES)}"
+        )
+    kind = OBSERVABLES[obs][0]
+    unit = (row["unit"] or "").strip()
+    try:
+        value = float(row["value"])
+        sigma = float(row["sigma"])
+    except (TypeError, ValueError):
+        raise CampaignError(f"{where}: data {rid!r}: value/sigma must be numbers") from None
+    if not (math.isfinite(value) and math.isfinite(sigma)):
+        raise CampaignError(f"{where}: data {rid!r}: value {value} or sigma {sigma} is not finite")
+    if not sigma > 0:
+        raise CampaignError(f"{where}: data {rid!r}: sigma = {sigma} must be > 0")
+    try:
+        v = to_si(f"{value} {unit}", f"data {rid} value", kind)
+        s = to_si(f"{sigma} {unit}", f"data {rid} sigma", kind)
+        return ScalarData(id=rid, observable=obs, value=v, sigma=s, source=row.get("source") or "")
+    except SpinejaxInputError as e:
+        raise CampaignError(f"{where}: {e}") from None
+
+
+def channel_column(column: str) -> tuple[str, float]:
+    """A series CSV column -> (channel, factor to SI): 'base_force_lbf' -> ('base_force',
+    4.448...). Raises ``CampaignError`` for a column that is not a channel with its unit."""
+    for system in UNIT_SYSTEMS.values():
+        for kind, (suffix, scale) in system.items():
+            if column.endswith("_" + suffix):
+                ch = column[: -len(suffix) - 1]
+                if ch in CHANNELS and CHANNELS[ch][0] == kind:
+                    return ch, 1.0 / scale
+    if column.endswith("_rad") and column[:-4] in CHANNELS:
+        return column[:-4], 1.0
+    raise CampaignError(
+        f"unknown channel column {column!r}: expected a spinejax channel with its unit suffix "
+        f"(e.g. base_force_lbf, midspan_deflection_in); channels: {sorted(CHANNELS)}"
+    )
+
+
+def read_series(
+    path: str | Path,
+    sigma: dict[str, Any],
+    pulse_spec: str,
+    gz: float,
+    id: str | None = None,
+    overrides: dict[str, float] | None = None,
+) -> SeriesData:
+    """A measured time history: a ``t_ms`` column and the channel columns named in
+    ``sigma`` (column -> sigma, a quantity with a unit or a number in the column's unit);
+    the experiment's pulse (``pulse_spec`` as ``parse_pulse`` reads it, peak ``gz`` G);
+    ``overrides`` properties [SI] of this specimen. ``id`` defaults to the file's stem."""
+    path = Path(path)
+    where = f"series file {_quote(path)}"
+    if not path.is_file():
+        raise CampaignError(f"{where} does not exist")
+    with path.open(newline="") as fh:
+        rows = [r for r in csv.reader(fh) if r and not r[0].startswith("#")]
+    if len(rows) < 3:
+        raise CampaignError(f"{where}: expected a header and at least 2 rows")
+    header = [h.strip() for h in rows[0]]
+    if "t_ms" not in header:
+        raise CampaignError(f"{where}: missing column 't_ms'")
+    if not sigma or not isinstance(sigma, dict):
+        raise CampaignError(f"{where}: give sigma for at least one channel column")
+    cols = {}
+    for c in sigma:
+        if c not in header:
+            raise CampaignError(f"{where}: missing column {c!r} (named in sigma)")
+        cols[c] = header.index(c)
+    it = header.index("t_ms")
+    try:
+        data = np.array([[float(r[it])] + [float(r[i]) for i in cols.values()] for r in rows[1:]])
+    except (ValueError, IndexError):
+        raise CampaignError(f"{where}: non-numeric or missing values") from None
+    if not np.all(np.isfinite(data)):
+        bad = np.where(~np.all(np.isfinite(data), axis=1))[0] + 2
+        raise CampaignError(f"{where}: NaN or inf values on lines {bad.tolist()}")
+    t = data[:, 0] * 1e-3
+    if np.any(np.diff(t) <= 0):
+        raise CampaignError(f"{where}: t_ms must be strictly increasing")
+    channels, sigmas = {}, {}
+    try:
+        for k, c in enumerate(cols, start=1):
+            ch, factor = channel_column(c)
+            kind = CHANNELS[ch][0]
+            si_kind = {"stress": "pressure", "moment": "force", "energy": "force"}.get(kind, kind)
+            channels[ch] = data[:, k] * factor
+            s = sigma[c]
+            if isinstance(s, str):
+                s_si = to_si(s, f"sigma of {c}", si_kind) if kind != "rad" else float(s)
+            elif isinstance(s, int | float) and not isinstance(s, bool):
+                s_si = float(s) * factor
+            else:
+                raise CampaignError(f"sigma of {c}: got {s!r}, expected a quantity or a number")
+            if not (math.isfinite(s_si) and s_si > 0):
+                raise CampaignError(f"sigma of {c}: got {s!r}, expected a positive value")
+            sigmas[ch] = s_si
+        pulse = parse_pulse(pulse_spec, gz)
+    except (SpinejaxInputError, ValueError) as e:
+        raise CampaignError(f"{where}: {e}") from None
+    return SeriesData(
+        id=id or path.stem,
+        pulse=pulse,
+        times=t,
+        channels=channels,
+        sigmas=sigmas,
+        overrides=overrides or {},
+    )
+
+
+def _table(spec: dict[str, Any], key: str, where: str) -> dict[str, Any]:
+    v = spec.get(key, {})
+    if not isinstance(v, dict):
+        raise CampaignError(f"{where}: [{key}] must be a table, got {type(v).__name__}")
+    return v
+
+
+def _quantity(name: str, value: Any, where: str) -> float:
+    try:
+        return to_si(value, where, PROPERTY_FIELDS[name][0])
+    except SpinejaxInputError as e:
+        raise CampaignError(str(e)) from None
+
+
+def _free(name: str, f: Any, where: str) -> FreeParameter:
+    key = f"{where}: [free.{name}]"
+    if name not in PROPERTY_FIELDS:
+        raise CampaignError(
+            f"{key}: unknown property {name!r}; expected one of {sorted(PROPERTY_FIELDS)}"
+        )
+    if not isinstance(f, dict):
+        raise CampaignError(f"{key}: expected a table with 'start' (and optional bounds)")
+    if "start" not in f:
+        raise CampaignError(f"{key}: missing 'start'")
+    extra = set(f) - set(FREE_KEYS)
+    if extra:
+        raise CampaignError(f"{key}: unknown keys {sorted(extra)}; expected {list(FREE_KEYS)}")
+    q = {k: _quantity(name, f[k], f"{key}.{k}") for k in FREE_KEYS if k in f}
+    try:
+        return FreeParameter(name=name, **q)
+    except CampaignError as e:
+        raise CampaignError(f"{key}: {e}") from None
+
+
+def _scalars(sc: Any, here: Path, where: str) -> list[ScalarData]:
+    if not isinstance(sc, dict) or "file" not in sc:
+        raise CampaignError(f"{where}: [scalars]: expected a table with 'file' (a data CSV)")
+    extra = set(sc) - {"file", "ids", "observable_map"}
+    if extra:
+        raise CampaignError(
+            f"{where}: [scalars]: unknown keys {sorted(extra)}; expected file, ids, observable_map"
+        )
+    file = here / sc["file"]
+    rows = read_scalar_data(file)
+    omap = sc.get("observable_map", {})
+    ids = sc.get("ids", list(rows))
+    if not isinstance(omap, dict):
+        raise CampaignError(f"{where}: [scalars].observable_map: expected a table")
+    if not isinstance(ids, list) or not all(isinstance(i, str) for i in ids):
+        raise CampaignError(f"{where}: [scalars].ids: expected a list of ids")
+    out = []
+    for i in ids:
+        if i not in rows:
+            raise CampaignError(f"{where}: [scalars].ids: id {i!r} not in {sc['file']}")
+        row = rows[i]
+        out.append(
+            scalar_from_row(row, omap.get(row["observable"]), where=f"data file {_quote(file)}")
+        )
+    return out
+
+
+def _series(s: Any, j: int, here: Path, where: str) -> SeriesData:
+    key = f"{where}: [[series]] {j + 1}"
+    if not isinstance(s, dict):
+        raise CampaignError(f"{key}: expected a table")
+    for need in ("file", "pulse", "gz", "sigma"):
+        if need not in s:
+            raise CampaignError(f"{key}: missing {need!r}")
+    extra = set(s) - set(SERIES_KEYS)
+    if extra:
+        raise CampaignError(f"{key}: unknown keys {sorted(extra)}; expected {list(SERIES_KEYS)}")
+    gz = s["gz"]
+    if isinstance(gz, bool) or not isinstance(gz, int | float):
+        raise CampaignError(f"{key}.gz: got {gz!r}, expected the pulse's peak in G (a number)")
+    ov = s.get("overrides", {})
+    if not isinstance(ov, dict):
+        raise CampaignError(f"{key}.overrides: expected a table of properties")
+    for k in ov:
+        if k not in PROPERTY_FIELDS:
+            raise CampaignError(
+                f"{key}.overrides: unknown property {k!r}; expected one of "
+                f"{sorted(PROPERTY_FIELDS)}"
+            )
+    ov_si = {k: _quantity(k, v, f"{key}.overrides.{k}") for k, v in ov.items()}
+    return read_series(
+        here / s["file"], s["sigma"], s["pulse"], float(gz), id=s.get("id"), overrides=ov_si
+    )
+
+
+def _fit_options(opts: dict[str, Any], where: str) -> dict[str, Any]:
+    for k, v in opts.items():
+        if k not in FIT_KEYS:
+            raise CampaignError(
+                f"{where}: [fit]: unknown key {k!r}; expected one of {sorted(FIT_KEYS)}"
+            )
+        ok, expected = FIT_KEYS[k]
+        if not ok(v):
+            raise CampaignError(f"{where}: [fit].{k}: got {v!r}, expected {expected}")
+    return dict(opts)
+
+
+def load_campaign(path: str | Path) -> Campaign:
+    """Read a campaign TOML (see fit/README.md): returns a ``Campaign`` (problem, fit
+    options, the parsed file), which unpacks as ``problem, opts, spec`` so that
+    ``fit(problem, **opts)`` runs it. Raises ``CampaignError`` naming the file and key."""
+    path = Path(path)
+    where = f"campaign {_quote(path)}"
+    if not path.is_file():
+        raise CampaignError(f"{where} does not exist")
+    try:
+        spec = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as e:
+        raise CampaignError(f"{where}: not valid TOML ({e})") from None
+    except UnicodeDecodeError:
+        raise CampaignError(f"{where}: not a text file") from None
+    here = path.parent
+    unknown = set(spec) - set(SECTIONS)
+    if unknown:
+        raise CampaignError(
+            f"{where}: unknown sections {sorted(unknown)}; expected {', '.join(SECTIONS)}"
+        )
+    if spec.get("preset", "paper-1970") != "paper-1970":
+        raise CampaignError(f"{where}: preset: got {spec['preset']!r}, expected 'paper-1970'")
+    fixed = _table(spec, "fixed", where)
+    for k in fixed:
+        if k not in PROPERTY_FIELDS:
+            raise CampaignError(
+                f"{where}: [fixed]: unknown property {k!r}; expected one of "
+                f"{sorted(PROPERTY_FIELDS)}"
+            )
+    try:
+        base = Properties.paper_1970(**fixed)
+    except SpinejaxInputError as e:
+        raise CampaignError(f"{where}: [fixed]: {e}") from None
+    free_spec = _table(spec, "free", where)
+    if not free_spec:
+        raise CampaignError(f"{where}: no [free.NAME] parameters")
+    free = [_free(name, f, where) for name, f in free_spec.items()]
+    scalars = _scalars(spec["scalars"], here, where) if "scalars" in spec else []
+    series_spec = spec.get("series", [])
+    if not isinstance(series_spec, list):
+        raise CampaignError(f"{where}: series must be [[series]] tables")
+    series = [_series(s, j, here, where) for j, s in enumerate(series_spec)]
+    options = SolveOptions.from_table(
+        _table(spec, "model", where),
+        where=f"{where}: model",
+        base=FIT_OPTIONS,
+        error=CampaignError,
+    )
+    opts = _fit_options(_table(spec, "fit", where), where)
+    try:
+        problem = Problem(
+            base=base,
+            free=tuple(free),
+            scalars=tuple(scalars),
+            series=tuple(series),
+            options=options,
+            name=str(spec.get("name", path.stem)),
+        )
+    except CampaignError as e:
+        raise CampaignError(f"{where}: {e}") from None
+    return Campaign(problem, opts, spec)

@@ -1,0 +1,280 @@
+"""What a fit is asked: the free parameters, the data, and the model that predicts them.
+
+The objective is chi^2(theta) = sum_i ((m_i(theta) - d_i) / sigma_i)^2 (+ prior terms), with
+m_i an observable of the model (``observe``) or a channel of a solve at the measured times.
+Free parameters live in an unconstrained space z: log(x) for a positive property, or
+logit((x - lo) / (hi - lo)) when bounds are given (dynamax's to/from_unconstrained); the
+physical values stay physical everywhere else.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Callable
+from typing import Any
+
+import diffrax as dfx
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jaxtyping import Array, Float
+
+from .._errors import CampaignError
+from .._forcing import Pulse
+from .._observables import FIT_OPTIONS, OBSERVABLES, observe
+from .._options import OPTION_NAMES, SolveOptions
+from .._properties import PROPERTY_FIELDS, Properties
+from .._response import CHANNELS
+from .._solve import simulate
+
+
+@dataclasses.dataclass(frozen=True)
+class FreeParameter:
+    """A free property.
+
+    Fields: ``name`` (a key of ``PROPERTY_FIELDS``); ``start`` [SI]; optional ``lower`` and
+    ``upper`` bounds [SI] (both or neither: the logit transform; without them the property
+    is fitted in log space and must be positive); optional normal prior ``prior_mean`` /
+    ``prior_sd`` [SI] on the physical value. Bad values raise ``CampaignError``."""
+
+    name: str
+    start: float
+    lower: float | None = None
+    upper: float | None = None
+    prior_mean: float | None = None
+    prior_sd: float | None = None
+
+    def __post_init__(self):
+        if self.name not in PROPERTY_FIELDS:
+            raise CampaignError(
+                f"free parameter {self.name!r}: unknown property; expected one of "
+                f"{sorted(PROPERTY_FIELDS)}"
+            )
+        if (self.lower is None) != (self.upper is None):
+            raise CampaignError(f"{self.name}: give both bounds or neither")
+        if not math.isfinite(self.start):
+            raise CampaignError(f"{self.name}: start {self.start} is not finite")
+        if self.lower is not None and self.upper is not None:
+            if not self.lower < self.upper:
+                raise CampaignError(
+                    f"{self.name}: lower bound {self.lower} >= upper bound {self.upper}"
+                )
+            if not self.lower < self.start < self.upper:
+                raise CampaignError(
+                    f"{self.name}: start {self.start} is outside the bounds "
+                    f"({self.lower}, {self.upper})"
+                )
+        elif self.start <= 0:
+            raise CampaignError(
+                f"{self.name}: start {self.start} must be positive (log transform); give bounds "
+                "for a parameter that can be zero or negative"
+            )
+        if (self.prior_mean is None) != (self.prior_sd is None):
+            raise CampaignError(f"{self.name}: give both prior_mean and prior_sd or neither")
+        if self.prior_sd is not None and not self.prior_sd > 0:
+            raise CampaignError(f"{self.name}: prior sd {self.prior_sd} must be positive")
+
+    @property
+    def bounded(self) -> bool:
+        """Whether the parameter has bounds (logit transform) or not (log transform)."""
+        return self.lower is not None
+
+    def _span(self) -> tuple[float, float]:
+        assert self.lower is not None and self.upper is not None
+        return self.lower, self.upper
+
+    def to_z(self, x):
+        """Physical value(s) [SI] -> unconstrained z."""
+        if self.bounded:
+            lo, hi = self._span()
+            u = (x - lo) / (hi - lo)
+            return jnp.log(u) - jnp.log1p(-u)
+        return jnp.log(x)
+
+    def from_z(self, z):
+        """Unconstrained z -> physical value(s) [SI]."""
+        if self.bounded:
+            lo, hi = self._span()
+            return lo + (hi - lo) * jax.nn.sigmoid(z)
+        return jnp.exp(z)
+
+    def dx_dz(self, x):
+        """dx/dz at physical value ``x`` (the delta method's factor)."""
+        if self.bounded:
+            lo, hi = self._span()
+            return (x - lo) * (hi - x) / (hi - lo)
+        return x
+
+
+@dataclasses.dataclass(frozen=True)
+class ScalarData:
+    """One scalar observation: ``id``; ``observable`` (a key of ``OBSERVABLES``); ``value``
+    and ``sigma`` (> 0) in the observable's SI unit; ``source`` (free text)."""
+
+    id: str
+    observable: str
+    value: float
+    sigma: float
+    source: str = ""
+
+    def __post_init__(self):
+        if self.observable not in OBSERVABLES:
+            raise CampaignError(
+                f"data {self.id!r}: unknown observable {self.observable!r}; expected one of "
+                f"{sorted(OBSERVABLES)}"
+            )
+        if not (math.isfinite(self.value) and math.isfinite(self.sigma)):
+            raise CampaignError(
+                f"data {self.id!r}: value {self.value} or sigma {self.sigma} is not finite"
+            )
+        if not self.sigma > 0:
+            raise CampaignError(f"data {self.id!r}: sigma = {self.sigma} must be > 0")
+
+
+@dataclasses.dataclass(frozen=True)
+class SeriesData:
+    """A measured time history under one pulse.
+
+    Fields: ``id``; ``pulse`` (the experiment's base acceleration); ``times`` [s], shape
+    (T,), strictly increasing; ``channels``: channel name (a key of ``CHANNELS``) -> values
+    [SI], shape (T,); ``sigmas``: channel -> sigma [SI] (> 0); ``overrides``: properties of
+    this specimen only [SI]."""
+
+    id: str
+    pulse: Pulse
+    times: np.ndarray
+    channels: dict[str, np.ndarray]
+    sigmas: dict[str, float]
+    overrides: dict[str, float] = dataclasses.field(default_factory=dict)
+
+    def __post_init__(self):
+        t = np.asarray(self.times)
+        if t.ndim != 1 or t.size < 2 or not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0):
+            raise CampaignError(f"series {self.id!r}: times must be finite and strictly increasing")
+        for ch, v in self.channels.items():
+            if ch not in CHANNELS:
+                raise CampaignError(
+                    f"series {self.id!r}: unknown channel {ch!r}; "
+                    f"expected one of {sorted(CHANNELS)}"
+                )
+            if np.shape(v) != t.shape or not np.all(np.isfinite(v)):
+                raise CampaignError(
+                    f"series {self.id!r}, channel {ch}: values must be finite, one per time"
+                )
+            s = self.sigmas.get(ch)
+            if s is None or not (math.isfinite(s) and s > 0):
+                raise CampaignError(f"series {self.id!r}, channel {ch}: sigma {s!r} must be > 0")
+        for k in self.overrides:
+            if k not in PROPERTY_FIELDS:
+                raise CampaignError(
+                    f"series {self.id!r}: override of unknown property {k!r}; expected one of "
+                    f"{sorted(PROPERTY_FIELDS)}"
+                )
+
+
+@dataclasses.dataclass(frozen=True)
+class Problem:
+    """A weighted least-squares problem through the solved model.
+
+    Fields: ``base`` (the fixed properties, SI); ``free`` (the ``FreeParameter``s, at least
+    one, no repeats); ``scalars`` and ``series`` (the data, at least one of them);
+    ``options``: the ``SolveOptions`` of every model evaluation (mode counts, supports,
+    tolerances, solver; default ``FIT_OPTIONS``: 16 axial, 8 bending modes, pinned; the save
+    times come from each series); ``name``."""
+
+    base: Properties
+    free: tuple[FreeParameter, ...]
+    scalars: tuple[ScalarData, ...] = ()
+    series: tuple[SeriesData, ...] = ()
+    options: SolveOptions = FIT_OPTIONS
+    name: str = "fit"
+
+    def __post_init__(self):
+        if not self.free:
+            raise CampaignError("a fit needs at least one free parameter")
+        names = [f.name for f in self.free]
+        if len(set(names)) != len(names):
+            raise CampaignError(f"free parameters repeated: {names}")
+        if not self.scalars and not self.series:
+            raise CampaignError("a fit needs data: scalar observations or time series")
+
+    def replace(self, **changes: Any) -> Problem:
+        """A copy with some fields changed; ``SolveOptions`` field names (``n_axial=8``,
+        ``rtol=1e-6``, ...) change ``options``."""
+        solve = {k: changes.pop(k) for k in list(changes) if k in OPTION_NAMES}
+        if solve:
+            changes["options"] = changes.get("options", self.options).replace(**solve)
+        return dataclasses.replace(self, **changes)
+
+    @property
+    def names(self) -> list[str]:
+        """The free parameters' names, in order (the order of z)."""
+        return [f.name for f in self.free]
+
+    @property
+    def n_data(self) -> int:
+        """Number of data: scalars plus every sample of every series channel."""
+        return len(self.scalars) + sum(len(s.times) * len(s.channels) for s in self.series)
+
+    def props(self, z: Float[Array, " k"]) -> Properties:
+        """The properties at unconstrained parameters ``z`` (shape (k,))."""
+        vals = {f.name: f.from_z(z[i]) for i, f in enumerate(self.free)}
+        return self.base.replace(**vals)
+
+    def z0(self) -> Float[Array, " k"]:
+        """The starts in the unconstrained space, shape (k,)."""
+        return jnp.stack([f.to_z(jnp.asarray(f.start)) for f in self.free])
+
+    def predictions(self, z: Float[Array, " k"]) -> Float[Array, " n"]:
+        """Model predictions [SI], shape (n_data,), in the order of ``data_vector``."""
+        p = self.props(z)
+        out = []
+        for d in self.scalars:
+            out.append(observe(d.observable, p, options=self.options)[None])
+        for s in self.series:
+            ps = p.replace(**s.overrides) if s.overrides else p
+            r = simulate(
+                ps,
+                s.pulse,
+                options=self.options,
+                ts=np.asarray(s.times),
+                adjoint=dfx.ForwardMode(),  # few parameters, many residuals
+                throw=False,
+            )
+            for ch in s.channels:
+                out.append(getattr(r, ch))
+        return jnp.concatenate(out)
+
+    def data_vector(self) -> tuple[np.ndarray, np.ndarray]:
+        """(data, sigma) [SI], each of shape (n_data,): scalars first, then each series'
+        channels in order."""
+        vals, sig = [], []
+        for d in self.scalars:
+            vals.append([d.value])
+            sig.append([d.sigma])
+        for s in self.series:
+            for ch, v in s.channels.items():
+                vals.append(np.asarray(v))
+                sig.append(np.full(len(v), s.sigmas[ch]))
+        return np.concatenate(vals), np.concatenate(sig)
+
+    def residual_fn(self, data: np.ndarray | None = None) -> Callable[..., Array]:
+        """``fn(z, data_override=None)`` -> whitened residuals: (prediction - data) / sigma,
+        shape (n_data,), then (x - prior_mean) / prior_sd per parameter with a prior."""
+        d, s = self.data_vector()
+        d = jnp.asarray(d if data is None else data)
+        s = jnp.asarray(s)
+        priors = [(i, f) for i, f in enumerate(self.free) if f.prior_sd is not None]
+
+        def fn(z, data_override=None):
+            dd = d if data_override is None else data_override
+            r = (self.predictions(z) - dd) / s
+            if priors:
+                x = jnp.stack([f.from_z(z[i]) for i, f in priors])
+                mu = jnp.asarray([f.prior_mean for _, f in priors])
+                sd = jnp.asarray([f.prior_sd for _, f in priors])
+                r = jnp.concatenate([r, (x - mu) / sd])
+            return r
+
+        return fn

@@ -1,0 +1,177 @@
+"""The figures: ``response.png`` of one run and the paper's Figs. 2-4.
+
+Drawn on matplotlib's Agg canvas (``new_figure``), never through pyplot, so no display is
+needed and no global state changes; matplotlib is imported only when a figure is drawn.
+Every panel is shaded grey from the first saved time outside the theory's validity limits.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from .._misc import new_figure
+from .._response import SLOPE_LIMIT, STRAIN_LIMIT, Response
+from .summary import channel_unit, first_true_ms
+
+INVALID_NOTE = (
+    f"grey: outside the theory (slope > {SLOPE_LIMIT:g} rad or axial strain > "
+    f"{100 * STRAIN_LIMIT:g} %)"
+)
+
+
+def shade_invalid(ax, resp: Response) -> None:
+    """Shade ``ax`` grey from the first saved time past either validity limit (slope or
+    strain) to the end of the run; nothing when the run stays valid."""
+    t_ms = np.asarray(resp.t) * 1e3
+    first = first_true_ms(~np.asarray(resp.valid), t_ms)
+    if first is not None:
+        ax.axvspan(first, t_ms[-1], color="0.5", alpha=0.2, zorder=0, lw=0)
+
+
+def _series(resp: Response, name: str, units: str):
+    label, scale = channel_unit(name, units)
+    return np.asarray(resp.t) * 1e3, np.asarray(getattr(resp, name)) * scale, label
+
+
+# (channel, line style, legend) of the panels that overlay several channels of one kind
+_FORCES = (
+    ("base_force", "C0", "base (load end)"),
+    ("head_force", "C3", "head end"),
+    ("midspan_force", "C2--", "mid-span"),
+)
+_STRESSES = (
+    ("midspan_stress_total", "k", "max fibre stress (total)"),
+    ("midspan_stress_axial", "C0--", "axial part P/A"),
+    ("midspan_stress_bending", "C3-.", "bending part |M| d / I"),
+)
+
+
+def _plot_channels(a, resp: Response, units: str, rows) -> str:
+    """Plot each (channel, style, legend) row on ``a``; returns the (shared) unit label."""
+    for name, style, text in rows:
+        t, y, _ = _series(resp, name, units)
+        a.plot(t, y, style, label=text)
+    return channel_unit(rows[0][0], units)[0]
+
+
+def _finish_axes(ax) -> None:
+    for a in ax.flat:
+        a.set_xlabel("time [ms]")
+        a.grid(alpha=0.3)
+        a.legend(fontsize=8)
+
+
+def plot_response(resp: Response, path: str | Path, *, units: str = "imperial", title: str = ""):
+    """Write ``response.png`` of one run to ``path``: mid-span deflection and axial
+    shortening, the axial forces (base, head, mid-span), the mid-span fibre stress and its
+    axial and bending parts, and the maximum slope with its validity limit."""
+    fig, ax = new_figure(2, 2, (11, 7.5))
+    t, y, lab = _series(resp, "midspan_deflection", units)
+    a = ax[0, 0]
+    a.plot(t, y, "C0", label="mid-span deflection y - y0")
+    a.plot(*_series(resp, "axial_shortening", units)[:2], "C1", label="axial shortening")
+    a.set_ylabel(f"displacement [{lab}]")
+    a.set_title("Deflection and shortening")
+    a = ax[0, 1]
+    lab = _plot_channels(a, resp, units, _FORCES)
+    a.axhline(0.0, color="k", lw=0.5)
+    a.set_ylabel(f"axial force, compression > 0 [{lab}]")
+    a.set_title("Axial force")
+    _plot_stresses(ax[1, 0], resp, units)
+    ax[1, 0].set_title("Mid-span fibre stress")
+    a = ax[1, 1]
+    t, y, _ = _series(resp, "max_slope", units)
+    a.plot(t, y, "C0", label="max |y'| over the column")
+    a.axhline(SLOPE_LIMIT, color="C3", ls="--", label=f"validity limit {SLOPE_LIMIT:g} rad")
+    a.set_ylabel("slope [rad]")
+    a.set_title("Maximum slope")
+    for a in ax.flat:
+        shade_invalid(a, resp)
+    _finish_axes(ax)
+    fig.suptitle((title + "\n" if title else "") + INVALID_NOTE, fontsize=10)
+    fig.savefig(path, dpi=120)
+
+
+def _plot_stresses(a, resp: Response, units: str) -> None:
+    lab = _plot_channels(a, resp, units, _STRESSES)
+    a.set_ylabel(f"mid-span stress, compression > 0 [{lab}]")
+
+
+def plot_fig2(curved: dict[float, Response], path: str | Path, *, units: str = "imperial"):
+    """Paper Fig. 2 to ``path``: mid-span deflection and total axial displacement at each G
+    level of ``curved`` (G level -> response), shaded by the highest level's validity."""
+    fig, ax = new_figure(1, 2, (11, 4.5))
+    for k, (gz, resp) in enumerate(sorted(curved.items())):
+        c = f"C{k}"
+        t, y, _ = _series(resp, "midspan_deflection", units)
+        ax[0, 0].plot(t, y, c, label=f"{gz:g} G")
+        t, y, _ = _series(resp, "axial_shortening", units)
+        ax[0, 1].plot(t, y, c, label=f"{gz:g} G, shortening U_b - u(L)")
+        t, y, _ = _series(resp, "head_displacement", units)
+        ax[0, 1].plot(t, y, c + "--", label=f"{gz:g} G, head displacement u(L)")
+    length = channel_unit("midspan_deflection", units)[0]
+    ax[0, 0].set_ylabel(f"mid-span lateral deflection y - y0 [{length}]")
+    ax[0, 0].set_title("Mid-span deflection")
+    ax[0, 1].set_ylabel(f"axial displacement [{length}]")
+    ax[0, 1].set_title("Total axial displacement")
+    # shade by the most severe run plotted (the highest G level)
+    worst = max(curved)
+    for a in ax.flat:
+        shade_invalid(a, curved[worst])
+    _finish_axes(ax)
+    fig.suptitle(
+        "Fig. 2: mid-span deflections (curved column, constant +Gz)\n"
+        f"{INVALID_NOTE}, shown for {worst:g} G",
+        fontsize=10,
+    )
+    fig.savefig(path, dpi=120)
+
+
+def plot_fig3(
+    curved: dict[float, Response],
+    straight: dict[float, Response],
+    path: str | Path,
+    *,
+    units: str = "imperial",
+):
+    """Paper Fig. 3 to ``path``: axial force at the load (base) and head ends, straight vs
+    curved, one column of panels per G level (dicts: G level -> response)."""
+    levels = sorted(curved)
+    fig, ax = new_figure(2, len(levels), (5.5 * len(levels), 7.5))
+    for j, gz in enumerate(levels):
+        for i, (name, where) in enumerate(
+            (("base_force", "load (base) end"), ("head_force", "head end"))
+        ):
+            a = ax[i, j]
+            t, y, lab = _series(straight[gz], name, units)
+            a.plot(t, y, "C7--", label="straight (uniaxial, Y0 = 0)")
+            t, y, lab = _series(curved[gz], name, units)
+            a.plot(t, y, "C0", label="curved")
+            a.axhline(0.0, color="k", lw=0.5)
+            a.set_ylabel(f"axial force, compression > 0 [{lab}]")
+            a.set_title(f"{where}, {gz:g} G")
+            shade_invalid(a, curved[gz])
+    _finish_axes(ax)
+    fig.suptitle(
+        "Fig. 3: axial force vs time, straight vs curved\n" + INVALID_NOTE + ", curved column",
+        fontsize=10,
+    )
+    fig.savefig(path, dpi=120)
+
+
+def plot_fig4(curved: dict[float, Response], path: str | Path, *, units: str = "imperial"):
+    """Paper Fig. 4 to ``path``: mid-span maximum fibre stress and its axial and bending
+    parts, one panel per G level of ``curved`` (G level -> response)."""
+    levels = sorted(curved)
+    fig, ax = new_figure(1, len(levels), (5.5 * len(levels), 4.5))
+    for j, gz in enumerate(levels):
+        a = ax[0, j]
+        _plot_stresses(a, curved[gz], units)
+        a.axhline(0.0, color="k", lw=0.5)
+        a.set_title(f"{gz:g} G")
+        shade_invalid(a, curved[gz])
+    _finish_axes(ax)
+    fig.suptitle("Fig. 4: mid-span maximum fibre stress\n" + INVALID_NOTE, fontsize=10)
+    fig.savefig(path, dpi=120)

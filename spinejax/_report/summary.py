@@ -1,0 +1,257 @@
+"""The content of ``summary.json``: the property table, per-channel statistics, validity
+flags, bending shares and the DRI of one run, in display units and in SI."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from .._dri import OMEGA, ZETA, dri
+from .._errors import OptionError
+from .._forcing import Pulse
+from .._options import SolveOptions
+from .._properties import PROPERTY_FIELDS, Properties
+from .._response import CHANNELS, SLOPE_LIMIT, STRAIN_LIMIT, Response
+from .._units import G0, UNIT_SYSTEMS, display_unit, si_label
+from .._version import __version__
+
+UNITS = ("imperial", "si")
+
+# The peaks table of summary.json: key -> (channel, "max" | "min").
+_PEAKS = {
+    "midspan_deflection_max": ("midspan_deflection", "max"),
+    "base_force_max": ("base_force", "max"),
+    "base_force_min": ("base_force", "min"),
+    "head_force_max": ("head_force", "max"),
+    "head_force_min": ("head_force", "min"),
+    "midspan_stress_total_max": ("midspan_stress_total", "max"),
+    "max_slope_max": ("max_slope", "max"),
+    "max_strain_max": ("max_strain", "max"),
+}
+
+
+def check_units(units: str) -> None:
+    """Raise ``OptionError`` unless ``units`` is 'imperial' or 'si'."""
+    if units not in UNITS:
+        raise OptionError(f"units: got {units!r}, expected one of {list(UNITS)}")
+
+
+def channel_unit(name: str, units: str) -> tuple[str, float]:
+    """(unit label, factor from SI) of output channel ``name`` in the ``units`` system;
+    ``value_si * factor`` is the displayed value ('rad' for slopes, '' for strains)."""
+    kind = CHANNELS[name][0]
+    sysu = UNIT_SYSTEMS[units]
+    if kind in sysu:
+        suffix, scale = sysu[kind]
+        return suffix.replace("_", " "), scale
+    if kind == "rad":
+        return "rad", 1.0
+    return "", 1.0
+
+
+def solve_settings(options: SolveOptions) -> dict[str, Any]:
+    """The solve options recorded in ``settings`` of summary.json (the same keys as always:
+    ``duration_ms``, ``supports``, ``n_axial``, ``n_bending``, ``rtol``, ``atol``,
+    ``n_save``; with ``ts`` given, its end time and length)."""
+    return {
+        "duration_ms": options.t_end * 1e3,
+        "supports": options.supports,
+        "n_axial": options.n_axial,
+        "n_bending": options.n_bending,
+        "rtol": float(options.rtol),
+        "atol": float(options.atol),
+        "n_save": options.n_save if options.ts is None else int(np.shape(options.ts)[0]),
+    }
+
+
+def finite_or_none(x: Any) -> float | None:
+    """``float(x)``, or None for NaN/inf (JSON has no NaN)."""
+    x = float(x)
+    return x if math.isfinite(x) else None
+
+
+def first_true_ms(mask: np.ndarray, t_ms: np.ndarray) -> float | None:
+    """The first of the times ``t_ms`` at which ``mask`` holds, or None when it never does."""
+    idx = np.flatnonzero(mask)
+    return float(t_ms[idx[0]]) if idx.size else None
+
+
+def _share(bending: float, axial: float) -> float | None:
+    """Share of the fibre stress carried by bending, |sb| / (|sa| + |sb|), in [0, 1]: what the
+    paper's "bending moment stress contribution ... about 30 percent" measures when the axial
+    part is compressive, and still bounded when the axial part turns tensile."""
+    den = abs(axial) + abs(bending)
+    return finite_or_none(abs(bending) / den) if den != 0 else None
+
+
+def _display(value_si: float, kind: str, units: str) -> tuple[float, str]:
+    label, factor = display_unit(kind, units)
+    return float(value_si) * factor, label
+
+
+def property_table(props: Properties, units: str) -> dict[str, Any]:
+    """Every property in SI (``si``) and in the display units (``display``: value, unit),
+    plus the derived quantities (``derived``: wave speed, frequencies, Euler load, EI)."""
+    si = props.as_dict()
+    si["mu"] = float(props.mu)
+    kinds = {k: v[0] for k, v in PROPERTY_FIELDS.items()}
+    kinds["mu"] = "density"
+    display = {}
+    for k, v in si.items():
+        value, label = _display(v, kinds[k], units)
+        display[k] = {"value": value, "unit": label}
+    derived_si = {
+        "wave_speed": (float(props.wave_speed), "velocity"),
+        "lumped_axial_frequency": (float(props.lumped_axial_frequency()), "frequency"),
+        "axial_frequency": (float(props.axial_frequency()), "frequency"),
+        "euler_load": (float(props.euler_load), "force"),
+        "EI": (float(props.EI), "flexural_rigidity"),
+    }
+    derived = {}
+    for k, (v, kind) in derived_si.items():
+        value, label = _display(v, kind, units)
+        derived[k] = {"value": value, "unit": label, "value_si": v, "unit_si": si_label(kind)}
+    derived["wave_speed"]["note"] = "sqrt(E/mu), the continuum compressional wave speed"
+    derived["lumped_axial_frequency"]["note"] = (
+        "sqrt(k/m)/(2 pi), k = EA/L, m = M + mu A L/2: the paper's 13.5 Hz"
+    )
+    derived["axial_frequency"]["note"] = "first mode of the straight rod with end mass"
+    derived["euler_load"]["note"] = "pinned-pinned pi^2 EI / L^2"
+    return {"si": si, "display": display, "derived": derived}
+
+
+def channel_stats(resp: Response, units: str) -> dict[str, dict[str, Any]]:
+    """Per channel: max, min and end value with the times of max and min [ms], in display
+    units and in SI (``*_si``), and the channel's description."""
+    t_ms = np.asarray(resp.t) * 1e3
+    out = {}
+    for name, (_, desc) in CHANNELS.items():
+        v = np.asarray(getattr(resp, name), dtype=float)
+        label, scale = channel_unit(name, units)
+        label_si, _ = channel_unit(name, "si")
+        i, j = int(np.nanargmax(v)), int(np.nanargmin(v))
+        out[name] = {
+            "unit": label,
+            "max": finite_or_none(v[i] * scale),
+            "t_max_ms": float(t_ms[i]),
+            "min": finite_or_none(v[j] * scale),
+            "t_min_ms": float(t_ms[j]),
+            "end": finite_or_none(v[-1] * scale),
+            "unit_si": label_si,
+            "max_si": finite_or_none(v[i]),
+            "min_si": finite_or_none(v[j]),
+            "end_si": finite_or_none(v[-1]),
+            "description": desc,
+        }
+    return out
+
+
+def _peak_entry(stats: dict[str, dict[str, Any]], name: str, key: str) -> dict[str, Any]:
+    s = stats[name]
+    return {
+        "value": s[key],
+        "unit": s["unit"],
+        "value_si": s[key + "_si"],
+        "unit_si": s["unit_si"],
+        "t_ms": s[f"t_{key}_ms"],
+    }
+
+
+def validity_flags(resp: Response) -> dict[str, Any]:
+    """The limits and the first saved times [ms] past the slope limit, the strain limit or
+    either (None: never), and whether the run stays valid throughout."""
+    t_ms = np.asarray(resp.t) * 1e3
+    slope = np.asarray(resp.max_slope) > SLOPE_LIMIT
+    strain = np.asarray(resp.max_strain) > STRAIN_LIMIT
+    return {
+        "slope_limit_rad": SLOPE_LIMIT,
+        "strain_limit": STRAIN_LIMIT,
+        "valid_throughout": bool(not (slope | strain).any()),
+        "first_invalid_t_ms": first_true_ms(slope | strain, t_ms),
+        "first_slope_exceeded_t_ms": first_true_ms(slope, t_ms),
+        "first_strain_exceeded_t_ms": first_true_ms(strain, t_ms),
+        "note": (
+            "first saved time at which max |y'| exceeds the slope limit or max |axial strain| "
+            "the strain limit (null: never); later results are outside the moderate-rotation, "
+            "small-strain theory"
+        ),
+    }
+
+
+def bending_shares(resp: Response, units: str) -> dict[str, Any]:
+    """Bending share |sb| / (|sa| + |sb|) of the mid-span maximum fibre stress at the end time
+    (``at_end``) and at the peak total stress (``at_peak_total_stress``), with the stresses."""
+    t_ms = np.asarray(resp.t) * 1e3
+    sb = np.asarray(resp.midspan_stress_bending, dtype=float)
+    sa = np.asarray(resp.midspan_stress_axial, dtype=float)
+    st = np.asarray(resp.midspan_stress_total, dtype=float)
+    label, scale = channel_unit("midspan_stress_total", units)
+
+    def at(i: int) -> dict[str, Any]:
+        return {
+            "t_ms": float(t_ms[i]),
+            "share": _share(sb[i], sa[i]),
+            "bending": finite_or_none(sb[i] * scale),
+            "axial": finite_or_none(sa[i] * scale),
+            "total": finite_or_none(st[i] * scale),
+            "unit": label,
+        }
+
+    return {"at_end": at(len(st) - 1), "at_peak_total_stress": at(int(np.nanargmax(st)))}
+
+
+def dri_summary(pulse: Pulse, duration: float) -> dict[str, Any]:
+    """The Dynamic Response Index of ``pulse`` [G], the time of its peak, the value reached
+    within ``duration`` [s] (the run's window) and how far the DRI model was integrated."""
+    value, t, delta = dri(pulse, duration=duration)
+    t = np.asarray(t)
+    x = np.asarray(delta) * OMEGA**2 / G0
+    inside = t <= duration * (1 + 1e-12)
+    return {
+        "value": float(value),
+        "unit": "G",
+        "t_peak_ms": float(t[int(np.argmax(x))] * 1e3),
+        "value_within_window": float(np.max(x[inside])),
+        "integrated_to_ms": float(t[-1] * 1e3),
+        "omega_rad_s": OMEGA,
+        "zeta": ZETA,
+        "model": (
+            "Stech-Payne single-DOF: delta'' + 2 zeta omega delta' + omega^2 delta = a(t), "
+            "DRI = omega^2 max(delta) / g; integrated past the peak (sustained pulses: at least "
+            "one damped period; finite pulses: 3 damped periods after the pulse ends)"
+        ),
+    }
+
+
+def summarize_run(
+    resp: Response,
+    props: Properties,
+    pulse: Pulse,
+    *,
+    units: str = "imperial",
+    settings: dict[str, Any] | None = None,
+    with_dri: bool = True,
+) -> dict[str, Any]:
+    """The content of ``summary.json`` for one solve: version, units, the recorded
+    ``settings``, the property table, the peaks, bending shares, validity flags, the DRI
+    (``with_dri``) and every channel's statistics. Forces and stresses are compression
+    positive, so a channel's max is its peak compression and its min its peak tension."""
+    check_units(units)
+    stats = channel_stats(resp, units)
+    duration = float(np.asarray(resp.t)[-1])
+    return {
+        "spinejax_version": __version__,
+        "units": units,
+        "sign_convention": "forces and stresses compression positive; max = compression, "
+        "min = tension",
+        "settings": dict(settings or {}),
+        "properties": property_table(props, units),
+        "peaks": {k: _peak_entry(stats, name, key) for k, (name, key) in _PEAKS.items()},
+        "bending_share": bending_shares(resp, units),
+        "validity": validity_flags(resp),
+        "dri": dri_summary(pulse, duration) if with_dri else None,
+        "channels": stats,
+        "solver": {"ok": bool(resp.ok), "num_steps": int(resp.num_steps)},
+    }

@@ -1,0 +1,34 @@
+"""``timeseries.csv``: every output channel of a run, one row per saved time."""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import numpy as np
+
+from .._response import Response
+
+
+def write_timeseries(path: str | Path, resp: Response, units: str = "imperial") -> None:
+    """Write ``resp.columns(units)`` (``t_ms`` then every channel, the unit in the column
+    name) and ``valid`` (0/1, the moderate-rotation validity) as CSV at full float
+    precision (``repr``, so reading it back gives the same floats)."""
+    cols = resp.columns(units)
+    cols["valid"] = np.asarray(resp.valid).astype(int)
+    names = list(cols)
+    rows = zip(*(np.asarray(cols[n]).tolist() for n in names))
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(names)
+        for row in rows:
+            w.writerow([repr(v) if isinstance(v, float) else v for v in row])
+
+
+def read_timeseries(path: str | Path) -> dict[str, np.ndarray]:
+    """Read a ``timeseries.csv`` back: column name -> float array of shape (T,)."""
+    with open(path, newline="") as fh:
+        r = csv.reader(fh)
+        header = next(r)
+        data = np.asarray([[float(v) for v in row] for row in r], dtype=float)
+    return {h: data[:, i] for i, h in enumerate(header)}

@@ -1,0 +1,200 @@
+"""Local sensitivities: normalized derivatives d ln(output) / d ln(input) at the nominal
+point (every uncertain input at its median, the rest fixed), by forward-mode AD
+(``jax.jacfwd`` through the solve with ``diffrax.ForwardMode``), for the scalar outputs and
+as time histories of the channels, p dy(t)/dp / max_t |y|."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import diffrax as dfx
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from .._dri import dri
+from .._errors import SolveError
+from .._properties import Properties
+from .._solve import simulate
+from .._units import G0
+from .._uq import FIELDS, Spec, peak_outputs, pulse_end_time, scaled_pulse
+
+# Time-history channels of the local analysis.
+LOCAL_CHANNELS = (
+    "midspan_stress_total",
+    "midspan_stress_bending",
+    "midspan_stress_axial",
+    "base_force",
+    "head_force",
+    "midspan_deflection",
+)
+_NOTE = (
+    "elasticity = d ln(output) / d ln(input) at the nominal point (uncertain inputs at "
+    "their medians), by forward-mode AD through the solve (peaks: the derivative of "
+    "the sampled maximum). Time histories: p dy(t)/dp / max_t |y(t)|. DRI: central "
+    "differences (it depends on the pulse only)."
+)
+_NOTE_D = " d follows r (d = sqrt(3) r) as in the Monte Carlo; the d column varies d at fixed r."
+
+
+@dataclass(frozen=True)
+class LocalSensitivity:
+    """The local analysis of a spec (``local_sensitivity``).
+
+    ``inputs``: the inputs differentiated (every property with a non-zero nominal value, the
+    G level, the pulse duration); ``nominal_si``: their values (SI; G for gz); ``uncertain``:
+    the spec's uncertain inputs; ``outputs_si``: nominal output values (SI);
+    ``elasticity[output][input]`` = d ln(output)/d ln(input) (None where the output is 0);
+    ``ranking[output]``: inputs by |elasticity|; ``t`` (T,) [s]; ``series[channel]`` (T,)
+    [SI] and ``series_sensitivity[channel]`` (T, inputs) = p dy/dp / max |y|; ``run``:
+    seconds, spec and model when it came from ``run_sensitivity``. ``to_json()`` is
+    sensitivity.json (the time histories go to local_timeseries.csv)."""
+
+    inputs: list[str]
+    nominal_si: dict[str, float]
+    uncertain: list[str]
+    outputs_si: dict[str, float]
+    elasticity: dict[str, dict[str, float | None]]
+    ranking: dict[str, list[str]]
+    t: np.ndarray
+    channels: list[str]
+    series: dict[str, np.ndarray]
+    series_sensitivity: dict[str, np.ndarray]
+    note: str
+    run: dict[str, Any] = field(default_factory=dict)
+
+    method = "local"
+
+    def to_json(self) -> dict[str, Any]:
+        out = {
+            "method": self.method,
+            "inputs": self.inputs,
+            "nominal_si": self.nominal_si,
+            "uncertain": self.uncertain,
+            "outputs_si": self.outputs_si,
+            "elasticity": self.elasticity,
+            "ranking": self.ranking,
+            "channels": self.channels,
+            "note": self.note,
+            **self.run,
+        }
+        if self.run:
+            out["timeseries_file"] = "local_timeseries.csv"
+        return out
+
+
+def _local_inputs(spec: Spec) -> tuple[list[str], dict[str, float]]:
+    """The inputs of the local analysis and their nominal values (SI; G for gz): every
+    property with a non-zero nominal value, the G level and the pulse duration."""
+    x = spec.transform(np.full((1, spec.dim), 0.5)) if spec.dim else np.zeros((1, 0))
+    props, forcing, _ = spec.columns(x)
+    nominal = dict(zip(FIELDS, props[0]))
+    if spec.uses_mu:
+        base = spec.base_values()
+        mu = base["mu"] if "mu" in base else spec.input("mu").dist.median()
+        nominal.pop("lam_bar")
+        nominal["mu"] = mu
+    nominal["gz"] = forcing[0, 0] / G0
+    end = pulse_end_time(spec.unit_pulse)
+    if end is not None:
+        nominal["duration"] = end * forcing[0, 1]
+    order = [f for f in FIELDS if f in nominal] + [
+        k for k in ("mu", "gz", "duration") if k in nominal
+    ]
+    names = [k for k in order if nominal[k] != 0]
+    return names, {k: float(nominal[k]) for k in names}
+
+
+def local_sensitivity(spec: Spec, *, channels=LOCAL_CHANNELS) -> LocalSensitivity:
+    """Normalized sensitivities of ``spec``'s outputs and of the time histories of
+    ``channels`` at the nominal point (see the module docstring); one forward solve carries
+    the tangents of every input. Raises ``SolveError`` when the nominal solve fails."""
+    names, nominal = _local_inputs(spec)
+    settings = spec.model
+    options = settings.options.replace(adjoint=dfx.ForwardMode())
+    shape = spec.unit_pulse
+    end0 = pulse_end_time(shape)
+    theta0 = jnp.log(jnp.asarray([nominal[k] for k in names]))
+    d_derived = spec.d_derived
+    r_nom = nominal["r"]
+    fixed = {f: nominal[f] for f in FIELDS if f in nominal}
+    zero = {f: 0.0 for f in FIELDS if f not in nominal and f != "lam_bar"}
+    model_outs = [k for k in spec.outputs if k != "dri"]
+
+    def build(theta):
+        v = {k: jnp.exp(theta[i]) for i, k in enumerate(names)}
+        vals = {
+            **{k: jnp.asarray(x) for k, x in fixed.items()},
+            **{k: jnp.asarray(x) for k, x in zero.items()},
+        }
+        vals.update({k: v[k] for k in FIELDS if k in v})
+        if d_derived and "d" in v:
+            vals["d"] = v["d"] * vals["r"] / r_nom  # d follows r, as in the Monte Carlo
+        if "mu" in v:
+            vals["lam_bar"] = vals["M"] / (v["mu"] * vals["A"] * vals["L"])
+        amp = v["gz"] * G0
+        if "duration" in v:
+            assert end0 is not None  # only a pulse that ends has a duration
+            scale = v["duration"] / end0
+        else:
+            scale = jnp.asarray(1.0)
+        return Properties(**{f: vals[f] for f in FIELDS}), scaled_pulse(shape, amp, scale)
+
+    def f(theta):
+        props, pulse = build(theta)
+        resp = simulate(props, pulse, options=options, throw=False)
+        red = peak_outputs(resp, settings.peak_window)
+        scal = jnp.stack([red[k] for k in model_outs])
+        ser = jnp.stack([getattr(resp, c) for c in channels])
+        return scal, ser, resp.ok, resp.t
+
+    fj = jax.jit(lambda th: (f(th), jax.jacfwd(lambda t: f(t)[:2])(th)))
+    (scal, ser, ok, t), (jscal, jser) = fj(theta0)
+    if not bool(ok):
+        raise SolveError("the nominal solve of the local analysis failed; check the spec")
+    scal, ser, jscal, jser = (np.asarray(v) for v in (scal, ser, jscal, jser))
+    elastic: dict[str, dict[str, float | None]] = {}
+    values: dict[str, float] = {}
+    for i, k in enumerate(model_outs):
+        values[k] = float(scal[i])
+        elastic[k] = {
+            n: (float(jscal[i, j] / scal[i]) if scal[i] != 0 else None) for j, n in enumerate(names)
+        }
+    if "dri" in spec.outputs:  # linear single-DOF model: central differences in ln(input)
+        t_end = settings.t_end
+        values["dri"] = float(dri(build(theta0)[1], duration=t_end)[0])
+        elastic["dri"] = {n: 0.0 for n in names}
+        h = 1e-4
+        for j, n in enumerate(names):
+            if n in ("gz", "duration"):
+                e = np.zeros(len(names))
+                e[j] = h
+                up = float(dri(build(theta0 + e)[1], duration=t_end)[0])
+                dn = float(dri(build(theta0 - e)[1], duration=t_end)[0])
+                elastic["dri"][n] = (math.log(up) - math.log(dn)) / (2 * h)
+    if spec.failure is not None:
+        k = spec.failure.output
+        values["load_ratio"] = values[k] / spec.median_strength()
+        elastic["load_ratio"] = {**elastic[k], "strength": -1.0}
+    peak = np.max(np.abs(ser), axis=1, keepdims=True)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        sens = np.where(peak[..., None] > 0, jser / peak[..., None], 0.0)
+    ranking = {
+        k: sorted((n for n in v if v[n] is not None), key=lambda n: -abs(v[n] or 0.0))
+        for k, v in elastic.items()
+    }
+    return LocalSensitivity(
+        inputs=names,
+        nominal_si=nominal,
+        uncertain=spec.names,
+        outputs_si=values,
+        elasticity=elastic,
+        ranking=ranking,
+        t=np.asarray(t),
+        channels=list(channels),
+        series={c: ser[i] for i, c in enumerate(channels)},
+        series_sensitivity={c: sens[i] for i, c in enumerate(channels)},
+        note=_NOTE + (_NOTE_D if d_derived else ""),
+    )

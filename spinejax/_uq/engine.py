@@ -1,0 +1,222 @@
+"""The sample engine: jit(shard_map(vmap or lax.map(solve))) over every device, and the
+table of a batch's inputs, outputs and diagnostics."""
+
+from __future__ import annotations
+
+import functools
+from typing import Any
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jax.sharding import Mesh, NamedSharding, PartitionSpec
+
+from .._dri import dri
+from .._forcing import Pulse
+from .._properties import Properties
+from .._response import SLOPE_LIMIT, STRAIN_LIMIT, Response
+from .._solve import serial_is_faster, simulate
+from .pulses import scaled_pulse
+from .spec import FIELDS, OUTPUTS, McSettings, Spec
+
+# Columns of the sample table after the outputs, in this order.
+_DIAGNOSTICS = (
+    "load_ratio",
+    "exceeds",
+    "ok",
+    "result",
+    "num_steps",
+    "slope_exceeded",
+    "strain_exceeded",
+    "t_invalid",
+    "window_end",
+)
+
+
+def peak_outputs(resp: Response, window: str) -> dict[str, Any]:
+    """The scalar outputs and diagnostics of one solve (JAX, traceable): the peaks of
+    ``OUTPUTS`` over the whole window (``window='full'``) or over its part before the
+    sample first left the validity range ('valid'), with ok, result, num_steps, the
+    slope/strain flags, the first invalid time [s] and the end of the window used [s]."""
+    t = resp.t
+    valid = resp.valid
+    if window == "valid":
+        w = jnp.cumprod(valid.astype(jnp.int32)) > 0
+        w = w.at[0].set(True)
+    else:
+        w = jnp.ones_like(valid)
+    neg = -jnp.inf
+
+    def pk(x):
+        return jnp.max(jnp.where(w, x, neg))
+
+    st = resp.midspan_stress_total
+    k = jnp.argmax(jnp.where(w, st, neg))
+    invalid = ~valid
+    any_inv = jnp.any(invalid)
+    return dict(
+        peak_stress_total=st[k],
+        peak_stress_bending=pk(resp.midspan_stress_bending),
+        peak_stress_axial=pk(resp.midspan_stress_axial),
+        bending_share=jnp.abs(resp.midspan_stress_bending[k])
+        / (jnp.abs(resp.midspan_stress_axial[k]) + jnp.abs(resp.midspan_stress_bending[k])),
+        t_peak_stress=t[k],
+        peak_base_force=pk(resp.base_force),
+        peak_head_force=pk(resp.head_force),
+        min_head_force=-pk(-resp.head_force),
+        peak_deflection=pk(resp.midspan_deflection),
+        peak_slope=pk(resp.max_slope),
+        peak_strain=pk(resp.max_strain),
+        ok=resp.ok,
+        result=resp.result,
+        num_steps=resp.num_steps,
+        slope_exceeded=jnp.any(resp.max_slope > SLOPE_LIMIT),
+        strain_exceeded=jnp.any(resp.max_strain > STRAIN_LIMIT),
+        t_invalid=jnp.where(any_inv, t[jnp.argmax(invalid)], jnp.nan),
+        window_end=jnp.max(jnp.where(w, t, neg)),
+    )
+
+
+def _one_sample(settings: McSettings, prow, frow, pulse):
+    props = Properties(**{f: prow[i] for i, f in enumerate(FIELDS)})
+    resp = simulate(
+        props, scaled_pulse(pulse, frow[0], frow[1]), options=settings.options, throw=False
+    )
+    return peak_outputs(resp, settings.peak_window)
+
+
+@functools.lru_cache(maxsize=32)
+def _sharded(settings: McSettings, devices: tuple):
+    mesh = Mesh(np.asarray(devices, dtype=object), ("samples",))
+    serial = serial_is_faster(devices)
+
+    def local(P, F, pulse):
+        if serial:  # one sample at a time per device on a CPU (see batch_chunk)
+            return jax.lax.map(lambda pf: _one_sample(settings, pf[0], pf[1], pulse), (P, F))
+        return jax.vmap(lambda p, f: _one_sample(settings, p, f, pulse))(P, F)
+
+    fn = jax.shard_map(
+        local,
+        mesh=mesh,
+        in_specs=(PartitionSpec("samples"), PartitionSpec("samples"), PartitionSpec()),
+        out_specs=PartitionSpec("samples"),
+        check_vma=False,  # diffrax's while loops; each device runs its own loop to its end
+    )
+    return jax.jit(fn), mesh
+
+
+class Engine:
+    """Evaluates batches of samples on every device JAX sees (or the ``devices`` given).
+
+    The batch is padded to a multiple of the device count (and to ``pad_to``, so every
+    chunk has one shape and compiles once) by repeating its last sample; the padding is cut
+    off again. Multi-host (after ``jax.distributed.initialize()``): every process passes the
+    same full batch, each device gets its slice, and the outputs are gathered to every
+    process.
+    """
+
+    def __init__(self, settings: McSettings, devices=None):
+        self.settings = settings
+        self.devices = tuple(jax.devices() if devices is None else devices)
+        self.ndev = len(self.devices)
+        self.fn, self.mesh = _sharded(settings, self.devices)
+
+    def padded_size(self, b: int, pad_to: int | None = None) -> int:
+        b = max(b, pad_to or 0)
+        return -(-b // self.ndev) * self.ndev
+
+    def info(self) -> dict[str, Any]:
+        """Device count, platform and kind, and the number of processes (for the files)."""
+        return {
+            "count": self.ndev,
+            "platform": self.devices[0].platform,
+            "kind": self.devices[0].device_kind,
+            "processes": jax.process_count(),
+        }
+
+    def __call__(
+        self, props: np.ndarray, forcing: np.ndarray, pulse: Pulse, *, pad_to: int | None = None
+    ) -> dict[str, np.ndarray]:
+        """Property matrix (b, 10) [SI], forcing (b, 2) [amplitude m/s^2, time scale] and
+        the unit pulse shape -> ``peak_outputs`` of every sample, numpy arrays (b,)."""
+        b = props.shape[0]
+        bp = self.padded_size(b, pad_to)
+        dtype = np.float32 if self.settings.dtype == "float32" else np.float64
+        P = np.concatenate([props, np.repeat(props[-1:], bp - b, axis=0)]).astype(dtype)
+        F = np.concatenate([forcing, np.repeat(forcing[-1:], bp - b, axis=0)]).astype(dtype)
+        sh = NamedSharding(self.mesh, PartitionSpec("samples"))
+        Pg = jax.make_array_from_callback(P.shape, sh, lambda idx: P[idx])
+        Fg = jax.make_array_from_callback(F.shape, sh, lambda idx: F[idx])
+        pulse = jax.tree_util.tree_map(lambda v: jnp.asarray(v, dtype), pulse)
+        out = self.fn(Pg, Fg, pulse)
+        if jax.process_count() > 1:
+            from jax.experimental import multihost_utils
+
+            out = multihost_utils.process_allgather(out, tiled=True)
+        return {k: np.asarray(v)[:b] for k, v in out.items()}
+
+
+@eqx.filter_jit
+def _dri_batch(pulse, amps, scales, t_end):
+    return jax.vmap(lambda a, s: dri(scaled_pulse(pulse, a, s), duration=t_end)[0])(amps, scales)
+
+
+def dri_values(spec: Spec, forcing: np.ndarray) -> np.ndarray:
+    """DRI [G] of each sample's pulse (one solve when the forcing is fixed)."""
+    shape = spec.unit_pulse
+    t_end = spec.model.t_end
+    if not any(i.group == "forcing" for i in spec.inputs):
+        pulse = scaled_pulse(shape, forcing[0, 0], forcing[0, 1])
+        return np.full(forcing.shape[0], float(dri(pulse, duration=t_end)[0]))
+    return np.asarray(_dri_batch(shape, forcing[:, 0], forcing[:, 1], t_end))
+
+
+def evaluate_samples(
+    spec: Spec, x: np.ndarray, *, engine: Engine | None = None, pad_to: int | None = None
+) -> dict[str, np.ndarray]:
+    """Inputs (n, D) (SI; G for gz) -> every sample's outputs and diagnostics: numpy
+    arrays (n,) keyed by output name, ``load_ratio``/``exceeds`` with a failure criterion,
+    ``prop_<name>`` (every property used) and ``amplitude``/``time_scale`` of the pulse."""
+    engine = engine or Engine(spec.model)
+    props, forcing, strength = spec.columns(x)
+    spec.check_samples(props)
+    out = engine(props, forcing, spec.unit_pulse, pad_to=pad_to)
+    out["dri"] = dri_values(spec, forcing)
+    if spec.failure is not None:
+        assert strength is not None
+        load = out[spec.failure.output]
+        out["load_ratio"] = load / strength
+        out["exceeds"] = load > strength
+    for i, f in enumerate(FIELDS):
+        out[f"prop_{f}"] = props[:, i]
+    out["amplitude"] = forcing[:, 0]
+    out["time_scale"] = forcing[:, 1]
+    return out
+
+
+def _column_order(k: str):
+    order = list(OUTPUTS) + list(_DIAGNOSTICS)
+    return (order.index(k) if k in order else len(order), k)
+
+
+def sample_table(spec: Spec, x: np.ndarray, out: dict[str, np.ndarray], start: int = 0):
+    """A pandas DataFrame: sample index, the uncertain inputs (by name, SI / G), every
+    property used (``prop_*``), the outputs and the diagnostics, and ``valid`` (ok and
+    inside the slope and strain limits throughout)."""
+    import pandas as pd
+
+    n = x.shape[0]
+    cols: dict[str, Any] = {"sample": np.arange(start, start + n, dtype=np.int64)}
+    for k, name in enumerate(spec.names):
+        cols[name] = x[:, k]
+    for k in sorted(out, key=_column_order):
+        cols[k] = out[k]
+    df = pd.DataFrame(cols)
+    for k in ("ok", "slope_exceeded", "strain_exceeded", "exceeds"):
+        if k in df:
+            df[k] = df[k].astype(bool)
+    df["valid"] = df["ok"] & ~df["slope_exceeded"] & ~df["strain_exceeded"]
+    for k in ("result", "num_steps"):
+        df[k] = df[k].astype(np.int64)
+    return df

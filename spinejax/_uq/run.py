@@ -1,0 +1,267 @@
+"""``run_mc``: a Monte Carlo run streamed chunk by chunk to a folder (parquet chunks listed
+in manifest.json), resumable where it stopped, then summarized."""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import jax
+import numpy as np
+
+from .._errors import OptionError, OutputError, SpecError
+from .._misc import jsonable
+from .._misc import progress as progress_bar
+from .._properties import PROPERTY_FIELDS
+from .._units import si_label
+from .._version import __version__
+from .engine import Engine, evaluate_samples, sample_table
+from .plots import plot_all
+from .spec import FIELDS, OUTPUTS, Spec, display_kind
+from .statistics import McSummary, format_summary, summarize_samples
+
+
+@dataclass(frozen=True)
+class McResult:
+    """A finished Monte Carlo run.
+
+    ``summary``: the ``McSummary`` written to summary.json; ``samples``: the sample table
+    (pandas DataFrame, one row per sample: inputs, ``prop_*``, outputs, diagnostics, SI);
+    ``out_dir``: the run folder; ``files``: the files written there (manifest.json,
+    samples.parquet, summary.json and the figures)."""
+
+    summary: McSummary
+    samples: Any
+    out_dir: Path
+    files: tuple[Path, ...]
+
+    def to_json(self) -> dict[str, Any]:
+        """The content of summary.json."""
+        return self.summary.to_json()
+
+
+def _write_atomic(path: Path, data: bytes) -> None:
+    # fsync then rename: a kill leaves the previous manifest or the new one, never half
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    with open(tmp, "wb") as fh:
+        fh.write(data)
+        fh.flush()
+        os.fsync(fh.fileno())
+    os.replace(tmp, path)
+
+
+def _write_json_atomic(path: Path, data: Any) -> None:
+    text = json.dumps(jsonable(data), indent=2, allow_nan=False) + "\n"
+    _write_atomic(path, text.encode())
+
+
+def _write_parquet(path: Path, df) -> None:
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    df.to_parquet(tmp, index=False)
+    os.replace(tmp, path)
+
+
+def _prepare_out(out_dir: Path, resume: bool, expect: dict[str, Any]) -> dict[str, Any]:
+    """Open (or create) the run folder; returns the manifest (existing on --resume)."""
+    man_path = out_dir / "manifest.json"
+    if out_dir.exists() and not out_dir.is_dir():
+        raise OutputError(f"--out {str(out_dir)!r} exists and is not a folder")
+    here = Path.cwd().resolve()
+    if out_dir.resolve() in (here, *here.parents):
+        raise OutputError(
+            f"--out {str(out_dir)!r} is the current folder or above it; name a new folder"
+        )
+    if man_path.exists():
+        try:
+            man = json.loads(man_path.read_text())
+        except (OSError, ValueError) as e:
+            raise OutputError(f"--out {str(out_dir)!r}: unreadable manifest.json ({e})") from None
+        if not resume:
+            raise OutputError(
+                f"--out {str(out_dir)!r} already holds a Monte Carlo run "
+                f"({len(man.get('chunks', {}))} of {man.get('n_chunks', '?')} chunks done); "
+                "pass --resume to continue it, or choose a new folder"
+            )
+        for key, value in expect.items():
+            if man.get(key) != value:
+                what = {
+                    "spec_sha256": "spec",
+                    "sampler": "sampler (--sobol)",
+                    "n_chunks": "--n / --chunk",
+                }.get(key, f"--{key}")
+                raise OutputError(
+                    f"--resume: {str(out_dir)!r} was started with a different {what} "
+                    f"({man.get(key)!r}, now {value!r}); rerun with the same settings or "
+                    "choose a new folder"
+                )
+        return man
+    if out_dir.exists() and any(out_dir.iterdir()):
+        raise OutputError(
+            f"--out {str(out_dir)!r} already holds files and no manifest.json; choose a new "
+            "folder or empty it"
+        )
+    try:
+        (out_dir / "chunks").mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise OutputError(f"--out {str(out_dir)!r}: cannot create it ({e.strerror or e})") from None
+    return {**expect, "chunks": {}, "complete": False}
+
+
+def _rows(i: int, chunk: int, n: int) -> tuple[int, int]:
+    return i * chunk, min((i + 1) * chunk, n)
+
+
+def _done_chunks(out_dir: Path, man: dict, n_chunks: int) -> set[int]:
+    done = set()
+    for key, c in list(man.get("chunks", {}).items()):
+        if (out_dir / c["file"]).is_file() and int(key) < n_chunks:
+            done.add(int(key))
+        else:
+            man["chunks"].pop(key)
+    return done
+
+
+def column_units(spec: Spec) -> dict[str, str]:
+    """SI unit of every column of the sample table ('' for dimensionless ones)."""
+    u = {"sample": "", **{i.name: i.unit_si for i in spec.inputs}}
+    for f in FIELDS:
+        kind = PROPERTY_FIELDS[f][0]
+        u[f"prop_{f}"] = si_label(display_kind(kind)) if kind != "dimensionless" else ""
+    u.update({k: si_label(kind) for k, (kind, _) in OUTPUTS.items()})
+    u.update(
+        {
+            "amplitude": "m/s^2",
+            "time_scale": "",
+            "t_invalid": "s",
+            "window_end": "s",
+            "load_ratio": "",
+            "t_peak_stress": "s",
+        }
+    )
+    return u
+
+
+def run_mc(
+    spec: Spec,
+    n: int,
+    out_dir: str | Path,
+    *,
+    seed: int = 0,
+    sobol: bool = False,
+    chunk: int = 256,
+    resume: bool = False,
+    progress: bool = True,
+    figures: bool = True,
+    stop_after: int | None = None,
+    devices=None,
+    echo=None,
+) -> McResult | None:
+    """Monte Carlo of ``spec`` with ``n`` samples into the folder ``out_dir``.
+
+    Draws the samples (seeded; plain or scrambled Sobol with ``sobol``), evaluates them
+    ``chunk`` at a time on every device (``Engine``), writes each chunk to
+    chunks/chunk-NNNNN.parquet and lists it in manifest.json, so a stopped run continues
+    with ``resume=True`` (same spec, n, seed, sampler and chunk). When every chunk is done
+    it writes samples.parquet, summary.json and (``figures``) histograms.png, ecdf.png and
+    scatter.png, prints ``format_summary`` to ``echo`` when given, and returns the
+    ``McResult``. Failed solves and invalid samples are kept and counted, never dropped.
+
+    ``stop_after``: stop (return None) after that many chunks have been computed in this
+    call, as if the run had been killed (a test hook). Non-lead processes of a multi-host
+    run return None.
+    """
+    import pandas as pd
+
+    if not (isinstance(n, int | np.integer) and not isinstance(n, bool) and n >= 2):
+        raise OptionError(f"--n: got {n!r}, expected at least 2 samples")
+    if not (isinstance(chunk, int) and chunk >= 1):
+        raise OptionError(f"--chunk: got {chunk!r}, expected a positive integer")
+    if spec.dim == 0:
+        raise SpecError(
+            f"{spec.source}: no uncertain inputs (no distribution in [properties], [forcing] or "
+            "[failure]): nothing to sample; use spinejax simulate for one run"
+        )
+    out_dir = Path(out_dir)
+    lead = jax.process_index() == 0
+    n_chunks = -(-n // chunk)
+    expect: dict[str, Any] = {
+        "spec_sha256": spec.digest(),
+        "n": int(n),
+        "seed": int(seed),
+        "sampler": "sobol" if sobol else "random",
+        "chunk": int(chunk),
+        "n_chunks": n_chunks,
+    }
+    man: dict[str, Any] = _prepare_out(out_dir, resume, expect) if lead else {"chunks": {}}
+    man.setdefault("spec", spec.canonical())
+    man.setdefault("spec_source", spec.source)
+    man.setdefault("columns_units", column_units(spec))
+    done = _done_chunks(out_dir, man, n_chunks)
+    if jax.process_count() > 1:
+        from jax.experimental import multihost_utils
+
+        mask = np.zeros(n_chunks, np.int32)
+        mask[sorted(done)] = 1
+        mask = np.asarray(multihost_utils.broadcast_one_to_all(mask))
+        done = {int(i) for i in np.flatnonzero(mask)}
+    x = spec.transform(spec.sample_unit(int(n), seed=seed, sobol=sobol))
+    engine = Engine(spec.model, devices)
+    t0 = time.time()
+    computed = 0
+    initial = sum(_rows(i, chunk, n)[1] - _rows(i, chunk, n)[0] for i in done)
+    with progress_bar(
+        n, desc="spinejax mc", enabled=progress and lead, initial=initial, unit="sample"
+    ) as bar:
+        for i in range(n_chunks):
+            if i in done:
+                continue
+            if stop_after is not None and computed >= stop_after:
+                return None
+            a, b = _rows(i, chunk, n)
+            tc = time.time()
+            out = evaluate_samples(spec, x[a:b], engine=engine, pad_to=chunk)
+            df = sample_table(spec, x[a:b], out, start=a)
+            if lead:
+                name = f"chunks/chunk-{i:05d}.parquet"
+                _write_parquet(out_dir / name, df)
+                man["chunks"][str(i)] = {
+                    "rows": [a, b],
+                    "file": name,
+                    "seconds": round(time.time() - tc, 3),
+                }
+                man["devices"] = engine.info()
+                _write_json_atomic(out_dir / "manifest.json", man)
+            computed += 1
+            bar.update(b - a)
+    if not lead:
+        return None
+    df = pd.concat(
+        [pd.read_parquet(out_dir / man["chunks"][str(i)]["file"]) for i in range(n_chunks)],
+        ignore_index=True,
+    )
+    meta = {
+        "n": int(n),
+        "seed": int(seed),
+        "sampler": expect["sampler"],
+        "chunk": int(chunk),
+        "devices": engine.info(),
+        "compute_seconds": {
+            "this_call": round(time.time() - t0, 3),
+            "all_chunks": round(sum(c["seconds"] for c in man["chunks"].values()), 3),
+        },
+    }
+    summary = summarize_samples(spec, df, meta=meta, version=__version__)
+    _write_parquet(out_dir / "samples.parquet", df)
+    _write_json_atomic(out_dir / "summary.json", summary.to_json())
+    files = [out_dir / "manifest.json", out_dir / "samples.parquet", out_dir / "summary.json"]
+    if figures:
+        files += plot_all(spec, df, summary, out_dir)
+    man["complete"] = True
+    _write_json_atomic(out_dir / "manifest.json", man)
+    if echo is not None:
+        echo.write(format_summary(summary) + "\n")
+    return McResult(summary=summary, samples=df, out_dir=out_dir, files=tuple(files))
