@@ -42,12 +42,18 @@ for gz in (10, 20):
     runs[gz, "curved"] = sj.simulate(props, sj.constant(gz), options=options)
     runs[gz, "straight"] = sj.simulate(props.replace(Y0=0.0), sj.constant(gz), options=options)
 
+# The headline stress is the largest compressive fibre stress over the whole column (either
+# fibre, `max_stress`, with where it is, `max_stress_x`), within the theory (`valid`); the
+# mid-span value the paper discusses is beside it.
 for (gz, kind), r in runs.items():
     c = r.columns("imperial")
-    i = int(np.argmax(c["midspan_stress_total_psi"]))
+    ok = np.asarray(r.valid)
+    i = int(np.argmax(np.where(ok, c["max_stress_psi"], -np.inf)))
     print(
         f"{gz:>2} G {kind:<8} peak base force {c['base_force_lbf'].max():7.0f} lbf, "
-        f"peak fibre stress {c['midspan_stress_total_psi'][i]:6.0f} psi at {c['t_ms'][i]:.1f} ms, "
+        f"fibre stress over the column (in theory) {c['max_stress_psi'][i]:6.0f} psi at "
+        f"x = {c['max_stress_x_in'][i]:.2f} in, {c['t_ms'][i]:.1f} ms; mid-span peak "
+        f"{c['midspan_stress_total_psi'].max():6.0f} psi; "
         f"deflection at 40 ms {c['midspan_deflection_in'][-1]:.2f} in"
     )
 
@@ -70,12 +76,16 @@ for kind, ls in (("curved", "-"), ("straight", ":")):
     ax[1].plot(c["t_ms"], c["base_force_lbf"], ls, label=f"base, {kind}")
     ax[1].plot(c["t_ms"], c["head_force_lbf"], ls, label=f"head, {kind}")
 c = runs[20, "curved"].columns("imperial")
-for k in ("total", "axial", "bending"):
-    ax[2].plot(c["t_ms"], c[f"midspan_stress_{k}_psi"], label=k)
+for k, label in (
+    ("anterior", "anterior (concave) fibre"),
+    ("axial", "axial part P/A"),
+    ("bending", "bending part |M| d / I"),
+):
+    ax[2].plot(c["t_ms"], c[f"midspan_stress_{k}_psi"], label=label)
 titles = [
     "Fig. 2 mid-span deflection [in]",
     "Fig. 3 axial force, 20 G [lbf]",
-    "Fig. 4 mid-span fibre stress, 20 G [psi]",
+    "Fig. 4 anterior mid-span fibre stress, 20 G [psi]",
 ]
 for a, t in zip(ax, titles):
     a.set_title(t)

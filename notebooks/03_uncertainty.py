@@ -114,6 +114,7 @@ loc = local_sensitivity(spec)
 print(f"local sensitivities in {time.time() - t:.1f} s")
 names = loc.inputs
 outs = [
+    "peak_max_stress",
     "peak_stress_total",
     "bending_share",
     "peak_base_force",
@@ -158,16 +159,15 @@ print(
 )
 
 # %%
-st = summary.outputs["peak_stress_total"].stats
+st = summary.outputs["peak_max_stress"].stats
 q = st["quantiles"]
 print(
-    f"peak mid-span fibre stress: mean {st['mean']:.0f} +- {st['mean_se']:.0f} psi (MC SE), "
+    f"peak fibre stress, the column's maximum: mean {st['mean']:.0f} +- {st['mean_se']:.0f} "
+    "psi (MC SE), "
     f"90 % of samples between {q['q05']['value']:.0f} and {q['q95']['value']:.0f} psi"
 )
 ex = summary.exceedance
-print(
-    f"P(stress > strength) = {ex.probability:.3f}, 95 % Wilson CI [{ex.ci[0]:.3f}, {ex.ci[1]:.3f}]"
-)
+print(ex.headline)  # says whether it is a bound (censored peaks) and gives the interval
 show(OUT / "mc" / "histograms.png")
 show(OUT / "mc" / "ecdf.png")
 
@@ -186,7 +186,7 @@ print(
     f"Sobol: {sob.evaluations} solves in {time.time() - t:.1f} s "
     f"({sob.base_rows_dropped_failed} base rows dropped for failed solves)"
 )
-for o in ("peak_stress_total", "bending_share", "peak_base_force", "load_ratio"):
+for o in ("peak_max_stress", "peak_stress_total", "peak_base_force", "load_ratio"):
     v = sob.outputs[o]
     if v.indices is None:
         print(o, v.note)
@@ -210,15 +210,15 @@ show(plot_global(spec, sob, OUT / "sobol.png"))
 # buckling bounded only by stretching).
 
 # %%
-rc = summary.rank_correlations["peak_stress_total"]
+rc = summary.rank_correlations["peak_max_stress"]
 xs = {}
 df = mc.samples  # the sample table, as in samples.parquet
 for k in rc:
     xs[k] = float(np.std(np.log(df[k])))
-ind = sob.outputs["peak_stress_total"].indices or {}
+ind = sob.outputs["peak_max_stress"].indices or {}
 print(f"{'input':>8}{'elast x sd(ln)':>16}{'Spearman':>10}{'Sobol ST':>10}")
 for k in sorted(rc, key=lambda k: -abs(rc[k] or 0)):
-    e = loc.elasticity["peak_stress_total"].get(k)
+    e = loc.elasticity["peak_max_stress"].get(k)
     lin = e * xs[k] if e is not None else float("nan")
     stv = ind[k].ST if k in ind else float("nan")
     print(f"{k:>8}{lin:>+16.3f}{rc[k]:>+10.2f}{stv:>10.2f}")

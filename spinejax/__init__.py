@@ -34,6 +34,7 @@ from ._errors import OptionError as OptionError
 from ._errors import OutputError as OutputError
 from ._errors import PropertyError as PropertyError
 from ._errors import PulseError as PulseError
+from ._errors import PulseWarning as PulseWarning
 from ._errors import SolveError as SolveError
 from ._errors import SpecError as SpecError
 from ._errors import SpinejaxInputError as SpinejaxInputError
@@ -116,6 +117,7 @@ from ._solve import compile_count as compile_count
 from ._solve import simulate as simulate
 from ._solve import simulate_batch as simulate_batch
 from ._units import G0 as G0
+from ._units import time_column_scale as time_column_scale
 from ._uq import OUTPUTS as OUTPUTS
 from ._uq import Dist as Dist
 from ._uq import Engine as Engine

@@ -39,6 +39,11 @@ class CampaignError(SpinejaxInputError):
     """A bad fitting campaign or data file (names the file and the key)."""
 
 
+class PulseWarning(UserWarning):
+    """A pulse that runs but may not be what was meant: a table spanning a tiny part of the
+    run, or a time column whose values look like the other unit (ms vs s)."""
+
+
 class SolveError(RuntimeError):
     """The solve failed: the reason (step limit, non-finite state, ...) is in the message."""
 

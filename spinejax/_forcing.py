@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import csv
 import math
+import warnings
 from pathlib import Path
 
 import equinox as eqx
@@ -14,10 +15,12 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
 
-from ._errors import PulseError
-from ._units import G0
+from ._errors import PulseError, PulseWarning, UnitError
+from ._units import G0, time_column_scale
 
 _asarray = jnp.asarray
+#: Peak [G] of an analytic ``--pulse`` when no ``gz`` is given.
+DEFAULT_GZ = 20.0
 
 
 class Pulse(eqx.Module):
@@ -31,6 +34,10 @@ class Pulse(eqx.Module):
 
     def jump_times(self) -> list:
         return []
+
+    def describe(self) -> str:
+        """A short text naming the pulse (as ``--pulse`` spells it, where it has a spelling)."""
+        return type(self).__name__
 
     def steps(self) -> list:
         """Discontinuities of a(t) itself, as (time [s], jump [m/s^2]) pairs. A jump excites
@@ -103,21 +110,34 @@ class Trapezoid(Pulse):
 
 
 class Tabulated(Pulse):
-    """A measured pulse: ``amplitude * shape(t)``, linear interpolation between samples,
-    zero outside the table. ``times`` [s] strictly increasing; ``shape`` dimensionless
-    (normalised to a peak |shape| of 1 by ``from_csv``, so ``amplitude`` is the peak)."""
+    """A measured pulse: ``amplitude * shape(t)``, linear interpolation between samples.
+
+    ``times`` [s] strictly increasing; ``shape`` dimensionless (normalised to a peak |shape|
+    of 1 by ``from_arrays``/``from_csv``, so ``amplitude`` is the peak). a(t) is zero
+    before the first and after the last tabulated time: a table that ends before the run
+    does leaves the column in free vibration from then on (``check_against`` warns when the
+    table spans under 1 % of the run). ``measured_peak_G`` is the table's own peak;
+    ``scaled_to_G`` is the peak it was scaled to (``scaled``), None when used as measured.
+    """
 
     amplitude: Float[Array, ""] = eqx.field(converter=_asarray)
     times: Float[Array, " n"] = eqx.field(converter=_asarray)
     shape: Float[Array, " n"] = eqx.field(converter=_asarray)
     source: str = eqx.field(static=True, default="table")
+    measured_peak_G: float | None = eqx.field(static=True, default=None)
+    scaled_to_G: float | None = eqx.field(static=True, default=None)
 
     def __call__(self, t):
         inside = (t >= self.times[0]) & (t <= self.times[-1])
         return jnp.where(inside, self.amplitude * jnp.interp(t, self.times, self.shape), 0.0)
 
     def describe(self) -> str:
-        return self.source
+        """``'seat.csv (16 G as measured)'`` or ``'seat.csv (scaled from 16 G to 20 G)'``."""
+        if self.measured_peak_G is None:
+            return self.source
+        if self.scaled_to_G is None:
+            return f"{self.source} ({self.measured_peak_G:.4g} G as measured)"
+        return f"{self.source} (scaled from {self.measured_peak_G:.4g} G to {self.scaled_to_G:g} G)"
 
     def steps(self):
         return [
@@ -125,53 +145,77 @@ class Tabulated(Pulse):
             (self.times[-1], -self.amplitude * self.shape[-1]),
         ]
 
+    def scaled(self, gz: float) -> Tabulated:
+        """The same table scaled so that its peak |a| is ``gz`` G (recorded in
+        ``scaled_to_G``; ``describe`` says so)."""
+        gz = _positive(gz, "gz")
+        return Tabulated(
+            amplitude=gz * G0,
+            times=self.times,
+            shape=self.shape,
+            source=self.source,
+            measured_peak_G=self.measured_peak_G,
+            scaled_to_G=gz,
+        )
+
+    def check_against(self, duration: float) -> None:
+        """Warn (``PulseWarning``) when the table spans less than 1 % of a run of
+        ``duration`` [s]: most likely a time column in the wrong unit."""
+        span = float(self.times[-1] - self.times[0])
+        if span < 0.01 * float(duration):
+            warnings.warn(
+                f"{self.source}: the pulse spans {span * 1e3:.4g} ms, under 1 % of the "
+                f"{float(duration) * 1e3:.4g} ms run (a(t) is zero after the table ends); "
+                "check the time column's unit (t_ms or t_s)",
+                PulseWarning,
+                stacklevel=2,
+            )
+
     @classmethod
     def from_arrays(cls, times_s, accel_ms2, *, source: str = "table") -> Tabulated:
+        """A table of times [s] and accelerations [m/s^2], used at its own amplitude."""
         t = np.asarray(times_s, dtype=float)
         a = np.asarray(accel_ms2, dtype=float)
         _check_table(t, a, source)
         peak = float(np.max(np.abs(a)))
         if peak == 0:
             raise PulseError(f"{source}: acceleration column is identically zero")
-        return cls(amplitude=peak, times=t, shape=a / peak, source=source)
+        return cls(
+            amplitude=peak, times=t, shape=a / peak, source=source, measured_peak_G=peak / G0
+        )
 
     @classmethod
     def from_csv(cls, path: str | Path, *, unit: str | None = None) -> Tabulated:
-        """Read a pulse CSV: a time column ``t_ms`` (or ``t_s``) and one acceleration column
-        named ``a_G`` or ``a_m_s2`` (the unit is read from the name, or given by ``unit`` =
-        'G' | 'm/s2' when the column is just ``a``)."""
+        """Read a pulse CSV, used at its own amplitude: a time column ``t_ms`` or ``t_s``
+        (the unit is read from the name: ``time_column_scale``) and one acceleration column
+        named ``a_G`` or ``a_m_s2`` (or just ``a`` with ``unit`` = 'G' | 'm/s2').
+
+        Warns (``PulseWarning``) when the times look like the other unit: ``t_s`` running to
+        40 or more (an ejection pulse lasts well under 1 s) or ``t_ms`` ending before 0.5."""
         path = Path(path)
+        where = f"pulse file {str(path)!r}"
         if not path.exists():
-            raise FileNotFoundError(f"pulse file {str(path)!r} does not exist")
+            raise FileNotFoundError(f"{where} does not exist")
         with path.open(newline="") as fh:
             rows = [r for r in csv.reader(fh) if r and not r[0].lstrip().startswith("#")]
         if len(rows) < 3:
-            raise PulseError(f"pulse file {str(path)!r}: expected a header and at least 2 rows")
+            raise PulseError(f"{where}: expected a header and at least 2 rows")
         header = [h.strip() for h in rows[0]]
-        tcol = next((h for h in header if h in ("t_ms", "t_s")), None)
-        if tcol is None:
-            raise PulseError(
-                f"pulse file {str(path)!r}: no time column; expected 't_ms' or 't_s', got {header}"
-            )
         acol = next((h for h in header if h in ("a_G", "a_m_s2", "a")), None)
         if acol is None:
             raise PulseError(
-                f"pulse file {str(path)!r}: no acceleration column; expected 'a_G', 'a_m_s2' "
+                f"{where}: no acceleration column; expected 'a_G', 'a_m_s2' "
                 f"or 'a' (with unit=...), got {header}"
             )
-        if acol == "a":
-            if unit is None:
-                raise PulseError(
-                    f"pulse file {str(path)!r}: column 'a' has no unit; name it 'a_G' or "
-                    "'a_m_s2', or pass unit='G'|'m/s2'"
-                )
-            acol_unit = unit
-        else:
-            acol_unit = "G" if acol == "a_G" else "m/s2"
-        if acol_unit not in ("G", "m/s2"):
-            raise PulseError(
-                f"pulse file {str(path)!r}: unknown unit {acol_unit!r}; expected 'G' or 'm/s2'"
-            )
+        others = [h for h in header if h != acol]
+        tcol = next((h for h in header if h in ("t_ms", "t_s")), others[0] if others else None)
+        if tcol is None:
+            raise PulseError(f"{where}: no time column; expected 't_ms' or 't_s', got {header}")
+        try:
+            t_scale = time_column_scale(tcol, where)
+        except UnitError as e:
+            raise PulseError(str(e)) from None
+        acol_unit = _accel_unit(acol, unit, where)
         ti, ai = header.index(tcol), header.index(acol)
         t, a = [], []
         for n, row in enumerate(rows[1:], start=2):
@@ -180,11 +224,44 @@ class Tabulated(Pulse):
                 a.append(float(row[ai]))
             except (ValueError, IndexError):
                 raise PulseError(
-                    f"pulse file {str(path)!r}, line {n}: non-numeric or missing value in {row}"
+                    f"{where}, line {n}: non-numeric or missing value in {row}"
                 ) from None
-        t = np.asarray(t) * (1e-3 if tcol == "t_ms" else 1.0)
+        _warn_unit_lookalike(tcol, t[-1], where)
+        t = np.asarray(t) * t_scale
         a = np.asarray(a) * (G0 if acol_unit == "G" else 1.0)
         return cls.from_arrays(t, a, source=str(path))
+
+
+def _accel_unit(acol: str, unit: str | None, where: str) -> str:
+    if acol == "a":
+        if unit is None:
+            raise PulseError(
+                f"{where}: column 'a' has no unit; name it 'a_G' or 'a_m_s2', "
+                "or pass unit='G'|'m/s2'"
+            )
+        acol_unit = unit
+    else:
+        acol_unit = "G" if acol == "a_G" else "m/s2"
+    if acol_unit not in ("G", "m/s2"):
+        raise PulseError(f"{where}: unknown unit {acol_unit!r}; expected 'G' or 'm/s2'")
+    return acol_unit
+
+
+def _warn_unit_lookalike(tcol: str, last: float, where: str) -> None:
+    if tcol == "t_s" and last >= 40:
+        warnings.warn(
+            f"{where}: column 't_s' runs to {last:g} s, long for an acceleration pulse "
+            "(well under 1 s); if these are milliseconds, name the column 't_ms'",
+            PulseWarning,
+            stacklevel=3,
+        )
+    elif tcol == "t_ms" and last < 0.5:
+        warnings.warn(
+            f"{where}: column 't_ms' ends at {last:g} ms, short for an acceleration pulse; "
+            "if these are seconds, name the column 't_s'",
+            PulseWarning,
+            stacklevel=3,
+        )
 
 
 def _check_table(t, a, source):
@@ -247,12 +324,18 @@ def _nonneg(v, name):
     return v
 
 
-def parse_pulse(spec: str, gz: float) -> Pulse:
+def parse_pulse(spec: str, gz: float | None = None) -> Pulse:
     """Parse the CLI's ``--pulse`` string: ``constant``, ``half-sine:MS``,
-    ``trapezoid:RISE,PLATEAU,FALL`` (ms) or ``FILE.csv`` (scaled so its peak is ``gz`` G)."""
+    ``trapezoid:RISE,PLATEAU,FALL`` (ms), of peak ``gz`` G (20 G when None), or
+    ``FILE.csv``: a measured pulse at its own amplitude, or scaled so its peak is ``gz`` G
+    when ``gz`` is given (``Tabulated.describe`` says which)."""
     s = spec.strip()
+    if s.endswith(".csv"):
+        tab = Tabulated.from_csv(s)
+        return tab if gz is None else tab.scaled(gz)
+    peak = DEFAULT_GZ if gz is None else gz
     if s == "constant":
-        return constant(gz)
+        return constant(peak)
     if s.startswith("half-sine:"):
         try:
             ms = float(s.split(":", 1)[1])
@@ -260,7 +343,7 @@ def parse_pulse(spec: str, gz: float) -> Pulse:
             raise PulseError(
                 f"--pulse {spec!r}: expected half-sine:MS, e.g. half-sine:100"
             ) from None
-        return half_sine(gz, ms)
+        return half_sine(peak, ms)
     if s.startswith("trapezoid:"):
         parts = s.split(":", 1)[1].split(",")
         try:
@@ -270,10 +353,7 @@ def parse_pulse(spec: str, gz: float) -> Pulse:
                 f"--pulse {spec!r}: expected trapezoid:RISE,PLATEAU,FALL in ms, "
                 "e.g. trapezoid:10,50,10"
             ) from None
-        return trapezoid(gz, rise, plateau, fall)
-    if s.endswith(".csv"):
-        tab = Tabulated.from_csv(s)
-        return eqx.tree_at(lambda p: p.amplitude, tab, jnp.asarray(_positive(gz, "gz") * G0))
+        return trapezoid(peak, rise, plateau, fall)
     raise PulseError(
         f"--pulse {spec!r}: unknown pulse; expected constant, half-sine:MS, "
         "trapezoid:RISE,PLATEAU,FALL or FILE.csv"

@@ -37,6 +37,13 @@ SOLVERS: dict[str, type[dfx.AbstractSolver]] = {
 }
 
 
+#: Largest mode count (``n_axial``, ``n_bending``): beyond it one solve takes minutes and
+#: the quadrature of the nonlinear terms grows with the modes (n_axial + 2 n_bending + 16
+#: points, ``default_quadrature``), so a larger count is refused rather than left to run
+#: silently for minutes.
+MAX_MODES = 256
+
+
 def _opt(default: Any, help: str, *, kind: str, static: bool = True, **meta: Any):
     """A field with its metadata: ``kind`` is how a file or the command line writes it
     ('time' = a quantity with a time unit, 'int', 'tolerance', 'choice', 'bool', 'array',
@@ -53,7 +60,9 @@ class SolveOptions(eqx.Module):
         duration: end time [s] (default 0.040, the paper's window), saved at ``n_save``
             equally spaced times from 0; ignored when ``ts`` is given.
         ts: save times [s], shape (T,), finite, non-negative, strictly increasing.
-        n_axial, n_bending: mode counts (static: they shape arrays, a change recompiles).
+        n_axial, n_bending: mode counts (static: they shape arrays, a change recompiles),
+            at most ``MAX_MODES`` (256): beyond it a solve takes minutes and the quadrature
+            grows with the modes.
         supports: 'pinned' (the paper's) or 'clamped'.
         n_quad: Gauss-Legendre points of the nonlinear terms (0: enough to be exact for the
             modal wavenumbers, ``default_quadrature``).
@@ -81,8 +90,8 @@ class SolveOptions(eqx.Module):
     ts: Float[Array, " T"] | None = _opt(
         None, "save times [s]", kind="array", static=False, cli=False
     )
-    n_axial: int = _opt(32, "number of axial modes", kind="int", lo=1)
-    n_bending: int = _opt(32, "number of bending modes", kind="int", lo=1)
+    n_axial: int = _opt(32, "number of axial modes", kind="int", lo=1, hi=MAX_MODES)
+    n_bending: int = _opt(32, "number of bending modes", kind="int", lo=1, hi=MAX_MODES)
     supports: str = _opt("pinned", "end restraint of the column", kind="choice", choices=SUPPORTS)
     n_quad: int = _opt(0, "quadrature points (0 = exact for the modes)", kind="int", lo=0)
     initial_shape: Float[Array, " nb"] | None = _opt(
@@ -205,6 +214,12 @@ def _check_field(f: dataclasses.Field, v: Any) -> None:
         lo = f.metadata["lo"]
         if isinstance(v, bool) or not isinstance(v, int | np.integer) or v < lo:
             raise OptionError(f"{name}: got {v!r}, expected an integer >= {lo}")
+        hi = f.metadata.get("hi")
+        if hi is not None and v > hi:
+            raise OptionError(
+                f"{name}: got {v!r}, expected at most {hi} (the limit of mode counts: beyond "
+                "it one solve takes minutes and the quadrature grows with the modes)"
+            )
     elif kind == "tolerance":
         if isinstance(v, bool) or not isinstance(v, float | int) or not 0 < v < 1:
             raise OptionError(f"{name}: got {v!r}, expected a tolerance in (0, 1)")
@@ -264,7 +279,8 @@ def _converter(f: dataclasses.Field):
             _check_field(f, v * 1e-3 if meta["kind"] == "time" else v)
         except OptionError:
             expected = {
-                "int": f"an integer >= {meta.get('lo')}",
+                "int": f"an integer >= {meta.get('lo')}"
+                + (f" and <= {meta['hi']} (the mode-count limit)" if "hi" in meta else ""),
                 "tolerance": "a tolerance in (0, 1)",
                 "time": "a positive time in ms",
             }[meta["kind"]]

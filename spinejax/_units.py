@@ -170,8 +170,9 @@ UNIT_EXAMPLES = {
 def from_text(value: Any, field: str, kind: str) -> float:
     """A value a user wrote in a file or on the command line, in SI: the one unit rule.
 
-    Dimensional kinds need a unit (``'7428 psi'``): a bare number is refused with an error
-    naming ``field`` and an example, since it cannot be known which unit was meant.
+    Dimensional kinds need a unit (``'7428 psi'``): a bare number (or a string holding only
+    a number, ``'7428'``) is refused with an error naming ``field`` and an example, since it
+    cannot be known which unit was meant.
     Dimensionless kinds (lambda-bar, damping ratios) stay bare numbers. The Python API
     (``to_si``) keeps taking plain numbers as SI, as documented there."""
     if kind == "dimensionless":
@@ -180,13 +181,42 @@ def from_text(value: Any, field: str, kind: str) -> float:
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise UnitError(f"{field}: got {value!r}, expected a number")
         return to_si(value, field, kind)
-    if isinstance(value, bool) or isinstance(value, int | float):
+    if isinstance(value, bool) or isinstance(value, int | float) or _is_number(value):
         example = UNIT_EXAMPLES.get(kind, "VALUE UNIT")
         raise UnitError(
             f"{field}: got the bare number {value!r}, expected a {kind.replace('_', ' ')} with "
-            f'its unit, e.g. {field.rsplit(".", 1)[-1]} = "{example}"'
+            "its unit (a bare number is ambiguous: it needs a unit), "
+            f'e.g. {field.rsplit(".", 1)[-1]} = "{example}"'
         )
     return to_si(value, field, kind)
+
+
+def _is_number(text: Any) -> bool:
+    """Whether ``text`` is a string holding just a number (``'7428'``: no unit)."""
+    if not isinstance(text, str):
+        return False
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
+
+
+#: Accepted names of a time column (pulse files, fit series) -> factor to seconds.
+TIME_COLUMNS = {"t_ms": 1e-3, "t_s": 1.0}
+
+
+def time_column_scale(header_name: str, where: str) -> float:
+    """The factor from a time column's values to seconds, read from its header: ``t_ms``
+    (milliseconds) -> 1e-3, ``t_s`` (seconds) -> 1. The one rule for pulse files and fit
+    series; any other name raises ``UnitError`` naming the column and the accepted names."""
+    name = header_name.strip()
+    if name not in TIME_COLUMNS:
+        raise UnitError(
+            f"{where}: time column {name!r} has no unit in its name; expected 't_ms' "
+            "(milliseconds) or 't_s' (seconds)"
+        )
+    return TIME_COLUMNS[name]
 
 
 def in_user_unit(value_si: float, written: Any, kind: str) -> str:

@@ -436,6 +436,14 @@ class _System:
             np.sum(k2[1:N], axis=0) + 0.5 * (k2[0] + k2[N])
         )
         z = y - self.y0[:, None]
+        # The full force at the bending nodes: the mean of the two adjacent staggered forces
+        # (the lumped momentum balance of the part above, as for midspan_force), the base and
+        # head forces at the ends.
+        P_stag = -eps_full  # the full staggered force, split or not
+        r = self.r
+        force_field = np.empty((N + 1, t.size))
+        force_field[1:N] = 0.5 * (P_stag[r - 1 : Nw - 1 : r] + P_stag[r:Nw:r])
+        force_field[0], force_field[N] = base_force, head_force
         return {
             "t": t,
             "midspan_deflection": y[m],
@@ -448,6 +456,9 @@ class _System:
             "max_slope": np.max(np.abs(np.diff(y, axis=0) / h), axis=0),
             "energy": ke + se,
             "work": W,
+            "x": self.x,
+            "force_field": force_field,
+            "curvature_change_field": kap,
         }
 
 
@@ -510,7 +521,10 @@ def fd_solve(
     midspan_force P(L/2) (mean of adjacent staggered values = upper-half
     momentum balance), midspan_curvature_change (y''-y0'')(L/2), max_slope
     max|y'| over cell midpoints, energy (discrete kinetic + strain) and work
-    (int F_b U_b' dt, integrated as an ODE state).  Also "nfev" (int).
+    (int F_b U_b' dt, integrated as an ODE state).  Also "nfev" (int), the bending
+    nodes "x" (N+1,) and the fields at them, shape (N+1, len(t_save)): "force_field" P(x, t)
+    (mean of the two adjacent staggered forces; base_force and head_force at the ends) and
+    "curvature_change_field" (y'' - y0'')(x, t) (the nodal kappa above).
     """
     t_save = np.asarray(t_save, float)
     if t_save.ndim != 1 or t_save.size < 1 or np.any(np.diff(t_save) <= 0):

@@ -17,13 +17,19 @@ import subprocess
 import sys
 from pathlib import Path
 
+import equinox as eqx
+import jax.numpy as jnp
 import numpy as np
 import pytest
+from scipy.io import loadmat
 
 import spinejax as sj
 import spinejax_cli
 from spinejax import dri, read_timeseries, run_simulation
 from spinejax._cli import main
+from spinejax._misc import new_figure
+from spinejax._report import plots as report_plots
+from spinejax._report import solve_settings
 
 FAST = ["--duration-ms", "5", "--n-axial", "8", "--n-bending", "4"]
 IN, LBF, PSI = 0.0254, 4.4482216152605, 6894.757293168361
@@ -37,7 +43,7 @@ def _sim(out: Path, *extra: str) -> int:
 def runs(tmp_path_factory):
     base = tmp_path_factory.mktemp("cli")
     toml = base / "subject.toml"
-    toml.write_text('# overrides\nE = "7428 psi"\nY0 = 0.03\nd = "0.8 in"\n')
+    toml.write_text('# overrides\nE = "7428 psi"\nY0 = "0.03 m"\nd = "0.8 in"\n')
     pulse = base / "seat.csv"
     pulse.write_text("t_ms,a_G\n0,0\n2,10\n8,10\n10,0\n")
     out = {"base": base}
@@ -48,6 +54,8 @@ def runs(tmp_path_factory):
         # the file sets Y0 = 0.03 m; --set, applied last, wins
         "file": _sim(base / "file", "--properties", str(toml), "--set", "Y0=1.5in"),
         "pulsefile": _sim(base / "pulsefile", "--pulse", str(pulse), "--gz", "12"),
+        "measured": _sim(base / "measured", "--pulse", str(pulse)),
+        "mat": _sim(base / "mat", "--format", "mat"),
         "paper": main(
             ["paper", "--out", str(base / "paper"), "--n-axial", "8", "--n-bending", "4"]
         ),
@@ -69,13 +77,13 @@ def _summary(d: Path) -> dict:
 
 def test_all_runs_succeed(runs):
     assert runs["codes"] == {k: 0 for k in runs["codes"]}
-    for name in ("imperial", "si", "set", "file", "pulsefile"):
+    for name in ("imperial", "si", "set", "file", "pulsefile", "measured", "mat"):
         d = runs["base"] / name
         assert sorted(p.name for p in d.iterdir()) == [
             "response.png",
             "summary.json",
             "timeseries.csv",
-        ]
+        ] + (["timeseries.mat"] if name == "mat" else [])
         assert (d / "response.png").stat().st_size > 10_000
     # no staging folders left beside the outputs
     assert not [p for p in runs["base"].iterdir() if ".partial-" in p.name or ".old-" in p.name]
@@ -197,7 +205,9 @@ def test_summary_contents(runs):
         "head_force_min",
         "midspan_stress_total_max",
     ):
-        assert set(s["peaks"][key]) == {"value", "unit", "value_si", "unit_si", "t_ms"}
+        assert {"value", "unit", "value_si", "unit_si", "t_ms", "outside_theory"} <= set(
+            s["peaks"][key]
+        )
     assert set(s["channels"]) == set(sj.CHANNELS)
     for key in ("at_end", "at_peak_total_stress"):
         e = s["bending_share"][key]
@@ -261,15 +271,161 @@ def test_properties_file_then_set(runs):
     assert si["d"] == pytest.approx(0.8 * IN, rel=1e-12)  # from the file
     assert si["Y0"] == pytest.approx(1.5 * IN, rel=1e-12)  # --set beats the file's 0.03 m
     assert si["r"] == pytest.approx(0.527 * IN)  # the preset
-    assert s["settings"]["overrides_file"]["Y0"] == 0.03
+    assert s["settings"]["overrides_file"]["Y0"] == "0.03 m"
 
 
 def test_pulse_file_run(runs):
     s = _summary(runs["base"] / "pulsefile")
     assert s["settings"]["gz"] == pytest.approx(12.0)
-    assert s["settings"]["pulse"].endswith("seat.csv")
+    assert "seat.csv" in s["settings"]["pulse"]
     # the file's shape scaled to 12 G: a 10 ms pulse, so its DRI is finite and below a step's
     assert 0 < s["dri"]["value"] < 12 * 1.49
+    p = s["pulse"]
+    assert p["scaled"] is True and p["kind"] == "Tabulated"
+    assert (p["peak_G"], p["measured_peak_G"], p["scaled_to_G"]) == pytest.approx((12, 10, 12))
+    # the table ends at 10 ms; the 5 ms run sees its rise to 12 G (from 2 ms on)
+    ts = read_timeseries(runs["base"] / "pulsefile" / "timeseries.csv")
+    assert ts["base_accel_g"].max() == pytest.approx(12.0, rel=1e-12)
+
+
+def test_pulse_file_runs_at_its_own_amplitude_without_gz(runs):
+    s = _summary(runs["base"] / "measured")
+    p = s["pulse"]
+    assert p["scaled"] is False and p["scaled_to_G"] is None
+    assert p["peak_G"] == pytest.approx(10.0) and s["settings"]["gz_requested"] is None
+    assert p["table_ms"] == [0.0, 10.0] and "0 after the table" in p["after_table"]
+    ts = read_timeseries(runs["base"] / "measured" / "timeseries.csv")
+    # the table: 0 at 0 ms, 10 G from 2 ms (linear between), as measured
+    np.testing.assert_allclose(ts["base_accel_g"], np.clip(ts["t_ms"] / 2, 0, 1) * 10, rtol=1e-12)
+
+
+def test_column_peaks_have_time_and_location(runs):
+    s = _summary(runs["base"] / "imperial")
+    length_in = s["properties"]["display"]["L"]["value"]
+    ts = read_timeseries(runs["base"] / "imperial" / "timeseries.csv")
+    for key, col in (
+        ("max_stress_max", "max_stress"),
+        ("max_stress_anterior_max", "max_stress_anterior"),
+        ("max_stress_posterior_max", "max_stress_posterior"),
+        ("max_tensile_stress_max", "max_tensile_stress"),
+    ):
+        e = s["peaks"][key]
+        assert e["unit"] == "psi" and e["x_unit"] == "in" and e["x_from"] == "base"
+        assert 0.0 <= e["x"] <= length_in
+        assert e["x_si"] == pytest.approx(e["x"] * IN, rel=1e-12)
+        i = int(np.argmax(ts[col + "_psi"]))
+        # the peak is the column's own maximum, at its saved time and place (CSV: repr floats)
+        assert e["value"] == ts[col + "_psi"][i] and e["t_ms"] == pytest.approx(ts["t_ms"][i])
+        assert e["x"] == pytest.approx(ts[col + "_x_in"][i], rel=1e-12)
+    # the headline is the column's maximum, not mid-span, and at least the mid-span value
+    h = s["headline"]
+    assert h["key"] == "max_stress_max" and "over the column" in h["what"]
+    assert h["value"] == s["peaks"]["max_stress_max"]["value"]
+    assert h["value"] >= s["peaks"]["midspan_stress_total_max"]["value"] * (1 - 1e-9)
+    table = sj.format_peaks(s)
+    assert "over the column" in table.splitlines()[1] and "x [in]" in table
+
+
+def test_peak_past_the_validity_exit_is_flagged(runs):
+    # the 5 ms run stays valid; declare it outside the theory from saved time 300 on (a slope
+    # past the limit) and the peaks reached later must be flagged, with the in-theory peak
+    resp, _ = runs["api"]
+    slope = np.asarray(resp.max_slope).copy()
+    slope[300:] = 2 * sj.SLOPE_LIMIT
+    cut = eqx.tree_at(lambda r: r.max_slope, resp, jnp.asarray(slope))
+    assert int(np.argmax(~np.asarray(cut.valid))) == 300
+    plain = _summary(runs["base"] / "api")
+    s = sj.summarize_run(
+        cut, sj.Properties.paper_1970(), sj.constant(20.0), settings=plain["settings"]
+    )
+    e = s["peaks"]["max_stress_max"]
+    v = np.asarray(resp.max_stress) / PSI
+    assert int(np.argmax(v)) >= 300  # rising to the end of the run
+    assert e["outside_theory"] is True
+    inside = e["in_theory"]
+    j = int(np.argmax(v[:300]))
+    assert inside["value"] == pytest.approx(v[j], rel=1e-12)
+    assert inside["t_ms"] == pytest.approx(float(resp.t[j]) * 1e3, rel=1e-12)
+    assert inside["x"] == pytest.approx(float(resp.max_stress_x[j]) / IN, rel=1e-12)
+    assert e["value"] > inside["value"]
+    rows = sj.format_peaks(s).splitlines()
+    line = next(ln for ln in rows if "over the column, max" in ln)
+    assert "outside the theory" in line and f"{inside['value']:.4g}" in line
+    # the unmodified run: nothing flagged
+    assert not any(p["outside_theory"] for p in plain["peaks"].values())
+
+
+def test_format_mat_round_trips(runs):
+    d = runs["base"] / "mat"
+    m = loadmat(d / "timeseries.mat")
+    ts = read_timeseries(d / "timeseries.csv")
+    for k, v in ts.items():
+        np.testing.assert_array_equal(m[k].ravel(), v, err_msg=k)
+    s = _summary(d)
+    summ = m["summary"][0, 0]
+    assert (
+        float(summ["peaks_max_stress_max_value"].ravel()[0])
+        == s["peaks"]["max_stress_max"]["value"]
+    )
+    assert float(summ["dri_value"].ravel()[0]) == s["dri"]["value"]
+    assert "timeseries.mat" in s["files"] and "timeseries.mat" in sj.OUTPUT_FILES
+
+
+def test_no_tension_minimum_for_the_constant_pulse(runs):
+    s = _summary(runs["base"] / "imperial")
+    e = s["peaks"]["base_force_min"]
+    ts = read_timeseries(runs["base"] / "imperial" / "timeseries.csv")
+    # the CSV's minimum is the truncation residual at t = 0 (the exact force there is 0)
+    residual = abs(ts["base_force_lbf"][0])
+    assert ts["base_force_lbf"].min() >= -2 * residual - 1e-9
+    assert e["tension"] is False and e["value"] is None and "no tension" in e["note"]
+    assert "no tension" in sj.format_peaks(s)
+
+
+def test_clamped_euler_load_is_four_times_pinned(runs):
+    resp, _ = runs["api"]
+    props = sj.Properties.paper_1970()
+    euler = {}
+    for supports in ("pinned", "clamped"):
+        settings = solve_settings(sj.SolveOptions(supports=supports))
+        s = sj.summarize_run(resp, props, sj.constant(20.0), settings=settings, with_dri=False)
+        euler[supports] = s["properties"]["derived"]["euler_load"]
+    assert euler["pinned"]["value_si"] == pytest.approx(
+        math.pi**2 * float(props.EI) / float(props.L) ** 2, rel=1e-12
+    )
+    assert euler["clamped"]["value_si"] == pytest.approx(4 * euler["pinned"]["value_si"], rel=1e-12)
+    assert "clamped" in euler["clamped"]["note"]
+
+
+def test_huge_mode_counts_are_refused(tmp_path, capsys):
+    assert main(["simulate", "--n-bending", "10000", "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert "--n-bending" in err and "256" in err and "10000" in err
+    with pytest.raises(sj.OptionError, match=r"n_bending: got 10000, expected at most 256"):
+        sj.SolveOptions(n_bending=10000)
+    with pytest.raises(sj.OptionError, match="n_axial"):
+        sj.SolveOptions(n_axial=257)
+    assert not (tmp_path / "o").exists()
+
+
+def test_paper_fig4_plots_the_anterior_fibre(runs, monkeypatch, tmp_path):
+    resp, _ = runs["api"]
+    made = []
+
+    def spy(*args):
+        fig, ax = new_figure(*args)
+        made.append(ax)
+        return fig, ax
+
+    monkeypatch.setattr(report_plots, "new_figure", spy)
+    sj.plot_fig4({20.0: resp}, tmp_path / "fig4.png")
+    line = made[0][0, 0].lines[0]
+    assert "anterior" in line.get_label()
+    np.testing.assert_allclose(
+        line.get_ydata(), np.asarray(resp.midspan_stress_anterior) / PSI, rtol=1e-12
+    )
+    # not the either-fibre total (they differ where the posterior fibre is the more compressed)
+    assert not np.allclose(resp.midspan_stress_anterior, resp.midspan_stress_total)
 
 
 def test_paper_command(runs):
@@ -344,6 +500,7 @@ BAD = [
     (["simulate", "--properties", "{tmp}/unknown.toml"], 2, "unknown property 'stiffness'"),
     (["simulate", "--properties", "{tmp}/noun.toml"], 2, "furlongs"),
     (["paper", "--n-axial", "0"], 2, "--n-axial"),
+    (["simulate", "--n-bending", "10000"], 2, "--n-bending"),
     ([], 2, "choose a command"),
 ]
 

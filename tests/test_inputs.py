@@ -1,6 +1,7 @@
 """Units at the boundary, pulses, and clear errors on bad input."""
 
 import math
+from typing import Any
 
 import numpy as np
 import pytest
@@ -96,7 +97,7 @@ def test_step_limit_is_reported(paper):
         ("t_ms,a_G\n0,0\n2,1\n1,1\n", "strictly increasing"),
         ("t_ms,a_G\n0,0\n1,x\n", "line 3: non-numeric"),
         ("t_ms,acc\n0,0\n1,1\n", "no acceleration column"),
-        ("time,a_G\n0,0\n1,1\n", "no time column"),
+        ("time,a_G\n0,0\n1,1\n", "time column .time. has no unit in its name"),
         ("t_ms,a\n0,0\n1,1\n", "column 'a' has no unit"),
         ("", "expected a header and at least 2 rows"),
     ],
@@ -122,7 +123,9 @@ def test_tabulated_pulse_reproduces_analytic_pulse(paper, tmp_path):
     f.write_text("t_ms,a_G\n" + rows + "\n")
     tab = sj.Tabulated.from_csv(f)
     assert math.isclose(float(tab.peak_G), 12.0, rel_tol=1e-9)
-    kw = dict(duration=0.03, n_save=31, n_axial=8, n_bending=4, rtol=1e-10, atol=1e-12)
+    kw: dict[str, Any] = dict(
+        duration=0.03, n_save=31, n_axial=8, n_bending=4, rtol=1e-10, atol=1e-12
+    )
     a = sj.simulate(paper, tab, **kw)
     b = sj.simulate(paper, sj.half_sine(12, 20), **kw)
     for ch in ("midspan_deflection", "base_force"):

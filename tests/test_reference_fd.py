@@ -456,3 +456,27 @@ def test_refined_split_grid_convergence_forces(paper_runs):
     diff = np.max(np.abs(rf[256]["midspan_deflection"] - sp[256]["midspan_deflection"])) / pk
     print(f"N=256 midspan_deflection r=4 vs r=1 {diff:.2e}")
     assert diff < 5e-5
+
+
+@pytest.mark.parametrize("split", [False, True])
+def test_fields_agree_with_the_point_outputs(split):
+    """The span-wise fields (force and curvature change at the bending nodes) reproduce the
+    point outputs: the mid-span curvature change exactly (the same nodal stencil), the base
+    and head forces exactly (they are the fields' ends), and the mid-span force exactly when
+    unsplit (the same mean of the two staggered forces); split, the exact rod force enters
+    at L/2 instead of as the mean of its two staggered values: the same, as the rod force is
+    piecewise linear in x, except in a cell a wave front is crossing (measured 1e-16 at
+    these times; tolerance 1e-4 of peak for a front's kink inside the mid-span cell)."""
+    ts = np.linspace(0.0, 20.0, 11)
+    r = fd_solve(
+        L, LAM, Y0, A20, ts, supports="clamped", n_cells=32, split=split, axial_refine=1 + split
+    )
+    m = 16
+    P, kap = r["force_field"], r["curvature_change_field"]
+    assert P.shape == kap.shape == (33, ts.size) and r["x"][m] == pytest.approx(L / 2)
+    np.testing.assert_array_equal(kap[m], r["midspan_curvature_change"])
+    np.testing.assert_array_equal(P[0], r["base_force"])
+    np.testing.assert_array_equal(P[-1], r["head_force"])
+    peak = np.max(np.abs(r["midspan_force"]))
+    tol = 1e-4 if split else 1e-12
+    np.testing.assert_allclose(P[m], r["midspan_force"], atol=tol * peak)

@@ -28,6 +28,7 @@ from spinejax import (
     split_saltelli,
 )
 from spinejax._cli import main
+from spinejax._sensitivity.sobol import SobolIndex, _output_indices, sobol_caveats
 
 CHUNK = 16  # the chunk of every run (the small model is conftest's uq_small)
 SPEC3_OUTPUTS = '["peak_stress_total", "peak_stress_bending", "peak_base_force"]'
@@ -231,7 +232,11 @@ def test_cli_sensitivity(tmp_path, capsys, spec3_text):
     res = json.loads((out / "sensitivity.json").read_text())
     assert res["method"] == "sobol" and res["n_base"] == 8
     assert (out / "sensitivity.png").is_file() and (out / "sobol_samples.parquet").is_file()
-    assert "Sobol indices" in capsys.readouterr().out
+    text = capsys.readouterr().out
+    assert "Sobol indices" in text
+    # n = 8 cannot resolve the indices: the table and the file say so
+    assert "caveat: peak_stress_total: n = 8 base rows is too small" in text
+    assert any("too small" in w for w in res["outputs"]["peak_stress_total"]["warnings"])
     assert (
         main(
             [
@@ -259,3 +264,23 @@ def test_evaluate_matches_the_local_nominal(spec3, local3):
     for o in ("peak_stress_total", "peak_base_force"):
         # the same solve, once by vmap/shard_map and once under jacfwd: rounding only
         assert out[o][0] == pytest.approx(local3.outputs_si[o], rel=1e-10)
+
+
+def test_sobol_caveats_below_the_resolving_sample_size():
+    # Ishigami (known S1, ST): at n = 64 base rows the ST bootstrap half-widths exceed 0.1
+    # (measured 0.43) and the caveat names the sample size; at n = 1024 they are below 0.05
+    # and S1 <= ST within the CIs: no caveat.
+    names = ["x1", "x2", "x3"]
+    for n, expect in ((64, True), (1024, False)):
+        u = saltelli_unit(n, 3, seed=1)
+        y = ishigami(-math.pi + 2 * math.pi * u).reshape(n, 5)
+        out = _output_indices(names, y, 400, 0.95, 2)
+        assert bool(out.warnings) == expect, (n, out.warnings)
+        if expect:
+            assert f"n = {n} base rows is too small" in out.warnings[0]
+    # S1 above the upper end of ST's interval: impossible for true indices, flagged
+    ci = np.array([0.25, 0.35])
+    idx = SobolIndex(0.6, np.array([0.5, 0.7]), 0.05, 0.3, ci, 0.03, 0.6)
+    (w,) = sobol_caveats({"E": idx}, 512, 100)
+    assert "S1 > ST beyond the bootstrap CI for E" in w
+    assert "without bootstrap" in sobol_caveats({"E": idx}, 100, 0)[0]

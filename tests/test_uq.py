@@ -112,7 +112,7 @@ BAD = [
         "properties.zeta_axial",
         "non-physical",
     ),
-    ('E = {dist = "lognormal", median = 10000, gsd = 1.3}', "properties.E.median", "needs a unit"),
+    ('E = {dist = "lognormal", median = 10000, gsd = 1.3}', "properties.E.median", "bare number"),
     (
         'E = {dist = "lognormal", median = "10000 in", gsd = 1.3}',
         "properties.E.median",
@@ -516,10 +516,156 @@ def test_two_devices_equal_one_device(tmp_path, uq_small):
     assert set(two) == set(one)
     for k, v in one.items():
         assert two[k].shape == v.shape == (7,), k
-        if v.dtype.kind in "biu":
+        if v.dtype.kind in "biuU":  # ints, bools, the censoring reason
             assert np.array_equal(two[k], v), k  # step counts, codes, flags: identical
         else:
             # each device vmaps 8 samples instead of 16: XLA may vectorise the arithmetic
             # differently, so agreement is to rounding (1e-13 seen), not bit for bit
             scale = np.nanmax(np.abs(v)) if np.isfinite(v).any() else 1.0
             assert np.allclose(two[k], v, rtol=1e-10, atol=1e-10 * scale, equal_nan=True), k
+
+
+# ---------------------------------------------------------------------------------------------
+# the column's maximum, censored peaks, the unit rule (issue 12)
+
+SPEC_CENSOR_BODY = """
+[forcing]
+gz = 20
+[properties]
+E = {dist = "uniform", low = "LOW psi", high = "HIGH psi"}
+[failure]
+strength = "500 psi"
+"""
+
+
+def _censor_spec(uq_small, low=800, high=4000):
+    body = SPEC_CENSOR_BODY.replace("LOW", str(low)).replace("HIGH", str(high))
+    text = uq_small(body, outputs='["peak_max_stress", "x_peak_max_stress", "peak_stress_total"]')
+    return parse_spec(text.replace("rtol =", 'peak_window = "valid"\nrtol ='), "censor")
+
+
+def test_censored_peaks_and_the_bounds_of_the_exceedance(uq_small, tmp_path):
+    # Constant 20 G on the small model: the column's largest stress rises throughout the
+    # 8 ms (the bow grows), so with peak_window = "valid" every sample that leaves the
+    # validity range (the soft ones, E below about 1100 psi) has its peak at its last valid
+    # time, still rising: censored; a sample valid throughout peaks at the end of the window,
+    # which is not a validity exit: not censored. Known answer: censored == not valid.
+    spec = _censor_spec(uq_small)
+    assert spec.failure is not None and spec.failure.output == "peak_max_stress"  # the default
+    res = run_mc(spec, 16, tmp_path / "c", seed=1, chunk=CHUNK, progress=False)
+    assert res is not None
+    df = res.samples
+    ok, valid, cens = (df[k].to_numpy(bool) for k in ("ok", "valid", "censored"))
+    assert ok.all() and 0 < cens.sum() < len(df)
+    np.testing.assert_array_equal(cens, ~valid)
+    np.testing.assert_array_equal(df["censored_peak_max_stress"], cens)
+    assert set(df.loc[cens, "censored_reason"]) == {"peak at validity exit, still rising"}
+    assert set(df.loc[~cens, "censored_reason"]) == {""}
+    # the censored peak is at the last valid saved time (one save step, 0.25 ms, before
+    # the first invalid one)
+    dt = 8e-3 / 32
+    np.testing.assert_allclose(df.loc[cens, "t_peak_max_stress"], df.loc[cens, "window_end"])
+    np.testing.assert_allclose(df.loc[cens, "window_end"], df.loc[cens, "t_invalid"] - dt)
+    # the location is on the column, the span-wise maximum is at least the mid-span one
+    assert ((df["x_peak_max_stress"] >= 0) & (df["x_peak_max_stress"] <= 18 * IN)).all()
+    assert (df["peak_max_stress"] >= df["peak_stress_total"] * (1 - 1e-9)).all()
+    # bounds: exceedances as seen (lower), censored counted as exceeding (upper), exactly
+    ex = res.summary.exceedance
+    assert ex is not None
+    exc = df["exceeds"].to_numpy(bool)
+    k_lo, k_up, n = int(exc.sum()), int((exc | cens).sum()), len(df)
+    assert k_up > k_lo  # the soft censored samples are below 500 psi at their exit
+    assert ex.censored == int(cens.sum()) and ex.k == k_lo
+    assert ex.lower is not None and ex.upper is not None
+    assert (ex.lower["k"], ex.upper["k"]) == (k_lo, k_up)
+    assert ex.upper["probability"] == k_up / n
+    assert tuple(ex.lower["ci"]) == wilson_interval(k_lo, n)
+    assert tuple(ex.upper["ci"]) == wilson_interval(k_up, n)
+    assert f"lower bound: {int(cens.sum())} of {n} peaks censored" in ex.headline
+    assert res.summary.outputs["peak_max_stress"].censored == int(cens.sum())
+    summary = json.loads((tmp_path / "c" / "summary.json").read_text())
+    assert summary["exceedance"]["reported"] == "lower bound"
+    assert summary["exceedance"]["headline"].startswith("P(peak_max_stress > strength) >= ")
+    assert summary["counts"]["censored"] == int(cens.sum())
+    # summary.csv: a row per output (display unit) and the two exceedance bounds
+    table = pd.read_csv(tmp_path / "c" / "summary.csv")
+    rows = table.set_index("row")
+    out = table[table["row"] == "output"].set_index("name")
+    st = res.summary.outputs["peak_max_stress"].stats
+    assert out.loc["peak_max_stress", "unit"] == "psi"
+    assert out.loc["peak_max_stress", "mean"] == pytest.approx(st["mean"], rel=1e-9)
+    assert out.loc["peak_max_stress", "q95_se"] == pytest.approx(
+        st["quantiles"]["q95"]["se"], rel=1e-9
+    )
+    assert rows.loc["exceedance_upper_bound", "k"] == k_up
+    assert rows.loc["exceedance_lower_bound", "ci_high"] == pytest.approx(ex.ci[1], rel=1e-9)
+    # a resume of the finished run changes nothing, not even the timings
+    before = (tmp_path / "c" / "summary.json").read_text()
+    run_mc(spec, 16, tmp_path / "c", seed=1, chunk=CHUNK, progress=False, resume=True)
+    assert (tmp_path / "c" / "summary.json").read_text() == before
+
+
+def test_mc_caveat_when_no_sample_stays_valid(uq_small, tmp_path, capsys):
+    spec_file = tmp_path / "soft.toml"
+    text = uq_small(
+        SPEC_CENSOR_BODY.replace("LOW", "800").replace("HIGH", "900"),
+        outputs='["peak_max_stress"]',
+    )
+    spec_file.write_text(text.replace("rtol =", 'peak_window = "valid"\nrtol ='))
+    args = ["mc", str(spec_file), "--n", "4", "--chunk", str(CHUNK), "--quiet", "--no-figures"]
+    assert main([*args, "--out", str(tmp_path / "r")]) == 0
+    text = capsys.readouterr().out
+    assert "valid_only n = 0" in text and "caveat" in text
+    assert "P(peak_max_stress > strength) >= 0 (lower bound: 4 of 4 peaks censored" in text
+
+
+@pytest.mark.parametrize(
+    "section, line, field",
+    [
+        ("properties", "E = 7428", "properties.E"),
+        ("properties", 'A = {dist = "uniform", low = 1.4, high = "2 in**2"}', "properties.A.low"),
+        ("properties", 'E = {dist = "lognormal", median = 9000, gsd = 1.2}', "properties.E.median"),
+        ("failure", "strength = 1000", "failure.strength"),
+        ("failure", 'strength = {dist = "lognormal", median = 900, gsd = 1.2}', "failure.strength"),
+    ],
+)
+def test_bare_numbers_are_refused_naming_the_field(section, line, field, uq_small):
+    other = '\n[properties]\nY0 = {dist = "uniform", low = "1.5 in", high = "2.5 in"}\n'
+    body = f"[{section}]\n{line}\n" + (other if section == "failure" else "")
+    with pytest.raises(SpecError, match=r"bare number") as e:
+        parse_spec(uq_small(body), "bare.toml")
+    assert f"bare.toml: {field}" in str(e.value) and ' = "' in str(e.value)  # an example
+
+
+def test_dimensionless_values_stay_bare_and_errors_show_the_users_unit(uq_small):
+    spec = parse_spec(
+        uq_small(
+            '[forcing]\ngz = 18\n[properties]\nlam_bar = {dist = "uniform", low = 0.25, '
+            "high = 0.4}\nzeta_axial = 0.1\n"
+        ),
+        "ok.toml",
+    )
+    assert spec.gz == 18 and spec.fixed["zeta_axial"] == 0.1
+    line = 'A = {dist = "truncnormal", mean = "1.8 in**2", sd = "-0.18 in**2", low = "1.3 in**2"}'
+    with pytest.raises(SpecError, match=r"properties\.A\.sd: got -0\.18 in\*\*2, expected"):
+        parse_spec(uq_small(f"[properties]\n{line}\n"), "u.toml")
+
+
+def test_overflowing_sampling_is_refused_before_the_folder(uq_small, tmp_path, capsys):
+    spec_file = tmp_path / "huge.toml"
+    spec_file.write_text(
+        uq_small('[properties]\nE = {dist = "lognormal", median = "10000 psi", gsd = 1e300}\n')
+    )
+    out = tmp_path / "never"
+    assert main(["mc", str(spec_file), "--n", "4", "--out", str(out), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "properties.E" in err and "overflows" in err
+    assert not out.exists()
+
+
+def test_shipped_specs_use_the_columns_maximum():
+    for path in sorted((REPO / "uq").glob("*.toml")):
+        spec = load_spec(path)
+        assert spec.failure is not None and spec.failure.output == "peak_max_stress", path
+        assert spec.outputs[0] == "peak_max_stress" and "peak_stress_total" in spec.outputs
+        assert "column's maximum" in path.read_text() or "whole column" in path.read_text()

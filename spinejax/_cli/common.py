@@ -8,11 +8,17 @@ import math
 from typing import Any
 
 from .._errors import SpinejaxInputError, UnitError
-from .._forcing import parse_pulse
+from .._forcing import Tabulated, parse_pulse
 from .._misc import read_toml
 from .._options import SolveOptions, add_option_arguments, options_from_args
-from .._properties import PROPERTY_ALIASES, PROPERTY_FIELDS, Properties
-from .._units import to_si
+from .._properties import (
+    PROPERTY_ALIASES,
+    PROPERTY_FIELDS,
+    PROPERTY_RANGES,
+    Properties,
+    in_range,
+)
+from .._units import from_text, in_user_unit
 
 PRESETS = ("paper-1970",)
 UNITS = ("imperial", "si")
@@ -132,8 +138,9 @@ def _kind(name: str) -> str:
 
 
 def parse_set(items: list[str]) -> dict[str, str]:
-    """``--set NAME=VALUE`` items -> {canonical name: value string}; unknown names and
-    unit-less dimensional values are errors."""
+    """``--set NAME=VALUE`` items -> {canonical name: value string}; unknown names,
+    unit-less dimensional values (the one rule: ``from_text``) and values out of range are
+    errors."""
     names = property_names()
     out: dict[str, str] = {}
     for item in items:
@@ -148,17 +155,9 @@ def parse_set(items: list[str]) -> dict[str, str]:
         if not value:
             raise CLIError(f"--set {item!r}: no value after '='")
         canon = names[name]
-        try:
-            float(value)
-            bare = True
-        except ValueError:
-            bare = False
-        if bare and _kind(canon) != "dimensionless":
-            raise CLIError(
-                f"--set {item!r}: {canon} needs a unit (bare numbers are ambiguous), "
-                f"e.g. {_example(canon)}"
-            )
-        _check_value(f"--set {item!r}", canon, value)
+        _check_value(
+            f"--set {item!r}", canon, value, f"(on the command line: --set {_example(canon)})"
+        )
         out[canon] = value
     return out
 
@@ -177,8 +176,9 @@ def _example(name: str) -> str:
 
 
 def read_properties_file(path: str) -> dict[str, Any]:
-    """A TOML table of NAME = "VALUE UNIT" strings or SI numbers (top level, or under a
-    ``[properties]`` table)."""
+    """A TOML table of NAME = "VALUE UNIT" strings (top level, or under a ``[properties]``
+    table). Dimensional values need their unit (``E = 7428`` is refused: ``from_text``);
+    dimensionless ones (``lam_bar``, ``zeta_*``) are bare numbers."""
     data = read_toml(path, f"--properties {path!r}", CLIError)
     if set(data) == {"properties"} and isinstance(data["properties"], dict):
         data = data["properties"]
@@ -193,20 +193,29 @@ def read_properties_file(path: str) -> dict[str, Any]:
         if isinstance(value, bool) or not isinstance(value, str | int | float):
             raise CLIError(
                 f"--properties {path!r}: {key} = {value!r}; expected a string with a unit "
-                '("7428 psi") or a number in SI'
+                '("7428 psi"), or a bare number for a dimensionless property'
             )
         _check_value(f"--properties {path!r}", names[key], value)
         out[names[key]] = value
     return out
 
 
-def _check_value(where: str, name: str, value: Any) -> None:
-    """The value parses as a quantity of the property's dimension (ranges are checked by
-    ``Properties.create`` once every value is known)."""
+def _check_value(where: str, name: str, value: Any, hint: str = "") -> None:
+    """The value has its unit where it needs one (``from_text``), of the property's
+    dimension, and lies in the property's range, said in the user's unit (the joint limits
+    are checked by ``Properties.create`` once every value is known)."""
+    kind = _kind(name)
     try:
-        to_si(value, name, _kind(name))
+        si = from_text(value, name, kind)
     except UnitError as e:
-        raise CLIError(f"{where}: {e}") from None
+        raise CLIError(
+            f"{where}: {e}" + (f" {hint}" if hint and "bare number" in str(e) else "")
+        ) from None
+    if name in PROPERTY_RANGES and not in_range(name, si):
+        raise CLIError(
+            f"{where}: {name}: got {in_user_unit(si, value, kind)}, "
+            f"expected {PROPERTY_RANGES[name][4]}"
+        )
 
 
 def build_properties(preset: str, file_values: dict[str, Any], set_values: dict[str, str]):
@@ -223,9 +232,11 @@ def build_properties(preset: str, file_values: dict[str, Any], set_values: dict[
     return Properties.paper_1970(**merged)
 
 
-def build_pulse(spec: str, gz: float):
+def build_pulse(spec: str, gz: float | None, duration_s: float | None = None):
+    """The ``--pulse`` (``parse_pulse``: a CSV at its own amplitude unless ``gz`` is given);
+    with ``duration_s`` a table spanning under 1 % of the run warns (``PulseWarning``)."""
     try:
-        return parse_pulse(spec, gz)
+        pulse = parse_pulse(spec, gz)
     except FileNotFoundError as e:
         raise CLIError(f"--pulse: {e}") from None
     except (ValueError, IndexError) as e:
@@ -233,3 +244,6 @@ def build_pulse(spec: str, gz: float):
         raise CLIError(msg if msg.startswith("--pulse") else f"--pulse: {msg}") from None
     except (OSError, UnicodeDecodeError) as e:
         raise CLIError(f"--pulse {spec!r}: cannot read the file ({e})") from None
+    if duration_s is not None and isinstance(pulse, Tabulated):
+        pulse.check_against(duration_s)
+    return pulse

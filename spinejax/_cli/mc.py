@@ -17,7 +17,7 @@ NAME = "mc"
 
 SPEC_HELP = """\
 the spec (TOML; docs/uncertainty.md has the schema, uq/ the shipped specs):
-  outputs = ["peak_stress_total", "bending_share", "peak_base_force", ...]
+  outputs = ["peak_max_stress", "x_peak_max_stress", "peak_stress_total", ...]
   [model]       t_end = "40 ms", n_axial, n_bending, supports, rtol, peak_window = "full"|"valid"
   [forcing]     pulse = "constant" | "half-sine:MS" | ...;  gz = 20 or a distribution;
                 duration = a distribution (pulses that end)
@@ -29,7 +29,9 @@ the spec (TOML; docs/uncertainty.md has the schema, uq/ the shipped specs):
                 M  = {dist = "triangular", low = "0.045 lbf*s**2/in", mode = "0.055 lbf*s**2/in",
                       high = "0.065 lbf*s**2/in"}
   [correlation] names = ["E", "A"], matrix = [[1, 0.4], [0.4, 1]]   (Gaussian copula)
-  [failure]     output = "peak_stress_total", strength = "1000 psi" or a distribution
+  [failure]     output = "peak_max_stress" (the default: the column's largest fibre stress),
+                strength = "1000 psi" or a distribution (every dimensional value needs its
+                unit; a bare number is refused)
 """
 
 EPILOG = (
@@ -40,7 +42,9 @@ output (--out DIR; written chunk by chunk, so an interrupted run resumes with --
   chunks/chunk-*.parquet the samples of each chunk (inputs, outputs, ok, validity)
   samples.parquet        every sample (pandas.read_parquet), when the run is complete
   summary.json           mean, std, quantiles with Monte Carlo errors, exceedance probability
-                         (Wilson interval), counts of failed and invalid samples
+                         (Wilson interval) with its bounds when peaks are censored, counts
+                         of failed, invalid and censored samples
+  summary.csv            the same statistics as a table (a row per output, exceedance rows)
   histograms.png, ecdf.png, scatter.png
 
 devices: the samples are sharded over every device JAX sees: the GPUs, or on a CPU one XLA

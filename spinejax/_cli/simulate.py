@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import sys
 
-from .._report import run_simulation
+from .._report import FORMATS, run_simulation
 from .common import (
     EXIT_STATUS,
     PRESETS,
@@ -35,29 +35,44 @@ properties (--set NAME=VALUE and --properties FILE.toml; VALUE needs a unit):
   lam_bar  mass ratio M/(mu A L)         e.g. lam_bar=0.33 (or give mu, a density)
   d        extreme-fibre distance        e.g. d=0.9in (default sqrt(3) r; not in the paper)
   zeta_axial, zeta_bending  modal damping ratios (default 0)
-  A properties file holds NAME = "VALUE UNIT" lines (a plain number is taken as SI):
+  A properties file holds NAME = "VALUE UNIT" lines; every dimensional value needs its
+  unit (a bare number is refused), lam_bar and zeta_* are bare numbers:
       E = "7428 psi"
-      Y0 = 0.0381
+      Y0 = "1.5 in"
+      lam_bar = 0.33
   The preset is applied first, then the file, then each --set.
 
-pulses (--pulse; the peak is --gz G):
+pulses (--pulse; the peak is --gz G, default 20, for the analytic shapes):
   constant                    suddenly applied and held (the paper's case)
   half-sine:MS                a half sine lasting MS milliseconds
   trapezoid:RISE,PLATEAU,FALL ramps and plateau in milliseconds
   FILE.csv                    a measured pulse: columns t_ms (or t_s) and a_G (or a_m_s2),
-                              scaled so that its peak is --gz G
+                              run at its own amplitude; with --gz, scaled so that its peak
+                              is --gz G. The acceleration is zero after the table's end
+                              (and before its start). summary.json "pulse" records the
+                              source, the peak it ran at and whether it was scaled.
 
 output (--out DIR, written complete or not at all):
-  timeseries.csv   every channel with its unit in the column name, and valid (0/1)
-  summary.json     peaks and their times, bending share, validity flags, DRI, settings
-  response.png     deflection, forces, stresses and slope with its validity limit
+  timeseries.csv   every channel with its unit in the column name (base_accel_g: a(t)),
+                   and valid (0/1)
+  summary.json     headline: the largest compressive fibre stress over the column; peaks
+                   with their times and locations (x from the base), each reached outside
+                   the theory marked ("outside_theory") with the in-theory peak beside it;
+                   the pulse, bending share, validity flags, DRI, settings
+  response.png     a span x time map of the fibre stress with the critical section, a(t),
+                   deflection, forces, mid-span stresses and slope with its validity limit
+  timeseries.mat   (--format mat) the same columns and the summary's numbers, for MATLAB
+  A force minimum is reported as tension only when it is below the modal truncation
+  residual (the force at t = 0, exactly 0 in the theory); otherwise "no tension".
 
 examples:
   spinejax simulate                                  # the paper: 20 G, 40 ms, pinned
   spinejax simulate --gz 10 --units si --out run10
   spinejax simulate --set E=7428psi --set Y0=1.5in --supports clamped
   spinejax simulate --pulse half-sine:100 --gz 15 --duration-ms 120
-  spinejax simulate --pulse seat.csv --gz 18 --properties subject.toml
+  spinejax simulate --pulse seat.csv --properties subject.toml   # as measured
+  spinejax simulate --pulse seat.csv --gz 18                      # scaled to 18 G
+  spinejax simulate --format mat                                  # also timeseries.mat
 
 """
     + EXIT_STATUS
@@ -85,9 +100,10 @@ def add_parser(sub) -> None:
     sim.add_argument(
         "--gz",
         type=positive_float("a positive acceleration in G"),
-        default=20.0,
+        default=None,
         metavar="G",
-        help="peak base acceleration in G (default: %(default)g)",
+        help="peak in G; default 20 for constant/half-sine/trapezoid; a CSV pulse runs at "
+        "its own amplitude unless --gz is given",
     )
     sim.add_argument(
         "--pulse",
@@ -111,6 +127,15 @@ def add_parser(sub) -> None:
         help='TOML file of NAME = "VALUE UNIT" overrides (applied before --set)',
     )
     add_units(sim, help="units of the output files and table (default: %(default)s, as the paper)")
+    sim.add_argument(
+        "--format",
+        action="append",
+        choices=FORMATS,
+        default=[],
+        dest="formats",
+        help="also write this format (repeatable): mat writes timeseries.mat for MATLAB; "
+        "csv and json (timeseries.csv, summary.json) are always written",
+    )
     add_out(sim, "spinejax-out")
 
 
@@ -118,21 +143,25 @@ def run(args) -> int:
     set_values = parse_set(args.set)
     file_values = read_properties_file(args.properties) if args.properties else {}
     props = build_properties(args.preset, file_values, set_values)
-    pulse = build_pulse(args.pulse, args.gz)
+    options = solve_options(args, SOLVE_FLAGS)
+    pulse = build_pulse(args.pulse, args.gz, options.t_end)
     settings = {
         "preset": args.preset,
         "properties_file": args.properties,
         "overrides_file": dict(file_values),
         "overrides_set": dict(set_values),
         "command": "spinejax simulate",
+        "gz_requested": args.gz,
     }
     run_simulation(
         props,
         pulse,
-        options=solve_options(args, SOLVE_FLAGS),
+        options=options,
         out_dir=args.out,
         units=args.units,
         settings=settings,
         echo=sys.stdout,
+        formats=[f for f in args.formats if f == "mat"],
+        status=sys.stderr if sys.stderr.isatty() else None,
     )
     return 0

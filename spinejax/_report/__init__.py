@@ -14,11 +14,16 @@ from .paper import format_paper as format_paper
 from .paper import paper_numbers as paper_numbers
 from .paper import paper_options as paper_options
 from .paper import run_paper as run_paper
+from .peaks import describe_pulse as describe_pulse
+from .peaks import peak_table as peak_table
+from .peaks import pulse_record as pulse_record
+from .peaks import summarize_run as summarize_run
 from .plots import plot_fig2 as plot_fig2
 from .plots import plot_fig3 as plot_fig3
 from .plots import plot_fig4 as plot_fig4
 from .plots import plot_response as plot_response
 from .plots import shade_invalid as shade_invalid
+from .single import FORMATS as FORMATS
 from .single import format_peaks as format_peaks
 from .single import run_simulation as run_simulation
 from .summary import UNITS as UNITS
@@ -29,7 +34,6 @@ from .summary import check_units as check_units
 from .summary import dri_summary as dri_summary
 from .summary import property_table as property_table
 from .summary import solve_settings as solve_settings
-from .summary import summarize_run as summarize_run
 from .summary import validity_flags as validity_flags
 from .timeseries import read_timeseries as read_timeseries
 from .timeseries import write_timeseries as write_timeseries

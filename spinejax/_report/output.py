@@ -11,6 +11,7 @@ from typing import TextIO
 OUTPUT_FILES = frozenset(
     {
         "timeseries.csv",
+        "timeseries.mat",
         "summary.json",
         "response.png",
         "fig2_midspan_deflection.png",

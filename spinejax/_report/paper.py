@@ -19,6 +19,7 @@ from .._solve import simulate
 from .._units import G0
 from .._version import __version__
 from .output import OUTPUT_FILES, print_to
+from .peaks import PEAKS, peak_entry
 from .plots import plot_fig2, plot_fig3, plot_fig4
 from .summary import (
     bending_shares,
@@ -131,7 +132,20 @@ def paper_numbers(
                 "peak_total_curved": sc["midspan_stress_total"]["max"],
                 "t_peak_total_curved_ms": sc["midspan_stress_total"]["t_max_ms"],
                 "peak_total_straight": ss["midspan_stress_total"]["max"],
+                "peak_anterior_curved": sc["midspan_stress_anterior"]["max"],
+                "t_peak_anterior_curved_ms": sc["midspan_stress_anterior"]["t_max_ms"],
                 "unit": sc["midspan_stress_total"]["unit"],
+                "note": "mid-span: peak_total (either fibre), peak_anterior (the paper's Fig. 4)",
+            },
+            "column_stress": {
+                "note": "over the whole column (x from the base), each with the peak within "
+                "the theory beside it when reached outside it",
+                **{
+                    key: peak_entry(c, name, "max", loc, units)
+                    for key, (name, _, loc) in PEAKS.items()
+                    if loc is not None
+                },
+                "straight_max_stress": peak_entry(s, "max_stress", "max", "max_stress_x", units),
             },
             "bending_share": bending_shares(c, units),
             "bending_share_at_ms": _share_timeline(c),
@@ -250,6 +264,18 @@ def format_paper(summary: dict[str, Any]) -> str:
         b = lv["base_force_max"]
         bs = lv["bending_share"]["at_end"]["share"]
         v = lv["validity"]
+        m = lv["column_stress"]["max_stress_max"]
+        inside = m.get("in_theory")
+        lines.append(
+            f"  {key}: fibre stress over the column, max {m['value']:.4g} {m['unit']} at x = "
+            f"{m['x']:.3g} {m['x_unit']}, t = {m['t_ms']:.2f} ms"
+            + (
+                f" (outside the theory; in theory {inside['value']:.4g} at {inside['t_ms']:.2f} ms,"
+                f" x = {inside['x']:.3g})"
+                if inside
+                else ""
+            )
+        )
         lines.append(
             f"  {key}: base force max {b['curved']:.4g} {b['unit']} curved vs {b['straight']:.4g} "
             f"straight ({100 * b['ratio_curved_to_straight']:.0f} %); bending share at 40 ms "

@@ -42,9 +42,18 @@ _FORCES = (
     ("midspan_force", "C2--", "mid-span"),
 )
 _STRESSES = (
-    ("midspan_stress_total", "k", "max fibre stress (total)"),
+    ("midspan_stress_total", "k", "either fibre, largest (total)"),
     ("midspan_stress_axial", "C0--", "axial part P/A"),
     ("midspan_stress_bending", "C3-.", "bending part |M| d / I"),
+)
+#: What paper Fig. 4 plots (channel, style, legend): the anterior mid-span fibre, as the
+#: paper does ("the maximum compressive fiber stress time history at the anterior
+#: mid-span"), and the parts of the mid-span stress.
+FIG4_SERIES = (
+    ("midspan_stress_anterior", "k", "anterior (concave) fibre, mid-span"),
+    ("midspan_stress_axial", "C0--", "axial part P/A"),
+    ("midspan_stress_bending", "C3-.", "bending part |M| d / I"),
+    ("midspan_stress_posterior", "C7:", "posterior (convex) fibre, mid-span"),
 )
 
 
@@ -56,42 +65,109 @@ def _plot_channels(a, resp: Response, units: str, rows) -> str:
     return channel_unit(rows[0][0], units)[0]
 
 
+def _panel(a, resp: Response, units: str, rows, ylabel: str) -> None:
+    """Plot ``rows`` on ``a`` (``_plot_channels``) with a zero line and ``ylabel [unit]``."""
+    lab = _plot_channels(a, resp, units, rows)
+    a.axhline(0.0, color="k", lw=0.5)
+    a.set_ylabel(f"{ylabel} [{lab}]")
+
+
 def _finish_axes(ax) -> None:
     for a in ax.flat:
         a.set_xlabel("time [ms]")
         a.grid(alpha=0.3)
-        a.legend(fontsize=8)
+        if a.get_legend() is None:
+            a.legend(fontsize=8)
+
+
+def _shade_map(a, resp: Response) -> None:
+    """Hatch the invalid time range of a span x time map (a grey wash would hide under it)."""
+    t_ms = np.asarray(resp.t) * 1e3
+    first = first_true_ms(~np.asarray(resp.valid), t_ms)
+    if first is not None:
+        a.axvspan(first, t_ms[-1], facecolor="none", edgecolor="0.3", hatch="//", lw=0, zorder=3)
+
+
+def _plot_stress_map(fig, a, resp: Response, units: str) -> None:
+    """The span x time map of the largest compressive fibre stress (either fibre) with the
+    critical section (where the column's maximum is, at each time) on it."""
+    label, scale = channel_unit("max_stress", units)
+    xlab, xscale = channel_unit("max_stress_x", units)
+    a.set_title("Fibre stress along the column (either fibre, largest)")
+    a.set_ylabel(f"x from the base [{xlab}]")
+    if resp.stress_field is None or resp.fields_x is None:
+        a.text(
+            0.5,
+            0.5,
+            "no span-wise fields (solve with fields=True)",
+            ha="center",
+            transform=a.transAxes,
+        )
+        return
+    t_ms = np.asarray(resp.t) * 1e3
+    x = np.asarray(resp.fields_x) * xscale
+    z = np.asarray(resp.stress_field).T * scale
+    mesh = a.pcolormesh(t_ms, x, z, shading="auto", cmap="magma")
+    fig.colorbar(mesh, ax=a, label=f"compressive fibre stress, compression > 0 [{label}]")
+    xs = np.asarray(resp.max_stress_x) * xscale
+    a.plot(t_ms, xs, "c.", ms=2, label="critical section (x of the column's maximum)")
+    a.legend(loc="upper left", fontsize=8)
+    _shade_map(a, resp)
+
+
+_COLUMN_STRESSES = (
+    ("max_stress", "k", "either fibre, largest"),
+    ("max_stress_anterior", "C3--", "anterior (concave) fibre"),
+    ("max_stress_posterior", "C0-.", "posterior (convex) fibre"),
+    ("max_tensile_stress", "C2:", "largest tensile fibre stress (tension > 0)"),
+)
+_MIDSPAN_FIBRES = (
+    ("midspan_stress_anterior", "C3", "anterior (concave) fibre, mid-span"),
+    ("midspan_stress_posterior", "C0", "posterior (convex) fibre, mid-span"),
+)
 
 
 def plot_response(resp: Response, path: str | Path, *, units: str = "imperial", title: str = ""):
-    """Write ``response.png`` of one run to ``path``: mid-span deflection and axial
-    shortening, the axial forces (base, head, mid-span), the mid-span fibre stress and its
-    axial and bending parts, and the maximum slope with its validity limit."""
-    fig, ax = new_figure(2, 2, (11, 7.5))
+    """Write ``response.png`` of one run to ``path``: a span x time map of the fibre stress
+    (needs ``resp.stress_field``: solve with ``fields=True``) with the critical section, the
+    column's maximum fibre stresses (each fibre named), the base acceleration a(t) in G,
+    mid-span deflection and axial shortening, the axial forces (base, head, mid-span), the
+    mid-span fibre stresses, and the maximum slope with its validity limit."""
+    fig, ax = new_figure(4, 2, (12, 14))
+    _plot_stress_map(fig, ax[0, 0], resp, units)
+    _panel(ax[0, 1], resp, units, _COLUMN_STRESSES, "max over the column, compression > 0")
+    ax[0, 1].set_title("Fibre stress over the column")
+    a = ax[1, 0]
+    t, y, _ = _series(resp, "base_accel", units)
+    a.plot(t, y, "C1", label="base acceleration a(t)")
+    a.set_ylim(bottom=min(0.0, 1.1 * float(np.min(y))), top=max(1.0, 1.1 * float(np.max(y))))
+    a.set_ylabel("base acceleration [G]")
+    a.set_title("Base (seat) acceleration")
+    a = ax[1, 1]
     t, y, lab = _series(resp, "midspan_deflection", units)
-    a = ax[0, 0]
     a.plot(t, y, "C0", label="mid-span deflection y - y0")
     a.plot(*_series(resp, "axial_shortening", units)[:2], "C1", label="axial shortening")
     a.set_ylabel(f"displacement [{lab}]")
     a.set_title("Deflection and shortening")
-    a = ax[0, 1]
-    lab = _plot_channels(a, resp, units, _FORCES)
-    a.axhline(0.0, color="k", lw=0.5)
-    a.set_ylabel(f"axial force, compression > 0 [{lab}]")
-    a.set_title("Axial force")
-    _plot_stresses(ax[1, 0], resp, units)
-    ax[1, 0].set_title("Mid-span fibre stress")
-    a = ax[1, 1]
+    _panel(ax[2, 0], resp, units, _FORCES, "axial force, compression > 0")
+    ax[2, 0].set_title("Axial force")
+    _plot_stresses(ax[2, 1], resp, units)
+    ax[2, 1].set_title("Mid-span fibre stress (either fibre, largest, and its parts)")
+    _panel(ax[3, 0], resp, units, _MIDSPAN_FIBRES, "mid-span fibre stress, compression > 0")
+    ax[3, 0].set_title("Mid-span fibre stress by fibre")
+    a = ax[3, 1]
     t, y, _ = _series(resp, "max_slope", units)
     a.plot(t, y, "C0", label="max |y'| over the column")
     a.axhline(SLOPE_LIMIT, color="C3", ls="--", label=f"validity limit {SLOPE_LIMIT:g} rad")
     a.set_ylabel("slope [rad]")
     a.set_title("Maximum slope")
-    for a in ax.flat:
+    for a in ax.flat[1:]:
         shade_invalid(a, resp)
     _finish_axes(ax)
-    fig.suptitle((title + "\n" if title else "") + INVALID_NOTE, fontsize=10)
-    fig.savefig(path, dpi=120)
+    fig.suptitle(
+        (title + "\n" if title else "") + INVALID_NOTE + " (hatched on the map)", fontsize=10
+    )
+    fig.savefig(path, dpi=110)
 
 
 def _plot_stresses(a, resp: Response, units: str) -> None:
@@ -162,16 +238,20 @@ def plot_fig3(
 
 
 def plot_fig4(curved: dict[float, Response], path: str | Path, *, units: str = "imperial"):
-    """Paper Fig. 4 to ``path``: mid-span maximum fibre stress and its axial and bending
-    parts, one panel per G level of ``curved`` (G level -> response)."""
+    """Paper Fig. 4 to ``path``: the compressive fibre stress of the anterior (concave) fibre
+    at mid-span, as the paper shows it, with the axial and bending parts of the mid-span
+    stress and the posterior fibre (``FIG4_SERIES``), one panel per G level of ``curved``
+    (G level -> response)."""
     levels = sorted(curved)
     fig, ax = new_figure(1, len(levels), (5.5 * len(levels), 4.5))
     for j, gz in enumerate(levels):
         a = ax[0, j]
-        _plot_stresses(a, curved[gz], units)
-        a.axhline(0.0, color="k", lw=0.5)
+        _panel(a, curved[gz], units, FIG4_SERIES, "mid-span fibre stress, compression > 0")
         a.set_title(f"{gz:g} G")
         shade_invalid(a, curved[gz])
     _finish_axes(ax)
-    fig.suptitle("Fig. 4: mid-span maximum fibre stress\n" + INVALID_NOTE, fontsize=10)
+    fig.suptitle(
+        "Fig. 4: maximum compressive fibre stress at the anterior mid-span\n" + INVALID_NOTE,
+        fontsize=10,
+    )
     fig.savefig(path, dpi=120)

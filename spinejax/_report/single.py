@@ -3,9 +3,12 @@ the peaks table."""
 
 from __future__ import annotations
 
+import time
+from collections.abc import Iterable
 from pathlib import Path
 from typing import Any, TextIO
 
+from .._errors import OptionError
 from .._forcing import Pulse
 from .._misc import staged_output, write_json
 from .._options import SolveOptions
@@ -14,21 +17,28 @@ from .._response import Response
 from .._solve import simulate
 from .._units import display_unit
 from .output import OUTPUT_FILES, print_to
+from .peaks import describe_pulse, summarize_run
 from .plots import plot_response
-from .summary import check_units, solve_settings, summarize_run
-from .timeseries import write_timeseries
+from .summary import check_units, solve_settings
+from .timeseries import write_mat, write_timeseries
 
-# The rows of the peaks table: label -> key of summary["peaks"].
+# The rows of the peaks table: label -> key of summary["peaks"]; the column's maxima first.
 _PEAK_ROWS = (
+    ("fibre stress over the column, max", "max_stress_max"),
+    ("  anterior (concave) fibre", "max_stress_anterior_max"),
+    ("  posterior (convex) fibre", "max_stress_posterior_max"),
+    ("  tensile fibre stress, max", "max_tensile_stress_max"),
+    ("mid-span fibre stress, max", "midspan_stress_total_max"),
     ("mid-span deflection, max", "midspan_deflection_max"),
     ("base force, max compression", "base_force_max"),
     ("base force, min (tension < 0)", "base_force_min"),
     ("head force, max compression", "head_force_max"),
     ("head force, min (tension < 0)", "head_force_min"),
-    ("mid-span fibre stress, max", "midspan_stress_total_max"),
     ("max slope |y'|", "max_slope_max"),
     ("max axial strain", "max_strain_max"),
 )
+#: Formats ``run_simulation`` writes: CSV and JSON always, ``mat`` (MATLAB) on request.
+FORMATS = ("csv", "json", "mat")
 
 
 def run_simulation(
@@ -41,6 +51,8 @@ def run_simulation(
     figures: bool = True,
     settings: dict[str, Any] | None = None,
     echo: TextIO | bool | None = None,
+    formats: Iterable[str] = (),
+    status: TextIO | None = None,
 ) -> tuple[Response, dict[str, Any]]:
     """Solve, summarise and write a run: what ``spinejax simulate`` does, in one call.
 
@@ -53,32 +65,53 @@ def run_simulation(
             into place when complete (a folder of a previous run is replaced, one with
             other files is refused).
         units: 'imperial' (the paper's) or 'si', for the files and the table.
-        figures: also draw ``response.png``.
+        figures: also draw ``response.png`` (the solve then also returns the span-wise
+            fields, for the span x time map of the fibre stress).
         settings: extra entries of the recorded settings (the CLI records its preset and
             overrides there).
         echo: a text stream (or True for stdout) to print the peaks table to.
+        formats: extra formats among ``FORMATS``: 'mat' also writes ``timeseries.mat``
+            (MATLAB, through scipy); CSV and JSON are always written.
+        status: a text stream for short status lines (solving, writing, with the elapsed
+            seconds), or None.
 
-    Writes ``timeseries.csv``, ``summary.json`` and (``figures``) ``response.png``. Returns
-    ``(response, summary)``; raises ``SolveError`` when the solve fails, ``OutputError``
-    when ``out_dir`` cannot be used, a ``SpinejaxInputError`` for bad arguments.
+    Writes ``timeseries.csv``, ``summary.json``, (``figures``) ``response.png`` and
+    (``'mat'``) ``timeseries.mat``. Returns ``(response, summary)``; raises ``SolveError``
+    when the solve fails, ``OutputError`` when ``out_dir`` cannot be used, a
+    ``SpinejaxInputError`` for bad arguments.
     """
     check_units(units)
+    formats = tuple(formats)
+    for f in formats:
+        if f not in FORMATS:
+            raise OptionError(f"formats: got {f!r}, expected some of {list(FORMATS)}")
     options = SolveOptions() if options is None else options
     record = {
         "preset": None,
-        "pulse": _describe(pulse),
+        "pulse": describe_pulse(pulse),
         "gz": float(pulse.peak_G),
         **solve_settings(options),
         "units": units,
     }
     record.update(settings or {})
+    start = time.perf_counter()
+
+    def say(text: str) -> None:
+        if status is not None:
+            print(f"spinejax: {text} ({time.perf_counter() - start:.1f} s)", file=status)
+
     with staged_output(out_dir, OUTPUT_FILES) as tmp:
-        resp = simulate(props, pulse, options=options)
+        say("solving (the first solve of a shape compiles first)")
+        resp = simulate(props, pulse, options=options.replace(fields=figures or options.fields))
+        say("solved; writing")
         summary = summarize_run(resp, props, pulse, units=units, settings=record)
         files = ["timeseries.csv", "summary.json"] + (["response.png"] if figures else [])
+        files += ["timeseries.mat"] if "mat" in formats else []
         summary["files"] = files
         write_timeseries(tmp / "timeseries.csv", resp, units)
         write_json(tmp / "summary.json", summary)
+        if "mat" in formats:
+            write_mat(tmp / "timeseries.mat", resp, units, summary)
         if figures:
             label, factor = display_unit("length", units)
             title = (
@@ -86,20 +119,35 @@ def run_simulation(
                 f"Y0 = {float(props.Y0) * factor:.3g} {label}"
             )
             plot_response(resp, tmp / "response.png", units=units, title=title)
+    say("done")
     print_to(echo, format_peaks(summary) + f"\nwrote {out_dir}/ ({', '.join(files)})")
     return resp, summary
 
 
-def _describe(pulse: Pulse) -> str:
-    # the built-in pulses describe themselves; a user's Pulse subclass need not
-    describe = getattr(pulse, "describe", None)
-    return str(describe()) if callable(describe) else type(pulse).__name__
+def _peak_line(label: str, e: dict[str, Any]) -> str:
+    if e.get("tension") is False:
+        v, note = "no tension", ""
+    else:
+        v = "n/a" if e["value"] is None else f"{e['value']:.4g}"
+        note = ""
+    x = f"{e['x']:.3g}" if e.get("x") is not None else ""
+    if e.get("outside_theory"):
+        inside = e.get("in_theory")
+        note = "  * outside the theory; in theory: " + (
+            "none (invalid from the start)"
+            if inside is None or inside["value"] is None
+            else f"{inside['value']:.4g} at {inside['t_ms']:.2f} ms"
+            + (f", x = {inside['x']:.3g}" if inside.get("x") is not None else "")
+        )
+    return f"  {label:<38}{v:>12}  {e['unit']:<8}{e['t_ms']:>8.2f}{x:>9}{note}"
 
 
 def format_peaks(summary: dict[str, Any]) -> str:
     """The peaks table ``spinejax simulate`` prints, from a run's summary (``summarize_run``
-    with its ``settings``): the peaks with their units and times, the bending shares, the
-    DRI and the validity."""
+    with its ``settings``): the headline (the largest compressive fibre stress over the
+    column), the peaks with their units, times and locations (x from the base), each peak
+    reached outside the theory marked with the in-theory peak beside it, the bending shares,
+    the DRI and the validity."""
     s = summary["settings"]
     pk = summary["peaks"]
     head = (
@@ -107,22 +155,30 @@ def format_peaks(summary: dict[str, Any]) -> str:
         f"{s.get('pulse')} pulse at {s.get('gz'):g} G, {s.get('duration_ms'):g} ms, "
         f"{s.get('supports')} ends ({s.get('n_axial')} axial / {s.get('n_bending')} bending modes)"
     )
-    lines = [head, f"  {'quantity':<32}{'value':>12}  {'unit':<8}{'t [ms]':>8}"]
-    for label, key in _PEAK_ROWS:
-        e = pk[key]
-        v = "n/a" if e["value"] is None else f"{e['value']:.4g}"
-        lines.append(f"  {label:<32}{v:>12}  {e['unit']:<8}{e['t_ms']:>8.2f}")
+    h = pk["max_stress_max"]
+    xu = h.get("x_unit", "")
+    headline = (
+        f"  largest compressive fibre stress over the column: {h['value']:.4g} {h['unit']} "
+        f"at x = {h['x']:.3g} {xu} from the base, t = {h['t_ms']:.2f} ms"
+        + (" (outside the theory)" if h["outside_theory"] else "")
+    )
+    lines = [
+        head,
+        headline,
+        f"  {'quantity':<38}{'value':>12}  {'unit':<8}{'t [ms]':>8}{'x [' + xu + ']':>9}",
+    ]
+    lines += [_peak_line(label, pk[key]) for label, key in _PEAK_ROWS]
     bs = summary["bending_share"]
     for label, key in (("at end", "at_end"), ("at peak stress", "at_peak_total_stress")):
         e = bs[key]
         v = "n/a" if e["share"] is None else f"{100 * e['share']:.1f}"
-        lines.append(f"  {'bending share ' + label:<32}{v:>12}  {'%':<8}{e['t_ms']:>8.2f}")
+        lines.append(f"  {'mid-span bending share ' + label:<38}{v:>12}  {'%':<8}{e['t_ms']:>8.2f}")
     if summary.get("dri"):
         d = summary["dri"]
         lines.append(
-            f"  {'DRI (Stech-Payne)':<32}{d['value']:>12.4g}  {'G':<8}{d['t_peak_ms']:>8.2f}"
+            f"  {'DRI (Stech-Payne)':<38}{d['value']:>12.4g}  {'G':<8}{d['t_peak_ms']:>8.2f}"
         )
-        lines.append(f"  {'DRI reached within the run':<32}{d['value_within_window']:>12.4g}  G")
+        lines.append(f"  {'DRI reached within the run':<38}{d['value_within_window']:>12.4g}  G")
     val = summary["validity"]
     if val["valid_throughout"]:
         lines.append("  validity: slope and strain within the limits throughout")
@@ -134,5 +190,13 @@ def format_peaks(summary: dict[str, Any]) -> str:
         if val["first_strain_exceeded_t_ms"] is not None:
             t = val["first_strain_exceeded_t_ms"]
             parts.append(f"strain > {100 * val['strain_limit']:g} % at {t:.2f} ms")
-        lines.append("  validity: " + "; ".join(parts) + " (later results outside the theory)")
+        lines.append(
+            "  validity: " + "; ".join(parts) + " (later results outside the theory; "
+            "peaks marked * were reached there)"
+        )
+    if any(e.get("tension") is False for e in pk.values()):
+        lines.append(
+            "  no tension: the force minimum is within the modal truncation residual (the "
+            "exact force at t = 0 is 0)"
+        )
     return "\n".join(lines)

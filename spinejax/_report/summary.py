@@ -15,21 +15,10 @@ from .._options import SolveOptions
 from .._properties import PROPERTY_FIELDS, Properties
 from .._response import CHANNELS, SLOPE_LIMIT, STRAIN_LIMIT, Response
 from .._units import G0, UNIT_SYSTEMS, display_unit, si_label
-from .._version import __version__
 
 UNITS = ("imperial", "si")
-
-# The peaks table of summary.json: key -> (channel, "max" | "min").
-_PEAKS = {
-    "midspan_deflection_max": ("midspan_deflection", "max"),
-    "base_force_max": ("base_force", "max"),
-    "base_force_min": ("base_force", "min"),
-    "head_force_max": ("head_force", "max"),
-    "head_force_min": ("head_force", "min"),
-    "midspan_stress_total_max": ("midspan_stress_total", "max"),
-    "max_slope_max": ("max_slope", "max"),
-    "max_strain_max": ("max_strain", "max"),
-}
+#: Euler load of each end restraint, in units of the pinned-pinned pi^2 EI / L^2.
+EULER_FACTOR = {"pinned": 1.0, "clamped": 4.0}
 
 
 def check_units(units: str) -> None:
@@ -91,9 +80,10 @@ def _display(value_si: float, kind: str, units: str) -> tuple[float, str]:
     return float(value_si) * factor, label
 
 
-def property_table(props: Properties, units: str) -> dict[str, Any]:
+def property_table(props: Properties, units: str, supports: str = "pinned") -> dict[str, Any]:
     """Every property in SI (``si``) and in the display units (``display``: value, unit),
-    plus the derived quantities (``derived``: wave speed, frequencies, Euler load, EI)."""
+    plus the derived quantities (``derived``: wave speed, frequencies, Euler load, EI); the
+    Euler load is that of the ``supports`` ('pinned' pi^2 EI / L^2, 'clamped' four times it)."""
     si = props.as_dict()
     si["mu"] = float(props.mu)
     kinds = {k: v[0] for k, v in PROPERTY_FIELDS.items()}
@@ -106,7 +96,7 @@ def property_table(props: Properties, units: str) -> dict[str, Any]:
         "wave_speed": (float(props.wave_speed), "velocity"),
         "lumped_axial_frequency": (float(props.lumped_axial_frequency()), "frequency"),
         "axial_frequency": (float(props.axial_frequency()), "frequency"),
-        "euler_load": (float(props.euler_load), "force"),
+        "euler_load": (EULER_FACTOR[supports] * float(props.euler_load), "force"),
         "EI": (float(props.EI), "flexural_rigidity"),
     }
     derived = {}
@@ -118,7 +108,11 @@ def property_table(props: Properties, units: str) -> dict[str, Any]:
         "sqrt(k/m)/(2 pi), k = EA/L, m = M + mu A L/2: the paper's 13.5 Hz"
     )
     derived["axial_frequency"]["note"] = "first mode of the straight rod with end mass"
-    derived["euler_load"]["note"] = "pinned-pinned pi^2 EI / L^2"
+    derived["euler_load"]["note"] = (
+        "clamped-clamped 4 pi^2 EI / L^2"
+        if supports == "clamped"
+        else "pinned-pinned pi^2 EI / L^2"
+    )
     return {"si": si, "display": display, "derived": derived}
 
 
@@ -146,17 +140,6 @@ def channel_stats(resp: Response, units: str) -> dict[str, dict[str, Any]]:
             "description": desc,
         }
     return out
-
-
-def _peak_entry(stats: dict[str, dict[str, Any]], name: str, key: str) -> dict[str, Any]:
-    s = stats[name]
-    return {
-        "value": s[key],
-        "unit": s["unit"],
-        "value_si": s[key + "_si"],
-        "unit_si": s["unit_si"],
-        "t_ms": s[f"t_{key}_ms"],
-    }
 
 
 def validity_flags(resp: Response) -> dict[str, Any]:
@@ -222,36 +205,4 @@ def dri_summary(pulse: Pulse, duration: float) -> dict[str, Any]:
             "DRI = omega^2 max(delta) / g; integrated past the peak (sustained pulses: at least "
             "one damped period; finite pulses: 3 damped periods after the pulse ends)"
         ),
-    }
-
-
-def summarize_run(
-    resp: Response,
-    props: Properties,
-    pulse: Pulse,
-    *,
-    units: str = "imperial",
-    settings: dict[str, Any] | None = None,
-    with_dri: bool = True,
-) -> dict[str, Any]:
-    """The content of ``summary.json`` for one solve: version, units, the recorded
-    ``settings``, the property table, the peaks, bending shares, validity flags, the DRI
-    (``with_dri``) and every channel's statistics. Forces and stresses are compression
-    positive, so a channel's max is its peak compression and its min its peak tension."""
-    check_units(units)
-    stats = channel_stats(resp, units)
-    duration = float(np.asarray(resp.t)[-1])
-    return {
-        "spinejax_version": __version__,
-        "units": units,
-        "sign_convention": "forces and stresses compression positive; max = compression, "
-        "min = tension",
-        "settings": dict(settings or {}),
-        "properties": property_table(props, units),
-        "peaks": {k: _peak_entry(stats, name, key) for k, (name, key) in _PEAKS.items()},
-        "bending_share": bending_shares(resp, units),
-        "validity": validity_flags(resp),
-        "dri": dri_summary(pulse, duration) if with_dri else None,
-        "channels": stats,
-        "solver": {"ok": bool(resp.ok), "num_steps": int(resp.num_steps)},
     }

@@ -137,6 +137,7 @@ def format_sensitivity(res: SensitivityResult) -> str:
         lines += _ranked_rows(
             res.outputs, lambda v: v.ranking_by_ST, 4, lambda i: f"S1 {i.S1:.2f} ST {i.ST:.2f}"
         )
+        lines += [f"  caveat: {o}: {w}" for o, v in res.outputs.items() for w in v.warnings]
     else:
         lines.append(
             f"Morris screening, {res.trajectories_used} of {res.trajectories} trajectories used:"

@@ -160,15 +160,56 @@ class SobolIndex:
         return dict(self.__dict__)
 
 
+#: Largest bootstrap half-width of an ST that counts as resolved: the indices are shares of
+#: the variance in [0, 1], and a half-width above 0.1 cannot tell apart two inputs whose
+#: shares differ by 0.2 - the sample is too small to rank them (``sobol_caveats``).
+MAX_CI_HALF_WIDTH = 0.1
+#: Base rows below which a Sobol analysis without bootstrap is flagged (no CI to judge it):
+#: the Jansen estimators' error is about 1/sqrt(n), 0.06 at 256.
+MIN_BASE_ROWS_NO_BOOTSTRAP = 256
+
+
+def sobol_caveats(indices: dict[str, SobolIndex], n: int, n_boot: int) -> list[str]:
+    """Warnings on one output's indices: S1 > ST beyond the bootstrap CI (S1 above the
+    upper end of ST's interval: impossible for the true indices, so the sample is too
+    small), and a sample too small to resolve the indices (an ST half-width above
+    ``MAX_CI_HALF_WIDTH``; without bootstrap, fewer than ``MIN_BASE_ROWS_NO_BOOTSTRAP``
+    base rows)."""
+    out = []
+    if n_boot > 0:
+        over = [k for k, i in indices.items() if i.S1 > i.ST_ci[1]]
+        half = max((float(np.nanmax(np.diff(i.ST_ci))) / 2 for i in indices.values()), default=0.0)
+        if over:
+            out.append(
+                f"S1 > ST beyond the bootstrap CI for {', '.join(over)} (impossible for the "
+                f"true indices: a sampling error at n = {n}); increase --n"
+            )
+        if not half <= MAX_CI_HALF_WIDTH:
+            out.append(
+                f"n = {n} base rows is too small: ST bootstrap CI half-width up to {half:.2f} "
+                f"(> {MAX_CI_HALF_WIDTH}); increase --n"
+            )
+    elif n < MIN_BASE_ROWS_NO_BOOTSTRAP:
+        over = [k for k, i in indices.items() if i.S1 > i.ST]
+        out.append(
+            f"n = {n} base rows without bootstrap (< {MIN_BASE_ROWS_NO_BOOTSTRAP}): the "
+            "indices' errors (about 1/sqrt(n)) are not estimated"
+            + (f"; S1 > ST for {', '.join(over)}" if over else "")
+        )
+    return out
+
+
 @dataclass(frozen=True)
 class SobolOutput:
     """One output's Sobol analysis: ``indices`` by input (None when undefined, ``note``
-    says why), inputs ranked by ST, the output's variance [SI^2]."""
+    says why), inputs ranked by ST, the output's variance [SI^2], and ``warnings``
+    (``sobol_caveats``: S1 > ST, too few samples)."""
 
     indices: dict[str, SobolIndex] | None = None
     ranking_by_ST: list[str] | None = None
     variance_si: float | None = None
     note: str | None = None
+    warnings: tuple[str, ...] = ()
 
     def to_json(self) -> dict[str, Any]:
         if self.indices is None:
@@ -180,6 +221,7 @@ class SobolOutput:
             "indices": {k: v.to_json() for k, v in self.indices.items()},
             "ranking_by_ST": self.ranking_by_ST,
             "variance_si": self.variance_si,
+            "warnings": list(self.warnings),
         }
 
 
@@ -271,7 +313,8 @@ def _output_indices(names: list[str], y: np.ndarray, n_boot, conf, seed) -> Sobo
         for i, inp in enumerate(names)
     }
     ranking = sorted(names, key=lambda k: -np.nan_to_num(entry[k].ST))
-    return SobolOutput(indices=entry, ranking_by_ST=ranking, variance_si=var)
+    warnings = tuple(sobol_caveats(entry, len(y), n_boot))
+    return SobolOutput(indices=entry, ranking_by_ST=ranking, variance_si=var, warnings=warnings)
 
 
 def sobol_analysis(

@@ -31,51 +31,78 @@ _DIAGNOSTICS = (
     "strain_exceeded",
     "t_invalid",
     "window_end",
+    "censored",
+    "censored_reason",
 )
+
+
+# Series-peak outputs: name -> (Response channel, sign): the peak of sign * channel over
+# the window (sign -1: the least value, returned as such).
+_SERIES_PEAKS = {
+    "peak_stress_total": ("midspan_stress_total", 1.0),
+    "peak_stress_bending": ("midspan_stress_bending", 1.0),
+    "peak_stress_axial": ("midspan_stress_axial", 1.0),
+    "peak_max_stress": ("max_stress", 1.0),
+    "peak_max_stress_anterior": ("max_stress_anterior", 1.0),
+    "peak_max_stress_posterior": ("max_stress_posterior", 1.0),
+    "peak_max_tensile_stress": ("max_tensile_stress", 1.0),
+    "peak_base_force": ("base_force", 1.0),
+    "peak_head_force": ("head_force", 1.0),
+    "min_head_force": ("head_force", -1.0),
+    "peak_deflection": ("midspan_deflection", 1.0),
+    "peak_slope": ("max_slope", 1.0),
+    "peak_strain": ("max_strain", 1.0),
+}
+#: The reason written beside a censored peak (``censored_reason`` of the sample table).
+CENSORED_REASON = "peak at validity exit, still rising"
 
 
 def peak_outputs(resp: Response, window: str) -> dict[str, Any]:
     """The scalar outputs and diagnostics of one solve (JAX, traceable): the peaks of
     ``OUTPUTS`` over the whole window (``window='full'``) or over its part before the
     sample first left the validity range ('valid'), with ok, result, num_steps, the
-    slope/strain flags, the first invalid time [s] and the end of the window used [s]."""
+    slope/strain flags, the first invalid time [s] and the end of the window used [s].
+
+    ``censored_<output>``: the peak is right-censored - with ``window='valid'``, the sample
+    left the validity range, its peak is at the last valid time (the validity exit) and
+    the output was still rising there (the theory no longer covers where it would peak)."""
     t = resp.t
     valid = resp.valid
+    invalid = ~valid
+    any_inv = jnp.any(invalid)
     if window == "valid":
         w = jnp.cumprod(valid.astype(jnp.int32)) > 0
         w = w.at[0].set(True)
     else:
         w = jnp.ones_like(valid)
     neg = -jnp.inf
-
-    def pk(x):
-        return jnp.max(jnp.where(w, x, neg))
-
+    last = jnp.argmax(jnp.where(w, t, neg))  # index of the window's end
+    exit_cut = any_inv if window == "valid" else jnp.zeros((), bool)
+    out: dict[str, Any] = {}
+    for name, (channel, sign) in _SERIES_PEAKS.items():
+        x = sign * getattr(resp, channel)
+        k = jnp.argmax(jnp.where(w, x, neg))
+        out[name] = sign * x[k]
+        rising = x[last] > x[jnp.maximum(last - 1, 0)]
+        out[f"censored_{name}"] = exit_cut & (k == last) & rising & (last > 0)
     st = resp.midspan_stress_total
     k = jnp.argmax(jnp.where(w, st, neg))
-    invalid = ~valid
-    any_inv = jnp.any(invalid)
-    return dict(
-        peak_stress_total=st[k],
-        peak_stress_bending=pk(resp.midspan_stress_bending),
-        peak_stress_axial=pk(resp.midspan_stress_axial),
-        bending_share=jnp.abs(resp.midspan_stress_bending[k])
-        / (jnp.abs(resp.midspan_stress_axial[k]) + jnp.abs(resp.midspan_stress_bending[k])),
+    km = jnp.argmax(jnp.where(w, resp.max_stress, neg))
+    sb, sa = resp.midspan_stress_bending[k], resp.midspan_stress_axial[k]
+    out.update(
+        bending_share=jnp.abs(sb) / (jnp.abs(sa) + jnp.abs(sb)),
         t_peak_stress=t[k],
-        peak_base_force=pk(resp.base_force),
-        peak_head_force=pk(resp.head_force),
-        min_head_force=-pk(-resp.head_force),
-        peak_deflection=pk(resp.midspan_deflection),
-        peak_slope=pk(resp.max_slope),
-        peak_strain=pk(resp.max_strain),
+        t_peak_max_stress=t[km],
+        x_peak_max_stress=resp.max_stress_x[km],
         ok=resp.ok,
         result=resp.result,
         num_steps=resp.num_steps,
         slope_exceeded=jnp.any(resp.max_slope > SLOPE_LIMIT),
         strain_exceeded=jnp.any(resp.max_strain > STRAIN_LIMIT),
         t_invalid=jnp.where(any_inv, t[jnp.argmax(invalid)], jnp.nan),
-        window_end=jnp.max(jnp.where(w, t, neg)),
+        window_end=t[last],
     )
+    return out
 
 
 def _one_sample(settings: McSettings, prow, frow, pulse):
@@ -172,17 +199,32 @@ def dri_values(spec: Spec, forcing: np.ndarray) -> np.ndarray:
     return np.asarray(_dri_batch(shape, forcing[:, 0], forcing[:, 1], t_end))
 
 
+def primary_output(spec: Spec) -> str:
+    """The output whose censoring the ``censored`` column reports: the failure
+    criterion's, else the spec's first."""
+    return spec.failure.output if spec.failure is not None else spec.outputs[0]
+
+
 def evaluate_samples(
     spec: Spec, x: np.ndarray, *, engine: Engine | None = None, pad_to: int | None = None
 ) -> dict[str, np.ndarray]:
     """Inputs (n, D) (SI; G for gz) -> every sample's outputs and diagnostics: numpy
     arrays (n,) keyed by output name, ``load_ratio``/``exceeds`` with a failure criterion,
-    ``prop_<name>`` (every property used) and ``amplitude``/``time_scale`` of the pulse."""
+    ``prop_<name>`` (every property used), ``amplitude``/``time_scale`` of the pulse,
+    ``censored_<output>`` of the spec's peak outputs and ``censored``/``censored_reason``
+    of the ``primary_output``."""
     engine = engine or Engine(spec.model)
     props, forcing, strength = spec.columns(x)
     spec.check_samples(props)
     out = engine(props, forcing, spec.unit_pulse, pad_to=pad_to)
     out["dri"] = dri_values(spec, forcing)
+    for name in [k for k in out if k.startswith("censored_")]:
+        if name[len("censored_") :] not in spec.outputs:
+            out.pop(name)
+    main = primary_output(spec)
+    cens = out.get(f"censored_{main}", np.zeros(len(x), bool))
+    out["censored"] = np.asarray(cens, bool)
+    out["censored_reason"] = np.where(cens, CENSORED_REASON, "")
     if spec.failure is not None:
         assert strength is not None
         load = out[spec.failure.output]
@@ -213,10 +255,12 @@ def sample_table(spec: Spec, x: np.ndarray, out: dict[str, np.ndarray], start: i
     for k in sorted(out, key=_column_order):
         cols[k] = out[k]
     df = pd.DataFrame(cols)
-    for k in ("ok", "slope_exceeded", "strain_exceeded", "exceeds"):
+    for k in ("ok", "slope_exceeded", "strain_exceeded", "exceeds", "censored"):
         if k in df:
             df[k] = df[k].astype(bool)
     df["valid"] = df["ok"] & ~df["slope_exceeded"] & ~df["strain_exceeded"]
+    for k in [c for c in df if c.startswith("censored_") and c != "censored_reason"]:
+        df[k] = df[k].astype(bool)
     for k in ("result", "num_steps"):
         df[k] = df[k].astype(np.int64)
     return df

@@ -21,23 +21,23 @@ from .._properties import (
     check_properties,
     in_range,
 )
-from .._units import G0, si_label, to_si
+from .._units import G0, from_text, in_user_unit, si_label, to_si
 from .distributions import DIST_ALIASES, DIST_KEYS, EPS, Dist, correlation_matrix
 from .pulses import pulse_end_time, unit_pulse
-from .spec import DEFAULT_OUTPUTS, LOAD_KINDS, OUTPUTS, Failure, Input, McSettings, Spec
+from .spec import (
+    DEFAULT_FAILURE_OUTPUT,
+    DEFAULT_OUTPUTS,
+    LOAD_KINDS,
+    OUTPUTS,
+    Failure,
+    Input,
+    McSettings,
+    Spec,
+)
 
 _TOP = {"title", "outputs", "units", "model", "forcing", "properties", "correlation", "failure"}
 # The range of an input that is not a property (the G level, a duration, a strength).
 _POSITIVE = (0.0, math.inf, False, False, "a positive value")
-_EXAMPLE_UNIT = {
-    "pressure": "psi",
-    "length": "in",
-    "area": "in**2",
-    "mass": "kg",
-    "density": "kg/m**3",
-    "time": "ms",
-    "force": "lbf",
-}
 _IN = 0.0254
 
 
@@ -97,14 +97,8 @@ class SpecParser:
                 except UnitError as e:
                     raise self.err(where, str(e).split(": ", 1)[-1]) from None
             return float(value)
-        if kind != "dimensionless" and not isinstance(value, str):
-            raise self.err(
-                where,
-                f"{value!r} needs a unit (a bare number is ambiguous), e.g. "
-                f'"{value} {_EXAMPLE_UNIT.get(kind, "UNIT")}"',
-            )
         try:
-            v = to_si(value, where, kind)
+            v = from_text(value, where, kind)  # the one unit rule (spinejax._units)
         except UnitError as e:
             raise self.err(where, str(e).split(": ", 1)[-1]) from None
         if not math.isfinite(v):
@@ -116,9 +110,10 @@ class SpecParser:
             raise self.err(where, f"expected a number, got {v!r}")
         return float(v)
 
-    def _positive_sd(self, where, sd):
+    def _positive_sd(self, where, sd, written=None, kind="dimensionless"):
         if not sd > 0:
-            raise self.err(where, f"got {sd:g}, expected a positive standard deviation")
+            shown = in_user_unit(sd, written, kind)
+            raise self.err(where, f"got {shown}, expected a positive standard deviation")
 
     # ---- distributions -----------------------------------------------------------------
     def dist(self, where: str, name: str, table: dict, kind: str) -> Dist:
@@ -140,6 +135,14 @@ class SpecParser:
             else self._bounded(where, kind_d, table, keys, kind)
         )
         self._check_domain(where, name, d, kind)
+        with np.errstate(all="ignore"):
+            ends = d.ppf(np.asarray([EPS, 0.5, 1 - EPS]))
+        if not (np.all(np.isfinite(ends)) and ends[0] > -1e300 and ends[-1] < 1e300):
+            raise self.err(
+                where,
+                f"{d.kind} sampling overflows (its {EPS:g} and 1 - {EPS:g} quantiles are "
+                f"{ends[0]:.3g} and {ends[-1]:.3g} {si_label(kind) or '(SI)'}); narrow the spread",
+            )
         return d
 
     def _lognormal(self, where: str, table: dict, keys: set[str], kind: str) -> Dist:
@@ -153,14 +156,16 @@ class SpecParser:
                     "(gsd = exp(sigma of ln x); 1 would be no spread)",
                 )
             if not med > 0:
-                raise self.err(f"{where}.median", f"got {med:g}, expected > 0")
+                shown = in_user_unit(med, table["median"], kind)
+                raise self.err(f"{where}.median", f"got {shown}, expected > 0")
             params = {"median": med, "gsd": gsd}
         elif keys == {"mean", "sd"}:
             mean = self.quantity(f"{where}.mean", table["mean"], kind)
             sd = self.quantity(f"{where}.sd", table["sd"], kind)
-            self._positive_sd(f"{where}.sd", sd)
+            self._positive_sd(f"{where}.sd", sd, table["sd"], kind)
             if not mean > 0:
-                raise self.err(f"{where}.mean", f"got {mean:g}, expected > 0 for a lognormal")
+                shown = in_user_unit(mean, table["mean"], kind)
+                raise self.err(f"{where}.mean", f"got {shown}, expected > 0 for a lognormal")
             s2 = math.log1p((sd / mean) ** 2)
             params = {"median": mean * math.exp(-s2 / 2), "gsd": math.exp(math.sqrt(s2))}
         else:
@@ -181,7 +186,7 @@ class SpecParser:
             )
         params = {k: self.quantity(f"{where}.{k}", table[k], kind) for k in sorted(keys)}
         if "sd" in params:
-            self._positive_sd(f"{where}.sd", params["sd"])
+            self._positive_sd(f"{where}.sd", params["sd"], table["sd"], kind)
         if kind_d == "normal" and ({"low", "high"} & keys):
             kind_d = "truncnormal"  # normal with bounds is the truncated normal
         lo, hi = params.get("low", -math.inf), params.get("high", math.inf)
@@ -407,9 +412,9 @@ class SpecParser:
             raise self.err(
                 f"failure.{sorted(unknown)[0]}", "unknown key; expected output, strength"
             )
-        out = t.get("output", "peak_stress_total")
-        if out not in OUTPUTS or OUTPUTS[out][0] not in LOAD_KINDS:
-            loads = [k for k, (kind, _) in OUTPUTS.items() if kind in LOAD_KINDS]
+        out = t.get("output", DEFAULT_FAILURE_OUTPUT)
+        loads = [k for k, (kind, _) in OUTPUTS.items() if kind in LOAD_KINDS and k[:2] != "x_"]
+        if out not in loads:
             raise self.err("failure.output", f"got {out!r}, expected one of {', '.join(loads)}")
         if "strength" not in t:
             raise self.err(

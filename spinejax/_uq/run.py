@@ -23,6 +23,7 @@ from .engine import Engine, evaluate_samples, sample_table
 from .plots import plot_all
 from .spec import FIELDS, OUTPUTS, Spec, display_kind
 from .statistics import McSummary, format_summary, summarize_samples
+from .tables import write_summary_csv
 
 
 @dataclass(frozen=True)
@@ -125,6 +126,13 @@ def _done_chunks(out_dir: Path, man: dict, n_chunks: int) -> set[int]:
     return done
 
 
+def _previous_timings(out_dir: Path) -> dict[str, Any] | None:
+    try:
+        return json.loads((out_dir / "summary.json").read_text())["compute_seconds"]
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+
+
 def column_units(spec: Spec) -> dict[str, str]:
     """SI unit of every column of the sample table ('' for dimensionless ones)."""
     u = {"sample": "", **{i.name: i.unit_si for i in spec.inputs}}
@@ -140,6 +148,8 @@ def column_units(spec: Spec) -> dict[str, str]:
             "window_end": "s",
             "load_ratio": "",
             "t_peak_stress": "s",
+            "censored": "",
+            "censored_reason": "",
         }
     )
     return u
@@ -166,8 +176,9 @@ def run_mc(
     ``chunk`` at a time on every device (``Engine``), writes each chunk to
     chunks/chunk-NNNNN.parquet and lists it in manifest.json, so a stopped run continues
     with ``resume=True`` (same spec, n, seed, sampler and chunk). When every chunk is done
-    it writes samples.parquet, summary.json and (``figures``) histograms.png, ecdf.png and
-    scatter.png, prints ``format_summary`` to ``echo`` when given, and returns the
+    it writes samples.parquet, summary.json, summary.csv (``write_summary_csv``) and
+    (``figures``) histograms.png, ecdf.png and scatter.png, prints ``format_summary`` to
+    ``echo`` when given, and returns the
     ``McResult``. Failed solves and invalid samples are kept and counted, never dropped.
 
     ``stop_after``: stop (return None) after that many chunks have been computed in this
@@ -254,10 +265,18 @@ def run_mc(
             "all_chunks": round(sum(c["seconds"] for c in man["chunks"].values()), 3),
         },
     }
+    if computed == 0 and man.get("complete"):  # a no-op resume keeps the run's timings
+        meta["compute_seconds"] = _previous_timings(out_dir) or meta["compute_seconds"]
     summary = summarize_samples(spec, df, meta=meta, version=__version__)
     _write_parquet(out_dir / "samples.parquet", df)
     _write_json_atomic(out_dir / "summary.json", summary.to_json())
-    files = [out_dir / "manifest.json", out_dir / "samples.parquet", out_dir / "summary.json"]
+    write_summary_csv(out_dir / "summary.csv", summary)
+    files = [
+        out_dir / "manifest.json",
+        out_dir / "samples.parquet",
+        out_dir / "summary.json",
+        out_dir / "summary.csv",
+    ]
     if figures:
         files += plot_all(spec, df, summary, out_dir)
     man["complete"] = True

@@ -27,6 +27,24 @@ DEFAULT_QUANTILES = (0.01, 0.05, 0.5, 0.95, 0.99)
 #: Outputs of one Monte Carlo sample: name -> (kind, description). Kinds: stress, force,
 #: length, time, dimensionless, G.
 OUTPUTS: dict[str, tuple[str, str]] = {
+    "peak_max_stress": (
+        "stress",
+        "peak of the largest compressive fibre stress over the whole column (either fibre)",
+    ),
+    "t_peak_max_stress": ("time", "time of the peak of the column's largest fibre stress"),
+    "x_peak_max_stress": ("length", "where that peak is: distance from the base"),
+    "peak_max_stress_anterior": (
+        "stress",
+        "peak compressive stress of the anterior (concave) fibre over the column",
+    ),
+    "peak_max_stress_posterior": (
+        "stress",
+        "peak compressive stress of the posterior (convex) fibre over the column",
+    ),
+    "peak_max_tensile_stress": (
+        "stress",
+        "peak tensile fibre stress over the column (tension > 0; < 0: none)",
+    ),
     "peak_stress_total": ("stress", "peak of the maximum compressive fibre stress at mid-span"),
     "peak_stress_bending": ("stress", "peak of the bending part |M_b| d / I at mid-span"),
     "peak_stress_axial": ("stress", "peak of the axial part P / A at mid-span"),
@@ -34,7 +52,7 @@ OUTPUTS: dict[str, tuple[str, str]] = {
         "dimensionless",
         "bending share |sb| / (|sa| + |sb|) of the mid-span fibre stress at the time of its peak",
     ),
-    "t_peak_stress": ("time", "time of the peak total fibre stress"),
+    "t_peak_stress": ("time", "time of the peak mid-span fibre stress"),
     "peak_base_force": ("force", "peak axial force at the base (compression)"),
     "peak_head_force": ("force", "peak axial force at the head (compression)"),
     "min_head_force": ("force", "least head force (negative: tension)"),
@@ -44,6 +62,8 @@ OUTPUTS: dict[str, tuple[str, str]] = {
     "dri": ("G", "Dynamic Response Index of the sample's pulse (Stech-Payne)"),
 }
 DEFAULT_OUTPUTS = (
+    "peak_max_stress",
+    "x_peak_max_stress",
     "peak_stress_total",
     "bending_share",
     "peak_base_force",
@@ -53,6 +73,8 @@ DEFAULT_OUTPUTS = (
 )
 # Output kind -> unit kind of a strength compared with it.
 LOAD_KINDS = {"stress": "pressure", "force": "force", "length": "length"}
+#: The failure criterion's output when a spec names none: the column's largest stress.
+DEFAULT_FAILURE_OUTPUT = "peak_max_stress"
 PEAK_WINDOWS = ("full", "valid")
 DTYPES = ("float64", "float32")
 # Solve options that summary.json lists only when a spec changes them from the default

@@ -156,7 +156,9 @@ class OutputSummary:
 
     ``stats_si``/``stats``: ``sample_statistics`` in SI and in the display ``unit``
     (value_si * ``si_to_unit``); ``valid_only``: the same (display unit) over the samples
-    valid throughout; ``non_finite_among_ok``: successful samples with a non-finite value.
+    valid throughout; ``non_finite_among_ok``: successful samples with a non-finite value;
+    ``censored``: successful samples whose peak is right-censored (at the validity exit,
+    still rising: the true peak is larger; see ``peak_outputs``).
     """
 
     description: str
@@ -167,6 +169,7 @@ class OutputSummary:
     stats: dict[str, Any]
     valid_only: dict[str, Any]
     non_finite_among_ok: int = 0
+    censored: int = 0
 
     def to_json(self) -> dict[str, Any]:
         out: dict[str, Any] = {
@@ -179,6 +182,7 @@ class OutputSummary:
         }
         if self.non_finite_among_ok:
             out["non_finite_among_ok"] = self.non_finite_among_ok
+        out["censored"] = self.censored
         out["valid_only"] = self.valid_only
         return out
 
@@ -187,7 +191,13 @@ class OutputSummary:
 class Exceedance:
     """P(output > strength): ``k`` of ``n`` successful samples, ``probability`` (None
     without successful samples) with its Wilson ``ci`` at ``confidence``; ``valid_only`` the
-    same over the valid samples; ``strength`` as shown (fixed value or distribution)."""
+    same over the valid samples; ``strength`` as shown (fixed value or distribution).
+
+    ``censored`` successful samples have a right-censored peak (``peak_outputs``): their
+    true peak is above the one seen, so ``probability`` (exceedances seen) is a lower bound
+    and counting every censored sample as exceeding gives the upper bound; ``lower`` and
+    ``upper`` hold k, probability and the Wilson ci of each, ``headline`` the sentence the
+    terminal and summary.json report (it says which bound it is)."""
 
     criterion: str
     strength: dict[str, Any]
@@ -198,9 +208,34 @@ class Exceedance:
     confidence: float
     valid_only: dict[str, Any]
     method: str = "Wilson score interval"
+    censored: int = 0
+    lower: dict[str, Any] | None = None
+    upper: dict[str, Any] | None = None
+
+    @property
+    def headline(self) -> str:
+        """P(exceed) as reported: '= p' without censored peaks, '>= p (lower bound: ...)'
+        with them, with the interval(s)."""
+        p = self.probability
+        if p is None:
+            return "P(exceed): no successful samples"
+        ci = f"95 % CI {self.ci[0]:.4g} to {self.ci[1]:.4g}"
+        if not self.censored or self.upper is None:
+            return f"P({self.criterion}) = {p:.4g} ({ci}, {self.k} of {self.n})"
+        up = self.upper
+        return (
+            f"P({self.criterion}) >= {p:.4g} (lower bound: {self.censored} of {self.n} peaks "
+            f"censored; {ci}, {self.k} of {self.n}); <= {up['probability']:.4g} (upper bound, "
+            f"censored counted as exceeding; CI {up['ci'][0]:.4g} to {up['ci'][1]:.4g})"
+        )
 
     def to_json(self) -> dict[str, Any]:
         return {
+            "headline": self.headline,
+            "reported": "lower bound" if self.censored else "estimate",
+            "censored": self.censored,
+            "lower_bound": self.lower,
+            "upper_bound": self.upper,
             "criterion": self.criterion,
             "strength": self.strength,
             "k": self.k,
@@ -287,6 +322,13 @@ def _counts(spec: Spec, df, conf: float) -> dict[str, Any]:
         counts["note"] += (
             " Peaks are taken over each sample's valid part of the window (peak_window = 'valid')."
         )
+    if "censored" in df:
+        counts["censored"] = int((df["censored"].to_numpy(bool) & ok).sum())
+    if n and not valid.any():
+        counts["caveat"] = (
+            "no sample stayed inside the validity range throughout (valid_only n = 0): every "
+            "statistic includes peaks outside the theory or censored at its exit"
+        )
     t_inv = df.loc[ok & ~valid, "t_invalid"].to_numpy(float)
     if t_inv.size >= 2:
         counts["t_invalid_ms"] = scale_statistics(sample_statistics(t_inv, conf=conf), 1e3)
@@ -316,7 +358,17 @@ def _output_summary(spec: Spec, df, name: str, conf: float) -> OutputSummary:
         stats=scale_statistics(st, factor),
         valid_only=valid_only,
         non_finite_among_ok=int((ok & ~finite).sum()),
+        censored=int((ok & _censored(df, name)).sum()),
     )
+
+
+def _censored(df, name: str) -> np.ndarray:
+    col = f"censored_{name}"
+    return df[col].to_numpy(bool) if col in df else np.zeros(len(df), bool)
+
+
+def _bound(k: int, n: int, conf: float) -> dict[str, Any]:
+    return {"k": k, "n": n, "probability": k / n if n else None, "ci": wilson_interval(k, n, conf)}
 
 
 def _exceedance(spec: Spec, df, conf: float) -> Exceedance | None:
@@ -340,6 +392,8 @@ def _exceedance(spec: Spec, df, conf: float) -> Exceedance | None:
             "median": d.median() * factor,
             "unit": label,
         }
+    cens = _censored(df, spec.failure.output) & ok
+    k_up = int(((e | cens) & ok).sum())
     return Exceedance(
         criterion=f"{spec.failure.output} > strength",
         strength=strength,
@@ -354,6 +408,12 @@ def _exceedance(spec: Spec, df, conf: float) -> Exceedance | None:
             "probability": kv / nv if nv else None,
             "ci": [lov, hiv],
         },
+        censored=int(cens.sum()),
+        lower={
+            **_bound(k, n_ok, conf),
+            "rule": "censored peaks as seen (below the strength: not exceeding)",
+        },
+        upper={**_bound(k_up, n_ok, conf), "rule": "censored peaks counted as exceeding"},
     )
 
 
@@ -402,25 +462,31 @@ def format_summary(summary: McSummary) -> str:
     lines = [
         f"{summary.title}: {c['total']} samples ({summary.meta.get('sampler', '')}), "
         f"{c['ok']} ok, {c['failed']} failed, {c['invalid']} outside validity",
-        f"{'output':<22}{'unit':>6}{'mean':>12}{'5 %':>12}{'50 %':>12}{'95 %':>12}",
+        f"{'output':<26}{'unit':>6}{'mean':>12}{'5 %':>12}{'50 %':>12}{'95 %':>12}",
     ]
     for name, e in summary.outputs.items():
         st = e.stats
         if "mean" not in st:
-            lines.append(f"{name:<22}{e.unit:>6}  (no statistics: n = {st['n']})")
+            lines.append(f"{name:<26}{e.unit:>6}  (no statistics: n = {st['n']})")
             continue
         q = st["quantiles"]
         lines.append(
-            f"{name:<22}{e.unit:>6}{st['mean']:>12.5g}{q['q05']['value']:>12.5g}"
+            f"{name:<26}{e.unit:>6}{st['mean']:>12.5g}{q['q05']['value']:>12.5g}"
             f"{q['q50']['value']:>12.5g}{q['q95']['value']:>12.5g}"
+        )
+    censored = {k: e.censored for k, e in summary.outputs.items() if e.censored}
+    if censored:
+        lines.append(
+            "censored peaks (at the validity exit, still rising; the true peak is larger): "
+            + ", ".join(f"{k} {v} of {c['ok']}" for k, v in censored.items())
         )
     ex = summary.exceedance
     if ex:
-        p = ex.probability
+        lines.append(ex.headline)
+    if c["valid"] == 0:
         lines.append(
-            f"P({ex.criterion}) = {p:.4g} (95 % CI {ex.ci[0]:.4g} to {ex.ci[1]:.4g}, "
-            f"{ex.k} of {ex.n})"
-            if p is not None
-            else "P(exceed): no successful samples"
+            f"caveat: no sample stayed inside the theory's validity range throughout "
+            f"(valid_only n = 0 of {c['total']}): every statistic above includes peaks "
+            "outside it or censored at its exit"
         )
     return "\n".join(lines)

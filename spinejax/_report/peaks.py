@@ -1,0 +1,198 @@
+"""summary.json of one run: its peaks, each with its value, unit, time, where it is for the
+column's maxima, whether it was reached outside the theory (and the in-theory peak beside
+it), and, for the force minima, whether there is tension at all; the pulse as it ran; and
+``summarize_run``, which puts the summary together."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from .._forcing import Pulse, Tabulated
+from .._properties import Properties
+from .._response import Response
+from .._version import __version__
+from .summary import (
+    bending_shares,
+    channel_stats,
+    channel_unit,
+    check_units,
+    dri_summary,
+    finite_or_none,
+    property_table,
+    validity_flags,
+)
+
+# key of summary["peaks"] -> (channel, "max" | "min", location channel or None)
+PEAKS: dict[str, tuple[str, str, str | None]] = {
+    "max_stress_max": ("max_stress", "max", "max_stress_x"),
+    "max_stress_anterior_max": ("max_stress_anterior", "max", "max_stress_anterior_x"),
+    "max_stress_posterior_max": ("max_stress_posterior", "max", "max_stress_posterior_x"),
+    "max_tensile_stress_max": ("max_tensile_stress", "max", "max_tensile_stress_x"),
+    "midspan_stress_total_max": ("midspan_stress_total", "max", None),
+    "midspan_deflection_max": ("midspan_deflection", "max", None),
+    "base_force_max": ("base_force", "max", None),
+    "base_force_min": ("base_force", "min", None),
+    "head_force_max": ("head_force", "max", None),
+    "head_force_min": ("head_force", "min", None),
+    "max_slope_max": ("max_slope", "max", None),
+    "max_strain_max": ("max_strain", "max", None),
+}
+
+#: The headline peak of a run: the largest compressive fibre stress over the column.
+HEADLINE = "max_stress_max"
+
+# The end forces are exactly 0 at t = 0 (the column starts at rest, unloaded); what a modal
+# solve gives there is its truncation residual (0.24-0.48 lbf at the paper's 20 G). A
+# minimum is tension only when it is more negative than this many times that residual.
+TENSION_RESIDUALS = 2.0
+
+OUTSIDE_NOTE = (
+    "outside_theory: the peak was reached at or after the first saved time outside the "
+    "theory's validity limits (slope or strain); in_theory is the largest value before it"
+)
+
+
+def _pick(v: np.ndarray, how: str) -> int:
+    return int(np.nanargmax(v) if how == "max" else np.nanargmin(v))
+
+
+def _value(resp: Response, name: str, loc: str | None, i: int, units: str) -> dict[str, Any]:
+    """Value (display and SI), unit, time and (``loc``) location of channel ``name`` at
+    saved time ``i``."""
+    v = float(np.asarray(getattr(resp, name))[i])
+    label, scale = channel_unit(name, units)
+    label_si, _ = channel_unit(name, "si")
+    out: dict[str, Any] = {
+        "value": finite_or_none(v * scale),
+        "unit": label,
+        "value_si": finite_or_none(v),
+        "unit_si": label_si,
+        "t_ms": float(np.asarray(resp.t)[i] * 1e3),
+    }
+    if loc is not None:
+        x = float(np.asarray(getattr(resp, loc))[i])
+        xlabel, xscale = channel_unit(loc, units)
+        out.update(x=finite_or_none(x * xscale), x_unit=xlabel, x_si=finite_or_none(x))
+        out["x_from"] = "base"
+    return out
+
+
+def peak_entry(resp: Response, name: str, how: str, loc: str | None, units: str) -> dict[str, Any]:
+    """One peak (max or min over the run) of channel ``name``; ``outside_theory`` True when it
+    was reached at or after the validity exit, with ``in_theory``, the peak over the valid
+    prefix (None when the run starts outside the theory)."""
+    v = np.asarray(getattr(resp, name), dtype=float)
+    i = _pick(v, how)
+    out = _value(resp, name, loc, i, units)
+    invalid = np.flatnonzero(~np.asarray(resp.valid))
+    exit_i = int(invalid[0]) if invalid.size else len(v)
+    out["outside_theory"] = bool(i >= exit_i)
+    if out["outside_theory"]:
+        out["in_theory"] = (
+            _value(resp, name, loc, _pick(v[:exit_i], how), units) if exit_i > 0 else None
+        )
+    return out
+
+
+def tension_check(entry: dict[str, Any], resp: Response, name: str) -> dict[str, Any]:
+    """Mark a force minimum: ``tension`` True only when it is below -TENSION_RESIDUALS times
+    the residual at t = 0 (where the exact force is 0); otherwise its value is None and the
+    note says there is no tension."""
+    v = np.asarray(getattr(resp, name), dtype=float)
+    residual = abs(float(v[0]))
+    tol = TENSION_RESIDUALS * residual + 1e-12 * float(np.nanmax(np.abs(v)))
+    entry["tension"] = bool(np.nanmin(v) < -tol)
+    entry["residual_at_t0_si"] = residual
+    if not entry["tension"]:
+        entry["value_raw"], entry["value"], entry["value_si"] = entry["value"], None, None
+        entry["note"] = (
+            "no tension: the minimum is within the modal truncation residual "
+            f"(|{name}| at t = 0, where the exact value is 0, times {TENSION_RESIDUALS:g})"
+        )
+    return entry
+
+
+def peak_table(resp: Response, units: str) -> dict[str, dict[str, Any]]:
+    """summary.json ``peaks``: every entry of ``PEAKS``, the force minima checked for
+    tension."""
+    out = {}
+    for key, (name, how, loc) in PEAKS.items():
+        e = peak_entry(resp, name, how, loc, units)
+        out[key] = tension_check(e, resp, name) if how == "min" and "force" in name else e
+    return out
+
+
+def describe_pulse(pulse: Pulse) -> str:
+    """The pulse's own description ('constant', 'half-sine:100', a file name), or its class
+    name for a user's Pulse subclass without ``describe``."""
+    describe = getattr(pulse, "describe", None)
+    return str(describe()) if callable(describe) else type(pulse).__name__
+
+
+def pulse_record(pulse: Pulse) -> dict[str, Any]:
+    """The pulse as it ran: ``source`` (its description: the file and whether it ran as
+    measured or scaled), ``kind``, ``peak_G`` (the peak |a| it ran at, in G) and ``scaled``
+    (True when a tabulated pulse was rescaled from its own amplitude, with
+    ``measured_peak_G`` and ``scaled_to_G``; False for the analytic pulses, which run at the
+    requested peak), and for a table its time span (a(t) is zero after its end)."""
+    out: dict[str, Any] = {
+        "source": describe_pulse(pulse),
+        "kind": type(pulse).__name__,
+        "peak_G": float(pulse.peak_G),
+        "scaled": getattr(pulse, "scaled_to_G", None) is not None,
+    }
+    if isinstance(pulse, Tabulated):
+        t_ms = np.asarray(pulse.times) * 1e3
+        out.update(
+            file=pulse.source,
+            measured_peak_G=pulse.measured_peak_G,
+            scaled_to_G=pulse.scaled_to_G,
+            table_ms=[float(t_ms[0]), float(t_ms[-1])],
+            after_table="a(t) = 0 after the table's last time",
+        )
+    return out
+
+
+def summarize_run(
+    resp: Response,
+    props: Properties,
+    pulse: Pulse,
+    *,
+    units: str = "imperial",
+    settings: dict[str, Any] | None = None,
+    with_dri: bool = True,
+) -> dict[str, Any]:
+    """The content of ``summary.json`` for one solve: version, units, the recorded
+    ``settings``, the pulse as it ran, the property table (the Euler load of
+    ``settings['supports']``, default pinned), the headline (the largest compressive fibre
+    stress over the column), the peaks (with time, location and whether outside the theory),
+    bending shares, validity flags, the DRI (``with_dri``) and every channel's statistics.
+    Forces and stresses are compression positive, so a channel's max is its peak compression
+    and its min its peak tension."""
+    check_units(units)
+    settings = dict(settings or {})
+    duration = float(np.asarray(resp.t)[-1])
+    peaks = peak_table(resp, units)
+    return {
+        "spinejax_version": __version__,
+        "units": units,
+        "sign_convention": "forces and stresses compression positive; max = compression, "
+        "min = tension",
+        "settings": settings,
+        "pulse": pulse_record(pulse),
+        "properties": property_table(props, units, settings.get("supports", "pinned")),
+        "headline": {
+            "what": "largest compressive fibre stress over the column (either fibre)",
+            "key": HEADLINE,
+            **peaks[HEADLINE],
+        },
+        "peaks": peaks,
+        "peaks_note": OUTSIDE_NOTE,
+        "bending_share": bending_shares(resp, units),
+        "validity": validity_flags(resp),
+        "dri": dri_summary(pulse, duration) if with_dri else None,
+        "channels": channel_stats(resp, units),
+        "solver": {"ok": bool(resp.ok), "num_steps": int(resp.num_steps)},
+    }
