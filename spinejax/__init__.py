@@ -114,6 +114,7 @@ from ._sensitivity import sobol_analysis as sobol_analysis
 from ._sensitivity import sobol_indices as sobol_indices
 from ._sensitivity import split_saltelli as split_saltelli
 from ._solve import compile_count as compile_count
+from ._solve import default_stepping as default_stepping
 from ._solve import simulate as simulate
 from ._solve import simulate_batch as simulate_batch
 from ._units import G0 as G0

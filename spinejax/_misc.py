@@ -8,6 +8,7 @@ import contextlib
 import json
 import math
 import os
+import re
 import shutil
 import sys
 import tempfile
@@ -119,6 +120,33 @@ def write_json(path: str | Path, data: Any) -> None:
         fh.write("\n")
 
 
+def _flat_scalars(d: Any, prefix: str, out: dict[str, float]) -> None:
+    if isinstance(d, dict):
+        for k, v in d.items():
+            _flat_scalars(v, f"{prefix}_{k}" if prefix else str(k), out)
+    elif isinstance(d, bool | int | float) and not isinstance(d, str):
+        name = re.sub(r"\W", "_", prefix)
+        out[name if name[:1].isalpha() else "k" + name] = float(d)
+
+
+def write_mat_file(path: str | Path, arrays: dict[str, Any], summary: dict[str, Any]) -> None:
+    """Write a MATLAB file (scipy.io.savemat, compressed): each of ``arrays`` as a variable
+    of its name (numeric, or an object array of strings: a cell array), and ``summary``, a
+    struct of the numeric scalars of a JSON-like dict, nested keys joined by '_'
+    (``peaks_max_stress_max_value``; true/false as 1/0, nulls and strings left out; names
+    cut to MATLAB's 63 characters)."""
+    from scipy.io import savemat  # optional heavy dependency
+
+    flat: dict[str, float] = {}
+    _flat_scalars(jsonable(summary), "", flat)
+    data: dict[str, Any] = {
+        k: v if isinstance(v, np.ndarray) and v.dtype == object else np.asarray(v, dtype=float)
+        for k, v in arrays.items()
+    }
+    data["summary"] = {k[:63]: v for k, v in flat.items()}
+    savemat(path, data, long_field_names=True, do_compression=True)
+
+
 class _NoBar:
     n = 0
 
@@ -126,6 +154,9 @@ class _NoBar:
         self.n += k
 
     def close(self) -> None:
+        pass
+
+    def set_description(self, desc: str) -> None:
         pass
 
     def __enter__(self):
@@ -136,8 +167,8 @@ class _NoBar:
 
 
 def progress(total: int, *, desc: str, enabled: bool = True, initial: int = 0, unit: str = "it"):
-    """A tqdm bar on stderr (``update(k)``, ``close()``, usable as a context manager), or a
-    silent stand-in when ``enabled`` is False."""
+    """A tqdm bar on stderr (``update(k)``, ``set_description(text)``, ``close()``, usable
+    as a context manager), or a silent stand-in when ``enabled`` is False."""
     if not enabled:
         bar = _NoBar()
         bar.n = initial

@@ -14,8 +14,8 @@ import numpy as np
 from jaxtyping import Array, Float
 
 from ._basis import axial_roots
-from ._errors import PropertyError
-from ._units import to_si
+from ._errors import PropertyError, UnitError
+from ._units import from_text, in_user_unit, to_si
 
 _asarray = jnp.asarray
 
@@ -186,7 +186,7 @@ class Properties(eqx.Module):
             raise PropertyError(f"missing properties {sorted(missing)}")
         vals.setdefault("d", math.sqrt(3.0) * vals["r"])
         props = cls(**vals)
-        validate(props)
+        check_properties(vals, written=q)
         return props
 
     @classmethod
@@ -242,9 +242,13 @@ MAX_INITIAL_SLOPE = 0.5
 _SI_UNIT = {"pressure": "Pa", "area": "m^2", "length": "m", "mass": "kg", "density": "kg/m^3"}
 
 
+def _kind(name: str) -> str:
+    """The unit kind of property ``name`` ('density' for ``mu``)."""
+    return "density" if name == "mu" else PROPERTY_FIELDS.get(name, ("dimensionless",))[0]
+
+
 def _unit(name: str) -> str:
-    kind = "density" if name == "mu" else PROPERTY_FIELDS.get(name, ("",))[0]
-    u = _SI_UNIT.get(kind, "")
+    u = _SI_UNIT.get(_kind(name), "")
     return f" {u}" if u else ""
 
 
@@ -263,7 +267,11 @@ def in_range(name: str, v: Any) -> np.ndarray:
 
 
 def check_properties(
-    values: Mapping[str, Any], *, prefix: str = "", error: type[Exception] = PropertyError
+    values: Mapping[str, Any],
+    *,
+    prefix: str = "",
+    error: type[Exception] = PropertyError,
+    written: Mapping[str, Any] | None = None,
 ) -> None:
     """Raise ``error`` naming the field when any value is non-physical.
 
@@ -271,8 +279,17 @@ def check_properties(
     one shape); the names a mapping lacks are not checked. Vectorised: the same rules for a
     single run and a batch of 10^5 samples. Besides each property's range, the joint limits
     pi Y0 / L <= 0.5 (initial slope, moderate-rotation theory) and r < L (slender column).
-    ``prefix`` is put before the field name in the message (e.g. ``'properties.'``).
+    ``prefix`` is put before the field name in the message (e.g. ``'properties.'``);
+    ``written`` (name -> the value as the user wrote it, e.g. ``'4.5 in'``) makes the
+    message show single values in the user's unit.
     """
+    written = written or {}
+
+    def shown(k: str, v: np.ndarray, mask: np.ndarray) -> str:
+        if v.ndim == 0 and k in written:
+            return in_user_unit(float(v), written[k], _kind(k))
+        return _shown(v, mask) + _unit(k)
+
     arrays = {k: np.asarray(v, dtype=float) for k, v in values.items()}
     for k, v in arrays.items():
         if k not in PROPERTY_RANGES:
@@ -284,15 +301,15 @@ def check_properties(
                 if not np.isfinite(v[bad] if v.ndim else v).all()
                 else (PROPERTY_RANGES[k][4])
             )
-            raise error(f"{prefix}{k}: got {_shown(v, bad)}{_unit(k)}, expected {expected}")
+            raise error(f"{prefix}{k}: got {shown(k, v, bad)}, expected {expected}")
     if "Y0" in arrays and "L" in arrays:
         slope = math.pi * arrays["Y0"] / arrays["L"]
         bad = np.asarray(slope > MAX_INITIAL_SLOPE)
         if bad.any():
             s = slope[bad].flat[0] if slope.ndim else float(slope)
             raise error(
-                f"{prefix}Y0: got {_shown(arrays['Y0'], bad)} m with L = "
-                f"{_shown(np.broadcast_to(arrays['L'], slope.shape), bad)} m (initial slope "
+                f"{prefix}Y0: got {shown('Y0', arrays['Y0'], bad)} with L = "
+                f"{shown('L', np.broadcast_to(arrays['L'], slope.shape), bad)} (initial slope "
                 f"pi Y0/L = {s:.3g} rad); expected Y0 small against L (initial slope <= "
                 f"{MAX_INITIAL_SLOPE} rad) for the moderate-rotation theory"
             )
@@ -300,9 +317,30 @@ def check_properties(
         bad = np.asarray(arrays["r"] >= arrays["L"])
         if bad.any():
             raise error(
-                f"{prefix}r: got {_shown(np.broadcast_to(arrays['r'], bad.shape), bad)} m, "
+                f"{prefix}r: got {shown('r', np.broadcast_to(arrays['r'], bad.shape), bad)}, "
                 f"expected the radius of gyration << L (a slender column)"
             )
+
+
+def property_from_text(name: str, value: Any, where: str = "", field: str | None = None) -> float:
+    """A property value a user wrote in a file or on the command line, in SI: the one unit
+    rule (``from_text``: dimensional values need their unit, ``E = 7428`` is refused) and
+    the property's range, said in the user's unit (``'Y0: got -1 in, expected ...'``). The
+    joint limits are checked once every value is known (``check_properties``). ``where``
+    starts the message; ``field`` (default ``name``) is the key it names. Raises
+    ``UnitError`` or ``PropertyError``."""
+    head = f"{where}: " if where else ""
+    field = field or name
+    try:
+        si = from_text(value, field, _kind(name))
+    except UnitError as e:
+        raise UnitError(f"{head}{e}") from None
+    if name in PROPERTY_RANGES and not in_range(name, si):
+        raise PropertyError(
+            f"{head}{field}: got {in_user_unit(si, value, _kind(name))}, "
+            f"expected {PROPERTY_RANGES[name][4]}"
+        )
+    return si
 
 
 def validate(props: Properties) -> None:

@@ -26,6 +26,7 @@ from ._model import (
     vector_field,
 )
 from ._options import SolveOptions
+from ._packed import solve_packed
 from ._properties import Properties, validate
 from ._response import CHANNELS as CHANNELS
 from ._response import SLOPE_LIMIT as SLOPE_LIMIT
@@ -158,8 +159,32 @@ def _solve_core(
         max_steps=max_steps,
         throw=False,
     )
+    return outputs(
+        props,
+        modal,
+        pulse,
+        ts,
+        sol.ys,
+        sol.result,
+        sol.stats["num_steps"],
+        config=config,
+        n_field=n_field,
+        fields=fields,
+        n_tail=n_tail,
+    )
+
+
+def outputs(props, modal, pulse, ts, ys, result, num_steps, *, config, n_field, fields, n_tail):
+    """The ``Response`` of one sample from its solved modal states ``ys`` (T, n) at the
+    dimensional save times ``ts`` (T,): observations, the closed-form tail-mode forces,
+    dimensional channels, span maxima, and the success flag (diffrax ``result`` and every
+    output finite). Shared by the per-sample and the packed batch solves."""
+    dtype = jnp.result_type(props.E)
+    tunit = props.time_unit
+    aunit = props.accel_unit
+    ts_nd = ts.astype(dtype) / tunit
     xi_field = np.linspace(0.0, 1.0, n_field)
-    obs = jax.vmap(lambda t, s: _observe(modal, pulse, tunit, aunit, t, s, xi_field))(ts_nd, sol.ys)
+    obs = jax.vmap(lambda t, s: _observe(modal, pulse, tunit, aunit, t, s, xi_field))(ts_nd, ys)
     if n_tail and pulse.steps():
         tail = _tail_forces(props, config.n_axial, n_tail, pulse, ts_nd, tunit, aunit, xi_field)
         obs["base_force"] = obs["base_force"] + tail[0]
@@ -201,15 +226,15 @@ def _solve_core(
         bending_coords=obs["Y"],
     )
     finite = jnp.all(jnp.stack([jnp.all(jnp.isfinite(v)) for k, v in out.items() if k != "t"]))
-    success = sol.result == dfx.RESULTS.successful
+    success = result == dfx.RESULTS.successful
     resp = Response(
         **out,
         fields_x=x_field if fields else None,
         deflection_field=r * obs["y_field"] if fields else None,
         force_field=F * obs["P_field"] if fields else None,
         stress_field=sig_a_field + jnp.abs(sig_b_field) if fields else None,
-        result=jnp.asarray(sol.result._value, jnp.int32),
-        num_steps=jnp.asarray(sol.stats["num_steps"]),
+        result=jnp.asarray(result._value, jnp.int32),
+        num_steps=jnp.asarray(num_steps),
         ok=success & finite,
     )
     return resp
@@ -237,13 +262,44 @@ def _solve_batch_jit(props, pulse, ts, shape, rtol, atol, pulse_axis, chunk, **s
     return jax.lax.map(body, xs, batch_size=None if chunk == 1 else chunk)
 
 
+@eqx.filter_jit
+def _solve_packed_jit(
+    props, pulse, ts, shape, rtol, atol, pulse_axis, *, n_field, fields, n_tail, **static
+):
+    ys, result, num_steps, modal, modal_axes, props_axes = solve_packed(
+        props, pulse, ts, shape, rtol, atol, pulse_axis, **static
+    )
+
+    def one(p, m, pu, y):
+        return outputs(
+            p,
+            m,
+            pu,
+            ts,
+            y,
+            result,
+            num_steps,
+            config=static["config"],
+            n_field=n_field,
+            fields=fields,
+            n_tail=n_tail,
+        )
+
+    return jax.vmap(one, in_axes=(props_axes, modal_axes, pulse_axis, 0))(props, modal, pulse, ys)
+
+
+#: How ``simulate_batch`` steps a batch: 'per-sample' (each sample its own adaptive solve,
+#: vmapped or in chunks) or 'shared' (the batch as one system, ``_packed``).
+STEPPINGS = ("auto", "per-sample", "shared")
+
+
 def compile_count() -> int:
     """How many programs ``simulate`` and ``simulate_batch`` have compiled in this process.
 
     New property values, pulses of the same kind and new tolerances or save times of the
     same length reuse a program; new mode counts, solvers or output shapes compile a new
     one. Tests and benchmarks read this to prove that nothing recompiles."""
-    return _solve_jit._cached._cache_size() + _solve_batch_jit._cached._cache_size()
+    return sum(f._cached._cache_size() for f in (_solve_jit, _solve_batch_jit, _solve_packed_jit))
 
 
 def serial_is_faster(devices=None) -> bool:
@@ -253,6 +309,12 @@ def serial_is_faster(devices=None) -> bool:
     if devices is None:
         return jax.default_backend() == "cpu"
     return all(d.platform == "cpu" for d in devices)
+
+
+def default_stepping(devices=None) -> str:
+    """The stepping ``simulate_batch`` uses when asked for 'auto': 'per-sample' for now
+    everywhere (see the README's *Performance* for the measurement behind it)."""
+    return "per-sample"
 
 
 def batch_chunk(n: int, chunk: int | str | None = "auto") -> int | None:
@@ -344,6 +406,7 @@ def simulate_batch(
     options: SolveOptions | None = None,
     pulse_axis: int | None = None,
     chunk: int | str | None = "auto",
+    stepping: str = "auto",
     **changes: Any,
 ) -> Response:
     """``simulate`` over a batch of properties: each field of ``props`` is either a
@@ -358,6 +421,12 @@ def simulate_batch(
     chunks of that size; None vmaps the whole batch; 'auto' (default) is 1 on a CPU and the
     whole batch on an accelerator (see ``batch_chunk``). Results do not depend on it beyond
     round-off.
+
+    ``stepping``: 'per-sample' (each sample its own adaptive step sequence, as above),
+    'shared' (the batch as one system under one step-size controller whose norm is the
+    worst sample's, so each sample meets its tolerance; the stages are matrix-matrix
+    products over the batch; ``chunk`` is then ignored; see ``_packed``), or 'auto'
+    (default: ``default_stepping``).
 
     Never raises for a failed sample: each sample's ``ok`` (shape (B,)) and ``result`` say
     whether it succeeded; a failed or non-finite sample does not touch the others. Channels
@@ -375,9 +444,13 @@ def simulate_batch(
             f"pulse_axis: got {pulse_axis!r}, expected None (one pulse for the batch) or 0 "
             "(a pulse per sample, batch axis first)"
         )
+    if stepping not in STEPPINGS:
+        raise OptionError(f"stepping: got {stepping!r}, expected one of {list(STEPPINGS)}")
     opts = _options(options, changes)
     args, static = _prepare(props, opts)
     (n,) = batched.pop()
+    if (default_stepping() if stepping == "auto" else stepping) == "shared":
+        return _solve_packed_jit(props, pulse, *args, pulse_axis, **static)
     return _solve_batch_jit(
         props, pulse, *args, pulse_axis=pulse_axis, chunk=batch_chunk(n, chunk), **static
     )

@@ -239,3 +239,31 @@ def in_user_unit(value_si: float, written: Any, kind: str) -> str:
             pass
     label = si_label(kind)
     return f"{value_si:.6g} {label}".strip()
+
+
+#: The unit a table shows a pressure in when the user wrote none: MPa, since Pa reads
+#: badly at 1e7 (a campaign's E written in psi is shown in psi).
+_SHOWN_DEFAULT = {"pressure": "MPa", "stress": "MPa"}
+
+
+def shown_unit(kind: str, written: Any = None) -> tuple[str, float]:
+    """(label, factor from SI) to show a value of ``kind`` in: the unit ``written`` was
+    given in (``'7428 psi'`` -> ('psi', 1/6894.76)); without one, SI (MPa for a pressure).
+    Dimensionless kinds and unknown ones get ('', 1)."""
+    if kind not in _SI or kind == "dimensionless":
+        return "", 1.0
+    unit: Any = None
+    if isinstance(written, pint.Quantity):
+        unit = written.units
+    elif isinstance(written, str) and not _is_number(written):
+        try:
+            unit = _parse(written, "value").units
+        except UnitError:
+            unit = None
+    if unit is None or str(unit) == "dimensionless":
+        unit = ureg.Unit(_SHOWN_DEFAULT.get(kind, _SI[kind]))
+    try:
+        factor = float(ureg.Quantity(1.0, _SI[kind]).to(unit).magnitude)
+    except pint.errors.DimensionalityError:
+        return si_label(kind), 1.0
+    return f"{unit:~C}".replace("**", "^").replace("*", " "), factor

@@ -10,13 +10,15 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 from helpers import finite_difference_jvp
+from scipy.io import loadmat
 
 import spinejax as sj
-from spinejax import coverage_study, fit, load_campaign, read_series
+from spinejax import CampaignError, coverage_study, fit, load_campaign, read_series
 from spinejax._cli import main
 
 ROOT = Path(__file__).resolve().parents[1]
 FT = 0.3048
+PSI = 6894.757293168361
 
 
 def test_time_of_flight_matches_wave_speed(paper):
@@ -176,7 +178,47 @@ BAD = [
     (
         "[free.E]\nstart='1 psi'\nlower='2 psi'\nupper='3 psi'\n[scalars]\nfile='d.csv'\n",
         "id,observable,value,sigma,unit\na,wave_speed,1,1,m/s\n",
-        "start .* outside the bounds",
+        "start 1 psi is outside the bounds \\(2 psi, 3 psi\\)",  # in the campaign's unit
+    ),
+    # the one unit rule: a dimensional value without its unit is refused, naming the key
+    (
+        "[free.E]\nstart=10000\n[scalars]\nfile='d.csv'\n",
+        "id,observable,value,sigma,unit\na,wave_speed,1,1,m/s\n",
+        "free.E.\\.start: got the bare number 10000",
+    ),
+    (
+        "[fixed]\nY0=1.5\n[free.E]\nstart='1 psi'\n[scalars]\nfile='d.csv'\n",
+        "id,observable,value,sigma,unit\na,wave_speed,1,1,m/s\n",
+        "\\[fixed\\].Y0: .*bare number 1.5",
+    ),
+    (
+        "[free.E]\nstart='1 psi'\n[[series]]\nfile='s.csv'\npulse='constant'\ngz=10\n"
+        "sigma={head_force_lbf=20}\n",
+        None,
+        "sigma.head_force_lbf: got the bare number 20",
+    ),
+    (
+        "[free.E]\nstart='1 psi'\n[[series]]\nfile='s.csv'\npulse='constant'\ngz='twelve'\n"
+        "sigma={head_force_lbf='1 lbf'}\n",
+        None,
+        "gz: got 'twelve', expected the pulse's peak in G",
+    ),
+    (
+        "[free.E]\nstart='1 psi'\n[[series]]\nfile='s.csv'\npulse='half-sine:30'\n"
+        "sigma={head_force_lbf='1 lbf'}\n",
+        None,
+        "missing 'gz'",
+    ),
+    (
+        "[free.E]\nstart='1 psi'\n[scalars]\nids=['a']\n",
+        None,
+        "\\[scalars\\]: expected a table with 'file'",
+    ),
+    (
+        "[free.E]\nstart='1 psi'\n[[series]]\nfile='t.csv'\npulse='constant'\ngz=10\n"
+        "sigma={head_force_lbf='1 lbf'}\n",
+        None,
+        "time column 'time' has no unit in its name",
     ),
     (
         "[free.E]\nstart='1 psi'\n[[series]]\nfile='s.csv'\npulse='constant'\ngz=10\n"
@@ -192,13 +234,26 @@ def test_bad_campaigns_name_the_field(tmp_path, toml, csvtext, match):
     (tmp_path / "c.toml").write_text(toml)
     (tmp_path / "d.csv").write_text(csvtext or "")
     (tmp_path / "s.csv").write_text("t_ms,head_force_lbf\n0,0\n1,1\n")
-    with pytest.raises(ValueError, match=match):
+    (tmp_path / "t.csv").write_text("time,head_force_lbf\n0,0\n1,1\n")
+    with pytest.raises(CampaignError, match=match):
         load_campaign(tmp_path / "c.toml")
+
+
+def test_series_time_unit_comes_from_the_header(tmp_path):
+    # t_ms and t_s name the same instants: the one rule of pulse files and fit series
+    (tmp_path / "ms.csv").write_text("t_ms,head_force_lbf\n0,0\n0.5,1\n1,2\n")
+    (tmp_path / "s.csv").write_text("t_s,head_force_lbf\n0,0\n0.0005,1\n0.001,2\n")
+    a = read_series(tmp_path / "ms.csv", {"head_force_lbf": "1 lbf"}, "constant", 10.0)
+    b = read_series(tmp_path / "s.csv", {"head_force_lbf": "4.44822 N"}, "constant", 10.0)
+    np.testing.assert_allclose(a.times, [0.0, 5e-4, 1e-3], rtol=1e-15)
+    np.testing.assert_allclose(b.times, a.times, rtol=1e-15)
+    np.testing.assert_allclose(b.sigmas["head_force"], a.sigmas["head_force"], rtol=1e-5)
 
 
 def test_cli_fit_writes_result_and_exit_codes(tmp_path, capsys):
     out = tmp_path / "soft"
-    assert main(["fit", str(ROOT / "fit" / "literature_soft.toml"), "--out", str(out)]) == 0
+    argv = ["fit", str(ROOT / "fit" / "literature_soft.toml"), "--out", str(out)]
+    assert main([*argv, "--format", "mat"]) == 0
     doc = json.loads((out / "result.json").read_text())
     for key in (
         "parameters",
@@ -214,6 +269,17 @@ def test_cli_fit_writes_result_and_exit_codes(tmp_path, capsys):
     e = doc["parameters"]["E"]
     assert set(e) >= {"estimate", "unit", "standard_error", "profile_95", "verdict"}
     assert all((out / f).exists() for f in ("fit.png", "profiles.png", "correlation.png"))
+    # the campaign writes E in psi: result.json and the table say psi too
+    shown = e["in_campaign_unit"]
+    assert shown["unit"] == "psi" and e["unit"] == "Pa"
+    assert math.isclose(shown["estimate"] * PSI, e["estimate"], rel_tol=1e-12)
+    assert math.isclose(shown["profile_95"][1] * PSI, e["profile_95"][1], rel_tol=1e-12)
+    table = capsys.readouterr().out
+    assert f"E          psi    {shown['estimate']:>11.5g}" in table
+    # --format mat: the same numbers for MATLAB
+    mat = loadmat(out / "result.mat")
+    assert math.isclose(float(mat["estimate_si"][0, 0]), e["estimate"], rel_tol=1e-12)
+    assert mat["profile_E"].shape[1] == 2
     # not converged -> exit 3, result still written
     bad = tmp_path / "stiff"
     rc = main(
@@ -223,10 +289,11 @@ def test_cli_fit_writes_result_and_exit_codes(tmp_path, capsys):
             "--out",
             str(bad),
             "--no-profile",
-            "--no-figures",
         ]
     )
     assert rc == 3 and json.loads((bad / "result.json").read_text())["converged"] is False
+    # no profiles computed: no (empty) profiles figure
+    assert (bad / "fit.png").exists() and not (bad / "profiles.png").exists()
     # bad input -> exit 2, one line
     assert main(["fit", str(tmp_path / "nope.toml"), "--out", str(tmp_path / "x")]) != 0
     assert not (tmp_path / "x").exists()

@@ -7,18 +7,16 @@ import argparse
 import math
 from typing import Any
 
-from .._errors import SpinejaxInputError, UnitError
+from .._errors import SpinejaxInputError
 from .._forcing import Tabulated, parse_pulse
 from .._misc import read_toml
 from .._options import SolveOptions, add_option_arguments, options_from_args
 from .._properties import (
     PROPERTY_ALIASES,
     PROPERTY_FIELDS,
-    PROPERTY_RANGES,
     Properties,
-    in_range,
+    property_from_text,
 )
-from .._units import from_text, in_user_unit
 
 PRESETS = ("paper-1970",)
 UNITS = ("imperial", "si")
@@ -133,10 +131,6 @@ def property_names() -> dict[str, str]:
     return names
 
 
-def _kind(name: str) -> str:
-    return "density" if name == "mu" else PROPERTY_FIELDS[name][0]
-
-
 def parse_set(items: list[str]) -> dict[str, str]:
     """``--set NAME=VALUE`` items -> {canonical name: value string}; unknown names,
     unit-less dimensional values (the one rule: ``from_text``) and values out of range are
@@ -201,21 +195,12 @@ def read_properties_file(path: str) -> dict[str, Any]:
 
 
 def _check_value(where: str, name: str, value: Any, hint: str = "") -> None:
-    """The value has its unit where it needs one (``from_text``), of the property's
-    dimension, and lies in the property's range, said in the user's unit (the joint limits
-    are checked by ``Properties.create`` once every value is known)."""
-    kind = _kind(name)
+    """The one rule and range of a property value (``property_from_text``), as a CLI error
+    with ``hint`` added to a bare-number refusal."""
     try:
-        si = from_text(value, name, kind)
-    except UnitError as e:
-        raise CLIError(
-            f"{where}: {e}" + (f" {hint}" if hint and "bare number" in str(e) else "")
-        ) from None
-    if name in PROPERTY_RANGES and not in_range(name, si):
-        raise CLIError(
-            f"{where}: {name}: got {in_user_unit(si, value, kind)}, "
-            f"expected {PROPERTY_RANGES[name][4]}"
-        )
+        property_from_text(name, value, where)
+    except SpinejaxInputError as e:
+        raise CLIError(str(e) + (f" {hint}" if hint and "bare number" in str(e) else "")) from None
 
 
 def build_properties(preset: str, file_values: dict[str, Any], set_values: dict[str, str]):

@@ -8,7 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from .. import __version__
-from .._fit import FIGURES, FitResult, Problem, load_campaign, plot_all
+from .._fit import FIGURES, FitResult, Problem, load_campaign, plot_all, write_fit_mat
 from .._fit import fit as run_fit
 from .._misc import staged_output, write_json
 from .common import add_command, add_out, add_switches, positive_int
@@ -16,25 +16,31 @@ from .common import add_command, add_out, add_switches, positive_int
 NAME = "fit"
 EXIT_NOT_CONVERGED = 3
 RESULT = "result.json"
+RESULT_MAT = "result.mat"
 
 HELP = """\
 Fit properties of the curved-spine model to data, with uncertainty.
 
 A campaign (TOML; see fit/README.md) names the free parameters (start, optional bounds and
 priors, with units), the scalar observations (wave speeds, resonances, static moduli, by id
-from a data CSV) and measured time histories (a t_ms column and channels named as
+from a data CSV) and measured time histories (a t_ms or t_s column and channels named as
 'spinejax simulate' names them). The fit is vmapped multistart Levenberg-Marquardt through
 the solved model; then the Gauss-Newton covariance, profile likelihoods, a verdict per
 parameter and a chi2 goodness-of-fit test.
 
 outputs in --out:
   result.json   per parameter: estimate, unit, standard error, 95 % Wald and profile
-                intervals, verdict (identifiable | practically non-identifiable |
-                structurally non-identifiable) and its evidence; correlation matrix;
-                objective, chi2, dof, p-value, consistent flag; converged flag; settings;
-                version
-  fit.png       data against the fit;  profiles.png  profile likelihoods;
+                intervals in SI, the same in the campaign's unit (in_campaign_unit: the
+                unit its start was written in, MPa for a modulus in SI), verdict
+                (identifiable | practically non-identifiable | structurally
+                non-identifiable) and its evidence; correlation matrix; objective, chi2,
+                dof, p-value, consistent flag; converged flag; settings; version
+  result.mat    (--format mat) the same numbers, and the data, sigma and predictions
+  fit.png       data against the fit, in the data files' units
+  profiles.png  profile likelihoods in the campaign's units (not with --no-profile)
   correlation.png
+
+The terminal table shows the campaign's units.
 
 exit status: 0 converged, 3 not converged (result.json still written), 2 bad input,
 1 failure while writing.
@@ -60,7 +66,19 @@ def add_parser(sub) -> None:
     p.add_argument("--seed", type=int, default=None, help="seed of the multistart draws")
     add_switches(
         p,
-        {"--no-profile": "skip the profile likelihoods", "--no-figures": "write result.json only"},
+        {
+            "--no-profile": "skip the profile likelihoods (no profiles.png; Wald intervals)",
+            "--no-figures": "write result.json only",
+        },
+    )
+    p.add_argument(
+        "--format",
+        action="append",
+        choices=("mat",),
+        default=[],
+        dest="formats",
+        help="also write this format: mat writes result.mat for MATLAB (result.json is "
+        "always written)",
     )
 
 
@@ -103,9 +121,12 @@ def run(args) -> int:
     if args.no_profile:
         opts["profile"] = False
     out = Path(args.out)
-    with staged_output(out, (RESULT, *FIGURES)) as tmp:
+    with staged_output(out, (RESULT, RESULT_MAT, *FIGURES)) as tmp:
         res = run_fit(problem, progress=sys.stderr.isatty(), **opts)
-        write_json(tmp / RESULT, result_document(res, problem, opts, spec, str(args.campaign)))
+        doc = result_document(res, problem, opts, spec, str(args.campaign))
+        write_json(tmp / RESULT, doc)
+        if "mat" in args.formats:
+            write_fit_mat(tmp / RESULT_MAT, res, doc)
         if not args.no_figures:
             plot_all(res, tmp)
     print_table(res)
@@ -116,17 +137,21 @@ def run(args) -> int:
 
 
 def print_table(res: FitResult) -> None:
-    """The estimates, standard errors, profile intervals and verdicts, and the chi^2 test."""
-    print(f"{'parameter':<10} {'estimate':>12} {'std err':>11} {'95 % profile':>26}  verdict")
+    """The estimates, standard errors, 95 % intervals (profile, or Wald when profiles were
+    skipped) and verdicts in the campaign's units, and the chi^2 test."""
+    profiled = any(p.profile.values for p in res.parameters.values())
+    kind = "profile" if profiled else "Wald"
+    print(
+        f"{'parameter':<10} {'unit':<6} {'estimate':>11} {'std err':>10} "
+        f"{'95 % ' + kind:>24}  verdict"
+    )
     for n, p in res.parameters.items():
-        lo, hi = p.profile.interval
-        if lo is not None and hi is not None:
-            iv = f"[{lo:.4g}, {hi:.4g}]"
-        else:
-            iv = (
-                f"[{'open' if lo is None else f'{lo:.4g}'}, "
-                f"{'open' if hi is None else f'{hi:.4g}'}]"
-            )
-        print(f"{n:<10} {p.estimate:>12.5g} {p.standard_error:>11.3g} {iv:>26}  {p.verdict.label}")
+        v = p.in_shown_unit()
+        lo, hi = v["profile_95"] if profiled else v["wald_95"]
+        iv = f"[{'open' if lo is None else f'{lo:.4g}'}, {'open' if hi is None else f'{hi:.4g}'}]"
+        print(
+            f"{n:<10} {v['unit']:<6} {v['estimate']:>11.5g} {v['standard_error']:>10.3g} "
+            f"{iv:>24}  {p.verdict.label}"
+        )
     pv = "n/a (dof <= 0)" if res.p_value is None else f"{res.p_value:.3g}"
     print(f"chi2 = {res.chi2_data:.4g}, dof = {res.dof}, p = {pv}, converged = {res.converged}")

@@ -27,5 +27,6 @@ from .result import ParameterCoverage as ParameterCoverage
 from .result import ParameterFit as ParameterFit
 from .result import Profile as Profile
 from .result import Verdict as Verdict
+from .result import write_fit_mat as write_fit_mat
 from .uncertainty import CHI2_95_1DOF as CHI2_95_1DOF
 from .uncertainty import coverage_study as coverage_study

@@ -23,9 +23,9 @@ from .._errors import CampaignError, SpinejaxInputError
 from .._forcing import parse_pulse
 from .._observables import FIT_OPTIONS, OBSERVABLES
 from .._options import SolveOptions
-from .._properties import PROPERTY_FIELDS, Properties
+from .._properties import PROPERTY_FIELDS, Properties, property_from_text
 from .._response import CHANNELS
-from .._units import UNIT_SYSTEMS, to_si
+from .._units import UNIT_SYSTEMS, from_text, time_column_scale, to_si, ureg
 from .problem import FreeParameter, Problem, ScalarData, SeriesData
 
 SCALAR_COLUMNS = ("id", "observable", "value", "sigma", "unit")
@@ -137,59 +137,71 @@ def read_series(
     path: str | Path,
     sigma: dict[str, Any],
     pulse_spec: str,
-    gz: float,
+    gz: float | None,
     id: str | None = None,
     overrides: dict[str, float] | None = None,
 ) -> SeriesData:
-    """A measured time history: a ``t_ms`` column and the channel columns named in
-    ``sigma`` (column -> sigma, a quantity with a unit or a number in the column's unit);
-    the experiment's pulse (``pulse_spec`` as ``parse_pulse`` reads it, peak ``gz`` G);
-    ``overrides`` properties [SI] of this specimen. ``id`` defaults to the file's stem."""
+    """A measured time history: a time column (``t_ms`` or ``t_s``: the unit is in the
+    name) and the channel columns named in ``sigma`` (column -> sigma, a quantity with its
+    unit, e.g. ``"12 lbf"``: a bare number is refused, as everywhere); the experiment's
+    pulse (``pulse_spec`` as ``parse_pulse`` reads it: a table at its own amplitude unless
+    ``gz`` [G] is given); ``overrides`` properties [SI] of this specimen. ``id`` defaults to
+    the file's stem."""
     path = Path(path)
     where = f"series file {_quote(path)}"
     if not path.is_file():
         raise CampaignError(f"{where} does not exist")
-    with path.open(newline="") as fh:
-        rows = [r for r in csv.reader(fh) if r and not r[0].startswith("#")]
+    try:
+        with path.open(newline="") as fh:
+            rows = [r for r in csv.reader(fh) if r and not r[0].startswith("#")]
+    except (OSError, UnicodeDecodeError) as e:
+        raise CampaignError(f"{where}: cannot read it ({e})") from None
     if len(rows) < 3:
         raise CampaignError(f"{where}: expected a header and at least 2 rows")
     header = [h.strip() for h in rows[0]]
-    if "t_ms" not in header:
-        raise CampaignError(f"{where}: missing column 't_ms'")
+    try:
+        t_scale = time_column_scale(header[0], where)
+    except SpinejaxInputError as e:
+        raise CampaignError(f"{e} (the first column)") from None
     if not sigma or not isinstance(sigma, dict):
         raise CampaignError(f"{where}: give sigma for at least one channel column")
     cols = {}
     for c in sigma:
         if c not in header:
-            raise CampaignError(f"{where}: missing column {c!r} (named in sigma)")
+            raise CampaignError(
+                f"{where}: missing column {c!r} (named in sigma); the file has {header}"
+            )
         cols[c] = header.index(c)
-    it = header.index("t_ms")
     try:
-        data = np.array([[float(r[it])] + [float(r[i]) for i in cols.values()] for r in rows[1:]])
+        data = np.array([[float(r[0])] + [float(r[i]) for i in cols.values()] for r in rows[1:]])
     except (ValueError, IndexError):
         raise CampaignError(f"{where}: non-numeric or missing values") from None
     if not np.all(np.isfinite(data)):
         bad = np.where(~np.all(np.isfinite(data), axis=1))[0] + 2
         raise CampaignError(f"{where}: NaN or inf values on lines {bad.tolist()}")
-    t = data[:, 0] * 1e-3
+    t = data[:, 0] * t_scale
     if np.any(np.diff(t) <= 0):
-        raise CampaignError(f"{where}: t_ms must be strictly increasing")
-    channels, sigmas = {}, {}
+        raise CampaignError(f"{where}: {header[0]} must be strictly increasing")
+    channels, sigmas, columns = {}, {}, {}
     try:
         for k, c in enumerate(cols, start=1):
             ch, factor = channel_column(c)
             kind = CHANNELS[ch][0]
             si_kind = {"stress": "pressure", "moment": "force", "energy": "force"}.get(kind, kind)
             channels[ch] = data[:, k] * factor
+            columns[ch] = c
             s = sigma[c]
-            if isinstance(s, str):
-                s_si = to_si(s, f"sigma of {c}", si_kind) if kind != "rad" else float(s)
-            elif isinstance(s, int | float) and not isinstance(s, bool):
-                s_si = float(s) * factor
+            field = f"sigma.{c}"
+            if kind == "rad":
+                s_si = from_text(s, field, "dimensionless")
+            elif kind in ("moment", "energy"):
+                # no pint kind for lbf*in: the column's own unit, written out
+                unit = c.rsplit("_", 2 if c.endswith(("_N_m", "_lbf_in")) else 1)
+                s_si = _column_sigma(s, field, "_".join(unit[1:]), factor)
             else:
-                raise CampaignError(f"sigma of {c}: got {s!r}, expected a quantity or a number")
+                s_si = from_text(s, field, si_kind)
             if not (math.isfinite(s_si) and s_si > 0):
-                raise CampaignError(f"sigma of {c}: got {s!r}, expected a positive value")
+                raise CampaignError(f"{field}: got {s!r}, expected a positive value")
             sigmas[ch] = s_si
         pulse = parse_pulse(pulse_spec, gz)
     except (SpinejaxInputError, ValueError) as e:
@@ -201,7 +213,22 @@ def read_series(
         channels=channels,
         sigmas=sigmas,
         overrides=overrides or {},
+        columns=columns,
     )
+
+
+def _column_sigma(s: Any, field: str, suffix: str, factor: float) -> float:
+    """sigma of a moment/energy column, written with the column's unit (``"3 lbf*in"`` for
+    ``*_lbf_in``, ``"0.5 N*m"`` for ``*_N_m``)."""
+    unit = {"lbf_in": "lbf*in", "N_m": "N*m", "J": "J"}.get(suffix, suffix)
+    if not isinstance(s, str) or not s.strip().endswith(tuple(unit.split("*")[-1:])):
+        from_text(s, field, "force")  # refuses a bare number with the usual message
+        raise CampaignError(f'{field}: got {s!r}, expected a value in {unit}, e.g. "1 {unit}"')
+    try:
+        q = ureg(s)
+        return float(q.to(unit).magnitude) * factor
+    except Exception:
+        raise CampaignError(f"{field}: got {s!r}, expected a value in {unit}") from None
 
 
 def _table(spec: dict[str, Any], key: str, where: str) -> dict[str, Any]:
@@ -211,11 +238,28 @@ def _table(spec: dict[str, Any], key: str, where: str) -> dict[str, Any]:
     return v
 
 
-def _quantity(name: str, value: Any, where: str) -> float:
+def _quantity(name: str, value: Any, where: str, *, check_range: bool = True) -> float:
+    """A property value as the campaign wrote it, in SI: the one unit rule (a dimensional
+    value needs its unit) and, with ``check_range``, the property's range. ``where`` is
+    ``'campaign ...: [table].key'``: the message names the key."""
+    head, _, key = where.rpartition(": ")
     try:
-        return to_si(value, where, PROPERTY_FIELDS[name][0])
+        if check_range:
+            return property_from_text(name, value, head, field=key)
+        return from_text(value, where, PROPERTY_FIELDS[name][0])
     except SpinejaxInputError as e:
         raise CampaignError(str(e)) from None
+
+
+def _written_unit(value: Any) -> str:
+    """The unit a value was written in ('10000 psi' -> 'psi'; '' for a bare number)."""
+    if not isinstance(value, str):
+        return ""
+    try:
+        q = ureg(value.strip())
+    except Exception:
+        return ""
+    return "" if not hasattr(q, "units") or str(q.units) == "dimensionless" else str(q.units)
 
 
 def _free(name: str, f: Any, where: str) -> FreeParameter:
@@ -231,9 +275,13 @@ def _free(name: str, f: Any, where: str) -> FreeParameter:
     extra = set(f) - set(FREE_KEYS)
     if extra:
         raise CampaignError(f"{key}: unknown keys {sorted(extra)}; expected {list(FREE_KEYS)}")
-    q = {k: _quantity(name, f[k], f"{key}.{k}") for k in FREE_KEYS if k in f}
+    q = {
+        k: _quantity(name, f[k], f"{key}.{k}", check_range=k != "prior_sd")
+        for k in FREE_KEYS
+        if k in f
+    }
     try:
-        return FreeParameter(name=name, **q)
+        return FreeParameter(name=name, unit=_written_unit(f["start"]), **q)
     except CampaignError as e:
         raise CampaignError(f"{key}: {e}") from None
 
@@ -269,15 +317,17 @@ def _series(s: Any, j: int, here: Path, where: str) -> SeriesData:
     key = f"{where}: [[series]] {j + 1}"
     if not isinstance(s, dict):
         raise CampaignError(f"{key}: expected a table")
-    for need in ("file", "pulse", "gz", "sigma"):
+    for need in ("file", "pulse", "sigma"):
         if need not in s:
             raise CampaignError(f"{key}: missing {need!r}")
     extra = set(s) - set(SERIES_KEYS)
     if extra:
         raise CampaignError(f"{key}: unknown keys {sorted(extra)}; expected {list(SERIES_KEYS)}")
-    gz = s["gz"]
-    if isinstance(gz, bool) or not isinstance(gz, int | float):
-        raise CampaignError(f"{key}.gz: got {gz!r}, expected the pulse's peak in G (a number)")
+    gz = s.get("gz")
+    if gz is not None and (isinstance(gz, bool) or not isinstance(gz, int | float) or gz <= 0):
+        raise CampaignError(
+            f"{key}.gz: got {gz!r}, expected the pulse's peak in G (a positive number)"
+        )
     ov = s.get("overrides", {})
     if not isinstance(ov, dict):
         raise CampaignError(f"{key}.overrides: expected a table of properties")
@@ -288,8 +338,24 @@ def _series(s: Any, j: int, here: Path, where: str) -> SeriesData:
                 f"{sorted(PROPERTY_FIELDS)}"
             )
     ov_si = {k: _quantity(k, v, f"{key}.overrides.{k}") for k, v in ov.items()}
+    pulse = s["pulse"]
+    if not isinstance(pulse, str):
+        raise CampaignError(f"{key}.pulse: got {pulse!r}, expected a pulse spec or a CSV path")
+    if Path(pulse).suffix.lower() == ".csv":
+        if not Path(pulse).is_absolute():
+            pulse = str(here / pulse)  # like every other path, relative to the campaign
+    elif gz is None:
+        raise CampaignError(
+            f"{key}: missing 'gz', the peak of the {pulse!r} pulse in G (a measured pulse "
+            "CSV needs none: it is used at its own amplitude)"
+        )
     return read_series(
-        here / s["file"], s["sigma"], s["pulse"], float(gz), id=s.get("id"), overrides=ov_si
+        here / s["file"],
+        s["sigma"],
+        pulse,
+        None if gz is None else float(gz),
+        id=s.get("id"),
+        overrides=ov_si,
     )
 
 
@@ -334,6 +400,8 @@ def load_campaign(path: str | Path) -> Campaign:
                 f"{where}: [fixed]: unknown property {k!r}; expected one of "
                 f"{sorted(PROPERTY_FIELDS)}"
             )
+    for k, v in fixed.items():
+        _quantity(k, v, f"{where}: [fixed].{k}")
     try:
         base = Properties.paper_1970(**fixed)
     except SpinejaxInputError as e:

@@ -41,7 +41,11 @@ def fit(
         raise OptionError(f"max_steps: got {max_steps!r}, expected an integer >= 1")
     rfn = problem.residual_fn()
     k = len(problem.free)
-    with progress_bar(1 + int(profile), desc="fit", enabled=progress, unit="stage") as bar:
+    k_free = len(problem.free)
+    with progress_bar(
+        2 + int(profile), desc=f"fit: {multistart} starts", enabled=progress, unit="stage"
+    ) as bar:
+        # each stage is one compiled, vmapped batch: progress is per stage, not per start
         best = run_multistart(
             problem,
             rfn,
@@ -52,11 +56,14 @@ def fit(
             learning_rate=learning_rate,
         )
         bar.update(1)
+        bar.set_description("fit: curvature")
         z = best.z
         curv = curvature(rfn, z)
         converged = best.converged and curv.stationary()
+        bar.update(1)
 
         if profile:
+            bar.set_description(f"fit: profiles ({k_free} x {profile_points} points)")
             grids, dchi = profile_grids(rfn, z, curv.se_z, best.chi2, profile_points, max_steps)
             bar.update(1)
             profiles = {
@@ -82,6 +89,7 @@ def fit(
             ),
             profile=profiles[f.name],
             verdict=verdict[f.name],
+            shown=f.shown(),
         )
 
     r = np.asarray(rfn(z))

@@ -7,6 +7,9 @@ from pathlib import Path
 import numpy as np
 
 from .._misc import new_figure
+from .._response import CHANNELS
+from .._units import display_unit
+from .campaign import channel_column
 from .result import FitResult
 from .uncertainty import CHI2_95_1DOF
 
@@ -15,7 +18,8 @@ FIGURES = ("fit.png", "profiles.png", "correlation.png")
 
 def plot_fit(res: FitResult, path: str | Path) -> None:
     """Scalar residuals in sigma (one bar per observation) and each series channel's data
-    (with sigma as error bars) against the fitted model, in SI."""
+    (with sigma as error bars) against the fitted model, in the unit of the data file's
+    column (SI for a series built without one)."""
     problem = res.problem
     ns = len(problem.scalars)
     nax = (1 if ns else 0) + sum(len(s.channels) for s in problem.series)
@@ -38,10 +42,13 @@ def plot_fit(res: FitResult, path: str | Path) -> None:
         for ch, v in s.channels.items():
             ax = axes[k]
             m = res.predictions[off : off + len(v)]
-            ax.errorbar(s.times * 1e3, v, yerr=s.sigmas[ch], fmt=".", ms=3, lw=0.5, label="data")
-            ax.plot(s.times * 1e3, m, "-", label="fit")
+            label, f = _column_unit(s.columns.get(ch), ch)
+            ax.errorbar(
+                s.times * 1e3, v * f, yerr=s.sigmas[ch] * f, fmt=".", ms=3, lw=0.5, label="data"
+            )
+            ax.plot(s.times * 1e3, m * f, "-", label="fit")
             ax.set_xlabel("t [ms]")
-            ax.set_ylabel(f"{ch} [SI]")
+            ax.set_ylabel(f"{ch} [{label}]")
             ax.set_title(f"{s.id}: {ch}", fontsize=8)
             ax.legend(fontsize=7)
             off += len(v)
@@ -49,17 +56,30 @@ def plot_fit(res: FitResult, path: str | Path) -> None:
     fig.savefig(path, dpi=110)
 
 
+def _column_unit(column: str | None, ch: str) -> tuple[str, float]:
+    """(label, factor from SI) of a data column's unit suffix; SI without a column."""
+    if column is None:
+        return display_unit(CHANNELS[ch][0], "si")[0] or "SI", 1.0
+    _, to_si = channel_column(column)
+    return column[len(ch) + 1 :].replace("_", " "), 1.0 / to_si
+
+
 def plot_profiles(res: FitResult, path: str | Path) -> None:
-    """Delta chi^2 against each parameter [SI], with the 95 % line and the estimate."""
+    """Delta chi^2 against each parameter in the campaign's unit, with the 95 % line, the
+    estimate and the interval's ends."""
     names = res.problem.names
     fig, axes = new_figure(1, len(names), (3.2 * len(names), 3))
     for ax, n in zip(axes[0], names, strict=True):
         p = res.parameters[n]
+        label, f = p.shown
         if p.profile.values:
-            ax.plot(p.profile.values, p.profile.delta_chi2, "o-", ms=3)
+            ax.plot(np.asarray(p.profile.values) * f, p.profile.delta_chi2, "o-", ms=3)
+        for end in p.profile.interval:
+            if end is not None:
+                ax.axvline(end * f, color="r", lw=0.5, ls=":")
         ax.axhline(CHI2_95_1DOF, color="r", ls="--", lw=0.8, label="95 % (3.84)")
-        ax.axvline(p.estimate, color="k", lw=0.5)
-        ax.set_xlabel(f"{n} [SI]")
+        ax.axvline(p.estimate * f, color="k", lw=0.5)
+        ax.set_xlabel(f"{n} [{label}]" if label else n)
         ax.set_ylabel("Delta chi2")
         ax.set_title(p.verdict.label, fontsize=8)
         ax.legend(fontsize=7)
@@ -83,9 +103,14 @@ def plot_correlation(res: FitResult, path: str | Path) -> None:
     fig.savefig(path, dpi=110)
 
 
-def plot_all(res: FitResult, folder: str | Path) -> None:
-    """Write ``FIGURES`` (fit.png, profiles.png, correlation.png) into ``folder``."""
+def plot_all(res: FitResult, folder: str | Path) -> list[str]:
+    """Write ``FIGURES`` into ``folder``: fit.png, profiles.png (only when profiles were
+    computed) and correlation.png. Returns the names written."""
     folder = Path(folder)
+    written = ["fit.png"]
     plot_fit(res, folder / "fit.png")
-    plot_profiles(res, folder / "profiles.png")
+    if any(p.profile.values for p in res.parameters.values()):
+        plot_profiles(res, folder / "profiles.png")
+        written.append("profiles.png")
     plot_correlation(res, folder / "correlation.png")
+    return [*written, "correlation.png"]

@@ -27,6 +27,7 @@ from .._options import OPTION_NAMES, SolveOptions
 from .._properties import PROPERTY_FIELDS, Properties
 from .._response import CHANNELS
 from .._solve import simulate
+from .._units import shown_unit
 
 
 @dataclasses.dataclass(frozen=True)
@@ -36,7 +37,9 @@ class FreeParameter:
     Fields: ``name`` (a key of ``PROPERTY_FIELDS``); ``start`` [SI]; optional ``lower`` and
     ``upper`` bounds [SI] (both or neither: the logit transform; without them the property
     is fitted in log space and must be positive); optional normal prior ``prior_mean`` /
-    ``prior_sd`` [SI] on the physical value. Bad values raise ``CampaignError``."""
+    ``prior_sd`` [SI] on the physical value; ``unit``, the unit tables, figures and error
+    messages show it in (a pint spelling such as ``'psi'``; '' for SI, MPa for a modulus).
+    Bad values raise ``CampaignError``."""
 
     name: str
     start: float
@@ -44,6 +47,16 @@ class FreeParameter:
     upper: float | None = None
     prior_mean: float | None = None
     prior_sd: float | None = None
+    unit: str = ""
+
+    def shown(self) -> tuple[str, float]:
+        """(label, factor from SI) of the unit this parameter is shown in."""
+        return shown_unit(PROPERTY_FIELDS[self.name][0], f"1 {self.unit}" if self.unit else None)
+
+    def fmt(self, v: float) -> str:
+        """SI value ``v`` written in the shown unit: ``'7428 psi'``."""
+        label, factor = self.shown()
+        return f"{v * factor:.6g} {label}".strip()
 
     def __post_init__(self):
         if self.name not in PROPERTY_FIELDS:
@@ -55,25 +68,26 @@ class FreeParameter:
             raise CampaignError(f"{self.name}: give both bounds or neither")
         if not math.isfinite(self.start):
             raise CampaignError(f"{self.name}: start {self.start} is not finite")
+        f = self.fmt
         if self.lower is not None and self.upper is not None:
             if not self.lower < self.upper:
                 raise CampaignError(
-                    f"{self.name}: lower bound {self.lower} >= upper bound {self.upper}"
+                    f"{self.name}: lower bound {f(self.lower)} >= upper bound {f(self.upper)}"
                 )
             if not self.lower < self.start < self.upper:
                 raise CampaignError(
-                    f"{self.name}: start {self.start} is outside the bounds "
-                    f"({self.lower}, {self.upper})"
+                    f"{self.name}: start {f(self.start)} is outside the bounds "
+                    f"({f(self.lower)}, {f(self.upper)})"
                 )
         elif self.start <= 0:
             raise CampaignError(
-                f"{self.name}: start {self.start} must be positive (log transform); give bounds "
-                "for a parameter that can be zero or negative"
+                f"{self.name}: start {f(self.start)} must be positive (log transform); give "
+                "bounds for a parameter that can be zero or negative"
             )
         if (self.prior_mean is None) != (self.prior_sd is None):
             raise CampaignError(f"{self.name}: give both prior_mean and prior_sd or neither")
         if self.prior_sd is not None and not self.prior_sd > 0:
-            raise CampaignError(f"{self.name}: prior sd {self.prior_sd} must be positive")
+            raise CampaignError(f"{self.name}: prior sd {f(self.prior_sd)} must be positive")
 
     @property
     def bounded(self) -> bool:
@@ -139,7 +153,8 @@ class SeriesData:
     Fields: ``id``; ``pulse`` (the experiment's base acceleration); ``times`` [s], shape
     (T,), strictly increasing; ``channels``: channel name (a key of ``CHANNELS``) -> values
     [SI], shape (T,); ``sigmas``: channel -> sigma [SI] (> 0); ``overrides``: properties of
-    this specimen only [SI]."""
+    this specimen only [SI]; ``columns``: channel -> the data file's column name (its unit
+    suffix, e.g. ``base_force_lbf``, is the unit figures show it in; SI when absent)."""
 
     id: str
     pulse: Pulse
@@ -147,6 +162,7 @@ class SeriesData:
     channels: dict[str, np.ndarray]
     sigmas: dict[str, float]
     overrides: dict[str, float] = dataclasses.field(default_factory=dict)
+    columns: dict[str, str] = dataclasses.field(default_factory=dict)
 
     def __post_init__(self):
         t = np.asarray(self.times)

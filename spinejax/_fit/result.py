@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import dataclasses
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from .._misc import write_mat_file
 from .._properties import PROPERTY_FIELDS
 from .._units import si_label
 from .problem import Problem
@@ -54,7 +56,9 @@ class ParameterFit:
     Fields: ``name``; ``estimate`` [SI]; ``unit`` (its SI unit, '1' if dimensionless);
     ``standard_error`` [SI] (Gauss-Newton, by the delta method); ``wald_95`` [SI] the 95 %
     interval +-1.96 standard errors in the unconstrained space, mapped back; ``profile``
-    (``Profile``); ``verdict`` (``Verdict``)."""
+    (``Profile``); ``verdict`` (``Verdict``); ``shown``: (label, factor from SI) of the
+    unit the campaign wrote the parameter in (tables and figures use it; MPa for a modulus
+    given in SI)."""
 
     name: str
     estimate: float
@@ -63,9 +67,26 @@ class ParameterFit:
     wald_95: tuple[float, float]
     profile: Profile
     verdict: Verdict
+    shown: tuple[str, float] = ("", 1.0)
+
+    def in_shown_unit(self) -> dict[str, Any]:
+        """estimate, standard error and the intervals in the ``shown`` unit, with its label."""
+        label, f = self.shown
+
+        def conv(v):
+            return None if v is None else v * f
+
+        return dict(
+            unit=label or "1",
+            estimate=self.estimate * f,
+            standard_error=self.standard_error * f,
+            wald_95=[conv(v) for v in self.wald_95],
+            profile_95=[conv(self.profile.lower), conv(self.profile.upper)],
+        )
 
     def to_json(self) -> dict[str, Any]:
-        """The parameter's entry of result.json."""
+        """The parameter's entry of result.json: SI values (``unit`` is the SI unit) and
+        ``in_campaign_unit``, the same numbers in the campaign's unit."""
         return dict(
             estimate=self.estimate,
             unit=self.unit,
@@ -74,6 +95,7 @@ class ParameterFit:
             profile_95=[self.profile.lower, self.profile.upper],
             verdict=self.verdict.label,
             evidence=self.verdict.evidence,
+            in_campaign_unit=self.in_shown_unit(),
         )
 
 
@@ -198,3 +220,26 @@ class CoverageStudy:
             n_converged=self.n_converged,
             parameters={n: dataclasses.asdict(p) for n, p in self.parameters.items()},
         )
+
+
+def write_fit_mat(path: str | Path, res: FitResult, doc: dict[str, Any]) -> None:
+    """Write ``result.mat`` (MATLAB): ``summary``, the numbers of result.json (``doc``) as
+    a struct (nested keys joined by '_'); ``names`` order of ``estimate_si``,
+    ``standard_error_si`` (k, 1), ``correlation`` (k, k); ``data``, ``sigma``,
+    ``predictions`` (n_data, 1) [SI] in the data vector's order; ``profile_<name>`` (n, 2)
+    columns value [SI], Delta chi^2 for each profiled parameter."""
+    names = list(res.parameters)
+    arrays: dict[str, Any] = {
+        "estimate_si": np.array([[res.parameters[n].estimate] for n in names]),
+        "standard_error_si": np.array([[res.parameters[n].standard_error] for n in names]),
+        "correlation": np.asarray(res.correlation, dtype=float),
+        "data": np.asarray(res.data)[:, None],
+        "sigma": np.asarray(res.sigma)[:, None],
+        "predictions": np.asarray(res.predictions)[:, None],
+    }
+    for n in names:
+        prof = res.parameters[n].profile
+        if prof.values:
+            arrays[f"profile_{n}"] = np.column_stack([prof.values, prof.delta_chi2])
+    arrays["names"] = np.array(names, dtype=object)  # a cell array of strings
+    write_mat_file(path, arrays, doc)

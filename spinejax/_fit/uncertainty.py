@@ -157,12 +157,14 @@ def verdicts(
             out[f.name] = Verdict(
                 PRACTICALLY_NON_IDENTIFIABLE,
                 f"profile Delta chi2 stays below 3.84 {side} over the explored range "
-                f"{prof.values[0]:.4g} .. {prof.values[-1]:.4g}",
+                f"{f.fmt(prof.values[0])} .. {f.fmt(prof.values[-1])}",
             )
         else:
             out[f.name] = Verdict(
                 IDENTIFIABLE,
-                f"profile 95 % interval closed: [{lo:.4g}, {hi:.4g}]" if profiled else "Wald only",
+                f"profile 95 % interval closed: [{f.fmt(lo)}, {f.fmt(hi)}]"
+                if profiled and lo is not None and hi is not None
+                else "Wald only",
             )
     return out
 

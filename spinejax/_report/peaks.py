@@ -99,18 +99,22 @@ def peak_entry(resp: Response, name: str, how: str, loc: str | None, units: str)
 def tension_check(entry: dict[str, Any], resp: Response, name: str) -> dict[str, Any]:
     """Mark a force minimum: ``tension`` True only when it is below -TENSION_RESIDUALS times
     the residual at t = 0 (where the exact force is 0); otherwise its value is None and the
-    note says there is no tension."""
+    note says there is no tension. The same rule for its ``in_theory`` minimum."""
     v = np.asarray(getattr(resp, name), dtype=float)
     residual = abs(float(v[0]))
     tol = TENSION_RESIDUALS * residual + 1e-12 * float(np.nanmax(np.abs(v)))
-    entry["tension"] = bool(np.nanmin(v) < -tol)
+    note = (
+        "no tension: the minimum is within the modal truncation residual "
+        f"(|{name}| at t = 0, where the exact value is 0, times {TENSION_RESIDUALS:g})"
+    )
+    for e in (entry, entry.get("in_theory")):
+        if not e:
+            continue
+        e["tension"] = bool(e["value_si"] is not None and e["value_si"] < -tol)
+        if not e["tension"]:
+            e["value_raw"], e["value"], e["value_si"] = e["value"], None, None
+            e["note"] = note
     entry["residual_at_t0_si"] = residual
-    if not entry["tension"]:
-        entry["value_raw"], entry["value"], entry["value_si"] = entry["value"], None, None
-        entry["note"] = (
-            "no tension: the minimum is within the modal truncation residual "
-            f"(|{name}| at t = 0, where the exact value is 0, times {TENSION_RESIDUALS:g})"
-        )
     return entry
 
 

@@ -135,7 +135,11 @@ def _peak_line(label: str, e: dict[str, Any]) -> str:
         inside = e.get("in_theory")
         note = "  * outside the theory; in theory: " + (
             "none (invalid from the start)"
-            if inside is None or inside["value"] is None
+            if inside is None
+            else "no tension"
+            if inside.get("tension") is False
+            else "n/a"
+            if inside["value"] is None
             else f"{inside['value']:.4g} at {inside['t_ms']:.2f} ms"
             + (f", x = {inside['x']:.3g}" if inside.get("x") is not None else "")
         )

@@ -4,12 +4,12 @@ saved time."""
 from __future__ import annotations
 
 import csv
-import re
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from .._misc import write_mat_file
 from .._response import Response
 
 
@@ -37,26 +37,10 @@ def read_timeseries(path: str | Path) -> dict[str, np.ndarray]:
     return {h: data[:, i] for i, h in enumerate(header)}
 
 
-def _scalars(d: Any, prefix: str, out: dict[str, float]) -> None:
-    if isinstance(d, dict):
-        for k, v in d.items():
-            _scalars(v, f"{prefix}_{k}" if prefix else str(k), out)
-    elif isinstance(d, bool | int | float) and not isinstance(d, str):
-        name = re.sub(r"\W", "_", prefix)
-        out[name if name[:1].isalpha() else "k" + name] = float(d)
-
-
 def write_mat(path: str | Path, resp: Response, units: str, summary: dict[str, Any]) -> None:
-    """Write ``timeseries.mat`` (MATLAB, scipy.io.savemat): every column of timeseries.csv
-    as a variable of the same name (shape (T, 1)), and ``summary``, a struct of the
-    summary's numeric scalars, nested keys joined by '_' (``peaks_max_stress_max_value``;
-    true/false as 1/0, nulls left out)."""
-    from scipy.io import savemat
-
+    """Write ``timeseries.mat`` (MATLAB): every column of timeseries.csv as a variable of
+    the same name (shape (T, 1)), and ``summary``, a struct of the summary's numeric
+    scalars (``write_mat_file``)."""
     cols = resp.columns(units)
     cols["valid"] = np.asarray(resp.valid).astype(float)
-    flat: dict[str, float] = {}
-    _scalars(summary, "", flat)
-    data: dict[str, Any] = {k: np.asarray(v, dtype=float)[:, None] for k, v in cols.items()}
-    data["summary"] = {k[:63]: v for k, v in flat.items()}
-    savemat(path, data, long_field_names=True, do_compression=True)
+    write_mat_file(path, {k: np.asarray(v, dtype=float)[:, None] for k, v in cols.items()}, summary)
