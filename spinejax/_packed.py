@@ -23,6 +23,7 @@ from typing import Any
 import diffrax as dfx
 import equinox as eqx
 import jax
+import jax.extend
 import jax.numpy as jnp
 
 from ._model import Modal, assemble, initial_state, vector_field
@@ -128,5 +129,6 @@ def solve_packed(
         max_steps=max_steps,
         throw=False,
     )
+    assert sol.ys is not None  # saved at ts
     ys = jnp.moveaxis(sol.ys, 0, 1)
     return ys, sol.result, sol.stats["num_steps"], modal, modal_axes, props_axes

@@ -450,7 +450,8 @@ def simulate_batch(
     args, static = _prepare(props, opts)
     (n,) = batched.pop()
     if (default_stepping() if stepping == "auto" else stepping) == "shared":
-        return _solve_packed_jit(props, pulse, *args, pulse_axis, **static)
+        ts, shape, rtol, atol = args
+        return _solve_packed_jit(props, pulse, ts, shape, rtol, atol, pulse_axis, **static)
     return _solve_batch_jit(
         props, pulse, *args, pulse_axis=pulse_axis, chunk=batch_chunk(n, chunk), **static
     )
