@@ -103,23 +103,30 @@ sys.path.insert(0, {here!r})
 from bench import batch_of
 p, pulse, n = sj.Properties.paper_1970(), sj.constant(20), {n}
 mesh = Mesh(np.asarray(jax.devices()), ("s",))
-b = batch_of(p, n)
-f = jax.jit(jax.shard_map(lambda b: sj.simulate_batch(b, pulse, n_save=41, chunk=1).ok,
-            mesh=mesh, in_specs=(P("s"),), out_specs=P("s"), check_vma=False))
-jax.block_until_ready(f(batch_of(p, 2 * len(jax.devices()))))  # compile on a small batch
+b = batch_of(p, n, shared={shared})
+step = {stepping!r}
+f = jax.jit(jax.shard_map(
+    lambda b: sj.simulate_batch(b, pulse, n_save=41, chunk=1, stepping=step).ok,
+    mesh=mesh, in_specs=(P("s"),), out_specs=P("s"), check_vma=False))
+jax.block_until_ready(f(batch_of(p, 2 * len(jax.devices()), shared={shared})))  # compile small
 f = f.lower(b).compile()
 t0 = time.perf_counter(); jax.block_until_ready(f(b)); t = time.perf_counter() - t0
 print(len(jax.devices()), n / t)
 """
 
 
-def _per_core_devices(n):
+def _per_core_devices(n, shared=False, stepping="per-sample"):
     """Throughput with one XLA CPU device per core (what `spinejax mc` sets up), in a fresh
-    process since the device count is fixed when JAX starts."""
+    process since the device count is fixed when JAX starts; ``shared``: lam_bar and L
+    shared by the batch, ``stepping`` as ``simulate_batch`` takes it."""
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
     env = dict(os.environ, XLA_FLAGS=f"--xla_force_host_platform_device_count={cores}")
     proc = subprocess.run(
-        [sys.executable, "-c", _PER_CORE.format(here=str(HERE), n=n)],
+        [
+            sys.executable,
+            "-c",
+            _PER_CORE.format(here=str(HERE), n=n, shared=shared, stepping=stepping),
+        ],
         capture_output=True,
         text=True,
         check=True,
@@ -165,19 +172,26 @@ def main(argv=None):
     # throughput runs save 41 points: a (10,000 x 401)-point batch of every channel and state
     # would not fit this machine's memory (use chunks, as `spinejax mc` does)
     ob = opts.replace(n_save=41)
-    thr = {"default": {}, "vmap": {}, "vmap_shared_lam": {}}
+    thr = {k: {} for k in ("default", "vmap", "vmap_shared_lam", "shared", "shared_shared_lam")}
     for n in sizes:
-        for label, shared, chunk in (
-            ("default", False, "auto"),  # lax.map of single solves on a CPU
-            ("vmap", False, None),
-            ("vmap_shared_lam", True, None),
+        for label, shared, chunk, stepping in (
+            # all fields batched (lam_bar varies): lax.map of single solves on a CPU
+            ("default", False, "auto", "auto"),
+            ("vmap", False, None, "per-sample"),
+            ("vmap_shared_lam", True, None, "per-sample"),
+            ("shared", False, None, "shared"),  # the batch as one system
+            ("shared_shared_lam", True, None, "shared"),  # the 'auto' choice for such a batch
         ):
             if label != "default" and n > 1000 and not args.full_vmap:
                 continue
             b = batch_of(p, n, shared=shared)
             # compile ahead of time, so the big batch runs once, not twice
             run = (
-                jax.jit(lambda b, c=chunk: sj.simulate_batch(b, pulse, chunk=c, options=ob).ok)
+                jax.jit(
+                    lambda b, c=chunk, s=stepping: (
+                        sj.simulate_batch(b, pulse, chunk=c, stepping=s, options=ob).ok
+                    )
+                )
                 .lower(b)
                 .compile()
             )
@@ -187,7 +201,9 @@ def main(argv=None):
             f"batch {n:>6}: {thr['default'][n]:8.1f} samples/s (default, "
             f"{thr['default'][n] * single:.2f} x single-solve rate); vmapped "
             f"{thr['vmap'].get(n, float('nan')):.1f}, vmapped with lam_bar, L shared "
-            f"{thr['vmap_shared_lam'].get(n, float('nan')):.1f}"
+            f"{thr['vmap_shared_lam'].get(n, float('nan')):.1f}; shared stepping "
+            f"{thr['shared'].get(n, float('nan')):.1f}, with lam_bar, L shared "
+            f"{thr['shared_shared_lam'].get(n, float('nan')):.1f}"
         )
     res["throughput_samples_per_s"] = thr
     res["throughput_per_core_devices"] = _per_core_devices(400 if args.quick else 2000)

@@ -44,13 +44,13 @@ for name in ("literature_soft", "literature_both", "non_identifiable"):
 
 # %%
 problem, opts, _ = load_campaign(ROOT / "fit" / "synthetic_drop.toml")
-if SMOKE:
+if SMOKE:  # a coarse model, one start, Wald intervals only (no profiles)
     problem = problem.replace(n_axial=8, n_bending=4)  # SolveOptions fields by name
-    opts = dict(opts, multistart=1, profile_points=7)
+    opts = dict(opts, multistart=1, profile=False)
 res = fit(problem, **opts)
 truth = json.loads((ROOT / "data" / "synthetic_drop_truth.json").read_text())["truth_si"]
 for k in problem.names:
-    lo, hi = res.profile95[k]
+    lo, hi = res.profile95[k] if opts.get("profile", True) else res.wald95[k]
     print(
         f"{k:<8} estimate {res.estimate[k]:.5g}  truth {truth[k]:.5g}  95 % [{lo:.5g}, {hi:.5g}]"
         f"  {res.verdict[k]}"

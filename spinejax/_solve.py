@@ -102,16 +102,18 @@ def _tail_forces(props, n_axial, n_tail, pulse, ts_nd, tunit, aunit, xi_field):
     w_mid = lam * sb + (L / beta) * (jnp.cos(0.5 * beta) - jnp.cos(beta))
     zeros = jnp.zeros_like(ts_nd)
     out = [zeros, zeros, zeros, jnp.zeros((ts_nd.shape[0], xi.shape[0]), dtype)]
-    # Written as broadcast-multiply-sum (not matmuls) so XLA fuses the cosines into the
-    # reductions: a (T, K) or (T, X, K) intermediate per sample would not fit a large batch.
+    # One (T, K) table of cosines per jump, then products with the (K,) and (K, X) weights:
+    # the field term as a broadcast-multiply-sum over (T, X, K) would evaluate T X K
+    # cosines (13 million at 401 saves and 65 stations: most of a solve's time).
     for tau, da in pulse.steps():
         s = ts_nd - jnp.asarray(tau, dtype) / tunit
         amp = -(jnp.asarray(da, dtype) / aunit) * g  # tail modal acceleration amplitudes (K,)
         c = jnp.where(s[:, None] >= 0, jnp.cos(omega[None, :] * s[:, None]), 0.0)  # (T, K)
-        out[0] = out[0] + jnp.sum(c * (amp * b)[None, :], axis=-1)
-        out[1] = out[1] + lam * jnp.sum(c * (amp * sb)[None, :], axis=-1)
-        out[2] = out[2] + jnp.sum(c * (amp * w_mid)[None, :], axis=-1)
-        out[3] = out[3] + jnp.sum(c[:, None, :] * (amp[None, :] * w_field)[None, :, :], axis=-1)
+        ca = c * amp[None, :]
+        out[0] = out[0] + ca @ b
+        out[1] = out[1] + lam * (ca @ sb)
+        out[2] = out[2] + ca @ w_mid
+        out[3] = out[3] + ca @ w_field.T
     return out
 
 
@@ -311,10 +313,23 @@ def serial_is_faster(devices=None) -> bool:
     return all(d.platform == "cpu" for d in devices)
 
 
-def default_stepping(devices=None) -> str:
-    """The stepping ``simulate_batch`` uses when asked for 'auto': 'per-sample' for now
-    everywhere (see the README's *Performance* for the measurement behind it)."""
-    return "per-sample"
+#: Properties whose batching gives every sample its own axial quadrature matrices.
+AXIAL_MATRIX_PROPERTIES = ("lam_bar", "L", "r")
+
+
+def default_stepping(props: Properties | None = None, devices=None) -> str:
+    """The stepping ``simulate_batch`` uses for 'auto': 'shared' (the batch as one system)
+    on CPUs when none of ``AXIAL_MATRIX_PROPERTIES`` is batched in ``props``, so that every
+    quadrature matrix is one matrix for the batch; 'per-sample' otherwise, and on
+    accelerators (not measured there yet). Measured on a 2-core CPU (README, *Performance*):
+    shared stepping 1.6x per-sample with lam_bar, L, r shared, at batch 16 to 1,024; with
+    lam_bar varying it is 1.3x at 16, even at 128 and 0.55x at 1,024 (the per-sample matrices
+    stream from memory at every stage)."""
+    if not serial_is_faster(devices):
+        return "per-sample"
+    if props is not None and any(jnp.ndim(getattr(props, k)) == 1 for k in AXIAL_MATRIX_PROPERTIES):
+        return "per-sample"
+    return "shared"
 
 
 def batch_chunk(n: int, chunk: int | str | None = "auto") -> int | None:
@@ -449,12 +464,11 @@ def simulate_batch(
     opts = _options(options, changes)
     args, static = _prepare(props, opts)
     (n,) = batched.pop()
-    if (default_stepping() if stepping == "auto" else stepping) == "shared":
+    chunk = batch_chunk(n, chunk)  # validated whichever stepping is used
+    if (default_stepping(props) if stepping == "auto" else stepping) == "shared":
         ts, shape, rtol, atol = args
         return _solve_packed_jit(props, pulse, ts, shape, rtol, atol, pulse_axis, **static)
-    return _solve_batch_jit(
-        props, pulse, *args, pulse_axis=pulse_axis, chunk=batch_chunk(n, chunk), **static
-    )
+    return _solve_batch_jit(props, pulse, *args, pulse_axis=pulse_axis, chunk=chunk, **static)
 
 
 def check(resp: Response, *, max_steps: int | None = None) -> None:

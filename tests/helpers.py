@@ -1,6 +1,7 @@
 """Test helpers shared by the test files: tree comparison, central differences, the
 straight rod's axial roots by brentq, and the small solve settings of the quick tests."""
 
+import functools
 import math
 
 import jax
@@ -48,4 +49,33 @@ def rod_roots(lam_bar, n):
     g = lambda b: b * math.tan(b) - 1.0 / lam_bar  # noqa: E731
     return np.array(
         [brentq(g, k * math.pi + 1e-12, (k + 0.5) * math.pi - 1e-12, xtol=1e-15) for k in range(n)]
+    )
+
+
+# The paper's 20 G case in the FD reference's non-dimensional units (length r, time r/c):
+# L-bar / r, lambda = lam_bar L / r, Y0 / r, the 20 G acceleration, and 40 ms sampled at 1059
+# points. tests/test_against_fd.py and tests/test_reference_fd.py both need its 256-cell
+# refined split solution (~80 s): computed once per worker (the tests share an xdist group).
+PAPER_ND = dict(L=34.15559772296015, lam=0.33 * 34.15559772296015, Y0=3.795066413662239)
+A20X = 0.002093299208548005
+TSP = np.linspace(0.0, 105.82, 1059)
+
+
+@functools.cache
+def paper_fd(supports: str, n_cells: int, axial_refine: int) -> dict:
+    """The FD reference on the paper's 20 G case at the times ``TSP`` (split rod, refined
+    remainder), cached: ``fd_solve`` is deterministic in its arguments."""
+    from reference_fd import fd_solve
+
+    p = PAPER_ND
+    return fd_solve(
+        p["L"],
+        p["lam"],
+        p["Y0"],
+        A20X,
+        TSP,
+        supports=supports,
+        n_cells=n_cells,
+        split=True,
+        axial_refine=axial_refine,
     )

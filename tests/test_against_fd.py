@@ -10,19 +10,25 @@ measured: deflection 4e-5, base force 2.6e-3 / 2.1e-3, fibre stress 2.2e-3 / 7e-
 
 import numpy as np
 import pytest
-from reference_fd import fd_solve
+from helpers import PAPER_ND, TSP, paper_fd
 
 import spinejax as sj
+
+# one xdist worker runs this file and its partner (test_against_fd / test_reference_fd): the
+# paper's 256-cell FD solution (helpers.paper_fd, cached) is computed once for both
+pytestmark = pytest.mark.xdist_group("paper_fd")
 
 
 @pytest.mark.parametrize("supports", ["pinned", "clamped"])
 def test_modal_defaults_agree_with_finite_differences(paper, supports):
     p = paper
-    ts = np.linspace(0.0, 0.040, 201)
-    T, L, lam, Y0 = (float(v) for v in (p.time_unit, p.L_nd, p.lam_nd, p.Y0_nd))
-    a = 20 * sj.G0 / float(p.accel_unit)
-    fd = fd_solve(L, lam, Y0, a, ts / T, supports=supports, n_cells=256, split=True, axial_refine=4)
-    r = sj.simulate(p, sj.constant(20), ts=ts, supports=supports)
+    Y0 = PAPER_ND["Y0"]
+    assert np.isclose(Y0, float(p.Y0_nd), rtol=1e-14)  # the FD case is the paper's
+    # every 5th FD time (212 of 1059 over 0-40 ms), in seconds for the modal solve
+    idx = np.arange(0, TSP.size, 5)
+    keys = ("midspan_deflection", "base_force", "midspan_force", "midspan_curvature_change")
+    fd = {k: np.asarray(paper_fd(supports, 256, 4)[k])[idx] for k in keys}
+    r = sj.simulate(p, sj.constant(20), ts=TSP[idx] * float(p.time_unit), supports=supports)
     d_r = float(p.d / p.r)
     ref = {
         "midspan_deflection": (fd["midspan_deflection"] - Y0) * float(p.r),

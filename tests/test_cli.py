@@ -31,6 +31,9 @@ from spinejax._misc import new_figure
 from spinejax._report import plots as report_plots
 from spinejax._report import solve_settings
 
+# one xdist worker runs this file: its module fixtures (and caches) are built once
+pytestmark = pytest.mark.xdist_group("cli")
+
 FAST = ["--duration-ms", "5", "--n-axial", "8", "--n-bending", "4"]
 IN, LBF, PSI = 0.0254, 4.4482216152605, 6894.757293168361
 
@@ -666,3 +669,22 @@ def test_debug_prints_the_traceback(argv, monkeypatch, capsys, tmp_path):
     last = err.strip().splitlines()[-1]
     assert "internal error" in last and "traceback is above" in last
     assert list(tmp_path.iterdir()) == []  # no file when it is printed
+
+
+def test_in_theory_force_minimum_follows_the_same_tension_rule():
+    # A base force that starts at its truncation residual (0.4 at t = 0, exact value 0),
+    # leaves the theory at the 4th save and only then dips to real tension (-50): the whole
+    # run's minimum is tension, the in-theory minimum (-0.3, within 2 x the residual) is not.
+    from types import SimpleNamespace
+
+    from spinejax._report.peaks import peak_entry, tension_check
+
+    resp = SimpleNamespace(
+        t=np.linspace(0.0, 0.004, 5),
+        valid=np.array([True, True, True, False, False]),
+        base_force=np.array([0.4, 900.0, -0.3, 500.0, -50.0]),
+    )
+    e = tension_check(peak_entry(resp, "base_force", "min", None, "si"), resp, "base_force")
+    assert e["tension"] is True and e["value_si"] == -50.0 and e["outside_theory"]
+    inside = e["in_theory"]
+    assert inside["tension"] is False and inside["value"] is None and "no tension" in inside["note"]

@@ -16,6 +16,9 @@ import spinejax as sj
 from spinejax import CampaignError, coverage_study, fit, load_campaign, read_series
 from spinejax._cli import main
 
+# one xdist worker runs this file: its module fixtures (and caches) are built once
+pytestmark = pytest.mark.xdist_group("fit")
+
 ROOT = Path(__file__).resolve().parents[1]
 FT = 0.3048
 PSI = 6894.757293168361

@@ -12,6 +12,9 @@ from helpers import SHORT, finite_difference_jvp, tree_allclose
 import spinejax as sj
 from spinejax._solve import batch_chunk, serial_is_faster
 
+# one xdist worker runs this file: its module fixtures (and caches) are built once
+pytestmark = pytest.mark.xdist_group("gradients")
+
 # Short window and few modes keep each compile cheap; rtol 1e-12 makes the solution smooth in
 # the parameters to ~1e-12, so a central difference with a relative step 1.5e-6 is accurate to
 # ~1e-7 and the rel 1e-5 is a real test.
@@ -110,7 +113,9 @@ def test_batch_equals_single_and_isolates_failures(paper, chunk):
     batch = jax.tree_util.tree_map(lambda v: jnp.stack([v] * 3), paper)
     batch = eqx.tree_at(lambda p: p.E, batch, Es)
     pulses = sj.Constant(amplitude=jnp.array([20.0, 10.0, 15.0]) * sj.G0)
-    out = sj.simulate_batch(batch, pulses, pulse_axis=0, chunk=chunk, options=opts)
+    out = sj.simulate_batch(
+        batch, pulses, pulse_axis=0, chunk=chunk, options=opts, stepping="per-sample"
+    )
     ok = np.asarray(out.ok)
     assert ok.tolist() == [True, False, True]
     assert int(out.result[1]) == int(dfx.RESULTS.max_steps_reached._value)
@@ -139,7 +144,9 @@ def test_batch_with_shared_scalar_fields_equals_single(paper, chunk):
     Es = jnp.array([6.9e7, 9e7])
     y0s = jnp.array([0.03, 0.04])
     batch = eqx.tree_at(lambda p: (p.E, p.Y0), paper, (Es, y0s))
-    out = sj.simulate_batch(batch, sj.constant(20), chunk=chunk, options=SHORT)
+    out = sj.simulate_batch(
+        batch, sj.constant(20), chunk=chunk, options=SHORT, stepping="per-sample"
+    )
     assert out.midspan_stress_total.shape == (2, 6)
     for i in range(2):
         single = sj.simulate(

@@ -3,6 +3,7 @@ per-sample solves, shared matrices where the properties allow, failures kept to 
 no recompilation on new values."""
 
 import equinox as eqx
+import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
@@ -81,4 +82,8 @@ def test_stepping_is_validated(paper):
     batch = _batch(paper, [0.9, 1.1])
     with pytest.raises(sj.OptionError, match="stepping"):
         sj.simulate_batch(batch, sj.constant(20.0), options=OPTS, stepping="lockstep")
-    assert sj.default_stepping() in ("per-sample", "shared")
+    # 'auto': shared on a CPU unless a property that moves the axial matrices is batched
+    cpu = jax.default_backend() == "cpu"
+    assert sj.default_stepping(batch) == "per-sample"  # lam_bar varies
+    shared_lam = eqx.tree_at(lambda p: p.E, paper, jnp.asarray([0.9, 1.1]) * paper.E)
+    assert sj.default_stepping(shared_lam) == ("shared" if cpu else "per-sample")

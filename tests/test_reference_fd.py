@@ -5,8 +5,12 @@ Pure NumPy/SciPy; the whole file runs in under two minutes on 2 cores (~105 s)."
 import numpy as np
 import pytest
 from exact_rod import StraightRod, straight_rod_exact, straight_rod_step
-from helpers import central_difference, rod_roots
+from helpers import A20X, PAPER_ND, TSP, central_difference, paper_fd, rod_roots
 from reference_fd import fd_solve, make_system
+
+# one xdist worker runs this file and its partner (test_against_fd / test_reference_fd): the
+# paper's 256-cell FD solution (helpers.paper_fd, cached) is computed once for both
+pytestmark = pytest.mark.xdist_group("paper_fd")
 
 L = 34.15559772296015
 LAM = 0.33 * L
@@ -257,9 +261,10 @@ def test_closed_form_rod_matches_method_of_steps():
 # --------------------------------------------------------------------------
 # split=True: u = u_rod (exact) + w (FD)
 # --------------------------------------------------------------------------
-A20X = 0.002093299208548005  # 20 G, exact non-dimensional value
-TP = 105.82
-TSP = np.linspace(0.0, TP, 1059)
+# the paper's 20 G case (A20X, TSP) is shared with test_against_fd through helpers
+TP = float(TSP[-1])
+
+assert (L, LAM, Y0) == (PAPER_ND["L"], PAPER_ND["lam"], PAPER_ND["Y0"])
 
 
 def test_split_straight_rod_is_exact():
@@ -431,10 +436,7 @@ def test_refined_split_grid_convergence_forces(paper_runs):
     # mid-span forces converge at ~h^2 (1.8 here; 2.1 on 128-256-512), with N = 256
     # about 6e-4 of the peak from the converged value.  The head force stays ~h^1
     # (corner of the characteristics at the pinned, mass-loaded end).
-    rf = {
-        n: fd_solve(L, LAM, Y0, A20X, TSP, n_cells=n, split=True, axial_refine=4)
-        for n in (64, 128, 256)
-    }
+    rf = {n: paper_fd("pinned", n, 4) for n in (64, 128, 256)}
     sp = {n: paper_runs[n, True] for n in (64, 128, 256)}
     for key in ("base_force", "midspan_force", "head_force", "midspan_deflection"):
         d, p = _rel_orders(rf, key)
