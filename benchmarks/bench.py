@@ -107,7 +107,8 @@ b = batch_of(p, n, shared={shared})
 step = {stepping!r}
 f = jax.jit(jax.shard_map(
     lambda b: sj.simulate_batch(b, pulse, n_save=41, chunk=1, stepping=step).ok,
-    mesh=mesh, in_specs=(P("s"),), out_specs=P("s"), check_vma=False))
+    mesh=mesh, in_specs=(jax.tree_util.tree_map(lambda v: P("s") if v.ndim else P(), b),),
+    out_specs=P("s"), check_vma=False))
 jax.block_until_ready(f(batch_of(p, 2 * len(jax.devices()), shared={shared})))  # compile small
 f = f.lower(b).compile()
 t0 = time.perf_counter(); jax.block_until_ready(f(b)); t = time.perf_counter() - t0

@@ -317,17 +317,25 @@ def serial_is_faster(devices=None) -> bool:
 AXIAL_MATRIX_PROPERTIES = ("lam_bar", "L", "r")
 
 
+#: The smallest batch ``default_stepping`` packs into one system (one sample gains nothing).
+MIN_SHARED_BATCH = 16
+
+
 def default_stepping(props: Properties | None = None, devices=None) -> str:
     """The stepping ``simulate_batch`` uses for 'auto': 'shared' (the batch as one system)
-    on CPUs when none of ``AXIAL_MATRIX_PROPERTIES`` is batched in ``props``, so that every
-    quadrature matrix is one matrix for the batch; 'per-sample' otherwise, and on
-    accelerators (not measured there yet). Measured on a 2-core CPU (README, *Performance*):
-    shared stepping 1.6x per-sample with lam_bar, L, r shared, at batch 16 to 1,024; with
-    lam_bar varying it is 1.3x at 16, even at 128 and 0.55x at 1,024 (the per-sample matrices
-    stream from memory at every stage)."""
-    if not serial_is_faster(devices):
+    on CPUs for a batch of at least ``MIN_SHARED_BATCH`` samples in which none of
+    ``AXIAL_MATRIX_PROPERTIES`` is batched (every quadrature matrix is then one matrix for
+    the batch); 'per-sample' otherwise, and on accelerators (not measured there yet).
+    Measured on a 2-core CPU (``benchmarks/stepping.py``, README *Performance*): with
+    lam_bar, L, r shared, shared stepping is 1.5-1.9x per-sample at batch 16 to 1,000 and
+    0.8x at batch 1; with lam_bar varying it is 1.15x at 100 but 0.7x at 1,000 (the
+    per-sample axial matrices stream from memory at every stage)."""
+    if not serial_is_faster(devices) or props is None:
         return "per-sample"
-    if props is not None and any(jnp.ndim(getattr(props, k)) == 1 for k in AXIAL_MATRIX_PROPERTIES):
+    leaves = [v for v in jax.tree_util.tree_leaves(props) if jnp.ndim(v) == 1]
+    if not leaves or jnp.shape(leaves[0])[0] < MIN_SHARED_BATCH:
+        return "per-sample"
+    if any(jnp.ndim(getattr(props, k)) == 1 for k in AXIAL_MATRIX_PROPERTIES):
         return "per-sample"
     return "shared"
 

@@ -85,5 +85,8 @@ def test_stepping_is_validated(paper):
     # 'auto': shared on a CPU unless a property that moves the axial matrices is batched
     cpu = jax.default_backend() == "cpu"
     assert sj.default_stepping(batch) == "per-sample"  # lam_bar varies
-    shared_lam = eqx.tree_at(lambda p: p.E, paper, jnp.asarray([0.9, 1.1]) * paper.E)
+    E = jnp.linspace(0.8, 1.2, 16) * paper.E
+    shared_lam = eqx.tree_at(lambda p: p.E, paper, E)
     assert sj.default_stepping(shared_lam) == ("shared" if cpu else "per-sample")
+    small = eqx.tree_at(lambda p: p.E, paper, E[:4])  # below MIN_SHARED_BATCH: no gain
+    assert sj.default_stepping(small) == "per-sample"
