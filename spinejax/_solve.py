@@ -327,7 +327,7 @@ def default_stepping(props: Properties | None = None, devices=None) -> str:
     ``AXIAL_MATRIX_PROPERTIES`` is batched (every quadrature matrix is then one matrix for
     the batch); 'per-sample' otherwise, and on accelerators (not measured there yet).
     Measured on a 2-core CPU (``benchmarks/stepping.py``, README *Performance*): with
-    lam_bar, L, r shared, shared stepping is 1.5-1.9x per-sample at batch 16 to 1,000 and
+    lam_bar, L, r shared, shared stepping is 1.5-2.0x per-sample at batch 16 to 1,000 and
     0.8x at batch 1; with lam_bar varying it is 1.15x at 100 but 0.7x at 1,000 (the
     per-sample axial matrices stream from memory at every stage)."""
     if not serial_is_faster(devices) or props is None:
