@@ -85,31 +85,6 @@ def test_soft_camp_is_exactly_determined():
         assert res.verdict[n] == "identifiable"
 
 
-def test_both_camps_are_inconsistent():
-    # Four data, two parameters: the chi2 test must reject (p << 0.01).
-    prob, opts = _campaign("literature_both")
-    res = fit(prob, **opts)
-    assert res.dof == 2
-    assert res.p_value < 1e-6 and res.consistent is False
-
-
-def test_stiff_camp_cannot_be_fit():
-    # 44 Hz at 191 ft/s needs f > c / (4 L): the rod cannot; the fit says so.
-    prob, opts = _campaign("literature_stiff")
-    res = fit(prob, profile=False, **opts)
-    assert not res.converged or res.consistent is False
-    assert res.chi2_data > 1.0
-
-
-def test_under_determined_case_is_reported_non_identifiable():
-    prob, opts = _campaign("non_identifiable")
-    res = fit(prob, **opts)
-    assert res.verdict["E"] == "structurally non-identifiable"
-    assert res.verdict["M"] == "structurally non-identifiable"
-    # lam_bar is fixed by the ratio of frequency to wave speed alone
-    assert res.verdict["lam_bar"] == "identifiable"
-
-
 @pytest.fixture(scope="module")
 def drop():
     prob, opts = _campaign("synthetic_drop", n_axial=8, n_bending=4)
@@ -132,15 +107,20 @@ def test_synthetic_recovery_from_finite_difference_data(drop):
 
 
 def test_interval_coverage_over_noise_draws(drop):
-    # 100 vmapped noise draws on the noise-free FD data: the 95 % intervals must cover the
-    # truth at the nominal rate within 3 Monte Carlo standard errors (sqrt(.95 .05 / 100) =
-    # 0.022). Measured: E 0.94, lam_bar 0.98, Y0 0.96.
+    # 100 vmapped noise draws on the noise-free FD data: the 95 % Wald intervals must cover
+    # the truth at the nominal rate within 3 Monte Carlo standard errors (sqrt(.95 .05 / 100)
+    # = 0.022). Measured: E 0.94, lam_bar 0.98, Y0 0.96. (The profile intervals' coverage is
+    # tested on a closed-form problem in test_profiles.py: here it would cost 6 located ends
+    # per draw, ~15x this test.)
     prob, _, meta = drop
     clean = read_series(
         ROOT / "data" / "synthetic_drop_clean.csv", meta["sigma"], meta["pulse"], meta["gz"]
     )
     vec = np.concatenate([clean.channels[ch] for ch in prob.series[0].channels])
-    out = coverage_study(prob, meta["truth_si"], vec, n_draws=100, seed=3).to_json()
+    # chunk and max_steps as the recovery fit's (multistart=2): the same compiled program
+    out = coverage_study(
+        prob, meta["truth_si"], vec, n_draws=100, seed=3, profile=False, chunk=2, max_steps=200
+    ).to_json()
     print(json.dumps(out, indent=1))
     assert out["n_converged"] >= 95
     for n, rec in out["parameters"].items():

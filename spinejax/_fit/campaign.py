@@ -39,6 +39,7 @@ FIT_KEYS: dict[str, tuple[Any, str]] = {
     "max_steps": (lambda v: _is_int(v) and v >= 1, "an integer >= 1"),
     "profile_points": (lambda v: _is_int(v) and v >= 2, "an integer >= 2"),
     "profile": (lambda v: isinstance(v, bool), "true or false"),
+    "valid_only": (lambda v: isinstance(v, bool), "true or false"),
 }
 
 
@@ -111,7 +112,9 @@ def scalar_from_row(
     try:
         v = to_si(f"{value} {unit}", f"data {rid} value", kind)
         s = to_si(f"{sigma} {unit}", f"data {rid} sigma", kind)
-        return ScalarData(id=rid, observable=obs, value=v, sigma=s, source=row.get("source") or "")
+        return ScalarData(
+            id=rid, observable=obs, value=v, sigma=s, source=row.get("source") or "", unit=unit
+        )
     except SpinejaxInputError as e:
         raise CampaignError(f"{where}: {e}") from None
 

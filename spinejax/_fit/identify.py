@@ -2,14 +2,26 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from .._errors import OptionError
 from .._misc import progress as progress_bar
+from .._observables import OBSERVABLES
+from .._solve import simulate
+from .._units import shown_unit
 from .optimise import multistart as run_multistart
+from .optimise import start_points
 from .problem import Problem
-from .result import FitResult, ParameterFit, Profile, si_unit
-from .uncertainty import curvature, goodness_of_fit, profile_grids, profile_interval, verdicts
+from .profiles import ProfileScan, profile_scan
+from .result import NO_INTERVAL, FitResult, ParameterFit, Profile, si_unit
+from .uncertainty import curvature, goodness_of_fit, profile_of, verdicts
+
+#: An observation whose whitened residual at the best fit exceeds this is named in the
+#: warnings of a rejected or unconverged fit (1 sigma: with few data a rejected fit can
+#: spread its misfit over all of them).
+MISFIT_SIGMAS = 1.0
 
 
 def fit(
@@ -23,6 +35,7 @@ def fit(
     progress: bool = False,
     method: str = "lm",
     learning_rate: float = 0.05,
+    valid_only: bool = False,
 ) -> FitResult:
     """Fit ``problem`` and say how well its parameters are determined.
 
@@ -30,76 +43,228 @@ def fit(
     ``max_steps`` steps per start) or optax Adam on chi^2 (``method='adam'``, ``max_steps``
     iterations at ``learning_rate`` in the unconstrained space), from ``multistart`` starts
     (the campaign's, then draws with ``seed``). Then the Gauss-Newton covariance, the
-    profile likelihoods on ``profile_points`` points per parameter (``profile=False`` skips
-    them), a verdict per parameter and the chi^2 test. ``progress`` shows a bar on stderr.
+    profile likelihoods on ``profile_points`` points per parameter with each 95 % interval
+    end located to a tolerance (``profile=False`` skips them), a verdict per parameter and
+    the chi^2 test. Every batch of fits (starts, profile points, interval ends) runs
+    ``multistart`` problems at a time through one compiled program, so a second fit of a
+    campaign of the same shape compiles nothing (``fit_compile_count``).
+
+    Validity: the series points outside the moderate-rotation theory at the estimate are
+    counted (``FitResult.outside_theory``) and warned about; ``valid_only`` drops them and
+    fits again from the estimate. ``progress`` shows a bar on stderr.
 
     Returns a ``FitResult`` (estimates in SI, standard errors, Wald and profile 95 %
-    intervals, verdicts, correlations, chi^2 and its p-value, a converged flag)."""
+    intervals, verdicts, correlations, chi^2 and its p-value, a converged flag, warnings
+    in words)."""
     if profile and not (isinstance(profile_points, int) and profile_points >= 2):
         raise OptionError(f"profile_points: got {profile_points!r}, expected an integer >= 2")
     if not (isinstance(max_steps, int) and max_steps >= 1):
         raise OptionError(f"max_steps: got {max_steps!r}, expected an integer >= 1")
-    rfn = problem.residual_fn()
+    if not isinstance(valid_only, bool):
+        raise OptionError(f"valid_only: got {valid_only!r}, expected True or False")
+    kw = dict(
+        multistart=multistart,
+        seed=seed,
+        max_steps=max_steps,
+        profile_points=profile_points,
+        profile=profile,
+        progress=progress,
+        method=method,
+        learning_rate=learning_rate,
+    )
+    res = _fit(problem, **kw)
+    if valid_only and any(n for n, _ in res.outside_theory.values()):
+        kept, dropped = within_theory(problem, res)
+        start = kept.replace(
+            free=tuple(dataclasses.replace(f, start=res.estimate[f.name]) for f in kept.free)
+        )
+        res = dataclasses.replace(_fit(start, **kw), dropped=dropped)
+    return res
+
+
+def within_theory(problem: Problem, res: FitResult) -> tuple[Problem, dict[str, int]]:
+    """``problem`` with every series fitted only before its first time outside the theory
+    at the estimate of ``res`` (``SeriesData.t_max``: the samples stay, with weight 0, so
+    the compiled fit is reused); and series id -> data points dropped."""
+    series, dropped = [], {}
+    for s in problem.series:
+        _, t_bad = res.outside_theory.get(s.id, (0, None))
+        if t_bad is None:
+            series.append(s)
+            continue
+        keep = np.asarray(s.times) < t_bad
+        if keep.sum() < 1:
+            raise OptionError(
+                f"valid_only: series {s.id!r} is outside the theory from its first sample "
+                f"({t_bad * 1e3:.4g} ms): nothing of it is within the theory"
+            )
+        dropped[s.id] = int((~keep).sum()) * len(s.channels)
+        series.append(dataclasses.replace(s, t_max=t_bad))
+    return problem.replace(series=tuple(series)), dropped
+
+
+def _outside_theory(problem: Problem, x: dict[str, float]) -> dict[str, tuple[int, float | None]]:
+    """series id -> (data points outside the moderate-rotation theory at ``x``, the first
+    such time [s])."""
+    p = problem.base.replace(**x)
+    out = {}
+    for s in problem.series:
+        ps = p.replace(**s.overrides) if s.overrides else p
+        r = simulate(ps, s.pulse, options=problem.options, ts=np.asarray(s.times), throw=False)
+        bad = ~np.asarray(r.valid) & s.used
+        t_bad = float(np.asarray(s.times)[bad][0]) if bad.any() else None
+        out[s.id] = (int(bad.sum()) * len(s.channels), t_bad)
+    return out
+
+
+def _misfits(problem: Problem, pred: np.ndarray, data: np.ndarray, sigma: np.ndarray) -> list:
+    """Sentences naming the observations the best fit misses by more than
+    ``MISFIT_SIGMAS`` sigma (scalars) or by an rms of that (each series channel), worst
+    first, in the data file's units."""
+    out = []
+    for j, d in enumerate(problem.scalars):
+        r = (pred[j] - data[j]) / sigma[j]
+        if abs(r) > MISFIT_SIGMAS:
+            kind = OBSERVABLES[d.observable][0]
+            label, f = shown_unit(kind, f"1 {d.unit}" if d.unit else None)
+            out.append(
+                (
+                    abs(r),
+                    f"observation {d.id} ({d.observable}) is not reproduced: measured "
+                    f"{data[j] * f:.4g} +- {sigma[j] * f:.3g} {label}, the closest the model "
+                    f"comes is {pred[j] * f:.4g} {label} ({r:+.1f} sigma)",
+                )
+            )
+    j = len(problem.scalars)
+    for s in problem.series:
+        for ch in s.channels:
+            n = len(s.times)
+            w = ((pred[j : j + n] - data[j : j + n]) / sigma[j : j + n])[s.used]
+            rms = float(np.sqrt(np.mean(w**2)))
+            if rms > MISFIT_SIGMAS:
+                out.append(
+                    (rms, f"series {s.id}, {ch} is not reproduced: rms misfit {rms:.2f} sigma")
+                )
+            j += n
+    return [m for _, m in sorted(out, key=lambda x: -x[0])]
+
+
+def _fit(
+    problem: Problem,
+    *,
+    multistart: int,
+    seed: int,
+    max_steps: int,
+    profile_points: int,
+    profile: bool,
+    progress: bool,
+    method: str,
+    learning_rate: float,
+) -> FitResult:
+    res = problem.residuals()
     k = len(problem.free)
-    k_free = len(problem.free)
+    chunk = multistart
     with progress_bar(
         2 + int(profile), desc=f"fit: {multistart} starts", enabled=progress, unit="stage"
     ) as bar:
-        # each stage is one compiled, vmapped batch: progress is per stage, not per start
-        best = run_multistart(
+        # each stage is one or more compiled, vmapped batches: progress is per stage
+        best, batch = run_multistart(
             problem,
-            rfn,
+            res,
             n=multistart,
             seed=seed,
             max_steps=max_steps,
             method=method,
             learning_rate=learning_rate,
+            chunk=chunk,
         )
         bar.update(1)
         bar.set_description("fit: curvature")
-        z = best.z
-        curv = curvature(rfn, z)
+        z = np.asarray(best.z)
+        z_start = np.asarray(start_points(problem, multistart, seed)[best.index])
+        curv = curvature(batch.jacobian[best.index], batch.residuals[best.index])
         converged = best.converged and curv.stationary()
         bar.update(1)
 
+        scan: ProfileScan | None = None
         if profile:
-            bar.set_description(f"fit: profiles ({k_free} x {profile_points} points)")
-            grids, dchi = profile_grids(rfn, z, curv.se_z, best.chi2, profile_points, max_steps)
+            bar.set_description(f"fit: profiles ({k} x {profile_points} points)")
+            scan = profile_scan(
+                res,
+                z,
+                curv.se_z,
+                best.chi2,
+                n=profile_points,
+                chunk=chunk,
+                max_steps=max_steps,
+            )
             bar.update(1)
-            profiles = {
-                f.name: profile_interval(f, grids[i], dchi[i], float(z[i]))
-                for i, f in enumerate(problem.free)
-            }
-        else:
-            profiles = {f.name: Profile() for f in problem.free}
+    profiles = {
+        f.name: (profile_of(f, scan, i) if scan is not None else Profile())
+        for i, f in enumerate(problem.free)
+    }
+    verdict = verdicts(problem, curv, profiles, profile, z=z, z_start=z_start, converged=converged)
 
-    verdict = verdicts(problem, curv, profiles, profile)
+    r = batch.residuals[best.index]
+    dvec, svec = problem.data_vector()
+    n_rows, n_data = len(dvec), problem.n_data
+    chi2_data = float(np.sum(r[:n_rows] ** 2))
+    dof, p_value, consistent = goodness_of_fit(chi2_data, n_data, k)
+    rejected = consistent is False
     se_z = curv.se_z
     parameters = {}
     for i, f in enumerate(problem.free):
         x = float(f.from_z(z[i]))
+        v = verdict[f.name]
+        hide = v.label in NO_INTERVAL
+        prof = profiles[f.name]
+        if hide:
+            prof = dataclasses.replace(prof, lower=None, upper=None)
         parameters[f.name] = ParameterFit(
             name=f.name,
             estimate=x,
             unit=si_unit(f.name),
-            standard_error=float(se_z[i] * f.dx_dz(x)),
-            wald_95=(
+            standard_error=None if hide else float(se_z[i] * f.dx_dz(x)),
+            wald_95=(None, None)
+            if hide
+            else (
                 float(f.from_z(z[i] - 1.96 * se_z[i])),
                 float(f.from_z(z[i] + 1.96 * se_z[i])),
             ),
-            profile=profiles[f.name],
-            verdict=verdict[f.name],
+            profile=prof,
+            verdict=v,
             shown=f.shown(),
+            conditional=rejected,
         )
 
-    r = np.asarray(rfn(z))
-    n_data = problem.n_data
-    chi2_data = float(np.sum(r[:n_data] ** 2))
-    dof, p_value, consistent = goodness_of_fit(chi2_data, n_data, k)
-    dvec, svec = problem.data_vector()
+    pred = batch.predictions[best.index]
+    estimate = {f.name: parameters[f.name].estimate for f in problem.free}
+    outside = _outside_theory(problem, estimate) if problem.series else {}
+    warnings = []
+    if rejected:
+        pv = (
+            "an exactly determined problem it cannot match"
+            if p_value is None
+            else (f"p = {p_value:.2g}")
+        )
+        warnings.append(
+            f"the model is rejected: chi2 = {chi2_data:.4g} on {dof} degrees of freedom "
+            f"({pv}); every interval below is conditional on a model the data reject"
+        )
+    if rejected or not converged:
+        warnings += _misfits(problem, pred, dvec, svec)
+    if not converged:
+        warnings.append("the fit did not converge to a stationary point")
+    for sid, (n, t) in outside.items():
+        if n:
+            assert t is not None
+            warnings.append(
+                f"series {sid}: {n} data points (from {t * 1e3:.4g} ms on) lie outside the "
+                "moderate-rotation theory at the estimate; valid_only = true drops them"
+            )
     return FitResult(
         problem=problem,
-        z=np.asarray(z),
+        z=z,
         parameters=parameters,
         correlation=curv.correlation,
         chi2=best.chi2,
@@ -110,7 +275,9 @@ def fit(
         converged=converged,
         starts=best.starts,
         fisher_eigenvalues=curv.eigenvalues,
-        predictions=np.asarray(problem.predictions(z)),
+        predictions=pred,
         data=dvec,
         sigma=svec,
+        warnings=tuple(warnings),
+        outside_theory=outside,
     )

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Callable
+from typing import NamedTuple
 
 import equinox as eqx
 import jax
@@ -18,18 +19,16 @@ import jax.numpy as jnp
 import numpy as np
 import optax
 import optimistix as optx
-from jaxtyping import Array, Bool, Float
+from jaxtyping import Array, Bool, Float, Int
 
 from .._errors import OptionError
-from .problem import Problem
+from .problem import Problem, Residuals
 
 METHODS = ("lm", "adam")
 
-Residuals = Callable[..., Array]
-
 
 def levenberg_marquardt(
-    fn: Residuals, z0: Float[Array, " k"], max_steps: int, args=None
+    fn: Callable[..., Array], z0: Float[Array, " k"], max_steps: int, args=None
 ) -> tuple[Float[Array, " k"], Float[Array, ""], Bool[Array, ""]]:
     """Minimise sum(fn(z, args)^2) from ``z0`` by optimistix's Levenberg-Marquardt (rtol
     1e-9, atol 1e-12, at most ``max_steps``). Returns (z, chi^2 at z, converged flag)."""
@@ -42,7 +41,7 @@ def levenberg_marquardt(
 
 
 def adam(
-    rfn: Residuals, z0: Float[Array, " k"], steps: int, learning_rate: float
+    rfn: Callable[..., Array], z0: Float[Array, " k"], steps: int, learning_rate: float
 ) -> tuple[Float[Array, " k"], Float[Array, ""], Bool[Array, ""]]:
     """optax Adam on chi^2(z) = sum(rfn(z)^2): ``steps`` iterations at ``learning_rate`` in a
     lax.scan (vmappable). Returns (z, chi^2 at z, chi^2 finite)."""
@@ -66,16 +65,111 @@ def adam(
     return z, c, jnp.isfinite(c)
 
 
+class Batch(NamedTuple):
+    """Per problem of a batch of (held) fits: ``z`` (B, k) where each ended; ``chi2`` (B,)
+    the objective there; ``ok`` (B,) converged to a finite objective; ``residuals`` (B, m)
+    and ``jacobian`` (B, m, k) of the whitened residuals there (the Gauss-Newton picture,
+    with the held component's column included); ``predictions`` (B, n_rows) [SI]."""
+
+    z: np.ndarray
+    chi2: np.ndarray
+    ok: np.ndarray
+    residuals: np.ndarray
+    jacobian: np.ndarray
+    predictions: np.ndarray
+
+
+@eqx.filter_jit
+def _solve_chunk(res, z0, held, held_value, data, max_steps, method, learning_rate):
+    k = z0.shape[-1]
+
+    def one(z0, i, v, d):
+        mask = jnp.arange(k, dtype=i.dtype) == i  # i = -1: nothing held
+
+        def fn(z, a=None):
+            return res(jnp.where(mask, v, z), d)
+
+        start = jnp.where(mask, v, z0)
+        if method == "lm":
+            z, c, ok = levenberg_marquardt(fn, start, max_steps)
+        else:
+            z, c, ok = adam(fn, start, max_steps, learning_rate)
+        z = jnp.where(mask, v, z)
+
+        def both(zz):
+            pred = res.predictions(zz)
+            r = res.whiten(zz, pred, d)
+            return r, (r, pred)
+
+        J, (r, pred) = jax.jacfwd(both, has_aux=True)(z)
+        return z, c, ok & jnp.isfinite(c), r, J, pred
+
+    return jax.vmap(one)(z0, held, held_value, data)
+
+
+def solve_batch(
+    res: Residuals,
+    z0: Float[Array, "B k"],
+    *,
+    held: Int[Array, " B"] | None = None,
+    held_value: Float[Array, " B"] | None = None,
+    data: Float[Array, "B n"] | None = None,
+    chunk: int,
+    max_steps: int,
+    method: str = "lm",
+    learning_rate: float = 0.05,
+) -> Batch:
+    """Minimise sum(res(z, data_b)^2) for every problem b of a batch, from ``z0[b]``, with
+    component ``held[b]`` of z held at ``held_value[b]`` (-1: none; the profile
+    likelihoods), against ``data[b]`` [SI] (default the problem's own; the coverage
+    study's noise draws).
+
+    The batch runs ``chunk`` problems at a time through one compiled, vmapped program
+    (padded to whole chunks), so every call with a campaign of the same shape (its names,
+    data length and ``chunk``) reuses it: multistart, profiles, interval refinement and
+    coverage draws alike. ``method``: 'lm' (optimistix Levenberg-Marquardt) or 'adam'."""
+    if method not in METHODS:
+        raise OptionError(f"method: got {method!r}, expected 'lm' or 'adam'")
+    # fixed dtypes (no weak types): every caller hits the same compiled program
+    dtype = res.data.dtype
+    z0 = jnp.asarray(z0, dtype)
+    B = z0.shape[0]
+    held = jnp.asarray(np.full(B, -1) if held is None else held, jnp.int32)
+    held_value = jnp.asarray(np.zeros(B) if held_value is None else held_value, dtype)
+    data = jnp.asarray(
+        np.broadcast_to(np.asarray(res.data), (B, res.data.shape[0])) if data is None else data,
+        dtype,
+    )
+    pad = -B % chunk
+    args = [jnp.concatenate([a, jnp.repeat(a[-1:], pad, 0)]) for a in (z0, held, held_value, data)]
+    parts = [
+        _solve_chunk(
+            res, *(a[j : j + chunk] for a in args), max_steps, method, float(learning_rate)
+        )
+        for j in range(0, B + pad, chunk)
+    ]
+    out = [np.concatenate([np.asarray(p[i]) for p in parts])[:B] for i in range(6)]
+    return Batch(*out)
+
+
+def fit_compile_count() -> int:
+    """How many programs the fits (``solve_batch``: multistart, profiles, coverage) have
+    compiled in this process; a second fit of a campaign of the same shape adds none."""
+    return _solve_chunk._cached._cache_size()
+
+
 @dataclasses.dataclass(frozen=True)
 class Multistart:
     """The outcome of a multistart: ``z`` the best point (unconstrained, shape (k,)),
     ``chi2`` the objective there (data and priors), ``converged`` whether any start
-    converged to a finite objective, ``starts`` the number of starts."""
+    converged to a finite objective, ``starts`` the number of starts, ``index`` the best
+    start's."""
 
     z: Array
     chi2: float
     converged: bool
     starts: int
+    index: int = 0
 
 
 def start_points(problem: Problem, n: int, seed: int) -> Float[Array, "n k"]:
@@ -91,36 +185,39 @@ def start_points(problem: Problem, n: int, seed: int) -> Float[Array, "n k"]:
 
 def multistart(
     problem: Problem,
-    rfn: Residuals,
+    res: Residuals,
     *,
     n: int,
     seed: int,
     max_steps: int,
     method: str = "lm",
     learning_rate: float = 0.05,
-) -> Multistart:
-    """Run ``method`` ('lm' or 'adam') from ``n`` starts (``start_points``) at once (one
-    vmapped, compiled batch) and keep the lowest finite objective of the converged ones."""
+    chunk: int | None = None,
+) -> tuple[Multistart, Batch]:
+    """Run ``method`` ('lm' or 'adam') from ``n`` starts (``start_points``), ``chunk`` (default
+    all ``n``) at a time through ``solve_batch``, and keep the lowest finite objective of
+    the converged ones. Returns the ``Multistart`` and the whole ``Batch``."""
     if not (isinstance(n, int) and not isinstance(n, bool) and n >= 1):
         raise OptionError(f"multistart: got {n!r}, expected an integer >= 1")
     if method not in METHODS:
         raise OptionError(f"method: got {method!r}, expected 'lm' or 'adam'")
-    starts = start_points(problem, n, seed)
-    if method == "lm":
-
-        def one(s):
-            return levenberg_marquardt(lambda z, a: rfn(z), s, max_steps)
-    else:
-
-        def one(s):
-            return adam(rfn, s, max_steps, learning_rate)
-
-    zs, chis, oks = eqx.filter_jit(jax.vmap(one))(starts)
-    chis_np = np.where(np.asarray(oks) & np.isfinite(np.asarray(chis)), np.asarray(chis), np.inf)
+    batch = solve_batch(
+        res,
+        start_points(problem, n, seed),
+        chunk=chunk or n,
+        max_steps=max_steps,
+        method=method,
+        learning_rate=learning_rate,
+    )
+    chis_np = np.where(batch.ok, batch.chi2, np.inf)
     best = int(np.argmin(chis_np))
-    return Multistart(
-        z=zs[best],
-        chi2=float(chis[best]),
-        converged=bool(np.isfinite(chis_np[best])),
-        starts=n,
+    return (
+        Multistart(
+            z=jnp.asarray(batch.z[best]),
+            chi2=float(batch.chi2[best]),
+            converged=bool(np.isfinite(chis_np[best])),
+            starts=n,
+            index=best,
+        ),
+        batch,
     )

@@ -11,7 +11,7 @@ from .._response import CHANNELS
 from .._units import display_unit
 from .campaign import channel_column
 from .result import FitResult
-from .uncertainty import CHI2_95_1DOF
+from .profiles import CHI2_95_1DOF
 
 FIGURES = ("fit.png", "profiles.png", "correlation.png")
 

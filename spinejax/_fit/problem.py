@@ -15,6 +15,7 @@ from collections.abc import Callable
 from typing import Any
 
 import diffrax as dfx
+import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -28,6 +29,20 @@ from .._properties import PROPERTY_FIELDS, Properties
 from .._response import CHANNELS
 from .._solve import simulate
 from .._units import shown_unit
+
+
+def from_unconstrained(z, bounded: bool, lower, upper):
+    """x(z): lower + (upper - lower) sigmoid(z) when ``bounded``, else exp(z) [SI]."""
+    return lower + (upper - lower) * jax.nn.sigmoid(z) if bounded else jnp.exp(z)
+
+
+def to_unconstrained(x, bounded: bool, lower, upper):
+    """z(x), the inverse of ``from_unconstrained``: logit((x - lower) / (upper - lower)) or
+    log(x)."""
+    if bounded:
+        u = (x - lower) / (upper - lower)
+        return jnp.log(u) - jnp.log1p(-u)
+    return jnp.log(x)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -94,29 +109,18 @@ class FreeParameter:
         """Whether the parameter has bounds (logit transform) or not (log transform)."""
         return self.lower is not None
 
-    def _span(self) -> tuple[float, float]:
-        assert self.lower is not None and self.upper is not None
-        return self.lower, self.upper
-
     def to_z(self, x):
         """Physical value(s) [SI] -> unconstrained z."""
-        if self.bounded:
-            lo, hi = self._span()
-            u = (x - lo) / (hi - lo)
-            return jnp.log(u) - jnp.log1p(-u)
-        return jnp.log(x)
+        return to_unconstrained(x, self.bounded, self.lower, self.upper)
 
     def from_z(self, z):
         """Unconstrained z -> physical value(s) [SI]."""
-        if self.bounded:
-            lo, hi = self._span()
-            return lo + (hi - lo) * jax.nn.sigmoid(z)
-        return jnp.exp(z)
+        return from_unconstrained(z, self.bounded, self.lower, self.upper)
 
     def dx_dz(self, x):
         """dx/dz at physical value ``x`` (the delta method's factor)."""
-        if self.bounded:
-            lo, hi = self._span()
+        if self.lower is not None and self.upper is not None:
+            lo, hi = self.lower, self.upper
             return (x - lo) * (hi - x) / (hi - lo)
         return x
 
@@ -124,13 +128,15 @@ class FreeParameter:
 @dataclasses.dataclass(frozen=True)
 class ScalarData:
     """One scalar observation: ``id``; ``observable`` (a key of ``OBSERVABLES``); ``value``
-    and ``sigma`` (> 0) in the observable's SI unit; ``source`` (free text)."""
+    and ``sigma`` (> 0) in the observable's SI unit; ``source`` (free text); ``unit`` the
+    unit the data file wrote it in (messages show it; '' for SI)."""
 
     id: str
     observable: str
     value: float
     sigma: float
     source: str = ""
+    unit: str = ""
 
     def __post_init__(self):
         if self.observable not in OBSERVABLES:
@@ -154,7 +160,9 @@ class SeriesData:
     (T,), strictly increasing; ``channels``: channel name (a key of ``CHANNELS``) -> values
     [SI], shape (T,); ``sigmas``: channel -> sigma [SI] (> 0); ``overrides``: properties of
     this specimen only [SI]; ``columns``: channel -> the data file's column name (its unit
-    suffix, e.g. ``base_force_lbf``, is the unit figures show it in; SI when absent)."""
+    suffix, e.g. ``base_force_lbf``, is the unit figures show it in; SI when absent);
+    ``t_max`` [s]: samples at or after it stay in the data vector but are not fitted
+    (weight 0; ``fit(valid_only=True)`` sets it where the theory ends), None: all used."""
 
     id: str
     pulse: Pulse
@@ -163,6 +171,13 @@ class SeriesData:
     sigmas: dict[str, float]
     overrides: dict[str, float] = dataclasses.field(default_factory=dict)
     columns: dict[str, str] = dataclasses.field(default_factory=dict)
+    t_max: float | None = None
+
+    @property
+    def used(self) -> np.ndarray:
+        """(T,) whether each sample is fitted (before ``t_max``)."""
+        t = np.asarray(self.times)
+        return np.ones(t.shape, bool) if self.t_max is None else t < self.t_max
 
     def __post_init__(self):
         t = np.asarray(self.times)
@@ -187,6 +202,83 @@ class SeriesData:
                     f"series {self.id!r}: override of unknown property {k!r}; expected one of "
                     f"{sorted(PROPERTY_FIELDS)}"
                 )
+
+
+class Residuals(eqx.Module):
+    """The whitened residuals of a ``Problem`` as a pytree: every value (fixed properties,
+    bounds, priors, data, sigmas, save times, pulse parameters) is an array leaf and only
+    what shapes the program (the names, transforms, observables and channels) is static, so
+    the fit's compiled programs take a new campaign of the same shape (other data, starts,
+    bounds or fixed values) without recompiling.
+
+    ``res(z)`` -> r, shape (n_rows + n_priors,): w_i (m_i(theta(z)) - d_i) / sigma_i (w_i 0
+    for a sample past its series' ``t_max``, else 1), then
+    (x_j - prior_mean_j) / prior_sd_j for each parameter with a prior; ``res(z, data)``
+    the same against other data [SI], shape (n_rows,)."""
+
+    base: Properties
+    lower: Float[Array, " k"]
+    upper: Float[Array, " k"]
+    prior_mean: Float[Array, " p"]
+    prior_sd: Float[Array, " p"]
+    data: Float[Array, " n"]
+    sigma: Float[Array, " n"]
+    weight: Float[Array, " n"]
+    pulses: tuple[Pulse, ...]
+    times: tuple[Float[Array, " T"], ...]
+    overrides: tuple[dict[str, Float[Array, ""]], ...]
+    options: SolveOptions
+    names: tuple[str, ...] = eqx.field(static=True)
+    bounded: tuple[bool, ...] = eqx.field(static=True)
+    observables: tuple[str, ...] = eqx.field(static=True)
+    channels: tuple[tuple[str, ...], ...] = eqx.field(static=True)
+    priors: tuple[int, ...] = eqx.field(static=True)
+
+    def values(self, z: Float[Array, " k"]) -> Float[Array, " k"]:
+        """The physical values [SI] at ``z``, shape (k,)."""
+        return jnp.stack(
+            [
+                from_unconstrained(z[i], b, self.lower[i], self.upper[i])
+                for i, b in enumerate(self.bounded)
+            ]
+        )
+
+    def props(self, z: Float[Array, " k"]) -> Properties:
+        """The properties at ``z``."""
+        x = self.values(z)
+        return self.base.replace(**{n: x[i] for i, n in enumerate(self.names)})
+
+    def predictions(self, z: Float[Array, " k"]) -> Float[Array, " n"]:
+        """Model predictions [SI], shape (n_data,), in the order of the data vector."""
+        p = self.props(z)
+        out = [observe(o, p, options=self.options)[None] for o in self.observables]
+        for pulse, ts, over, chans in zip(
+            self.pulses, self.times, self.overrides, self.channels, strict=True
+        ):
+            r = simulate(
+                p.replace(**over) if over else p,
+                pulse,
+                options=self.options,
+                ts=ts,
+                adjoint=dfx.ForwardMode(),  # few parameters, many residuals
+                throw=False,
+            )
+            out.extend(getattr(r, ch) for ch in chans)
+        return jnp.concatenate(out)
+
+    def __call__(self, z: Float[Array, " k"], data: Float[Array, " n"] | None = None):
+        return self.whiten(z, self.predictions(z), data)
+
+    def whiten(
+        self, z: Float[Array, " k"], pred: Float[Array, " n"], data: Float[Array, " n"] | None
+    ) -> Float[Array, " m"]:
+        """The residual vector from the predictions ``pred`` at ``z`` (see the class)."""
+        d = self.data if data is None else data
+        r = self.weight * (pred - d) / self.sigma
+        if self.priors:
+            x = self.values(z)[jnp.asarray(self.priors)]
+            r = jnp.concatenate([r, (x - self.prior_mean) / self.prior_sd])
+        return r
 
 
 @dataclasses.dataclass(frozen=True)
@@ -230,8 +322,16 @@ class Problem:
 
     @property
     def n_data(self) -> int:
-        """Number of data: scalars plus every sample of every series channel."""
-        return len(self.scalars) + sum(len(s.times) * len(s.channels) for s in self.series)
+        """Number of fitted data: scalars plus every used sample of every series channel."""
+        return len(self.scalars) + sum(int(s.used.sum()) * len(s.channels) for s in self.series)
+
+    def weights(self) -> np.ndarray:
+        """(n_rows,) 1 for a fitted datum, 0 for a sample past its series' ``t_max``, in the
+        order of ``data_vector``."""
+        w = [np.ones(len(self.scalars))]
+        for s in self.series:
+            w += [s.used.astype(float)] * len(s.channels)
+        return np.concatenate(w)
 
     def props(self, z: Float[Array, " k"]) -> Properties:
         """The properties at unconstrained parameters ``z`` (shape (k,))."""
@@ -244,23 +344,7 @@ class Problem:
 
     def predictions(self, z: Float[Array, " k"]) -> Float[Array, " n"]:
         """Model predictions [SI], shape (n_data,), in the order of ``data_vector``."""
-        p = self.props(z)
-        out = []
-        for d in self.scalars:
-            out.append(observe(d.observable, p, options=self.options)[None])
-        for s in self.series:
-            ps = p.replace(**s.overrides) if s.overrides else p
-            r = simulate(
-                ps,
-                s.pulse,
-                options=self.options,
-                ts=np.asarray(s.times),
-                adjoint=dfx.ForwardMode(),  # few parameters, many residuals
-                throw=False,
-            )
-            for ch in s.channels:
-                out.append(getattr(r, ch))
-        return jnp.concatenate(out)
+        return self.residuals().predictions(z)
 
     def data_vector(self) -> tuple[np.ndarray, np.ndarray]:
         """(data, sigma) [SI], each of shape (n_data,): scalars first, then each series'
@@ -275,22 +359,38 @@ class Problem:
                 sig.append(np.full(len(v), s.sigmas[ch]))
         return np.concatenate(vals), np.concatenate(sig)
 
+    def residuals(self, data: np.ndarray | None = None) -> Residuals:
+        """The whitened residuals as a ``Residuals`` pytree (against ``data`` [SI], shape
+        (n_data,), instead of the problem's own when given)."""
+        d, s = self.data_vector()
+        dtype = jnp.result_type(self.base.E)
+
+        def arr(v):
+            return jnp.asarray(v, dtype)
+
+        priors = tuple(i for i, f in enumerate(self.free) if f.prior_sd is not None)
+        return Residuals(
+            base=self.base,
+            lower=arr([f.lower if f.bounded else 0.0 for f in self.free]),
+            upper=arr([f.upper if f.bounded else 1.0 for f in self.free]),
+            prior_mean=arr([self.free[i].prior_mean for i in priors]),
+            prior_sd=arr([self.free[i].prior_sd for i in priors]),
+            data=arr(d if data is None else data),
+            sigma=arr(s),
+            weight=arr(self.weights()),
+            pulses=tuple(sd.pulse for sd in self.series),
+            times=tuple(arr(sd.times) for sd in self.series),
+            overrides=tuple({k: arr(v) for k, v in sd.overrides.items()} for sd in self.series),
+            options=self.options,
+            names=tuple(self.names),
+            bounded=tuple(f.bounded for f in self.free),
+            observables=tuple(d.observable for d in self.scalars),
+            channels=tuple(tuple(sd.channels) for sd in self.series),
+            priors=priors,
+        )
+
     def residual_fn(self, data: np.ndarray | None = None) -> Callable[..., Array]:
         """``fn(z, data_override=None)`` -> whitened residuals: (prediction - data) / sigma,
-        shape (n_data,), then (x - prior_mean) / prior_sd per parameter with a prior."""
-        d, s = self.data_vector()
-        d = jnp.asarray(d if data is None else data)
-        s = jnp.asarray(s)
-        priors = [(i, f) for i, f in enumerate(self.free) if f.prior_sd is not None]
-
-        def fn(z, data_override=None):
-            dd = d if data_override is None else data_override
-            r = (self.predictions(z) - dd) / s
-            if priors:
-                x = jnp.stack([f.from_z(z[i]) for i, f in priors])
-                mu = jnp.asarray([f.prior_mean for _, f in priors])
-                sd = jnp.asarray([f.prior_sd for _, f in priors])
-                r = jnp.concatenate([r, (x - mu) / sd])
-            return r
-
-        return fn
+        shape (n_data,), then (x - prior_mean) / prior_sd per parameter with a prior (the
+        ``Residuals`` pytree, see ``residuals``)."""
+        return self.residuals(data)

@@ -13,11 +13,21 @@ from .._properties import PROPERTY_FIELDS
 from .._units import si_label
 from .problem import Problem
 
-# The three verdicts a parameter can get (see fit/README.md, "What the verdicts mean").
+# The verdicts a parameter can get (see fit/README.md, "What the verdicts mean").
 IDENTIFIABLE = "identifiable"
 PRACTICALLY_NON_IDENTIFIABLE = "practically non-identifiable"
 STRUCTURALLY_NON_IDENTIFIABLE = "structurally non-identifiable"
-VERDICTS = (IDENTIFIABLE, PRACTICALLY_NON_IDENTIFIABLE, STRUCTURALLY_NON_IDENTIFIABLE)
+AT_BOUND = "at a bound"
+UNDETERMINED = "undetermined"
+VERDICTS = (
+    IDENTIFIABLE,
+    PRACTICALLY_NON_IDENTIFIABLE,
+    STRUCTURALLY_NON_IDENTIFIABLE,
+    AT_BOUND,
+    UNDETERMINED,
+)
+#: Verdicts under which no standard error or interval is reported (they would mislead).
+NO_INTERVAL = (STRUCTURALLY_NON_IDENTIFIABLE, AT_BOUND)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -26,13 +36,18 @@ class Profile:
 
     Fields: ``values`` [SI] the grid the parameter was held at (empty when profiles were
     skipped); ``delta_chi2`` chi^2 minus the best fit's at each (the others re-optimised);
-    ``lower``, ``upper`` [SI] the 95 % interval, where Delta chi^2 first reaches 3.84 on
-    each side of the estimate (None: not reached over the explored range, or skipped)."""
+    ``lower``, ``upper`` [SI] the 95 % interval, where Delta chi^2 reaches 3.84 on each
+    side of the estimate, located to |sqrt(Delta chi^2) - 1.96| < 1e-4 (None: not reached
+    out to a factor e^3 in z, or skipped); ``status`` per side ('closed', 'open', 'jump',
+    'unresolved'; see ``locate_crossings``); ``note`` what makes the profile untrustworthy
+    (a jump, a better fit found), '' when nothing."""
 
     values: tuple[float, ...] = ()
     delta_chi2: tuple[float, ...] = ()
     lower: float | None = None
     upper: float | None = None
+    status: tuple[str, ...] = ()
+    note: str = ""
 
     @property
     def interval(self) -> tuple[float | None, float | None]:
@@ -58,16 +73,21 @@ class ParameterFit:
     interval +-1.96 standard errors in the unconstrained space, mapped back; ``profile``
     (``Profile``); ``verdict`` (``Verdict``); ``shown``: (label, factor from SI) of the
     unit the campaign wrote the parameter in (tables and figures use it; MPa for a modulus
-    given in SI)."""
+    given in SI); ``conditional``: the fit's model was rejected by its chi^2 test, so every
+    interval is conditional on a model the data reject.
+
+    Under a verdict in ``NO_INTERVAL`` (structurally non-identifiable, at a bound) the
+    standard error and both intervals are None: the numbers would mislead."""
 
     name: str
     estimate: float
     unit: str
-    standard_error: float
-    wald_95: tuple[float, float]
+    standard_error: float | None
+    wald_95: tuple[float | None, float | None]
     profile: Profile
     verdict: Verdict
     shown: tuple[str, float] = ("", 1.0)
+    conditional: bool = False
 
     def in_shown_unit(self) -> dict[str, Any]:
         """estimate, standard error and the intervals in the ``shown`` unit, with its label."""
@@ -79,7 +99,7 @@ class ParameterFit:
         return dict(
             unit=label or "1",
             estimate=self.estimate * f,
-            standard_error=self.standard_error * f,
+            standard_error=conv(self.standard_error),
             wald_95=[conv(v) for v in self.wald_95],
             profile_95=[conv(self.profile.lower), conv(self.profile.upper)],
         )
@@ -93,8 +113,10 @@ class ParameterFit:
             standard_error=self.standard_error,
             wald_95=list(self.wald_95),
             profile_95=[self.profile.lower, self.profile.upper],
+            profile_status=list(self.profile.status),
             verdict=self.verdict.label,
             evidence=self.verdict.evidence,
+            conditional_on_rejected_model=self.conditional,
             in_campaign_unit=self.in_shown_unit(),
         )
 
@@ -116,7 +138,12 @@ class FitResult:
     ``consistent`` whether the data pass the test (p >= 0.01; for dof <= 0 whether the
     model matches them exactly); ``converged`` (a start converged to a stationary point);
     ``starts`` the number of starts; ``fisher_eigenvalues`` (k,) of J^T J in z, ascending;
-    ``predictions``, ``data``, ``sigma`` [SI], shape (n_data,), in the data vector's order.
+    ``predictions``, ``data``, ``sigma`` [SI], shape (n_data,), in the data vector's order;
+    ``warnings``: what a reader must know first, in words (a rejected model, observations
+    the model cannot reproduce, data outside the theory's validity), in that order;
+    ``outside_theory``: series id -> (points outside the moderate-rotation theory at the
+    estimate, the first such time [s] or None); ``dropped``: series id -> points dropped
+    by ``valid_only``.
 
     The dict views ``estimate``, ``se``, ``wald95``, ``profile95``, ``profiles``,
     ``verdict`` and ``evidence`` are keyed by parameter name."""
@@ -136,6 +163,15 @@ class FitResult:
     predictions: np.ndarray
     data: np.ndarray
     sigma: np.ndarray
+    warnings: tuple[str, ...] = ()
+    outside_theory: dict[str, tuple[int, float | None]] = dataclasses.field(default_factory=dict)
+    dropped: dict[str, int] = dataclasses.field(default_factory=dict)
+
+    @property
+    def model_rejected(self) -> bool:
+        """Whether the chi^2 test rejects the model (p < 0.01, or an exactly determined
+        problem it cannot match)."""
+        return self.consistent is False
 
     @property
     def estimate(self) -> dict[str, float]:
@@ -143,12 +179,12 @@ class FitResult:
         return {n: p.estimate for n, p in self.parameters.items()}
 
     @property
-    def se(self) -> dict[str, float]:
+    def se(self) -> dict[str, float | None]:
         """name -> standard error [SI]."""
         return {n: p.standard_error for n, p in self.parameters.items()}
 
     @property
-    def wald95(self) -> dict[str, tuple[float, float]]:
+    def wald95(self) -> dict[str, tuple[float | None, float | None]]:
         """name -> Wald 95 % interval [SI]."""
         return {n: p.wald_95 for n, p in self.parameters.items()}
 
@@ -188,19 +224,29 @@ class FitResult:
             multistart=self.starts,
             fisher_eigenvalues=np.asarray(self.fisher_eigenvalues).tolist(),
             n_data=self.problem.n_data,
+            model_rejected=self.model_rejected,
+            warnings=list(self.warnings),
+            outside_theory={
+                k: dict(points=n, first_time_s=t) for k, (n, t) in self.outside_theory.items()
+            },
+            dropped_outside_theory=dict(self.dropped),
         )
 
 
 @dataclasses.dataclass(frozen=True)
 class ParameterCoverage:
-    """Coverage of one parameter's 95 % interval: ``coverage`` the fraction of converged
-    draws whose interval held the truth; ``mc_standard_error`` sqrt(p (1 - p) / n);
-    ``mean_estimate`` [SI] over those draws; ``truth`` [SI]."""
+    """Coverage of one parameter's 95 % intervals: ``coverage`` the fraction of converged
+    draws whose Wald interval held the truth; ``mc_standard_error`` sqrt(p (1 - p) / n);
+    ``mean_estimate`` [SI] over those draws; ``truth`` [SI]; ``profile_coverage`` and
+    ``profile_mc_standard_error`` the same for the profile-likelihood interval (None when
+    not computed)."""
 
     coverage: float
     mc_standard_error: float
     mean_estimate: float
     truth: float
+    profile_coverage: float | None = None
+    profile_mc_standard_error: float | None = None
 
 
 @dataclasses.dataclass(frozen=True)
@@ -222,6 +268,10 @@ class CoverageStudy:
         )
 
 
+def _nan_if_none(v: float | None) -> float:
+    return float("nan") if v is None else v
+
+
 def write_fit_mat(path: str | Path, res: FitResult, doc: dict[str, Any]) -> None:
     """Write ``result.mat`` (MATLAB): ``summary``, the numbers of result.json (``doc``) as
     a struct (nested keys joined by '_'); ``names`` order of ``estimate_si``,
@@ -231,7 +281,9 @@ def write_fit_mat(path: str | Path, res: FitResult, doc: dict[str, Any]) -> None
     names = list(res.parameters)
     arrays: dict[str, Any] = {
         "estimate_si": np.array([[res.parameters[n].estimate] for n in names]),
-        "standard_error_si": np.array([[res.parameters[n].standard_error] for n in names]),
+        "standard_error_si": np.array(
+            [[_nan_if_none(res.parameters[n].standard_error)] for n in names], dtype=float
+        ),
         "correlation": np.asarray(res.correlation, dtype=float),
         "data": np.asarray(res.data)[:, None],
         "sigma": np.asarray(res.sigma)[:, None],
