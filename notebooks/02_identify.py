@@ -36,8 +36,10 @@ for name in ("literature_soft", "literature_both", "non_identifiable"):
     est = {k: (f"{v / PSI:.0f} psi" if k == "E" else f"{v:.3g}") for k, v in res.estimate.items()}
     p = "n/a" if res.p_value is None else f"{res.p_value:.2g}"
     print(f"{name:<18} {est}  chi2={res.chi2_data:.3g} dof={res.dof} p={p}")
+    for w in res.warnings:  # a rejected model, misfits, unconverged: said first
+        print(f"    WARNING: {w}")
     for k, v in res.verdict.items():
-        print(f"    {k:<8} {v}")
+        print(f"    {k:<8} {v}: {res.evidence[k]}")
 
 # %% [markdown]
 # ## A synthetic drop test (data from the finite-difference solver)

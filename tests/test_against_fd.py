@@ -1,11 +1,13 @@
 """The modal model against the independent finite-difference solver on the paper's 20 G case.
 
 The FD reference (tests/reference_fd.py) splits off the exact straight-rod wave and refines
-the axial remainder (split=True, axial_refine=4); at 256 cells its own pointwise error is
-about 5e-4 of peak for the base force and 1e-5 for the deflection (its grid-convergence tests
-are in test_reference_fd.py). The modal defaults (32 axial, 32 bending modes) must agree to
-0.5 % of each channel's peak over 0-40 ms, for pinned and clamped ends (the issue's bar);
-measured: deflection 4e-5, base force 2.6e-3 / 2.1e-3, fibre stress 2.2e-3 / 7e-4.
+the axial remainder (split=True, axial_refine=4); at 256 cells (read from tests/data, made
+by tests/make_fd_reference.py from the current solver, which helpers.paper_fd checks) its
+own pointwise error is about 5e-4 of peak for the base force and 1e-5 for the deflection
+(its grid-convergence tests are in test_reference_fd.py). The modal defaults (32 axial, 32
+bending modes) must agree to 0.5 % of each channel's peak over 0-40 ms, for pinned and
+clamped ends (the issue's bar); measured: deflection 4e-5, base force 2.6e-3 / 2.1e-3,
+fibre stress 2.2e-3 / 7e-4.
 """
 
 import numpy as np
@@ -15,7 +17,7 @@ from helpers import PAPER_ND, TSP, paper_fd
 import spinejax as sj
 
 # one xdist worker runs this file and its partner (test_against_fd / test_reference_fd): the
-# paper's 256-cell FD solution (helpers.paper_fd, cached) is computed once for both
+# paper's FD solutions (helpers.paper_fd, cached) are made or read once for both
 pytestmark = pytest.mark.xdist_group("paper_fd")
 
 

@@ -27,6 +27,8 @@ MAX_MODULE_LINES = 550
 # Optional heavy dependencies a function may import where it needs them (import cost, or
 # not needed by most users); anything else is imported at the top of its module.
 LOCAL_IMPORT_ALLOWED = (
+    "blackjax",
+    "corner",
     "matplotlib",
     "pandas",
     "pyarrow",

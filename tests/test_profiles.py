@@ -14,7 +14,7 @@ from jaxtyping import Array
 
 import spinejax as sj
 from spinejax import fit, load_campaign
-from spinejax._fit.optimise import fit_compile_count, solve_batch
+from spinejax._fit.optimise import solve_batch
 from spinejax._fit.profiles import Z_95, profile_scan
 from spinejax._fit.uncertainty import curvature
 
@@ -135,7 +135,7 @@ def test_a_second_fit_of_the_same_shape_compiles_nothing():
     # serves the multistart, the profile grid, the interval ends and the curvature.
     prob, truth, clean = _cheap_problem()
     a = fit(prob, multistart=3, profile_points=5)
-    n0 = fit_compile_count()
+    n0 = sj.fit_compile_count()
     rng = np.random.default_rng(1)
     other = prob.replace(
         scalars=tuple(
@@ -147,7 +147,7 @@ def test_a_second_fit_of_the_same_shape_compiles_nothing():
         free=(sj.FreeParameter("E", 8e3 * 6894.757), sj.FreeParameter("lam_bar", 0.5)),
     )
     b = fit(other, multistart=3, profile_points=5)
-    assert fit_compile_count() == n0
+    assert sj.fit_compile_count() == n0
     assert a.estimate != b.estimate and b.converged
 
 

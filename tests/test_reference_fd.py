@@ -1,6 +1,8 @@
 """Self-checks of the independent finite-difference reference solver
 (tests/reference_fd.py) and of the closed-form straight rod (tests/exact_rod.py).
-Pure NumPy/SciPy; the whole file runs in under two minutes on 2 cores (~105 s)."""
+Pure NumPy/SciPy. The finest level of the refined split scheme (256 cells, remainder on
+1,024) is read from tests/data (tests/make_fd_reference.py; helpers.paper_fd refuses a
+file the current solver did not make)."""
 
 import numpy as np
 import pytest
@@ -9,7 +11,7 @@ from helpers import A20X, PAPER_ND, TSP, central_difference, paper_fd, rod_roots
 from reference_fd import fd_solve, make_system
 
 # one xdist worker runs this file and its partner (test_against_fd / test_reference_fd): the
-# paper's 256-cell FD solution (helpers.paper_fd, cached) is computed once for both
+# paper's FD solutions (helpers.paper_fd, cached) are made or read once for both
 pytestmark = pytest.mark.xdist_group("paper_fd")
 
 L = 34.15559772296015

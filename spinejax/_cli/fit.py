@@ -8,7 +8,21 @@ from pathlib import Path
 from typing import Any
 
 from .. import __version__
-from .._fit import FIGURES, FitResult, Problem, load_campaign, plot_all, write_fit_mat
+from .._errors import OptionError
+from .._fit import (
+    ESS_MIN,
+    FIGURES,
+    POSTERIOR_FIGURE,
+    RHAT_MAX,
+    FitResult,
+    Posterior,
+    Problem,
+    load_campaign,
+    plot_all,
+    plot_posterior,
+    sample_posterior,
+    write_fit_mat,
+)
 from .._fit import fit as run_fit
 from .._misc import staged_output, write_json
 from .common import add_command, add_out, add_switches, positive_int
@@ -17,6 +31,11 @@ NAME = "fit"
 EXIT_NOT_CONVERGED = 3
 RESULT = "result.json"
 RESULT_MAT = "result.mat"
+# --posterior defaults: 4 chains x (500 + 500) steps gave an ESS of 1366-2090 per parameter
+# on the synthetic drop test (fit/README.md, "Posterior sampling")
+POSTERIOR_SAMPLES = 500
+POSTERIOR_WARMUP = 500
+POSTERIOR_CHAINS = 4
 
 HELP = """\
 Fit properties of the curved-spine model to data, with uncertainty.
@@ -39,6 +58,10 @@ outputs in --out:
   fit.png       data against the fit, in the data files' units
   profiles.png  profile likelihoods in the campaign's units (not with --no-profile)
   correlation.png
+  posterior.png (--posterior) corner plot of the NUTS draws in the campaign's units;
+                result.json then has a posterior block (per parameter mean, sd, 95 %
+                credible interval, R-hat, ESS; divergences, run time, warnings) and
+                posterior_95 beside each parameter's profile_95 and wald_95
 
 The terminal table shows the campaign's units.
 
@@ -48,6 +71,7 @@ exit status: 0 converged, 3 not converged (result.json still written), 2 bad inp
 examples:
   spinejax fit fit/literature_soft.toml --out fit-soft
   spinejax fit fit/synthetic_drop.toml --out fit-drop --multistart 8
+  spinejax fit fit/synthetic_drop.toml --out fit-drop --posterior
 """
 
 
@@ -79,6 +103,34 @@ def add_parser(sub) -> None:
         dest="formats",
         help="also write this format: mat writes result.mat for MATLAB (result.json is "
         "always written)",
+    )
+    p.add_argument(
+        "--posterior",
+        action="store_true",
+        help="after the fit, sample the posterior by NUTS (blackjax) from the best fit: a "
+        "posterior block and posterior_95 intervals in result.json, posterior.png (corner "
+        "plot), a table with R-hat, ESS and the run time",
+    )
+    p.add_argument(
+        "--posterior-samples",
+        type=positive_int,
+        default=None,
+        metavar="N",
+        help=f"posterior draws per chain after warmup (default {POSTERIOR_SAMPLES})",
+    )
+    p.add_argument(
+        "--posterior-warmup",
+        type=positive_int,
+        default=None,
+        metavar="N",
+        help=f"adaptation steps per chain (default {POSTERIOR_WARMUP})",
+    )
+    p.add_argument(
+        "--posterior-chains",
+        type=positive_int,
+        default=None,
+        metavar="N",
+        help=f"chains, at least 2, run vmapped (default {POSTERIOR_CHAINS})",
     )
 
 
@@ -121,15 +173,22 @@ def run(args) -> int:
     if args.no_profile:
         opts["profile"] = False
     out = Path(args.out)
-    with staged_output(out, (RESULT, RESULT_MAT, *FIGURES)) as tmp:
+    post_opts = posterior_options(args, opts)  # checked before the fit is run
+    known = (RESULT, RESULT_MAT, *FIGURES, POSTERIOR_FIGURE)
+    with staged_output(out, known) as tmp:
         res = run_fit(problem, progress=sys.stderr.isatty(), **opts)
         doc = result_document(res, problem, opts, spec, str(args.campaign))
+        post = None
+        if post_opts is not None:
+            post = add_posterior(doc, res, problem, post_opts, tmp, not args.no_figures)
         write_json(tmp / RESULT, doc)
         if "mat" in args.formats:
             write_fit_mat(tmp / RESULT_MAT, res, doc)
         if not args.no_figures:
             plot_all(res, tmp)
     print_table(res)
+    if post_opts is not None:
+        print_posterior(post, doc["posterior"])
     if not res.converged:
         print(f"spinejax fit: the fit did not converge (see {out / RESULT})", file=sys.stderr)
         return EXIT_NOT_CONVERGED
@@ -137,21 +196,127 @@ def run(args) -> int:
 
 
 def print_table(res: FitResult) -> None:
-    """The estimates, standard errors, 95 % intervals (profile, or Wald when profiles were
-    skipped) and verdicts in the campaign's units, and the chi^2 test."""
+    """The warnings first (a rejected model, observations the model cannot reproduce, data
+    outside the theory), then the estimates, standard errors, 95 % intervals (profile, or
+    Wald when profiles were skipped) and verdicts in the campaign's units, the evidence of
+    every verdict but 'identifiable', and the chi^2 test."""
+    for w in res.warnings:
+        print(f"WARNING: {w}")
     profiled = any(p.profile.values for p in res.parameters.values())
     kind = "profile" if profiled else "Wald"
+    mark = " *" if res.model_rejected else ""
     print(
         f"{'parameter':<10} {'unit':<6} {'estimate':>11} {'std err':>10} "
-        f"{'95 % ' + kind:>24}  verdict"
+        f"{'95 % ' + kind + mark:>24}  verdict"
     )
+
+    def num(v, fmt):
+        return "-" if v is None else format(v, fmt)
+
+    notes = []
     for n, p in res.parameters.items():
         v = p.in_shown_unit()
         lo, hi = v["profile_95"] if profiled else v["wald_95"]
-        iv = f"[{'open' if lo is None else f'{lo:.4g}'}, {'open' if hi is None else f'{hi:.4g}'}]"
-        print(
-            f"{n:<10} {v['unit']:<6} {v['estimate']:>11.5g} {v['standard_error']:>10.3g} "
-            f"{iv:>24}  {p.verdict.label}"
-        )
+        if v["standard_error"] is None:
+            iv = "none"
+        else:
+            iv = f"[{'open' if lo is None else f'{lo:.4g}'}, " + (
+                f"{'open' if hi is None else f'{hi:.4g}'}]"
+            )
+        se = num(v["standard_error"], ".3g")
+        print(f"{n:<10} {v['unit']:<6} {v['estimate']:>11.5g} {se:>10} {iv:>24}  {p.verdict.label}")
+        if p.verdict.label != "identifiable":
+            notes.append(f"  {n}: {p.verdict.evidence}")
+    for line in notes:
+        print(line)
+    if mark:
+        print("  * conditional on a model the chi2 test rejects")
     pv = "n/a (dof <= 0)" if res.p_value is None else f"{res.p_value:.3g}"
     print(f"chi2 = {res.chi2_data:.4g}, dof = {res.dof}, p = {pv}, converged = {res.converged}")
+
+
+def posterior_options(args, opts: dict[str, Any]) -> dict[str, Any] | None:
+    """The ``sample_posterior`` settings of ``--posterior`` (None without it); the
+    ``--posterior-*`` options are refused without ``--posterior``, and fewer than 2 chains."""
+    given = {
+        "--posterior-samples": args.posterior_samples,
+        "--posterior-warmup": args.posterior_warmup,
+        "--posterior-chains": args.posterior_chains,
+    }
+    if not args.posterior:
+        extra = [k for k, v in given.items() if v is not None]
+        if extra:
+            raise OptionError(f"{extra[0]}: given without --posterior; add --posterior")
+        return None
+    chains = POSTERIOR_CHAINS if args.posterior_chains is None else args.posterior_chains
+    if chains < 2:
+        raise OptionError(
+            f"--posterior-chains: got {chains}, expected an integer >= 2 (R-hat compares chains)"
+        )
+    return dict(
+        num_samples=POSTERIOR_SAMPLES if args.posterior_samples is None else args.posterior_samples,
+        num_warmup=POSTERIOR_WARMUP if args.posterior_warmup is None else args.posterior_warmup,
+        num_chains=chains,
+        seed=int(opts.get("seed", 0)),
+    )
+
+
+def add_posterior(
+    doc: dict[str, Any],
+    res: FitResult,
+    problem: Problem,
+    settings: dict[str, Any],
+    folder: Path,
+    figures: bool,
+) -> Posterior | None:
+    """Sample the posterior from the fit ``res`` (``sample_posterior``), add its block to
+    ``doc`` (result.json) and each parameter's ``posterior_95`` beside its profile and Wald
+    intervals (SI, and in ``in_campaign_unit``), and draw posterior.png into ``folder``.
+    An unconverged fit gives no start: the block then says it was skipped."""
+    if not res.converged:
+        doc["posterior"] = dict(skipped="the fit did not converge: no best fit to start from")
+        return None
+    post = sample_posterior(problem, start=res, progress=sys.stderr.isatty(), **settings)
+    doc["posterior"] = post.to_json()
+    for name, p in post.parameters.items():
+        entry = doc["parameters"][name]
+        entry["posterior_95"] = list(p.ci_95)
+        entry.setdefault("in_campaign_unit", {})["posterior_95"] = p.in_shown_unit()["ci_95"]
+    if figures:
+        plot_posterior(post, folder / POSTERIOR_FIGURE)
+    return post
+
+
+def print_posterior(post: Posterior | None, block: dict[str, Any]) -> None:
+    """The posterior table: mean, sd, 95 % credible interval in the campaign's units, R-hat
+    and ESS per parameter; divergences, acceptance, the run time and the verdict of the
+    diagnostics."""
+    if post is None:
+        print(f"posterior: skipped ({block.get('skipped', '')})")
+        return
+    print(
+        f"posterior (NUTS): {post.num_chains} chains x {post.num_samples} draws after "
+        f"{post.num_warmup} warmup steps, {post.seconds:.0f} s "
+        f"({post.compile_seconds:.0f} s compiling)"
+    )
+    print(
+        f"{'parameter':<10} {'unit':<6} {'mean':>11} {'sd':>10} {'95 % credible':>24} "
+        f"{'R-hat':>7} {'ESS':>7}"
+    )
+    for n, p in post.parameters.items():
+        v = p.in_shown_unit()
+        lo, hi = v["ci_95"]
+        iv = f"[{lo:.4g}, {hi:.4g}]"
+        print(
+            f"{n:<10} {v['unit']:<6} {v['mean']:>11.5g} {v['sd']:>10.3g} {iv:>24} "
+            f"{p.rhat:>7.4f} {p.ess:>7.0f}"
+        )
+    verdict = (
+        f"pass (R-hat < {RHAT_MAX}, ESS > {ESS_MIN:g})"
+        if post.passed
+        else "FAIL: " + "; ".join(post.warnings)
+    )
+    print(
+        f"divergences = {post.divergences}, acceptance = {post.acceptance_rate:.2f}, "
+        f"diagnostics: {verdict}"
+    )

@@ -18,10 +18,10 @@ import jax
 
 from .._errors import OutputError, SolveError, SpinejaxInputError
 from .._version import __version__
-from . import fit, mc, paper, sensitivity, simulate
+from . import design, fit, mc, paper, sensitivity, simulate
 from .common import CLIError, Parser
 
-COMMANDS = {m.NAME: m for m in (simulate, paper, fit, mc, sensitivity)}
+COMMANDS = {m.NAME: m for m in (simulate, paper, fit, mc, sensitivity, design)}
 
 EXIT_OK = 0
 EXIT_FAILED = 1

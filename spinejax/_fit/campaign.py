@@ -374,6 +374,37 @@ def _fit_options(opts: dict[str, Any], where: str) -> dict[str, Any]:
     return dict(opts)
 
 
+def model_part(
+    spec: dict[str, Any], where: str
+) -> tuple[Properties, tuple[FreeParameter, ...], SolveOptions]:
+    """The model half of a campaign or design file: ``preset``, ``[fixed]`` (the base
+    properties), ``[free.NAME]`` (the free parameters) and ``[model]`` (the solve
+    options, default ``FIT_OPTIONS``). Raises ``CampaignError`` naming ``where`` and the
+    key."""
+    if spec.get("preset", "paper-1970") != "paper-1970":
+        raise CampaignError(f"{where}: preset: got {spec['preset']!r}, expected 'paper-1970'")
+    fixed = _table(spec, "fixed", where)
+    for k, v in fixed.items():
+        if k not in PROPERTY_FIELDS:
+            raise CampaignError(
+                f"{where}: [fixed]: unknown property {k!r}; expected one of "
+                f"{sorted(PROPERTY_FIELDS)}"
+            )
+        _quantity(k, v, f"{where}: [fixed].{k}")
+    try:
+        base = Properties.paper_1970(**fixed)
+    except SpinejaxInputError as e:
+        raise CampaignError(f"{where}: [fixed]: {e}") from None
+    free_spec = _table(spec, "free", where)
+    if not free_spec:
+        raise CampaignError(f"{where}: no [free.NAME] parameters")
+    free = tuple(_free(name, f, where) for name, f in free_spec.items())
+    options = SolveOptions.from_table(
+        _table(spec, "model", where), where=f"{where}: model", base=FIT_OPTIONS, error=CampaignError
+    )
+    return base, free, options
+
+
 def load_campaign(path: str | Path) -> Campaign:
     """Read a campaign TOML (see fit/README.md): returns a ``Campaign`` (problem, fit
     options, the parsed file), which unpacks as ``problem, opts, spec`` so that
@@ -394,36 +425,12 @@ def load_campaign(path: str | Path) -> Campaign:
         raise CampaignError(
             f"{where}: unknown sections {sorted(unknown)}; expected {', '.join(SECTIONS)}"
         )
-    if spec.get("preset", "paper-1970") != "paper-1970":
-        raise CampaignError(f"{where}: preset: got {spec['preset']!r}, expected 'paper-1970'")
-    fixed = _table(spec, "fixed", where)
-    for k in fixed:
-        if k not in PROPERTY_FIELDS:
-            raise CampaignError(
-                f"{where}: [fixed]: unknown property {k!r}; expected one of "
-                f"{sorted(PROPERTY_FIELDS)}"
-            )
-    for k, v in fixed.items():
-        _quantity(k, v, f"{where}: [fixed].{k}")
-    try:
-        base = Properties.paper_1970(**fixed)
-    except SpinejaxInputError as e:
-        raise CampaignError(f"{where}: [fixed]: {e}") from None
-    free_spec = _table(spec, "free", where)
-    if not free_spec:
-        raise CampaignError(f"{where}: no [free.NAME] parameters")
-    free = [_free(name, f, where) for name, f in free_spec.items()]
+    base, free, options = model_part(spec, where)
     scalars = _scalars(spec["scalars"], here, where) if "scalars" in spec else []
     series_spec = spec.get("series", [])
     if not isinstance(series_spec, list):
         raise CampaignError(f"{where}: series must be [[series]] tables")
     series = [_series(s, j, here, where) for j, s in enumerate(series_spec)]
-    options = SolveOptions.from_table(
-        _table(spec, "model", where),
-        where=f"{where}: model",
-        base=FIT_OPTIONS,
-        error=CampaignError,
-    )
     opts = _fit_options(_table(spec, "fit", where), where)
     try:
         problem = Problem(

@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 import dataclasses
+from typing import Any
 
 import numpy as np
 
 from .._errors import OptionError
 from .._misc import progress as progress_bar
 from .._observables import OBSERVABLES
-from .._solve import simulate
 from .._units import shown_unit
 from .optimise import multistart as run_multistart
 from .optimise import start_points
@@ -62,7 +62,7 @@ def fit(
         raise OptionError(f"max_steps: got {max_steps!r}, expected an integer >= 1")
     if not isinstance(valid_only, bool):
         raise OptionError(f"valid_only: got {valid_only!r}, expected True or False")
-    kw = dict(
+    kw: dict[str, Any] = dict(
         multistart=multistart,
         seed=seed,
         max_steps=max_steps,
@@ -103,17 +103,17 @@ def within_theory(problem: Problem, res: FitResult) -> tuple[Problem, dict[str, 
     return problem.replace(series=tuple(series)), dropped
 
 
-def _outside_theory(problem: Problem, x: dict[str, float]) -> dict[str, tuple[int, float | None]]:
-    """series id -> (data points outside the moderate-rotation theory at ``x``, the first
-    such time [s])."""
-    p = problem.base.replace(**x)
+def _outside_theory(problem: Problem, valid: np.ndarray) -> dict[str, tuple[int, float | None]]:
+    """series id -> (fitted data points outside the moderate-rotation theory, the first
+    such time [s]) from the best fit's validity flags ``valid`` (n_rows,)."""
     out = {}
+    j = len(problem.scalars)
     for s in problem.series:
-        ps = p.replace(**s.overrides) if s.overrides else p
-        r = simulate(ps, s.pulse, options=problem.options, ts=np.asarray(s.times), throw=False)
-        bad = ~np.asarray(r.valid) & s.used
+        n = len(s.times)
+        bad = ~np.asarray(valid[j : j + n], bool) & s.used  # the same flags for every channel
         t_bad = float(np.asarray(s.times)[bad][0]) if bad.any() else None
         out[s.id] = (int(bad.sum()) * len(s.channels), t_bad)
+        j += n * len(s.channels)
     return out
 
 
@@ -238,8 +238,7 @@ def _fit(
         )
 
     pred = batch.predictions[best.index]
-    estimate = {f.name: parameters[f.name].estimate for f in problem.free}
-    outside = _outside_theory(problem, estimate) if problem.series else {}
+    outside = _outside_theory(problem, batch.valid[best.index])
     warnings = []
     if rejected:
         pv = (

@@ -19,6 +19,7 @@ import jax.numpy as jnp
 import numpy as np
 import optax
 import optimistix as optx
+from jax.typing import ArrayLike
 from jaxtyping import Array, Bool, Float, Int
 
 from .._errors import OptionError
@@ -69,7 +70,8 @@ class Batch(NamedTuple):
     """Per problem of a batch of (held) fits: ``z`` (B, k) where each ended; ``chi2`` (B,)
     the objective there; ``ok`` (B,) converged to a finite objective; ``residuals`` (B, m)
     and ``jacobian`` (B, m, k) of the whitened residuals there (the Gauss-Newton picture,
-    with the held component's column included); ``predictions`` (B, n_rows) [SI]."""
+    with the held component's column included); ``predictions`` (B, n_rows) [SI] and
+    ``valid`` (B, n_rows) whether each datum is within the moderate-rotation theory there."""
 
     z: np.ndarray
     chi2: np.ndarray
@@ -77,6 +79,7 @@ class Batch(NamedTuple):
     residuals: np.ndarray
     jacobian: np.ndarray
     predictions: np.ndarray
+    valid: np.ndarray
 
 
 @eqx.filter_jit
@@ -97,23 +100,29 @@ def _solve_chunk(res, z0, held, held_value, data, max_steps, method, learning_ra
         z = jnp.where(mask, v, z)
 
         def both(zz):
-            pred = res.predictions(zz)
+            # the validity flags come with the problem's own model (a Residuals); any other
+            # residual object (a test's linear model) is valid everywhere
+            if isinstance(res, Residuals):
+                pred, valid = res.predict(zz)
+            else:
+                pred = res.predictions(zz)
+                valid = jnp.ones(pred.shape, bool)
             r = res.whiten(zz, pred, d)
-            return r, (r, pred)
+            return r, (r, pred, valid)
 
-        J, (r, pred) = jax.jacfwd(both, has_aux=True)(z)
-        return z, c, ok & jnp.isfinite(c), r, J, pred
+        J, (r, pred, valid) = jax.jacfwd(both, has_aux=True)(z)
+        return z, c, ok & jnp.isfinite(c), r, J, pred, valid
 
     return jax.vmap(one)(z0, held, held_value, data)
 
 
 def solve_batch(
     res: Residuals,
-    z0: Float[Array, "B k"],
+    z0: Float[ArrayLike, "B k"],
     *,
-    held: Int[Array, " B"] | None = None,
-    held_value: Float[Array, " B"] | None = None,
-    data: Float[Array, "B n"] | None = None,
+    held: Int[ArrayLike, " B"] | None = None,
+    held_value: Float[ArrayLike, " B"] | None = None,
+    data: Float[ArrayLike, "B n"] | None = None,
     chunk: int,
     max_steps: int,
     method: str = "lm",
@@ -141,14 +150,23 @@ def solve_batch(
         dtype,
     )
     pad = -B % chunk
-    args = [jnp.concatenate([a, jnp.repeat(a[-1:], pad, 0)]) for a in (z0, held, held_value, data)]
+    z0, held, held_value, data = (
+        jnp.concatenate([a, jnp.repeat(a[-1:], pad, 0)]) for a in (z0, held, held_value, data)
+    )
     parts = [
         _solve_chunk(
-            res, *(a[j : j + chunk] for a in args), max_steps, method, float(learning_rate)
+            res,
+            z0[j : j + chunk],
+            held[j : j + chunk],
+            held_value[j : j + chunk],
+            data[j : j + chunk],
+            max_steps,
+            method,
+            float(learning_rate),
         )
         for j in range(0, B + pad, chunk)
     ]
-    out = [np.concatenate([np.asarray(p[i]) for p in parts])[:B] for i in range(6)]
+    out = [np.concatenate([np.asarray(p[i]) for p in parts])[:B] for i in range(7)]
     return Batch(*out)
 
 

@@ -10,8 +10,9 @@ from .._misc import new_figure
 from .._response import CHANNELS
 from .._units import display_unit
 from .campaign import channel_column
-from .result import FitResult
+from .posterior import Posterior
 from .profiles import CHI2_95_1DOF
+from .result import FitResult
 
 FIGURES = ("fit.png", "profiles.png", "correlation.png")
 
@@ -114,3 +115,43 @@ def plot_all(res: FitResult, folder: str | Path) -> list[str]:
         written.append("profiles.png")
     plot_correlation(res, folder / "correlation.png")
     return [*written, "correlation.png"]
+
+
+def plot_posterior(post: Posterior, path: str | Path) -> None:
+    """The corner plot of the draws (``corner``) in the campaign's units: each parameter's
+    histogram with its 2.5, 50 and 97.5 % quantiles, and each pair's 2-D density."""
+    import corner
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    names = list(post.parameters)
+    k = len(names)
+    cols, labels = [], []
+    for n in names:
+        p = post.parameters[n]
+        label, f = p.shown
+        cols.append(np.asarray(p.samples).ravel() * f)
+        labels.append(f"{n} [{label}]" if label else n)
+    size = max(2.6 * k, 3.0)
+    fig = Figure(figsize=(size, size))
+    FigureCanvasAgg(fig)
+    fig.subplots(k, k, squeeze=False)
+    corner.corner(
+        np.column_stack(cols),
+        labels=labels,
+        quantiles=[0.025, 0.5, 0.975],
+        show_titles=True,
+        title_fmt=".4g",
+        fig=fig,
+    )
+    fig.text(  # in the empty upper-right triangle, clear of the titles
+        0.97,
+        0.97,
+        f"NUTS: {post.num_chains} chains x {post.num_samples} draws\n"
+        f"max R-hat {max(post.rhat.values()):.3f}, min ESS {min(post.ess.values()):.0f}\n"
+        f"dashed: 2.5, 50, 97.5 %",
+        ha="right",
+        va="top",
+        fontsize=9,
+    )
+    fig.savefig(path, dpi=110)

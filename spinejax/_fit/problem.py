@@ -19,7 +19,7 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
-from jaxtyping import Array, Float
+from jaxtyping import Array, Bool, Float
 
 from .._errors import CampaignError
 from .._forcing import Pulse
@@ -249,9 +249,15 @@ class Residuals(eqx.Module):
         return self.base.replace(**{n: x[i] for i, n in enumerate(self.names)})
 
     def predictions(self, z: Float[Array, " k"]) -> Float[Array, " n"]:
-        """Model predictions [SI], shape (n_data,), in the order of the data vector."""
+        """Model predictions [SI], shape (n_rows,), in the order of the data vector."""
+        return self.predict(z)[0]
+
+    def predict(self, z: Float[Array, " k"]) -> tuple[Float[Array, " n"], Bool[Array, " n"]]:
+        """(predictions [SI], within the moderate-rotation theory), each (n_rows,): a
+        scalar is always 'within'; a series sample is when its solve's ``valid`` is."""
         p = self.props(z)
         out = [observe(o, p, options=self.options)[None] for o in self.observables]
+        ok = [jnp.ones(len(self.observables), bool)]
         for pulse, ts, over, chans in zip(
             self.pulses, self.times, self.overrides, self.channels, strict=True
         ):
@@ -264,7 +270,8 @@ class Residuals(eqx.Module):
                 throw=False,
             )
             out.extend(getattr(r, ch) for ch in chans)
-        return jnp.concatenate(out)
+            ok.extend([r.valid] * len(chans))
+        return jnp.concatenate(out), jnp.concatenate(ok)
 
     def __call__(self, z: Float[Array, " k"], data: Float[Array, " n"] | None = None):
         return self.whiten(z, self.predictions(z), data)
