@@ -30,7 +30,8 @@ PSI = 6894.757293168361
 # ## The two literature camps, and both together
 
 # %%
-for name in ("literature_soft", "literature_both", "non_identifiable"):
+CAMPS = ("literature_soft", "literature_both", "non_identifiable")
+for name in CAMPS[:1] if SMOKE else CAMPS:  # smoke: one camp runs the same code
     problem, opts, _ = load_campaign(ROOT / "fit" / f"{name}.toml")
     res = fit(problem, **opts)
     est = {k: (f"{v / PSI:.0f} psi" if k == "E" else f"{v:.3g}") for k, v in res.estimate.items()}

@@ -63,30 +63,37 @@ A20X = 0.002093299208548005
 TSP = np.linspace(0.0, 105.82, 1059)
 
 
-#: (n_cells, axial_refine) of the FD solutions read from tests/data instead of solved (each
-#: takes minutes; tests/make_fd_reference.py writes them).
-STORED_FD = ((256, 4),)
+#: (supports, n_cells, axial_refine, split) of the FD solutions read from tests/data instead
+#: of solved (each takes minutes; tests/make_fd_reference.py writes them).
+STORED_FD = (
+    ("pinned", 256, 4, True),
+    ("clamped", 256, 4, True),
+    ("pinned", 256, 1, True),
+    ("pinned", 256, 1, False),
+)
 _DATA = Path(__file__).resolve().parent / "data"
 
 
-def stored_fd_path(supports: str, n_cells: int, axial_refine: int) -> Path:
-    return _DATA / f"paper_fd_{supports}_{n_cells}_r{axial_refine}.npz"
+def stored_fd_path(supports: str, n_cells: int, axial_refine: int, split: bool = True) -> Path:
+    kind = f"r{axial_refine}" if split else "unsplit"
+    return _DATA / f"paper_fd_{supports}_{n_cells}_{kind}.npz"
 
 
-def fd_source_hash(supports: str, n_cells: int, axial_refine: int) -> str:
+def fd_source_hash(supports: str, n_cells: int, axial_refine: int, split: bool = True) -> str:
     """sha256 of the FD solver's source (reference_fd.py, exact_rod.py), this file's case
     constants and the arguments: a stored solution is valid only for the code that made it."""
     h = hashlib.sha256()
     here = Path(__file__).resolve().parent
     for name in ("reference_fd.py", "exact_rod.py"):
         h.update((here / name).read_bytes())
-    h.update(repr((PAPER_ND, A20X, TSP.tolist(), supports, n_cells, axial_refine)).encode())
+    case = (PAPER_ND, A20X, TSP.tolist(), supports, n_cells, axial_refine, split)
+    h.update(repr(case).encode())
     return h.hexdigest()
 
 
-def paper_fd_compute(supports: str, n_cells: int, axial_refine: int) -> dict:
-    """Solve the FD reference on the paper's 20 G case at the times ``TSP`` (split rod,
-    refined remainder)."""
+def paper_fd_compute(supports: str, n_cells: int, axial_refine: int, split: bool = True) -> dict:
+    """Solve the FD reference on the paper's 20 G case at the times ``TSP`` (the split rod
+    with the remainder on ``axial_refine`` x ``n_cells`` cells, or the unsplit scheme)."""
     from reference_fd import fd_solve
 
     p = PAPER_ND
@@ -98,22 +105,23 @@ def paper_fd_compute(supports: str, n_cells: int, axial_refine: int) -> dict:
         TSP,
         supports=supports,
         n_cells=n_cells,
-        split=True,
+        split=split,
         axial_refine=axial_refine,
     )
 
 
 @functools.cache
-def paper_fd(supports: str, n_cells: int, axial_refine: int) -> dict:
-    """The FD reference on the paper's 20 G case at the times ``TSP`` (split rod, refined
-    remainder), cached: ``fd_solve`` is deterministic in its arguments. The levels in
-    ``STORED_FD`` are read from tests/data (their 1-D outputs), after checking that the file
-    was made by the FD solver's current source; a stale file is an error, not a skip."""
-    if (n_cells, axial_refine) not in STORED_FD:
-        return paper_fd_compute(supports, n_cells, axial_refine)
-    path = stored_fd_path(supports, n_cells, axial_refine)
+def paper_fd(supports: str, n_cells: int, axial_refine: int, split: bool = True) -> dict:
+    """The FD reference on the paper's 20 G case at the times ``TSP``, cached per process
+    (``fd_solve`` is deterministic in its arguments). The cases in ``STORED_FD`` are read
+    from tests/data (their 1-D outputs), after checking that the file was made by the FD
+    solver's current source; a stale file is an error, not a skip."""
+    case = (supports, n_cells, axial_refine, split)
+    if case not in STORED_FD:
+        return paper_fd_compute(*case)
+    path = stored_fd_path(*case)
     with np.load(path) as f:
-        if str(f["source_hash"]) != fd_source_hash(supports, n_cells, axial_refine):
+        if str(f["source_hash"]) != fd_source_hash(*case):
             raise RuntimeError(
                 f"{path.name} was made by another version of the FD solver or case: "
                 "regenerate it with `python tests/make_fd_reference.py` and commit it"

@@ -7,7 +7,7 @@ the suite reads them from here; every file records a hash of the FD solver's sou
 its arguments, and the tests refuse a file whose hash no longer matches (``helpers.paper_fd``):
 after a change to tests/reference_fd.py or tests/exact_rod.py, run
 
-    python tests/make_fd_reference.py [pinned|clamped ...]
+    python tests/make_fd_reference.py [pinned|clamped] [r4|r1|unsplit]
 
 and commit the new files.
 """
@@ -20,16 +20,16 @@ from helpers import STORED_FD, fd_source_hash, paper_fd_compute, stored_fd_path
 
 
 def main(argv: list[str]) -> None:
-    for supports in argv or ["pinned", "clamped"]:
-        for n_cells, refine in STORED_FD:
-            t = time.time()
-            r = paper_fd_compute(supports, n_cells, refine)
-            arrays = {k: np.asarray(v) for k, v in r.items() if np.ndim(v) == 1 and k != "x"}
-            path = stored_fd_path(supports, n_cells, refine)
-            np.savez_compressed(
-                path, source_hash=fd_source_hash(supports, n_cells, refine), **arrays
-            )
-            print(f"{path}: {time.time() - t:.0f} s")
+    for case in STORED_FD:
+        tags = {case[0], "unsplit" if not case[3] else f"r{case[2]}"}
+        if not set(argv) <= tags:  # every word given must name this case
+            continue
+        t = time.time()
+        r = paper_fd_compute(*case)
+        arrays = {k: np.asarray(v) for k, v in r.items() if np.ndim(v) == 1 and k != "x"}
+        path = stored_fd_path(*case)
+        np.savez_compressed(path, source_hash=fd_source_hash(*case), **arrays)
+        print(f"{path}: {time.time() - t:.0f} s")
 
 
 if __name__ == "__main__":

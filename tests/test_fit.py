@@ -1,6 +1,7 @@
 """Identification: observables, fits of the literature camps, identifiability verdicts,
 synthetic recovery from independent finite-difference data, coverage, bad campaigns."""
 
+import dataclasses
 import json
 import math
 from pathlib import Path
@@ -104,6 +105,36 @@ def test_synthetic_recovery_from_finite_difference_data(drop):
         assert lo is not None and hi is not None
         assert lo <= truth <= hi, (n, lo, truth, hi)
         assert res.verdict[n] == "identifiable"
+
+
+def test_fit_counts_and_drops_data_outside_the_theory(drop):
+    # The drop campaign's shape (so the fit reuses the compiled program of the recovery fit)
+    # with its data made by the model itself at 25 G instead of 10 G: the column leaves the
+    # moderate-rotation theory (slope > 0.5 rad) at 24.5 ms of the 30 ms record. The fit
+    # must count the points past it, warn, and with valid_only refit without them,
+    # recovering the truth (noise-free data of the same model: the point is the bookkeeping).
+    prob, _, meta = drop
+    s = prob.series[0]
+    truth = meta["truth_si"]
+    pulse = sj.half_sine(25.0, 30.0)
+    r = sj.simulate(prob.base.replace(**truth), pulse, options=prob.options, ts=s.times)
+    bad = ~np.asarray(r.valid)
+    assert 10 <= bad.sum() <= 14 and bad[-1] and not bad[0]
+    t_out = float(np.asarray(s.times)[bad][0])
+    series = dataclasses.replace(
+        s, pulse=pulse, channels={c: np.asarray(getattr(r, c)) for c in s.channels}
+    )
+    hot = prob.replace(series=(series,))
+    n_bad = int(bad.sum()) * len(s.channels)
+    res = fit(hot, multistart=2, profile=False)
+    assert res.outside_theory[s.id] == (n_bad, t_out)
+    assert any("outside the moderate-rotation theory" in w for w in res.warnings)
+    assert res.to_json()["outside_theory"][s.id]["points"] == n_bad
+    kept = fit(hot, multistart=2, profile=False, valid_only=True)
+    assert kept.dropped == {s.id: n_bad} and kept.problem.n_data == hot.n_data - n_bad
+    assert kept.outside_theory[s.id] == (0, None)
+    for n, v in truth.items():
+        assert math.isclose(kept.estimate[n], v, rel_tol=1e-6), n
 
 
 def test_interval_coverage_over_noise_draws(drop):

@@ -16,8 +16,9 @@ from spinejax import OptionError, sample_nuts
 from spinejax._cli import main
 from spinejax._fit.posterior import guarded
 
-# one xdist worker runs this file (its compiles are long; the two tests share nothing else)
-pytestmark = pytest.mark.xdist_group("posterior")
+# the worker of test_fit.py (group 'fit'): the CLI test's fit is that file's drop campaign
+# shape, whose compiled program it reuses
+pytestmark = pytest.mark.xdist_group("fit")
 
 ROOT = Path(__file__).resolve().parents[1]
 PSI = 6894.757293168361
@@ -98,15 +99,13 @@ def test_bad_sampler_input_names_the_field():
 
 
 def _small_drop_campaign(tmp_path: Path) -> Path:
-    """fit/synthetic_drop.toml with 6 axial / 3 bending modes at rtol 1e-6 and one start:
-    its chi2 at the truth is within 0.2 of the 16 / 8 mode model's (143.3 vs 143.5 on 183
-    data), at a third of the gradient cost."""
+    """fit/synthetic_drop.toml with 8 axial / 4 bending modes and two starts: the campaign
+    shape of test_fit.py's drop fixture (same worker, group 'fit'), so the fit reuses that
+    file's compiled program; 8 / 4 modes differ from the FD data by < 0.1 sigma."""
     text = (ROOT / "fit" / "synthetic_drop.toml").read_text()
     text = text.replace('"../data/synthetic_drop.csv"', repr(str(ROOT / "data/synthetic_drop.csv")))
-    text = text.replace("n_axial = 16", "n_axial = 6\nrtol = 1e-6").replace(
-        "n_bending = 8", "n_bending = 3"
-    )
-    text = text.replace("multistart = 4", "multistart = 1")
+    text = text.replace("n_axial = 16", "n_axial = 8").replace("n_bending = 8", "n_bending = 4")
+    text = text.replace("multistart = 4", "multistart = 2")
     path = tmp_path / "drop.toml"
     path.write_text(text)
     return path
@@ -116,17 +115,17 @@ def test_cli_posterior_covers_the_synthetic_drop_truth(tmp_path, capsys):
     # The shipped synthetic drop test (FD-generated data, 2 % noise) through
     # `spinejax fit --posterior`: the truth (data/synthetic_drop_truth.json) must lie inside
     # each 95 % credible interval. Cost: one forward-mode log-density gradient of this model
-    # is ~10-25 ms; 2 vmapped chains x (80 + 120) NUTS steps of ~5 gradients each, and one
-    # compile of the program, keep the sampling near a minute (ESS measured 230-360 per
-    # parameter at 150 draws per chain, so 120 clear the ESS > 100 mark).
+    # is ~10-25 ms; 2 vmapped chains x (100 + 200) NUTS steps of ~5 gradients each, and one
+    # compile of the program, keep the sampling near a minute (at 120 draws per chain R-hat
+    # of E was 1.012, at the 1.01 mark; 200 give it and ESS > 100 room).
     campaign = _small_drop_campaign(tmp_path)
     out = tmp_path / "out"
     argv = ["fit", str(campaign), "--out", str(out), "--no-profile"]
-    post = ["--posterior", "--posterior-chains", "2", "--posterior-warmup", "80"]
-    assert main([*argv, *post, "--posterior-samples", "120"]) == 0
+    post = ["--posterior", "--posterior-chains", "2", "--posterior-warmup", "100"]
+    assert main([*argv, *post, "--posterior-samples", "200"]) == 0
     doc = json.loads((out / "result.json").read_text())
     block = doc["posterior"]
-    assert block["num_chains"] == 2 and block["num_samples"] == 120
+    assert block["num_chains"] == 2 and block["num_samples"] == 200
     assert block["passed"] and block["divergences"] == 0, block["warnings"]
     truth = json.loads((ROOT / "data" / "synthetic_drop_truth.json").read_text())["truth_si"]
     for n, t in truth.items():

@@ -207,35 +207,3 @@ def test_coupled_frequency_jump_is_detected():
     res = fit(prob.replace(scalars=scal), **opts)
     assert "identifiable" not in res.verdict.values()
     assert "not smooth" in res.evidence["lam_bar"]
-
-
-def test_fit_counts_and_drops_data_outside_the_theory():
-    # A 12 G step held for 50 ms: the paper's column leaves the moderate-rotation theory
-    # (slope > 0.5 rad) at ~20 ms. The fit must count the points past it, warn, and with
-    # valid_only refit without them (data made by the model itself: the point is the
-    # bookkeeping, and the refit must still recover E).
-    base = sj.Properties.paper_1970()
-    opts = sj.SolveOptions(n_axial=6, n_bending=3, rtol=1e-7, atol=1e-9)
-    ts = np.linspace(0.002, 0.05, 25)
-    pulse = sj.constant(12.0)
-    r = sj.simulate(base, pulse, options=opts, ts=ts)
-    t_out = float(ts[~np.asarray(r.valid)][0])
-    assert 0.015 < t_out < 0.03
-    series = sj.SeriesData(
-        id="drop",
-        pulse=pulse,
-        times=ts,
-        channels={"base_force": np.asarray(r.base_force)},
-        sigmas={"base_force": 20.0},
-    )
-    prob = sj.Problem(
-        base=base, free=(sj.FreeParameter("E", 8e3 * 6894.757),), series=(series,), options=opts
-    )
-    res = fit(prob, multistart=1, profile=False)
-    n_bad = int((ts >= t_out).sum())
-    assert res.outside_theory["drop"] == (n_bad, t_out)
-    assert any("outside the moderate-rotation theory" in w for w in res.warnings)
-    assert res.to_json()["outside_theory"]["drop"]["points"] == n_bad
-    kept = fit(prob, multistart=1, profile=False, valid_only=True)
-    assert kept.dropped == {"drop": n_bad} and kept.problem.n_data == len(ts) - n_bad
-    assert math.isclose(kept.estimate["E"], float(base.E), rel_tol=1e-6)

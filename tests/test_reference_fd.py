@@ -310,13 +310,14 @@ def test_split_clamped_agrees_with_unsplit():
 
 @pytest.fixture(scope="module")
 def paper_runs():
-    runs = {}
-    for n in (64, 128, 256):
-        for split in (False, True):
-            runs[n, split] = fd_solve(
-                L, LAM, Y0, A20X, TSP, supports="pinned", n_cells=n, split=split
-            )
-    return runs
+    # helpers.paper_fd caches per process (xdist may interleave modules, which re-runs a
+    # module fixture) and reads the 256-cell levels from tests/data
+    assert (L, LAM, Y0) == (PAPER_ND["L"], PAPER_ND["lam"], PAPER_ND["Y0"])
+    return {
+        (n, split): paper_fd("pinned", n, 1, split)
+        for n in (64, 128, 256)
+        for split in (False, True)
+    }
 
 
 def _rel_orders(runs, key):
