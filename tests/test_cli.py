@@ -42,7 +42,9 @@ def _sim(out: Path, *extra: str) -> int:
     return main(["simulate", *FAST, "--out", str(out), *extra])
 
 
-@pytest.fixture(scope="module")
+# session scope: xdist may interleave other modules on this worker, which would tear a
+# module fixture down and build it again
+@pytest.fixture(scope="session")
 def runs(tmp_path_factory):
     base = tmp_path_factory.mktemp("cli")
     toml = base / "subject.toml"

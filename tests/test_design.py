@@ -23,7 +23,9 @@ FT = 0.3048
 PSI = 6894.757293168361
 
 
-@pytest.fixture(scope="module")
+# session scope: xdist may interleave other modules on this worker, which would tear a
+# module fixture down and build it again
+@pytest.fixture(scope="session")
 def example():
     """The shipped example and its result (the one compile of the time-history solve: every
     later design with the same pulse and sampling reuses it)."""
