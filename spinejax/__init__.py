@@ -138,6 +138,7 @@ from ._solve import compile_count as compile_count
 from ._solve import default_stepping as default_stepping
 from ._solve import simulate as simulate
 from ._solve import simulate_batch as simulate_batch
+from ._tangent import ForwardSensitivity as ForwardSensitivity
 from ._units import G0 as G0
 from ._units import time_column_scale as time_column_scale
 from ._uq import OUTPUTS as OUTPUTS

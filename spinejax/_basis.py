@@ -178,3 +178,17 @@ def bending_modes_at(supports: str, n: int, xi) -> tuple[np.ndarray, np.ndarray,
     """(psi, psi', psi'') at arbitrary points xi (NumPy), same normalisation as bending_basis."""
     psi, dpsi, ddpsi, _, _ = bending_basis(supports, n, tuple(float(v) for v in np.ravel(xi)))
     return psi, dpsi, ddpsi
+
+
+@functools.lru_cache(maxsize=32)
+def bending_slope_gram(supports: str, n: int) -> np.ndarray:
+    """G[j, k] = int_0^1 psi_j'(xi) psi_k'(xi) dxi of the orthonormal bending modes (NumPy):
+    the shape of the rotary-inertia mass matrix. Diagonal (j pi)^2 for pinned ends; for
+    clamped ends a full matrix (symmetric and antisymmetric modes decouple), by a Gauss rule
+    of 8 n + 64 points (the integrands' wavenumbers are below 2 (n + 1/2) pi: round-off)."""
+    if supports == "pinned":
+        return np.diag((np.arange(1, n + 1) * np.pi) ** 2)
+    xq, wq = gauss_legendre(8 * n + 64)
+    dpsi = _clamped_modes(n, xq)[1]
+    G = dpsi.T @ (wq[:, None] * dpsi)
+    return 0.5 * (G + G.T)

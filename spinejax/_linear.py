@@ -3,8 +3,9 @@
 About y = y0, w = 0 the stretching term couples the modes: the linear axial force is
 P = -(w' + y0' dy'), so curvature couples axial and bending modes and moves the coupled
 frequencies in both directions. The modal equations linearise to M q'' + K q = 0 with
-M = diag(m_n, L) and K = -M d(q'')/dq, computed here by forward-mode AD of the same
-accelerations the solver integrates (so the two cannot disagree).
+M = diag(m_n, M_b) (M_b = L I without rotary inertia, L I + omega^2 G / L with it) and
+K = -M d(q'')/dq, computed here by forward-mode AD of the same accelerations the solver
+integrates (so the two cannot disagree).
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ import math
 import equinox as eqx
 import jax
 import jax.numpy as jnp
+import jax.scipy.linalg
 from jaxtyping import Array, Float
 
 from ._model import ModelConfig, accelerations, assemble
@@ -50,16 +52,28 @@ def _linear_modes(props, config):
 
     q0 = jnp.concatenate([jnp.zeros(na, modal.L.dtype), modal.Yrest])
     J = jax.jacfwd(acc)(q0)
-    mass = jnp.concatenate([modal.m, jnp.full((config.n_bending,), modal.L)])
-    s = jnp.sqrt(mass)
-    K = -(mass[:, None] * J)
-    Ks = K / (s[:, None] * s[None, :])
-    Ks = 0.5 * (Ks + Ks.T)  # symmetric up to round-off (it is a Hessian of the energy)
-    w2, V = jnp.linalg.eigh(Ks)
+    if modal.rot is None:  # diagonal mass (pinned ends: rotary inertia is diagonal too)
+        mass = jnp.concatenate([modal.m, modal.mb])
+        s = jnp.sqrt(mass)
+        K = -(mass[:, None] * J)
+        Ks = K / (s[:, None] * s[None, :])
+        Ks = 0.5 * (Ks + Ks.T)  # symmetric up to round-off (it is a Hessian of the energy)
+        w2, V = jnp.linalg.eigh(Ks)
+        vecs = V / s[:, None]
+    else:  # clamped ends: the bending mass matrix L I + omega^2 G / L (Cholesky)
+        nb = config.n_bending
+        Mb = modal.L * jnp.eye(nb, dtype=modal.L.dtype) + modal.rot
+        Mfull = jax.scipy.linalg.block_diag(jnp.diag(modal.m), Mb)
+        K = -(Mfull @ J)
+        K = 0.5 * (K + K.T)
+        C = jnp.linalg.cholesky(Mfull)
+        Ci = jax.scipy.linalg.solve_triangular(C, jnp.eye(na + nb, dtype=C.dtype), lower=True)
+        Ks = Ci @ K @ Ci.T
+        w2, V = jnp.linalg.eigh(0.5 * (Ks + Ks.T))
+        vecs = Ci.T @ V
     omega_nd = jnp.sqrt(jnp.maximum(w2, 0.0))
     freq = omega_nd / props.time_unit / (2 * math.pi)
     frac = jnp.sum(V[:na] ** 2, axis=0)
-    vecs = V / s[:, None]
     gamma = vecs[:na].T @ modal.b
     meff = gamma**2 / (modal.L + modal.lam)
     return LinearModes(frequencies=freq, axial_fraction=frac, effective_mass=meff, vectors=vecs)

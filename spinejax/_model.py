@@ -18,6 +18,18 @@ keep the whole geometric nonlinearity (f quadratic, P y' cubic in Y); only the m
 is truncated. The nonlinear integrals use Gauss-Legendre quadrature exact to round-off for
 the modal wavenumbers, and the linear parts are exact; the discrete system is then exactly
 the Euler-Lagrange system of the discrete energy (energy_terms), so it conserves energy.
+
+Refinements the paper names (docs/refinements.md), each off by default:
+
+* rotary inertia (property ``rotary_inertia`` = omega^2, the paper's "omega^2 y_xtt"): (1)
+  gains -omega^2 (y_tt')', the bending mass matrix becomes L delta_jk + omega^2 int psi_j'
+  psi_k' dx (diagonal for pinned ends, a full matrix whose inverse ``assemble`` stores for
+  clamped ends), the kinetic energy gains omega^2/2 int (y_t')^2 dx;
+* a viscoelastic material (static ``ModelConfig.viscoelastic``): 'kelvin_voigt'
+  (sigma = E (eps + tau eps_t), ``kv_tau``) on the axial strain eps = w' + f and on the
+  curvature, or 'sls', a standard linear solid sigma = E eps - (E - E_inf) q,
+  tau q_t + q = eps (``sls_tau``, ``sls_ratio`` = E_inf / E) with modal internal strains
+  (see ``rates``). Their dissipated energy is integrated along as a state.
 """
 
 from __future__ import annotations
@@ -27,18 +39,31 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
 
-from ._basis import axial_roots, bending_basis, default_quadrature, gauss_legendre
+from ._basis import (
+    axial_roots,
+    bending_basis,
+    bending_slope_gram,
+    default_quadrature,
+    gauss_legendre,
+)
 from ._errors import OptionError
 from ._properties import Properties
 
+#: Constitutive models of the column's material (``ModelConfig.viscoelastic``).
+VISCOELASTIC = ("elastic", "kelvin_voigt", "sls")
+
 
 class ModelConfig(eqx.Module):
-    """Discretisation sizes (static: they shape arrays; changing them recompiles)."""
+    """Discretisation sizes and the material model (static: they shape arrays or the
+    program; changing them recompiles). ``viscoelastic``: 'elastic' (the paper's), or
+    'kelvin_voigt' / 'sls' (see the module docstring), which add right-hand-side work and
+    states and so are a static switch: the elastic program is the paper's, unchanged."""
 
     n_axial: int = eqx.field(static=True, default=32)
     n_bending: int = eqx.field(static=True, default=32)
     supports: str = eqx.field(static=True, default="pinned")
     n_quad: int = eqx.field(static=True, default=0)  # 0: default_quadrature(...)
+    viscoelastic: str = eqx.field(static=True, default="elastic")
 
     def __check_init__(self):
         if not isinstance(self.n_axial, int) or self.n_axial < 1:
@@ -49,6 +74,10 @@ class ModelConfig(eqx.Module):
             raise OptionError(f"supports: got {self.supports!r}, expected 'pinned' or 'clamped'")
         if not isinstance(self.n_quad, int) or self.n_quad < 0:
             raise OptionError(f"n_quad: got {self.n_quad!r}, expected an integer >= 0 (0 = auto)")
+        if self.viscoelastic not in VISCOELASTIC:
+            raise OptionError(
+                f"viscoelastic: got {self.viscoelastic!r}, expected one of {list(VISCOELASTIC)}"
+            )
 
     @property
     def quad(self) -> int:
@@ -69,13 +98,20 @@ class Modal(eqx.Module):
     dphi: Float[Array, "q na"]  # phi_n'(x_q)
     dphiT: Float[Array, "na q"]  # its transpose, stored (see accelerations)
     dpsi_xi: Float[Array, "q nb"]  # d psi_j / d xi at xi_q (property-independent)
-    kb: Float[Array, " nb"]  # bending modal stiffnesses (modal mass is L)
+    kb: Float[Array, " nb"]  # bending modal stiffnesses
+    mb: Float[Array, " nb"]  # bending modal masses: L + omega^2 G_jj / L (L without rotary)
+    rot: Float[Array, "nb nb"] | None  # clamped: the rotary mass matrix omega^2 G / L
+    mb_inv: Float[Array, "nb nb"] | None  # clamped: inverse of the mass matrix L I + rot
     Yrest: Float[Array, " nb"]  # coefficients of the stress-free shape y0
     dy0: Float[Array, " q"]  # y0'(x_q)
     zeta_a: Float[Array, ""]
     zeta_b: Float[Array, ""]
+    tau_kv: Float[Array, ""]  # Kelvin-Voigt retardation time, non-dimensional
+    tau_sls: Float[Array, ""]  # SLS relaxation time, non-dimensional
+    g_sls: Float[Array, ""]  # SLS relaxing fraction 1 - E_inf / E
     supports: str = eqx.field(static=True)
     n_bending: int = eqx.field(static=True)
+    viscoelastic: str = eqx.field(static=True, default="elastic")
 
     @property
     def omega_a(self):
@@ -83,7 +119,20 @@ class Modal(eqx.Module):
 
     @property
     def omega_b(self):
-        return jnp.sqrt(self.kb / self.L)
+        """Bending modal frequencies sqrt(kb / mb) (exact for pinned ends; for clamped ends
+        with rotary inertia, of the diagonal of the mass matrix: the damping ratios'
+        reference)."""
+        return jnp.sqrt(self.kb / self.mb)
+
+    @property
+    def n_internal(self) -> int:
+        """States after the base's three: the dissipated energy (viscoelastic models) and
+        the SLS internal strains (n_axial + n_bending)."""
+        if self.viscoelastic == "elastic":
+            return 0
+        if self.viscoelastic == "kelvin_voigt":
+            return 1
+        return 1 + self.beta.shape[0] + self.n_bending
 
 
 def default_shape(config: ModelConfig) -> np.ndarray:
@@ -123,6 +172,16 @@ def assemble(
     dpsi_xi = jnp.asarray(dpsi_xi, dtype)
     kb = jnp.asarray(kappa, dtype) / L**3
     Yrest = props.Y0_nd * c
+    # rotary inertia: mass matrix L I + omega^2 G / L (G = int dpsi/dxi dpsi/dxi dxi)
+    G = bending_slope_gram(config.supports, config.n_bending)
+    rho = props.rotary_inertia.astype(dtype)
+    mb = L + rho * jnp.asarray(np.diag(G).copy(), dtype) / L
+    rot = mb_inv = None
+    if config.supports != "pinned":
+        rot = rho * jnp.asarray(G, dtype) / L
+        mb_inv = jnp.linalg.inv(L * jnp.eye(config.n_bending, dtype=dtype) + rot)
+        mb_inv = 0.5 * (mb_inv + mb_inv.T)
+    tunit = props.time_unit
     return Modal(
         L=L,
         lam=lam,
@@ -136,43 +195,126 @@ def assemble(
         dphiT=dphi.T,
         dpsi_xi=dpsi_xi,
         kb=kb,
+        mb=mb,
+        rot=rot,
+        mb_inv=mb_inv,
         Yrest=Yrest,
         dy0=(dpsi_xi @ Yrest) / L,
         zeta_a=props.zeta_axial.astype(dtype),
         zeta_b=props.zeta_bending.astype(dtype),
+        tau_kv=(props.kv_tau / tunit).astype(dtype),
+        tau_sls=(props.sls_tau / tunit).astype(dtype),
+        g_sls=(1 - props.sls_ratio).astype(dtype),
         supports=config.supports,
         n_bending=config.n_bending,
+        viscoelastic=config.viscoelastic,
     )
 
 
-def accelerations(modal: Modal, a, W, Wd, Y, Yd):
+def accelerations(modal: Modal, a, W, Wd, Y, Yd, internal=None):
     """Modal accelerations (W'', Y'') and the quadrature-point axial force P(x_q).
+
+    ``internal``: the SLS internal strains (Z, Q) (``split_internal``); None: zero (the
+    instantaneous response). ``rates`` gives their rates and the dissipated power."""
+    Wdd, Ydd, P, _ = rates(modal, a, W, Wd, Y, Yd, internal)
+    return Wdd, Ydd, P
+
+
+def _bending_solve(modal: Modal, Fb):
+    return Fb / modal.mb if modal.mb_inv is None else modal.mb_inv @ Fb
+
+
+def rates(modal: Modal, a, W, Wd, Y, Yd, internal=None):
+    """(W'', Y'', P(x_q), extra): the accelerations, the axial force at the quadrature
+    points, and for the viscoelastic models the rates of the internal states
+    [dissipated power, Z', Q'] (``extra`` is None for the elastic model).
 
     The four quadrature mat-vecs are the cost of a step. The bending ones use the
     property-independent d psi / d xi (then divide by L), so a batch over properties shares
     one matrix and vmap turns them into matrix-matrix products; the axial matrix depends on
     lam_bar through beta and is per sample, stored in both layouts so that neither product
-    transposes it at every stage."""
+    transposes it at every stage.
+
+    Kelvin-Voigt: the axial force is P = -(eps + tau eps_t), eps_t = w_t' + y' y_t', and the
+    bending stiffness force -kb (Y - Y_rest + tau Y'): two more mat-vecs (w_t', y_t').
+
+    Standard linear solid: N = eps - g q, tau q_t + q = eps (g = 1 - E_inf/E). The internal
+    strain q is kept in the axial strain modes phi_n' (orthogonal: int phi_n' phi_m' dx =
+    k_n delta_nm): Z_n = int q phi_n' dx obeys tau Z_n' + Z_n = S_n = int eps phi_n' dx, the
+    projection commuting with the pointwise-in-x hereditary law, so the axial equation
+    (which needs only int q phi_n') is exact; the bending coupling int P y' psi_j' uses the
+    projected q = sum Z_n phi_n' / k_n (converging with n_axial). The bending part is linear
+    and diagonal in the modes: tau Q_j' + Q_j = Y_j - Y_rest,j, moment force +g kb Q.
+    Hereditary integral discretised as these first-order ODEs in the solver's own steps (no
+    convolution history is stored). Dissipated power: g tau (sum Z'^2 / k + kb Q'^2)."""
+    ve = modal.viscoelastic
     dy = (modal.dpsi_xi @ Y) / modal.L
     f = 0.5 * (dy**2 - modal.dy0**2)
-    P = -(modal.dphi @ W + f)
-    Fa = -a * modal.b - modal.k * W - modal.dphiT @ (modal.wq * f)
-    Fa = Fa - 2 * modal.zeta_a * modal.omega_a * modal.m * Wd
-    Fb = -modal.kb * (Y - modal.Yrest) + (modal.wq * P * dy) @ modal.dpsi_xi / modal.L
-    Fb = Fb - 2 * modal.zeta_b * modal.omega_b * modal.L * Yd
-    return Fa / modal.m, Fb / modal.L, P
+    Yb = Y - modal.Yrest
+    damp_a = 2 * modal.zeta_a * modal.omega_a * modal.m * Wd
+    damp_b = 2 * modal.zeta_b * modal.omega_b * modal.mb * Yd
+    if ve == "elastic":
+        P = -(modal.dphi @ W + f)
+        Fa = -a * modal.b - modal.k * W - modal.dphiT @ (modal.wq * f)
+        Fa = Fa - damp_a
+        Fb = -modal.kb * Yb + (modal.wq * P * dy) @ modal.dpsi_xi / modal.L
+        Fb = Fb - damp_b
+        return Fa / modal.m, _bending_solve(modal, Fb), P, None
+    power = jnp.sum(damp_a * Wd) + jnp.sum(damp_b * Yd)
+    if ve == "kelvin_voigt":
+        tau = modal.tau_kv
+        dwt = modal.dphi @ Wd
+        ft = dy * ((modal.dpsi_xi @ Yd) / modal.L)
+        P = -(modal.dphi @ W + f + tau * (dwt + ft))
+        Fa = -a * modal.b - modal.k * (W + tau * Wd)
+        Fa = Fa - modal.dphiT @ (modal.wq * (f + tau * ft)) - damp_a
+        Fb = -modal.kb * (Yb + tau * Yd) + (modal.wq * P * dy) @ modal.dpsi_xi / modal.L
+        Fb = Fb - damp_b
+        power = power + tau * (
+            jnp.sum(modal.k * Wd**2)
+            + jnp.sum(modal.wq * (2 * dwt + ft) * ft)
+            + jnp.sum(modal.kb * Yd**2)
+        )
+        extra = power[None]
+    else:  # sls
+        na = modal.beta.shape[0]
+        Z, Q = (jnp.zeros(na, W.dtype), jnp.zeros_like(Y)) if internal is None else internal
+        g, tau = modal.g_sls, modal.tau_sls
+        S = modal.k * W + modal.dphiT @ (modal.wq * f)
+        P = -(modal.dphi @ (W - g * Z / modal.k) + f)
+        Fa = -a * modal.b - S + g * Z - damp_a
+        Fb = -modal.kb * (Yb - g * Q) + (modal.wq * P * dy) @ modal.dpsi_xi / modal.L
+        Fb = Fb - damp_b
+        Zd = (S - Z) / tau
+        Qd = (Yb - Q) / tau
+        power = power + g * tau * (jnp.sum(Zd**2 / modal.k) + jnp.sum(modal.kb * Qd**2))
+        extra = jnp.concatenate([power[None], Zd, Qd])
+    return Fa / modal.m, _bending_solve(modal, Fb), P, extra
 
 
 def split_state(modal: Modal, state: Float[Array, " n"]):
     """(W, W', Y, Y', [v_b, U_b, work]) from the flat state vector."""
     na, nb = modal.beta.shape[0], modal.n_bending
-    W, Wd, Y, Yd, aux = jnp.split(state, np.cumsum([na, na, nb, nb]))
+    W, Wd, Y, Yd, aux, _ = jnp.split(state, np.cumsum([na, na, nb, nb, 3]))
     return W, Wd, Y, Yd, aux
+
+
+def split_internal(modal: Modal, state: Float[Array, " n"]):
+    """(dissipated energy, SLS internal strains (Z, Q) or None) from the flat state; the
+    dissipated energy is None for the elastic model (no such state)."""
+    na, nb = modal.beta.shape[0], modal.n_bending
+    rest = state[2 * na + 2 * nb + 3 :]
+    if modal.viscoelastic == "elastic":
+        return None, None
+    if modal.viscoelastic == "kelvin_voigt":
+        return rest[0], None
+    return rest[0], (rest[1 : 1 + na], rest[1 + na :])
 
 
 def vector_field(t, state, args):
     """diffrax vector field on the flat state [W, W', Y, Y', v_b, U_b, work] (length
-    2 na + 2 nb + 3); time non-dimensional.
+    2 na + 2 nb + 3), followed for the viscoelastic models by the dissipated energy and
+    (SLS) the internal strains [Z, Q] (``Modal.n_internal``); time non-dimensional.
 
     One flat array rather than a tuple of five: the solver's own per-step arithmetic (stage
     sums, error norm, interpolation, the vmapped while loop's selects) is one op per leaf, and
@@ -180,18 +322,21 @@ def vector_field(t, state, args):
     modal, pulse, tunit, aunit = args
     W, Wd, Y, Yd, aux = split_state(modal, state)
     a = pulse(t * tunit) / aunit
-    Wdd, Ydd, _ = accelerations(modal, a, W, Wd, Y, Yd)
+    _, internal = split_internal(modal, state)
+    Wdd, Ydd, _, extra = rates(modal, a, W, Wd, Y, Yd, internal)
     P0 = base_force(modal, a, Wdd)
     vb = aux[0]
-    return jnp.concatenate([Wd, Wdd, Yd, Ydd, jnp.stack([a, vb, P0 * vb])])
+    parts = [Wd, Wdd, Yd, Ydd, jnp.stack([a, vb, P0 * vb])]
+    return jnp.concatenate(parts if extra is None else parts + [extra])
 
 
 def initial_state(modal: Modal) -> Float[Array, " n"]:
-    """At rest in the stress-free shape: W = W' = 0, Y = Y_rest, Y' = 0, base at rest."""
+    """At rest in the stress-free shape: W = W' = 0, Y = Y_rest, Y' = 0, base at rest (and
+    no dissipated energy, no internal strain)."""
     na, nb = modal.beta.shape[0], modal.n_bending
     z = jnp.zeros
     dtype = modal.L.dtype
-    return jnp.concatenate([z(2 * na, dtype), modal.Yrest, z(nb + 3, dtype)])
+    return jnp.concatenate([z(2 * na, dtype), modal.Yrest, z(nb + 3 + modal.n_internal, dtype)])
 
 
 def base_force(modal: Modal, a, Wdd):
@@ -220,22 +365,51 @@ def axial_force_integral(modal: Modal, a, Wdd, xi):
 
 
 def energy_terms(modal: Modal, state):
-    """(kinetic, strain) energy of the discrete system, non-dimensional (unit A E r);
-    ``state`` is the flat state vector of ``vector_field``."""
+    """(kinetic, stored) energy of the discrete system, non-dimensional (unit A E r);
+    ``state`` is the flat state vector of ``vector_field``. Kinetic: with the rotary term
+    omega^2/2 int (y_t')^2 dx. Stored: the strain energy, for the SLS its free energy
+    psi = strain - g sum_n (S_n Z_n - Z_n^2/2) / k_n - g sum_j kb_j (Yb_j Q_j - Q_j^2/2),
+    for which d(kinetic + psi)/dt = base power - dissipated power exactly."""
     W, Wd, Y, Yd, aux = split_state(modal, state)
     vb = aux[0]
+    bend_kin = (
+        jnp.sum(modal.mb * Yd**2)
+        if modal.rot is None
+        else (modal.L * jnp.sum(Yd**2) + Yd @ (modal.rot @ Yd))
+    )
     kinetic = (
         0.5 * vb**2 * (modal.L + modal.lam)
         + vb * (modal.b @ Wd)
         + 0.5 * jnp.sum(modal.m * Wd**2)
-        + 0.5 * modal.L * jnp.sum(Yd**2)
+        + 0.5 * bend_kin
     )
     dy = (modal.dpsi_xi @ Y) / modal.L
     f = 0.5 * (dy**2 - modal.dy0**2)
     dw = modal.dphi @ W
+    Yb = Y - modal.Yrest
     strain = (
         0.5 * jnp.sum(modal.k * W**2)
         + jnp.sum(modal.wq * (dw * f + 0.5 * f**2))
-        + 0.5 * jnp.sum(modal.kb * (Y - modal.Yrest) ** 2)
+        + 0.5 * jnp.sum(modal.kb * Yb**2)
     )
+    _, internal = split_internal(modal, state)
+    if internal is not None:
+        Z, Q = internal
+        S = modal.k * W + modal.dphiT @ (modal.wq * f)
+        strain = strain - modal.g_sls * (
+            jnp.sum((S * Z - 0.5 * Z**2) / modal.k) + jnp.sum(modal.kb * (Yb * Q - 0.5 * Q**2))
+        )
     return kinetic, strain
+
+
+def bending_stress_coords(modal: Modal, state):
+    """Coefficients of the moment's curvature M / (E I) in the modes psi_j'' / L^2:
+    Y - Y_rest (elastic), + tau Y' (Kelvin-Voigt), - g Q (SLS)."""
+    _, _, Y, Yd, _ = split_state(modal, state)
+    Yb = Y - modal.Yrest
+    if modal.viscoelastic == "kelvin_voigt":
+        return Yb + modal.tau_kv * Yd
+    _, internal = split_internal(modal, state)
+    if internal is not None:
+        return Yb - modal.g_sls * internal[1]
+    return Yb

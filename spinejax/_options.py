@@ -24,7 +24,7 @@ from jaxtyping import Array, Float
 
 from ._basis import SUPPORTS
 from ._errors import OptionError
-from ._model import ModelConfig
+from ._model import VISCOELASTIC, ModelConfig
 from ._units import to_si
 
 # Solvers by name; a diffrax solver object is accepted as it is.
@@ -79,7 +79,12 @@ class SolveOptions(eqx.Module):
         fields: also return y(x, t) - y0 [m] and P(x, t) [N] on ``n_field`` stations.
         n_tail: axial modes beyond ``n_axial`` whose response to jumps of a(t) is added to
             the force outputs in closed form (0 turns it off); removes the 1/N ringing of
-            the modal forces after a sudden onset.
+            the modal forces after a sudden onset. The closed form is the elastic rod's: it
+            is not applied with a viscoelastic model.
+        viscoelastic: the column's material: 'elastic' (default, the paper's), 'kelvin_voigt'
+            (sigma = E (eps + kv_tau eps_t)) or 'sls' (standard linear solid, ``sls_tau``,
+            ``sls_ratio``); static (a change recompiles), the properties it reads are
+            traced. See docs/refinements.md.
 
     Construction validates every field (``OptionError`` names the field, the value and
     what was expected); ``replace(**changes)`` returns a validated copy.
@@ -109,17 +114,22 @@ class SolveOptions(eqx.Module):
     fields: bool = _opt(False, "also return the span-wise fields", kind="bool", cli=False)
     n_field: int = _opt(65, "stations of the span-wise fields", kind="int", lo=2, cli=False)
     n_tail: int = _opt(512, "closed-form tail modes of the forces (0 = off)", kind="int", lo=0)
+    viscoelastic: str = _opt(
+        "elastic", "material model of the column", kind="choice", choices=VISCOELASTIC
+    )
 
     def __check_init__(self):
         for f in dataclasses.fields(self):
             _check_field(f, getattr(self, f.name))
-        ModelConfig(self.n_axial, self.n_bending, self.supports, self.n_quad)
+        self.config  # noqa: B018  (validates the combination)
 
     # ---- derived -----------------------------------------------------------------------
     @property
     def config(self) -> ModelConfig:
-        """The discretisation part (mode counts, supports, quadrature)."""
-        return ModelConfig(self.n_axial, self.n_bending, self.supports, self.n_quad)
+        """The model part (mode counts, supports, quadrature, material model)."""
+        return ModelConfig(
+            self.n_axial, self.n_bending, self.supports, self.n_quad, self.viscoelastic
+        )
 
     @property
     def diffrax_solver(self) -> dfx.AbstractSolver:

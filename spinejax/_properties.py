@@ -32,6 +32,13 @@ PROPERTY_FIELDS: dict[str, tuple[str, str]] = {
     "d": ("length", "distance from the neutral axis to the extreme fibre"),
     "zeta_axial": ("dimensionless", "modal damping ratio of the axial modes (paper: 0)"),
     "zeta_bending": ("dimensionless", "modal damping ratio of the bending modes (paper: 0)"),
+    "rotary_inertia": (
+        "dimensionless",
+        "rotary-inertia factor omega^2 of the bending equation (paper: 0; 1: the section's own)",
+    ),
+    "kv_tau": ("time", "Kelvin-Voigt retardation time eta/E (viscoelastic='kelvin_voigt')"),
+    "sls_tau": ("time", "standard-linear-solid relaxation time (viscoelastic='sls')"),
+    "sls_ratio": ("dimensionless", "standard linear solid: long-term / instantaneous modulus"),
 }
 
 # Aliases users are likely to type.
@@ -75,6 +82,16 @@ class Properties(eqx.Module):
         d: extreme-fibre distance [m] (default sqrt(3) r, a solid rectangle of the same A and r;
            the paper does not state d)
         zeta_axial, zeta_bending: modal damping ratios [-] (default 0, as in the paper)
+        rotary_inertia: omega^2 [-], the factor of the rotary-inertia term
+            -omega^2 (y_tt')' of the bending equation, the paper's "omega^2 y_xtt" (in
+            units of r, 1 is the Rayleigh beam of the section itself, rho I = rho A r^2;
+            default 0, the paper's model). Diagonal for pinned ends, always on.
+        kv_tau: Kelvin-Voigt retardation time eta / E [s] (sigma = E (eps + kv_tau eps_t),
+            axial strain and curvature alike); read only with ``viscoelastic='kelvin_voigt'``.
+        sls_tau, sls_ratio: standard linear solid (Zener): relaxation time at constant
+            strain [s] and E_inf / E [-] in (0, 1]; E stays the instantaneous modulus, the
+            relaxation modulus is E (sls_ratio + (1 - sls_ratio) exp(-t / sls_tau)); read
+            only with ``viscoelastic='sls'``, which needs sls_tau > 0.
 
     Non-dimensionalisation (paper's list of symbols): length r, time r/c with c = sqrt(E/mu),
     force A E, acceleration c^2/r; L = L-bar/r, lambda = M/(mu A r) = lam_bar L.
@@ -90,6 +107,10 @@ class Properties(eqx.Module):
     d: Float[Array, ""] = eqx.field(converter=_asarray)
     zeta_axial: Float[Array, ""] = eqx.field(converter=_asarray, default=0.0)
     zeta_bending: Float[Array, ""] = eqx.field(converter=_asarray, default=0.0)
+    rotary_inertia: Float[Array, ""] = eqx.field(converter=_asarray, default=0.0)
+    kv_tau: Float[Array, ""] = eqx.field(converter=_asarray, default=0.0)
+    sls_tau: Float[Array, ""] = eqx.field(converter=_asarray, default=0.0)
+    sls_ratio: Float[Array, ""] = eqx.field(converter=_asarray, default=1.0)
 
     # ---- derived quantities (all differentiable) ----
     @property
@@ -235,11 +256,22 @@ PROPERTY_RANGES: dict[str, tuple[float, float, bool, bool, str]] = {
     ),
     "zeta_axial": (0.0, 1.0, True, False, "a damping ratio in [0, 1)"),
     "zeta_bending": (0.0, 1.0, True, False, "a damping ratio in [0, 1)"),
+    "rotary_inertia": (0.0, math.inf, True, False, "a non-negative rotary-inertia factor"),
+    "kv_tau": (0.0, math.inf, True, False, "a non-negative retardation time"),
+    "sls_tau": (0.0, math.inf, True, False, "a non-negative relaxation time"),
+    "sls_ratio": (0.0, 1.0, False, True, "a modulus ratio E_inf / E in (0, 1]"),
 }
 # The moderate-rotation theory needs small initial slopes: pi Y0 / L is the half-sine's
 # maximum slope; 0.5 rad is where tan and its small-angle form differ by 15 %.
 MAX_INITIAL_SLOPE = 0.5
-_SI_UNIT = {"pressure": "Pa", "area": "m^2", "length": "m", "mass": "kg", "density": "kg/m^3"}
+_SI_UNIT = {
+    "pressure": "Pa",
+    "area": "m^2",
+    "length": "m",
+    "mass": "kg",
+    "density": "kg/m^3",
+    "time": "s",
+}
 
 
 def _kind(name: str) -> str:

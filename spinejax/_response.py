@@ -40,8 +40,13 @@ CHANNELS: dict[str, tuple[str, str]] = {
     "midspan_stress_posterior": ("stress", "compressive stress of the convex (posterior) fibre"),
     "midspan_stress_total": ("stress", "maximum compressive fibre stress at mid-span"),
     "kinetic_energy": ("energy", "kinetic energy of column and end mass (inertial frame)"),
-    "strain_energy": ("energy", "axial + bending strain energy"),
+    "strain_energy": ("energy", "axial + bending strain energy (SLS: free energy)"),
     "base_work": ("energy", "work done on the column by the base, int P(0) v_b dt"),
+    "dissipated_energy": (
+        "energy",
+        "energy dissipated by damping (viscoelastic models: integrated along; elastic: "
+        "base_work - kinetic - strain, the modal damping's share)",
+    ),
     "max_slope": ("rad", "maximum |y'(x)| over the column"),
     "max_strain": ("strain", "maximum |axial strain| over the column"),
     # The column's critical section (spinejax/_stress.py): each maximum over the span and
@@ -89,6 +94,7 @@ class Response(eqx.Module):
     kinetic_energy: Float[Array, " T"]
     strain_energy: Float[Array, " T"]
     base_work: Float[Array, " T"]
+    dissipated_energy: Float[Array, " T"]
     max_slope: Float[Array, " T"]
     max_strain: Float[Array, " T"]
     max_stress: Float[Array, " T"]

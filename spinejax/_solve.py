@@ -13,15 +13,17 @@ import numpy as np
 
 from ._basis import axial_roots, bending_basis
 from ._errors import OptionError, PropertyError, SolveError
-from ._forcing import Pulse
+from ._forcing import Constant, Pulse
 from ._model import (
     accelerations,
     assemble,
     axial_force_integral,
     base_force,
+    bending_stress_coords,
     energy_terms,
     head_acceleration,
     initial_state,
+    split_internal,
     split_state,
     vector_field,
 )
@@ -33,17 +35,22 @@ from ._response import SLOPE_LIMIT as SLOPE_LIMIT
 from ._response import STRAIN_LIMIT as STRAIN_LIMIT
 from ._response import Response
 from ._stress import span_maxima
+from ._tangent import integrate
 
 
 def _observe(modal, pulse, tunit, aunit, t, state, xi_field):
     """Non-dimensional outputs at one saved time."""
     W, Wd, Y, Yd, aux = split_state(modal, state)
     a = pulse(t * tunit) / aunit
-    Wdd, _, _ = accelerations(modal, a, W, Wd, Y, Yd)
+    dissipated, internal = split_internal(modal, state)
+    Wdd, _, _ = accelerations(modal, a, W, Wd, Y, Yd, internal)
     L = modal.L
     psi_mid, ddpsi_mid, psi_f, dpsi_f, ddpsi_f = _mode_values(modal, xi_field)
     kin, strain = energy_terms(modal, state)
     P_field = axial_force_integral(modal, a, Wdd, xi_field)
+    Ys = bending_stress_coords(modal, state)  # M / (E I) in the modes (viscoelastic moment)
+    if dissipated is None:  # elastic: no state; the balance gives modal damping's share
+        dissipated = aux[2] - kin - strain
     return dict(
         midspan_y=psi_mid @ Y,
         midspan_y0=psi_mid @ modal.Yrest,
@@ -52,14 +59,15 @@ def _observe(modal, pulse, tunit, aunit, t, state, xi_field):
         base_force=base_force(modal, a, Wdd),
         head_force=modal.lam * head_acceleration(modal, a, Wdd),
         midspan_force=axial_force_integral(modal, a, Wdd, jnp.asarray(0.5)),
-        midspan_curv=(ddpsi_mid @ (Y - modal.Yrest)) / L**2,
+        midspan_curv=(ddpsi_mid @ Ys) / L**2,
         kinetic=kin,
         strain=strain,
         work=aux[2],
+        dissipated=dissipated,
         max_slope=jnp.max(jnp.abs(dpsi_f @ Y)) / L,
         max_strain=jnp.max(jnp.abs(P_field)),
         y_field=psi_f @ (Y - modal.Yrest),
-        curv_field=(ddpsi_f @ (Y - modal.Yrest)) / L**2,
+        curv_field=(ddpsi_f @ Ys) / L**2,
         P_field=P_field,
         W=W,
         Y=Y,
@@ -141,34 +149,31 @@ def _solve_core(
     ts_nd = ts.astype(dtype) / tunit
     state0 = initial_state(modal)
     args = (modal, pulse, tunit, aunit)
-    controller = dfx.PIDController(rtol=rtol, atol=atol)
     jumps = pulse.jump_times()
-    if jumps:
-        controller = dfx.ClipStepSizeController(
-            controller, jump_ts=jnp.stack([jnp.asarray(j, dtype) for j in jumps]) / tunit
-        )
-    sol = dfx.diffeqsolve(
-        dfx.ODETerm(vector_field),
-        solver,
-        t0=jnp.zeros((), dtype),
-        t1=ts_nd[-1],
-        dt0=dt0,
-        y0=state0,
-        args=args,
-        saveat=dfx.SaveAt(ts=ts_nd),
-        stepsize_controller=controller,
-        adjoint=adjoint,
+    jump_ts = jnp.stack([jnp.asarray(j, dtype) for j in jumps]) / tunit if jumps else None
+    ys, result, num_steps = integrate(
+        vector_field,
+        args,
+        state0,
+        ts_nd,
+        jump_ts,
+        rtol,
+        atol,
+        solver=solver,
         max_steps=max_steps,
-        throw=False,
+        adjoint=adjoint,
+        dt0=dt0,
+        # a jump of a(t) after t = 0 moves with the time unit (see _tangent)
+        sensitivity_ok=isinstance(pulse, Constant) or not pulse.steps(),
     )
     return outputs(
         props,
         modal,
         pulse,
         ts,
-        sol.ys,
-        sol.result,
-        sol.stats["num_steps"],
+        ys,
+        result,
+        num_steps,
         config=config,
         n_field=n_field,
         fields=fields,
@@ -187,7 +192,7 @@ def outputs(props, modal, pulse, ts, ys, result, num_steps, *, config, n_field, 
     ts_nd = ts.astype(dtype) / tunit
     xi_field = np.linspace(0.0, 1.0, n_field)
     obs = jax.vmap(lambda t, s: _observe(modal, pulse, tunit, aunit, t, s, xi_field))(ts_nd, ys)
-    if n_tail and pulse.steps():
+    if n_tail and pulse.steps() and config.viscoelastic == "elastic":  # the elastic rod's
         tail = _tail_forces(props, config.n_axial, n_tail, pulse, ts_nd, tunit, aunit, xi_field)
         obs["base_force"] = obs["base_force"] + tail[0]
         obs["head_force"] = obs["head_force"] + tail[1]
@@ -220,6 +225,7 @@ def outputs(props, modal, pulse, ts, ys, result, num_steps, *, config, n_field, 
         kinetic_energy=energy * obs["kinetic"],
         strain_energy=energy * obs["strain"],
         base_work=energy * obs["work"],
+        dissipated_energy=energy * obs["dissipated"],
         max_slope=obs["max_slope"],
         max_strain=obs["max_strain"],
         **span_maxima(sig_a_field, sig_b_field, x_field),
@@ -370,6 +376,12 @@ def _prepare(props: Properties, opts: SolveOptions) -> tuple[tuple, dict[str, An
     """Split validated options into the traced arguments of the jitted solve (save times,
     shape, tolerances: new values do not recompile) and its static settings."""
     validate(props)
+    if opts.viscoelastic == "sls" and not isinstance(props.sls_tau, jax.core.Tracer):
+        if not np.all(np.asarray(props.sls_tau) > 0):
+            raise PropertyError(
+                f"sls_tau: got {np.min(np.asarray(props.sls_tau)):.6g} s, expected a positive "
+                "relaxation time with viscoelastic='sls'"
+            )
     dtype = jnp.result_type(props.E)
     args = (
         opts.save_times(),
@@ -385,7 +397,7 @@ def _prepare(props: Properties, opts: SolveOptions) -> tuple[tuple, dict[str, An
         n_field=opts.n_field,
         fields=opts.fields,
         dt0=None,
-        n_tail=opts.n_tail,
+        n_tail=opts.n_tail if opts.viscoelastic == "elastic" else 0,  # the elastic rod's
     )
     return args, static
 

@@ -42,10 +42,20 @@ def _sim(out: Path, *extra: str) -> int:
     return main(["simulate", *FAST, "--out", str(out), *extra])
 
 
-# session scope: xdist may interleave other modules on this worker, which would tear a
-# module fixture down and build it again
+_RUNS: dict = {}
+
+
+# session scope and a per-process cache: under xdist the fixture was still set up twice on
+# one worker in a full run (~100 s each; the teardown's cause not pinned down), and its
+# outputs live in the session's temporary folder, which stays until the session ends
 @pytest.fixture(scope="session")
 def runs(tmp_path_factory):
+    if not _RUNS:
+        _RUNS.update(_build_runs(tmp_path_factory))
+    return _RUNS
+
+
+def _build_runs(tmp_path_factory):
     base = tmp_path_factory.mktemp("cli")
     toml = base / "subject.toml"
     toml.write_text('# overrides\nE = "7428 psi"\nY0 = "0.03 m"\nd = "0.8 in"\n')

@@ -3,6 +3,7 @@ against the spread of refits of simulated noisy experiments, the recommendation 
 with known answers, and ``spinejax design`` end to end."""
 
 import dataclasses
+import functools
 import json
 import math
 from pathlib import Path
@@ -23,14 +24,19 @@ FT = 0.3048
 PSI = 6894.757293168361
 
 
-# session scope: xdist may interleave other modules on this worker, which would tear a
-# module fixture down and build it again
+@functools.cache
+def _example():
+    design = sj.load_design(EXAMPLE)
+    return design, sj.design_experiment(design)
+
+
+# session scope and a per-process cache: under xdist the fixture was still set up twice on
+# one worker in a full run (~120 s each)
 @pytest.fixture(scope="session")
 def example():
     """The shipped example and its result (the one compile of the time-history solve: every
     later design with the same pulse and sampling reuses it)."""
-    design = sj.load_design(EXAMPLE)
-    return design, sj.design_experiment(design)
+    return _example()
 
 
 def test_fisher_matches_finite_differences(example):

@@ -20,6 +20,7 @@ import pytest
 from scipy import stats
 
 from spinejax import (
+    PROPERTY_FIELDS,
     Engine,
     OutputError,
     SpecError,
@@ -213,7 +214,7 @@ def test_forcing_columns_and_csv_beside_the_spec(tmp_path, uq_small):
     assert spec.names == ["gz", "duration"]
     x = np.array([[12.0, 0.030], [18.0, 0.090]])
     props, forcing, strength = spec.columns(x)
-    assert strength is None and props.shape == (2, 10)
+    assert strength is None and props.shape == (2, len(PROPERTY_FIELDS))
     # amplitude in m/s^2; the table's times scaled so the pulse ends at the sampled duration
     assert np.allclose(forcing[:, 0], x[:, 0] * 9.80665, rtol=1e-15)
     assert np.allclose(forcing[:, 1], x[:, 1] / 0.060, rtol=1e-12)

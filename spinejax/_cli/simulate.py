@@ -21,7 +21,7 @@ from .common import (
 )
 
 NAME = "simulate"
-SOLVE_FLAGS = ("duration", "supports", "n_axial", "n_bending", "rtol")
+SOLVE_FLAGS = ("duration", "supports", "n_axial", "n_bending", "rtol", "viscoelastic")
 
 EPILOG = (
     """\
@@ -35,6 +35,9 @@ properties (--set NAME=VALUE and --properties FILE.toml; VALUE needs a unit):
   lam_bar  mass ratio M/(mu A L)         e.g. lam_bar=0.33 (or give mu, a density)
   d        extreme-fibre distance        e.g. d=0.9in (default sqrt(3) r; not in the paper)
   zeta_axial, zeta_bending  modal damping ratios (default 0)
+  rotary_inertia  rotary-inertia factor omega^2 (default 0; 1: the section's own)
+  kv_tau   Kelvin-Voigt retardation time e.g. kv_tau=2ms (with --viscoelastic kelvin_voigt)
+  sls_tau, sls_ratio  standard linear solid e.g. sls_tau=15ms sls_ratio=0.5 (--viscoelastic sls)
   A properties file holds NAME = "VALUE UNIT" lines; every dimensional value needs its
   unit (a bare number is refused), lam_bar and zeta_* are bare numbers:
       E = "7428 psi"

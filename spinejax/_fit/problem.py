@@ -14,7 +14,6 @@ import math
 from collections.abc import Callable
 from typing import Any
 
-import diffrax as dfx
 import equinox as eqx
 import jax
 import jax.numpy as jnp
@@ -28,6 +27,7 @@ from .._options import OPTION_NAMES, SolveOptions
 from .._properties import PROPERTY_FIELDS, Properties
 from .._response import CHANNELS
 from .._solve import simulate
+from .._tangent import ForwardSensitivity
 from .._units import shown_unit
 
 
@@ -266,7 +266,7 @@ class Residuals(eqx.Module):
                 pulse,
                 options=self.options,
                 ts=ts,
-                adjoint=dfx.ForwardMode(),  # few parameters, many residuals
+                adjoint=ForwardSensitivity(),  # few parameters, many residuals: one augmented solve
                 throw=False,
             )
             out.extend(getattr(r, ch) for ch in chans)

@@ -165,7 +165,7 @@ class Engine:
     def __call__(
         self, props: np.ndarray, forcing: np.ndarray, pulse: Pulse, *, pad_to: int | None = None
     ) -> dict[str, np.ndarray]:
-        """Property matrix (b, 10) [SI], forcing (b, 2) [amplitude m/s^2, time scale] and
+        """Property matrix (b, F) [SI], forcing (b, 2) [amplitude m/s^2, time scale] and
         the unit pulse shape -> ``peak_outputs`` of every sample, numpy arrays (b,)."""
         b = props.shape[0]
         bp = self.padded_size(b, pad_to)

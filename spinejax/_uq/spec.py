@@ -304,7 +304,7 @@ class Spec:
         return np.stack([inp.dist.ppf(u[:, k]) for k, inp in enumerate(self.inputs)], axis=1)
 
     def columns(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
-        """Inputs (n, D) -> property matrix (n, 10) in ``FIELDS`` order [SI], forcing matrix
+        """Inputs (n, D) -> property matrix (n, F) in ``FIELDS`` order [SI], forcing matrix
         (n, 2) [amplitude m/s^2, time scale of the pulse] and the strength (n,) or None."""
         x = np.asarray(x, dtype=float)
         n = x.shape[0]
@@ -367,7 +367,7 @@ class Spec:
         return dict(self._base_values)
 
     def check_samples(self, props: np.ndarray) -> None:
-        """Raise ``SpecError`` naming the field when any sample (a row of the (n, 10)
+        """Raise ``SpecError`` naming the field when any sample (a row of the (n, F)
         property matrix) is non-physical (``check_properties``: the spec's checks make this
         unreachable; kept as a last line before the solve)."""
         try:

@@ -1,0 +1,72 @@
+"""docs/refinements_20g.png: the refinements of docs/refinements.md on the paper's 20 G case.
+
+Run from the repository root: ``python docs/refinements_figure.py`` (a few minutes on two
+cores: three compiled programs, elastic / Kelvin-Voigt / SLS). Prints the numbers the page
+quotes. Every curve: the paper's constants, constant 20 G from t = 0, pinned ends, 32 axial and
+32 bending modes, rtol 1e-8, ``n_tail=0`` for all (the closed-form tail is the elastic rod's
+and is off for the viscoelastic models, so off for the elastic reference too).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+import spinejax as sj  # noqa: E402
+
+HERE = Path(__file__).resolve().parent
+IN, LBF, PSI = 0.0254, 4.4482216152605, 6894.757293168361
+
+#: (label, viscoelastic model, property changes): the plausible values of docs/refinements.md
+CASES = [
+    ("elastic (paper)", "elastic", {}),
+    ("rotary inertia, omega^2 = 1", "elastic", dict(rotary_inertia=1.0)),
+    ("Kelvin-Voigt, tau = 2 ms", "kelvin_voigt", dict(kv_tau="2 ms")),
+    ("SLS, tau = 15 ms, E_inf/E = 0.5", "sls", dict(sls_tau="15 ms", sls_ratio=0.5)),
+]
+
+
+def main() -> None:
+    paper = sj.Properties.paper_1970()
+    opts = sj.SolveOptions(n_tail=0, n_save=401)
+    runs = {}
+    for label, ve, changes in CASES:
+        r = sj.simulate(paper.replace(**changes), sj.constant(20), options=opts, viscoelastic=ve)
+        runs[label] = r
+        t = np.asarray(r.t)
+        i10 = int(np.argmin(np.abs(t - 0.010)))
+        print(
+            f"{label:34s} deflection 40 ms {float(r.midspan_deflection[-1]) / IN:7.3f} in | "
+            f"peak base force {float(np.max(r.base_force)) / LBF:7.1f} lbf | "
+            f"max_stress 10 / 40 ms {float(r.max_stress[i10]) / PSI:7.1f} / "
+            f"{float(r.max_stress[-1]) / PSI:7.1f} psi | dissipated / work 40 ms "
+            f"{float(r.dissipated_energy[-1] / r.base_work[-1]):.3f} | steps {int(r.num_steps)}"
+        )
+    fig, axes = plt.subplots(3, 1, figsize=(7.0, 9.0), sharex=True)
+    styles = ["k-", "C0--", "C1-", "C3-."]
+    for (label, _, _), style in zip(CASES, styles, strict=True):
+        r = runs[label]
+        t = np.asarray(r.t) * 1e3
+        axes[0].plot(t, np.asarray(r.midspan_deflection) / IN, style, label=label)
+        axes[1].plot(t, np.asarray(r.base_force) / LBF, style, label=label)
+        axes[2].plot(t, np.asarray(r.max_stress) / PSI, style, label=label)
+    axes[0].set_ylabel("mid-span deflection y - y0 [in]")
+    axes[1].set_ylabel("base force P(0) [lbf]")
+    axes[2].set_ylabel("max compressive fibre stress\nover the column [psi]")
+    axes[2].set_xlabel("t [ms]")
+    axes[0].legend(fontsize=8)
+    axes[0].set_title("Refinements on the paper's 20 G case (pinned, 32/32 modes)")
+    for ax in axes:
+        ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(HERE / "refinements_20g.png", dpi=120)
+    print(f"wrote {HERE / 'refinements_20g.png'}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,157 @@
+"""Forward sensitivities: the Jacobian of a solve from the sensitivity equations.
+
+For y' = f(t, y, theta) the tangent s = dy/dtheta obeys
+
+    s' = f_y(t, y, theta) s + f_theta(t, y, theta),     s(0) = dy(0)/dtheta,
+
+and ``ForwardSensitivity`` integrates it beside the state in one ``diffeqsolve``: one step
+sequence for both, the step size controlled on the state alone (so the steps are the forward
+solve's), each stage's tangent the jvp of the same right-hand side. Only the solver's
+arguments that move with theta carry a tangent (the others, e.g. the property-independent
+bending matrix, are symbolic zeros and cost nothing). Under ``jax.jacfwd`` the k tangent
+directions become k columns of one tangent state, so every stage's tangent work is a few
+matrix-matrix products over the columns, while the state and the step-size control are
+computed once.
+
+Compared with ``diffrax.ForwardMode`` (forward-mode autodiff through the solver's own
+numerics: every stage combination, error estimate and controller decision gets a tangent),
+this differentiates the ODE and then discretises it ('optimise then discretise'): the tangent
+is the derivative of the exact solution, to the accuracy of the state's step sequence
+(``tests/test_tangent.py`` checks it against ``jacfwd`` through ``ForwardMode`` and against
+central differences). It is wired in as a jvp rule (``jax.custom_jvp``), so ``jax.jvp``,
+``jax.jacfwd``, ``jax.linearize`` and optimistix's Levenberg-Marquardt use it unchanged;
+reverse mode (``jax.grad``) is not available through it (the tangent loop cannot be
+transposed), as with ``ForwardMode``.
+
+The save times t_i / (r/c) move with the properties that set the time unit: their tangent
+adds f(t_i, y_i) dt_i. A jump of a(t) at a time that moves with the properties would put an
+impulse into the tangent that the sensitivity equations do not carry; the one pulse with a
+jump (``Constant``, at t = 0) has it at a fixed time, and a pulse with a jump elsewhere
+(``Tabulated``) falls back to ``ForwardMode``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import diffrax as dfx
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+import optimistix as optx
+from jax.custom_derivatives import SymbolicZero
+
+
+class ForwardSensitivity(dfx.ForwardMode):
+    """Forward-mode derivatives of a solve from the forward sensitivity equations.
+
+    Pass it as ``adjoint=`` (``simulate``, ``SolveOptions``) for ``jax.jacfwd``/``jvp``: a
+    Jacobian of every saved output with respect to a few properties costs one augmented
+    solve (the state and one tangent column per property, stepped together) instead of
+    forward-mode autodiff through the solver's numerics (``diffrax.ForwardMode``). The fits
+    use it. Where spinejax cannot apply it (the batch-as-one-system path,
+    ``simulate_batch(stepping="shared")``, or a pulse with a jump after t = 0) it acts as
+    ``diffrax.ForwardMode``, whose subclass it is; it gives no reverse mode (``jax.grad``:
+    use the default ``RecursiveCheckpointAdjoint``).
+    """
+
+
+def _is_zero(x: Any) -> bool:
+    return isinstance(x, SymbolicZero)
+
+
+def _diffeqsolve(
+    field, args, y0, ts_nd, jump_ts, rtol, atol, norm, *, solver, max_steps, dt0, adjoint
+):
+    controller = dfx.PIDController(rtol=rtol, atol=atol, norm=norm)
+    if jump_ts is not None:
+        controller = dfx.ClipStepSizeController(controller, jump_ts=jump_ts)
+    sol = dfx.diffeqsolve(
+        dfx.ODETerm(field),
+        solver,
+        t0=jnp.zeros((), ts_nd.dtype),
+        t1=ts_nd[-1],
+        dt0=dt0,
+        y0=y0,
+        args=args,
+        saveat=dfx.SaveAt(ts=ts_nd),
+        stepsize_controller=controller,
+        adjoint=adjoint,
+        max_steps=max_steps,
+        throw=False,
+    )
+    return sol.ys, sol.result, sol.stats["num_steps"]
+
+
+def integrate(
+    field: Callable,
+    args: Any,
+    y0: jax.Array,
+    ts_nd: jax.Array,
+    jump_ts: jax.Array | None,
+    rtol,
+    atol,
+    *,
+    solver: dfx.AbstractSolver,
+    max_steps: int,
+    adjoint: dfx.AbstractAdjoint,
+    dt0=None,
+    sensitivity_ok: bool = True,
+):
+    """Solve y' = field(t, y, args) from ``y0`` and save at ``ts_nd``: (ys (T, n), diffrax
+    result, step count). With a ``ForwardSensitivity`` adjoint (and ``sensitivity_ok``), the
+    jvp of the saved states is the sensitivity equations' (module docstring); otherwise it
+    is diffrax's own through ``adjoint``."""
+    opts = dict(solver=solver, max_steps=max_steps, dt0=dt0)
+    if not (isinstance(adjoint, ForwardSensitivity) and sensitivity_ok):
+        return _diffeqsolve(
+            field, args, y0, ts_nd, jump_ts, rtol, atol, optx.rms_norm, adjoint=adjoint, **opts
+        )
+    plain = dfx.ForwardMode()  # the inner loops are never differentiated: the cheapest loop
+    flat, treedef = jax.tree_util.tree_flatten(dfx.RESULTS.successful)
+    assert len(flat) == 1
+
+    @jax.custom_jvp
+    def states(args, y0, ts_nd, jump_ts, rtol, atol):
+        ys, result, steps = _diffeqsolve(
+            field, args, y0, ts_nd, jump_ts, rtol, atol, optx.rms_norm, adjoint=plain, **opts
+        )
+        return ys, jax.tree_util.tree_leaves(result)[0], steps
+
+    def rule(primals, tangents):
+        args, y0, ts_nd, jump_ts, rtol, atol = primals
+        dargs, dy0, dts, _, _, _ = tangents
+        moving = jax.tree_util.tree_map(lambda t: not _is_zero(t), dargs, is_leaf=_is_zero)
+        dyn, stat = eqx.partition(args, moving)
+        ddyn = eqx.filter(dargs, moving, is_leaf=_is_zero)
+        s0 = jnp.zeros_like(y0) if _is_zero(dy0) else dy0
+
+        def aug(t, z, a):
+            (y, s), (d, dd) = z, a
+            return jax.jvp(lambda yy, dv: field(t, yy, eqx.combine(dv, stat)), (y, d), (s, dd))
+
+        (ys, ss), result, steps = _diffeqsolve(
+            aug,
+            (dyn, ddyn),
+            (y0, s0),
+            ts_nd,
+            jump_ts,
+            rtol,
+            atol,
+            lambda e: optx.rms_norm(e[0]),  # control the state; the tangent rides along
+            adjoint=plain,
+            **opts,
+        )
+        if not _is_zero(dts):  # the nondimensional save times move with the time unit
+            fs = jax.vmap(lambda t, y: field(t, y, args))(ts_nd, ys)
+            ss = ss + fs * dts[:, None]
+        code = jax.tree_util.tree_leaves(result)[0]
+        f0 = np.zeros((), jax.dtypes.float0)
+        return (ys, code, steps), (ss, np.zeros(code.shape, jax.dtypes.float0), f0)
+
+    states.defjvp(rule, symbolic_zeros=True)
+    # every traced input is an argument: a custom_jvp function must not close over tracers
+    ys, code, steps = states(args, y0, ts_nd, jump_ts, rtol, atol)
+    return ys, jax.tree_util.tree_unflatten(treedef, [code]), steps

@@ -1,0 +1,124 @@
+"""The forward-sensitivity Jacobian (``sj.ForwardSensitivity``): against central differences
+of tightly converged solves, against forward-mode autodiff through the solver
+(``diffrax.ForwardMode``), the fallback for a pulse with a moving jump, and the batch paths.
+
+Small models (8 axial / 4 bending modes, 20 ms) keep each compile to seconds; the sensitivity
+equations do not depend on the mode counts."""
+
+import diffrax as dfx
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import spinejax as sj
+
+OPTS = sj.SolveOptions(duration=0.02, n_save=81, n_axial=8, n_bending=4, rtol=1e-10, atol=1e-12)
+CHANNELS = ("base_force", "head_force", "midspan_deflection", "midspan_stress_total")
+PULSES = {
+    "constant": sj.constant(20.0),  # the paper's: a jump at t = 0, a fixed time
+    "half-sine": sj.half_sine(10.0, 15.0),  # a slope jump at 15 ms, which moves with r/c
+}
+
+
+def _fn(paper, pulse, adjoint, rtol=None):
+    tol = {} if rtol is None else dict(rtol=rtol, atol=rtol * 1e-2)
+    opts = OPTS.replace(adjoint=adjoint, **tol)
+
+    def f(th):
+        q = paper.replace(E=th[0], lam_bar=th[1], Y0=th[2])
+        r = sj.simulate(q, pulse, options=opts, throw=False)
+        return jnp.stack([getattr(r, c) for c in CHANNELS])
+
+    return f
+
+
+def _theta(paper):
+    return jnp.stack([paper.E, paper.lam_bar, paper.Y0])
+
+
+def _rel(a, b):
+    """Largest |a - b| per (channel, parameter), relative to that Jacobian column's peak."""
+    scale = np.max(np.abs(b), axis=1)
+    return np.max(np.abs(a - b), axis=1) / scale
+
+
+@pytest.fixture(scope="module")
+def jacobians(paper):
+    out = {}
+    th = _theta(paper)
+    for name, pulse in PULSES.items():
+        sens = jax.jit(jax.jacfwd(_fn(paper, pulse, sj.ForwardSensitivity())))(th)
+        fm = None
+        if name == "half-sine":  # one pulse is enough for the comparison (compile time)
+            fm = np.asarray(jax.jit(jax.jacfwd(_fn(paper, pulse, dfx.ForwardMode())))(th))
+        # fourth-order central differences of solves at rtol 1e-12 with a step of 1e-4 of
+        # each parameter: truncation O(h^4) ~ 1e-16, the solver's noise amplified by 1/h
+        # ~ 1e-8 (the two-point rule needs h ~ 1e-5 for E and lam_bar, whose columns are
+        # curved, but its noise at 1e-5 is 3.6e-6 in the Y0 column)
+        f_tight = jax.jit(_fn(paper, pulse, None, rtol=1e-12))
+        cols = []
+        for i in range(3):
+            h = 1e-4 * th[i]
+            e = jnp.zeros(3).at[i].set(h)
+            f1, f2 = f_tight(th + e) - f_tight(th - e), f_tight(th + 2 * e) - f_tight(th - 2 * e)
+            cols.append((8 * f1 - f2) / (12 * h))
+        out[name] = (np.asarray(sens), fm, np.asarray(jnp.stack(cols, -1)))
+    return out
+
+
+@pytest.mark.parametrize("pulse", list(PULSES))
+def test_sensitivity_jacobian_matches_central_differences(jacobians, pulse):
+    # The sensitivity equations ride on the state's step sequence (rtol 1e-10) without an
+    # error control of their own, so the tangent's error is of the order of the state's,
+    # grown by the ~100 steps; 2e-6 of each column's peak bounds that and the central
+    # difference's own error (measured: 1e-9 to 5e-7 at these settings).
+    sens, _, fd = jacobians[pulse]
+    assert np.all(_rel(sens, fd) < 2e-6), _rel(sens, fd)
+
+
+def test_sensitivity_agrees_with_forward_mode_autodiff(jacobians):
+    # ForwardMode differentiates the discrete solve, including the adaptive step choice,
+    # whose derivative is noise of the order of the tolerance: the two agree to that
+    # (measured up to 3.4e-6 of a column's peak at rtol 1e-10, where the sensitivity is
+    # within 2e-6 of the converged central difference).
+    sens, fm, _ = jacobians["half-sine"]
+    assert np.all(_rel(sens, fm) < 1e-5), _rel(sens, fm)
+
+
+def test_forward_sensitivity_takes_the_forward_solves_steps(paper):
+    # The step size is controlled on the state alone, so the augmented solve steps exactly
+    # as the forward solve does: the primal outputs of jvp are the forward solve's.
+    pulse = PULSES["constant"]
+    f = _fn(paper, pulse, sj.ForwardSensitivity())
+    th = _theta(paper)
+    y, _ = jax.jit(lambda t: jax.jvp(f, (t,), (jnp.ones(3) * t,)))(th)
+    # (another step sequence at rtol 1e-10 would differ by ~1e-10; measured 2e-12 of the
+    # channels' peaks: round-off from a differently fused program)
+    y, y0 = np.asarray(y), np.asarray(jax.jit(f)(th))
+    assert np.all(np.max(np.abs(y - y0), axis=1) < 1e-11 * np.max(np.abs(y0), axis=1))
+
+
+def test_moving_jump_falls_back_to_forward_mode(paper):
+    # A tabulated pulse jumps at its ends, which move with r/c: the sensitivity equations
+    # would miss that impulse, so ForwardSensitivity acts as ForwardMode (identical Jacobian).
+    t = np.linspace(0.002, 0.012, 11)
+    pulse = sj.Tabulated.from_arrays(t, 9.80665 * 10 * np.ones_like(t))
+    th = _theta(paper)
+    a = jax.jit(jax.jacfwd(_fn(paper, pulse, sj.ForwardSensitivity())))(th)
+    b = jax.jit(jax.jacfwd(_fn(paper, pulse, dfx.ForwardMode())))(th)
+    np.testing.assert_allclose(np.asarray(a), np.asarray(b), rtol=1e-12, atol=0)
+
+
+def test_vmap_of_sensitivity_jacobian(paper):
+    # A batch of Jacobians (the fits' multistart) is the per-sample Jacobians, to what
+    # vmapping a solve changes: the batched loop's fused arithmetic moves the last bits of
+    # the error estimate and so the accepted steps (values 2e-9 apart at rtol 1e-10, the
+    # Jacobians 2.5e-8).
+    pulse = PULSES["half-sine"]
+    jf = jax.jacfwd(_fn(paper, pulse, sj.ForwardSensitivity()))
+    ths = jnp.stack([_theta(paper) * s for s in (0.9, 1.1)])
+    batch = jax.jit(jax.vmap(jf))(ths)
+    one = jax.jit(jf)
+    for i in range(2):
+        assert np.all(_rel(np.asarray(batch[i]), np.asarray(one(ths[i]))) < 1e-7)
