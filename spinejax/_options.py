@@ -75,7 +75,9 @@ class SolveOptions(eqx.Module):
             here and 1.4-44x more accurate at equal rtol (benchmarks/solvers.py).
         max_steps: step limit; reaching it is reported as a failed solve, saying so.
         adjoint: diffrax adjoint; default ``RecursiveCheckpointAdjoint`` (reverse mode, for
-            ``jax.grad``); ``diffrax.ForwardMode()`` for ``jax.jacfwd``/``jvp``.
+            ``jax.grad``); ``diffrax.ForwardMode()`` or ``ForwardSensitivity()`` (the
+            sensitivity equations beside the state: closer to the exact derivative; the
+            fits use it) for ``jax.jacfwd``/``jvp``.
         fields: also return y(x, t) - y0 [m] and P(x, t) [N] on ``n_field`` stations.
         n_tail: axial modes beyond ``n_axial`` whose response to jumps of a(t) is added to
             the force outputs in closed form (0 turns it off); removes the 1/N ringing of

@@ -132,7 +132,7 @@ def integrate(
             (y, s), (d, dd) = z, a
             return jax.jvp(lambda yy, dv: field(t, yy, eqx.combine(dv, stat)), (y, d), (s, dd))
 
-        (ys, ss), result, steps = _diffeqsolve(
+        both, result, steps = _diffeqsolve(
             aug,
             (dyn, ddyn),
             (y0, s0),
@@ -144,6 +144,7 @@ def integrate(
             adjoint=plain,
             **opts,
         )
+        ys, ss = both  # pyright: ignore[reportGeneralTypeIssues]  (saved: SaveAt(ts=...))
         if not _is_zero(dts):  # the nondimensional save times move with the time unit
             fs = jax.vmap(lambda t, y: field(t, y, args))(ts_nd, ys)
             ss = ss + fs * dts[:, None]

@@ -115,9 +115,11 @@ def test_missing_pulse_file(tmp_path):
 
 
 def test_tabulated_pulse_reproduces_analytic_pulse(paper, tmp_path):
-    # A finely tabulated half-sine (linear interpolation error ~ (pi h / T)^2 / 8 = 1e-6 of
-    # the peak for 1001 samples) gives the analytic half-sine's response to ~1e-5.
-    t = np.linspace(0.0, 0.02, 1001)
+    # A finely tabulated half-sine (linear interpolation error ~ (pi h / T)^2 / 8 = 7.7e-6
+    # of the peak for 401 samples) gives the analytic half-sine's response to ~1e-5. (1001
+    # samples, 1.2e-6, made this the suite's slowest solve: every sample is a slope kink the
+    # step control must cross.)
+    t = np.linspace(0.0, 0.02, 401)
     f = tmp_path / "hs.csv"
     rows = "\n".join(f"{ti * 1e3:.9f},{12 * math.sin(math.pi * ti / 0.02):.12f}" for ti in t)
     f.write_text("t_ms,a_G\n" + rows + "\n")
