@@ -45,9 +45,8 @@ def _sim(out: Path, *extra: str) -> int:
 _RUNS: dict = {}
 
 
-# session scope and a per-process cache: under xdist the fixture was still set up twice on
-# one worker in a full run (~100 s each; the teardown's cause not pinned down), and its
-# outputs live in the session's temporary folder, which stays until the session ends
+# built once per process (--dist loadfile keeps this file on one worker); its outputs live
+# in the session's temporary folder, which stays until the session ends
 @pytest.fixture(scope="session")
 def runs(tmp_path_factory):
     if not _RUNS:

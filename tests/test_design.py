@@ -30,8 +30,7 @@ def _example():
     return design, sj.design_experiment(design)
 
 
-# session scope and a per-process cache: under xdist the fixture was still set up twice on
-# one worker in a full run (~120 s each)
+# built once per process (--dist loadfile keeps this file on one worker)
 @pytest.fixture(scope="session")
 def example():
     """The shipped example and its result (the one compile of the time-history solve: every
