@@ -169,7 +169,7 @@ def main(argv=None):
     print(f"single solve {single * 1e3:.1f} ms ({steps} steps); compile {first - single:.1f} s")
 
     # --- 1. throughput over property samples
-    sizes = [1, 100, 1000] if args.quick else [1, 100, 10_000]
+    sizes = [1, 100, 1000] + ([] if args.quick else [10_000])
     # throughput runs save 41 points: a (10,000 x 401)-point batch of every channel and state
     # would not fit this machine's memory (use chunks, as `spinejax mc` does)
     ob = opts.replace(n_save=41)
@@ -183,7 +183,7 @@ def main(argv=None):
             ("shared", False, None, "shared"),  # the batch as one system
             ("shared_shared_lam", True, None, "shared"),  # the 'auto' choice for such a batch
         ):
-            if label != "default" and n > 1000 and not args.full_vmap:
+            if (label != "default" or args.quick) and n > 1000 and not args.full_vmap:
                 continue
             b = batch_of(p, n, shared=shared)
             # compile ahead of time, so the big batch runs once, not twice
@@ -196,7 +196,7 @@ def main(argv=None):
                 .lower(b)
                 .compile()
             )
-            t = timeit(lambda b=b, run=run: run(b), repeat=1 if n > 1000 else 3, warm=n <= 1000)
+            t = timeit(lambda b=b, run=run: run(b), repeat=1 if n >= 1000 else 3, warm=n < 1000)
             thr[label][n] = n / t
         print(
             f"batch {n:>6}: {thr['default'][n]:8.1f} samples/s (default, "
@@ -228,23 +228,26 @@ def main(argv=None):
         r = sj.simulate(p.replace(E=E, lam_bar=lam, Y0=y0), pulse, options=opts)
         return jnp.mean((r.midspan_stress_total / 1e6) ** 2)
 
-    def outputs(theta):
+    def outputs(theta, adjoint=dfx.ForwardMode()):
         r = sj.simulate(
             p.replace(E=theta[0], lam_bar=theta[1], Y0=theta[2]),
             pulse,
             options=opts,
-            adjoint=dfx.ForwardMode(),
+            adjoint=adjoint,
         )
         return jnp.stack([r.midspan_deflection, r.base_force, r.midspan_stress_total])
 
     th = jnp.stack([p.E, p.lam_bar, p.Y0])
     g = jax.jit(jax.grad(loss, argnums=(0, 1, 2)))
     jf = jax.jit(jax.jacfwd(outputs))
+    # the library's Jacobian path: the sensitivity equations beside the state (the fits')
+    jf_fs = jax.jit(jax.jacfwd(lambda t: outputs(t, sj.ForwardSensitivity())))
     fwd = jax.jit(lambda t: loss(t[0], t[1], t[2]))
     # best of 7: the ratios are of ~10-100 ms runs, which a busy 2-core machine perturbs
     t_fwd = timeit(lambda: fwd(th), repeat=7)
     t_grad = timeit(lambda: g(p.E, p.lam_bar, p.Y0), repeat=7)
     t_jac = timeit(lambda: jf(th), repeat=7)
+    t_jac_fs = timeit(lambda: jf_fs(th), repeat=7)
     # more checkpoints: less recomputation in the reverse pass (memory ~ checkpoints x state)
     adj = dfx.RecursiveCheckpointAdjoint(checkpoints=4096)
 
@@ -260,11 +263,13 @@ def main(argv=None):
     )
     res["grad_over_forward"] = t_grad / t_fwd
     res["jacobian3_over_forward"] = t_jac / t_fwd
+    res["jacobian3_forward_sensitivity_over_forward"] = t_jac_fs / t_fwd
     print(
         f"grad of scalar loss: {t_grad / t_fwd:.2f} x forward "
         f"({res['grad_checkpoints4096_over_forward']:.2f} x with 4096 checkpoints); "
         "full Jacobian (3 params, "
-        f"3x401 outputs, forward mode): {t_jac / t_fwd:.2f} x forward"
+        f"3x401 outputs, forward mode): {t_jac / t_fwd:.2f} x forward, "
+        f"{t_jac_fs / t_fwd:.2f} x with ForwardSensitivity"
     )
 
     # --- 5. baselines: NumPy RHS under solve_ivp, and the FD reference at equal accuracy
@@ -370,6 +375,29 @@ def main(argv=None):
             )
             cold[label] = time.perf_counter() - t0
     res["cli_cold_start_s"] = cold
+    # --- 8. the synthetic drop campaign end to end (multistart LM, covariance, profiles)
+    fcache = tempfile.mkdtemp(prefix="spinejax-fitcache-")
+    fits = {}
+    for label in ("cold_cache", "warm_cache"):
+        with tempfile.TemporaryDirectory() as d:
+            t0 = time.perf_counter()
+            subprocess.run(
+                [
+                    sys.executable,
+                    "-m",
+                    "spinejax_cli",
+                    "fit",
+                    str(HERE.parent / "fit" / "synthetic_drop.toml"),
+                    "--out",
+                    str(Path(d) / "o"),
+                ],
+                check=True,
+                capture_output=True,
+                env=dict(os.environ, SPINEJAX_CACHE_DIR=fcache),
+            )
+            fits[label] = time.perf_counter() - t0
+        print(f"spinejax fit fit/synthetic_drop.toml ({label}): {fits[label]:.1f} s")
+    res["fit_synthetic_drop_s"] = fits
     print(
         f"spinejax simulate end to end: {cold['no_cache']:.1f} s without cache, "
         f"{cold['warm_cache']:.1f} s with a warm compilation cache"
