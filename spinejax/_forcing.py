@@ -45,6 +45,14 @@ class Pulse(eqx.Module):
         truncation to the force outputs in closed form (see ``_solve._tail_forces``)."""
         return []
 
+    def jumps_after_start(self) -> bool:
+        """Whether a(t) itself jumps at some t > 0 (static). Such an instant is fixed in
+        seconds, so in the solver's time t / (r/c) it moves with the properties, and the
+        forward-sensitivity equations would miss the impulse its motion puts into the
+        tangent (``ForwardSensitivity`` then acts as ``diffrax.ForwardMode``). By default any
+        listed step counts; a pulse whose only jump is at t = 0 says False."""
+        return bool(self.steps())
+
     @property
     def peak_G(self) -> Float[Array, ""]:
         return self.amplitude / G0
@@ -60,6 +68,9 @@ class Constant(Pulse):
 
     def steps(self):
         return [(jnp.zeros_like(self.amplitude), self.amplitude)]
+
+    def jumps_after_start(self) -> bool:
+        return False  # its one jump is at t = 0, which no time unit moves
 
     def describe(self) -> str:
         return "constant"

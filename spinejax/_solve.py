@@ -13,7 +13,7 @@ import numpy as np
 
 from ._basis import axial_roots, bending_basis
 from ._errors import OptionError, PropertyError, SolveError
-from ._forcing import Constant, Pulse
+from ._forcing import Pulse
 from ._model import (
     accelerations,
     assemble,
@@ -163,8 +163,7 @@ def _solve_core(
         max_steps=max_steps,
         adjoint=adjoint,
         dt0=dt0,
-        # a jump of a(t) after t = 0 moves with the time unit (see _tangent)
-        sensitivity_ok=isinstance(pulse, Constant) or not pulse.steps(),
+        sensitivity_ok=not pulse.jumps_after_start(),
     )
     return outputs(
         props,

@@ -9,9 +9,16 @@ sequence for both, the step size controlled on the state alone (so the steps are
 solve's), each stage's tangent the jvp of the same right-hand side. Only the solver's
 arguments that move with theta carry a tangent (the others, e.g. the property-independent
 bending matrix, are symbolic zeros and cost nothing). Under ``jax.jacfwd`` the k tangent
-directions become k columns of one tangent state, so every stage's tangent work is a few
-matrix-matrix products over the columns, while the state and the step-size control are
-computed once.
+directions become k columns of one tangent state, while the state and the step-size control
+are computed once.
+
+What it buys, measured (README, Performance): accuracy, not speed. Its Jacobians agree with
+central differences 5-10x more closely than ``ForwardMode``'s, whose derivative of the
+adaptive step choice is noise of the order of rtol; but a 3-column Jacobian costs about what
+``ForwardMode``'s does (11.2x against 11.0x a solve at 32 / 32 modes), because the tangent
+right-hand side (the jvp of the right-hand side in 3 directions, the lam_bar direction moving
+every axial quadrature matrix) costs ~6x the right-hand side however the columns are carried.
+Inside the fits, where the Jacobian is materialised and factorised, it was ~20 % faster.
 
 Compared with ``diffrax.ForwardMode`` (forward-mode autodiff through the solver's own
 numerics: every stage combination, error estimate and controller decision gets a tangent),
@@ -26,8 +33,8 @@ transposed), as with ``ForwardMode``.
 The save times t_i / (r/c) move with the properties that set the time unit: their tangent
 adds f(t_i, y_i) dt_i. A jump of a(t) at a time that moves with the properties would put an
 impulse into the tangent that the sensitivity equations do not carry; the one pulse with a
-jump (``Constant``, at t = 0) has it at a fixed time, and a pulse with a jump elsewhere
-(``Tabulated``) falls back to ``ForwardMode``.
+jump at t = 0 (``Constant``) has it at a fixed time, and a pulse with a jump after t = 0
+(``Tabulated``: ``Pulse.jumps_after_start``) falls back to ``ForwardMode``.
 """
 
 from __future__ import annotations
@@ -48,13 +55,15 @@ class ForwardSensitivity(dfx.ForwardMode):
     """Forward-mode derivatives of a solve from the forward sensitivity equations.
 
     Pass it as ``adjoint=`` (``simulate``, ``SolveOptions``) for ``jax.jacfwd``/``jvp``: a
-    Jacobian of every saved output with respect to a few properties costs one augmented
-    solve (the state and one tangent column per property, stepped together) instead of
-    forward-mode autodiff through the solver's numerics (``diffrax.ForwardMode``). The fits
-    use it. Where spinejax cannot apply it (the batch-as-one-system path,
-    ``simulate_batch(stepping="shared")``, or a pulse with a jump after t = 0) it acts as
-    ``diffrax.ForwardMode``, whose subclass it is; it gives no reverse mode (``jax.grad``:
-    use the default ``RecursiveCheckpointAdjoint``).
+    Jacobian of every saved output with respect to a few properties is one augmented solve
+    (the state and one tangent column per property, stepped together) instead of forward-mode
+    autodiff through the solver's numerics (``diffrax.ForwardMode``). It is the more
+    accurate of the two (it differentiates the ODE, not the step-size choice) at about the
+    same cost (see the module docstring for the numbers); the fits use it. Where spinejax
+    cannot apply it (the batch-as-one-system path, ``simulate_batch(stepping="shared")``, or
+    a pulse with a jump after t = 0) it acts as ``diffrax.ForwardMode``, whose subclass it
+    is; it gives no reverse mode (``jax.grad``: use the default
+    ``RecursiveCheckpointAdjoint``).
     """
 
 

@@ -9,7 +9,20 @@ import pint
 
 from ._errors import OptionError, UnitError
 
-ureg = pint.UnitRegistry()
+
+def _registry() -> pint.UnitRegistry:
+    # pint parses its definition files on every start (~1 s here, a fifth of a CLI run);
+    # its own cache (the user's cache folder, keyed by a hash of the definitions) makes it
+    # ~0.1 s. The cache is a speed-up and never a failure: a folder that cannot be created
+    # (read-only home) or a file another process is still writing (flexcache does not write
+    # atomically; parallel test workers start together) falls back to parsing.
+    try:
+        return pint.UnitRegistry(cache_folder=":auto:")
+    except Exception:
+        return pint.UnitRegistry()
+
+
+ureg = _registry()
 #: Standard gravity [m/s^2]: the unit of "G" in +Gz (``constant(20)`` is 20 G0).
 G0 = 9.80665
 

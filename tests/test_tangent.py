@@ -104,6 +104,9 @@ def test_moving_jump_falls_back_to_forward_mode(paper):
     # would miss that impulse, so ForwardSensitivity acts as ForwardMode (identical Jacobian).
     t = np.linspace(0.002, 0.012, 11)
     pulse = sj.Tabulated.from_arrays(t, 9.80665 * 10 * np.ones_like(t))
+    # the decision is the pulse's: only a jump at t = 0 (the paper's onset) stays put
+    assert pulse.jumps_after_start() and not PULSES["constant"].jumps_after_start()
+    assert not PULSES["half-sine"].jumps_after_start()  # a slope jump: no impulse
     th = _theta(paper)
     a = jax.jit(jax.jacfwd(_fn(paper, pulse, sj.ForwardSensitivity())))(th)
     b = jax.jit(jax.jacfwd(_fn(paper, pulse, dfx.ForwardMode())))(th)
