@@ -54,7 +54,7 @@ def lawson_system(modal, pulse, tunit, aunit):
         c, s = jnp.cos(w * t), jnp.sin(w * t)
         vb = aux[0]
         return jnp.concatenate(
-            [-s / w * N, c * N, jnp.stack([a, vb, base_force(modal, a, Wdd) * vb])]
+            [-s / w * N, c * N, jnp.stack([a, vb, base_force(modal, a, Wdd, Ydd) * vb])]
         )
 
     W, Wd, Y, Yd, aux = split_state(modal, initial_state(modal))

@@ -3,9 +3,11 @@
 About y = y0, w = 0 the stretching term couples the modes: the linear axial force is
 P = -(w' + y0' dy'), so curvature couples axial and bending modes and moves the coupled
 frequencies in both directions. The modal equations linearise to M q'' + K q = 0 with
-M = diag(m_n, M_b) (M_b = L I without rotary inertia, L I + omega^2 G / L with it) and
-K = -M d(q'')/dq, computed here by forward-mode AD of the same accelerations the solver
-integrates (so the two cannot disagree).
+M = diag(m_n, M_b) (M_b = L I without rotary inertia, L I + omega^2 G / L with it; with a
+head-torso eccentricity e or inertia J, pinned ends, plus the rank-2 coupling of the mass's
+kinetic energy: -lam e phiL dpsiL^T off the diagonal, (lam e^2 + J) dpsiL dpsiL^T in the
+bending block) and K = -M d(q'')/dq, computed here by forward-mode AD of the same
+accelerations the solver integrates (so the two cannot disagree).
 """
 
 from __future__ import annotations
@@ -52,14 +54,31 @@ def _linear_modes(props, config):
 
     q0 = jnp.concatenate([jnp.zeros(na, modal.L.dtype), modal.Yrest])
     J = jax.jacfwd(acc)(q0)
-    if modal.rot is None:  # diagonal mass (pinned ends: rotary inertia is diagonal too)
+    gamma_top = None
+    if modal.rot is None:  # pinned: diagonal mass (rotary inertia is diagonal too) + R
+        assert modal.dpsiL is not None  # pinned ends carry the top's slope
         mass = jnp.concatenate([modal.m, modal.mb])
         s = jnp.sqrt(mass)
-        K = -(mass[:, None] * J)
+        n = na + config.n_bending
+        # the eccentric head-torso mass's rank-2 coupling R (exact zeros at e = J = 0)
+        le = modal.lam * modal.ecc
+        c = le * modal.ecc + modal.J_head
+        off = -le * jnp.outer(modal.phiL, modal.dpsiL)
+        R = jnp.block(
+            [[jnp.zeros((na, na), J.dtype), off], [off.T, c * jnp.outer(modal.dpsiL, modal.dpsiL)]]
+        )
+        K = -(mass[:, None] * J) - R @ J
         Ks = K / (s[:, None] * s[None, :])
         Ks = 0.5 * (Ks + Ks.T)  # symmetric up to round-off (it is a Hessian of the energy)
-        w2, V = jnp.linalg.eigh(Ks)
-        vecs = V / s[:, None]
+        # whiten the scaled mass I + R / (s s): the identity at e = J = 0, whose Cholesky
+        # factor and inverse are exact, so the paper's case has the diagonal path's numbers
+        Ms = jnp.eye(n, dtype=J.dtype) + R / (s[:, None] * s[None, :])
+        C = jnp.linalg.cholesky(0.5 * (Ms + Ms.T))
+        Ci = jax.scipy.linalg.solve_triangular(C, jnp.eye(n, dtype=C.dtype), lower=True)
+        Ks = Ci @ Ks @ Ci.T
+        w2, V = jnp.linalg.eigh(0.5 * (Ks + Ks.T))
+        vecs = (Ci.T @ V) / s[:, None]
+        gamma_top = vecs[na:].T @ (-le * modal.dpsiL)
     else:  # clamped ends: the bending mass matrix L I + omega^2 G / L (Cholesky)
         nb = config.n_bending
         Mb = modal.L * jnp.eye(nb, dtype=modal.L.dtype) + modal.rot
@@ -74,7 +93,9 @@ def _linear_modes(props, config):
     omega_nd = jnp.sqrt(jnp.maximum(w2, 0.0))
     freq = omega_nd / props.time_unit / (2 * math.pi)
     frac = jnp.sum(V[:na] ** 2, axis=0)
-    gamma = vecs[:na].T @ modal.b
+    gamma = vecs[:na].T @ modal.b  # the base motion's coupling: b (and -lam e dpsiL)
+    if gamma_top is not None:
+        gamma = gamma + gamma_top
     meff = gamma**2 / (modal.L + modal.lam)
     return LinearModes(frequencies=freq, axial_fraction=frac, effective_mass=meff, vectors=vecs)
 

@@ -109,6 +109,12 @@ class Modal(eqx.Module):
     tau_kv: Float[Array, ""]  # Kelvin-Voigt retardation time, non-dimensional
     tau_sls: Float[Array, ""]  # SLS relaxation time, non-dimensional
     g_sls: Float[Array, ""]  # SLS relaxing fraction 1 - E_inf / E
+    ecc: Float[Array, ""]  # head-torso mass centre's lateral offset e / r
+    J_head: Float[Array, ""]  # its moment of inertia J / (mu A r^3)
+    dpsiL: Float[Array, " nb"] | None  # pinned: psi_j'(L), the top's slope per mode
+    top_g: Float[Array, " nb"] | None  # pinned: B^-1 dpsiL (B the bending mass matrix)
+    top_sa: Float[Array, ""]  # sum phiL^2 / m (the top's axial modal flexibility)
+    top_sb: Float[Array, ""]  # dpsiL . B^-1 dpsiL (the top's rotational one; 0 clamped)
     supports: str = eqx.field(static=True)
     n_bending: int = eqx.field(static=True)
     viscoelastic: str = eqx.field(static=True, default="elastic")
@@ -182,6 +188,14 @@ def assemble(
         mb_inv = jnp.linalg.inv(L * jnp.eye(config.n_bending, dtype=dtype) + rot)
         mb_inv = 0.5 * (mb_inv + mb_inv.T)
     tunit = props.time_unit
+    # head-torso eccentricity: the top's slope psi_j'(L) (pinned; the clamped modes have
+    # psi_j'(L) = 0 exactly, the clamp reacts the moment, so nothing is carried for them)
+    dpsiL = top_g = None
+    top_sb = jnp.zeros((), dtype)
+    if config.supports == "pinned":
+        dpsiL = jnp.asarray(bending_basis("pinned", config.n_bending, (1.0,))[1][0], dtype) / L
+        top_g = dpsiL / mb
+        top_sb = dpsiL @ top_g
     return Modal(
         L=L,
         lam=lam,
@@ -205,6 +219,12 @@ def assemble(
         tau_kv=(props.kv_tau / tunit).astype(dtype),
         tau_sls=(props.sls_tau / tunit).astype(dtype),
         g_sls=(1 - props.sls_ratio).astype(dtype),
+        ecc=props.head_offset_nd.astype(dtype),
+        J_head=props.head_inertia_nd.astype(dtype),
+        dpsiL=dpsiL,
+        top_g=top_g,
+        top_sa=jnp.sum(sb**2 / m),
+        top_sb=top_sb,
         supports=config.supports,
         n_bending=config.n_bending,
         viscoelastic=config.viscoelastic,
@@ -222,6 +242,34 @@ def accelerations(modal: Modal, a, W, Wd, Y, Yd, internal=None):
 
 def _bending_solve(modal: Modal, Fb):
     return Fb / modal.mb if modal.mb_inv is None else modal.mb_inv @ Fb
+
+
+def _solve_masses(modal: Modal, a, Fa, Fb):
+    """(W'', Y'') from the generalised forces: the diagonal axial and the bending mass
+    matrices, plus (pinned ends) the head-torso eccentricity's rank-2 coupling
+
+        m W'' - lam e phiL theta''                        = Fa
+        B Y'' + (lam e^2 + J) dpsiL theta'' - lam e dpsiL u = Fb + lam e a dpsiL
+
+    (u = phiL . W'', theta'' = dpsiL . Y''), solved in closed form: with u0 = phiL . Fa/m and
+    theta0 = dpsiL . B^-1 Fb + lam e a s_b, theta'' = (theta0 + s_b lam e u0) /
+    (1 + s_b (lam e^2 (1 - lam s_a) + J)), u = u0 + lam e s_a theta''. Two dot products and
+    two axpys; at e = J = 0 the added terms are exact zeros (x + 0 y = x), so the
+    arithmetic is the plain diagonal solve's, bit for bit."""
+    Wdd = Fa / modal.m
+    Ydd = _bending_solve(modal, Fb)
+    if modal.dpsiL is None or modal.top_g is None:
+        return Wdd, Ydd
+    le = modal.lam * modal.ecc
+    c = le * modal.ecc + modal.J_head
+    sa, sb = modal.top_sa, modal.top_sb
+    u0 = modal.phiL @ Wdd
+    theta0 = modal.dpsiL @ Ydd + le * a * sb
+    thdd = (theta0 + sb * le * u0) / (1 + sb * (c - le * le * sa))
+    u = u0 + le * sa * thdd
+    Wdd = Wdd + (le * thdd) * (modal.phiL / modal.m)
+    Ydd = Ydd + (le * (a + u) - c * thdd) * modal.top_g
+    return Wdd, Ydd
 
 
 def rates(modal: Modal, a, W, Wd, Y, Yd, internal=None):
@@ -259,7 +307,7 @@ def rates(modal: Modal, a, W, Wd, Y, Yd, internal=None):
         Fa = Fa - damp_a
         Fb = -modal.kb * Yb + (modal.wq * P * dy) @ modal.dpsi_xi / modal.L
         Fb = Fb - damp_b
-        return Fa / modal.m, _bending_solve(modal, Fb), P, None
+        return *_solve_masses(modal, a, Fa, Fb), P, None
     power = jnp.sum(damp_a * Wd) + jnp.sum(damp_b * Yd)
     if ve == "kelvin_voigt":
         tau = modal.tau_kv
@@ -289,7 +337,7 @@ def rates(modal: Modal, a, W, Wd, Y, Yd, internal=None):
         Qd = (Yb - Q) / tau
         power = power + g * tau * (jnp.sum(Zd**2 / modal.k) + jnp.sum(modal.kb * Qd**2))
         extra = jnp.concatenate([power[None], Zd, Qd])
-    return Fa / modal.m, _bending_solve(modal, Fb), P, extra
+    return *_solve_masses(modal, a, Fa, Fb), P, extra
 
 
 def split_state(modal: Modal, state: Float[Array, " n"]):
@@ -324,7 +372,7 @@ def vector_field(t, state, args):
     a = pulse(t * tunit) / aunit
     _, internal = split_internal(modal, state)
     Wdd, Ydd, _, extra = rates(modal, a, W, Wd, Y, Yd, internal)
-    P0 = base_force(modal, a, Wdd)
+    P0 = base_force(modal, a, Wdd, Ydd)
     vb = aux[0]
     parts = [Wd, Wdd, Yd, Ydd, jnp.stack([a, vb, P0 * vb])]
     return jnp.concatenate(parts if extra is None else parts + [extra])
@@ -339,23 +387,50 @@ def initial_state(modal: Modal) -> Float[Array, " n"]:
     return jnp.concatenate([z(2 * na, dtype), modal.Yrest, z(nb + 3 + modal.n_internal, dtype)])
 
 
-def base_force(modal: Modal, a, Wdd):
+def top_rotation(modal: Modal, Y):
+    """theta = y'(L) = dpsiL . Y, the top's slope (of Y, Y' or Y''); 0 for clamped ends."""
+    if modal.dpsiL is None:
+        return jnp.zeros((), modal.L.dtype)
+    return modal.dpsiL @ Y
+
+
+def base_force(modal: Modal, a, Wdd, Ydd):
     """P(0) by momentum balance of the whole column and end mass:
-    P(0) = int u_tt dx + lam u_tt(L) = a (L + lam) + b . W''."""
-    return a * (modal.L + modal.lam) + modal.b @ Wdd
+    P(0) = int u_tt dx + lam (axial acceleration of the mass centre)
+         = a (L + lam) + b . W'' - lam e theta''."""
+    out = a * (modal.L + modal.lam) + modal.b @ Wdd
+    if modal.dpsiL is None:
+        return out
+    return out - modal.lam * modal.ecc * top_rotation(modal, Ydd)
 
 
-def head_acceleration(modal: Modal, a, Wdd):
-    return a + modal.phiL @ Wdd
+def head_acceleration(modal: Modal, a, Wdd, Ydd):
+    """Axial acceleration of the head-torso mass centre, a + w_tt(L) - e theta_tt (the top's
+    a + w_tt(L) when e = 0)."""
+    out = a + modal.phiL @ Wdd
+    if modal.dpsiL is None:
+        return out
+    return out - modal.ecc * top_rotation(modal, Ydd)
 
 
-def axial_force_integral(modal: Modal, a, Wdd, xi):
-    """P(x) = lam u_tt(L) + int_x^L u_tt dx' (momentum balance of the part above x).
+def head_moment(modal: Modal, a, Wdd, Ydd):
+    """M_e = lam e (a + w_tt(L) - e theta_tt) - J theta_tt: the moment the head-torso mass
+    puts on the column's top (non-dimensional, unit A E r; = the curvature change there for
+    pinned ends, the weak form's natural boundary condition). 0 for clamped ends."""
+    if modal.dpsiL is None:
+        return jnp.zeros((), modal.L.dtype)
+    thdd = top_rotation(modal, Ydd)
+    return modal.lam * modal.ecc * head_acceleration(modal, a, Wdd, Ydd) - modal.J_head * thdd
+
+
+def axial_force_integral(modal: Modal, a, Wdd, Ydd, xi):
+    """P(x) = lam u_tt(mass centre) + int_x^L u_tt dx' (momentum balance of the part above
+    x; the mass centre's axial acceleration is a + w_tt(L) - e theta_tt).
 
     Converges like the modal accelerations integrated once, much faster than the modal
     series -(w' + f) near the wave fronts sent out by a sudden onset."""
     xi = jnp.asarray(xi, modal.beta.dtype)
-    head = modal.lam * head_acceleration(modal, a, Wdd)
+    head = modal.lam * head_acceleration(modal, a, Wdd, Ydd)
     lead = (1,) * xi.ndim
     shape = jnp.cos(jnp.multiply.outer(xi, modal.beta)) - jnp.cos(modal.beta).reshape(
         lead + modal.beta.shape
@@ -367,7 +442,9 @@ def axial_force_integral(modal: Modal, a, Wdd, xi):
 def energy_terms(modal: Modal, state):
     """(kinetic, stored) energy of the discrete system, non-dimensional (unit A E r);
     ``state`` is the flat state vector of ``vector_field``. Kinetic: with the rotary term
-    omega^2/2 int (y_t')^2 dx. Stored: the strain energy, for the SLS its free energy
+    omega^2/2 int (y_t')^2 dx and the eccentric head-torso mass's
+    -lam e (v_b + w_t(L)) theta_t + (lam e^2 + J) theta_t^2 / 2. Stored: the strain energy,
+    for the SLS its free energy
     psi = strain - g sum_n (S_n Z_n - Z_n^2/2) / k_n - g sum_j kb_j (Yb_j Q_j - Q_j^2/2),
     for which d(kinetic + psi)/dt = base power - dissipated power exactly."""
     W, Wd, Y, Yd, aux = split_state(modal, state)
@@ -383,6 +460,12 @@ def energy_terms(modal: Modal, state):
         + 0.5 * jnp.sum(modal.m * Wd**2)
         + 0.5 * bend_kin
     )
+    if modal.dpsiL is not None:  # the eccentric mass: 1/2 lam (v - e theta')^2 + 1/2 J theta'^2
+        thd = top_rotation(modal, Yd)
+        kinetic = kinetic + thd * (
+            -modal.lam * modal.ecc * (vb + modal.phiL @ Wd)
+            + 0.5 * (modal.lam * modal.ecc**2 + modal.J_head) * thd
+        )
     dy = (modal.dpsi_xi @ Y) / modal.L
     f = 0.5 * (dy**2 - modal.dy0**2)
     dw = modal.dphi @ W

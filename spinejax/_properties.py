@@ -39,6 +39,14 @@ PROPERTY_FIELDS: dict[str, tuple[str, str]] = {
     "kv_tau": ("time", "Kelvin-Voigt retardation time eta/E (viscoelastic='kelvin_voigt')"),
     "sls_tau": ("time", "standard-linear-solid relaxation time (viscoelastic='sls')"),
     "sls_ratio": ("dimensionless", "standard linear solid: long-term / instantaneous modulus"),
+    "head_offset": (
+        "length",
+        "head-torso mass centre's lateral offset from the column's top (+: the bow's side)",
+    ),
+    "head_inertia": (
+        "moment_of_inertia",
+        "head-torso mass's moment of inertia about its centre, in the bending plane",
+    ),
 }
 
 # Aliases users are likely to type.
@@ -92,6 +100,14 @@ class Properties(eqx.Module):
             strain [s] and E_inf / E [-] in (0, 1]; E stays the instantaneous modulus, the
             relaxation modulus is E (sls_ratio + (1 - sls_ratio) exp(-t / sls_tau)); read
             only with ``viscoelastic='sls'``, which needs sls_tau > 0.
+        head_offset: e [m], the lateral offset of the head/upper-torso mass centre from the
+            column's top, in the plane of the initial curvature, positive on the side of the
+            bow (+y, where y0 > 0: the convex, posterior side of the paper's column; a mass
+            centre forward of the spine is e < 0). Under +Gz the mass's inertia puts the
+            moment lam e (a + u_tt(L) - e theta_tt) on the top (theta = y'(L)); default 0,
+            the paper's model. Acts with pinned ends only (a clamped top reacts the moment).
+        head_inertia: J [kg m^2] >= 0, the mass's moment of inertia about its own centre
+            for rotation in the bending plane (with the top's rotation theta); default 0.
 
     Non-dimensionalisation (paper's list of symbols): length r, time r/c with c = sqrt(E/mu),
     force A E, acceleration c^2/r; L = L-bar/r, lambda = M/(mu A r) = lam_bar L.
@@ -111,6 +127,8 @@ class Properties(eqx.Module):
     kv_tau: Float[Array, ""] = eqx.field(converter=_asarray, default=0.0)
     sls_tau: Float[Array, ""] = eqx.field(converter=_asarray, default=0.0)
     sls_ratio: Float[Array, ""] = eqx.field(converter=_asarray, default=1.0)
+    head_offset: Float[Array, ""] = eqx.field(converter=_asarray, default=0.0)
+    head_inertia: Float[Array, ""] = eqx.field(converter=_asarray, default=0.0)
 
     # ---- derived quantities (all differentiable) ----
     @property
@@ -155,6 +173,16 @@ class Properties(eqx.Module):
     @property
     def Y0_nd(self) -> Float[Array, ""]:
         return self.Y0 / self.r
+
+    @property
+    def head_offset_nd(self) -> Float[Array, ""]:
+        """e / r."""
+        return self.head_offset / self.r
+
+    @property
+    def head_inertia_nd(self) -> Float[Array, ""]:
+        """J / (mu A r^3) (mass unit mu A r, length unit r)."""
+        return self.head_inertia / (self.mu * self.A * self.r**3)
 
     @property
     def euler_load(self) -> Float[Array, ""]:
@@ -260,6 +288,8 @@ PROPERTY_RANGES: dict[str, tuple[float, float, bool, bool, str]] = {
     "kv_tau": (0.0, math.inf, True, False, "a non-negative retardation time"),
     "sls_tau": (0.0, math.inf, True, False, "a non-negative relaxation time"),
     "sls_ratio": (0.0, 1.0, False, True, "a modulus ratio E_inf / E in (0, 1]"),
+    "head_offset": (-math.inf, math.inf, False, False, "a finite offset (either sign)"),
+    "head_inertia": (0.0, math.inf, True, False, "a non-negative moment of inertia"),
 }
 # The moderate-rotation theory needs small initial slopes: pi Y0 / L is the half-sine's
 # maximum slope; 0.5 rad is where tan and its small-angle form differ by 15 %.
@@ -271,6 +301,7 @@ _SI_UNIT = {
     "mass": "kg",
     "density": "kg/m^3",
     "time": "s",
+    "moment_of_inertia": "kg m^2",
 }
 
 

@@ -22,6 +22,7 @@ from ._model import (
     bending_stress_coords,
     energy_terms,
     head_acceleration,
+    head_moment,
     initial_state,
     split_internal,
     split_state,
@@ -43,12 +44,16 @@ def _observe(modal, pulse, tunit, aunit, t, state, xi_field):
     W, Wd, Y, Yd, aux = split_state(modal, state)
     a = pulse(t * tunit) / aunit
     dissipated, internal = split_internal(modal, state)
-    Wdd, _, _ = accelerations(modal, a, W, Wd, Y, Yd, internal)
+    Wdd, Ydd, _ = accelerations(modal, a, W, Wd, Y, Yd, internal)
     L = modal.L
-    psi_mid, ddpsi_mid, psi_f, dpsi_f, ddpsi_f = _mode_values(modal, xi_field)
+    psi_mid, ddpsi_mid, psi_f, dpsi_f, ddpsi_f, top_mid, top_f = _mode_values(modal, xi_field)
     kin, strain = energy_terms(modal, state)
-    P_field = axial_force_integral(modal, a, Wdd, xi_field)
+    P_field = axial_force_integral(modal, a, Wdd, Ydd, xi_field)
     Ys = bending_stress_coords(modal, state)  # M / (E I) in the modes (viscoelastic moment)
+    # the head-torso mass's moment at the top (pinned ends; 0 otherwise): the sine series of
+    # the curvature says 0 there, so the moment is recovered as M_e xi + the series of the
+    # remainder (which vanishes at both ends): see _mode_values
+    Me = head_moment(modal, a, Wdd, Ydd)
     if dissipated is None:  # elastic: no state; the balance gives modal damping's share
         dissipated = aux[2] - kin - strain
     return dict(
@@ -56,10 +61,10 @@ def _observe(modal, pulse, tunit, aunit, t, state, xi_field):
         midspan_y0=psi_mid @ modal.Yrest,
         head_u=aux[1] + modal.phiL @ W,
         base_u=aux[1],
-        base_force=base_force(modal, a, Wdd),
-        head_force=modal.lam * head_acceleration(modal, a, Wdd),
-        midspan_force=axial_force_integral(modal, a, Wdd, jnp.asarray(0.5)),
-        midspan_curv=(ddpsi_mid @ Ys) / L**2,
+        base_force=base_force(modal, a, Wdd, Ydd),
+        head_force=modal.lam * head_acceleration(modal, a, Wdd, Ydd),
+        midspan_force=axial_force_integral(modal, a, Wdd, Ydd, jnp.asarray(0.5)),
+        midspan_curv=(ddpsi_mid @ Ys) / L**2 + Me * top_mid,
         kinetic=kin,
         strain=strain,
         work=aux[2],
@@ -67,7 +72,7 @@ def _observe(modal, pulse, tunit, aunit, t, state, xi_field):
         max_slope=jnp.max(jnp.abs(dpsi_f @ Y)) / L,
         max_strain=jnp.max(jnp.abs(P_field)),
         y_field=psi_f @ (Y - modal.Yrest),
-        curv_field=(ddpsi_f @ Ys) / L**2,
+        curv_field=(ddpsi_f @ Ys) / L**2 + Me * top_f,
         P_field=P_field,
         W=W,
         Y=Y,
@@ -75,11 +80,23 @@ def _observe(modal, pulse, tunit, aunit, t, state, xi_field):
 
 
 def _mode_values(modal, xi_field):
+    """The bending modes at mid-span and the field stations, and the top moment's shape
+    xi - sum_j h_j psi_j(xi) there (h_j = int xi psi_j dxi, the sine coefficients of xi;
+    pinned ends, zeros for clamped): the curvature with a moment M_e at the top is
+    M_e xi + sum_j (kappa_j - M_e h_j) psi_j, whose series part vanishes at both ends and
+    converges fast, where the plain series sum_j kappa_j psi_j is 0 at the top (the sines'
+    own end condition) and converges like 1/n near it."""
     dtype = modal.L.dtype
     pts = (0.5,) + tuple(float(v) for v in xi_field)
     psi, dpsi, ddpsi, _, _ = bending_basis(modal.supports, modal.n_bending, pts)
-    psi, dpsi, ddpsi = (jnp.asarray(v, dtype) for v in (psi, dpsi, ddpsi))
-    return psi[0], ddpsi[0], psi[1:], dpsi[1:], ddpsi[1:]
+    if modal.supports == "pinned":
+        j = np.arange(1, modal.n_bending + 1)
+        h = np.sqrt(2.0) * (-1.0) ** (j + 1) / (j * np.pi)
+        top = np.asarray(pts) - psi @ h
+    else:
+        top = np.zeros(len(pts))
+    psi, dpsi, ddpsi, top = (jnp.asarray(v, dtype) for v in (psi, dpsi, ddpsi, top))
+    return psi[0], ddpsi[0], psi[1:], dpsi[1:], ddpsi[1:], top[0], top[1:]
 
 
 def _tail_forces(props, n_axial, n_tail, pulse, ts_nd, tunit, aunit, xi_field):

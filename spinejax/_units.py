@@ -28,6 +28,7 @@ _SI = {
     "frequency": "Hz",
     "flexural_rigidity": "N*m**2",
     "stress": "Pa",
+    "moment_of_inertia": "kg*m**2",
 }
 
 # Display units of reports and tables, per unit system (pint spellings). A kind a system does
@@ -46,6 +47,7 @@ _DISPLAY = {
         "velocity": "ft/s",
         "force": "lbf",
         "flexural_rigidity": "lbf*in**2",
+        "moment_of_inertia": "lbf*s**2*in",
         "time": "ms",
     },
 }
@@ -164,6 +166,7 @@ UNIT_EXAMPLES = {
     "frequency": "10 Hz",
     "flexural_rigidity": "6000 lbf*in**2",
     "acceleration": "20 G",
+    "moment_of_inertia": "0.02 kg*m**2",
 }
 
 

@@ -38,6 +38,9 @@ properties (--set NAME=VALUE and --properties FILE.toml; VALUE needs a unit):
   rotary_inertia  rotary-inertia factor omega^2 (default 0; 1: the section's own)
   kv_tau   Kelvin-Voigt retardation time e.g. kv_tau=2ms (with --viscoelastic kelvin_voigt)
   sls_tau, sls_ratio  standard linear solid e.g. sls_tau=15ms sls_ratio=0.5 (--viscoelastic sls)
+  head_offset  head-torso mass centre's offset from the column's top, + on the bow's
+           (posterior) side, e.g. head_offset=-3cm (3 cm forward); default 0, pinned ends only
+  head_inertia  its moment of inertia about its centre e.g. head_inertia=0.14kg*m**2
   A properties file holds NAME = "VALUE UNIT" lines; every dimensional value needs its
   unit (a bare number is refused), lam_bar and zeta_* are bare numbers:
       E = "7428 psi"
