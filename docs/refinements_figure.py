@@ -1,7 +1,8 @@
 """docs/refinements_20g.png: the refinements of docs/refinements.md on the paper's 20 G case.
 
 Run from the repository root: ``python docs/refinements_figure.py`` (a few minutes on two
-cores: three compiled programs, elastic / Kelvin-Voigt / SLS). Prints the numbers the page
+cores: three compiled programs, elastic / Kelvin-Voigt / SLS; the eccentric-head cases reuse
+the elastic one). Prints the numbers the page
 quotes. Every curve: the paper's constants, constant 20 G from t = 0, pinned ends, 32 axial and
 32 bending modes, rtol 1e-8, ``n_tail=0`` for all (the closed-form tail is the elastic rod's
 and is off for the viscoelastic models, so off for the elastic reference too).
@@ -28,6 +29,21 @@ CASES = [
     ("rotary inertia, omega^2 = 1", "elastic", dict(rotary_inertia=1.0)),
     ("Kelvin-Voigt, tau = 2 ms", "kelvin_voigt", dict(kv_tau="2 ms")),
     ("SLS, tau = 15 ms, E_inf/E = 0.5", "sls", dict(sls_tau="15 ms", sls_ratio=0.5)),
+    # the head-torso mass centre 3 cm forward of the spine (the concave side: e < 0), alone
+    # and with the mass's own moment of inertia J
+    ("head 3 cm forward, e = -3 cm", "elastic", dict(head_offset="-3 cm")),
+    (
+        "head 3 cm forward, e = -3 cm, J = 0.14 kg m^2",
+        "elastic",
+        dict(head_offset="-3 cm", head_inertia="0.14 kg*m**2"),
+    ),
+]
+
+
+#: printed, not drawn: the sign of e (the mass behind the spine) and J alone
+PRINTED = [
+    ("head 3 cm back, e = +3 cm", "elastic", dict(head_offset="3 cm")),
+    ("J = 0.14 kg m^2 alone (e = 0)", "elastic", dict(head_inertia="0.14 kg*m**2")),
 ]
 
 
@@ -35,20 +51,21 @@ def main() -> None:
     paper = sj.Properties.paper_1970()
     opts = sj.SolveOptions(n_tail=0, n_save=401)
     runs = {}
-    for label, ve, changes in CASES:
+    for label, ve, changes in CASES + PRINTED:
         r = sj.simulate(paper.replace(**changes), sj.constant(20), options=opts, viscoelastic=ve)
         runs[label] = r
         t = np.asarray(r.t)
         i10 = int(np.argmin(np.abs(t - 0.010)))
         print(
-            f"{label:34s} deflection 40 ms {float(r.midspan_deflection[-1]) / IN:7.3f} in | "
+            f"{label:46s} deflection 40 ms {float(r.midspan_deflection[-1]) / IN:7.3f} in | "
             f"peak base force {float(np.max(r.base_force)) / LBF:7.1f} lbf | "
             f"max_stress 10 / 40 ms {float(r.max_stress[i10]) / PSI:7.1f} / "
-            f"{float(r.max_stress[-1]) / PSI:7.1f} psi | dissipated / work 40 ms "
+            f"{float(r.max_stress[-1]) / PSI:7.1f} psi (x = "
+            f"{float(r.max_stress_x[-1]) / IN:4.1f} in) | dissipated / work 40 ms "
             f"{float(r.dissipated_energy[-1] / r.base_work[-1]):.3f} | steps {int(r.num_steps)}"
         )
     fig, axes = plt.subplots(3, 1, figsize=(7.0, 9.0), sharex=True)
-    styles = ["k-", "C0--", "C1-", "C3-."]
+    styles = ["k-", "C0--", "C1-", "C3-.", "C2-", "C2:"]
     for (label, _, _), style in zip(CASES, styles, strict=True):
         r = runs[label]
         t = np.asarray(r.t) * 1e3

@@ -29,7 +29,24 @@ Refinements the paper names (docs/refinements.md), each off by default:
   (sigma = E (eps + tau eps_t), ``kv_tau``) on the axial strain eps = w' + f and on the
   curvature, or 'sls', a standard linear solid sigma = E eps - (E - E_inf) q,
   tau q_t + q = eps (``sls_tau``, ``sls_ratio`` = E_inf / E) with modal internal strains
-  (see ``rates``). Their dissipated energy is integrated along as a state.
+  (see ``rates``). Their dissipated energy is integrated along as a state;
+* head-torso eccentricity (properties ``head_offset`` e, ``head_inertia`` J; the paper's
+  "bending moment contribution of the head-torso mass eccentricities"): the mass centre sits
+  at lateral offset e from the top, so with the top's rotation theta = y'(L) its axial
+  position is L + w(L) - e theta (moderate rotations: e (cos theta - 1) and e theta^3 / 6
+  dropped). Its kinetic energy 1/2 lam (v_b + w_t(L) - e theta_t)^2 + 1/2 J theta_t^2 adds
+  -lam e (v_b + w_t(L)) theta_t + (lam e^2 + J) theta_t^2 / 2 to the modes' own; Lagrange's
+  equations (v_b cancels)
+
+      m_n W_n'' - lam e phi_n(L) theta''                             = Fa_n
+      B Y'' + (lam e^2 + J) dpsiL theta'' - lam e dpsiL (phiL . W'') = Fb + lam e a dpsiL
+
+  (dpsiL_j = psi_j'(L)), i.e. the top carries the moment M_e = lam e (a + w_tt(L) - e
+  theta_tt) - J theta_tt, the natural boundary condition (y - y0)''(L) = M_e. The rank-2
+  mass coupling is solved in closed form (``_solve_masses``); the base force gains
+  -lam e theta'' (momentum of the mass centre). Pinned ends only: the clamped modes have
+  psi_j'(L) = 0, the clamp reacts the moment, and nothing is carried. Stress outputs recover
+  the moment at the top (``_solve._mode_values``), which the sine series puts at 0.
 """
 
 from __future__ import annotations

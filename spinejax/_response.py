@@ -31,9 +31,16 @@ CHANNELS: dict[str, tuple[str, str]] = {
     "base_displacement": ("length", "axial displacement of the base (seat) U_b"),
     "axial_shortening": ("length", "U_b - u(L): shortening of the column (compression > 0)"),
     "base_force": ("force", "axial force at the base P(0), compression > 0 (momentum balance)"),
-    "head_force": ("force", "axial force at the head, M u_tt(L) (end-mass condition)"),
+    "head_force": (
+        "force",
+        "axial force at the head, M u_tt(L) (end-mass condition; with head_offset e, M times "
+        "the mass centre's axial acceleration u_tt(L) - e y_tt'(L))",
+    ),
     "midspan_force": ("force", "axial force at mid-span (momentum balance of the upper half)"),
-    "midspan_moment": ("moment", "bending moment EI (y'' - y0'') at mid-span"),
+    "midspan_moment": (
+        "moment",
+        "bending moment EI (y'' - y0'') at mid-span (with the head's end moment recovered)",
+    ),
     "midspan_stress_axial": ("stress", "axial part of the mid-span fibre stress P/A"),
     "midspan_stress_bending": ("stress", "bending part |M_b| d / I at the more compressed fibre"),
     "midspan_stress_anterior": ("stress", "compressive stress of the concave (anterior) fibre"),

@@ -196,10 +196,10 @@ LONGER = SMALL.replace(duration=0.020)
 def test_energy_balance_along_the_20g_solve(paper):
     # The paper's 20 G case, 20 ms, pinned, with e = -3 cm and J: base work = kinetic +
     # strain (elastic, undamped: nothing dissipated but the integrator's defect), rel 1e-8
-    # of the work (as for the refinements; measured 1.5e-11 at rtol 1e-10). The eccentricity
+    # of the work (as for the refinements; measured 7.9e-12 at rtol 1e-10). The eccentricity
     # matters: the mid-span moment moves by 16 % of its peak by 20 ms (measured), the head
-    # force by 4 %, the largest fibre stress by 0.3 % (the top's moment adds to the moment
-    # near the top, the column's maximum is near the base then).
+    # force by 4.6 %, the largest fibre stress by 0.26 % (the column's maximum is near the
+    # base by then, far from the top's moment).
     r = sj.simulate(paper.replace(**ECC), sj.constant(20), options=LONGER)
     W = np.asarray(r.base_work)
     E = np.asarray(r.kinetic_energy + r.strain_energy)
@@ -274,8 +274,8 @@ def test_derivative_in_head_offset_and_inertia_matches_central_difference(paper)
     # ForwardSensitivity, the fits' path: one augmented solve, two tangent columns) against
     # central differences with steps 1e-4 m and 1e-4 kg m^2 at rtol 1e-12: the difference's
     # truncation (~h^2, h / e = 3e-3) and its noise (~rtol loss / h = 5e-7 of the
-    # derivative) allow rel 1e-5. Measured: e 6e-7 (the derivative is small: 3 cm changes the
-    # loss by 3e-4 of itself, the moment acting late in the 20 ms).
+    # derivative) allow rel 1e-5. Measured: 9.0e-7 for e, 3.9e-7 for J (the derivatives are
+    # small: 3 cm changes the loss by 3e-4 of itself, the moment acting late in the 20 ms).
     theta = jnp.array([ECC["head_offset"], ECC["head_inertia"]])
     jac = jax.jacfwd(_loss)(theta, paper, sj.ForwardSensitivity())
     for i, h in ((0, 1e-4), (1, 1e-4)):
