@@ -337,3 +337,33 @@ def test_command_line_and_toml(paper, tmp_path, capsys):
 def _help(capsys) -> str:
     assert main(["simulate", "--help"]) == 0
     return capsys.readouterr().out
+
+
+# ---- linear modes with the coupled mass matrix ------------------------------------------
+
+
+def test_linear_modes_with_the_eccentric_mass(paper):
+    # linear_modes builds the full mass matrix (the rank-2 coupling of e and J) to turn the
+    # accelerations' Jacobian into a stiffness; its frequencies must be those of the solver's
+    # own right-hand side linearised about rest (the eigenvalues +-i omega of the Jacobian of
+    # vector_field, which never forms the mass matrix): rel 1e-9 (a non-symmetric eigenproblem
+    # of size 18). J alone adds kinetic energy (a positive semi-definite mass term), so it can
+    # only lower the frequencies (Rayleigh).
+    p = paper.replace(**ECC)
+    na, nb = 5, 4
+    m = sj.assemble(p, sj.ModelConfig(n_axial=na, n_bending=nb))
+    args = (m, sj.Constant(amplitude=0.0), p.time_unit, p.accel_unit)
+    Jac = jax.jacfwd(lambda s: vector_field(0.0, s, args))(initial_state(m))
+    n = 2 * (na + nb)
+    s = np.linalg.eigvals(np.asarray(Jac)[:n, :n])
+    omega = np.sort(np.imag(s[np.imag(s) > 0]))
+    lin = sj.linear_modes(p, n_axial=na, n_bending=nb)
+    got = np.sort(np.asarray(lin.frequencies)) * 2 * math.pi * float(p.time_unit)
+    np.testing.assert_allclose(got, omega, rtol=1e-9)
+    f0 = np.sort(np.asarray(sj.linear_modes(paper, n_axial=na, n_bending=nb).frequencies))
+    fJ = np.sort(
+        np.asarray(
+            sj.linear_modes(paper.replace(head_inertia=0.14), n_axial=na, n_bending=nb).frequencies
+        )
+    )
+    assert np.all(fJ <= f0 * (1 + 1e-12)) and np.any(fJ < f0 * (1 - 1e-3))
