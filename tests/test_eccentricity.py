@@ -9,6 +9,7 @@ command line / TOML path."""
 import dataclasses
 import math
 
+import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -121,9 +122,14 @@ def test_static_limit_against_the_beam_column_with_an_end_moment(paper):
     pulse = sj.Constant(amplitude=a * p.accel_unit)
     nb = 16
     m, s = _static_state(p, 32, nb, a)
-    o = _observe(m, pulse, p.time_unit, p.accel_unit, 0.0, s, xi)
-    Wdd, Ydd, _, _ = rates(m, a, *split_state(m, s)[:4])
-    me = float(head_moment(m, a, Wdd, Ydd))
+
+    @eqx.filter_jit
+    def observe(m, s, pulse, tunit, aunit):
+        Wdd, Ydd, _, _ = rates(m, a, *split_state(m, s)[:4])
+        return _observe(m, pulse, tunit, aunit, 0.0, s, xi), head_moment(m, a, Wdd, Ydd)
+
+    o, me = observe(m, s, pulse, p.time_unit, p.accel_unit)
+    me = float(me)
     assert me == pytest.approx(Me, rel=1e-12)  # static: M_e = lam e a
     y, k = np.asarray(o["y_field"]), np.asarray(o["curv_field"])
     scale_y, scale_k = np.max(np.abs(z_ref)), np.max(np.abs(k_ref))
@@ -150,6 +156,13 @@ def _sine_coeffs_of_xi(n):
 # ---- energy balance with the new kinetic terms ----------------------------------------------
 
 
+@eqx.filter_jit  # one small program per material model (eager dispatch costs more)
+def _rate_and_energy_rate(s, args):
+    ds = vector_field(0.0, s, args)
+    _, dE = jax.jvp(lambda x: sum(energy_terms(args[0], x)), (s,), (ds,))
+    return ds, dE
+
+
 @pytest.mark.parametrize(
     "viscoelastic,extra",
     [
@@ -169,8 +182,7 @@ def test_power_balance_of_the_right_hand_side(paper, viscoelastic, extra):
     m = sj.assemble(p, cfg)
     s = _random_state(m)
     args = (m, sj.Constant(amplitude=0.3 * p.accel_unit), p.time_unit, p.accel_unit)
-    ds = vector_field(0.0, s, args)
-    _, dE = jax.jvp(lambda x: sum(energy_terms(m, x)), (s,), (ds,))
+    ds, dE = _rate_and_energy_rate(s, args)
     n = 2 * 6 + 2 * 4
     work_rate = ds[n + 2]
     if viscoelastic == "elastic":
@@ -353,7 +365,9 @@ def test_linear_modes_with_the_eccentric_mass(paper):
     na, nb = 5, 4
     m = sj.assemble(p, sj.ModelConfig(n_axial=na, n_bending=nb))
     args = (m, sj.Constant(amplitude=0.0), p.time_unit, p.accel_unit)
-    Jac = jax.jacfwd(lambda s: vector_field(0.0, s, args))(initial_state(m))
+    Jac = eqx.filter_jit(jax.jacfwd(lambda s, args: vector_field(0.0, s, args)))(
+        initial_state(m), args
+    )
     n = 2 * (na + nb)
     s = np.linalg.eigvals(np.asarray(Jac)[:n, :n])
     omega = np.sort(np.imag(s[np.imag(s) > 0]))
