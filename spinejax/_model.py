@@ -29,7 +29,23 @@ Refinements the paper names (docs/refinements.md), each off by default:
   (sigma = E (eps + tau eps_t), ``kv_tau``) on the axial strain eps = w' + f and on the
   curvature, or 'sls', a standard linear solid sigma = E eps - (E - E_inf) q,
   tau q_t + q = eps (``sls_tau``, ``sls_ratio`` = E_inf / E) with modal internal strains
-  (see ``rates``). Their dissipated energy is integrated along as a state.
+  (see ``rates``). Their dissipated energy is integrated along as a state;
+* a lateral restraint (properties ``restraint_stiffness`` k_r, ``restraint_damping`` c_r,
+  always on, default 0): a distributed support q = -k_r (y - y0) - c_r y_t on the right of
+  (1), non-dimensional k = k_r r^2 / (A E), c = c_r c r / (A E). Its Galerkin force is
+  -k G (Y - Y_rest) - c G Y' with G_jk = int psi_j psi_k dx = L delta_jk (both bases are
+  orthonormal on [0, 1]); its spring energy k L |Y - Y_rest|^2 / 2 is stored energy;
+* a seat cushion (static ``ModelConfig.seat = 'cushion'``; 'rigid' is the paper's): the
+  pulse is the seat pan's acceleration a_s = U_s''; the base (mass m_p, ``base_mass``) is
+  a degree of freedom on a spring k_c and damper c_c (``cushion_stiffness``,
+  ``cushion_damping``; non-dimensional k_c r / (A E), c_c c / (A E), m_p / (mu A r)):
+
+      F_c = k_c (U_s - U_b) + c_c (V_s - V_b),    m_p U_b'' = F_c - P(0).
+
+  The column's accelerations are affine in the base's, (W'', Y'') = R_0(state) + a R_a with
+  R_a the response of ``rates`` to a unit a at rest (computed once in ``assemble``), and
+  P(0) = ``base_force``(a, W''), so U_b'' = (F_c - P_0(0)) / (m_p + dP(0)/da). States
+  (V_s, U_s) are appended after all the others (``vector_field``).
 """
 
 from __future__ import annotations
@@ -51,19 +67,24 @@ from ._properties import Properties
 
 #: Constitutive models of the column's material (``ModelConfig.viscoelastic``).
 VISCOELASTIC = ("elastic", "kelvin_voigt", "sls")
+#: The seat under the column (``ModelConfig.seat``): 'rigid' (the paper's: the base moves with
+#: the pulse) or 'cushion' (a spring and damper between the seat pan and a base mass).
+SEATS = ("rigid", "cushion")
 
 
 class ModelConfig(eqx.Module):
     """Discretisation sizes and the material model (static: they shape arrays or the
     program; changing them recompiles). ``viscoelastic``: 'elastic' (the paper's), or
     'kelvin_voigt' / 'sls' (see the module docstring), which add right-hand-side work and
-    states and so are a static switch: the elastic program is the paper's, unchanged."""
+    states and so are a static switch: the elastic program is the paper's, unchanged.
+    ``seat``: 'rigid' (the paper's) or 'cushion' (two more states, the seat pan's)."""
 
     n_axial: int = eqx.field(static=True, default=32)
     n_bending: int = eqx.field(static=True, default=32)
     supports: str = eqx.field(static=True, default="pinned")
     n_quad: int = eqx.field(static=True, default=0)  # 0: default_quadrature(...)
     viscoelastic: str = eqx.field(static=True, default="elastic")
+    seat: str = eqx.field(static=True, default="rigid")
 
     def __check_init__(self):
         if not isinstance(self.n_axial, int) or self.n_axial < 1:
@@ -78,6 +99,8 @@ class ModelConfig(eqx.Module):
             raise OptionError(
                 f"viscoelastic: got {self.viscoelastic!r}, expected one of {list(VISCOELASTIC)}"
             )
+        if self.seat not in SEATS:
+            raise OptionError(f"seat: got {self.seat!r}, expected one of {list(SEATS)}")
 
     @property
     def quad(self) -> int:
@@ -109,9 +132,20 @@ class Modal(eqx.Module):
     tau_kv: Float[Array, ""]  # Kelvin-Voigt retardation time, non-dimensional
     tau_sls: Float[Array, ""]  # SLS relaxation time, non-dimensional
     g_sls: Float[Array, ""]  # SLS relaxing fraction 1 - E_inf / E
+    kr: Float[Array, ""]  # restraint stiffness k_r r^2 / (A E)
+    cr: Float[Array, ""]  # restraint damping c_r c r / (A E)
+    kc: Float[Array, ""]  # cushion stiffness k_c r / (A E)
+    cc: Float[Array, ""]  # cushion damping c_c c / (A E)
+    mp: Float[Array, ""]  # base mass m_p / (mu A r)
     supports: str = eqx.field(static=True)
     n_bending: int = eqx.field(static=True)
     viscoelastic: str = eqx.field(static=True, default="elastic")
+    seat: str = eqx.field(static=True, default="rigid")
+    # seat='cushion': the accelerations (W'', Y'') of a unit base acceleration at rest and
+    # dP(0)/da = base_force(1, W''_a) (``seat_accelerations``); None for the rigid seat
+    seat_Wa: Float[Array, " na"] | None = None
+    seat_Ya: Float[Array, " nb"] | None = None
+    seat_dPda: Float[Array, ""] | None = None
 
     @property
     def omega_a(self):
@@ -133,6 +167,11 @@ class Modal(eqx.Module):
         if self.viscoelastic == "kelvin_voigt":
             return 1
         return 1 + self.beta.shape[0] + self.n_bending
+
+    @property
+    def n_seat(self) -> int:
+        """States of the seat pan after all the others: (V_s, U_s) with a cushion."""
+        return 2 if self.seat == "cushion" else 0
 
 
 def default_shape(config: ModelConfig) -> np.ndarray:
@@ -182,7 +221,9 @@ def assemble(
         mb_inv = jnp.linalg.inv(L * jnp.eye(config.n_bending, dtype=dtype) + rot)
         mb_inv = 0.5 * (mb_inv + mb_inv.T)
     tunit = props.time_unit
-    return Modal(
+    F = props.force_unit
+    c_wave = props.wave_speed
+    modal = Modal(
         L=L,
         lam=lam,
         beta=beta,
@@ -205,9 +246,30 @@ def assemble(
         tau_kv=(props.kv_tau / tunit).astype(dtype),
         tau_sls=(props.sls_tau / tunit).astype(dtype),
         g_sls=(1 - props.sls_ratio).astype(dtype),
+        kr=(props.restraint_stiffness * props.r**2 / F).astype(dtype),
+        cr=(props.restraint_damping * c_wave * props.r / F).astype(dtype),
+        kc=(props.cushion_stiffness * props.r / F).astype(dtype),
+        cc=(props.cushion_damping * c_wave / F).astype(dtype),
+        mp=(props.base_mass / (props.mu * props.A * props.r)).astype(dtype),
         supports=config.supports,
         n_bending=config.n_bending,
         viscoelastic=config.viscoelastic,
+        seat=config.seat,
+    )
+    if config.seat == "rigid":
+        return modal
+    # The response to a unit base acceleration from rest, from the model's own ``rates``
+    # (whatever the mass matrix and the load of a hold), once per assembly.
+    na = config.n_axial
+    rest = (jnp.zeros(na, dtype), jnp.zeros(na, dtype), modal.Yrest, jnp.zeros_like(Yrest))
+    W1, Y1, _, _ = rates(modal, 1.0, *rest)
+    W0, Y0, _, _ = rates(modal, 0.0, *rest)
+    Wa, Ya = W1 - W0, Y1 - Y0
+    return eqx.tree_at(
+        lambda m: (m.seat_Wa, m.seat_Ya, m.seat_dPda),
+        modal,
+        (Wa, Ya, base_force(modal, 1.0, Wa) - base_force(modal, 0.0, jnp.zeros_like(Wa))),
+        is_leaf=lambda x: x is None,
     )
 
 
@@ -252,13 +314,15 @@ def rates(modal: Modal, a, W, Wd, Y, Yd, internal=None):
     f = 0.5 * (dy**2 - modal.dy0**2)
     Yb = Y - modal.Yrest
     damp_a = 2 * modal.zeta_a * modal.omega_a * modal.m * Wd
-    damp_b = 2 * modal.zeta_b * modal.omega_b * modal.mb * Yd
+    # modal damping + the restraint's dashpot c G Y' (G = L I); its spring -k G (Y - Y_rest)
+    damp_b = 2 * modal.zeta_b * modal.omega_b * modal.mb * Yd + modal.cr * modal.L * Yd
+    restraint = modal.kr * modal.L * Yb
     if ve == "elastic":
         P = -(modal.dphi @ W + f)
         Fa = -a * modal.b - modal.k * W - modal.dphiT @ (modal.wq * f)
         Fa = Fa - damp_a
         Fb = -modal.kb * Yb + (modal.wq * P * dy) @ modal.dpsi_xi / modal.L
-        Fb = Fb - damp_b
+        Fb = Fb - damp_b - restraint
         return Fa / modal.m, _bending_solve(modal, Fb), P, None
     power = jnp.sum(damp_a * Wd) + jnp.sum(damp_b * Yd)
     if ve == "kelvin_voigt":
@@ -269,7 +333,7 @@ def rates(modal: Modal, a, W, Wd, Y, Yd, internal=None):
         Fa = -a * modal.b - modal.k * (W + tau * Wd)
         Fa = Fa - modal.dphiT @ (modal.wq * (f + tau * ft)) - damp_a
         Fb = -modal.kb * (Yb + tau * Yd) + (modal.wq * P * dy) @ modal.dpsi_xi / modal.L
-        Fb = Fb - damp_b
+        Fb = Fb - damp_b - restraint
         power = power + tau * (
             jnp.sum(modal.k * Wd**2)
             + jnp.sum(modal.wq * (2 * dwt + ft) * ft)
@@ -284,7 +348,7 @@ def rates(modal: Modal, a, W, Wd, Y, Yd, internal=None):
         P = -(modal.dphi @ (W - g * Z / modal.k) + f)
         Fa = -a * modal.b - S + g * Z - damp_a
         Fb = -modal.kb * (Yb - g * Q) + (modal.wq * P * dy) @ modal.dpsi_xi / modal.L
-        Fb = Fb - damp_b
+        Fb = Fb - damp_b - restraint
         Zd = (S - Z) / tau
         Qd = (Yb - Q) / tau
         power = power + g * tau * (jnp.sum(Zd**2 / modal.k) + jnp.sum(modal.kb * Qd**2))
@@ -303,7 +367,8 @@ def split_internal(modal: Modal, state: Float[Array, " n"]):
     """(dissipated energy, SLS internal strains (Z, Q) or None) from the flat state; the
     dissipated energy is None for the elastic model (no such state)."""
     na, nb = modal.beta.shape[0], modal.n_bending
-    rest = state[2 * na + 2 * nb + 3 :]
+    n0 = 2 * na + 2 * nb + 3
+    rest = state[n0 : n0 + modal.n_internal]
     if modal.viscoelastic == "elastic":
         return None, None
     if modal.viscoelastic == "kelvin_voigt":
@@ -311,10 +376,42 @@ def split_internal(modal: Modal, state: Float[Array, " n"]):
     return rest[0], (rest[1 : 1 + na], rest[1 + na :])
 
 
+def split_seat(modal: Modal, state: Float[Array, " n"]):
+    """(V_s, U_s), the seat pan's velocity and position (the last two states), or None for
+    the rigid seat (no such states)."""
+    if modal.seat == "rigid":
+        return None
+    return state[-2], state[-1]
+
+
+def seat_accelerations(modal: Modal, state):
+    """seat='cushion': (a_b, F_c, W'', Y'', P(x_q), extra) at a state, where a_b is the
+    base's acceleration, F_c = k_c (U_s - U_b) + c_c (V_s - V_b) the cushion's force
+    (compression > 0) and the rest as ``rates`` at a = a_b. The seat pan's acceleration
+    enters only through the seat states' rates (``vector_field``).
+
+    The accelerations are affine in a: (W'', Y'') = R_0 + a R_a with R_0 = ``rates`` at
+    a = 0 and R_a = (``Modal.seat_Wa``, ``seat_Ya``); then P(0) = P_0(0) + a dP(0)/da and
+    m_p a = F_c - P(0) give a = (F_c - P_0(0)) / (m_p + dP(0)/da)."""
+    W, Wd, Y, Yd, aux = split_state(modal, state)
+    _, internal = split_internal(modal, state)
+    seat = split_seat(modal, state)
+    Wa, Ya, dPda = modal.seat_Wa, modal.seat_Ya, modal.seat_dPda
+    assert seat is not None and Wa is not None and Ya is not None and dPda is not None
+    Vs, Us = seat
+    vb, Ub = aux[0], aux[1]
+    Fc = modal.kc * (Us - Ub) + modal.cc * (Vs - vb)
+    Wdd0, Ydd0, P, extra = rates(modal, 0.0, W, Wd, Y, Yd, internal)
+    ab = (Fc - base_force(modal, 0.0, Wdd0)) / (modal.mp + dPda)
+    return ab, Fc, Wdd0 + ab * Wa, Ydd0 + ab * Ya, P, extra
+
+
 def vector_field(t, state, args):
     """diffrax vector field on the flat state [W, W', Y, Y', v_b, U_b, work] (length
     2 na + 2 nb + 3), followed for the viscoelastic models by the dissipated energy and
-    (SLS) the internal strains [Z, Q] (``Modal.n_internal``); time non-dimensional.
+    (SLS) the internal strains [Z, Q] (``Modal.n_internal``), and with a seat cushion by
+    the seat pan's [V_s, U_s] (``Modal.n_seat``; v_b, U_b are then the base's own degree of
+    freedom and work is the seat pan's, int F_c V_s dt); time non-dimensional.
 
     One flat array rather than a tuple of five: the solver's own per-step arithmetic (stage
     sums, error norm, interpolation, the vmapped while loop's selects) is one op per leaf, and
@@ -322,6 +419,8 @@ def vector_field(t, state, args):
     modal, pulse, tunit, aunit = args
     W, Wd, Y, Yd, aux = split_state(modal, state)
     a = pulse(t * tunit) / aunit
+    if modal.seat == "cushion":
+        return _cushion_field(modal, a, state)
     _, internal = split_internal(modal, state)
     Wdd, Ydd, _, extra = rates(modal, a, W, Wd, Y, Yd, internal)
     P0 = base_force(modal, a, Wdd)
@@ -330,13 +429,32 @@ def vector_field(t, state, args):
     return jnp.concatenate(parts if extra is None else parts + [extra])
 
 
+def _cushion_field(modal: Modal, a_s, state):
+    """``vector_field`` with a seat cushion: [W', W'', Y', Y'', a_b, v_b, F_c V_s,
+    (dissipated power + c_c (V_s - V_b)^2, Z', Q'), a_s, V_s]. The work state is the seat
+    pan's work int F_c V_s dt on everything above it."""
+    W, Wd, Y, Yd, aux = split_state(modal, state)
+    ab, Fc, Wdd, Ydd, _, extra = seat_accelerations(modal, state)
+    seat = split_seat(modal, state)
+    assert seat is not None
+    Vs = seat[0]
+    vb = aux[0]
+    parts = [Wd, Wdd, Yd, Ydd, jnp.stack([ab, vb, Fc * Vs])]
+    if extra is not None:
+        parts.append(extra.at[0].add(modal.cc * (Vs - vb) ** 2))
+    parts.append(jnp.stack([a_s, Vs]))
+    return jnp.concatenate(parts)
+
+
 def initial_state(modal: Modal) -> Float[Array, " n"]:
     """At rest in the stress-free shape: W = W' = 0, Y = Y_rest, Y' = 0, base at rest (and
-    no dissipated energy, no internal strain)."""
+    no dissipated energy, no internal strain; the seat pan at rest, the cushion unloaded:
+    like the paper's column, no 1 G preload)."""
     na, nb = modal.beta.shape[0], modal.n_bending
     z = jnp.zeros
     dtype = modal.L.dtype
-    return jnp.concatenate([z(2 * na, dtype), modal.Yrest, z(nb + 3 + modal.n_internal, dtype)])
+    n_after = nb + 3 + modal.n_internal + modal.n_seat
+    return jnp.concatenate([z(2 * na, dtype), modal.Yrest, z(n_after, dtype)])
 
 
 def base_force(modal: Modal, a, Wdd):
@@ -369,7 +487,10 @@ def energy_terms(modal: Modal, state):
     ``state`` is the flat state vector of ``vector_field``. Kinetic: with the rotary term
     omega^2/2 int (y_t')^2 dx. Stored: the strain energy, for the SLS its free energy
     psi = strain - g sum_n (S_n Z_n - Z_n^2/2) / k_n - g sum_j kb_j (Yb_j Q_j - Q_j^2/2),
-    for which d(kinetic + psi)/dt = base power - dissipated power exactly."""
+    for which d(kinetic + psi)/dt = base power - dissipated power exactly. The restraint's
+    spring energy is stored energy; with a seat cushion the kinetic energy has the base
+    mass's m_p v_b^2 / 2 and the stored energy the cushion's k_c (U_s - U_b)^2 / 2, and the
+    input power is the seat pan's F_c V_s."""
     W, Wd, Y, Yd, aux = split_state(modal, state)
     vb = aux[0]
     bend_kin = (
@@ -392,6 +513,11 @@ def energy_terms(modal: Modal, state):
         + jnp.sum(modal.wq * (dw * f + 0.5 * f**2))
         + 0.5 * jnp.sum(modal.kb * Yb**2)
     )
+    strain = strain + 0.5 * modal.kr * modal.L * jnp.sum(Yb**2)  # the restraint's spring
+    seat = split_seat(modal, state)
+    if seat is not None:  # the base mass and the cushion's spring
+        kinetic = kinetic + 0.5 * modal.mp * vb**2
+        strain = strain + 0.5 * modal.kc * (seat[1] - aux[1]) ** 2
     _, internal = split_internal(modal, state)
     if internal is not None:
         Z, Q = internal

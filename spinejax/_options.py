@@ -24,7 +24,7 @@ from jaxtyping import Array, Float
 
 from ._basis import SUPPORTS
 from ._errors import OptionError
-from ._model import VISCOELASTIC, ModelConfig
+from ._model import SEATS, VISCOELASTIC, ModelConfig
 from ._units import to_si
 
 # Solvers by name; a diffrax solver object is accepted as it is.
@@ -87,6 +87,11 @@ class SolveOptions(eqx.Module):
             (sigma = E (eps + kv_tau eps_t)) or 'sls' (standard linear solid, ``sls_tau``,
             ``sls_ratio``); static (a change recompiles), the properties it reads are
             traced. See docs/refinements.md.
+        seat: 'rigid' (default, the paper's: the column's base moves with the pulse) or
+            'cushion' (the pulse is the seat pan's acceleration; a spring
+            ``cushion_stiffness`` and damper ``cushion_damping`` in series carry the base
+            mass ``base_mass`` and the column; needs both stiffness and mass > 0); static.
+            The tail-mode force recovery (``n_tail``) is not applied with a cushion.
 
     Construction validates every field (``OptionError`` names the field, the value and
     what was expected); ``replace(**changes)`` returns a validated copy.
@@ -119,6 +124,9 @@ class SolveOptions(eqx.Module):
     viscoelastic: str = _opt(
         "elastic", "material model of the column", kind="choice", choices=VISCOELASTIC
     )
+    seat: str = _opt(
+        "rigid", "seat under the column: rigid or a cushion", kind="choice", choices=SEATS
+    )
 
     def __check_init__(self):
         for f in dataclasses.fields(self):
@@ -130,7 +138,12 @@ class SolveOptions(eqx.Module):
     def config(self) -> ModelConfig:
         """The model part (mode counts, supports, quadrature, material model)."""
         return ModelConfig(
-            self.n_axial, self.n_bending, self.supports, self.n_quad, self.viscoelastic
+            self.n_axial,
+            self.n_bending,
+            self.supports,
+            self.n_quad,
+            self.viscoelastic,
+            self.seat,
         )
 
     @property

@@ -39,6 +39,17 @@ PROPERTY_FIELDS: dict[str, tuple[str, str]] = {
     "kv_tau": ("time", "Kelvin-Voigt retardation time eta/E (viscoelastic='kelvin_voigt')"),
     "sls_tau": ("time", "standard-linear-solid relaxation time (viscoelastic='sls')"),
     "sls_ratio": ("dimensionless", "standard linear solid: long-term / instantaneous modulus"),
+    "restraint_stiffness": (
+        "stiffness_per_length",
+        "lateral restraint (harness) stiffness per unit length of column (paper: 0)",
+    ),
+    "restraint_damping": (
+        "damping_per_length",
+        "lateral restraint (harness) damping per unit length of column (paper: 0)",
+    ),
+    "cushion_stiffness": ("stiffness", "seat cushion spring stiffness (seat='cushion')"),
+    "cushion_damping": ("damping", "seat cushion damper (seat='cushion')"),
+    "base_mass": ("mass", "pelvis / lower-torso mass on the cushion (seat='cushion')"),
 }
 
 # Aliases users are likely to type.
@@ -92,6 +103,16 @@ class Properties(eqx.Module):
             strain [s] and E_inf / E [-] in (0, 1]; E stays the instantaneous modulus, the
             relaxation modulus is E (sls_ratio + (1 - sls_ratio) exp(-t / sls_tau)); read
             only with ``viscoelastic='sls'``, which needs sls_tau > 0.
+        restraint_stiffness, restraint_damping: a lateral restraint (harness, seat back)
+            distributed uniformly along the column, q(x, t) = -k_r (y - y0) - c_r y_t:
+            k_r [N/m^2] (force per unit length per unit lateral displacement) and c_r
+            [N s/m^2]; default 0 (the paper's free column), always on.
+        cushion_stiffness, cushion_damping, base_mass: the seat cushion, a spring k_c [N/m]
+            and damper c_c [N s/m] in series between the seat pan (which moves with the
+            input pulse) and the column's base, which carries the base mass m_p [kg] (pelvis
+            and lower torso); read only with ``seat='cushion'``, which needs k_c > 0 and
+            m_p > 0 (defaults 0: the rigid seat of the paper; docs/refinements.md gives
+            plausible values).
 
     Non-dimensionalisation (paper's list of symbols): length r, time r/c with c = sqrt(E/mu),
     force A E, acceleration c^2/r; L = L-bar/r, lambda = M/(mu A r) = lam_bar L.
@@ -111,6 +132,11 @@ class Properties(eqx.Module):
     kv_tau: Float[Array, ""] = eqx.field(converter=_asarray, default=0.0)
     sls_tau: Float[Array, ""] = eqx.field(converter=_asarray, default=0.0)
     sls_ratio: Float[Array, ""] = eqx.field(converter=_asarray, default=1.0)
+    restraint_stiffness: Float[Array, ""] = eqx.field(converter=_asarray, default=0.0)
+    restraint_damping: Float[Array, ""] = eqx.field(converter=_asarray, default=0.0)
+    cushion_stiffness: Float[Array, ""] = eqx.field(converter=_asarray, default=0.0)
+    cushion_damping: Float[Array, ""] = eqx.field(converter=_asarray, default=0.0)
+    base_mass: Float[Array, ""] = eqx.field(converter=_asarray, default=0.0)
 
     # ---- derived quantities (all differentiable) ----
     @property
@@ -260,6 +286,11 @@ PROPERTY_RANGES: dict[str, tuple[float, float, bool, bool, str]] = {
     "kv_tau": (0.0, math.inf, True, False, "a non-negative retardation time"),
     "sls_tau": (0.0, math.inf, True, False, "a non-negative relaxation time"),
     "sls_ratio": (0.0, 1.0, False, True, "a modulus ratio E_inf / E in (0, 1]"),
+    "restraint_stiffness": (0.0, math.inf, True, False, "a non-negative restraint stiffness"),
+    "restraint_damping": (0.0, math.inf, True, False, "a non-negative restraint damping"),
+    "cushion_stiffness": (0.0, math.inf, True, False, "a non-negative cushion stiffness"),
+    "cushion_damping": (0.0, math.inf, True, False, "a non-negative cushion damping"),
+    "base_mass": (0.0, math.inf, True, False, "a non-negative base mass"),
 }
 # The moderate-rotation theory needs small initial slopes: pi Y0 / L is the half-sine's
 # maximum slope; 0.5 rad is where tan and its small-angle form differ by 15 %.
@@ -271,6 +302,10 @@ _SI_UNIT = {
     "mass": "kg",
     "density": "kg/m^3",
     "time": "s",
+    "stiffness": "N/m",
+    "damping": "N s/m",
+    "stiffness_per_length": "N/m^2",
+    "damping_per_length": "N s/m^2",
 }
 
 

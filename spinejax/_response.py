@@ -28,9 +28,18 @@ CHANNELS: dict[str, tuple[str, str]] = {
     "midspan_deflection": ("length", "lateral deflection at mid-span, y - y0 (growth of the bow)"),
     "midspan_offset": ("length", "total lateral offset y at mid-span"),
     "head_displacement": ("length", "axial displacement of the head end u(L) (inertial)"),
-    "base_displacement": ("length", "axial displacement of the base (seat) U_b"),
+    "base_displacement": ("length", "axial displacement of the column's base U_b"),
     "axial_shortening": ("length", "U_b - u(L): shortening of the column (compression > 0)"),
     "base_force": ("force", "axial force at the base P(0), compression > 0 (momentum balance)"),
+    "seat_force": (
+        "force",
+        "force on the seat pan, compression > 0: the cushion's k_c (U_s - U_b) + c_c (V_s - "
+        "V_b) (seat='cushion'); the base force P(0) (rigid seat)",
+    ),
+    "cushion_compression": (
+        "length",
+        "compression of the seat cushion U_s - U_b (seat='cushion'; 0 for the rigid seat)",
+    ),
     "head_force": ("force", "axial force at the head, M u_tt(L) (end-mass condition)"),
     "midspan_force": ("force", "axial force at mid-span (momentum balance of the upper half)"),
     "midspan_moment": ("moment", "bending moment EI (y'' - y0'') at mid-span"),
@@ -39,9 +48,20 @@ CHANNELS: dict[str, tuple[str, str]] = {
     "midspan_stress_anterior": ("stress", "compressive stress of the concave (anterior) fibre"),
     "midspan_stress_posterior": ("stress", "compressive stress of the convex (posterior) fibre"),
     "midspan_stress_total": ("stress", "maximum compressive fibre stress at mid-span"),
-    "kinetic_energy": ("energy", "kinetic energy of column and end mass (inertial frame)"),
-    "strain_energy": ("energy", "axial + bending strain energy (SLS: free energy)"),
-    "base_work": ("energy", "work done on the column by the base, int P(0) v_b dt"),
+    "kinetic_energy": (
+        "energy",
+        "kinetic energy of column and end mass (inertial frame; + the base mass's, cushion)",
+    ),
+    "strain_energy": (
+        "energy",
+        "axial + bending strain energy (SLS: free energy), + the restraint's and the "
+        "cushion's springs",
+    ),
+    "base_work": (
+        "energy",
+        "work done on the column by the base, int P(0) v_b dt (seat='cushion': by the seat "
+        "pan on cushion, base mass and column, int F_c V_s dt)",
+    ),
     "dissipated_energy": (
         "energy",
         "energy dissipated by damping (viscoelastic models: integrated along; elastic: "
@@ -62,7 +82,10 @@ CHANNELS: dict[str, tuple[str, str]] = {
     "max_stress_posterior_x": ("length", "where max_stress_posterior is: distance from the base"),
     "max_tensile_stress": ("stress", "largest tensile fibre stress (tension > 0; < 0: none)"),
     "max_tensile_stress_x": ("length", "where max_tensile_stress is: distance from the base"),
-    "base_accel": ("accel", "base (seat) acceleration a(t), the input pulse"),
+    "base_accel": (
+        "accel",
+        "the input pulse a(t): the base's acceleration (rigid seat), the seat pan's (cushion)",
+    ),
 }
 
 
@@ -83,6 +106,8 @@ class Response(eqx.Module):
     base_displacement: Float[Array, " T"]
     axial_shortening: Float[Array, " T"]
     base_force: Float[Array, " T"]
+    seat_force: Float[Array, " T"]
+    cushion_compression: Float[Array, " T"]
     head_force: Float[Array, " T"]
     midspan_force: Float[Array, " T"]
     midspan_moment: Float[Array, " T"]

@@ -23,7 +23,9 @@ from ._model import (
     energy_terms,
     head_acceleration,
     initial_state,
+    seat_accelerations,
     split_internal,
+    split_seat,
     split_state,
     vector_field,
 )
@@ -43,7 +45,13 @@ def _observe(modal, pulse, tunit, aunit, t, state, xi_field):
     W, Wd, Y, Yd, aux = split_state(modal, state)
     a = pulse(t * tunit) / aunit
     dissipated, internal = split_internal(modal, state)
-    Wdd, _, _ = accelerations(modal, a, W, Wd, Y, Yd, internal)
+    seat = split_seat(modal, state)
+    if seat is None:  # rigid seat: the base moves with the pulse
+        Wdd, _, _ = accelerations(modal, a, W, Wd, Y, Yd, internal)
+        compression = jnp.zeros_like(a)
+    else:  # cushion: the pulse is the seat pan's; the base's acceleration from the state
+        a, seat_force, Wdd, _, _, _ = seat_accelerations(modal, state)
+        compression = seat[1] - aux[1]
     L = modal.L
     psi_mid, ddpsi_mid, psi_f, dpsi_f, ddpsi_f = _mode_values(modal, xi_field)
     kin, strain = energy_terms(modal, state)
@@ -51,12 +59,15 @@ def _observe(modal, pulse, tunit, aunit, t, state, xi_field):
     Ys = bending_stress_coords(modal, state)  # M / (E I) in the modes (viscoelastic moment)
     if dissipated is None:  # elastic: no state; the balance gives modal damping's share
         dissipated = aux[2] - kin - strain
+    P0 = base_force(modal, a, Wdd)
     return dict(
+        seat_force=P0 if seat is None else seat_force,
+        cushion_compression=compression,
         midspan_y=psi_mid @ Y,
         midspan_y0=psi_mid @ modal.Yrest,
         head_u=aux[1] + modal.phiL @ W,
         base_u=aux[1],
-        base_force=base_force(modal, a, Wdd),
+        base_force=P0,
         head_force=modal.lam * head_acceleration(modal, a, Wdd),
         midspan_force=axial_force_integral(modal, a, Wdd, jnp.asarray(0.5)),
         midspan_curv=(ddpsi_mid @ Ys) / L**2,
@@ -123,6 +134,14 @@ def _tail_forces(props, n_axial, n_tail, pulse, ts_nd, tunit, aunit, xi_field):
         out[2] = out[2] + ca @ w_mid
         out[3] = out[3] + ca @ w_field.T
     return out
+
+
+def tail_recovery(config) -> bool:
+    """Whether the closed-form tail-mode force recovery (``_tail_forces``, ``n_tail``)
+    applies: the one decision, read by ``_prepare`` and ``outputs``. It is the elastic
+    rod's response to a jump of the base acceleration: not for a viscoelastic column, and
+    not with a seat cushion, under which the base acceleration has no jump (the spring)."""
+    return config.viscoelastic == "elastic" and config.seat == "rigid"
 
 
 def _solve_core(
@@ -192,9 +211,10 @@ def outputs(props, modal, pulse, ts, ys, result, num_steps, *, config, n_field, 
     ts_nd = ts.astype(dtype) / tunit
     xi_field = np.linspace(0.0, 1.0, n_field)
     obs = jax.vmap(lambda t, s: _observe(modal, pulse, tunit, aunit, t, s, xi_field))(ts_nd, ys)
-    if n_tail and pulse.steps() and config.viscoelastic == "elastic":  # the elastic rod's
+    if n_tail and pulse.steps() and tail_recovery(config):
         tail = _tail_forces(props, config.n_axial, n_tail, pulse, ts_nd, tunit, aunit, xi_field)
         obs["base_force"] = obs["base_force"] + tail[0]
+        obs["seat_force"] = obs["seat_force"] + tail[0]  # rigid seat: the base force
         obs["head_force"] = obs["head_force"] + tail[1]
         obs["midspan_force"] = obs["midspan_force"] + tail[2]
         obs["P_field"] = obs["P_field"] + tail[3]
@@ -214,6 +234,8 @@ def outputs(props, modal, pulse, ts, ys, result, num_steps, *, config, n_field, 
         base_displacement=r * obs["base_u"],
         axial_shortening=r * (obs["base_u"] - obs["head_u"]),
         base_force=F * obs["base_force"],
+        seat_force=F * obs["seat_force"],
+        cushion_compression=r * obs["cushion_compression"],
         head_force=F * obs["head_force"],
         midspan_force=F * obs["midspan_force"],
         midspan_moment=props.EI * kappa,
@@ -382,6 +404,8 @@ def _prepare(props: Properties, opts: SolveOptions) -> tuple[tuple, dict[str, An
                 f"sls_tau: got {np.min(np.asarray(props.sls_tau)):.6g} s, expected a positive "
                 "relaxation time with viscoelastic='sls'"
             )
+    if opts.seat == "cushion":
+        check_cushion(props)
     dtype = jnp.result_type(props.E)
     args = (
         opts.save_times(),
@@ -397,9 +421,25 @@ def _prepare(props: Properties, opts: SolveOptions) -> tuple[tuple, dict[str, An
         n_field=opts.n_field,
         fields=opts.fields,
         dt0=None,
-        n_tail=opts.n_tail if opts.viscoelastic == "elastic" else 0,  # the elastic rod's
+        n_tail=opts.n_tail if tail_recovery(opts.config) else 0,
     )
     return args, static
+
+
+def check_cushion(props: Properties) -> None:
+    """seat='cushion' needs a positive cushion stiffness (without one the base is not
+    supported) and a positive base mass (without one the base's effective mass is only the
+    truncated axial modes' residual, which tends to 0 as modes are added: a stiff system,
+    docs/refinements.md). Skipped for traced values."""
+    for name, what in (("cushion_stiffness", "N/m"), ("base_mass", "kg")):
+        v = getattr(props, name)
+        if isinstance(v, jax.core.Tracer):
+            continue
+        if not np.all(np.asarray(v) > 0):
+            raise PropertyError(
+                f"{name}: got {np.min(np.asarray(v)):.6g} {what}, expected a positive value "
+                f"with seat='cushion' (docs/refinements.md, Seat cushion)"
+            )
 
 
 def simulate(

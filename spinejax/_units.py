@@ -28,6 +28,12 @@ _SI = {
     "frequency": "Hz",
     "flexural_rigidity": "N*m**2",
     "stress": "Pa",
+    # a spring and a damper (the seat cushion) and their per-length forms (a restraint
+    # distributed along the column: force per unit length per unit displacement)
+    "stiffness": "N/m",
+    "damping": "N*s/m",
+    "stiffness_per_length": "N/m**2",
+    "damping_per_length": "N*s/m**2",
 }
 
 # Display units of reports and tables, per unit system (pint spellings). A kind a system does
@@ -164,6 +170,10 @@ UNIT_EXAMPLES = {
     "frequency": "10 Hz",
     "flexural_rigidity": "6000 lbf*in**2",
     "acceleration": "20 G",
+    "stiffness": "80 kN/m",
+    "damping": "1 kN*s/m",
+    "stiffness_per_length": "20 kN/m**2",
+    "damping_per_length": "200 N*s/m**2",
 }
 
 

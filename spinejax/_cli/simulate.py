@@ -21,7 +21,15 @@ from .common import (
 )
 
 NAME = "simulate"
-SOLVE_FLAGS = ("duration", "supports", "n_axial", "n_bending", "rtol", "viscoelastic")
+SOLVE_FLAGS = (
+    "duration",
+    "supports",
+    "n_axial",
+    "n_bending",
+    "rtol",
+    "viscoelastic",
+    "seat",
+)
 
 EPILOG = (
     """\
