@@ -29,6 +29,19 @@ CASES = [
     ("Kelvin-Voigt, tau = 2 ms", "kelvin_voigt", dict(kv_tau="2 ms")),
     ("SLS, tau = 15 ms, E_inf/E = 0.5", "sls", dict(sls_tau="15 ms", sls_ratio=0.5)),
 ]
+#: (label, seat, property changes): the seat cushion and the restraint of docs/refinements.md
+SEAT_CASES = [
+    (
+        "cushion, 300 kN/m, 2 kN s/m, m_p 10 kg",
+        "cushion",
+        dict(cushion_stiffness="300 kN/m", cushion_damping="2 kN*s/m", base_mass="10 kg"),
+    ),
+    (
+        "restraint, 20 kN/m^2, 300 N s/m^2",
+        "rigid",
+        dict(restraint_stiffness="20 kN/m**2", restraint_damping="300 N*s/m**2"),
+    ),
+]
 
 
 def main() -> None:
@@ -47,9 +60,29 @@ def main() -> None:
             f"{float(r.max_stress[-1]) / PSI:7.1f} psi | dissipated / work 40 ms "
             f"{float(r.dissipated_energy[-1] / r.base_work[-1]):.3f} | steps {int(r.num_steps)}"
         )
+    for label, seat, changes in SEAT_CASES:
+        r = sj.simulate(paper.replace(**changes), sj.constant(20), options=opts, seat=seat)
+        runs[label] = r
+        t = np.asarray(r.t)
+        i10 = int(np.argmin(np.abs(t - 0.010)))
+        print(
+            f"{label:34s} deflection 40 ms {float(r.midspan_deflection[-1]) / IN:7.3f} in | "
+            f"peak base force {float(np.max(r.base_force)) / LBF:7.1f} lbf | "
+            f"peak seat force {float(np.max(r.seat_force)) / LBF:7.1f} lbf | "
+            f"max_stress 10 / 40 ms {float(r.max_stress[i10]) / PSI:7.1f} / "
+            f"{float(r.max_stress[-1]) / PSI:7.1f} psi | peak max_stress "
+            f"{float(np.max(r.max_stress)) / PSI:7.1f} psi | peak compression "
+            f"{float(np.max(r.cushion_compression)) * 1e3:6.1f} mm | steps {int(r.num_steps)}"
+        )
     fig, axes = plt.subplots(3, 1, figsize=(7.0, 9.0), sharex=True)
     styles = ["k-", "C0--", "C1-", "C3-."]
     for (label, _, _), style in zip(CASES, styles, strict=True):
+        r = runs[label]
+        t = np.asarray(r.t) * 1e3
+        axes[0].plot(t, np.asarray(r.midspan_deflection) / IN, style, label=label)
+        axes[1].plot(t, np.asarray(r.base_force) / LBF, style, label=label)
+        axes[2].plot(t, np.asarray(r.max_stress) / PSI, style, label=label)
+    for (label, _, _), style in zip(SEAT_CASES, ["C2-", "C4:"], strict=True):
         r = runs[label]
         t = np.asarray(r.t) * 1e3
         axes[0].plot(t, np.asarray(r.midspan_deflection) / IN, style, label=label)

@@ -418,3 +418,19 @@ def validate(props: Properties) -> None:
     if any(isinstance(v, jax.core.Tracer) for v in leaves):
         return
     check_properties({k: getattr(props, k) for k in PROPERTY_FIELDS})
+
+
+def check_cushion(props: Properties) -> None:
+    """seat='cushion' needs a positive cushion stiffness (without one the base is not
+    supported) and a positive base mass (without one the base's effective mass is only the
+    truncated axial modes' residual, which tends to 0 as modes are added: a stiff system,
+    docs/refinements.md). Skipped for traced values."""
+    for name, what in (("cushion_stiffness", "N/m"), ("base_mass", "kg")):
+        v = getattr(props, name)
+        if isinstance(v, jax.core.Tracer):
+            continue
+        if not np.all(np.asarray(v) > 0):
+            raise PropertyError(
+                f"{name}: got {np.min(np.asarray(v)):.6g} {what}, expected a positive value "
+                f"with seat='cushion' (docs/refinements.md, Seat cushion)"
+            )

@@ -31,7 +31,7 @@ from ._model import (
 )
 from ._options import SolveOptions
 from ._packed import solve_packed
-from ._properties import Properties, validate
+from ._properties import Properties, check_cushion, validate
 from ._response import CHANNELS as CHANNELS
 from ._response import SLOPE_LIMIT as SLOPE_LIMIT
 from ._response import STRAIN_LIMIT as STRAIN_LIMIT
@@ -424,22 +424,6 @@ def _prepare(props: Properties, opts: SolveOptions) -> tuple[tuple, dict[str, An
         n_tail=opts.n_tail if tail_recovery(opts.config) else 0,
     )
     return args, static
-
-
-def check_cushion(props: Properties) -> None:
-    """seat='cushion' needs a positive cushion stiffness (without one the base is not
-    supported) and a positive base mass (without one the base's effective mass is only the
-    truncated axial modes' residual, which tends to 0 as modes are added: a stiff system,
-    docs/refinements.md). Skipped for traced values."""
-    for name, what in (("cushion_stiffness", "N/m"), ("base_mass", "kg")):
-        v = getattr(props, name)
-        if isinstance(v, jax.core.Tracer):
-            continue
-        if not np.all(np.asarray(v) > 0):
-            raise PropertyError(
-                f"{name}: got {np.min(np.asarray(v)):.6g} {what}, expected a positive value "
-                f"with seat='cushion' (docs/refinements.md, Seat cushion)"
-            )
 
 
 def simulate(

@@ -17,7 +17,14 @@ import scipy.linalg
 from helpers import finite_difference_jvp
 
 import spinejax as sj
-from spinejax._model import energy_terms, initial_state, rates, split_state, vector_field
+from spinejax._model import (
+    base_force,
+    energy_terms,
+    initial_state,
+    rates,
+    split_state,
+    vector_field,
+)
 
 pytestmark = pytest.mark.xdist_group("seat")
 
@@ -107,9 +114,10 @@ def test_restraint_static_beam_column_on_elastic_support(paper):
     # nearly uniform, and its mean a (lam + L / 2) is the closed form's P: the linear part
     # a (L / 2 - x) is antisymmetric about mid-span and moves the sine's amplitude only at
     # second order, O(1 / lam_bar^2), plus the axial modal truncation of the static force
-    # (8 modes). Measured rel errors of A - Y0 (the deflection): 2.2e-7 at lam_bar 100 with
-    # P = 0.6 of the restrained column's buckling load; bound 1e-5.
-    p = paper.replace(Y0=0.005, lam_bar=100.0, restraint_stiffness=2e4)
+    # (8 modes). Measured rel errors of A - Y0 (the deflection) with P = 0.6 of the
+    # restrained column's buckling load: 3.8e-6 at lam_bar 100, 3.8e-8 at lam_bar 1e3 (the
+    # 1 / lam_bar^2 of the argument); at 1e3, bound 1e-6.
+    p = paper.replace(Y0=0.005, lam_bar=1e3, restraint_stiffness=2e4)
     m = sj.assemble(p, sj.ModelConfig(n_axial=8, n_bending=6))
     L, lam, k = float(m.L), float(m.lam), float(m.kr)
     pw = math.pi / L
@@ -121,7 +129,7 @@ def test_restraint_static_beam_column_on_elastic_support(paper):
     Y0 = float(p.Y0_nd)
     A = Y0 * (pw**4 + k) / (pw**4 + k - 0.6 * P_crit * pw**2)
     err = abs((y_mid - Y0) - (A - Y0)) / (A - Y0)
-    assert err < 1e-5, err
+    assert err < 1e-6, err
     # and without the support the same load deflects more (the restraint is there)
     assert (A - Y0) < 0.6 * Y0 / (1 - 0.6 * P_crit / pw**2)
 
@@ -152,9 +160,10 @@ def test_cushion_two_dof_limit(paper):
     # coordinates z1 = U_s - U_b (cushion), z2 = U_b - U_h (column):
     #   m_p (a - z1'') = k_c z1 + c_c z1' - k_a z2,   M (a - z1'' - z2'') = k_a z2,
     # base force k_a z2, seat force k_c z1 + c_c z1'. Measured max errors over 20 ms, of each
-    # channel's peak: base force 1.1e-3, cushion compression 1.4e-4, seat force 2.3e-4; bound
-    # 3e-3 = 3 / lam_bar (the column's mass, M / lam_bar, is what the 2-DOF system leaves out:
-    # the errors halve with lam_bar doubled; the axial modes' truncation is far below).
+    # channel's peak: base force 5.4e-4, cushion compression 1.7e-4, seat force 2.1e-4 at
+    # lam_bar = 1e3, each halving at 2e3 and again at 4e3 (2.7e-4 / 8.4e-5 / 1.0e-4, then
+    # 1.3e-4 / 4.2e-5 / 5.2e-5): the column's own mass, M / lam_bar, is what the 2-DOF
+    # system leaves out; the axial modes' truncation is below. Bound 1 / lam_bar.
     lb = 1e3
     p = paper.replace(Y0=0.0, lam_bar=lb, **CUSHION)
     a = 20 * sj.G0
@@ -175,7 +184,7 @@ def test_cushion_two_dof_limit(paper):
     for ch, want in expect.items():
         got = np.asarray(getattr(r, ch))
         errs[ch] = float(np.max(np.abs(got - want)) / np.max(np.abs(want)))
-    assert all(e < 3.0 / lb for e in errs.values()), errs
+    assert all(e < 1.0 / lb for e in errs.values()), errs
 
 
 def test_cushion_rigid_column_limit(paper):
@@ -294,7 +303,7 @@ def test_cushion_power_balance_of_the_right_hand_side(paper, viscoelastic):
     assert abs(float(dE - (work_rate - diss))) < 1e-11 * scale
     # the base's acceleration obeys m_p a_b = F_c - P(0)
     Fc = m.kc * (s[-1] - aux[1]) + m.cc * (s[-2] - aux[0])
-    P0 = sj._model.base_force(m, ds[n], ds[na : 2 * na])
+    P0 = base_force(m, ds[n], ds[na : 2 * na])
     assert abs(float(m.mp * ds[n] - (Fc - P0))) < 1e-12 * float(jnp.abs(Fc) + jnp.abs(P0))
 
 
@@ -302,7 +311,8 @@ def test_cushion_energy_balance_along_a_solve(paper):
     # Undamped cushion and column (c_c = 0, zeta = 0): nothing is dissipated, so the
     # balance channel base_work - kinetic - strain (the seat pan's work, with the base mass's
     # kinetic and the cushion's spring energy) stays at the integrator's defect: measured
-    # 4e-11 of the work, bound 1e-8. With c_c > 0 it grows monotonically (to round-off).
+    # 1.8e-13 of the work, bound 1e-8. With c_c = 1 kN s/m it grows monotonically (to 0.40 of
+    # the work at 20 ms).
     r = sj.simulate(
         paper.replace(cushion_stiffness=8e4, base_mass=10.0), sj.constant(20), options=OPTS
     )
@@ -325,7 +335,7 @@ def test_cushion_gradient_matches_central_difference(paper):
     # Forward mode through the solve (diffrax ForwardMode: one jvp program) w.r.t. ln k_c,
     # against a central difference of relative step 1.5e-5 of the primal program the other
     # tests compile (the same arithmetic): rel 1e-5 plus 1e-8 of the loss (the difference's
-    # floor at rtol 1e-10). Measured rel difference: 2e-8 (see the report).
+    # floor at rtol 1e-10). Measured rel difference: 4.7e-9.
     p = paper.replace(**CUSHION)
     loss = float(_loss(p))
     x0 = float(p.cushion_stiffness)

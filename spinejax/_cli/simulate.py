@@ -46,6 +46,11 @@ properties (--set NAME=VALUE and --properties FILE.toml; VALUE needs a unit):
   rotary_inertia  rotary-inertia factor omega^2 (default 0; 1: the section's own)
   kv_tau   Kelvin-Voigt retardation time e.g. kv_tau=2ms (with --viscoelastic kelvin_voigt)
   sls_tau, sls_ratio  standard linear solid e.g. sls_tau=15ms sls_ratio=0.5 (--viscoelastic sls)
+  restraint_stiffness, restraint_damping  lateral restraint per metre of column (default 0)
+                            e.g. restraint_stiffness=20kN/m**2 restraint_damping=300N*s/m**2
+  cushion_stiffness, cushion_damping, base_mass  seat cushion (with --seat cushion: the
+                            pulse is the seat pan's; stiffness and mass must be > 0)
+                            e.g. cushion_stiffness=80kN/m cushion_damping=1kN*s/m base_mass=10kg
   A properties file holds NAME = "VALUE UNIT" lines; every dimensional value needs its
   unit (a bare number is refused), lam_bar and zeta_* are bare numbers:
       E = "7428 psi"
