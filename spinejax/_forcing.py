@@ -42,7 +42,7 @@ class Pulse(eqx.Module):
     def steps(self) -> list:
         """Discontinuities of a(t) itself, as (time [s], jump [m/s^2]) pairs. A jump excites
         every axial mode at once; the solver adds the response of the modes beyond the
-        truncation to the force outputs in closed form (see ``_solve._tail_forces``)."""
+        truncation to the force outputs in closed form (see ``_outputs._tail_forces``)."""
         return []
 
     def jumps_after_start(self) -> bool:

@@ -20,7 +20,8 @@ import jax.numpy as jnp
 import jax.scipy.linalg
 from jaxtyping import Array, Float
 
-from ._model import ModelConfig, accelerations, assemble
+from ._dynamics import accelerations
+from ._model import ModelConfig, assemble
 from ._properties import Properties
 
 

@@ -46,7 +46,23 @@ Refinements the paper names (docs/refinements.md), each off by default:
   mass coupling is solved in closed form (``_solve_masses``); the base force gains
   -lam e theta'' (momentum of the mass centre). Pinned ends only: the clamped modes have
   psi_j'(L) = 0, the clamp reacts the moment, and nothing is carried. Stress outputs recover
-  the moment at the top (``_solve._mode_values``), which the sine series puts at 0.
+  the moment at the top (``_outputs._mode_values``), which the sine series puts at 0.
+* a lateral restraint (properties ``restraint_stiffness`` k_r, ``restraint_damping`` c_r,
+  always on, default 0): a distributed support q = -k_r (y - y0) - c_r y_t on the right of
+  (1), non-dimensional k = k_r r^2 / (A E), c = c_r c r / (A E). Its Galerkin force is
+  -k G (Y - Y_rest) - c G Y' with G_jk = int psi_j psi_k dx = L delta_jk (both bases are
+  orthonormal on [0, 1]); its spring energy k L |Y - Y_rest|^2 / 2 is stored energy;
+* a seat cushion (static ``ModelConfig.seat = 'cushion'``; 'rigid' is the paper's): the
+  pulse is the seat pan's acceleration a_s = U_s''; the base (mass m_p, ``base_mass``) is
+  a degree of freedom on a spring k_c and damper c_c (``cushion_stiffness``,
+  ``cushion_damping``; non-dimensional k_c r / (A E), c_c c / (A E), m_p / (mu A r)):
+
+      F_c = k_c (U_s - U_b) + c_c (V_s - V_b),    m_p U_b'' = F_c - P(0).
+
+  The column's accelerations are affine in the base's, (W'', Y'') = R_0(state) + a R_a with
+  R_a the response of ``rates`` to a unit a at rest (computed once in ``assemble``), and
+  P(0) = ``base_force``(a, W''), so U_b'' = (F_c - P_0(0)) / (m_p + dP(0)/da). States
+  (V_s, U_s) are appended after all the others (``vector_field``).
 """
 
 from __future__ import annotations
@@ -63,24 +79,30 @@ from ._basis import (
     default_quadrature,
     gauss_legendre,
 )
+from ._dynamics import base_force, rates
 from ._errors import OptionError
 from ._properties import Properties
 
 #: Constitutive models of the column's material (``ModelConfig.viscoelastic``).
 VISCOELASTIC = ("elastic", "kelvin_voigt", "sls")
+#: The seat under the column (``ModelConfig.seat``): 'rigid' (the paper's: the base moves with
+#: the pulse) or 'cushion' (a spring and damper between the seat pan and a base mass).
+SEATS = ("rigid", "cushion")
 
 
 class ModelConfig(eqx.Module):
     """Discretisation sizes and the material model (static: they shape arrays or the
     program; changing them recompiles). ``viscoelastic``: 'elastic' (the paper's), or
     'kelvin_voigt' / 'sls' (see the module docstring), which add right-hand-side work and
-    states and so are a static switch: the elastic program is the paper's, unchanged."""
+    states and so are a static switch: the elastic program is the paper's, unchanged.
+    ``seat``: 'rigid' (the paper's) or 'cushion' (two more states, the seat pan's)."""
 
     n_axial: int = eqx.field(static=True, default=32)
     n_bending: int = eqx.field(static=True, default=32)
     supports: str = eqx.field(static=True, default="pinned")
     n_quad: int = eqx.field(static=True, default=0)  # 0: default_quadrature(...)
     viscoelastic: str = eqx.field(static=True, default="elastic")
+    seat: str = eqx.field(static=True, default="rigid")
 
     def __check_init__(self):
         if not isinstance(self.n_axial, int) or self.n_axial < 1:
@@ -95,6 +117,8 @@ class ModelConfig(eqx.Module):
             raise OptionError(
                 f"viscoelastic: got {self.viscoelastic!r}, expected one of {list(VISCOELASTIC)}"
             )
+        if self.seat not in SEATS:
+            raise OptionError(f"seat: got {self.seat!r}, expected one of {list(SEATS)}")
 
     @property
     def quad(self) -> int:
@@ -132,9 +156,20 @@ class Modal(eqx.Module):
     top_g: Float[Array, " nb"] | None  # pinned: B^-1 dpsiL (B the bending mass matrix)
     top_sa: Float[Array, ""]  # sum phiL^2 / m (the top's axial modal flexibility)
     top_sb: Float[Array, ""]  # dpsiL . B^-1 dpsiL (the top's rotational one; 0 clamped)
+    kr: Float[Array, ""]  # restraint stiffness k_r r^2 / (A E)
+    cr: Float[Array, ""]  # restraint damping c_r c r / (A E)
+    kc: Float[Array, ""]  # cushion stiffness k_c r / (A E)
+    cc: Float[Array, ""]  # cushion damping c_c c / (A E)
+    mp: Float[Array, ""]  # base mass m_p / (mu A r)
     supports: str = eqx.field(static=True)
     n_bending: int = eqx.field(static=True)
     viscoelastic: str = eqx.field(static=True, default="elastic")
+    seat: str = eqx.field(static=True, default="rigid")
+    # seat='cushion': the accelerations (W'', Y'') of a unit base acceleration at rest and
+    # dP(0)/da = base_force(1, W''_a) (``seat_accelerations``); None for the rigid seat
+    seat_Wa: Float[Array, " na"] | None = None
+    seat_Ya: Float[Array, " nb"] | None = None
+    seat_dPda: Float[Array, ""] | None = None
 
     @property
     def omega_a(self):
@@ -156,6 +191,11 @@ class Modal(eqx.Module):
         if self.viscoelastic == "kelvin_voigt":
             return 1
         return 1 + self.beta.shape[0] + self.n_bending
+
+    @property
+    def n_seat(self) -> int:
+        """States of the seat pan after all the others: (V_s, U_s) with a cushion."""
+        return 2 if self.seat == "cushion" else 0
 
 
 def default_shape(config: ModelConfig) -> np.ndarray:
@@ -213,7 +253,9 @@ def assemble(
         dpsiL = jnp.asarray(bending_basis("pinned", config.n_bending, (1.0,))[1][0], dtype) / L
         top_g = dpsiL / mb
         top_sb = dpsiL @ top_g
-    return Modal(
+    F = props.force_unit
+    c_wave = props.wave_speed
+    modal = Modal(
         L=L,
         lam=lam,
         beta=beta,
@@ -242,274 +284,33 @@ def assemble(
         top_g=top_g,
         top_sa=jnp.sum(sb**2 / m),
         top_sb=top_sb,
+        kr=(props.restraint_stiffness * props.r**2 / F).astype(dtype),
+        cr=(props.restraint_damping * c_wave * props.r / F).astype(dtype),
+        kc=(props.cushion_stiffness * props.r / F).astype(dtype),
+        cc=(props.cushion_damping * c_wave / F).astype(dtype),
+        mp=(props.base_mass / (props.mu * props.A * props.r)).astype(dtype),
         supports=config.supports,
         n_bending=config.n_bending,
         viscoelastic=config.viscoelastic,
+        seat=config.seat,
     )
-
-
-def accelerations(modal: Modal, a, W, Wd, Y, Yd, internal=None):
-    """Modal accelerations (W'', Y'') and the quadrature-point axial force P(x_q).
-
-    ``internal``: the SLS internal strains (Z, Q) (``split_internal``); None: zero (the
-    instantaneous response). ``rates`` gives their rates and the dissipated power."""
-    Wdd, Ydd, P, _ = rates(modal, a, W, Wd, Y, Yd, internal)
-    return Wdd, Ydd, P
-
-
-def _bending_solve(modal: Modal, Fb):
-    return Fb / modal.mb if modal.mb_inv is None else modal.mb_inv @ Fb
-
-
-def _solve_masses(modal: Modal, a, Fa, Fb):
-    """(W'', Y'') from the generalised forces: the diagonal axial and the bending mass
-    matrices, plus (pinned ends) the head-torso eccentricity's rank-2 coupling
-
-        m W'' - lam e phiL theta''                        = Fa
-        B Y'' + (lam e^2 + J) dpsiL theta'' - lam e dpsiL u = Fb + lam e a dpsiL
-
-    (u = phiL . W'', theta'' = dpsiL . Y''), solved in closed form: with u0 = phiL . Fa/m and
-    theta0 = dpsiL . B^-1 Fb + lam e a s_b, theta'' = (theta0 + s_b lam e u0) /
-    (1 + s_b (lam e^2 (1 - lam s_a) + J)), u = u0 + lam e s_a theta''. Two dot products and
-    two axpys; at e = J = 0 the added terms are exact zeros (x + 0 y = x), so the
-    arithmetic is the plain diagonal solve's, bit for bit."""
-    Wdd = Fa / modal.m
-    Ydd = _bending_solve(modal, Fb)
-    if modal.dpsiL is None or modal.top_g is None:
-        return Wdd, Ydd
-    le = modal.lam * modal.ecc
-    c = le * modal.ecc + modal.J_head
-    sa, sb = modal.top_sa, modal.top_sb
-    u0 = modal.phiL @ Wdd
-    theta0 = modal.dpsiL @ Ydd + le * a * sb
-    thdd = (theta0 + sb * le * u0) / (1 + sb * (c - le * le * sa))
-    u = u0 + le * sa * thdd
-    Wdd = Wdd + (le * thdd) * (modal.phiL / modal.m)
-    Ydd = Ydd + (le * (a + u) - c * thdd) * modal.top_g
-    return Wdd, Ydd
-
-
-def rates(modal: Modal, a, W, Wd, Y, Yd, internal=None):
-    """(W'', Y'', P(x_q), extra): the accelerations, the axial force at the quadrature
-    points, and for the viscoelastic models the rates of the internal states
-    [dissipated power, Z', Q'] (``extra`` is None for the elastic model).
-
-    The four quadrature mat-vecs are the cost of a step. The bending ones use the
-    property-independent d psi / d xi (then divide by L), so a batch over properties shares
-    one matrix and vmap turns them into matrix-matrix products; the axial matrix depends on
-    lam_bar through beta and is per sample, stored in both layouts so that neither product
-    transposes it at every stage.
-
-    Kelvin-Voigt: the axial force is P = -(eps + tau eps_t), eps_t = w_t' + y' y_t', and the
-    bending stiffness force -kb (Y - Y_rest + tau Y'): two more mat-vecs (w_t', y_t').
-
-    Standard linear solid: N = eps - g q, tau q_t + q = eps (g = 1 - E_inf/E). The internal
-    strain q is kept in the axial strain modes phi_n' (orthogonal: int phi_n' phi_m' dx =
-    k_n delta_nm): Z_n = int q phi_n' dx obeys tau Z_n' + Z_n = S_n = int eps phi_n' dx, the
-    projection commuting with the pointwise-in-x hereditary law, so the axial equation
-    (which needs only int q phi_n') is exact; the bending coupling int P y' psi_j' uses the
-    projected q = sum Z_n phi_n' / k_n (converging with n_axial). The bending part is linear
-    and diagonal in the modes: tau Q_j' + Q_j = Y_j - Y_rest,j, moment force +g kb Q.
-    Hereditary integral discretised as these first-order ODEs in the solver's own steps (no
-    convolution history is stored). Dissipated power: g tau (sum Z'^2 / k + kb Q'^2)."""
-    ve = modal.viscoelastic
-    dy = (modal.dpsi_xi @ Y) / modal.L
-    f = 0.5 * (dy**2 - modal.dy0**2)
-    Yb = Y - modal.Yrest
-    damp_a = 2 * modal.zeta_a * modal.omega_a * modal.m * Wd
-    damp_b = 2 * modal.zeta_b * modal.omega_b * modal.mb * Yd
-    if ve == "elastic":
-        P = -(modal.dphi @ W + f)
-        Fa = -a * modal.b - modal.k * W - modal.dphiT @ (modal.wq * f)
-        Fa = Fa - damp_a
-        Fb = -modal.kb * Yb + (modal.wq * P * dy) @ modal.dpsi_xi / modal.L
-        Fb = Fb - damp_b
-        return *_solve_masses(modal, a, Fa, Fb), P, None
-    power = jnp.sum(damp_a * Wd) + jnp.sum(damp_b * Yd)
-    if ve == "kelvin_voigt":
-        tau = modal.tau_kv
-        dwt = modal.dphi @ Wd
-        ft = dy * ((modal.dpsi_xi @ Yd) / modal.L)
-        P = -(modal.dphi @ W + f + tau * (dwt + ft))
-        Fa = -a * modal.b - modal.k * (W + tau * Wd)
-        Fa = Fa - modal.dphiT @ (modal.wq * (f + tau * ft)) - damp_a
-        Fb = -modal.kb * (Yb + tau * Yd) + (modal.wq * P * dy) @ modal.dpsi_xi / modal.L
-        Fb = Fb - damp_b
-        power = power + tau * (
-            jnp.sum(modal.k * Wd**2)
-            + jnp.sum(modal.wq * (2 * dwt + ft) * ft)
-            + jnp.sum(modal.kb * Yd**2)
-        )
-        extra = power[None]
-    else:  # sls
-        na = modal.beta.shape[0]
-        Z, Q = (jnp.zeros(na, W.dtype), jnp.zeros_like(Y)) if internal is None else internal
-        g, tau = modal.g_sls, modal.tau_sls
-        S = modal.k * W + modal.dphiT @ (modal.wq * f)
-        P = -(modal.dphi @ (W - g * Z / modal.k) + f)
-        Fa = -a * modal.b - S + g * Z - damp_a
-        Fb = -modal.kb * (Yb - g * Q) + (modal.wq * P * dy) @ modal.dpsi_xi / modal.L
-        Fb = Fb - damp_b
-        Zd = (S - Z) / tau
-        Qd = (Yb - Q) / tau
-        power = power + g * tau * (jnp.sum(Zd**2 / modal.k) + jnp.sum(modal.kb * Qd**2))
-        extra = jnp.concatenate([power[None], Zd, Qd])
-    return *_solve_masses(modal, a, Fa, Fb), P, extra
-
-
-def split_state(modal: Modal, state: Float[Array, " n"]):
-    """(W, W', Y, Y', [v_b, U_b, work]) from the flat state vector."""
-    na, nb = modal.beta.shape[0], modal.n_bending
-    W, Wd, Y, Yd, aux, _ = jnp.split(state, np.cumsum([na, na, nb, nb, 3]))
-    return W, Wd, Y, Yd, aux
-
-
-def split_internal(modal: Modal, state: Float[Array, " n"]):
-    """(dissipated energy, SLS internal strains (Z, Q) or None) from the flat state; the
-    dissipated energy is None for the elastic model (no such state)."""
-    na, nb = modal.beta.shape[0], modal.n_bending
-    rest = state[2 * na + 2 * nb + 3 :]
-    if modal.viscoelastic == "elastic":
-        return None, None
-    if modal.viscoelastic == "kelvin_voigt":
-        return rest[0], None
-    return rest[0], (rest[1 : 1 + na], rest[1 + na :])
-
-
-def vector_field(t, state, args):
-    """diffrax vector field on the flat state [W, W', Y, Y', v_b, U_b, work] (length
-    2 na + 2 nb + 3), followed for the viscoelastic models by the dissipated energy and
-    (SLS) the internal strains [Z, Q] (``Modal.n_internal``); time non-dimensional.
-
-    One flat array rather than a tuple of five: the solver's own per-step arithmetic (stage
-    sums, error norm, interpolation, the vmapped while loop's selects) is one op per leaf, and
-    at these sizes that bookkeeping costs as much as the right-hand side (benchmarks/)."""
-    modal, pulse, tunit, aunit = args
-    W, Wd, Y, Yd, aux = split_state(modal, state)
-    a = pulse(t * tunit) / aunit
-    _, internal = split_internal(modal, state)
-    Wdd, Ydd, _, extra = rates(modal, a, W, Wd, Y, Yd, internal)
-    P0 = base_force(modal, a, Wdd, Ydd)
-    vb = aux[0]
-    parts = [Wd, Wdd, Yd, Ydd, jnp.stack([a, vb, P0 * vb])]
-    return jnp.concatenate(parts if extra is None else parts + [extra])
-
-
-def initial_state(modal: Modal) -> Float[Array, " n"]:
-    """At rest in the stress-free shape: W = W' = 0, Y = Y_rest, Y' = 0, base at rest (and
-    no dissipated energy, no internal strain)."""
-    na, nb = modal.beta.shape[0], modal.n_bending
-    z = jnp.zeros
-    dtype = modal.L.dtype
-    return jnp.concatenate([z(2 * na, dtype), modal.Yrest, z(nb + 3 + modal.n_internal, dtype)])
-
-
-def top_rotation(modal: Modal, Y):
-    """theta = y'(L) = dpsiL . Y, the top's slope (of Y, Y' or Y''); 0 for clamped ends."""
-    if modal.dpsiL is None:
-        return jnp.zeros((), modal.L.dtype)
-    return modal.dpsiL @ Y
-
-
-def base_force(modal: Modal, a, Wdd, Ydd):
-    """P(0) by momentum balance of the whole column and end mass:
-    P(0) = int u_tt dx + lam (axial acceleration of the mass centre)
-         = a (L + lam) + b . W'' - lam e theta''."""
-    out = a * (modal.L + modal.lam) + modal.b @ Wdd
-    if modal.dpsiL is None:
-        return out
-    return out - modal.lam * modal.ecc * top_rotation(modal, Ydd)
-
-
-def head_acceleration(modal: Modal, a, Wdd, Ydd):
-    """Axial acceleration of the head-torso mass centre, a + w_tt(L) - e theta_tt (the top's
-    a + w_tt(L) when e = 0)."""
-    out = a + modal.phiL @ Wdd
-    if modal.dpsiL is None:
-        return out
-    return out - modal.ecc * top_rotation(modal, Ydd)
-
-
-def head_moment(modal: Modal, a, Wdd, Ydd):
-    """M_e = lam e (a + w_tt(L) - e theta_tt) - J theta_tt: the moment the head-torso mass
-    puts on the column's top (non-dimensional, unit A E r; = the curvature change there for
-    pinned ends, the weak form's natural boundary condition). 0 for clamped ends."""
-    if modal.dpsiL is None:
-        return jnp.zeros((), modal.L.dtype)
-    thdd = top_rotation(modal, Ydd)
-    return modal.lam * modal.ecc * head_acceleration(modal, a, Wdd, Ydd) - modal.J_head * thdd
-
-
-def axial_force_integral(modal: Modal, a, Wdd, Ydd, xi):
-    """P(x) = lam u_tt(mass centre) + int_x^L u_tt dx' (momentum balance of the part above
-    x; the mass centre's axial acceleration is a + w_tt(L) - e theta_tt).
-
-    Converges like the modal accelerations integrated once, much faster than the modal
-    series -(w' + f) near the wave fronts sent out by a sudden onset."""
-    xi = jnp.asarray(xi, modal.beta.dtype)
-    head = modal.lam * head_acceleration(modal, a, Wdd, Ydd)
-    lead = (1,) * xi.ndim
-    shape = jnp.cos(jnp.multiply.outer(xi, modal.beta)) - jnp.cos(modal.beta).reshape(
-        lead + modal.beta.shape
+    if config.seat == "rigid":
+        return modal
+    # The response to a unit base acceleration from rest, from the model's own ``rates``
+    # (whatever the mass matrix and the load of a hold), once per assembly.
+    na = config.n_axial
+    rest = (jnp.zeros(na, dtype), jnp.zeros(na, dtype), modal.Yrest, jnp.zeros_like(Yrest))
+    W1, Y1, _, _ = rates(modal, 1.0, *rest)
+    W0, Y0, _, _ = rates(modal, 0.0, *rest)
+    Wa, Ya = W1 - W0, Y1 - Y0
+    return eqx.tree_at(
+        lambda m: (m.seat_Wa, m.seat_Ya, m.seat_dPda),
+        modal,
+        (
+            Wa,
+            Ya,
+            base_force(modal, 1.0, Wa, Ya)
+            - base_force(modal, 0.0, jnp.zeros_like(Wa), jnp.zeros_like(Ya)),
+        ),
+        is_leaf=lambda x: x is None,
     )
-    weights = (modal.L / modal.beta).reshape(lead + modal.beta.shape)
-    return head + a * modal.L * (1 - xi) + (shape * weights) @ Wdd
-
-
-def energy_terms(modal: Modal, state):
-    """(kinetic, stored) energy of the discrete system, non-dimensional (unit A E r);
-    ``state`` is the flat state vector of ``vector_field``. Kinetic: with the rotary term
-    omega^2/2 int (y_t')^2 dx and the eccentric head-torso mass's
-    -lam e (v_b + w_t(L)) theta_t + (lam e^2 + J) theta_t^2 / 2. Stored: the strain energy,
-    for the SLS its free energy
-    psi = strain - g sum_n (S_n Z_n - Z_n^2/2) / k_n - g sum_j kb_j (Yb_j Q_j - Q_j^2/2),
-    for which d(kinetic + psi)/dt = base power - dissipated power exactly."""
-    W, Wd, Y, Yd, aux = split_state(modal, state)
-    vb = aux[0]
-    bend_kin = (
-        jnp.sum(modal.mb * Yd**2)
-        if modal.rot is None
-        else (modal.L * jnp.sum(Yd**2) + Yd @ (modal.rot @ Yd))
-    )
-    kinetic = (
-        0.5 * vb**2 * (modal.L + modal.lam)
-        + vb * (modal.b @ Wd)
-        + 0.5 * jnp.sum(modal.m * Wd**2)
-        + 0.5 * bend_kin
-    )
-    if modal.dpsiL is not None:  # the eccentric mass: 1/2 lam (v - e theta')^2 + 1/2 J theta'^2
-        thd = top_rotation(modal, Yd)
-        kinetic = kinetic + thd * (
-            -modal.lam * modal.ecc * (vb + modal.phiL @ Wd)
-            + 0.5 * (modal.lam * modal.ecc**2 + modal.J_head) * thd
-        )
-    dy = (modal.dpsi_xi @ Y) / modal.L
-    f = 0.5 * (dy**2 - modal.dy0**2)
-    dw = modal.dphi @ W
-    Yb = Y - modal.Yrest
-    strain = (
-        0.5 * jnp.sum(modal.k * W**2)
-        + jnp.sum(modal.wq * (dw * f + 0.5 * f**2))
-        + 0.5 * jnp.sum(modal.kb * Yb**2)
-    )
-    _, internal = split_internal(modal, state)
-    if internal is not None:
-        Z, Q = internal
-        S = modal.k * W + modal.dphiT @ (modal.wq * f)
-        strain = strain - modal.g_sls * (
-            jnp.sum((S * Z - 0.5 * Z**2) / modal.k) + jnp.sum(modal.kb * (Yb * Q - 0.5 * Q**2))
-        )
-    return kinetic, strain
-
-
-def bending_stress_coords(modal: Modal, state):
-    """Coefficients of the moment's curvature M / (E I) in the modes psi_j'' / L^2:
-    Y - Y_rest (elastic), + tau Y' (Kelvin-Voigt), - g Q (SLS)."""
-    _, _, Y, Yd, _ = split_state(modal, state)
-    Yb = Y - modal.Yrest
-    if modal.viscoelastic == "kelvin_voigt":
-        return Yb + modal.tau_kv * Yd
-    _, internal = split_internal(modal, state)
-    if internal is not None:
-        return Yb - modal.g_sls * internal[1]
-    return Yb

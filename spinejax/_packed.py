@@ -26,7 +26,8 @@ import jax
 import jax.extend
 import jax.numpy as jnp
 
-from ._model import Modal, assemble, initial_state, vector_field
+from ._dynamics import initial_state, vector_field
+from ._model import Modal, assemble
 from ._properties import Properties
 
 

@@ -47,6 +47,17 @@ PROPERTY_FIELDS: dict[str, tuple[str, str]] = {
         "moment_of_inertia",
         "head-torso mass's moment of inertia about its centre, in the bending plane",
     ),
+    "restraint_stiffness": (
+        "stiffness_per_length",
+        "lateral restraint (harness) stiffness per unit length of column (paper: 0)",
+    ),
+    "restraint_damping": (
+        "damping_per_length",
+        "lateral restraint (harness) damping per unit length of column (paper: 0)",
+    ),
+    "cushion_stiffness": ("stiffness", "seat cushion spring stiffness (seat='cushion')"),
+    "cushion_damping": ("damping", "seat cushion damper (seat='cushion')"),
+    "base_mass": ("mass", "pelvis / lower-torso mass on the cushion (seat='cushion')"),
 }
 
 # Aliases users are likely to type.
@@ -108,6 +119,16 @@ class Properties(eqx.Module):
             the paper's model. Acts with pinned ends only (a clamped top reacts the moment).
         head_inertia: J [kg m^2] >= 0, the mass's moment of inertia about its own centre
             for rotation in the bending plane (with the top's rotation theta); default 0.
+        restraint_stiffness, restraint_damping: a lateral restraint (harness, seat back)
+            distributed uniformly along the column, q(x, t) = -k_r (y - y0) - c_r y_t:
+            k_r [N/m^2] (force per unit length per unit lateral displacement) and c_r
+            [N s/m^2]; default 0 (the paper's free column), always on.
+        cushion_stiffness, cushion_damping, base_mass: the seat cushion, a spring k_c [N/m]
+            and damper c_c [N s/m] in series between the seat pan (which moves with the
+            input pulse) and the column's base, which carries the base mass m_p [kg] (pelvis
+            and lower torso); read only with ``seat='cushion'``, which needs k_c > 0 and
+            m_p > 0 (defaults 0: the rigid seat of the paper; docs/refinements.md gives
+            plausible values).
 
     Non-dimensionalisation (paper's list of symbols): length r, time r/c with c = sqrt(E/mu),
     force A E, acceleration c^2/r; L = L-bar/r, lambda = M/(mu A r) = lam_bar L.
@@ -129,6 +150,11 @@ class Properties(eqx.Module):
     sls_ratio: Float[Array, ""] = eqx.field(converter=_asarray, default=1.0)
     head_offset: Float[Array, ""] = eqx.field(converter=_asarray, default=0.0)
     head_inertia: Float[Array, ""] = eqx.field(converter=_asarray, default=0.0)
+    restraint_stiffness: Float[Array, ""] = eqx.field(converter=_asarray, default=0.0)
+    restraint_damping: Float[Array, ""] = eqx.field(converter=_asarray, default=0.0)
+    cushion_stiffness: Float[Array, ""] = eqx.field(converter=_asarray, default=0.0)
+    cushion_damping: Float[Array, ""] = eqx.field(converter=_asarray, default=0.0)
+    base_mass: Float[Array, ""] = eqx.field(converter=_asarray, default=0.0)
 
     # ---- derived quantities (all differentiable) ----
     @property
@@ -290,6 +316,11 @@ PROPERTY_RANGES: dict[str, tuple[float, float, bool, bool, str]] = {
     "sls_ratio": (0.0, 1.0, False, True, "a modulus ratio E_inf / E in (0, 1]"),
     "head_offset": (-math.inf, math.inf, False, False, "a finite offset (either sign)"),
     "head_inertia": (0.0, math.inf, True, False, "a non-negative moment of inertia"),
+    "restraint_stiffness": (0.0, math.inf, True, False, "a non-negative restraint stiffness"),
+    "restraint_damping": (0.0, math.inf, True, False, "a non-negative restraint damping"),
+    "cushion_stiffness": (0.0, math.inf, True, False, "a non-negative cushion stiffness"),
+    "cushion_damping": (0.0, math.inf, True, False, "a non-negative cushion damping"),
+    "base_mass": (0.0, math.inf, True, False, "a non-negative base mass"),
 }
 # The moderate-rotation theory needs small initial slopes: pi Y0 / L is the half-sine's
 # maximum slope; 0.5 rad is where tan and its small-angle form differ by 15 %.
@@ -302,6 +333,10 @@ _SI_UNIT = {
     "density": "kg/m^3",
     "time": "s",
     "moment_of_inertia": "kg m^2",
+    "stiffness": "N/m",
+    "damping": "N s/m",
+    "stiffness_per_length": "N/m^2",
+    "damping_per_length": "N s/m^2",
 }
 
 
@@ -414,3 +449,19 @@ def validate(props: Properties) -> None:
     if any(isinstance(v, jax.core.Tracer) for v in leaves):
         return
     check_properties({k: getattr(props, k) for k in PROPERTY_FIELDS})
+
+
+def check_cushion(props: Properties) -> None:
+    """seat='cushion' needs a positive cushion stiffness (without one the base is not
+    supported) and a positive base mass (without one the base's effective mass is only the
+    truncated axial modes' residual, which tends to 0 as modes are added: a stiff system,
+    docs/refinements.md). Skipped for traced values."""
+    for name, what in (("cushion_stiffness", "N/m"), ("base_mass", "kg")):
+        v = getattr(props, name)
+        if isinstance(v, jax.core.Tracer):
+            continue
+        if not np.all(np.asarray(v) > 0):
+            raise PropertyError(
+                f"{name}: got {np.min(np.asarray(v)):.6g} {what}, expected a positive value "
+                f"with seat='cushion' (docs/refinements.md, Seat cushion)"
+            )

@@ -11,135 +11,22 @@ import jax.core
 import jax.numpy as jnp
 import numpy as np
 
-from ._basis import axial_roots, bending_basis
-from ._errors import OptionError, PropertyError, SolveError
-from ._forcing import Pulse
-from ._model import (
-    accelerations,
-    assemble,
-    axial_force_integral,
-    base_force,
-    bending_stress_coords,
-    energy_terms,
-    head_acceleration,
-    head_moment,
+from ._dynamics import (
     initial_state,
-    split_internal,
-    split_state,
     vector_field,
 )
+from ._errors import OptionError, PropertyError, SolveError
+from ._forcing import Pulse
+from ._model import assemble
 from ._options import SolveOptions
+from ._outputs import outputs, tail_recovery
 from ._packed import solve_packed
-from ._properties import Properties, validate
+from ._properties import Properties, check_cushion, validate
 from ._response import CHANNELS as CHANNELS
 from ._response import SLOPE_LIMIT as SLOPE_LIMIT
 from ._response import STRAIN_LIMIT as STRAIN_LIMIT
 from ._response import Response
-from ._stress import span_maxima
 from ._tangent import integrate
-
-
-def _observe(modal, pulse, tunit, aunit, t, state, xi_field):
-    """Non-dimensional outputs at one saved time."""
-    W, Wd, Y, Yd, aux = split_state(modal, state)
-    a = pulse(t * tunit) / aunit
-    dissipated, internal = split_internal(modal, state)
-    Wdd, Ydd, _ = accelerations(modal, a, W, Wd, Y, Yd, internal)
-    L = modal.L
-    psi_mid, ddpsi_mid, psi_f, dpsi_f, ddpsi_f, top_mid, top_f = _mode_values(modal, xi_field)
-    kin, strain = energy_terms(modal, state)
-    P_field = axial_force_integral(modal, a, Wdd, Ydd, xi_field)
-    Ys = bending_stress_coords(modal, state)  # M / (E I) in the modes (viscoelastic moment)
-    # the head-torso mass's moment at the top (pinned ends; 0 otherwise): the sine series of
-    # the curvature says 0 there, so the moment is recovered as M_e xi + the series of the
-    # remainder (which vanishes at both ends): see _mode_values
-    Me = head_moment(modal, a, Wdd, Ydd)
-    if dissipated is None:  # elastic: no state; the balance gives modal damping's share
-        dissipated = aux[2] - kin - strain
-    return dict(
-        midspan_y=psi_mid @ Y,
-        midspan_y0=psi_mid @ modal.Yrest,
-        head_u=aux[1] + modal.phiL @ W,
-        base_u=aux[1],
-        base_force=base_force(modal, a, Wdd, Ydd),
-        head_force=modal.lam * head_acceleration(modal, a, Wdd, Ydd),
-        midspan_force=axial_force_integral(modal, a, Wdd, Ydd, jnp.asarray(0.5)),
-        midspan_curv=(ddpsi_mid @ Ys) / L**2 + Me * top_mid,
-        kinetic=kin,
-        strain=strain,
-        work=aux[2],
-        dissipated=dissipated,
-        max_slope=jnp.max(jnp.abs(dpsi_f @ Y)) / L,
-        max_strain=jnp.max(jnp.abs(P_field)),
-        y_field=psi_f @ (Y - modal.Yrest),
-        curv_field=(ddpsi_f @ Ys) / L**2 + Me * top_f,
-        P_field=P_field,
-        W=W,
-        Y=Y,
-    )
-
-
-def _mode_values(modal, xi_field):
-    """The bending modes at mid-span and the field stations, and the top moment's shape
-    xi - sum_j h_j psi_j(xi) there (h_j = int xi psi_j dxi, the sine coefficients of xi;
-    pinned ends, zeros for clamped): the curvature with a moment M_e at the top is
-    M_e xi + sum_j (kappa_j - M_e h_j) psi_j, whose series part vanishes at both ends and
-    converges fast, where the plain series sum_j kappa_j psi_j is 0 at the top (the sines'
-    own end condition) and converges like 1/n near it."""
-    dtype = modal.L.dtype
-    pts = (0.5,) + tuple(float(v) for v in xi_field)
-    psi, dpsi, ddpsi, _, _ = bending_basis(modal.supports, modal.n_bending, pts)
-    if modal.supports == "pinned":
-        j = np.arange(1, modal.n_bending + 1)
-        h = np.sqrt(2.0) * (-1.0) ** (j + 1) / (j * np.pi)
-        top = np.asarray(pts) - psi @ h
-    else:
-        top = np.zeros(len(pts))
-    psi, dpsi, ddpsi, top = (jnp.asarray(v, dtype) for v in (psi, dpsi, ddpsi, top))
-    return psi[0], ddpsi[0], psi[1:], dpsi[1:], ddpsi[1:], top[0], top[1:]
-
-
-def _tail_forces(props, n_axial, n_tail, pulse, ts_nd, tunit, aunit, xi_field):
-    """Force recovery from the axial modes n_axial+1 .. n_axial+n_tail after jumps of a(t).
-
-    A jump da at time tau gives every axial mode the acceleration -g_n da cos(w_n (t - tau))
-    (g_n = b_n/m_n): the truncated modes' share of it is what makes a modal force series ring
-    and converge like 1/N after a sudden onset (the residual mass a (L + lam - sum b^2/m) at
-    t = 0+, and the refocused fronts at t = 2L, 4L, ...). Those modes see the nonlinear
-    coupling only through the slowly varying stretching term, to which they respond
-    quasi-statically with negligible acceleration; their response to the jump is linear and is
-    added here in closed form to the momentum-balance forces at the base, head and mid-span
-    (and the force field). Exact for the straight rod up to the modes beyond n_axial + n_tail.
-    """
-    dtype = jnp.result_type(props.E)
-    L, lam = props.L_nd, props.lam_nd
-    beta = axial_roots(props.lam_bar.astype(dtype), n_axial + n_tail)[n_axial:]
-    sb = jnp.sin(beta)
-    m = L * (0.5 - jnp.sin(2 * beta) / (4 * beta)) + lam * sb**2
-    b = L * (1 - jnp.cos(beta)) / beta + lam * sb
-    g = b / m
-    omega = beta / L
-    xi = jnp.asarray(xi_field, dtype)
-    # momentum-balance weights: P(x) = lam u_tt(L) + int_x^L u_tt dx'
-    w_field = lam * sb[None, :] + (L / beta)[None, :] * (
-        jnp.cos(xi[:, None] * beta[None, :]) - jnp.cos(beta)[None, :]
-    )
-    w_mid = lam * sb + (L / beta) * (jnp.cos(0.5 * beta) - jnp.cos(beta))
-    zeros = jnp.zeros_like(ts_nd)
-    out = [zeros, zeros, zeros, jnp.zeros((ts_nd.shape[0], xi.shape[0]), dtype)]
-    # One (T, K) table of cosines per jump, then products with the (K,) and (K, X) weights:
-    # the field term as a broadcast-multiply-sum over (T, X, K) would evaluate T X K
-    # cosines (13 million at 401 saves and 65 stations: most of a solve's time).
-    for tau, da in pulse.steps():
-        s = ts_nd - jnp.asarray(tau, dtype) / tunit
-        amp = -(jnp.asarray(da, dtype) / aunit) * g  # tail modal acceleration amplitudes (K,)
-        c = jnp.where(s[:, None] >= 0, jnp.cos(omega[None, :] * s[:, None]), 0.0)  # (T, K)
-        ca = c * amp[None, :]
-        out[0] = out[0] + ca @ b
-        out[1] = out[1] + lam * (ca @ sb)
-        out[2] = out[2] + ca @ w_mid
-        out[3] = out[3] + ca @ w_field.T
-    return out
 
 
 def _solve_core(
@@ -195,73 +82,6 @@ def _solve_core(
         fields=fields,
         n_tail=n_tail,
     )
-
-
-def outputs(props, modal, pulse, ts, ys, result, num_steps, *, config, n_field, fields, n_tail):
-    """The ``Response`` of one sample from its solved modal states ``ys`` (T, n) at the
-    dimensional save times ``ts`` (T,): observations, the closed-form tail-mode forces,
-    dimensional channels, span maxima, and the success flag (diffrax ``result`` and every
-    output finite). Shared by the per-sample and the packed batch solves."""
-    dtype = jnp.result_type(props.E)
-    tunit = props.time_unit
-    aunit = props.accel_unit
-    ts_nd = ts.astype(dtype) / tunit
-    xi_field = np.linspace(0.0, 1.0, n_field)
-    obs = jax.vmap(lambda t, s: _observe(modal, pulse, tunit, aunit, t, s, xi_field))(ts_nd, ys)
-    if n_tail and pulse.steps() and config.viscoelastic == "elastic":  # the elastic rod's
-        tail = _tail_forces(props, config.n_axial, n_tail, pulse, ts_nd, tunit, aunit, xi_field)
-        obs["base_force"] = obs["base_force"] + tail[0]
-        obs["head_force"] = obs["head_force"] + tail[1]
-        obs["midspan_force"] = obs["midspan_force"] + tail[2]
-        obs["P_field"] = obs["P_field"] + tail[3]
-    r, E, F = props.r, props.E, props.force_unit
-    energy = F * r
-    kappa = obs["midspan_curv"] / r  # dimensional curvature change [1/m]
-    sig_a = E * obs["midspan_force"]
-    sig_b = E * props.d * kappa  # + on the convex side
-    x_field = props.L * jnp.asarray(xi_field, dtype)
-    sig_a_field = E * obs["P_field"]
-    sig_b_field = E * props.d * obs["curv_field"] / r
-    out = dict(
-        t=ts,
-        midspan_deflection=r * (obs["midspan_y"] - obs["midspan_y0"]),
-        midspan_offset=r * obs["midspan_y"],
-        head_displacement=r * obs["head_u"],
-        base_displacement=r * obs["base_u"],
-        axial_shortening=r * (obs["base_u"] - obs["head_u"]),
-        base_force=F * obs["base_force"],
-        head_force=F * obs["head_force"],
-        midspan_force=F * obs["midspan_force"],
-        midspan_moment=props.EI * kappa,
-        midspan_stress_axial=sig_a,
-        midspan_stress_bending=jnp.abs(sig_b),
-        midspan_stress_anterior=sig_a - sig_b,
-        midspan_stress_posterior=sig_a + sig_b,
-        midspan_stress_total=sig_a + jnp.abs(sig_b),
-        kinetic_energy=energy * obs["kinetic"],
-        strain_energy=energy * obs["strain"],
-        base_work=energy * obs["work"],
-        dissipated_energy=energy * obs["dissipated"],
-        max_slope=obs["max_slope"],
-        max_strain=obs["max_strain"],
-        **span_maxima(sig_a_field, sig_b_field, x_field),
-        base_accel=jax.vmap(pulse)(ts.astype(dtype)),
-        axial_coords=obs["W"],
-        bending_coords=obs["Y"],
-    )
-    finite = jnp.all(jnp.stack([jnp.all(jnp.isfinite(v)) for k, v in out.items() if k != "t"]))
-    success = result == dfx.RESULTS.successful
-    resp = Response(
-        **out,
-        fields_x=x_field if fields else None,
-        deflection_field=r * obs["y_field"] if fields else None,
-        force_field=F * obs["P_field"] if fields else None,
-        stress_field=sig_a_field + jnp.abs(sig_b_field) if fields else None,
-        result=jnp.asarray(result._value, jnp.int32),
-        num_steps=jnp.asarray(num_steps),
-        ok=success & finite,
-    )
-    return resp
 
 
 _solve_jit = eqx.filter_jit(_solve_core)
@@ -398,6 +218,8 @@ def _prepare(props: Properties, opts: SolveOptions) -> tuple[tuple, dict[str, An
                 f"sls_tau: got {np.min(np.asarray(props.sls_tau)):.6g} s, expected a positive "
                 "relaxation time with viscoelastic='sls'"
             )
+    if opts.seat == "cushion":
+        check_cushion(props)
     dtype = jnp.result_type(props.E)
     args = (
         opts.save_times(),
@@ -413,7 +235,7 @@ def _prepare(props: Properties, opts: SolveOptions) -> tuple[tuple, dict[str, An
         n_field=opts.n_field,
         fields=opts.fields,
         dt0=None,
-        n_tail=opts.n_tail if opts.viscoelastic == "elastic" else 0,  # the elastic rod's
+        n_tail=opts.n_tail if tail_recovery(opts.config) else 0,
     )
     return args, static
 

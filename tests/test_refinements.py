@@ -13,7 +13,7 @@ from helpers import finite_difference_jvp
 from scipy.optimize import brentq
 
 import spinejax as sj
-from spinejax._model import energy_terms, initial_state, rates, split_state, vector_field
+from spinejax._dynamics import energy_terms, initial_state, rates, split_state, vector_field
 
 # one xdist worker runs this file: the few compiled programs are shared by its tests
 pytestmark = pytest.mark.xdist_group("refinements")

@@ -21,7 +21,15 @@ from .common import (
 )
 
 NAME = "simulate"
-SOLVE_FLAGS = ("duration", "supports", "n_axial", "n_bending", "rtol", "viscoelastic")
+SOLVE_FLAGS = (
+    "duration",
+    "supports",
+    "n_axial",
+    "n_bending",
+    "rtol",
+    "viscoelastic",
+    "seat",
+)
 
 EPILOG = (
     """\
@@ -41,6 +49,11 @@ properties (--set NAME=VALUE and --properties FILE.toml; VALUE needs a unit):
   head_offset  head-torso mass centre's offset from the column's top, + on the bow's
            (posterior) side, e.g. head_offset=-3cm (3 cm forward); default 0, pinned ends only
   head_inertia  its moment of inertia about its centre e.g. head_inertia=0.14kg*m**2
+  restraint_stiffness, restraint_damping  lateral restraint per metre of column (default 0)
+                            e.g. restraint_stiffness=20kN/m**2 restraint_damping=300N*s/m**2
+  cushion_stiffness, cushion_damping, base_mass  seat cushion (with --seat cushion: the
+                            pulse is the seat pan's; stiffness and mass must be > 0)
+                            e.g. cushion_stiffness=80kN/m cushion_damping=1kN*s/m base_mass=10kg
   A properties file holds NAME = "VALUE UNIT" lines; every dimensional value needs its
   unit (a bare number is refused), lam_bar and zeta_* are bare numbers:
       E = "7428 psi"

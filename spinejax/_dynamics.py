@@ -1,0 +1,346 @@
+"""The equations of motion of the assembled modal system (``_model.Modal``), and what is
+computed from a state: the accelerations and their mass solve, the diffrax vector field on
+the flat state, the forces by momentum balance, the energies, the moment's coordinates.
+The equations themselves, and the refinements' terms, are in ``_model``'s docstring."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import jax.numpy as jnp
+import numpy as np
+from jaxtyping import Array, Float
+
+if TYPE_CHECKING:
+    from ._model import Modal
+
+
+def accelerations(modal: Modal, a, W, Wd, Y, Yd, internal=None):
+    """Modal accelerations (W'', Y'') and the quadrature-point axial force P(x_q).
+
+    ``internal``: the SLS internal strains (Z, Q) (``split_internal``); None: zero (the
+    instantaneous response). ``rates`` gives their rates and the dissipated power."""
+    Wdd, Ydd, P, _ = rates(modal, a, W, Wd, Y, Yd, internal)
+    return Wdd, Ydd, P
+
+
+def _bending_solve(modal: Modal, Fb):
+    return Fb / modal.mb if modal.mb_inv is None else modal.mb_inv @ Fb
+
+
+def _solve_masses(modal: Modal, a, Fa, Fb):
+    """(W'', Y'') from the generalised forces: the diagonal axial and the bending mass
+    matrices, plus (pinned ends) the head-torso eccentricity's rank-2 coupling
+
+        m W'' - lam e phiL theta''                        = Fa
+        B Y'' + (lam e^2 + J) dpsiL theta'' - lam e dpsiL u = Fb + lam e a dpsiL
+
+    (u = phiL . W'', theta'' = dpsiL . Y''), solved in closed form: with u0 = phiL . Fa/m and
+    theta0 = dpsiL . B^-1 Fb + lam e a s_b, theta'' = (theta0 + s_b lam e u0) /
+    (1 + s_b (lam e^2 (1 - lam s_a) + J)), u = u0 + lam e s_a theta''. Two dot products and
+    two axpys; at e = J = 0 the added terms are exact zeros (x + 0 y = x), so the
+    arithmetic is the plain diagonal solve's, bit for bit."""
+    Wdd = Fa / modal.m
+    Ydd = _bending_solve(modal, Fb)
+    if modal.dpsiL is None or modal.top_g is None:
+        return Wdd, Ydd
+    le = modal.lam * modal.ecc
+    c = le * modal.ecc + modal.J_head
+    sa, sb = modal.top_sa, modal.top_sb
+    u0 = modal.phiL @ Wdd
+    theta0 = modal.dpsiL @ Ydd + le * a * sb
+    thdd = (theta0 + sb * le * u0) / (1 + sb * (c - le * le * sa))
+    u = u0 + le * sa * thdd
+    Wdd = Wdd + (le * thdd) * (modal.phiL / modal.m)
+    Ydd = Ydd + (le * (a + u) - c * thdd) * modal.top_g
+    return Wdd, Ydd
+
+
+def rates(modal: Modal, a, W, Wd, Y, Yd, internal=None):
+    """(W'', Y'', P(x_q), extra): the accelerations, the axial force at the quadrature
+    points, and for the viscoelastic models the rates of the internal states
+    [dissipated power, Z', Q'] (``extra`` is None for the elastic model).
+
+    The four quadrature mat-vecs are the cost of a step. The bending ones use the
+    property-independent d psi / d xi (then divide by L), so a batch over properties shares
+    one matrix and vmap turns them into matrix-matrix products; the axial matrix depends on
+    lam_bar through beta and is per sample, stored in both layouts so that neither product
+    transposes it at every stage.
+
+    Kelvin-Voigt: the axial force is P = -(eps + tau eps_t), eps_t = w_t' + y' y_t', and the
+    bending stiffness force -kb (Y - Y_rest + tau Y'): two more mat-vecs (w_t', y_t').
+
+    Standard linear solid: N = eps - g q, tau q_t + q = eps (g = 1 - E_inf/E). The internal
+    strain q is kept in the axial strain modes phi_n' (orthogonal: int phi_n' phi_m' dx =
+    k_n delta_nm): Z_n = int q phi_n' dx obeys tau Z_n' + Z_n = S_n = int eps phi_n' dx, the
+    projection commuting with the pointwise-in-x hereditary law, so the axial equation
+    (which needs only int q phi_n') is exact; the bending coupling int P y' psi_j' uses the
+    projected q = sum Z_n phi_n' / k_n (converging with n_axial). The bending part is linear
+    and diagonal in the modes: tau Q_j' + Q_j = Y_j - Y_rest,j, moment force +g kb Q.
+    Hereditary integral discretised as these first-order ODEs in the solver's own steps (no
+    convolution history is stored). Dissipated power: g tau (sum Z'^2 / k + kb Q'^2)."""
+    ve = modal.viscoelastic
+    dy = (modal.dpsi_xi @ Y) / modal.L
+    f = 0.5 * (dy**2 - modal.dy0**2)
+    Yb = Y - modal.Yrest
+    damp_a = 2 * modal.zeta_a * modal.omega_a * modal.m * Wd
+    # modal damping + the restraint's dashpot c G Y' (G = L I); its spring -k G (Y - Y_rest)
+    damp_b = 2 * modal.zeta_b * modal.omega_b * modal.mb * Yd + modal.cr * modal.L * Yd
+    restraint = modal.kr * modal.L * Yb
+    if ve == "elastic":
+        P = -(modal.dphi @ W + f)
+        Fa = -a * modal.b - modal.k * W - modal.dphiT @ (modal.wq * f)
+        Fa = Fa - damp_a
+        Fb = -modal.kb * Yb + (modal.wq * P * dy) @ modal.dpsi_xi / modal.L
+        Fb = Fb - damp_b - restraint
+        return *_solve_masses(modal, a, Fa, Fb), P, None
+    power = jnp.sum(damp_a * Wd) + jnp.sum(damp_b * Yd)
+    if ve == "kelvin_voigt":
+        tau = modal.tau_kv
+        dwt = modal.dphi @ Wd
+        ft = dy * ((modal.dpsi_xi @ Yd) / modal.L)
+        P = -(modal.dphi @ W + f + tau * (dwt + ft))
+        Fa = -a * modal.b - modal.k * (W + tau * Wd)
+        Fa = Fa - modal.dphiT @ (modal.wq * (f + tau * ft)) - damp_a
+        Fb = -modal.kb * (Yb + tau * Yd) + (modal.wq * P * dy) @ modal.dpsi_xi / modal.L
+        Fb = Fb - damp_b - restraint
+        power = power + tau * (
+            jnp.sum(modal.k * Wd**2)
+            + jnp.sum(modal.wq * (2 * dwt + ft) * ft)
+            + jnp.sum(modal.kb * Yd**2)
+        )
+        extra = power[None]
+    else:  # sls
+        na = modal.beta.shape[0]
+        Z, Q = (jnp.zeros(na, W.dtype), jnp.zeros_like(Y)) if internal is None else internal
+        g, tau = modal.g_sls, modal.tau_sls
+        S = modal.k * W + modal.dphiT @ (modal.wq * f)
+        P = -(modal.dphi @ (W - g * Z / modal.k) + f)
+        Fa = -a * modal.b - S + g * Z - damp_a
+        Fb = -modal.kb * (Yb - g * Q) + (modal.wq * P * dy) @ modal.dpsi_xi / modal.L
+        Fb = Fb - damp_b - restraint
+        Zd = (S - Z) / tau
+        Qd = (Yb - Q) / tau
+        power = power + g * tau * (jnp.sum(Zd**2 / modal.k) + jnp.sum(modal.kb * Qd**2))
+        extra = jnp.concatenate([power[None], Zd, Qd])
+    return *_solve_masses(modal, a, Fa, Fb), P, extra
+
+
+def split_state(modal: Modal, state: Float[Array, " n"]):
+    """(W, W', Y, Y', [v_b, U_b, work]) from the flat state vector."""
+    na, nb = modal.beta.shape[0], modal.n_bending
+    W, Wd, Y, Yd, aux, _ = jnp.split(state, np.cumsum([na, na, nb, nb, 3]))
+    return W, Wd, Y, Yd, aux
+
+
+def split_internal(modal: Modal, state: Float[Array, " n"]):
+    """(dissipated energy, SLS internal strains (Z, Q) or None) from the flat state; the
+    dissipated energy is None for the elastic model (no such state)."""
+    na, nb = modal.beta.shape[0], modal.n_bending
+    n0 = 2 * na + 2 * nb + 3
+    rest = state[n0 : n0 + modal.n_internal]
+    if modal.viscoelastic == "elastic":
+        return None, None
+    if modal.viscoelastic == "kelvin_voigt":
+        return rest[0], None
+    return rest[0], (rest[1 : 1 + na], rest[1 + na :])
+
+
+def split_seat(modal: Modal, state: Float[Array, " n"]):
+    """(V_s, U_s), the seat pan's velocity and position (the last two states), or None for
+    the rigid seat (no such states)."""
+    if modal.seat == "rigid":
+        return None
+    return state[-2], state[-1]
+
+
+def seat_accelerations(modal: Modal, state):
+    """seat='cushion': (a_b, F_c, W'', Y'', P(x_q), extra) at a state, where a_b is the
+    base's acceleration, F_c = k_c (U_s - U_b) + c_c (V_s - V_b) the cushion's force
+    (compression > 0) and the rest as ``rates`` at a = a_b. The seat pan's acceleration
+    enters only through the seat states' rates (``vector_field``).
+
+    The accelerations are affine in a: (W'', Y'') = R_0 + a R_a with R_0 = ``rates`` at
+    a = 0 and R_a = (``Modal.seat_Wa``, ``seat_Ya``); then P(0) = P_0(0) + a dP(0)/da and
+    m_p a = F_c - P(0) give a = (F_c - P_0(0)) / (m_p + dP(0)/da)."""
+    W, Wd, Y, Yd, aux = split_state(modal, state)
+    _, internal = split_internal(modal, state)
+    seat = split_seat(modal, state)
+    Wa, Ya, dPda = modal.seat_Wa, modal.seat_Ya, modal.seat_dPda
+    assert seat is not None and Wa is not None and Ya is not None and dPda is not None
+    Vs, Us = seat
+    vb, Ub = aux[0], aux[1]
+    Fc = modal.kc * (Us - Ub) + modal.cc * (Vs - vb)
+    Wdd0, Ydd0, P, extra = rates(modal, 0.0, W, Wd, Y, Yd, internal)
+    ab = (Fc - base_force(modal, 0.0, Wdd0, Ydd0)) / (modal.mp + dPda)
+    return ab, Fc, Wdd0 + ab * Wa, Ydd0 + ab * Ya, P, extra
+
+
+def vector_field(t, state, args):
+    """diffrax vector field on the flat state [W, W', Y, Y', v_b, U_b, work] (length
+    2 na + 2 nb + 3), followed for the viscoelastic models by the dissipated energy and
+    (SLS) the internal strains [Z, Q] (``Modal.n_internal``), and with a seat cushion by
+    the seat pan's [V_s, U_s] (``Modal.n_seat``; v_b, U_b are then the base's own degree of
+    freedom and work is the seat pan's, int F_c V_s dt); time non-dimensional.
+
+    One flat array rather than a tuple of five: the solver's own per-step arithmetic (stage
+    sums, error norm, interpolation, the vmapped while loop's selects) is one op per leaf, and
+    at these sizes that bookkeeping costs as much as the right-hand side (benchmarks/)."""
+    modal, pulse, tunit, aunit = args
+    W, Wd, Y, Yd, aux = split_state(modal, state)
+    a = pulse(t * tunit) / aunit
+    if modal.seat == "cushion":
+        return _cushion_field(modal, a, state)
+    _, internal = split_internal(modal, state)
+    Wdd, Ydd, _, extra = rates(modal, a, W, Wd, Y, Yd, internal)
+    P0 = base_force(modal, a, Wdd, Ydd)
+    vb = aux[0]
+    parts = [Wd, Wdd, Yd, Ydd, jnp.stack([a, vb, P0 * vb])]
+    return jnp.concatenate(parts if extra is None else parts + [extra])
+
+
+def _cushion_field(modal: Modal, a_s, state):
+    """``vector_field`` with a seat cushion: [W', W'', Y', Y'', a_b, v_b, F_c V_s,
+    (dissipated power + c_c (V_s - V_b)^2, Z', Q'), a_s, V_s]. The work state is the seat
+    pan's work int F_c V_s dt on everything above it."""
+    W, Wd, Y, Yd, aux = split_state(modal, state)
+    ab, Fc, Wdd, Ydd, _, extra = seat_accelerations(modal, state)
+    seat = split_seat(modal, state)
+    assert seat is not None
+    Vs = seat[0]
+    vb = aux[0]
+    parts = [Wd, Wdd, Yd, Ydd, jnp.stack([ab, vb, Fc * Vs])]
+    if extra is not None:
+        parts.append(extra.at[0].add(modal.cc * (Vs - vb) ** 2))
+    parts.append(jnp.stack([a_s, Vs]))
+    return jnp.concatenate(parts)
+
+
+def initial_state(modal: Modal) -> Float[Array, " n"]:
+    """At rest in the stress-free shape: W = W' = 0, Y = Y_rest, Y' = 0, base at rest (and
+    no dissipated energy, no internal strain; the seat pan at rest, the cushion unloaded:
+    like the paper's column, no 1 G preload)."""
+    na, nb = modal.beta.shape[0], modal.n_bending
+    z = jnp.zeros
+    dtype = modal.L.dtype
+    n_after = nb + 3 + modal.n_internal + modal.n_seat
+    return jnp.concatenate([z(2 * na, dtype), modal.Yrest, z(n_after, dtype)])
+
+
+def top_rotation(modal: Modal, Y):
+    """theta = y'(L) = dpsiL . Y, the top's slope (of Y, Y' or Y''); 0 for clamped ends."""
+    if modal.dpsiL is None:
+        return jnp.zeros((), modal.L.dtype)
+    return modal.dpsiL @ Y
+
+
+def base_force(modal: Modal, a, Wdd, Ydd):
+    """P(0) by momentum balance of the whole column and end mass:
+    P(0) = int u_tt dx + lam (axial acceleration of the mass centre)
+         = a (L + lam) + b . W'' - lam e theta''."""
+    out = a * (modal.L + modal.lam) + modal.b @ Wdd
+    if modal.dpsiL is None:
+        return out
+    return out - modal.lam * modal.ecc * top_rotation(modal, Ydd)
+
+
+def head_acceleration(modal: Modal, a, Wdd, Ydd):
+    """Axial acceleration of the head-torso mass centre, a + w_tt(L) - e theta_tt (the top's
+    a + w_tt(L) when e = 0)."""
+    out = a + modal.phiL @ Wdd
+    if modal.dpsiL is None:
+        return out
+    return out - modal.ecc * top_rotation(modal, Ydd)
+
+
+def head_moment(modal: Modal, a, Wdd, Ydd):
+    """M_e = lam e (a + w_tt(L) - e theta_tt) - J theta_tt: the moment the head-torso mass
+    puts on the column's top (non-dimensional, unit A E r; = the curvature change there for
+    pinned ends, the weak form's natural boundary condition). 0 for clamped ends."""
+    if modal.dpsiL is None:
+        return jnp.zeros((), modal.L.dtype)
+    thdd = top_rotation(modal, Ydd)
+    return modal.lam * modal.ecc * head_acceleration(modal, a, Wdd, Ydd) - modal.J_head * thdd
+
+
+def axial_force_integral(modal: Modal, a, Wdd, Ydd, xi):
+    """P(x) = lam u_tt(mass centre) + int_x^L u_tt dx' (momentum balance of the part above
+    x; the mass centre's axial acceleration is a + w_tt(L) - e theta_tt).
+
+    Converges like the modal accelerations integrated once, much faster than the modal
+    series -(w' + f) near the wave fronts sent out by a sudden onset."""
+    xi = jnp.asarray(xi, modal.beta.dtype)
+    head = modal.lam * head_acceleration(modal, a, Wdd, Ydd)
+    lead = (1,) * xi.ndim
+    shape = jnp.cos(jnp.multiply.outer(xi, modal.beta)) - jnp.cos(modal.beta).reshape(
+        lead + modal.beta.shape
+    )
+    weights = (modal.L / modal.beta).reshape(lead + modal.beta.shape)
+    return head + a * modal.L * (1 - xi) + (shape * weights) @ Wdd
+
+
+def energy_terms(modal: Modal, state):
+    """(kinetic, stored) energy of the discrete system, non-dimensional (unit A E r);
+    ``state`` is the flat state vector of ``vector_field``. Kinetic: with the rotary term
+    omega^2/2 int (y_t')^2 dx and the eccentric head-torso mass's
+    -lam e (v_b + w_t(L)) theta_t + (lam e^2 + J) theta_t^2 / 2. Stored: the strain energy,
+    for the SLS its free energy
+    psi = strain - g sum_n (S_n Z_n - Z_n^2/2) / k_n - g sum_j kb_j (Yb_j Q_j - Q_j^2/2),
+    for which d(kinetic + psi)/dt = base power - dissipated power exactly. The restraint's
+    spring energy is stored energy; with a seat cushion the kinetic energy has the base
+    mass's m_p v_b^2 / 2 and the stored energy the cushion's k_c (U_s - U_b)^2 / 2, and the
+    input power is the seat pan's F_c V_s."""
+    W, Wd, Y, Yd, aux = split_state(modal, state)
+    vb = aux[0]
+    bend_kin = (
+        jnp.sum(modal.mb * Yd**2)
+        if modal.rot is None
+        else (modal.L * jnp.sum(Yd**2) + Yd @ (modal.rot @ Yd))
+    )
+    kinetic = (
+        0.5 * vb**2 * (modal.L + modal.lam)
+        + vb * (modal.b @ Wd)
+        + 0.5 * jnp.sum(modal.m * Wd**2)
+        + 0.5 * bend_kin
+    )
+    if modal.dpsiL is not None:  # the eccentric mass: 1/2 lam (v - e theta')^2 + 1/2 J theta'^2
+        thd = top_rotation(modal, Yd)
+        kinetic = kinetic + thd * (
+            -modal.lam * modal.ecc * (vb + modal.phiL @ Wd)
+            + 0.5 * (modal.lam * modal.ecc**2 + modal.J_head) * thd
+        )
+    dy = (modal.dpsi_xi @ Y) / modal.L
+    f = 0.5 * (dy**2 - modal.dy0**2)
+    dw = modal.dphi @ W
+    Yb = Y - modal.Yrest
+    strain = (
+        0.5 * jnp.sum(modal.k * W**2)
+        + jnp.sum(modal.wq * (dw * f + 0.5 * f**2))
+        + 0.5 * jnp.sum(modal.kb * Yb**2)
+    )
+    strain = strain + 0.5 * modal.kr * modal.L * jnp.sum(Yb**2)  # the restraint's spring
+    seat = split_seat(modal, state)
+    if seat is not None:  # the base mass and the cushion's spring
+        kinetic = kinetic + 0.5 * modal.mp * vb**2
+        strain = strain + 0.5 * modal.kc * (seat[1] - aux[1]) ** 2
+    _, internal = split_internal(modal, state)
+    if internal is not None:
+        Z, Q = internal
+        S = modal.k * W + modal.dphiT @ (modal.wq * f)
+        strain = strain - modal.g_sls * (
+            jnp.sum((S * Z - 0.5 * Z**2) / modal.k) + jnp.sum(modal.kb * (Yb * Q - 0.5 * Q**2))
+        )
+    return kinetic, strain
+
+
+def bending_stress_coords(modal: Modal, state):
+    """Coefficients of the moment's curvature M / (E I) in the modes psi_j'' / L^2:
+    Y - Y_rest (elastic), + tau Y' (Kelvin-Voigt), - g Q (SLS)."""
+    _, _, Y, Yd, _ = split_state(modal, state)
+    Yb = Y - modal.Yrest
+    if modal.viscoelastic == "kelvin_voigt":
+        return Yb + modal.tau_kv * Yd
+    _, internal = split_internal(modal, state)
+    if internal is not None:
+        return Yb - modal.g_sls * internal[1]
+    return Yb
