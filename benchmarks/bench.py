@@ -1,10 +1,11 @@
 """spinejax benchmarks: the paper's 20 G, 40 ms case. Every speed is printed as a ratio to a
 baseline measured in the same run, on the same machine.
 
-    python benchmarks/bench.py [--quick] [--out benchmarks/results]
+    python benchmarks/bench.py [--quick] [--full-vmap] [--out benchmarks/results]
 
---quick shrinks the batch sizes (for a smoke run); the README's table is from a full run.
-Writes results.json and accuracy_cost.png to --out.
+Batches of 1, 100 and 1,000 samples (--full-vmap adds 10,000); --quick shrinks the
+per-core-device batch (a smoke run). The README's table is from one default run. Writes
+results.json and accuracy_cost.png to --out.
 """
 
 from __future__ import annotations
@@ -143,7 +144,7 @@ def main(argv=None):
     ap.add_argument(
         "--full-vmap",
         action="store_true",
-        help="also time the vmapped paths at batch 10,000 (~10 min more)",
+        help="also time every batch path at batch 10,000 (~15 min more)",
     )
     args = ap.parse_args(argv)
     out = Path(args.out)
@@ -169,7 +170,8 @@ def main(argv=None):
     print(f"single solve {single * 1e3:.1f} ms ({steps} steps); compile {first - single:.1f} s")
 
     # --- 1. throughput over property samples
-    sizes = [1, 100, 1000] + ([] if args.quick else [10_000])
+    # the issue's rows are at batch 1,000; --full-vmap adds 10,000 for every path
+    sizes = [1, 100, 1000] + ([10_000] if args.full_vmap else [])
     # throughput runs save 41 points: a (10,000 x 401)-point batch of every channel and state
     # would not fit this machine's memory (use chunks, as `spinejax mc` does)
     ob = opts.replace(n_save=41)
@@ -183,8 +185,6 @@ def main(argv=None):
             ("shared", False, None, "shared"),  # the batch as one system
             ("shared_shared_lam", True, None, "shared"),  # the 'auto' choice for such a batch
         ):
-            if (label != "default" or args.quick) and n > 1000 and not args.full_vmap:
-                continue
             b = batch_of(p, n, shared=shared)
             # compile ahead of time, so the big batch runs once, not twice
             run = (

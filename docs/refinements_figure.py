@@ -1,9 +1,8 @@
 """docs/refinements_20g.png: the refinements of docs/refinements.md on the paper's 20 G case.
 
 Run from the repository root: ``python docs/refinements_figure.py`` (a few minutes on two
-cores: three compiled programs, elastic / Kelvin-Voigt / SLS; the eccentric-head cases reuse
-the elastic one). Prints the numbers the page
-quotes. Every curve: the paper's constants, constant 20 G from t = 0, pinned ends, 32 axial and
+cores: four compiled programs, elastic / Kelvin-Voigt / SLS / seat cushion; the eccentric-head
+and restraint cases reuse the elastic one). Prints the numbers the page quotes. Every curve: the paper's constants, constant 20 G from t = 0, pinned ends, 32 axial and
 32 bending modes, rtol 1e-8, ``n_tail=0`` for all (the closed-form tail is the elastic rod's
 and is off for the viscoelastic models, so off for the elastic reference too).
 """
@@ -99,7 +98,7 @@ def main() -> None:
         axes[0].plot(t, np.asarray(r.midspan_deflection) / IN, style, label=label)
         axes[1].plot(t, np.asarray(r.base_force) / LBF, style, label=label)
         axes[2].plot(t, np.asarray(r.max_stress) / PSI, style, label=label)
-    for (label, _, _), style in zip(SEAT_CASES, ["C2-", "C4:"], strict=True):
+    for (label, _, _), style in zip(SEAT_CASES, ["C5-", "C4:"], strict=True):
         r = runs[label]
         t = np.asarray(r.t) * 1e3
         axes[0].plot(t, np.asarray(r.midspan_deflection) / IN, style, label=label)
