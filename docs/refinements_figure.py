@@ -2,9 +2,10 @@
 
 Run from the repository root: ``python docs/refinements_figure.py`` (a few minutes on two
 cores: four compiled programs, elastic / Kelvin-Voigt / SLS / seat cushion; the eccentric-head
-and restraint cases reuse the elastic one). Prints the numbers the page quotes. Every curve: the paper's constants, constant 20 G from t = 0, pinned ends, 32 axial and
-32 bending modes, rtol 1e-8, ``n_tail=0`` for all (the closed-form tail is the elastic rod's
-and is off for the viscoelastic models, so off for the elastic reference too).
+and restraint cases reuse the elastic one). Prints the numbers the page quotes. Every curve:
+the paper's constants, constant 20 G from t = 0, pinned ends, 32 axial and 32 bending modes,
+rtol 1e-8, ``n_tail=0`` for all (the closed-form tail is the elastic rod's and is off for the
+viscoelastic models and the cushion, so off for the elastic reference too).
 """
 
 from __future__ import annotations

@@ -46,3 +46,33 @@ def uq_small():
         return f"outputs = {outputs}\n" + _UQ_SMALL_MODEL + textwrap.dedent(body)
 
     return small
+
+
+# ---- scheduling -------------------------------------------------------------------------
+# `--dist loadfile` hands whole files to the workers in collection order, and a file handed
+# out last can leave the other worker idle for minutes (measured: 113 s of 1310 on two
+# workers). Handing out the longest files first (their measured total time, CI machine,
+# 2026-12-16; longest first is the classic list-scheduling rule) shortens the tail. The
+# order inside a file is kept.
+_LONGEST_FIRST = (
+    "test_model_gradients.py",
+    "test_fit.py",
+    "test_tangent.py",
+    "test_model_dynamics.py",
+    "test_stress.py",
+    "test_reference_fd.py",
+    "test_cli.py",
+    "test_notebooks.py",
+    "test_seat.py",
+    "test_posterior.py",
+    "test_refinements.py",
+    "test_uq.py",
+    "test_packed.py",
+    "test_profiles.py",
+    "test_eccentricity.py",
+)
+
+
+def pytest_collection_modifyitems(config, items):
+    rank = {name: i for i, name in enumerate(_LONGEST_FIRST)}
+    items.sort(key=lambda item: rank.get(item.path.name, len(rank)))  # stable: file order kept

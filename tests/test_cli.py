@@ -303,6 +303,8 @@ def test_pulse_file_run(runs):
 
 
 def test_pulse_file_runs_at_its_own_amplitude_without_gz(runs):
+    # The regression a review found (a measured pulse silently rescaled to the default 20 G):
+    # without --gz a pulse file runs at its own peak, through the CLI, to the CSV's digits.
     s = _summary(runs["base"] / "measured")
     p = s["pulse"]
     assert p["scaled"] is False and p["scaled_to_G"] is None

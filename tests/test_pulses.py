@@ -61,16 +61,6 @@ def test_16g_pulse_runs_at_16g_through_simulate(paper, seat):
     assert float(np.max(np.asarray(r.base_accel))) / sj.G0 == pytest.approx(16.0, rel=1e-12)
 
 
-def test_16g_pulse_runs_at_16g_through_the_cli(seat, tmp_path):
-    out = tmp_path / "measured"
-    assert main(["simulate", "--pulse", str(seat), *FAST, "--out", str(out)]) == 0
-    # CSV values are written to ~10 significant digits
-    assert np.max(_base_accel_g(out)) == pytest.approx(16.0, rel=1e-8)
-    out20 = tmp_path / "scaled"
-    assert main(["simulate", "--pulse", str(seat), "--gz", "20", *FAST, "--out", str(out20)]) == 0
-    assert np.max(_base_accel_g(out20)) == pytest.approx(20.0, rel=1e-8)
-
-
 def test_t_s_and_t_ms_give_the_same_pulse(tmp_path, seat):
     f = tmp_path / "seat_s.csv"
     f.write_text(SEAT_S)
