@@ -451,17 +451,28 @@ def validate(props: Properties) -> None:
     check_properties({k: getattr(props, k) for k in PROPERTY_FIELDS})
 
 
-def check_cushion(props: Properties) -> None:
-    """seat='cushion' needs a positive cushion stiffness (without one the base is not
-    supported) and a positive base mass (without one the base's effective mass is only the
-    truncated axial modes' residual, which tends to 0 as modes are added: a stiff system,
-    docs/refinements.md). Skipped for traced values."""
-    for name, what in (("cushion_stiffness", "N/m"), ("base_mass", "kg")):
+def check_for_model(props: Properties, *, viscoelastic: str, seat: str) -> None:
+    """The checks that depend on the model options (``validate`` holds the rest):
+    viscoelastic='sls' needs a positive relaxation time ``sls_tau``; seat='cushion' needs a
+    positive cushion stiffness (without one the base is not supported) and a positive base
+    mass (without one the base's effective mass is only the truncated axial modes' residual,
+    which tends to 0 as modes are added: a stiff system, docs/refinements.md). Skipped for
+    traced values."""
+    need = []
+    if viscoelastic == "sls":
+        need.append(("sls_tau", "s", "viscoelastic='sls'", "docs/refinements.md, SLS"))
+    if seat == "cushion":
+        where = "docs/refinements.md, Seat cushion"
+        need += [
+            ("cushion_stiffness", "N/m", "seat='cushion'", where),
+            ("base_mass", "kg", "seat='cushion'", where),
+        ]
+    for name, unit, option, where in need:
         v = getattr(props, name)
         if isinstance(v, jax.core.Tracer):
             continue
         if not np.all(np.asarray(v) > 0):
             raise PropertyError(
-                f"{name}: got {np.min(np.asarray(v)):.6g} {what}, expected a positive value "
-                f"with seat='cushion' (docs/refinements.md, Seat cushion)"
+                f"{name}: got {np.min(np.asarray(v)):.6g} {unit}, expected a positive value "
+                f"with {option} ({where})"
             )

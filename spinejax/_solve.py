@@ -21,7 +21,7 @@ from ._model import assemble
 from ._options import SolveOptions
 from ._outputs import outputs, tail_recovery
 from ._packed import solve_packed
-from ._properties import Properties, check_cushion, validate
+from ._properties import Properties, check_for_model, validate
 from ._response import CHANNELS as CHANNELS
 from ._response import SLOPE_LIMIT as SLOPE_LIMIT
 from ._response import STRAIN_LIMIT as STRAIN_LIMIT
@@ -212,14 +212,7 @@ def _prepare(props: Properties, opts: SolveOptions) -> tuple[tuple, dict[str, An
     """Split validated options into the traced arguments of the jitted solve (save times,
     shape, tolerances: new values do not recompile) and its static settings."""
     validate(props)
-    if opts.viscoelastic == "sls" and not isinstance(props.sls_tau, jax.core.Tracer):
-        if not np.all(np.asarray(props.sls_tau) > 0):
-            raise PropertyError(
-                f"sls_tau: got {np.min(np.asarray(props.sls_tau)):.6g} s, expected a positive "
-                "relaxation time with viscoelastic='sls'"
-            )
-    if opts.seat == "cushion":
-        check_cushion(props)
+    check_for_model(props, viscoelastic=opts.viscoelastic, seat=opts.seat)
     dtype = jnp.result_type(props.E)
     args = (
         opts.save_times(),
