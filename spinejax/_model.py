@@ -88,6 +88,9 @@ VISCOELASTIC = ("elastic", "kelvin_voigt", "sls")
 #: The seat under the column (``ModelConfig.seat``): 'rigid' (the paper's: the base moves with
 #: the pulse) or 'cushion' (a spring and damper between the seat pan and a base mass).
 SEATS = ("rigid", "cushion")
+#: The kinematics (``ModelConfig.kinematics``): 'moderate' (the paper's moderate-rotation
+#: modal model, this module) or 'exact' (the planar extensible elastica, ``_exact``).
+KINEMATICS = ("moderate", "exact")
 
 
 class ModelConfig(eqx.Module):
@@ -95,7 +98,10 @@ class ModelConfig(eqx.Module):
     program; changing them recompiles). ``viscoelastic``: 'elastic' (the paper's), or
     'kelvin_voigt' / 'sls' (see the module docstring), which add right-hand-side work and
     states and so are a static switch: the elastic program is the paper's, unchanged.
-    ``seat``: 'rigid' (the paper's) or 'cushion' (two more states, the seat pan's)."""
+    ``seat``: 'rigid' (the paper's) or 'cushion' (two more states, the seat pan's).
+    ``kinematics``: 'moderate' (the paper's, the modal model) or 'exact' (``_exact``: the
+    planar extensible elastica on ``n_segments`` segments, the paper's elastic pinned column
+    without the refinements; the mode counts are then unused)."""
 
     n_axial: int = eqx.field(static=True, default=32)
     n_bending: int = eqx.field(static=True, default=32)
@@ -103,6 +109,8 @@ class ModelConfig(eqx.Module):
     n_quad: int = eqx.field(static=True, default=0)  # 0: default_quadrature(...)
     viscoelastic: str = eqx.field(static=True, default="elastic")
     seat: str = eqx.field(static=True, default="rigid")
+    kinematics: str = eqx.field(static=True, default="moderate")
+    n_segments: int = eqx.field(static=True, default=128)
 
     def __check_init__(self):
         if not isinstance(self.n_axial, int) or self.n_axial < 1:
@@ -119,6 +127,27 @@ class ModelConfig(eqx.Module):
             )
         if self.seat not in SEATS:
             raise OptionError(f"seat: got {self.seat!r}, expected one of {list(SEATS)}")
+        if self.kinematics not in KINEMATICS:
+            raise OptionError(
+                f"kinematics: got {self.kinematics!r}, expected one of {list(KINEMATICS)}"
+            )
+        n = self.n_segments
+        if not isinstance(n, int) or n < 4 or n % 2:
+            raise OptionError(f"n_segments: got {n!r}, expected an even integer >= 4")
+        if self.kinematics == "exact":
+            # the chain is the paper's elastic pinned column on a rigid seat: the refinements
+            # live in the modal model's equations only
+            for name, got, want in (
+                ("supports", self.supports, "pinned"),
+                ("viscoelastic", self.viscoelastic, "elastic"),
+                ("seat", self.seat, "rigid"),
+            ):
+                if got != want:
+                    raise OptionError(
+                        f"{name}: got {got!r} with kinematics='exact', expected {want!r} "
+                        "(the exact-kinematics chain is the paper's elastic pinned column "
+                        "on a rigid seat; docs/refinements.md, Exact kinematics)"
+                    )
 
     @property
     def quad(self) -> int:

@@ -24,7 +24,7 @@ from jaxtyping import Array, Float
 
 from ._basis import SUPPORTS
 from ._errors import OptionError
-from ._model import SEATS, VISCOELASTIC, ModelConfig
+from ._model import KINEMATICS, SEATS, VISCOELASTIC, ModelConfig
 from ._units import to_si
 
 # Solvers by name; a diffrax solver object is accepted as it is.
@@ -42,6 +42,10 @@ SOLVERS: dict[str, type[dfx.AbstractSolver]] = {
 #: points, ``default_quadrature``), so a larger count is refused rather than left to run
 #: silently for minutes.
 MAX_MODES = 256
+#: Largest chain of the exact kinematics (``n_segments``): its explicit step shrinks like
+#: 1 / N^2 (the chain's stiffest bending mode), so 1,024 segments already take minutes.
+MAX_SEGMENTS = 1024
+_MODES_WHY = "the limit of mode counts: beyond it one solve takes minutes"
 
 
 def _opt(default: Any, help: str, *, kind: str, static: bool = True, **meta: Any):
@@ -92,6 +96,15 @@ class SolveOptions(eqx.Module):
             ``cushion_stiffness`` and damper ``cushion_damping`` in series carry the base
             mass ``base_mass`` and the column; needs both stiffness and mass > 0); static.
             The tail-mode force recovery (``n_tail``) is not applied with a cushion.
+        kinematics: 'moderate' (default, the paper's moderate-rotation theory, the modal
+            model) or 'exact' (the planar extensible elastica: finite rotations and exact
+            stretch, on ``n_segments`` straight segments; the paper's elastic pinned column on
+            a rigid seat with the half-sine bow, without modal damping or the other
+            refinements; 5-50x slower; ``docs/refinements.md``, *Exact kinematics*). Past
+            0.5 rad the moderate-rotation base force is off by up to 35 % (README).
+        n_segments: segments of the exact chain (even, 4 to ``MAX_SEGMENTS``; default 128:
+            within 6e-3 of peak of 256 on the paper's 20 G case; the step count grows like
+            its square).
 
     Construction validates every field (``OptionError`` names the field, the value and
     what was expected); ``replace(**changes)`` returns a validated copy.
@@ -102,8 +115,10 @@ class SolveOptions(eqx.Module):
     ts: Float[Array, " T"] | None = _opt(
         None, "save times [s]", kind="array", static=False, cli=False
     )
-    n_axial: int = _opt(32, "number of axial modes", kind="int", lo=1, hi=MAX_MODES)
-    n_bending: int = _opt(32, "number of bending modes", kind="int", lo=1, hi=MAX_MODES)
+    n_axial: int = _opt(32, "number of axial modes", kind="int", lo=1, hi=MAX_MODES, why=_MODES_WHY)
+    n_bending: int = _opt(
+        32, "number of bending modes", kind="int", lo=1, hi=MAX_MODES, why=_MODES_WHY
+    )
     supports: str = _opt("pinned", "end restraint of the column", kind="choice", choices=SUPPORTS)
     n_quad: int = _opt(0, "quadrature points (0 = exact for the modes)", kind="int", lo=0)
     initial_shape: Float[Array, " nb"] | None = _opt(
@@ -127,11 +142,30 @@ class SolveOptions(eqx.Module):
     seat: str = _opt(
         "rigid", "seat under the column: rigid or a cushion", kind="choice", choices=SEATS
     )
+    kinematics: str = _opt(
+        "moderate",
+        "moderate-rotation modal model or the exact elastica",
+        kind="choice",
+        choices=KINEMATICS,
+    )
+    n_segments: int = _opt(
+        128,
+        "segments of the exact-kinematics chain (even)",
+        kind="int",
+        lo=4,
+        hi=MAX_SEGMENTS,
+        why="the limit of the chain: its step shrinks like 1 / n_segments^2",
+    )
 
     def __check_init__(self):
         for f in dataclasses.fields(self):
             _check_field(f, getattr(self, f.name))
         self.config  # noqa: B018  (validates the combination)
+        if self.kinematics == "exact" and self.initial_shape is not None:
+            raise OptionError(
+                "initial_shape: given with kinematics='exact', expected None (the exact chain "
+                "starts from the half-sine bow of Y0)"
+            )
 
     # ---- derived -----------------------------------------------------------------------
     @property
@@ -144,6 +178,8 @@ class SolveOptions(eqx.Module):
             self.n_quad,
             self.viscoelastic,
             self.seat,
+            self.kinematics,
+            self.n_segments,
         )
 
     @property
@@ -241,10 +277,7 @@ def _check_field(f: dataclasses.Field, v: Any) -> None:
             raise OptionError(f"{name}: got {v!r}, expected an integer >= {lo}")
         hi = f.metadata.get("hi")
         if hi is not None and v > hi:
-            raise OptionError(
-                f"{name}: got {v!r}, expected at most {hi} (the limit of mode counts: beyond "
-                "it one solve takes minutes and the quadrature grows with the modes)"
-            )
+            raise OptionError(f"{name}: got {v!r}, expected at most {hi} ({f.metadata['why']})")
     elif kind == "tolerance":
         if isinstance(v, bool) or not isinstance(v, float | int) or not 0 < v < 1:
             raise OptionError(f"{name}: got {v!r}, expected a tolerance in (0, 1)")

@@ -145,8 +145,13 @@ def tail_recovery(config) -> bool:
     """Whether the closed-form tail-mode force recovery (``_tail_forces``, ``n_tail``)
     applies: the one decision, read by ``_prepare`` and ``outputs``. It is the elastic
     rod's response to a jump of the base acceleration: not for a viscoelastic column, and
-    not with a seat cushion, under which the base acceleration has no jump (the spring)."""
-    return config.viscoelastic == "elastic" and config.seat == "rigid"
+    not with a seat cushion, under which the base acceleration has no jump (the spring), and
+    not for the exact-kinematics chain, which has no modal series to complete."""
+    return (
+        config.viscoelastic == "elastic"
+        and config.seat == "rigid"
+        and config.kinematics == "moderate"  # the modal series it completes
+    )
 
 
 def outputs(props, modal, pulse, ts, ys, result, num_steps, *, config, n_field, fields, n_tail):
@@ -215,5 +220,6 @@ def outputs(props, modal, pulse, ts, ys, result, num_steps, *, config, n_field, 
         result=jnp.asarray(result._value, jnp.int32),
         num_steps=jnp.asarray(num_steps),
         ok=success & finite,
+        kinematics="moderate",
     )
     return resp

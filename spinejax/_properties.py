@@ -451,13 +451,38 @@ def validate(props: Properties) -> None:
     check_properties({k: getattr(props, k) for k in PROPERTY_FIELDS})
 
 
-def check_for_model(props: Properties, *, viscoelastic: str, seat: str) -> None:
+#: Properties the exact-kinematics chain (``_exact``) does not model: they must be 0 there.
+EXACT_ZERO = (
+    "zeta_axial",
+    "zeta_bending",
+    "rotary_inertia",
+    "head_offset",
+    "head_inertia",
+    "restraint_stiffness",
+    "restraint_damping",
+)
+
+
+def check_for_model(
+    props: Properties, *, viscoelastic: str, seat: str, kinematics: str = "moderate"
+) -> None:
     """The checks that depend on the model options (``validate`` holds the rest):
     viscoelastic='sls' needs a positive relaxation time ``sls_tau``; seat='cushion' needs a
     positive cushion stiffness (without one the base is not supported) and a positive base
     mass (without one the base's effective mass is only the truncated axial modes' residual,
-    which tends to 0 as modes are added: a stiff system, docs/refinements.md). Skipped for
-    traced values."""
+    which tends to 0 as modes are added: a stiff system, docs/refinements.md);
+    kinematics='exact' needs the refinements of the modal model off (``EXACT_ZERO``).
+    Skipped for traced values."""
+    if kinematics == "exact":
+        for name in EXACT_ZERO:
+            v = getattr(props, name)
+            if not isinstance(v, jax.core.Tracer) and np.any(np.asarray(v) != 0):
+                got = np.asarray(v)[np.flatnonzero(np.asarray(v) != 0)[0]] if np.ndim(v) else v
+                raise PropertyError(
+                    f"{name}: got {float(got):.6g} {_unit(name)} with kinematics='exact', "
+                    "expected 0 (the exact-kinematics chain is the paper's undamped elastic "
+                    "column; docs/refinements.md, Exact kinematics)"
+                )
     need = []
     if viscoelastic == "sls":
         need.append(("sls_tau", "s", "viscoelastic='sls'", "docs/refinements.md, SLS"))

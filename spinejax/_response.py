@@ -74,7 +74,11 @@ CHANNELS: dict[str, tuple[str, str]] = {
         "energy dissipated by damping (viscoelastic models: integrated along; elastic: "
         "base_work - kinetic - strain, the modal damping's share)",
     ),
-    "max_slope": ("rad", "maximum |y'(x)| over the column"),
+    "max_slope": (
+        "rad",
+        "maximum slope over the column: |y'(x)| (moderate rotation), the tangent's angle "
+        "|theta| (kinematics='exact')",
+    ),
     "max_strain": ("strain", "maximum |axial strain| over the column"),
     # The column's critical section (spinejax/_stress.py): each maximum over the span and
     # where it is, at every saved time.
@@ -103,7 +107,10 @@ class Response(eqx.Module):
     ``fields_x`` [m] (X,), ``deflection_field`` (T, X) [m] (y - y0), ``force_field``
     (T, X) [N] and ``stress_field`` (T, X) [Pa] (largest compressive fibre stress of the
     section, either fibre) are filled when ``fields=True``; ``result`` is diffrax's result code
-    (0 = success) and ``ok`` says the solve succeeded and stayed finite.
+    (0 = success) and ``ok`` says the solve succeeded and stayed finite. ``axial_coords`` and
+    ``bending_coords`` are the modal coordinates W, Y (moderate rotation) or the nodes'
+    displacements per r (``kinematics='exact'``, see ``_exact.solve_exact``);
+    ``kinematics`` says which model made the response.
     """
 
     t: Float[Array, " T"]
@@ -147,11 +154,20 @@ class Response(eqx.Module):
     result: Int[Array, ""]
     num_steps: Int[Array, ""]
     ok: Any
+    kinematics: str = eqx.field(static=True, default="moderate")
+
+    @property
+    def slope_limit(self) -> float:
+        """The slope [rad] past which this response leaves its theory: ``SLOPE_LIMIT`` for
+        the moderate-rotation model, none (inf) for ``kinematics='exact'``."""
+        return SLOPE_LIMIT if self.kinematics == "moderate" else float("inf")
 
     @property
     def valid(self):
-        """Moderate-rotation validity at every saved time (slope and strain within limits)."""
-        return (self.max_slope <= SLOPE_LIMIT) & (self.max_strain <= STRAIN_LIMIT)
+        """Validity at every saved time: slope within ``slope_limit`` (moderate rotation)
+        and axial strain within ``STRAIN_LIMIT`` (the linear strain measure and elastic
+        material, which the exact kinematics keeps)."""
+        return (self.max_slope <= self.slope_limit) & (self.max_strain <= STRAIN_LIMIT)
 
     def columns(self, units: str = "si") -> dict[str, np.ndarray]:
         """The CSV columns: ``t_ms`` then every channel with its unit suffix."""

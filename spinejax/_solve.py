@@ -16,6 +16,7 @@ from ._dynamics import (
     vector_field,
 )
 from ._errors import OptionError, PropertyError, SolveError
+from ._exact import solve_exact
 from ._forcing import Pulse
 from ._model import assemble
 from ._options import SolveOptions
@@ -46,6 +47,21 @@ def _solve_core(
     dt0,
     n_tail=512,
 ):
+    if config.kinematics == "exact":
+        return solve_exact(
+            props,
+            pulse,
+            ts,
+            rtol,
+            atol,
+            n_segments=config.n_segments,
+            solver=solver,
+            max_steps=max_steps,
+            adjoint=adjoint,
+            n_field=n_field,
+            fields=fields,
+            dt0=dt0,
+        )
     dtype = jnp.result_type(props.E)
     modal = assemble(props, config, shape)
     tunit = props.time_unit
@@ -212,7 +228,9 @@ def _prepare(props: Properties, opts: SolveOptions) -> tuple[tuple, dict[str, An
     """Split validated options into the traced arguments of the jitted solve (save times,
     shape, tolerances: new values do not recompile) and its static settings."""
     validate(props)
-    check_for_model(props, viscoelastic=opts.viscoelastic, seat=opts.seat)
+    check_for_model(
+        props, viscoelastic=opts.viscoelastic, seat=opts.seat, kinematics=opts.kinematics
+    )
     dtype = jnp.result_type(props.E)
     args = (
         opts.save_times(),
@@ -228,7 +246,7 @@ def _prepare(props: Properties, opts: SolveOptions) -> tuple[tuple, dict[str, An
         n_field=opts.n_field,
         fields=opts.fields,
         dt0=None,
-        n_tail=opts.n_tail if tail_recovery(opts.config) else 0,
+        n_tail=opts.n_tail if tail_recovery(opts.config) else 0,  # 0 for exact too
     )
     return args, static
 
@@ -316,6 +334,13 @@ def simulate_batch(
     args, static = _prepare(props, opts)
     (n,) = batched.pop()
     chunk = batch_chunk(n, chunk)  # validated whichever stepping is used
+    if opts.kinematics == "exact":  # the packed system is the modal one
+        if stepping == "shared":
+            raise OptionError(
+                "stepping: got 'shared' with kinematics='exact', expected 'auto' or "
+                "'per-sample' (the batch-as-one-system path is the modal model's)"
+            )
+        stepping = "per-sample"
     if (default_stepping(props) if stepping == "auto" else stepping) == "shared":
         ts, shape, rtol, atol = args
         return _solve_packed_jit(props, pulse, ts, shape, rtol, atol, pulse_axis, **static)

@@ -29,6 +29,8 @@ SOLVE_FLAGS = (
     "rtol",
     "viscoelastic",
     "seat",
+    "kinematics",
+    "n_segments",
 )
 
 EPILOG = (
@@ -92,6 +94,7 @@ examples:
   spinejax simulate --pulse seat.csv --properties subject.toml   # as measured
   spinejax simulate --pulse seat.csv --gz 18                      # scaled to 18 G
   spinejax simulate --format mat                                  # also timeseries.mat
+  spinejax simulate --kinematics exact     # finite rotations: trust it past 0.5 rad
 
 """
     + EXIT_STATUS

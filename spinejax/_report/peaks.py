@@ -104,8 +104,9 @@ def tension_check(entry: dict[str, Any], resp: Response, name: str) -> dict[str,
     residual = abs(float(v[0]))
     tol = TENSION_RESIDUALS * residual + 1e-12 * float(np.nanmax(np.abs(v)))
     note = (
-        "no tension: the minimum is within the modal truncation residual "
-        f"(|{name}| at t = 0, where the exact value is 0, times {TENSION_RESIDUALS:g})"
+        f"no tension: the minimum is within the residual at t = 0 (|{name}| there, where the "
+        f"exact value is 0, times {TENSION_RESIDUALS:g}: the modal truncation's, or the exact "
+        "chain's lumped base mass)"
     )
     for e in (entry, entry.get("in_theory")):
         if not e:

@@ -21,6 +21,13 @@ INVALID_NOTE = (
 )
 
 
+def invalid_note(resp: Response) -> str:
+    """What the grey shading means for ``resp``: the exact kinematics has no slope limit."""
+    if resp.kinematics == "moderate":
+        return INVALID_NOTE
+    return f"grey: outside the theory (axial strain > {100 * STRAIN_LIMIT:g} %; exact kinematics)"
+
+
 def shade_invalid(ax, resp: Response) -> None:
     """Shade ``ax`` grey from the first saved time past either validity limit (slope or
     strain) to the end of the run; nothing when the run stays valid."""
@@ -157,15 +164,19 @@ def plot_response(resp: Response, path: str | Path, *, units: str = "imperial", 
     ax[3, 0].set_title("Mid-span fibre stress by fibre")
     a = ax[3, 1]
     t, y, _ = _series(resp, "max_slope", units)
-    a.plot(t, y, "C0", label="max |y'| over the column")
-    a.axhline(SLOPE_LIMIT, color="C3", ls="--", label=f"validity limit {SLOPE_LIMIT:g} rad")
+    if resp.kinematics == "moderate":
+        a.plot(t, y, "C0", label="max |y'| over the column")
+        a.axhline(SLOPE_LIMIT, color="C3", ls="--", label=f"validity limit {SLOPE_LIMIT:g} rad")
+    else:  # the exact chain has no slope limit
+        a.plot(t, y, "C0", label="max |theta| over the column (exact kinematics)")
     a.set_ylabel("slope [rad]")
     a.set_title("Maximum slope")
     for a in ax.flat[1:]:
         shade_invalid(a, resp)
     _finish_axes(ax)
     fig.suptitle(
-        (title + "\n" if title else "") + INVALID_NOTE + " (hatched on the map)", fontsize=10
+        (title + "\n" if title else "") + invalid_note(resp) + " (hatched on the map)",
+        fontsize=10,
     )
     fig.savefig(path, dpi=110)
 

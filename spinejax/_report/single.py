@@ -34,7 +34,7 @@ _PEAK_ROWS = (
     ("base force, min (tension < 0)", "base_force_min"),
     ("head force, max compression", "head_force_max"),
     ("head force, min (tension < 0)", "head_force_min"),
-    ("max slope |y'|", "max_slope_max"),
+    ("max slope (|y'|; exact: |theta|)", "max_slope_max"),
     ("max axial strain", "max_strain_max"),
 )
 #: Formats ``run_simulation`` writes: CSV and JSON always, ``mat`` (MATLAB) on request.
@@ -157,7 +157,12 @@ def format_peaks(summary: dict[str, Any]) -> str:
     head = (
         f"spinejax {summary['spinejax_version']}: {s.get('preset') or 'custom'} properties, "
         f"{s.get('pulse')} pulse at {s.get('gz'):g} G, {s.get('duration_ms'):g} ms, "
-        f"{s.get('supports')} ends ({s.get('n_axial')} axial / {s.get('n_bending')} bending modes)"
+        + (
+            f"{s.get('supports')} ends ({s.get('n_axial')} axial / {s.get('n_bending')} bending "
+            "modes)"
+            if s.get("kinematics", "moderate") == "moderate"
+            else f"{s.get('supports')} ends (exact kinematics, {s.get('n_segments')} segments)"
+        )
     )
     h = pk["max_stress_max"]
     xu = h.get("x_unit", "")
@@ -185,7 +190,11 @@ def format_peaks(summary: dict[str, Any]) -> str:
         lines.append(f"  {'DRI reached within the run':<38}{d['value_within_window']:>12.4g}  G")
     val = summary["validity"]
     if val["valid_throughout"]:
-        lines.append("  validity: slope and strain within the limits throughout")
+        lines.append(
+            "  validity: slope and strain within the limits throughout"
+            if val["slope_limit_rad"] is not None
+            else "  validity: strain within its limit throughout (exact kinematics: no slope limit)"
+        )
     else:
         parts = []
         if val["first_slope_exceeded_t_ms"] is not None:
@@ -200,7 +209,7 @@ def format_peaks(summary: dict[str, Any]) -> str:
         )
     if any(e.get("tension") is False for e in pk.values()):
         lines.append(
-            "  no tension: the force minimum is within the modal truncation residual (the "
-            "exact force at t = 0 is 0)"
+            "  no tension: the force minimum is within the residual at t = 0 (modal "
+            "truncation, or the exact chain's lumped base mass; the exact force there is 0)"
         )
     return "\n".join(lines)

@@ -13,7 +13,7 @@ from .._errors import OptionError
 from .._forcing import Pulse
 from .._options import SolveOptions
 from .._properties import PROPERTY_FIELDS, Properties
-from .._response import CHANNELS, SLOPE_LIMIT, STRAIN_LIMIT, Response
+from .._response import CHANNELS, STRAIN_LIMIT, Response
 from .._units import G0, UNIT_SYSTEMS, display_unit, si_label
 
 UNITS = ("imperial", "si")
@@ -43,8 +43,9 @@ def channel_unit(name: str, units: str) -> tuple[str, float]:
 def solve_settings(options: SolveOptions) -> dict[str, Any]:
     """The solve options recorded in ``settings`` of summary.json (the same keys as always:
     ``duration_ms``, ``supports``, ``n_axial``, ``n_bending``, ``rtol``, ``atol``,
-    ``n_save``; with ``ts`` given, its end time and length)."""
-    return {
+    ``n_save``; with ``ts`` given, its end time and length), then the model's options
+    ``viscoelastic``, ``seat``, ``kinematics`` (and ``n_segments`` for the exact chain)."""
+    out = {
         "duration_ms": options.t_end * 1e3,
         "supports": options.supports,
         "n_axial": options.n_axial,
@@ -52,7 +53,13 @@ def solve_settings(options: SolveOptions) -> dict[str, Any]:
         "rtol": float(options.rtol),
         "atol": float(options.atol),
         "n_save": options.n_save if options.ts is None else int(np.shape(options.ts)[0]),
+        "viscoelastic": options.viscoelastic,
+        "seat": options.seat,
+        "kinematics": options.kinematics,
     }
+    if options.kinematics == "exact":
+        out["n_segments"] = options.n_segments
+    return out
 
 
 def finite_or_none(x: Any) -> float | None:
@@ -146,10 +153,10 @@ def validity_flags(resp: Response) -> dict[str, Any]:
     """The limits and the first saved times [ms] past the slope limit, the strain limit or
     either (None: never), and whether the run stays valid throughout."""
     t_ms = np.asarray(resp.t) * 1e3
-    slope = np.asarray(resp.max_slope) > SLOPE_LIMIT
+    slope = np.asarray(resp.max_slope) > resp.slope_limit
     strain = np.asarray(resp.max_strain) > STRAIN_LIMIT
     return {
-        "slope_limit_rad": SLOPE_LIMIT,
+        "slope_limit_rad": finite_or_none(resp.slope_limit),  # null: exact kinematics
         "strain_limit": STRAIN_LIMIT,
         "valid_throughout": bool(not (slope | strain).any()),
         "first_invalid_t_ms": first_true_ms(slope | strain, t_ms),
@@ -159,6 +166,10 @@ def validity_flags(resp: Response) -> dict[str, Any]:
             "first saved time at which max |y'| exceeds the slope limit or max |axial strain| "
             "the strain limit (null: never); later results are outside the moderate-rotation, "
             "small-strain theory"
+            if resp.kinematics == "moderate"
+            else "exact kinematics: no slope limit; first saved time at which max |axial "
+            "strain| exceeds the strain limit (null: never), past which the linear elastic "
+            "material is outside its range"
         ),
     }
 

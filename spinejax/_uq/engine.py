@@ -15,7 +15,7 @@ from jax.sharding import Mesh, NamedSharding, PartitionSpec
 from .._dri import dri
 from .._forcing import Pulse
 from .._properties import Properties
-from .._response import SLOPE_LIMIT, STRAIN_LIMIT, Response
+from .._response import STRAIN_LIMIT, Response
 from .._solve import serial_is_faster, simulate
 from .pulses import scaled_pulse
 from .spec import FIELDS, OUTPUTS, McSettings, Spec
@@ -97,7 +97,7 @@ def peak_outputs(resp: Response, window: str) -> dict[str, Any]:
         ok=resp.ok,
         result=resp.result,
         num_steps=resp.num_steps,
-        slope_exceeded=jnp.any(resp.max_slope > SLOPE_LIMIT),
+        slope_exceeded=jnp.any(resp.max_slope > resp.slope_limit),
         strain_exceeded=jnp.any(resp.max_strain > STRAIN_LIMIT),
         t_invalid=jnp.where(any_inv, t[jnp.argmax(invalid)], jnp.nan),
         window_end=t[last],

@@ -79,7 +79,7 @@ PEAK_WINDOWS = ("full", "valid")
 DTYPES = ("float64", "float32")
 # Solve options that summary.json lists only when a spec changes them from the default
 # (so the files of specs that do not name them stay as they were).
-_LISTED_IF_SET = ("n_quad", "n_tail", "seat")
+_LISTED_IF_SET = ("n_quad", "n_tail", "seat", "viscoelastic", "kinematics", "n_segments")
 
 
 def display_kind(kind: str) -> str:
