@@ -1,10 +1,11 @@
 """docs/refinements_20g.png: the refinements of docs/refinements.md on the paper's 20 G case.
 
 Run from the repository root: ``python docs/refinements_figure.py`` (a few minutes on two
-cores: four compiled programs, elastic / Kelvin-Voigt / SLS / seat cushion; the eccentric-head
-and restraint cases reuse the elastic one). Prints the numbers the page quotes. Every curve:
-the paper's constants, constant 20 G from t = 0, pinned ends, 32 axial and 32 bending modes,
-rtol 1e-8, ``n_tail=0`` for all (the closed-form tail is the elastic rod's and is off for the
+cores: five compiled programs, elastic / Kelvin-Voigt / SLS / seat cushion / exact
+kinematics; the eccentric-head and restraint cases reuse the elastic one). Prints the
+numbers the page quotes. Every curve: the paper's constants, constant 20 G from t = 0,
+pinned ends, 32 axial and 32 bending modes (the exact kinematics: 128 segments), rtol 1e-8,
+``n_tail=0`` for all (the closed-form tail is the elastic rod's and is off for the
 viscoelastic models and the cushion, so off for the elastic reference too).
 """
 
@@ -23,94 +24,78 @@ import spinejax as sj  # noqa: E402
 HERE = Path(__file__).resolve().parent
 IN, LBF, PSI = 0.0254, 4.4482216152605, 6894.757293168361
 
-#: (label, viscoelastic model, property changes): the plausible values of docs/refinements.md
+#: (label, solve options, property changes, line style; None: printed, not drawn): the
+#: plausible values of docs/refinements.md
 CASES = [
-    ("elastic (paper)", "elastic", {}),
-    ("rotary inertia, omega^2 = 1", "elastic", dict(rotary_inertia=1.0)),
-    ("Kelvin-Voigt, tau = 2 ms", "kelvin_voigt", dict(kv_tau="2 ms")),
-    ("SLS, tau = 15 ms, E_inf/E = 0.5", "sls", dict(sls_tau="15 ms", sls_ratio=0.5)),
+    ("elastic (paper)", {}, {}, "k-"),
+    ("rotary inertia, omega^2 = 1", {}, dict(rotary_inertia=1.0), "C0--"),
+    ("Kelvin-Voigt, tau = 2 ms", dict(viscoelastic="kelvin_voigt"), dict(kv_tau="2 ms"), "C1-"),
+    (
+        "SLS, tau = 15 ms, E_inf/E = 0.5",
+        dict(viscoelastic="sls"),
+        dict(sls_tau="15 ms", sls_ratio=0.5),
+        "C3-.",
+    ),
     # the head-torso mass centre 3 cm forward of the spine (the concave side: e < 0), alone
     # and with the mass's own moment of inertia J
-    ("head 3 cm forward, e = -3 cm", "elastic", dict(head_offset="-3 cm")),
+    ("head 3 cm forward, e = -3 cm", {}, dict(head_offset="-3 cm"), "C2-"),
     (
         "head 3 cm forward, e = -3 cm, J = 0.14 kg m^2",
-        "elastic",
+        {},
         dict(head_offset="-3 cm", head_inertia="0.14 kg*m**2"),
+        "C2:",
     ),
-]
-
-
-#: printed, not drawn: the sign of e (the mass behind the spine) and J alone
-PRINTED = [
-    ("head 3 cm back, e = +3 cm", "elastic", dict(head_offset="3 cm")),
-    ("J = 0.14 kg m^2 alone (e = 0)", "elastic", dict(head_inertia="0.14 kg*m**2")),
-]
-#: (label, seat, property changes): the seat cushion and the restraint of docs/refinements.md
-SEAT_CASES = [
+    # the sign of e (the mass behind the spine) and J alone
+    ("head 3 cm back, e = +3 cm", {}, dict(head_offset="3 cm"), None),
+    ("J = 0.14 kg m^2 alone (e = 0)", {}, dict(head_inertia="0.14 kg*m**2"), None),
     (
         "cushion, 300 kN/m, 2 kN s/m, m_p 10 kg",
-        "cushion",
+        dict(seat="cushion"),
         dict(cushion_stiffness="300 kN/m", cushion_damping="2 kN*s/m", base_mass="10 kg"),
+        "C5-",
     ),
     (
         "restraint, 20 kN/m^2, 300 N s/m^2",
-        "rigid",
+        {},
         dict(restraint_stiffness="20 kN/m**2", restraint_damping="300 N*s/m**2"),
+        "C4:",
     ),
+    ("exact kinematics (elastica, 128 segments)", dict(kinematics="exact"), {}, "C6-"),
 ]
 
 
 def main() -> None:
     paper = sj.Properties.paper_1970()
     opts = sj.SolveOptions(n_tail=0, n_save=401)
-    runs = {}
-    for label, ve, changes in CASES + PRINTED:
-        r = sj.simulate(paper.replace(**changes), sj.constant(20), options=opts, viscoelastic=ve)
-        runs[label] = r
+    fig, axes = plt.subplots(3, 1, figsize=(7.0, 9.0), sharex=True)
+    for label, options, changes, style in CASES:
+        r = sj.simulate(paper.replace(**changes), sj.constant(20), options=opts, **options)
         t = np.asarray(r.t)
         i10 = int(np.argmin(np.abs(t - 0.010)))
         print(
             f"{label:46s} deflection 40 ms {float(r.midspan_deflection[-1]) / IN:7.3f} in | "
-            f"peak base force {float(np.max(r.base_force)) / LBF:7.1f} lbf | "
-            f"max_stress 10 / 40 ms {float(r.max_stress[i10]) / PSI:7.1f} / "
-            f"{float(r.max_stress[-1]) / PSI:7.1f} psi (x = "
-            f"{float(r.max_stress_x[-1]) / IN:4.1f} in) | dissipated / work 40 ms "
-            f"{float(r.dissipated_energy[-1] / r.base_work[-1]):.3f} | steps {int(r.num_steps)}"
+            f"peak base / seat force {float(np.max(r.base_force)) / LBF:7.1f} / "
+            f"{float(np.max(r.seat_force)) / LBF:7.1f} lbf | max_stress 10 / 40 ms "
+            f"{float(r.max_stress[i10]) / PSI:7.1f} / {float(r.max_stress[-1]) / PSI:7.1f} psi "
+            f"(x = {float(r.max_stress_x[-1]) / IN:4.1f} in), peak "
+            f"{float(np.max(r.max_stress)) / PSI:7.1f} psi | dissipated / work 40 ms "
+            f"{float(r.dissipated_energy[-1] / r.base_work[-1]):.3f} | peak cushion "
+            f"compression {float(np.max(r.cushion_compression)) * 1e3:5.1f} mm | steps "
+            f"{int(r.num_steps)}"
         )
-    for label, seat, changes in SEAT_CASES:
-        r = sj.simulate(paper.replace(**changes), sj.constant(20), options=opts, seat=seat)
-        runs[label] = r
-        t = np.asarray(r.t)
-        i10 = int(np.argmin(np.abs(t - 0.010)))
-        print(
-            f"{label:34s} deflection 40 ms {float(r.midspan_deflection[-1]) / IN:7.3f} in | "
-            f"peak base force {float(np.max(r.base_force)) / LBF:7.1f} lbf | "
-            f"peak seat force {float(np.max(r.seat_force)) / LBF:7.1f} lbf | "
-            f"max_stress 10 / 40 ms {float(r.max_stress[i10]) / PSI:7.1f} / "
-            f"{float(r.max_stress[-1]) / PSI:7.1f} psi | peak max_stress "
-            f"{float(np.max(r.max_stress)) / PSI:7.1f} psi | peak compression "
-            f"{float(np.max(r.cushion_compression)) * 1e3:6.1f} mm | steps {int(r.num_steps)}"
-        )
-    fig, axes = plt.subplots(3, 1, figsize=(7.0, 9.0), sharex=True)
-    styles = ["k-", "C0--", "C1-", "C3-.", "C2-", "C2:"]
-    for (label, _, _), style in zip(CASES, styles, strict=True):
-        r = runs[label]
-        t = np.asarray(r.t) * 1e3
-        axes[0].plot(t, np.asarray(r.midspan_deflection) / IN, style, label=label)
-        axes[1].plot(t, np.asarray(r.base_force) / LBF, style, label=label)
-        axes[2].plot(t, np.asarray(r.max_stress) / PSI, style, label=label)
-    for (label, _, _), style in zip(SEAT_CASES, ["C5-", "C4:"], strict=True):
-        r = runs[label]
-        t = np.asarray(r.t) * 1e3
-        axes[0].plot(t, np.asarray(r.midspan_deflection) / IN, style, label=label)
-        axes[1].plot(t, np.asarray(r.base_force) / LBF, style, label=label)
-        axes[2].plot(t, np.asarray(r.max_stress) / PSI, style, label=label)
+        if style is None:
+            continue
+        axes[0].plot(t * 1e3, np.asarray(r.midspan_deflection) / IN, style, label=label)
+        axes[1].plot(t * 1e3, np.asarray(r.base_force) / LBF, style, label=label)
+        axes[2].plot(t * 1e3, np.asarray(r.max_stress) / PSI, style, label=label)
     axes[0].set_ylabel("mid-span deflection y - y0 [in]")
     axes[1].set_ylabel("base force P(0) [lbf]")
     axes[2].set_ylabel("max compressive fibre stress\nover the column [psi]")
     axes[2].set_xlabel("t [ms]")
-    axes[0].legend(fontsize=8)
-    axes[0].set_title("Refinements on the paper's 20 G case (pinned, 32/32 modes)")
+    axes[0].set_title(
+        "Refinements on the paper's 20 G case (pinned; 32/32 modes, exact: 128 segments)"
+    )
+    axes[0].legend(fontsize=7)
     for ax in axes:
         ax.grid(alpha=0.3)
     fig.tight_layout()

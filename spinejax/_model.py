@@ -206,10 +206,12 @@ class Modal(eqx.Module):
 
     @property
     def omega_b(self):
-        """Bending modal frequencies sqrt(kb / mb) (exact for pinned ends; for clamped ends
-        with rotary inertia, of the diagonal of the mass matrix: the damping ratios'
-        reference)."""
-        return jnp.sqrt(self.kb / self.mb)
+        """Bending modal frequencies sqrt((kb + k_r L) / mb) of the straight column on its
+        restraint (k_r L: the restraint's modal stiffness, G = L I), the damping ratios'
+        reference, so that ``zeta_bending`` stays each mode's fraction of critical damping
+        with a restraint (exact for pinned ends; for clamped ends with rotary inertia, of
+        the diagonal of the mass matrix)."""
+        return jnp.sqrt((self.kb + self.kr * self.L) / self.mb)
 
     @property
     def n_internal(self) -> int:

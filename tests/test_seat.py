@@ -87,6 +87,31 @@ def test_winkler_foundation_frequencies(straight, supports):
     assert k_nd > 0.5 * (math.pi / float(p.L_nd)) ** 4  # the shift is not negligible
 
 
+def test_modal_damping_ratio_is_of_the_restrained_modes(straight):
+    # zeta_bending is each bending mode's fraction of critical damping on its restraint: the
+    # straight column's modes decouple, m Y'' + 2 zeta omega m Y' + (k + k_r L) Y = 0 with
+    # omega the restrained frequency, so the linearised right-hand side's eigenvalues have
+    # -Re(lambda) / |lambda| = zeta exactly (round-off, 1e-10), where the free column's
+    # frequency as the reference would give zeta omega_free / omega (up to 22 % off here).
+    zeta = 0.05
+    p = straight.replace(restraint_stiffness=2e4, zeta_bending=zeta)
+    m = sj.assemble(p, sj.ModelConfig(n_axial=4, n_bending=6))
+    na, nb = 4, 6
+
+    def field(x):
+        W, Y, Wd, Yd = x[:na], x[na : na + nb], x[na + nb : 2 * na + nb], x[2 * na + nb :]
+        Wdd, Ydd, _, _ = rates(m, 0.0, W, Wd, Y, Yd)
+        return jnp.concatenate([Wd, Yd, Wdd, Ydd])
+
+    x0 = jnp.concatenate([jnp.zeros(na), m.Yrest, jnp.zeros(na + nb)])
+    lam = np.linalg.eigvals(np.asarray(jax.jacfwd(field)(x0)))
+    lam = lam[lam.imag > 0]
+    ratio = -lam.real / np.abs(lam)
+    bending = ratio[ratio > 1e-12]  # the undamped axial modes have 0
+    assert bending.size == nb
+    np.testing.assert_allclose(bending, zeta, rtol=1e-10)
+
+
 def _static_equilibrium(m, a, n_newton=30):
     """Static equilibrium of the discrete system under a constant base acceleration a:
     W'' = Y'' = 0 at W' = Y' = 0, by Newton's method on ``rates`` (jacfwd)."""
