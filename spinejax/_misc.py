@@ -186,13 +186,18 @@ def progress(total: int, *, desc: str, enabled: bool = True, initial: int = 0, u
     )
 
 
-def new_figure(nrows: int, ncols: int, size: tuple[float, float]):
+def new_figure(nrows: int, ncols: int, size: tuple[float, float], *, margins=None):
     """A matplotlib figure on the Agg canvas (no pyplot, no global state) and its axes as a
-    (nrows, ncols) array; save with ``fig.savefig(path)``."""
+    (nrows, ncols) array; save with ``fig.savefig(path)``. Laid out by matplotlib's
+    constrained layout, or, with ``margins`` (``subplots_adjust`` keywords), fixed: the
+    constrained layout measures every text's extent at save time, 40 % of saving the
+    8-panel response figure of every ``spinejax simulate`` run."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=size, layout="constrained")
+    fig = Figure(figsize=size, layout=None if margins else "constrained")
+    if margins:
+        fig.subplots_adjust(**margins)
     FigureCanvasAgg(fig)
     axes = fig.subplots(nrows, ncols, squeeze=False)
     return fig, axes

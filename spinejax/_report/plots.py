@@ -140,7 +140,8 @@ def plot_response(resp: Response, path: str | Path, *, units: str = "imperial", 
     column's maximum fibre stresses (each fibre named), the base acceleration a(t) in G,
     mid-span deflection and axial shortening, the axial forces (base, head, mid-span), the
     mid-span fibre stresses, and the maximum slope with its validity limit."""
-    fig, ax = new_figure(4, 2, (12, 14))
+    margins = dict(left=0.07, right=0.985, bottom=0.04, top=0.915, hspace=0.32, wspace=0.3)
+    fig, ax = new_figure(4, 2, (12, 14), margins=margins)
     _plot_stress_map(fig, ax[0, 0], resp, units)
     _panel(ax[0, 1], resp, units, _COLUMN_STRESSES, "max over the column, compression > 0")
     ax[0, 1].set_title("Fibre stress over the column")
