@@ -161,6 +161,11 @@ class SolveOptions(eqx.Module):
         for f in dataclasses.fields(self):
             _check_field(f, getattr(self, f.name))
         self.config  # noqa: B018  (validates the combination)
+        if self.kinematics == "moderate" and self.n_segments != _FIELDS["n_segments"].default:
+            raise OptionError(
+                f"n_segments: got {self.n_segments!r} with kinematics='moderate', where it is "
+                "unused; expected kinematics='exact' (the chain's segments) or the default"
+            )
         if self.kinematics == "exact" and self.initial_shape is not None:
             raise OptionError(
                 "initial_shape: given with kinematics='exact', expected None (the exact chain "
@@ -338,7 +343,7 @@ def _converter(f: dataclasses.Field):
         except OptionError:
             expected = {
                 "int": f"an integer >= {meta.get('lo')}"
-                + (f" and <= {meta['hi']} (the mode-count limit)" if "hi" in meta else ""),
+                + (f" and <= {meta['hi']} ({meta['why']})" if "hi" in meta else ""),
                 "tolerance": "a tolerance in (0, 1)",
                 "time": "a positive time in ms",
             }[meta["kind"]]

@@ -182,6 +182,13 @@ def test_refused_options(change, match):
         sj.SolveOptions(kinematics="exact", **change)
 
 
+def test_segments_without_exact_kinematics_are_refused():
+    # n_segments shapes only the exact chain: set with the modal model it would be silently
+    # unused, so it is an error naming the option
+    with pytest.raises(sj.OptionError, match="n_segments: got 64 with kinematics='moderate'"):
+        sj.SolveOptions(n_segments=64)
+
+
 @pytest.mark.parametrize("name, value", [("head_offset", -0.03), ("zeta_axial", 0.05)])
 def test_refused_properties(paper, name, value):
     # the chain models none of the modal model's refinements: a non-zero one is an error,
