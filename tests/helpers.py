@@ -6,6 +6,7 @@ import hashlib
 import math
 from pathlib import Path
 
+import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -43,6 +44,33 @@ def finite_difference_jvp(fn, x, t, *, scale=None):
         scale = max(float(jnp.max(jnp.abs(x))), 1.0)
     eps = float(np.sqrt(np.finfo(np.float64).eps)) * scale
     return central_difference(fn, x, t, eps)
+
+
+@eqx.filter_jit  # one small program per model (eager dispatch of the jvp costs more)
+def power_balance(m, s, args):
+    """The semi-discrete energy balance at the state ``s`` (the power-balance tests):
+    (dE, work_rate, dissipated, ds) with ds the right-hand side, dE = d(kinetic + stored)/dt
+    along it (a jvp of ``energy_terms``), the base's work rate (the work state's rate) and
+    the dissipated power: the dissipation state's rate for a viscoelastic model (which
+    includes modal damping and the dashpots), else modal damping's, the restraint dashpot's
+    and the cushion damper's power from the state. The balance is dE = work_rate -
+    dissipated, exactly for the discrete system."""
+    from spinejax._dynamics import energy_terms, split_state, vector_field
+
+    ds = vector_field(0.0, s, args)
+    _, dE = jax.jvp(lambda x: sum(energy_terms(m, x)), (s,), (ds,))
+    n = 2 * m.beta.shape[0] + 2 * m.n_bending
+    if m.n_internal:
+        return dE, ds[n + 2], ds[n + 3], ds
+    W, Wd, Y, Yd, aux = split_state(m, s)
+    diss = (
+        jnp.sum(2 * m.zeta_a * m.omega_a * m.m * Wd**2)
+        + jnp.sum(2 * m.zeta_b * m.omega_b * m.mb * Yd**2)
+        + m.cr * m.L * jnp.sum(Yd**2)
+    )
+    if m.seat_Wa is not None:  # the cushion's damper: c_c (V_s - V_b)^2
+        diss = diss + m.cc * (s[-2] - aux[0]) ** 2
+    return dE, ds[n + 2], diss, ds
 
 
 def rod_roots(lam_bar, n):

@@ -14,7 +14,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from helpers import finite_difference_jvp
+from helpers import finite_difference_jvp, power_balance
 from scipy.integrate import solve_bvp
 
 import spinejax as sj
@@ -156,13 +156,6 @@ def _sine_coeffs_of_xi(n):
 # ---- energy balance with the new kinetic terms ----------------------------------------------
 
 
-@eqx.filter_jit  # one small program per material model (eager dispatch costs more)
-def _rate_and_energy_rate(s, args):
-    ds = vector_field(0.0, s, args)
-    _, dE = jax.jvp(lambda x: sum(energy_terms(args[0], x)), (s,), (ds,))
-    return ds, dE
-
-
 @pytest.mark.parametrize(
     "viscoelastic,extra",
     [
@@ -182,16 +175,7 @@ def test_power_balance_of_the_right_hand_side(paper, viscoelastic, extra):
     m = sj.assemble(p, cfg)
     s = _random_state(m)
     args = (m, sj.Constant(amplitude=0.3 * p.accel_unit), p.time_unit, p.accel_unit)
-    ds, dE = _rate_and_energy_rate(s, args)
-    n = 2 * 6 + 2 * 4
-    work_rate = ds[n + 2]
-    if viscoelastic == "elastic":
-        W, Wd, Y, Yd, _ = split_state(m, s)
-        diss = jnp.sum(2 * m.zeta_a * m.omega_a * m.m * Wd**2) + jnp.sum(
-            2 * m.zeta_b * m.omega_b * m.mb * Yd**2
-        )
-    else:
-        diss = ds[n + 3]
+    dE, work_rate, diss, _ = power_balance(m, s, args)
     scale = float(jnp.abs(work_rate) + jnp.abs(diss))
     assert abs(float(dE - (work_rate - diss))) < 1e-11 * scale
     # and the eccentric terms are really there: without them the balance fails at O(1)

@@ -9,11 +9,11 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from helpers import finite_difference_jvp
+from helpers import finite_difference_jvp, power_balance
 from scipy.optimize import brentq
 
 import spinejax as sj
-from spinejax._dynamics import energy_terms, initial_state, rates, split_state, vector_field
+from spinejax._dynamics import initial_state, rates, split_state, vector_field
 
 # one xdist worker runs this file: the few compiled programs are shared by its tests
 pytestmark = pytest.mark.xdist_group("refinements")
@@ -244,17 +244,8 @@ def test_power_balance_of_the_right_hand_side(paper, supports, viscoelastic, ext
     rng = np.random.default_rng(2)
     s = s0 + 0.05 * jnp.asarray(rng.standard_normal(s0.shape))
     args = (m, sj.Constant(amplitude=0.3 * p.accel_unit), p.time_unit, p.accel_unit)
-    ds = vector_field(0.0, s, args)
-    _, dE = jax.jvp(lambda x: sum(energy_terms(m, x)), (s,), (ds,))
-    n = 2 * 6 + 2 * 4
-    work_rate = ds[n + 2]
-    if viscoelastic == "elastic":
-        W, Wd, Y, Yd, _ = split_state(m, s)
-        diss = jnp.sum(2 * m.zeta_a * m.omega_a * m.m * Wd**2) + jnp.sum(
-            2 * m.zeta_b * m.omega_b * m.mb * Yd**2
-        )
-    else:
-        diss = ds[n + 3]
+    dE, work_rate, diss, _ = power_balance(m, s, args)
+    if viscoelastic != "elastic":
         assert float(diss) > 0
     scale = float(jnp.abs(work_rate) + jnp.abs(diss))
     assert abs(float(dE - (work_rate - diss))) < 1e-11 * scale

@@ -14,16 +14,14 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 import scipy.linalg
-from helpers import finite_difference_jvp
+from helpers import finite_difference_jvp, power_balance
 
 import spinejax as sj
 from spinejax._dynamics import (
     base_force,
-    energy_terms,
     initial_state,
     rates,
     split_state,
-    vector_field,
 )
 
 pytestmark = pytest.mark.xdist_group("seat")
@@ -312,21 +310,11 @@ def test_cushion_power_balance_of_the_right_hand_side(paper, viscoelastic):
     assert s0.shape == (2 * na + 2 * nb + 3 + m.n_internal + 2,)
     s = s0 + 0.05 * jnp.asarray(np.random.default_rng(3).standard_normal(s0.shape))
     args = (m, sj.Constant(amplitude=0.3 * p.accel_unit), p.time_unit, p.accel_unit)
-    ds = vector_field(0.0, s, args)
-    _, dE = jax.jvp(lambda x: sum(energy_terms(m, x)), (s,), (ds,))
+    dE, work_rate, diss, ds = power_balance(m, s, args)
     n = 2 * na + 2 * nb
-    work_rate = ds[n + 2]
-    W, Wd, Y, Yd, aux = split_state(m, s)
+    aux = split_state(m, s)[4]
     cushion_loss = m.cc * (s[-2] - aux[0]) ** 2
-    if viscoelastic == "elastic":
-        diss = (
-            jnp.sum(2 * m.zeta_a * m.omega_a * m.m * Wd**2)
-            + jnp.sum(2 * m.zeta_b * m.omega_b * m.mb * Yd**2)
-            + m.cr * m.L * jnp.sum(Yd**2)
-            + cushion_loss
-        )
-    else:
-        diss = ds[n + 3]
+    if viscoelastic != "elastic":
         assert float(diss) > float(cushion_loss) > 0
     scale = float(jnp.abs(work_rate) + jnp.abs(diss))
     assert abs(float(dE - (work_rate - diss))) < 1e-11 * scale
