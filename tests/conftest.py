@@ -1,3 +1,7 @@
+import os
+import shutil
+import tempfile
+
 import jax
 import pytest
 
@@ -7,6 +11,33 @@ import pytest
 jax.config.update("jax_enable_x64", True)
 jax.config.update("jax_numpy_rank_promotion", "raise")
 jax.config.update("jax_numpy_dtype_promotion", "strict")
+
+# ---- one persistent compilation cache per test run ----------------------------------------
+# Most of the suite's time is compiling. Many tests build the same XLA program again: a new
+# jax.jit/jax.grad wrapper around the same solve, the same CLI run in another file, a grad
+# traced eagerly twice. JAX's persistent cache keys programs by their HLO, so with it each
+# distinct program is compiled once per run, across tests, files and the xdist workers
+# (tracing is not cached). The folder is new for each run and removed after it: no test
+# depends on a warm cache, and the user's own cache (the CLI's ~/.cache/spinejax/jax, which
+# spinejax._cli.main turns on for in-process CLI calls) is neither read nor written: its
+# SPINEJAX_CACHE_DIR points here too. The controller creates the folder before the workers
+# start; they inherit it through the environment.
+_RUN_CACHE = "SPINEJAX_TEST_RUN_CACHE"
+if _RUN_CACHE not in os.environ:
+    os.environ[_RUN_CACHE] = tempfile.mkdtemp(prefix="spinejax-test-jax-cache-")
+    _OWN_CACHE = True
+else:
+    _OWN_CACHE = False
+os.environ["SPINEJAX_CACHE_DIR"] = os.environ[_RUN_CACHE]
+os.environ.pop("SPINEJAX_NO_CACHE", None)
+jax.config.update("jax_compilation_cache_dir", os.environ[_RUN_CACHE])
+jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
+jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
+
+
+def pytest_unconfigure(config):
+    if _OWN_CACHE:
+        shutil.rmtree(os.environ[_RUN_CACHE], ignore_errors=True)
 
 
 @pytest.fixture(scope="session")

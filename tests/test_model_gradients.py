@@ -21,6 +21,12 @@ pytestmark = pytest.mark.xdist_group("gradients")
 SMOOTH = sj.SolveOptions(duration=0.012, n_save=13, n_axial=6, n_bending=4, rtol=1e-12, atol=1e-14)
 
 
+# The single solves of the recompile and batch tests below: SHORT with a step limit that the
+# stiff sample of the failure test exceeds (the others need 14 steps). One options value, so
+# those tests share one compiled program instead of compiling three.
+SINGLE = SHORT.replace(max_steps=35)
+
+
 def _loss(props, amplitude, adjoint=None):
     r = sj.simulate(props, sj.Constant(amplitude=amplitude), options=SMOOTH, adjoint=adjoint)
     # fibre stress and deflection, each scaled to O(1)
@@ -93,12 +99,11 @@ def test_vmap_of_grad_equals_grad_of_vmap(paper):
 
 
 def test_new_property_values_do_not_recompile(paper):
-    kw = dict(duration=0.004, n_save=5, n_axial=5, n_bending=3)
-    sj.simulate(paper, sj.constant(20), **kw)
+    sj.simulate(paper, sj.constant(20), options=SINGLE)
     n0 = sj.compile_count()
     for E, lam, y0, gz in [(5e7, 0.2, 0.03, 10.0), (8e7, 0.5, 0.01, 25.0)]:
         p = paper.replace(E=E, lam_bar=lam, Y0=y0)
-        sj.simulate(p, sj.constant(gz), **kw)
+        sj.simulate(p, sj.constant(gz), options=SINGLE)
     assert sj.compile_count() == n0
 
 
@@ -108,7 +113,7 @@ def test_batch_equals_single_and_isolates_failures(paper, chunk):
     # steps, the others 14) is flagged, and the other samples equal their single solves exactly
     # (no NaN poisoning): whole batch vmapped (None), one at a time (1, the CPU default),
     # and chunks of 2 with a remainder.
-    opts = SHORT.replace(max_steps=35)
+    opts = SINGLE
     Es = jnp.array([6.9e7, 6.9e9, 9e7])
     batch = jax.tree_util.tree_map(lambda v: jnp.stack([v] * 3), paper)
     batch = eqx.tree_at(lambda p: p.E, batch, Es)
@@ -145,12 +150,12 @@ def test_batch_with_shared_scalar_fields_equals_single(paper, chunk):
     y0s = jnp.array([0.03, 0.04])
     batch = eqx.tree_at(lambda p: (p.E, p.Y0), paper, (Es, y0s))
     out = sj.simulate_batch(
-        batch, sj.constant(20), chunk=chunk, options=SHORT, stepping="per-sample"
+        batch, sj.constant(20), chunk=chunk, options=SINGLE, stepping="per-sample"
     )
-    assert out.midspan_stress_total.shape == (2, 6)
+    assert out.midspan_stress_total.shape == (2, 6) and np.all(np.asarray(out.ok))
     for i in range(2):
         single = sj.simulate(
-            paper.replace(E=float(Es[i]), Y0=float(y0s[i])), sj.constant(20), options=SHORT
+            paper.replace(E=float(Es[i]), Y0=float(y0s[i])), sj.constant(20), options=SINGLE
         )
         peak = float(np.max(np.abs(single.midspan_stress_total)))
         np.testing.assert_allclose(

@@ -33,6 +33,19 @@ def _fn(paper, pulse, adjoint, rtol=None):
     return f
 
 
+def _jacobian_and_value(f):
+    """``jax.jacfwd(f)`` that also returns ``f``'s value: jacfwd is a jvp vmapped over the
+    basis directions, and its primal output (here the aux) is ``f``'s, so one compiled
+    program gives both (the tests below share the fixture's programs instead of compiling
+    their own)."""
+
+    def f_and_value(th):
+        y = f(th)
+        return y, y
+
+    return jax.jit(jax.jacfwd(f_and_value, has_aux=True))
+
+
 def _theta(paper):
     return jnp.stack([paper.E, paper.lam_bar, paper.Y0])
 
@@ -48,7 +61,8 @@ def jacobians(paper):
     out = {}
     th = _theta(paper)
     for name, pulse in PULSES.items():
-        sens = jax.jit(jax.jacfwd(_fn(paper, pulse, sj.ForwardSensitivity())))(th)
+        program = _jacobian_and_value(_fn(paper, pulse, sj.ForwardSensitivity()))
+        sens, value = program(th)
         fm = None
         if name == "half-sine":  # one pulse is enough for the comparison (compile time)
             fm = np.asarray(jax.jit(jax.jacfwd(_fn(paper, pulse, dfx.ForwardMode())))(th))
@@ -64,6 +78,8 @@ def jacobians(paper):
             f1, f2 = f_tight(th + e) - f_tight(th - e), f_tight(th + 2 * e) - f_tight(th - 2 * e)
             cols.append((8 * f1 - f2) / (12 * h))
         out[name] = (np.asarray(sens), fm, np.asarray(jnp.stack(cols, -1)))
+        out[name, "program"] = program
+        out[name, "value"] = np.asarray(value)
     return out
 
 
@@ -86,13 +102,15 @@ def test_sensitivity_agrees_with_forward_mode_autodiff(jacobians):
     assert np.all(_rel(sens, fm) < 1e-5), _rel(sens, fm)
 
 
-def test_forward_sensitivity_takes_the_forward_solves_steps(paper):
+def test_forward_sensitivity_takes_the_forward_solves_steps(paper, jacobians):
     # The step size is controlled on the state alone, so the augmented solve steps exactly
-    # as the forward solve does: the primal outputs of jvp are the forward solve's.
+    # as the forward solve does: the primal outputs of jvp are the forward solve's. (The
+    # fixture's jacfwd is that jvp, along the three basis directions; its primal output is
+    # kept, so no jvp program of its own is compiled here.)
     pulse = PULSES["constant"]
     f = _fn(paper, pulse, sj.ForwardSensitivity())
     th = _theta(paper)
-    y, _ = jax.jit(lambda t: jax.jvp(f, (t,), (jnp.ones(3) * t,)))(th)
+    y = jacobians["constant", "value"]
     # (another step sequence at rtol 1e-10 would differ by ~1e-10; measured 2e-12 of the
     # channels' peaks: round-off from a differently fused program)
     y, y0 = np.asarray(y), np.asarray(jax.jit(f)(th))
@@ -107,13 +125,18 @@ def test_moving_jump_falls_back_to_forward_mode(paper):
     # the decision is the pulse's: only a jump at t = 0 (the paper's onset) stays put
     assert pulse.jumps_after_start() and not PULSES["constant"].jumps_after_start()
     assert not PULSES["half-sine"].jumps_after_start()  # a slope jump: no impulse
+    # Identical Jacobian, shown as identical programs: the two jaxprs are equal, so they
+    # compile to one XLA program and give bit-for-bit the same Jacobian (a stronger form of
+    # comparing the values to rtol 1e-12, without compiling the second program, ~20 s).
     th = _theta(paper)
-    a = jax.jit(jax.jacfwd(_fn(paper, pulse, sj.ForwardSensitivity())))(th)
-    b = jax.jit(jax.jacfwd(_fn(paper, pulse, dfx.ForwardMode())))(th)
-    np.testing.assert_allclose(np.asarray(a), np.asarray(b), rtol=1e-12, atol=0)
+    traced = jax.jit(jax.jacfwd(_fn(paper, pulse, sj.ForwardSensitivity()))).trace(th)
+    fm = jax.make_jaxpr(jax.jacfwd(_fn(paper, pulse, dfx.ForwardMode())))(th)
+    assert str(traced.jaxpr) == str(fm)
+    a = np.asarray(traced.lower().compile()(th))
+    assert np.all(np.isfinite(a)) and np.all(np.max(np.abs(a), axis=1) > 0)
 
 
-def test_vmap_of_sensitivity_jacobian(paper):
+def test_vmap_of_sensitivity_jacobian(paper, jacobians):
     # A batch of Jacobians (the fits' multistart) is the per-sample Jacobians, to what
     # vmapping a solve changes: the batched loop's fused arithmetic moves the last bits of
     # the error estimate and so the accepted steps (values 2e-9 apart at rtol 1e-10, the
@@ -122,6 +145,6 @@ def test_vmap_of_sensitivity_jacobian(paper):
     jf = jax.jacfwd(_fn(paper, pulse, sj.ForwardSensitivity()))
     ths = jnp.stack([_theta(paper) * s for s in (0.9, 1.1)])
     batch = jax.jit(jax.vmap(jf))(ths)
-    one = jax.jit(jf)
+    one = jacobians["half-sine", "program"]  # the fixture's compiled jacfwd of this pulse
     for i in range(2):
-        assert np.all(_rel(np.asarray(batch[i]), np.asarray(one(ths[i]))) < 1e-7)
+        assert np.all(_rel(np.asarray(batch[i]), np.asarray(one(ths[i])[0])) < 1e-7)
