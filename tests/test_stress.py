@@ -181,15 +181,22 @@ def _peak(props):
     return jnp.max(sj.simulate(props, sj.constant(20), options=SMALL).max_stress) / 1e7
 
 
+@pytest.fixture(scope="module")
+def peak_grad(paper):
+    """jax.grad of the peak w.r.t. all the properties: one reverse-mode program for both
+    parameters below (each grad compiles its own forward and backward solve)."""
+    return jax.grad(_peak)(paper)
+
+
 @pytest.mark.parametrize("name", ["E", "Y0"])
-def test_peak_max_stress_gradient(paper, name):
+def test_peak_max_stress_gradient(paper, peak_grad, name):
     """jax.grad of the peak over time of max_stress against central differences (rel 1e-4:
     rtol 1e-12 makes the solve smooth in the parameter to ~1e-10 and the sqrt(eps) relative
     step's truncation error is ~1e-11; the peak is at the last time, 40 ms, still rising,
     and its station does not change within the step, checked below)."""
     x0 = float(getattr(paper, name))
     fn = lambda v: _peak(paper.replace(**{name: v}))  # noqa: E731
-    g = jax.grad(fn)(jnp.asarray(x0))
+    g = getattr(peak_grad, name)
     fd = finite_difference_jvp(fn, jnp.asarray(x0), jnp.asarray(1.0), scale=abs(x0))
     r = sj.simulate(paper, sj.constant(20), options=SMALL)
     assert int(jnp.argmax(r.max_stress)) == SMALL.n_save - 1
