@@ -82,25 +82,29 @@ def uq_small():
 # ---- scheduling -------------------------------------------------------------------------
 # `--dist loadfile` hands whole files to the workers in collection order, and a file handed
 # out last can leave the other worker idle for minutes (measured: 113 s of 1310 on two
-# workers). Handing out the longest files first (their measured total time, CI machine,
-# 2026-12-16; longest first is the classic list-scheduling rule) shortens the tail. The
-# order inside a file is kept.
+# workers). Handing out the longest files first (longest first is the classic
+# list-scheduling rule) shortens the tail. The order inside a file is kept. Estimated
+# total seconds per file, -n 0 on the CI machine (2026-12-16): the previous measurement
+# less this session's measured savings (test_tangent 181 -> ~137: 208 -> 158 s under the
+# same load; test_stress 166 -> ~146: -20 s on its gradient tests; test_model_gradients
+# 295 -> ~275: two forward compiles fewer), the others as measured before.
 _LONGEST_FIRST = (
-    "test_model_gradients.py",
-    "test_fit.py",
-    "test_tangent.py",
-    "test_model_dynamics.py",
-    "test_stress.py",
-    "test_reference_fd.py",
-    "test_cli.py",
-    "test_notebooks.py",
-    "test_seat.py",
-    "test_posterior.py",
-    "test_refinements.py",
-    "test_uq.py",
-    "test_packed.py",
-    "test_profiles.py",
-    "test_eccentricity.py",
+    "test_model_gradients.py",  # ~275
+    "test_fit.py",  # 233
+    "test_model_dynamics.py",  # 172
+    "test_reference_fd.py",  # 153
+    "test_stress.py",  # ~146
+    "test_tangent.py",  # ~137
+    "test_cli.py",  # 133
+    "test_notebooks.py",  # 133
+    "test_seat.py",  # 118
+    "test_posterior.py",  # 108
+    "test_refinements.py",  # 107
+    "test_uq.py",  # 88
+    "test_packed.py",  # 75
+    "test_profiles.py",  # 73
+    "test_eccentricity.py",  # 66
+    "test_pulses.py",  # ~42
 )
 
 
