@@ -12,16 +12,21 @@ jax.config.update("jax_enable_x64", True)
 jax.config.update("jax_numpy_rank_promotion", "raise")
 jax.config.update("jax_numpy_dtype_promotion", "strict")
 
-# ---- one persistent compilation cache per test run ----------------------------------------
-# Most of the suite's time is compiling. Many tests build the same XLA program again: a new
-# jax.jit/jax.grad wrapper around the same solve, the same CLI run in another file, a grad
-# traced eagerly twice. JAX's persistent cache keys programs by their HLO, so with it each
-# distinct program is compiled once per run, across tests, files and the xdist workers
-# (tracing is not cached). The folder is new for each run and removed after it: no test
-# depends on a warm cache, and the user's own cache (the CLI's ~/.cache/spinejax/jax, which
-# spinejax._cli.main turns on for in-process CLI calls) is neither read nor written: its
-# SPINEJAX_CACHE_DIR points here too. The controller creates the folder before the workers
-# start; they inherit it through the environment.
+# ---- the CLI's compilation cache: one new folder per test run ----------------------------
+# spinejax._cli.main turns on JAX's persistent compilation cache (enable_compilation_cache,
+# default ~/.cache/spinejax/jax) for the rest of the process, so the in-process CLI, fit and
+# posterior tests used to switch their xdist worker to the user's home cache: those tests,
+# and every later file on that worker, read a warm home cache and wrote into it. Its
+# SPINEJAX_CACHE_DIR points instead at a folder made for this run (by the controller, before
+# the workers start; they inherit it through the environment) and removed after it: no test
+# depends on a warm cache, and the user's cache is neither read nor written. Measured, this
+# changes no time: JAX stores no program with a host callback, which equinox's runtime
+# checks are (EQX_ON_ERROR is left at its default here), so nearly all solves, grads and
+# jacfwds are not stored, and only small programs were found in the home cache (test_cli.py
+# -n 0: 32 hits saving 0.1 s of compile with the warm home cache, 172 s; 188 s with the new
+# folder, within this machine's noise). For the same reason a persistent cache switched on
+# for the whole suite would save nothing measurable (measured in test_model_gradients.py
+# and test_tangent.py: 0.1 s); it is not.
 _RUN_CACHE = "SPINEJAX_TEST_RUN_CACHE"
 if _RUN_CACHE not in os.environ:
     os.environ[_RUN_CACHE] = tempfile.mkdtemp(prefix="spinejax-test-jax-cache-")
@@ -29,10 +34,6 @@ if _RUN_CACHE not in os.environ:
 else:
     _OWN_CACHE = False
 os.environ["SPINEJAX_CACHE_DIR"] = os.environ[_RUN_CACHE]
-os.environ.pop("SPINEJAX_NO_CACHE", None)
-jax.config.update("jax_compilation_cache_dir", os.environ[_RUN_CACHE])
-jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
-jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
 
 
 def pytest_unconfigure(config):
