@@ -87,10 +87,10 @@ def uq_small():
 # list-scheduling rule) shortens the tail. The order inside a file is kept. Estimated
 # total seconds per file, -n 0 on the CI machine (2026-12-16): the previous measurement
 # less this session's measured savings (test_tangent 181 -> ~137: 208 -> 158 s under the
-# same load; test_stress 166 -> ~146: -20 s on its gradient tests; test_model_gradients
-# 295 -> ~275: two forward compiles fewer), the others as measured before.
+# same load; test_stress 166 -> ~146: -20 s on its gradient tests), the others as measured
+# before (test_model_gradients: three small compiles fewer, no measurable change).
 _LONGEST_FIRST = (
-    "test_model_gradients.py",  # ~275
+    "test_model_gradients.py",  # 295
     "test_fit.py",  # 233
     "test_model_dynamics.py",  # 172
     "test_reference_fd.py",  # 153
