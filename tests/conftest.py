@@ -1,3 +1,7 @@
+import os
+import shutil
+import tempfile
+
 import jax
 import pytest
 
@@ -7,6 +11,34 @@ import pytest
 jax.config.update("jax_enable_x64", True)
 jax.config.update("jax_numpy_rank_promotion", "raise")
 jax.config.update("jax_numpy_dtype_promotion", "strict")
+
+# ---- the CLI's compilation cache: one new folder per test run ----------------------------
+# spinejax._cli.main turns on JAX's persistent compilation cache (enable_compilation_cache,
+# default ~/.cache/spinejax/jax) for the rest of the process, so the in-process CLI, fit and
+# posterior tests used to switch their xdist worker to the user's home cache: those tests,
+# and every later file on that worker, read a warm home cache and wrote into it. Its
+# SPINEJAX_CACHE_DIR points instead at a folder made for this run (by the controller, before
+# the workers start; they inherit it through the environment) and removed after it: no test
+# depends on a warm cache, and the user's cache is neither read nor written. Measured, this
+# changes no time: JAX stores no program with a host callback, which equinox's runtime
+# checks are (EQX_ON_ERROR is left at its default here), so nearly all solves, grads and
+# jacfwds are not stored, and only small programs were found in the home cache (test_cli.py
+# -n 0: 32 hits saving 0.1 s of compile with the warm home cache, 172 s; 188 s with the new
+# folder, within this machine's noise). For the same reason a persistent cache switched on
+# for the whole suite would save nothing measurable (measured in test_model_gradients.py
+# and test_tangent.py: 0.1 s); it is not.
+_RUN_CACHE = "SPINEJAX_TEST_RUN_CACHE"
+if _RUN_CACHE not in os.environ:
+    os.environ[_RUN_CACHE] = tempfile.mkdtemp(prefix="spinejax-test-jax-cache-")
+    _OWN_CACHE = True
+else:
+    _OWN_CACHE = False
+os.environ["SPINEJAX_CACHE_DIR"] = os.environ[_RUN_CACHE]
+
+
+def pytest_unconfigure(config):
+    if _OWN_CACHE:
+        shutil.rmtree(os.environ[_RUN_CACHE], ignore_errors=True)
 
 
 @pytest.fixture(scope="session")
@@ -51,25 +83,29 @@ def uq_small():
 # ---- scheduling -------------------------------------------------------------------------
 # `--dist loadfile` hands whole files to the workers in collection order, and a file handed
 # out last can leave the other worker idle for minutes (measured: 113 s of 1310 on two
-# workers). Handing out the longest files first (their measured total time, CI machine,
-# 2026-12-16; longest first is the classic list-scheduling rule) shortens the tail. The
-# order inside a file is kept.
+# workers). Handing out the longest files first (longest first is the classic
+# list-scheduling rule) shortens the tail. The order inside a file is kept. Estimated
+# total seconds per file, -n 0 on the CI machine (2026-12-16): the previous measurement
+# less this session's measured savings (test_tangent 181 -> ~137: 208 -> 158 s under the
+# same load; test_stress 166 -> ~146: -20 s on its gradient tests), the others as measured
+# before (test_model_gradients: three small compiles fewer, no measurable change).
 _LONGEST_FIRST = (
-    "test_model_gradients.py",
-    "test_fit.py",
-    "test_tangent.py",
-    "test_model_dynamics.py",
-    "test_stress.py",
-    "test_reference_fd.py",
-    "test_cli.py",
-    "test_notebooks.py",
-    "test_seat.py",
-    "test_posterior.py",
-    "test_refinements.py",
-    "test_uq.py",
-    "test_packed.py",
-    "test_profiles.py",
-    "test_eccentricity.py",
+    "test_model_gradients.py",  # 295
+    "test_fit.py",  # 233
+    "test_model_dynamics.py",  # 172
+    "test_reference_fd.py",  # 153
+    "test_stress.py",  # ~146
+    "test_tangent.py",  # ~137
+    "test_cli.py",  # 133
+    "test_notebooks.py",  # 133
+    "test_seat.py",  # 118
+    "test_posterior.py",  # 108
+    "test_refinements.py",  # 107
+    "test_uq.py",  # 88
+    "test_packed.py",  # 75
+    "test_profiles.py",  # 73
+    "test_eccentricity.py",  # 66
+    "test_pulses.py",  # ~42
 )
 
 
