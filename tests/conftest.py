@@ -99,6 +99,7 @@ _LONGEST_FIRST = (
     "test_cli.py",  # 133
     "test_notebooks.py",  # 133
     "test_seat.py",  # 118
+    "test_exact.py",  # ~118 (new this session, measured alone)
     "test_posterior.py",  # 108
     "test_refinements.py",  # 107
     "test_uq.py",  # 88
