@@ -46,13 +46,13 @@ so steps grow like N^2; the default 128 segments differ from 256 by at most 4.7e
 
 from __future__ import annotations
 
-import diffrax as dfx
 import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
 
+from ._outputs import make_response
 from ._response import Response
 from ._stress import span_maxima
 from ._tangent import integrate
@@ -213,21 +213,19 @@ def solve_exact(
     ts_nd = ts.astype(dtype) / tunit
     z0 = jnp.zeros(2 * (2 * n_segments - 1) + 3, dtype)
     args = (ch, pulse, tunit, aunit)
-    jumps = pulse.jump_times()
-    jump_ts = jnp.stack([jnp.asarray(j, dtype) for j in jumps]) / tunit if jumps else None
     ys, result, num_steps = integrate(
         vector_field,
         args,
         z0,
         ts_nd,
-        jump_ts,
         rtol,
         atol,
+        pulse=pulse,
+        tunit=tunit,
         solver=solver,
         max_steps=max_steps,
         adjoint=adjoint,
         dt0=dt0,
-        sensitivity_ok=not pulse.jumps_after_start(),
     )
     obs = jax.vmap(lambda t, z: _observe(ch, pulse, tunit, aunit, t, z))(ts_nd, ys)
     r, E, F = props.r, props.E, props.force_unit
@@ -273,15 +271,10 @@ def solve_exact(
         axial_coords=obs["dX"],
         bending_coords=obs["dY"],
     )
-    finite = jnp.all(jnp.stack([jnp.all(jnp.isfinite(v)) for k, v in out.items() if k != "t"]))
-    return Response(
-        **out,
-        fields_x=x_field if fields else None,
-        deflection_field=r * on_field(obs["dy_field"]) if fields else None,
-        force_field=F * on_field(obs["P_field"]) if fields else None,
-        stress_field=on_field(sig_a_field + jnp.abs(sig_b_field)) if fields else None,
-        result=jnp.asarray(result._value, jnp.int32),
-        num_steps=jnp.asarray(num_steps),
-        ok=(result == dfx.RESULTS.successful) & finite,
-        kinematics="exact",
+    field_of = dict(
+        fields_x=x_field,
+        deflection_field=r * on_field(obs["dy_field"]),
+        force_field=F * on_field(obs["P_field"]),
+        stress_field=on_field(sig_a_field + jnp.abs(sig_b_field)),
     )
+    return make_response(out, field_of if fields else None, result, num_steps, "exact")

@@ -209,17 +209,33 @@ def outputs(props, modal, pulse, ts, ys, result, num_steps, *, config, n_field, 
         axial_coords=obs["W"],
         bending_coords=obs["Y"],
     )
-    finite = jnp.all(jnp.stack([jnp.all(jnp.isfinite(v)) for k, v in out.items() if k != "t"]))
-    success = result == dfx.RESULTS.successful
-    resp = Response(
-        **out,
-        fields_x=x_field if fields else None,
-        deflection_field=r * obs["y_field"] if fields else None,
-        force_field=F * obs["P_field"] if fields else None,
-        stress_field=sig_a_field + jnp.abs(sig_b_field) if fields else None,
+    field_of = dict(
+        fields_x=x_field,
+        deflection_field=r * obs["y_field"],
+        force_field=F * obs["P_field"],
+        stress_field=sig_a_field + jnp.abs(sig_b_field),
+    )
+    return make_response(out, field_of if fields else None, result, num_steps, "moderate")
+
+
+FIELD_NAMES = ("fields_x", "deflection_field", "force_field", "stress_field")
+
+
+def make_response(
+    channels: dict, fields: dict | None, result, num_steps, kinematics: str
+) -> Response:
+    """The ``Response`` of one solve: its ``channels`` (every name of ``CHANNELS`` and
+    ``t``), the span ``fields`` (``fields_x``, ``deflection_field``, ``force_field``,
+    ``stress_field``; None: not kept), the diffrax ``result`` and step count; ``ok`` when
+    the solve succeeded and every channel is finite."""
+    finite = jnp.all(jnp.stack([jnp.all(jnp.isfinite(v)) for k, v in channels.items() if k != "t"]))
+    return Response(
+        **channels,
+        **(
+            fields or dict.fromkeys(("fields_x", "deflection_field", "force_field", "stress_field"))
+        ),
         result=jnp.asarray(result._value, jnp.int32),
         num_steps=jnp.asarray(num_steps),
-        ok=success & finite,
-        kinematics="moderate",
+        ok=(result == dfx.RESULTS.successful) & finite,
+        kinematics=kinematics,
     )
-    return resp

@@ -69,21 +69,19 @@ def _solve_core(
     ts_nd = ts.astype(dtype) / tunit
     state0 = initial_state(modal)
     args = (modal, pulse, tunit, aunit)
-    jumps = pulse.jump_times()
-    jump_ts = jnp.stack([jnp.asarray(j, dtype) for j in jumps]) / tunit if jumps else None
     ys, result, num_steps = integrate(
         vector_field,
         args,
         state0,
         ts_nd,
-        jump_ts,
         rtol,
         atol,
+        pulse=pulse,
+        tunit=tunit,
         solver=solver,
         max_steps=max_steps,
         adjoint=adjoint,
         dt0=dt0,
-        sensitivity_ok=not pulse.jumps_after_start(),
     )
     return outputs(
         props,

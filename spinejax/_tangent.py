@@ -99,20 +99,25 @@ def integrate(
     args: Any,
     y0: jax.Array,
     ts_nd: jax.Array,
-    jump_ts: jax.Array | None,
     rtol,
     atol,
     *,
+    pulse,
+    tunit,
     solver: dfx.AbstractSolver,
     max_steps: int,
     adjoint: dfx.AbstractAdjoint,
     dt0=None,
-    sensitivity_ok: bool = True,
 ):
-    """Solve y' = field(t, y, args) from ``y0`` and save at ``ts_nd``: (ys (T, n), diffrax
-    result, step count). With a ``ForwardSensitivity`` adjoint (and ``sensitivity_ok``), the
-    jvp of the saved states is the sensitivity equations' (module docstring); otherwise it
-    is diffrax's own through ``adjoint``."""
+    """Solve y' = field(t, y, args) in non-dimensional time (t [s] / ``tunit``) from ``y0``
+    and save at ``ts_nd``: (ys (T, n), diffrax result, step count). The steps are clipped
+    at the ``pulse``'s jump times. With a ``ForwardSensitivity`` adjoint (and a pulse with
+    no jump after t = 0), the jvp of the saved states is the sensitivity equations' (module
+    docstring); otherwise it is diffrax's own through ``adjoint``."""
+    jumps = pulse.jump_times()
+    dtype = ts_nd.dtype
+    jump_ts = jnp.stack([jnp.asarray(j, dtype) for j in jumps]) / tunit if jumps else None
+    sensitivity_ok = not pulse.jumps_after_start()
     opts = dict(solver=solver, max_steps=max_steps, dt0=dt0)
     if not (isinstance(adjoint, ForwardSensitivity) and sensitivity_ok):
         return _diffeqsolve(

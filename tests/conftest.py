@@ -2,8 +2,23 @@ import os
 import shutil
 import tempfile
 
-import jax
 import pytest
+
+# ---- XLA's CPU compiler, set for a compile-bound suite (before JAX starts a backend) ----
+# Most of this suite's time is XLA compiling solves (~6-8 s a program on the 2-core CI VM;
+# a test that runs 5 programs for a few ms each is ~50 s of compiling). Two flags cut that:
+# the classic loop emitters instead of the new MLIR fusion emitters, and LLVM's optimisation
+# level 0. Measured on that VM with the same tests: test_model_gradients.py's vmap-of-grad
+# 84.5 -> 46.5 s, test_exact.py 67.7 -> 45.6 s (its 128-segment solves run longer, and still
+# gain); a 32/32-mode solve compiles in 2.2 s instead of 7.2 s and runs 1.6x slower. The
+# programs are the same HLO: IEEE arithmetic without fast-math either way (XLA's default),
+# so every tolerance below means what it says. The library and the CLI keep XLA's defaults
+# (benchmarks/ measure those); a user's own XLA_FLAGS come first and are kept.
+TEST_XLA_FLAGS = "--xla_cpu_use_fusion_emitters=false --xla_backend_optimization_level=0"
+if "xla_backend_optimization_level" not in os.environ.get("XLA_FLAGS", ""):
+    os.environ["XLA_FLAGS"] = f"{os.environ.get('XLA_FLAGS', '')} {TEST_XLA_FLAGS}".strip()
+
+import jax  # noqa: E402
 
 # Strict mode: the science is float64, silent rank promotion hides shape bugs, and strict
 # dtype promotion makes every mixing of dtypes (a float32 batch meeting a float64 constant,

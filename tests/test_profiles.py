@@ -207,3 +207,32 @@ def test_coupled_frequency_jump_is_detected():
     res = fit(prob.replace(scalars=scal), **opts)
     assert "identifiable" not in res.verdict.values()
     assert "not smooth" in res.evidence["lam_bar"]
+
+
+def test_levenberg_marquardt_gets_the_jacobian_as_a_matrix():
+    # The LM fits hand optimistix the residual's Jacobian formed once per point (jacfwd
+    # inside a custom vjp, jac="bwd"). Its reverse-mode Jacobian must be jacfwd's exactly
+    # (the same numbers, moved), the value the residual's; and LM must still solve a
+    # nonlinear problem: Rosenbrock's residuals from (-1.2, 1) reach (1, 1) (chi^2 to
+    # round-off; rtol 1e-9 in z).
+    import jax
+
+    from spinejax._fit.optimise import _materialised, levenberg_marquardt
+
+    def rosen(z, a):
+        return jnp.stack([a * (z[1] - z[0] ** 2), 1.0 - z[0], 0.1 * jnp.sin(z[0] * z[1])])
+
+    z = jnp.asarray([0.3, -0.7])
+    a = jnp.asarray(10.0)
+    np.testing.assert_array_equal(_materialised(z, rosen, a), rosen(z, a))
+    np.testing.assert_allclose(
+        jax.jacrev(lambda zz: _materialised(zz, rosen, a))(z),
+        jax.jacfwd(lambda zz: rosen(zz, a))(z),
+        rtol=0,
+        atol=1e-15,
+    )
+    zs, chi2, ok = levenberg_marquardt(
+        lambda z, a: rosen(z, a)[:2], jnp.asarray([-1.2, 1.0]), 100, a
+    )
+    assert bool(ok) and float(chi2) < 1e-20
+    np.testing.assert_allclose(zs, [1.0, 1.0], atol=1e-9)

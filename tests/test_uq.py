@@ -495,9 +495,8 @@ def test_two_devices_equal_one_device(tmp_path, uq_small):
     (tmp_path / "s.toml").write_text(text)
     np.save(tmp_path / "x.npy", x)
     (tmp_path / "run.py").write_text(_SHARD_SCRIPT)
-    env = dict(
-        os.environ, XLA_FLAGS="--xla_force_host_platform_device_count=2", JAX_PLATFORMS="cpu"
-    )
+    flags = f"{os.environ.get('XLA_FLAGS', '')} --xla_force_host_platform_device_count=2"
+    env = dict(os.environ, XLA_FLAGS=flags.strip(), JAX_PLATFORMS="cpu")
     r = subprocess.run(
         [
             sys.executable,

@@ -28,14 +28,45 @@ from .problem import Problem, Residuals
 METHODS = ("lm", "adam")
 
 
+@eqx.filter_custom_vjp
+def _materialised(z, fn, args):
+    return fn(z, args)
+
+
+@_materialised.def_fwd
+def _materialised_fwd(perturbed, z, fn, args):
+    del perturbed
+    J, r = jax.jacfwd(lambda zz: (lambda y: (y, y))(fn(zz, args)), has_aux=True)(z)
+    return r, J
+
+
+@_materialised.def_bwd
+def _materialised_bwd(J, ct, perturbed, z, fn, args):
+    del perturbed, z, fn, args
+    return ct @ J
+
+
 def levenberg_marquardt(
     fn: Callable[..., Array], z0: Float[Array, " k"], max_steps: int, args=None
 ) -> tuple[Float[Array, " k"], Float[Array, ""], Bool[Array, ""]]:
     """Minimise sum(fn(z, args)^2) from ``z0`` by optimistix's Levenberg-Marquardt (rtol
-    1e-9, atol 1e-12, at most ``max_steps``). Returns (z, chi^2 at z, converged flag)."""
+    1e-9, atol 1e-12, at most ``max_steps``). Returns (z, chi^2 at z, converged flag).
+
+    The residual's Jacobian is formed once per point tried, by ``jax.jacfwd`` (one
+    forward-sensitivity solve with k tangent columns), and handed to the solver as a matrix
+    (``jac="bwd"`` through a custom vjp that multiplies by it). With optimistix's default
+    (``jac="fwd"``: a linearisation, applied lazily) every step re-ran the tangent solve
+    twice more: once for the trust region's predicted reduction J dz, once to materialise
+    J for the damped step's QR."""
     solver = optx.LevenbergMarquardt(rtol=1e-9, atol=1e-12)
     sol = optx.least_squares(
-        lambda z, a: fn(z, a), solver, z0, args=args, max_steps=max_steps, throw=False
+        lambda z, a: _materialised(z, fn, a),
+        solver,
+        z0,
+        args=args,
+        max_steps=max_steps,
+        throw=False,
+        options={"jac": "bwd"},
     )
     r = fn(sol.value, args)
     return sol.value, jnp.sum(r**2), sol.result == optx.RESULTS.successful
@@ -82,6 +113,12 @@ class Batch(NamedTuple):
     valid: np.ndarray
 
 
+def _held_residual(z, args):
+    """The residual with component i held at v: args = (res, mask (k,), v, data)."""
+    res, mask, v, d = args
+    return res(jnp.where(mask, v, z), d)
+
+
 @eqx.filter_jit
 def _solve_chunk(res, z0, held, held_value, data, max_steps, method, learning_rate):
     k = z0.shape[-1]
@@ -89,14 +126,13 @@ def _solve_chunk(res, z0, held, held_value, data, max_steps, method, learning_ra
     def one(z0, i, v, d):
         mask = jnp.arange(k, dtype=i.dtype) == i  # i = -1: nothing held
 
-        def fn(z, a=None):
-            return res(jnp.where(mask, v, z), d)
-
         start = jnp.where(mask, v, z0)
         if method == "lm":
-            z, c, ok = levenberg_marquardt(fn, start, max_steps)
+            z, c, ok = levenberg_marquardt(_held_residual, start, max_steps, (res, mask, v, d))
         else:
-            z, c, ok = adam(fn, start, max_steps, learning_rate)
+            z, c, ok = adam(
+                lambda z: _held_residual(z, (res, mask, v, d)), start, max_steps, learning_rate
+            )
         z = jnp.where(mask, v, z)
 
         def both(zz):
