@@ -66,14 +66,20 @@ def jacobians(paper):
         fm = None
         if name == "half-sine":  # one pulse is enough for the comparison (compile time)
             fm = np.asarray(jax.jit(jax.jacfwd(_fn(paper, pulse, dfx.ForwardMode())))(th))
-        # fourth-order central differences of solves at rtol 1e-12 with a step of 1e-4 of
-        # each parameter: truncation O(h^4) ~ 1e-16, the solver's noise amplified by 1/h
-        # ~ 1e-8 (the two-point rule needs h ~ 1e-5 for E and lam_bar, whose columns are
-        # curved, but its noise at 1e-5 is 3.6e-6 in the Y0 column)
+        # fourth-order central differences of solves at rtol 1e-12, truncation O(h^4), plus
+        # the solver's noise (its step choices move with the parameters) amplified by 1/h.
+        # A step of 1e-4 of E and lam_bar: they move the time unit, so the constant pulse's
+        # wave front sweeps across the saved times and their columns are sharply curved
+        # (at 1e-3 the truncation reaches 7e-4 of a column's peak). Y0 only scales the bow,
+        # a smooth dependence: 1e-3 there, because at 1e-4 the noise reached 1.4e-6 (XLA's
+        # default compile) to 4.8e-6 (this suite's -O0, other round-off and so other step
+        # choices) of the head force's Y0 column, while the sensitivity Jacobian itself moved
+        # by 3e-11 between the two; at 1e-3 it is <= 3.4e-7 under both. (The two-point rule
+        # would need h ~ 1e-5 for E and lam_bar, and its noise there is worse still.)
         f_tight = jax.jit(_fn(paper, pulse, None, rtol=1e-12))
         cols = []
         for i in range(3):
-            h = 1e-4 * th[i]
+            h = (1e-4, 1e-4, 1e-3)[i] * th[i]
             e = jnp.zeros(3).at[i].set(h)
             f1, f2 = f_tight(th + e) - f_tight(th - e), f_tight(th + 2 * e) - f_tight(th - 2 * e)
             cols.append((8 * f1 - f2) / (12 * h))
@@ -88,7 +94,8 @@ def test_sensitivity_jacobian_matches_central_differences(jacobians, pulse):
     # The sensitivity equations ride on the state's step sequence (rtol 1e-10) without an
     # error control of their own, so the tangent's error is of the order of the state's,
     # grown by the ~100 steps; 2e-6 of each column's peak bounds that and the central
-    # difference's own error (measured: 1e-9 to 5e-7 at these settings).
+    # difference's own error (measured: 1e-11 to 1.0e-6 at these settings; the largest is
+    # the half-sine's head force in lam_bar, as large under either compile, see above).
     sens, _, fd = jacobians[pulse]
     assert np.all(_rel(sens, fd) < 2e-6), _rel(sens, fd)
 
