@@ -6,16 +6,19 @@ import pytest
 
 # ---- XLA's CPU compiler, set for a compile-bound suite (before JAX starts a backend) ----
 # Most of this suite's time is XLA compiling solves (~6-8 s a program on the 2-core CI VM;
-# a test that runs 5 programs for a few ms each is ~50 s of compiling). Two flags cut that:
-# the classic loop emitters instead of the new MLIR fusion emitters, and LLVM's optimisation
-# level 0. Measured on that VM with the same tests: test_model_gradients.py's vmap-of-grad
-# 84.5 -> 46.5 s, test_exact.py 67.7 -> 45.6 s (its 128-segment solves run longer, and still
-# gain); a 32/32-mode solve compiles in 2.2 s instead of 7.2 s and runs 1.6x slower. The
-# programs are the same HLO: IEEE arithmetic without fast-math either way (XLA's default),
-# so every tolerance below means what it says. The library and the CLI keep XLA's defaults
-# (benchmarks/ measure those); a user's own XLA_FLAGS come first and are kept.
-TEST_XLA_FLAGS = "--xla_cpu_use_fusion_emitters=false --xla_backend_optimization_level=0"
-if "xla_backend_optimization_level" not in os.environ.get("XLA_FLAGS", ""):
+# a test that runs 5 programs for a few ms each is ~50 s of compiling). Two flags cut that
+# without slowing what the programs do: the classic loop emitters instead of the new MLIR
+# fusion emitters, and LLVM without its expensive passes. Measured on that VM with the same
+# tests: test_model_gradients.py's vmap-of-grad 84.5 -> 54 s, test_exact.py 67.7 -> 57 s;
+# a 32/32-mode solve compiled in 3.7 s instead of 6.1 s and ran in 66 ms against 63 ms.
+# (LLVM -O0 compiles faster still, 46.5 and 45.6 s there, but runs 1.6x slower, and the
+# runtime-bound tests paid for it: the NUTS posterior and the coverage study took 170 s with
+# these flags and more than 280 s with -O0, side by side.) The programs are the same HLO in
+# IEEE arithmetic without fast-math either way (XLA's default), so every tolerance below
+# means what it says. The library, the CLI and benchmarks/ keep XLA's defaults; a user's own
+# XLA_FLAGS come first and are kept.
+TEST_XLA_FLAGS = "--xla_cpu_use_fusion_emitters=false --xla_llvm_disable_expensive_passes=true"
+if "xla_cpu_use_fusion_emitters" not in os.environ.get("XLA_FLAGS", ""):
     os.environ["XLA_FLAGS"] = f"{os.environ.get('XLA_FLAGS', '')} {TEST_XLA_FLAGS}".strip()
 
 import jax  # noqa: E402
@@ -104,24 +107,23 @@ def uq_small():
 # less this session's measured savings (test_tangent 181 -> ~137: 208 -> 158 s under the
 # same load; test_stress 166 -> ~146: -20 s on its gradient tests), the others as measured
 # before (test_model_gradients: three small compiles fewer, no measurable change).
-_LONGEST_FIRST = (
-    "test_model_gradients.py",  # 295
-    "test_fit.py",  # 233
-    "test_model_dynamics.py",  # 172
-    "test_reference_fd.py",  # 153
-    "test_stress.py",  # ~146
-    "test_tangent.py",  # ~137
-    "test_cli.py",  # 133
-    "test_notebooks.py",  # 133
-    "test_seat.py",  # 118
-    "test_exact.py",  # ~118 (new this session, measured alone)
-    "test_posterior.py",  # 108
-    "test_refinements.py",  # 107
-    "test_uq.py",  # 88
-    "test_packed.py",  # 75
-    "test_profiles.py",  # 73
-    "test_eccentricity.py",  # 66
-    "test_pulses.py",  # ~42
+_LONGEST_FIRST = (  # seconds each file took in a full run (2 workers, -O0 compile flags)
+    "test_fit.py",  # 389
+    "test_posterior.py",  # 337 (NUTS: runtime-bound)
+    "test_reference_fd.py",  # 164
+    "test_notebooks.py",  # 140
+    "test_model_gradients.py",  # 130
+    "test_cli.py",  # 129
+    "test_stress.py",  # 115
+    "test_uq.py",  # 106
+    "test_tangent.py",  # 77
+    "test_model_dynamics.py",  # 77
+    "test_packed.py",  # 69
+    "test_refinements.py",  # 65
+    "test_exact.py",  # 60
+    "test_seat.py",  # 47
+    "test_profiles.py",  # 46
+    "test_eccentricity.py",  # 31
 )
 
 
