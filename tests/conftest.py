@@ -6,19 +6,19 @@ import pytest
 
 # ---- XLA's CPU compiler, set for a compile-bound suite (before JAX starts a backend) ----
 # Most of this suite's time is XLA compiling solves (~6-8 s a program on the 2-core CI VM;
-# a test that runs 5 programs for a few ms each is ~50 s of compiling). Two flags cut that
-# without slowing what the programs do: the classic loop emitters instead of the new MLIR
-# fusion emitters, and LLVM without its expensive passes. Measured on that VM with the same
-# tests: test_model_gradients.py's vmap-of-grad 84.5 -> 54 s, test_exact.py 67.7 -> 57 s;
-# a 32/32-mode solve compiled in 3.7 s instead of 6.1 s and ran in 66 ms against 63 ms.
-# (LLVM -O0 compiles faster still, 46.5 and 45.6 s there, but runs 1.6x slower, and the
-# runtime-bound tests paid for it: the NUTS posterior and the coverage study took 170 s with
-# these flags and more than 280 s with -O0, side by side.) The programs are the same HLO in
-# IEEE arithmetic without fast-math either way (XLA's default), so every tolerance below
-# means what it says. The library, the CLI and benchmarks/ keep XLA's defaults; a user's own
-# XLA_FLAGS come first and are kept.
-TEST_XLA_FLAGS = "--xla_cpu_use_fusion_emitters=false --xla_llvm_disable_expensive_passes=true"
-if "xla_cpu_use_fusion_emitters" not in os.environ.get("XLA_FLAGS", ""):
+# a test that runs 5 programs for a few ms each is ~50 s of compiling). Two flags cut that:
+# the classic loop emitters instead of the new MLIR fusion emitters, and LLVM's optimisation
+# level 0. Measured on that VM with the same tests: test_model_gradients.py's vmap-of-grad
+# 84.5 -> 46.5 s, test_exact.py 67.7 -> 45.6 s; a 32/32-mode solve compiles in 2.2 s
+# instead of 7.2 s and runs 1.6x slower, so the runtime-bound tests (the NUTS posterior,
+# the coverage study) run slower, and the clean-clone CI still went from 34 to 21.5 min.
+# (Classic emitters without LLVM's expensive passes keep the run time, but compiled slower
+# and the whole CI was slower with them.) The programs are the same HLO in IEEE arithmetic
+# without fast-math either way (XLA's default), so every tolerance below means what it
+# says. The library, the CLI and benchmarks/ keep XLA's defaults; a user's own XLA_FLAGS
+# come first and are kept.
+TEST_XLA_FLAGS = "--xla_cpu_use_fusion_emitters=false --xla_backend_optimization_level=0"
+if "xla_backend_optimization_level" not in os.environ.get("XLA_FLAGS", ""):
     os.environ["XLA_FLAGS"] = f"{os.environ.get('XLA_FLAGS', '')} {TEST_XLA_FLAGS}".strip()
 
 import jax  # noqa: E402

@@ -72,7 +72,7 @@ def jacobians(paper):
         # wave front sweeps across the saved times and their columns are sharply curved
         # (at 1e-3 the truncation reaches 7e-4 of a column's peak). Y0 only scales the bow,
         # a smooth dependence: 1e-3 there, because at 1e-4 the noise reached 1.4e-6 (XLA's
-        # default compile) to 4.8e-6 (this suite's -O0, other round-off and so other step
+        # default compile) to 4.8e-6 (LLVM -O0: other round-off, so other step
         # choices) of the head force's Y0 column, while the sensitivity Jacobian itself moved
         # by 3e-11 between the two; at 1e-3 it is <= 3.4e-7 under both. (The two-point rule
         # would need h ~ 1e-5 for E and lam_bar, and its noise there is worse still.)
