@@ -231,9 +231,7 @@ def make_response(
     finite = jnp.all(jnp.stack([jnp.all(jnp.isfinite(v)) for k, v in channels.items() if k != "t"]))
     return Response(
         **channels,
-        **(
-            fields or dict.fromkeys(("fields_x", "deflection_field", "force_field", "stress_field"))
-        ),
+        **(fields or dict.fromkeys(FIELD_NAMES)),
         result=jnp.asarray(result._value, jnp.int32),
         num_steps=jnp.asarray(num_steps),
         ok=(result == dfx.RESULTS.successful) & finite,

@@ -245,19 +245,26 @@ def time_column_scale(header_name: str, where: str) -> float:
     return TIME_COLUMNS[name]
 
 
+def written_unit(written: Any) -> pint.Unit | None:
+    """The unit a value was written in (``'10000 psi'`` or ``10000 * ureg.psi`` -> psi);
+    None for a bare number, a dimensionless value or text that does not parse."""
+    if isinstance(written, pint.Quantity):
+        unit = written.units
+    elif isinstance(written, str) and not _is_number(written):
+        try:
+            unit = _parse(written, "value").units
+        except UnitError:
+            return None
+    else:
+        return None
+    return None if str(unit) == "dimensionless" else unit
+
+
 def in_user_unit(value_si: float, written: Any, kind: str) -> str:
     """``value_si`` shown in the unit the user wrote ``written`` in (``'-0.18 in**2'`` ->
     ``'-0.18 in**2'``), for error messages; SI with its label when ``written`` has no unit."""
-    unit = None
-    if isinstance(written, pint.Quantity):
-        unit = written.units
-    elif isinstance(written, str):
-        try:
-            q = _parse(written, "value")
-            unit = q.units
-        except UnitError:
-            unit = None
-    if unit is not None and str(unit) != "dimensionless":
+    unit = written_unit(written)
+    if unit is not None:
         try:
             v = ureg.Quantity(value_si, _SI[kind]).to(unit).magnitude
             return f"{v:.6g} {unit:~C}"
@@ -278,15 +285,8 @@ def shown_unit(kind: str, written: Any = None) -> tuple[str, float]:
     Dimensionless kinds and unknown ones get ('', 1)."""
     if kind not in _SI or kind == "dimensionless":
         return "", 1.0
-    unit: Any = None
-    if isinstance(written, pint.Quantity):
-        unit = written.units
-    elif isinstance(written, str) and not _is_number(written):
-        try:
-            unit = _parse(written, "value").units
-        except UnitError:
-            unit = None
-    if unit is None or str(unit) == "dimensionless":
+    unit: Any = written_unit(written)
+    if unit is None:
         unit = ureg.Unit(_SHOWN_DEFAULT.get(kind, _SI[kind]))
     try:
         factor = float(ureg.Quantity(1.0, _SI[kind]).to(unit).magnitude)

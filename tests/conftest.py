@@ -16,8 +16,13 @@ import pytest
 # and the whole CI was slower with them.) The programs are the same HLO in IEEE arithmetic
 # without fast-math either way (XLA's default), so every tolerance below means what it
 # says. The library, the CLI and benchmarks/ keep XLA's defaults; a user's own XLA_FLAGS
-# come first and are kept.
+# come first and are kept. The two tests that run long rather than compile much (the NUTS
+# posterior, the coverage study) run in a subprocess with XLA's defaults instead
+# (helpers.runtime_bound_env): 92 + 82 s there against 318 + 219 s under these flags.
 TEST_XLA_FLAGS = "--xla_cpu_use_fusion_emitters=false --xla_backend_optimization_level=0"
+# The user's own, kept for the runtime-bound tests' subprocesses (helpers.runtime_bound_env);
+# set by the controller before it appends, inherited unchanged by the xdist workers.
+os.environ.setdefault("SPINEJAX_TEST_USER_XLA_FLAGS", os.environ.get("XLA_FLAGS", ""))
 if "xla_backend_optimization_level" not in os.environ.get("XLA_FLAGS", ""):
     os.environ["XLA_FLAGS"] = f"{os.environ.get('XLA_FLAGS', '')} {TEST_XLA_FLAGS}".strip()
 

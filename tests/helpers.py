@@ -4,6 +4,7 @@ straight rod's axial roots by brentq, and the small solve settings of the quick 
 import functools
 import hashlib
 import math
+import os
 from pathlib import Path
 
 import equinox as eqx
@@ -17,6 +18,14 @@ import spinejax as sj
 # The quick solves of the batching, recompile and failure tests: 10 ms at 6 saved times,
 # 5 axial / 3 bending modes (a Dopri8 solve of the paper's column takes 14 steps).
 SHORT = sj.SolveOptions(duration=0.01, n_save=6, n_axial=5, n_bending=3)
+
+
+def runtime_bound_env() -> dict[str, str]:
+    """The environment for a subprocess that runs long rather than compiles much (a NUTS
+    posterior, a coverage study): XLA_FLAGS as the user gave them, without the suite's
+    compile-time flags (tests/conftest.py), under which compiled code runs 1.6-3.5x slower.
+    The arithmetic is the same either way (IEEE, no fast-math)."""
+    return dict(os.environ, XLA_FLAGS=os.environ.get("SPINEJAX_TEST_USER_XLA_FLAGS", ""))
 
 
 def tree_allclose(x, y, *, rtol=1e-8, atol=1e-12):

@@ -4,17 +4,19 @@ synthetic recovery from independent finite-difference data, coverage, bad campai
 import dataclasses
 import json
 import math
+import subprocess
+import sys
 from pathlib import Path
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from helpers import finite_difference_jvp
+from helpers import finite_difference_jvp, runtime_bound_env
 from scipy.io import loadmat
 
 import spinejax as sj
-from spinejax import CampaignError, coverage_study, fit, load_campaign, read_series
+from spinejax import CampaignError, fit, load_campaign, read_series
 from spinejax._cli import main
 
 # one xdist worker runs this file: its module fixtures (and caches) are built once
@@ -137,23 +139,54 @@ def test_fit_counts_and_drops_data_outside_the_theory(drop):
         assert math.isclose(kept.estimate[n], v, rel_tol=1e-6), n
 
 
-def test_interval_coverage_over_noise_draws(drop):
+# The coverage study as a script of its own (see the test): argv = repository root, output.
+_COVERAGE_SCRIPT = """
+import json, sys
+from pathlib import Path
+
+import jax
+import numpy as np
+
+import spinejax as sj
+
+# the suite's strict modes (tests/conftest.py)
+jax.config.update("jax_numpy_rank_promotion", "raise")
+jax.config.update("jax_numpy_dtype_promotion", "strict")
+root, out = Path(sys.argv[1]), Path(sys.argv[2])
+prob, _, _ = sj.load_campaign(root / "fit" / "synthetic_drop.toml")
+prob = prob.replace(n_axial=8, n_bending=4)  # as the drop fixture
+meta = json.loads((root / "data" / "synthetic_drop_truth.json").read_text())
+clean = sj.read_series(
+    root / "data" / "synthetic_drop_clean.csv", meta["sigma"], meta["pulse"], meta["gz"]
+)
+vec = np.concatenate([clean.channels[ch] for ch in prob.series[0].channels])
+res = sj.coverage_study(
+    prob, meta["truth_si"], vec, n_draws=100, seed=3, profile=False, chunk=2, max_steps=200
+)
+out.write_text(json.dumps(res.to_json()))
+"""
+
+
+def test_interval_coverage_over_noise_draws(tmp_path):
     # 100 vmapped noise draws on the noise-free FD data: the 95 % Wald intervals must cover
     # the truth at the nominal rate within 3 Monte Carlo standard errors (sqrt(.95 .05 / 100)
     # = 0.022). Measured: E 0.94, lam_bar 0.98, Y0 0.96. (The profile intervals' coverage is
     # tested on a closed-form problem in test_profiles.py: here it would cost 6 located ends
-    # per draw, ~15x this test.)
-    prob, _, meta = drop
-    clean = read_series(
-        ROOT / "data" / "synthetic_drop_clean.csv", meta["sigma"], meta["pulse"], meta["gz"]
+    # per draw, ~15x this test.) 100 refits are runtime-bound: the study runs in its own
+    # process at XLA's default compile flags, 82 s against 219 s under the suite's
+    # (helpers.runtime_bound_env).
+    (tmp_path / "run.py").write_text(_COVERAGE_SCRIPT)
+    proc = subprocess.run(
+        [sys.executable, str(tmp_path / "run.py"), str(ROOT), str(tmp_path / "out.json")],
+        env=runtime_bound_env(),
+        capture_output=True,
+        text=True,
+        timeout=900,
     )
-    vec = np.concatenate([clean.channels[ch] for ch in prob.series[0].channels])
-    # chunk and max_steps as the recovery fit's (multistart=2): the same compiled program
-    out = coverage_study(
-        prob, meta["truth_si"], vec, n_draws=100, seed=3, profile=False, chunk=2, max_steps=200
-    ).to_json()
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    out = json.loads((tmp_path / "out.json").read_text())
     print(json.dumps(out, indent=1))
-    assert out["n_converged"] >= 95
+    assert out["n_draws"] == 100 and out["n_converged"] >= 95
     for n, rec in out["parameters"].items():
         assert abs(rec["coverage"] - 0.95) <= 3 * math.sqrt(0.95 * 0.05 / out["n_converged"]), n
 

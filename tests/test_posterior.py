@@ -4,6 +4,8 @@ with an analytic posterior; the synthetic drop test through ``spinejax fit --pos
 
 import json
 import math
+import subprocess
+import sys
 from pathlib import Path
 
 import jax
@@ -11,14 +13,11 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 from blackjax.diagnostics import effective_sample_size
+from helpers import runtime_bound_env
 
 from spinejax import OptionError, sample_nuts
 from spinejax._cli import main
 from spinejax._fit.posterior import guarded
-
-# the worker of test_fit.py (group 'fit'): the CLI test's fit is that file's drop campaign
-# shape, whose compiled program it reuses
-pytestmark = pytest.mark.xdist_group("fit")
 
 ROOT = Path(__file__).resolve().parents[1]
 PSI = 6894.757293168361
@@ -99,9 +98,8 @@ def test_bad_sampler_input_names_the_field():
 
 
 def _small_drop_campaign(tmp_path: Path) -> Path:
-    """fit/synthetic_drop.toml with 8 axial / 4 bending modes and two starts: the campaign
-    shape of test_fit.py's drop fixture (same worker, group 'fit'), so the fit reuses that
-    file's compiled program; 8 / 4 modes differ from the FD data by < 0.1 sigma."""
+    """fit/synthetic_drop.toml with 8 axial / 4 bending modes (they differ from the FD data
+    by < 0.1 sigma) and two starts."""
     text = (ROOT / "fit" / "synthetic_drop.toml").read_text()
     text = text.replace('"../data/synthetic_drop.csv"', repr(str(ROOT / "data/synthetic_drop.csv")))
     text = text.replace("n_axial = 16", "n_axial = 8").replace("n_bending = 8", "n_bending = 4")
@@ -111,18 +109,27 @@ def _small_drop_campaign(tmp_path: Path) -> Path:
     return path
 
 
-def test_cli_posterior_covers_the_synthetic_drop_truth(tmp_path, capsys):
+def test_cli_posterior_covers_the_synthetic_drop_truth(tmp_path):
     # The shipped synthetic drop test (FD-generated data, 2 % noise) through
     # `spinejax fit --posterior`: the truth (data/synthetic_drop_truth.json) must lie inside
     # each 95 % credible interval. Cost: one forward-mode log-density gradient of this model
     # is ~10-25 ms; 2 vmapped chains x (100 + 200) NUTS steps of ~5 gradients each, and one
     # compile of the program, keep the sampling near a minute (at 120 draws per chain R-hat
-    # of E was 1.012, at the 1.01 mark; 200 give it and ESS > 100 room).
+    # of E was 1.012, at the 1.01 mark; 200 give it and ESS > 100 room). The run is the
+    # console command in its own process, at XLA's default compile flags: it is
+    # runtime-bound, 92 s there against 318 s under the suite's (helpers.runtime_bound_env).
     campaign = _small_drop_campaign(tmp_path)
     out = tmp_path / "out"
     argv = ["fit", str(campaign), "--out", str(out), "--no-profile"]
     post = ["--posterior", "--posterior-chains", "2", "--posterior-warmup", "100"]
-    assert main([*argv, *post, "--posterior-samples", "200"]) == 0
+    proc = subprocess.run(
+        [sys.executable, "-m", "spinejax_cli", *argv, *post, "--posterior-samples", "200"],
+        env=runtime_bound_env(),
+        capture_output=True,
+        text=True,
+        timeout=900,
+    )
+    assert proc.returncode == 0, proc.stderr[-3000:]
     doc = json.loads((out / "result.json").read_text())
     block = doc["posterior"]
     assert block["num_chains"] == 2 and block["num_samples"] == 200
@@ -144,7 +151,7 @@ def test_cli_posterior_covers_the_synthetic_drop_truth(tmp_path, capsys):
     shown = e["in_campaign_unit"]["posterior_95"]
     assert math.isclose(shown[0] * PSI, e["posterior_95"][0], rel_tol=1e-12)
     assert (out / "posterior.png").stat().st_size > 10_000
-    table = capsys.readouterr().out
+    table = proc.stdout
     assert "R-hat" in table and "ESS" in table and "diagnostics: pass" in table
     # bad --posterior input is refused before anything is fitted (exit 2)
     assert main([*argv, *post[:1], "--posterior-chains", "1"]) == 2

@@ -25,7 +25,7 @@ from .._observables import FIT_OPTIONS, OBSERVABLES
 from .._options import SolveOptions
 from .._properties import PROPERTY_FIELDS, Properties, property_from_text
 from .._response import CHANNELS
-from .._units import UNIT_SYSTEMS, from_text, time_column_scale, to_si, ureg
+from .._units import UNIT_SYSTEMS, from_text, time_column_scale, to_si, ureg, written_unit
 from .problem import FreeParameter, Problem, ScalarData, SeriesData
 
 SCALAR_COLUMNS = ("id", "observable", "value", "sigma", "unit")
@@ -254,17 +254,6 @@ def _quantity(name: str, value: Any, where: str, *, check_range: bool = True) ->
         raise CampaignError(str(e)) from None
 
 
-def _written_unit(value: Any) -> str:
-    """The unit a value was written in ('10000 psi' -> 'psi'; '' for a bare number)."""
-    if not isinstance(value, str):
-        return ""
-    try:
-        q = ureg(value.strip())
-    except Exception:
-        return ""
-    return "" if not hasattr(q, "units") or str(q.units) == "dimensionless" else str(q.units)
-
-
 def _free(name: str, f: Any, where: str) -> FreeParameter:
     key = f"{where}: [free.{name}]"
     if name not in PROPERTY_FIELDS:
@@ -283,8 +272,9 @@ def _free(name: str, f: Any, where: str) -> FreeParameter:
         for k in FREE_KEYS
         if k in f
     }
+    unit = written_unit(f["start"])
     try:
-        return FreeParameter(name=name, unit=_written_unit(f["start"]), **q)
+        return FreeParameter(name=name, unit="" if unit is None else str(unit), **q)
     except CampaignError as e:
         raise CampaignError(f"{key}: {e}") from None
 

@@ -12,7 +12,6 @@ from .._misc import progress as progress_bar
 from .._observables import OBSERVABLES
 from .._units import shown_unit
 from .optimise import multistart as run_multistart
-from .optimise import start_points
 from .problem import Problem
 from .profiles import ProfileScan, profile_scan
 from .result import NO_INTERVAL, FitResult, ParameterFit, Profile, si_unit
@@ -181,7 +180,7 @@ def _fit(
         bar.update(1)
         bar.set_description("fit: curvature")
         z = np.asarray(best.z)
-        z_start = np.asarray(start_points(problem, multistart, seed)[best.index])
+        z_start = np.asarray(best.start)
         curv = curvature(batch.jacobian[best.index], batch.residuals[best.index])
         converged = best.converged and curv.stationary()
         bar.update(1)

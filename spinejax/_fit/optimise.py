@@ -146,6 +146,10 @@ def _solve_chunk(res, z0, held, held_value, data, max_steps, method, learning_ra
             r = res.whiten(zz, pred, d)
             return r, (r, pred, valid)
 
+        # J at the end point with the held column included (the Gauss-Newton covariance of
+        # multistart and coverage draws). The profile's held fits never read it, but one
+        # program serves every caller: skipping it there would save one 3-column tangent
+        # solve per held fit (~0.1 s) at the cost of a second compile (~34 s on 2 cores).
         J, (r, pred, valid) = jax.jacfwd(both, has_aux=True)(z)
         return z, c, ok & jnp.isfinite(c), r, J, pred, valid
 
@@ -217,13 +221,14 @@ class Multistart:
     """The outcome of a multistart: ``z`` the best point (unconstrained, shape (k,)),
     ``chi2`` the objective there (data and priors), ``converged`` whether any start
     converged to a finite objective, ``starts`` the number of starts, ``index`` the best
-    start's."""
+    start's, ``start`` where it started (unconstrained, (k,))."""
 
     z: Array
     chi2: float
     converged: bool
     starts: int
     index: int = 0
+    start: Array | None = None
 
 
 def start_points(problem: Problem, n: int, seed: int) -> Float[Array, "n k"]:
@@ -255,9 +260,10 @@ def multistart(
         raise OptionError(f"multistart: got {n!r}, expected an integer >= 1")
     if method not in METHODS:
         raise OptionError(f"method: got {method!r}, expected 'lm' or 'adam'")
+    starts = start_points(problem, n, seed)
     batch = solve_batch(
         res,
-        start_points(problem, n, seed),
+        starts,
         chunk=chunk or n,
         max_steps=max_steps,
         method=method,
@@ -272,6 +278,7 @@ def multistart(
             converged=bool(np.isfinite(chis_np[best])),
             starts=n,
             index=best,
+            start=starts[best],
         ),
         batch,
     )
