@@ -245,8 +245,8 @@ def time_column_scale(header_name: str, where: str) -> float:
     return TIME_COLUMNS[name]
 
 
-def written_unit(written: Any) -> pint.Unit | None:
-    """The unit a value was written in (``'10000 psi'`` or ``10000 * ureg.psi`` -> psi);
+def written_unit(written: Any) -> Any:
+    """The pint unit a value was written in (``'10000 psi'`` or ``10000 * ureg.psi`` -> psi);
     None for a bare number, a dimensionless value or text that does not parse."""
     if isinstance(written, pint.Quantity):
         unit = written.units
