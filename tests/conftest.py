@@ -107,28 +107,26 @@ def uq_small():
 # `--dist loadfile` hands whole files to the workers in collection order, and a file handed
 # out last can leave the other worker idle for minutes (measured: 113 s of 1310 on two
 # workers). Handing out the longest files first (longest first is the classic
-# list-scheduling rule) shortens the tail. The order inside a file is kept. Estimated
-# total seconds per file, -n 0 on the CI machine (2026-12-16): the previous measurement
-# less this session's measured savings (test_tangent 181 -> ~137: 208 -> 158 s under the
-# same load; test_stress 166 -> ~146: -20 s on its gradient tests), the others as measured
-# before (test_model_gradients: three small compiles fewer, no measurable change).
-_LONGEST_FIRST = (  # seconds each file took in a full run (2 workers, -O0 compile flags)
-    "test_fit.py",  # 389
-    "test_posterior.py",  # 337 (NUTS: runtime-bound)
-    "test_reference_fd.py",  # 164
-    "test_notebooks.py",  # 140
-    "test_model_gradients.py",  # 130
-    "test_cli.py",  # 129
-    "test_stress.py",  # 115
-    "test_uq.py",  # 106
-    "test_tangent.py",  # 77
-    "test_model_dynamics.py",  # 77
-    "test_packed.py",  # 69
-    "test_refinements.py",  # 65
-    "test_exact.py",  # 60
-    "test_seat.py",  # 47
-    "test_profiles.py",  # 46
-    "test_eccentricity.py",  # 31
+# list-scheduling rule) shortens the tail. The order inside a file is kept. Seconds each
+# file took in a full run on the 2-core CI VM (2 workers, 2026-12-17: 1,294 s of test time
+# in 774 s of wall time), with the posterior and coverage tests in their subprocesses.
+_LONGEST_FIRST = (
+    "test_fit.py",  # 216
+    "test_posterior.py",  # 137
+    "test_reference_fd.py",  # 103
+    "test_notebooks.py",  # 98
+    "test_model_gradients.py",  # 89
+    "test_stress.py",  # 74
+    "test_cli.py",  # 74
+    "test_uq.py",  # 62
+    "test_model_dynamics.py",  # 48
+    "test_refinements.py",  # 47
+    "test_tangent.py",  # 46
+    "test_profiles.py",  # 41
+    "test_exact.py",  # 40
+    "test_packed.py",  # 39
+    "test_seat.py",  # 33
+    "test_eccentricity.py",  # 25
 )
 
 
