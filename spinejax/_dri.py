@@ -46,13 +46,13 @@ from __future__ import annotations
 import math
 
 import diffrax as dfx
-import equinox as eqx
 import jax
 import jax.core
 import jax.numpy as jnp
 
 from ._errors import SolveError
 from ._forcing import Constant, HalfSine, Pulse, Tabulated, Trapezoid
+from ._programs import Program
 from ._units import G0
 
 OMEGA = 52.9  # rad/s, natural frequency of the Stech-Payne model
@@ -89,8 +89,7 @@ def _field(tau, y, args):
     return (v, f - 2.0 * zeta * v - x)
 
 
-@eqx.filter_jit
-def _dri_jit(pulse, duration, omega, zeta, rtol, atol, *, n_save, newton_steps, max_steps):
+def _dri_core(pulse, duration, omega, zeta, rtol, atol, *, n_save, newton_steps, max_steps):
     dtype = jnp.result_type(float)
     omega = jnp.asarray(omega, dtype)
     zeta = jnp.asarray(zeta, dtype)
@@ -145,6 +144,9 @@ def _dri_jit(pulse, duration, omega, zeta, rtol, atol, *, n_save, newton_steps, 
     return value, taus / omega, x * G0 / omega**2, ok
 
 
+_dri_program = Program("dri", _dri_core)
+
+
 def dri(
     pulse: Pulse,
     *,
@@ -178,7 +180,7 @@ def dri(
     Jittable and differentiable in the pulse's leaves (amplitude, durations), omega and zeta.
     Outside a trace a failed solve raises ``SolveError`` (a ``RuntimeError``).
     """
-    value, t, delta, ok = _dri_jit(
+    value, t, delta, ok = _dri_program(
         pulse,
         jnp.asarray(duration, float),
         jnp.asarray(omega, float),

@@ -22,6 +22,7 @@ from ._model import assemble
 from ._options import SolveOptions
 from ._outputs import outputs, tail_recovery
 from ._packed import solve_packed
+from ._programs import Program
 from ._properties import Properties, check_for_model, validate
 from ._response import CHANNELS as CHANNELS
 from ._response import SLOPE_LIMIT as SLOPE_LIMIT
@@ -98,7 +99,9 @@ def _solve_core(
     )
 
 
-_solve_jit = eqx.filter_jit(_solve_core)
+# the single solve: stored and reused across runs inside _programs.program_cache (the CLI)
+_solve_program = Program("solve", _solve_core)
+_solve_jit = _solve_program.jit
 
 
 @eqx.filter_jit
@@ -275,7 +278,7 @@ def simulate(
     """
     opts = _options(options, changes)
     args, static = _prepare(props, opts)
-    resp = _solve_jit(props, pulse, *args, **static)
+    resp = _solve_program(props, pulse, *args, **static)
     if throw and not isinstance(resp.ok, jax.core.Tracer):
         check(resp, max_steps=opts.max_steps)
     return resp

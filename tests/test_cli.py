@@ -123,9 +123,12 @@ def test_console_script_entry_point_and_subprocess(runs, tmp_path):
     assert "mid-span deflection" in proc.stdout and "DRI" in proc.stdout
     # the solve and the DRI programs went into the persistent compilation cache (JAX skips
     # any program with a host callback, which equinox's runtime checks are unless the CLI
-    # process turns them into NaN): the next run loads them instead of compiling
-    names = sorted(p.name.split("-")[0] for p in cache.iterdir())
-    assert "jit__solve_core" in names and "jit__dri_jit" in names, names
+    # process turns them into NaN), and their traced programs into cache/programs
+    # (spinejax._programs): the next run loads both instead of tracing and compiling
+    stored = sorted(p.name.split("-")[0] for p in (cache / "programs").iterdir())
+    assert stored == ["dri", "solve"], stored
+    compiled = [p for p in cache.iterdir() if p.name.startswith("jit_")]
+    assert len(compiled) >= 2, compiled
     # the separate process gives the same numbers as the in-process run
     a = read_timeseries(out / "timeseries.csv")
     b = read_timeseries(runs["base"] / "imperial" / "timeseries.csv")

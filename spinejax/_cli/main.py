@@ -9,14 +9,17 @@ line on stderr, the traceback in a file, or printed with ``--debug``); 130 inter
 
 from __future__ import annotations
 
+import contextlib
 import os
 import sys
 import tempfile
 import traceback
+from pathlib import Path
 
 import jax
 
 from .._errors import OutputError, SolveError, SpinejaxInputError
+from .._programs import program_cache
 from .._version import __version__
 from . import design, fit, mc, paper, sensitivity, simulate
 from .common import CLIError, Parser
@@ -79,18 +82,20 @@ def _internal(prog: str, exc: BaseException, debug: bool) -> int:
     )
 
 
-def enable_compilation_cache() -> None:
+def enable_compilation_cache() -> Path | None:
     """Keep compiled solves between runs (JAX's persistent compilation cache), so a second
     `spinejax simulate` skips the compile. SPINEJAX_CACHE_DIR moves it (default
-    ~/.cache/spinejax/jax); SPINEJAX_NO_CACHE=1 turns it off."""
+    ~/.cache/spinejax/jax); SPINEJAX_NO_CACHE=1 turns it off. Returns the folder for the
+    traced programs (``programs`` inside it: see ``spinejax._programs``), None when off."""
     if os.environ.get("SPINEJAX_NO_CACHE") == "1":
-        return
+        return None
     d = os.environ.get("SPINEJAX_CACHE_DIR") or os.path.join(
         os.path.expanduser("~"), ".cache", "spinejax", "jax"
     )
     jax.config.update("jax_compilation_cache_dir", d)
     jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
     jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
+    return Path(d) / "programs"
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -98,7 +103,7 @@ def main(argv: list[str] | None = None) -> int:
 
     In-process calls (tests, notebooks) get the same behaviour as the console script except
     for the process environment, which only the launcher (``spinejax_cli``) sets."""
-    enable_compilation_cache()
+    programs = enable_compilation_cache()
     parser = build_parser()
     argv = sys.argv[1:] if argv is None else list(argv)
     prog = "spinejax"
@@ -122,7 +127,8 @@ def main(argv: list[str] | None = None) -> int:
     if extra:
         return _fail(prog, f"unrecognized arguments: {' '.join(extra)} (see '{prog} --help')", 2)
     try:
-        return COMMANDS[args.command].run(args)
+        with program_cache(programs) if programs else contextlib.nullcontext():
+            return COMMANDS[args.command].run(args)
     except CLIError as e:
         return _fail(e.prog or prog, str(e), EXIT_INPUT)
     except SpinejaxInputError as e:

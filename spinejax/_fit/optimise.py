@@ -23,6 +23,7 @@ from jax.typing import ArrayLike
 from jaxtyping import Array, Bool, Float, Int
 
 from .._errors import OptionError
+from .._programs import Program
 from .problem import Problem, Residuals
 
 METHODS = ("lm", "adam")
@@ -119,8 +120,7 @@ def _held_residual(z, args):
     return res(jnp.where(mask, v, z), d)
 
 
-@eqx.filter_jit
-def _solve_chunk(res, z0, held, held_value, data, max_steps, method, learning_rate):
+def _solve_chunk_core(res, z0, held, held_value, data, max_steps, method, learning_rate):
     k = z0.shape[-1]
 
     def one(z0, i, v, d):
@@ -156,6 +156,10 @@ def _solve_chunk(res, z0, held, held_value, data, max_steps, method, learning_ra
     return jax.vmap(one)(z0, held, held_value, data)
 
 
+# one program per campaign shape, stored and reused across runs inside program_cache
+_solve_chunk = Program("fit_batch", _solve_chunk_core)
+
+
 def solve_batch(
     res: Residuals,
     z0: Float[ArrayLike, "B k"],
@@ -179,19 +183,21 @@ def solve_batch(
     coverage draws alike. ``method``: 'lm' (optimistix Levenberg-Marquardt) or 'adam'."""
     if method not in METHODS:
         raise OptionError(f"method: got {method!r}, expected 'lm' or 'adam'")
-    # fixed dtypes (no weak types): every caller hits the same compiled program
-    dtype = res.data.dtype
-    z0 = jnp.asarray(z0, dtype)
+    # fixed dtypes (no weak types): every caller hits the same compiled program. The chunks
+    # are cut on the host: an eager slice of a jax array compiles a program for each start
+    # (73 of them, 17 s of a 64 s drop campaign on 2 cores)
+    dtype = np.dtype(res.data.dtype)
+    z0 = np.asarray(z0, dtype)
     B = z0.shape[0]
-    held = jnp.asarray(np.full(B, -1) if held is None else held, jnp.int32)
-    held_value = jnp.asarray(np.zeros(B) if held_value is None else held_value, dtype)
-    data = jnp.asarray(
+    held = np.asarray(np.full(B, -1) if held is None else held, np.int32)
+    held_value = np.asarray(np.zeros(B) if held_value is None else held_value, dtype)
+    data = np.asarray(
         np.broadcast_to(np.asarray(res.data), (B, res.data.shape[0])) if data is None else data,
         dtype,
     )
     pad = -B % chunk
     z0, held, held_value, data = (
-        jnp.concatenate([a, jnp.repeat(a[-1:], pad, 0)]) for a in (z0, held, held_value, data)
+        np.concatenate([a, np.repeat(a[-1:], pad, 0)]) for a in (z0, held, held_value, data)
     )
     parts = [
         _solve_chunk(
@@ -213,7 +219,7 @@ def solve_batch(
 def fit_compile_count() -> int:
     """How many programs the fits (``solve_batch``: multistart, profiles, coverage) have
     compiled in this process; a second fit of a campaign of the same shape adds none."""
-    return _solve_chunk._cached._cache_size()
+    return _solve_chunk.jit._cached._cache_size()
 
 
 @dataclasses.dataclass(frozen=True)
