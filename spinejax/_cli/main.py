@@ -43,7 +43,9 @@ def build_parser() -> Parser:
         ),
         epilog="Run 'spinejax COMMAND --help' for the options of a command. "
         "Exit status: 0 success, 2 bad input, 1 the run failed, 3 a fit did not converge, "
-        "70 internal error.",
+        "70 internal error. A second run of the same shape starts faster: compiled and "
+        "traced programs are kept in ~/.cache/spinejax/jax (SPINEJAX_CACHE_DIR=DIR moves "
+        "it, SPINEJAX_NO_CACHE=1 turns it off; deleting the folder is always safe).",
     )
     top.add_argument("--version", action="version", version=f"spinejax {__version__}")
     top.add_argument(
