@@ -123,6 +123,7 @@ _LONGEST_FIRST = (
     "test_refinements.py",  # 47
     "test_tangent.py",  # 46
     "test_profiles.py",  # 41
+    "test_programs.py",  # 37 alone (-n 0), added after the run
     "test_exact.py",  # 40
     "test_packed.py",  # 39
     "test_seat.py",  # 33
