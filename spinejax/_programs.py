@@ -11,7 +11,8 @@ A program is stored under a hash of everything that shapes it: the function's na
 static part of its arguments (``eqx.partition`` by ``eqx.is_array``: mode counts, solver,
 pulse shape, Python numbers) and its keywords, the shapes and dtypes of its arrays, the
 source of the spinejax package, the versions of jax, jaxlib, equinox, diffrax, optimistix
-and lineax, the platform, x64 mode, EQX_ON_ERROR and XLA_FLAGS. New array values (E, the
+and lineax, the platform, the JAX settings that change tracing (x64, matmul precision,
+promotion rules, PRNG), EQX_ON_ERROR and XLA_FLAGS. New array values (E, the
 data, the starts) reuse a stored program. Anything whose text form holds an object address
 (``0x...``), and so no stable key, is not stored: it runs through ``jax.jit`` as without
 the cache.
@@ -41,6 +42,13 @@ import jax.core
 
 _FOLDER: ContextVar[Path | None] = ContextVar("spinejax_program_cache", default=None)
 _DISTRIBUTIONS = ("jax", "jaxlib", "equinox", "diffrax", "optimistix", "lineax")
+_CONFIG = (
+    "jax_enable_x64",
+    "jax_default_matmul_precision",
+    "jax_numpy_dtype_promotion",
+    "jax_numpy_rank_promotion",
+    "jax_default_prng_impl",
+)
 
 
 @functools.cache
@@ -58,7 +66,8 @@ def _environment_key() -> str:
             src.hexdigest(),
             versions,
             jax.default_backend(),
-            bool(jax.config.read("jax_enable_x64")),
+            # the settings that change what tracing makes of the same code
+            [getattr(jax.config, k) for k in _CONFIG],
             os.environ.get("EQX_ON_ERROR", "raise"),
             os.environ.get("XLA_FLAGS", ""),
         )
