@@ -17,6 +17,8 @@ data, the starts) reuse a stored program. Anything whose text form holds an obje
 (``0x...``), and so no stable key, is not stored: it runs through ``jax.jit`` as without
 the cache.
 
+The folder is trusted as JAX's own cache folder is: what is in it is loaded and run.
+
 Only programs without host callbacks can be exported, so the cache is active only where
 equinox's runtime checks are off or NaN-valued (``EQX_ON_ERROR=nan``, which the console
 script sets; see ``spinejax_cli``). Elsewhere, and outside ``program_cache``, a ``Program``
@@ -113,7 +115,7 @@ class Program:
         text = repr((self.name, stat, static, treedef))
         if "0x" in text:  # an object address: no key that another process would match
             return self.jit(*args, **static)
-        shapes = [(tuple(x.shape), str(x.dtype)) for x in leaves]
+        shapes = [(tuple(x.shape), str(x.dtype), _weak(x)) for x in leaves]
         key = hashlib.sha256(repr((text, shapes, _environment_key())).encode()).hexdigest()
         if key not in self._loaded:
             self._loaded[key] = self._load(
@@ -154,13 +156,18 @@ class Program:
             parts["skeleton"] = jax.tree.map(lambda _: 0, dyn_out)
             return jax.tree.leaves(dyn_out)
 
-        avals = [jax.ShapeDtypeStruct(x.shape, x.dtype) for x in leaves]
+        # weak types as jax.jit would see them: they decide the dtypes of mixed arithmetic
+        avals = [jax.ShapeDtypeStruct(x.shape, x.dtype, weak_type=_weak(x)) for x in leaves]
         # jax.export refuses custom calls without a compatibility guarantee across jax
         # versions (LAPACK's QR, in the fits' Levenberg-Marquardt); a stored program is
         # only ever loaded by the same jax and jaxlib (the key), so none is needed
         every_target = jax.export.DisabledSafetyCheck.custom_call("ALL")
         exported = jax.export.export(jax.jit(flat), disabled_checks=[every_target])(*avals)
         return exported, parts["skeleton"], parts["static"]
+
+
+def _weak(x: Any) -> bool:
+    return bool(getattr(x, "weak_type", False))
 
 
 def _write(path: Path, data: bytes) -> None:
