@@ -18,9 +18,9 @@ import pytest
 # says. The library, the CLI and benchmarks/ keep XLA's defaults; a user's own XLA_FLAGS
 # come first and are kept. The two tests that run long rather than compile much (the NUTS
 # posterior, the coverage study) run in a subprocess with XLA's defaults instead
-# (helpers.runtime_bound_env): 92 + 82 s there against 318 + 219 s under these flags.
+# (helpers.run_runtime_bound): 121 + 77 s there against 234 + 194 s under these flags.
 TEST_XLA_FLAGS = "--xla_cpu_use_fusion_emitters=false --xla_backend_optimization_level=0"
-# The user's own, kept for the runtime-bound tests' subprocesses (helpers.runtime_bound_env);
+# The user's own, kept for the runtime-bound tests' subprocesses (helpers.run_runtime_bound);
 # set by the controller before it appends, inherited unchanged by the xdist workers.
 os.environ.setdefault("SPINEJAX_TEST_USER_XLA_FLAGS", os.environ.get("XLA_FLAGS", ""))
 if "xla_backend_optimization_level" not in os.environ.get("XLA_FLAGS", ""):

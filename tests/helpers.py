@@ -5,6 +5,8 @@ import functools
 import hashlib
 import math
 import os
+import subprocess
+import sys
 from pathlib import Path
 
 import equinox as eqx
@@ -20,12 +22,18 @@ import spinejax as sj
 SHORT = sj.SolveOptions(duration=0.01, n_save=6, n_axial=5, n_bending=3)
 
 
-def runtime_bound_env() -> dict[str, str]:
-    """The environment for a subprocess that runs long rather than compiles much (a NUTS
-    posterior, a coverage study): XLA_FLAGS as the user gave them, without the suite's
+def run_runtime_bound(*args: str) -> subprocess.CompletedProcess:
+    """``python *args`` for work that runs long rather than compiles much (a NUTS posterior,
+    a coverage study), with XLA_FLAGS as the user gave them: without the suite's
     compile-time flags (tests/conftest.py), under which compiled code runs 1.6-3.5x slower.
-    The arithmetic is the same either way (IEEE, no fast-math)."""
-    return dict(os.environ, XLA_FLAGS=os.environ.get("SPINEJAX_TEST_USER_XLA_FLAGS", ""))
+    The arithmetic is the same either way (IEEE, no fast-math). Asserts that it succeeded;
+    returns the finished process (stdout and stderr as text)."""
+    env = dict(os.environ, XLA_FLAGS=os.environ.get("SPINEJAX_TEST_USER_XLA_FLAGS", ""))
+    proc = subprocess.run(
+        [sys.executable, *args], env=env, capture_output=True, text=True, timeout=900
+    )
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    return proc
 
 
 def tree_allclose(x, y, *, rtol=1e-8, atol=1e-12):

@@ -4,15 +4,13 @@ synthetic recovery from independent finite-difference data, coverage, bad campai
 import dataclasses
 import json
 import math
-import subprocess
-import sys
 from pathlib import Path
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from helpers import finite_difference_jvp, runtime_bound_env
+from helpers import finite_difference_jvp, run_runtime_bound
 from scipy.io import loadmat
 
 import spinejax as sj
@@ -173,17 +171,10 @@ def test_interval_coverage_over_noise_draws(tmp_path):
     # = 0.022). Measured: E 0.94, lam_bar 0.98, Y0 0.96. (The profile intervals' coverage is
     # tested on a closed-form problem in test_profiles.py: here it would cost 6 located ends
     # per draw, ~15x this test.) 100 refits are runtime-bound: the study runs in its own
-    # process at XLA's default compile flags, 82 s against 219 s under the suite's
-    # (helpers.runtime_bound_env).
+    # process at XLA's default compile flags, 77 s against 194 s in-process under the
+    # suite's, alone on the CI VM (helpers.run_runtime_bound).
     (tmp_path / "run.py").write_text(_COVERAGE_SCRIPT)
-    proc = subprocess.run(
-        [sys.executable, str(tmp_path / "run.py"), str(ROOT), str(tmp_path / "out.json")],
-        env=runtime_bound_env(),
-        capture_output=True,
-        text=True,
-        timeout=900,
-    )
-    assert proc.returncode == 0, proc.stderr[-3000:]
+    run_runtime_bound(str(tmp_path / "run.py"), str(ROOT), str(tmp_path / "out.json"))
     out = json.loads((tmp_path / "out.json").read_text())
     print(json.dumps(out, indent=1))
     assert out["n_draws"] == 100 and out["n_converged"] >= 95

@@ -4,8 +4,6 @@ with an analytic posterior; the synthetic drop test through ``spinejax fit --pos
 
 import json
 import math
-import subprocess
-import sys
 from pathlib import Path
 
 import jax
@@ -13,7 +11,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 from blackjax.diagnostics import effective_sample_size
-from helpers import runtime_bound_env
+from helpers import run_runtime_bound
 
 from spinejax import OptionError, sample_nuts
 from spinejax._cli import main
@@ -117,19 +115,13 @@ def test_cli_posterior_covers_the_synthetic_drop_truth(tmp_path):
     # compile of the program, keep the sampling near a minute (at 120 draws per chain R-hat
     # of E was 1.012, at the 1.01 mark; 200 give it and ESS > 100 room). The run is the
     # console command in its own process, at XLA's default compile flags: it is
-    # runtime-bound, 92 s there against 318 s under the suite's (helpers.runtime_bound_env).
+    # runtime-bound, 121 s there against 234 s in-process under the suite's, alone on the
+    # CI VM (helpers.run_runtime_bound).
     campaign = _small_drop_campaign(tmp_path)
     out = tmp_path / "out"
     argv = ["fit", str(campaign), "--out", str(out), "--no-profile"]
     post = ["--posterior", "--posterior-chains", "2", "--posterior-warmup", "100"]
-    proc = subprocess.run(
-        [sys.executable, "-m", "spinejax_cli", *argv, *post, "--posterior-samples", "200"],
-        env=runtime_bound_env(),
-        capture_output=True,
-        text=True,
-        timeout=900,
-    )
-    assert proc.returncode == 0, proc.stderr[-3000:]
+    proc = run_runtime_bound("-m", "spinejax_cli", *argv, *post, "--posterior-samples", "200")
     doc = json.loads((out / "result.json").read_text())
     block = doc["posterior"]
     assert block["num_chains"] == 2 and block["num_samples"] == 200
