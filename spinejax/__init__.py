@@ -114,6 +114,7 @@ from ._report import run_simulation as run_simulation
 from ._report import summarize_run as summarize_run
 from ._report import write_timeseries as write_timeseries
 from ._response import CHANNELS as CHANNELS
+from ._response import FOLD_LIMIT as FOLD_LIMIT
 from ._response import SLOPE_LIMIT as SLOPE_LIMIT
 from ._response import STRAIN_LIMIT as STRAIN_LIMIT
 from ._response import Response as Response

@@ -51,35 +51,13 @@ import jax.core
 import jax.numpy as jnp
 
 from ._errors import SolveError
-from ._forcing import Constant, HalfSine, Pulse, Tabulated, Trapezoid
+from ._forcing import Pulse, pulse_end
 from ._programs import Program
 from ._units import G0
 
 OMEGA = 52.9  # rad/s, natural frequency of the Stech-Payne model
 ZETA = 0.224  # damping ratio of the Stech-Payne model
 FREE_PERIODS = 3  # damped periods integrated after a finite pulse ends
-
-
-def pulse_end(pulse: Pulse):
-    """End time [s] of a finite pulse, or None for a sustained one.
-
-    ``HalfSine``: its duration; ``Trapezoid``: rise + plateau + fall; ``Tabulated``: the
-    last tabulated time (the table holds zero after it); ``Constant``: None. Another pulse
-    ends at its last jump time when it declares any (``jump_times()``), else None. A JAX
-    scalar for the finite pulses (traceable, so a pulse's durations may be traced).
-    """
-    if isinstance(pulse, Constant):
-        return None
-    if isinstance(pulse, HalfSine):
-        return pulse.duration
-    if isinstance(pulse, Trapezoid):
-        return pulse.rise + pulse.plateau + pulse.fall
-    if isinstance(pulse, Tabulated):
-        return pulse.times[-1]
-    jumps = pulse.jump_times()
-    if jumps:
-        return jnp.max(jnp.stack([jnp.asarray(j) for j in jumps]))
-    return None
 
 
 def _field(tau, y, args):

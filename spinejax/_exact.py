@@ -252,6 +252,7 @@ def solve_exact(
         base_force=base_force,
         seat_force=base_force,
         cushion_compression=jnp.zeros_like(base_force),
+        cushion_travel=jnp.zeros_like(base_force),
         head_force=F * obs["head_force"],
         midspan_force=F * obs["midspan_force"],
         midspan_moment=props.EI * obs["midspan_curv"] / r,

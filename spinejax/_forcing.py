@@ -6,6 +6,7 @@ Every pulse is an ``eqx.Module`` whose ``amplitude`` [m/s^2] is a differentiable
 from __future__ import annotations
 
 import csv
+import dataclasses
 import math
 import warnings
 from pathlib import Path
@@ -137,6 +138,7 @@ class Tabulated(Pulse):
     source: str = eqx.field(static=True, default="table")
     measured_peak_G: float | None = eqx.field(static=True, default=None)
     scaled_to_G: float | None = eqx.field(static=True, default=None)
+    unit_warned: bool = eqx.field(static=True, default=False)
 
     def __call__(self, t):
         inside = (t >= self.times[0]) & (t <= self.times[-1])
@@ -167,13 +169,15 @@ class Tabulated(Pulse):
             source=self.source,
             measured_peak_G=self.measured_peak_G,
             scaled_to_G=gz,
+            unit_warned=self.unit_warned,
         )
 
     def check_against(self, duration: float) -> None:
         """Warn (``PulseWarning``) when the table spans less than 1 % of a run of
-        ``duration`` [s]: most likely a time column in the wrong unit."""
+        ``duration`` [s]: most likely a time column in the wrong unit (not again when
+        ``from_csv`` already warned of its time column's unit)."""
         span = float(self.times[-1] - self.times[0])
-        if span < 0.01 * float(duration):
+        if span < 0.01 * float(duration) and not self.unit_warned:
             warnings.warn(
                 f"{self.source}: the pulse spans {span * 1e3:.4g} ms, under 1 % of the "
                 f"{float(duration) * 1e3:.4g} ms run (a(t) is zero after the table ends); "
@@ -215,8 +219,8 @@ class Tabulated(Pulse):
         acol = next((h for h in header if h in ("a_G", "a_m_s2", "a")), None)
         if acol is None:
             raise PulseError(
-                f"{where}: no acceleration column; expected 'a_G', 'a_m_s2' "
-                f"or 'a' (with unit=...), got {header}"
+                f"{where}: no acceleration column; expected a column named 'a_G' (in G) or "
+                f"'a_m_s2' (in m/s^2), got {header}"
             )
         others = [h for h in header if h != acol]
         tcol = next((h for h in header if h in ("t_ms", "t_s")), others[0] if others else None)
@@ -237,10 +241,11 @@ class Tabulated(Pulse):
                 raise PulseError(
                     f"{where}, line {n}: non-numeric or missing value in {row}"
                 ) from None
-        _warn_unit_lookalike(tcol, t[-1], where)
+        warned = _warn_unit_lookalike(tcol, t[-1], where)
         t = np.asarray(t) * t_scale
         a = np.asarray(a) * (G0 if acol_unit == "G" else 1.0)
-        return cls.from_arrays(t, a, source=str(path))
+        tab = cls.from_arrays(t, a, source=str(path))
+        return dataclasses.replace(tab, unit_warned=warned) if warned else tab
 
 
 def _accel_unit(acol: str, unit: str | None, where: str) -> str:
@@ -258,7 +263,8 @@ def _accel_unit(acol: str, unit: str | None, where: str) -> str:
     return acol_unit
 
 
-def _warn_unit_lookalike(tcol: str, last: float, where: str) -> None:
+def _warn_unit_lookalike(tcol: str, last: float, where: str) -> bool:
+    """Warn when the time column's values look like the other unit; returns whether it did."""
     if tcol == "t_s" and last >= 40:
         warnings.warn(
             f"{where}: column 't_s' runs to {last:g} s, long for an acceleration pulse "
@@ -266,13 +272,16 @@ def _warn_unit_lookalike(tcol: str, last: float, where: str) -> None:
             PulseWarning,
             stacklevel=3,
         )
-    elif tcol == "t_ms" and last < 0.5:
+        return True
+    if tcol == "t_ms" and last < 0.5:
         warnings.warn(
             f"{where}: column 't_ms' ends at {last:g} ms, short for an acceleration pulse; "
             "if these are seconds, name the column 't_s'",
             PulseWarning,
             stacklevel=3,
         )
+        return True
+    return False
 
 
 def _check_table(t, a, source):
@@ -296,6 +305,43 @@ def _check_table(t, a, source):
             f"{source}: time column must be strictly increasing; not at row {int(bad[0]) + 1} "
             f"(t = {t[bad[0]]} s then {t[bad[0] + 1]} s)"
         )
+
+
+def pulse_end(pulse: Pulse):
+    """End time [s] of a finite pulse, or None for a sustained one.
+
+    ``HalfSine``: its duration; ``Trapezoid``: rise + plateau + fall; ``Tabulated``: the
+    last tabulated time (the table holds zero after it); ``Constant``: None. Another pulse
+    ends at its last jump time when it declares any (``jump_times()``), else None. A JAX
+    scalar for the finite pulses (traceable, so a pulse's durations may be traced).
+    """
+    if isinstance(pulse, Constant):
+        return None
+    if isinstance(pulse, HalfSine):
+        return pulse.duration
+    if isinstance(pulse, Trapezoid):
+        return pulse.rise + pulse.plateau + pulse.fall
+    if isinstance(pulse, Tabulated):
+        return pulse.times[-1]
+    jumps = pulse.jump_times()
+    if jumps:
+        return jnp.max(jnp.stack([jnp.asarray(j) for j in jumps]))
+    return None
+
+
+def pulse_end_time(pulse: Pulse) -> float | None:
+    """End time [s] of a finite pulse as a float (``pulse_end``), or None for a sustained
+    one (concrete pulses only)."""
+    end = pulse_end(pulse)
+    return None if end is None else float(end)
+
+
+def covering_duration(pulse: Pulse, duration: float) -> float:
+    """The run's duration [s] when none is given: ``duration`` (the default window, the
+    paper's 40 ms) or the pulse's end when that is later, so that a run covers its pulse
+    (a measured 99 ms seat pulse runs 99 ms, not 40). A sustained pulse keeps ``duration``."""
+    end = pulse_end_time(pulse)
+    return float(duration) if end is None else max(float(duration), end)
 
 
 def constant(gz: float) -> Constant:
@@ -381,4 +427,7 @@ __all__ = [
     "half_sine",
     "trapezoid",
     "parse_pulse",
+    "pulse_end",
+    "pulse_end_time",
+    "covering_duration",
 ]

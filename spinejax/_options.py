@@ -353,11 +353,21 @@ def _converter(f: dataclasses.Field):
     return conv
 
 
-def add_option_arguments(parser, names: Iterable[str], defaults: SolveOptions | None = None):
+def add_option_arguments(
+    parser,
+    names: Iterable[str],
+    defaults: SolveOptions | None = None,
+    *,
+    chosen_later: Mapping[str, str] | None = None,
+):
     """Add ``--NAME`` flags for the given options to an argparse parser, parsed and range-
     checked by the field's own rule (``options_from_args`` builds the object). Times are
-    given in milliseconds (``--duration-ms``), as the paper's figures are."""
+    given in milliseconds (``--duration-ms``), as the paper's figures are.
+    ``chosen_later`` (name -> the help's text of its default): options whose default the
+    command chooses once its other inputs are read (the flag's value is None when not
+    given, and ``options_from_args`` leaves the option at its default)."""
     d = defaults or SolveOptions()
+    later = dict(chosen_later or {})
     for name in names:
         f = _FIELDS[name]
         meta = f.metadata
@@ -369,9 +379,11 @@ def add_option_arguments(parser, names: Iterable[str], defaults: SolveOptions | 
                 f"{flag}-ms",
                 dest=name,
                 type=_converter(f),
-                default=default * 1e3,
+                default=None if name in later else default * 1e3,
                 metavar="T",
-                help=f"{meta['help']} in milliseconds (default: %(default)g)",
+                help=f"{meta['help']} in milliseconds (default: "
+                + (later[name] if name in later else "%(default)g")
+                + ")",
             )
         elif kind == "choice":
             parser.add_argument(
@@ -393,9 +405,12 @@ def add_option_arguments(parser, names: Iterable[str], defaults: SolveOptions | 
 
 
 def options_from_args(args: Any, names: Iterable[str], base: SolveOptions | None = None):
-    """The ``SolveOptions`` from the flags ``add_option_arguments`` added (validated)."""
+    """The ``SolveOptions`` from the flags ``add_option_arguments`` added (validated); a
+    flag left unset (None, ``chosen_later``) keeps the option's default."""
     kw = {}
     for name in names:
         v = getattr(args, name)
+        if v is None:
+            continue
         kw[name] = v * 1e-3 if _FIELDS[name].metadata["kind"] == "time" else v
     return (base or SolveOptions()).replace(**kw)

@@ -58,6 +58,10 @@ PROPERTY_FIELDS: dict[str, tuple[str, str]] = {
     "cushion_stiffness": ("stiffness", "seat cushion spring stiffness (seat='cushion')"),
     "cushion_damping": ("damping", "seat cushion damper (seat='cushion')"),
     "base_mass": ("mass", "pelvis / lower-torso mass on the cushion (seat='cushion')"),
+    "cushion_stroke": (
+        "length",
+        "seat cushion's usable stroke before it bottoms out (seat='cushion'; default 50 mm)",
+    ),
 }
 
 # Aliases users are likely to type.
@@ -129,6 +133,11 @@ class Properties(eqx.Module):
             and lower torso); read only with ``seat='cushion'``, which needs k_c > 0 and
             m_p > 0 (defaults 0: the rigid seat of the paper; docs/refinements.md gives
             plausible values).
+        cushion_stroke: the cushion's usable stroke [m] (default 0.05, about 2 in: a seat
+            cushion's thickness; give the measured one). The cushion is linear and never
+            bottoms out in the model, so a compression beyond its stroke is outside the
+            model: ``Response.valid`` ends there (channel ``cushion_travel``, compression
+            over stroke, past 1). Read only with ``seat='cushion'``.
 
     Non-dimensionalisation (paper's list of symbols): length r, time r/c with c = sqrt(E/mu),
     force A E, acceleration c^2/r; L = L-bar/r, lambda = M/(mu A r) = lam_bar L.
@@ -155,6 +164,7 @@ class Properties(eqx.Module):
     cushion_stiffness: Float[Array, ""] = eqx.field(converter=_asarray, default=0.0)
     cushion_damping: Float[Array, ""] = eqx.field(converter=_asarray, default=0.0)
     base_mass: Float[Array, ""] = eqx.field(converter=_asarray, default=0.0)
+    cushion_stroke: Float[Array, ""] = eqx.field(converter=_asarray, default=0.05)
 
     # ---- derived quantities (all differentiable) ----
     @property

@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import equinox as eqx
+import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float, Int
 
@@ -20,6 +22,18 @@ from ._units import UNIT_SYSTEMS
 SLOPE_LIMIT = 0.5
 #: Largest |axial strain| [-] within the linear strain measure (``Response.valid``).
 STRAIN_LIMIT = 0.10
+# The exact kinematics (the planar elastica) has no slope expansion to break down, but it
+# still stops describing a spine: past a quarter turn of the tangent somewhere on the
+# column (|theta| > pi/2) the column doubles back towards the seat. The chain has no
+# self-contact and no contact with the seat or the torso, so from there on it folds through
+# itself or through the seat pan (the head below the seat: a shortening beyond the column's
+# length), states no spine can take. While |theta| <= pi/2 everywhere the column's height
+# grows monotonically along its length: the head stays above the base and the chain cannot
+# cross itself. (A ligamentous spine reaches its flexion limit well before a quarter turn
+# of its tangent; results near this limit are the elastica's, not a spine's.)
+#: Largest tangent angle |theta| [rad] of the exact kinematics (``Response.valid``): a
+#: quarter turn, past which the column folds back towards the seat.
+FOLD_LIMIT = math.pi / 2
 
 #: Output channels of a solve: name -> (physical kind for units, description); each is a
 #: ``Response`` field. The CSV column is the name plus the unit suffix of the chosen system
@@ -39,6 +53,12 @@ CHANNELS: dict[str, tuple[str, str]] = {
     "cushion_compression": (
         "length",
         "compression of the seat cushion U_s - U_b (seat='cushion'; 0 for the rigid seat)",
+    ),
+    "cushion_travel": (
+        "ratio",
+        "cushion compression over its stroke, (U_s - U_b) / cushion_stroke (seat='cushion'; "
+        "past 1 the cushion has bottomed out, which the model does not represent: outside "
+        "its range; 0 for the rigid seat)",
     ),
     "head_force": (
         "force",
@@ -122,6 +142,7 @@ class Response(eqx.Module):
     base_force: Float[Array, " T"]
     seat_force: Float[Array, " T"]
     cushion_compression: Float[Array, " T"]
+    cushion_travel: Float[Array, " T"]
     head_force: Float[Array, " T"]
     midspan_force: Float[Array, " T"]
     midspan_moment: Float[Array, " T"]
@@ -158,16 +179,35 @@ class Response(eqx.Module):
 
     @property
     def slope_limit(self) -> float:
-        """The slope [rad] past which this response leaves its theory: ``SLOPE_LIMIT`` for
-        the moderate-rotation model, none (inf) for ``kinematics='exact'``."""
-        return SLOPE_LIMIT if self.kinematics == "moderate" else float("inf")
+        """The slope [rad] past which this response leaves its theory: ``SLOPE_LIMIT``
+        (|y'| = 0.5 rad) for the moderate-rotation model, ``FOLD_LIMIT`` (|theta| = pi/2,
+        where the column starts to fold back towards the seat) for ``kinematics='exact'``."""
+        return SLOPE_LIMIT if self.kinematics == "moderate" else FOLD_LIMIT
+
+    @property
+    def within_limits(self):
+        """Pointwise, at each saved time (shape (T,) or (batch, T)): the slope within
+        ``slope_limit`` and the axial strain within ``STRAIN_LIMIT`` at that time alone. A
+        state can come back within the limits after leaving them; its history has not, so
+        this is not validity: use ``valid``. With a seat cushion the limits include its
+        stroke (``cushion_travel`` <= 1: the model's cushion never bottoms out)."""
+        return (
+            (self.max_slope <= self.slope_limit)
+            & (self.max_strain <= STRAIN_LIMIT)
+            & (self.cushion_travel <= 1.0)
+        )
 
     @property
     def valid(self):
-        """Validity at every saved time: slope within ``slope_limit`` (moderate rotation)
-        and axial strain within ``STRAIN_LIMIT`` (the linear strain measure and elastic
-        material, which the exact kinematics keeps)."""
-        return (self.max_slope <= self.slope_limit) & (self.max_strain <= STRAIN_LIMIT)
+        """In the theory at each saved time (shape (T,) or (batch, T)): within the limits
+        (``within_limits``) at that time and at every earlier saved time. The one notion of
+        validity: the CSV's ``valid`` column, summary.json's peaks and flags, the figures'
+        shading, Monte Carlo censoring and the fits' ``valid_only`` all read it. Once the
+        state leaves the theory (or a solve fails: NaN is not within the limits) every later
+        time is outside it, even where the slope comes back under its limit: what follows
+        an invalid state is not the theory's prediction."""
+        inside = self.within_limits
+        return jnp.cumprod(jnp.asarray(inside, jnp.int32), axis=-1).astype(bool)
 
     def columns(self, units: str = "si") -> dict[str, np.ndarray]:
         """The CSV columns: ``t_ms`` then every channel with its unit suffix."""

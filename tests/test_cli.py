@@ -1,7 +1,7 @@
 """The ``spinejax`` console script: outputs, units, overrides, and one-line errors.
 
 Every solve compiles the model once per process and shape, so the successful runs share one
-small configuration (5 ms, 8 axial / 4 bending modes, 401 saved times) and are made once, in
+small configuration (5 ms, 8 axial / 4 bending modes, 51 saved times) and are made once, in
 a module-scoped fixture; in-process runs after the first reuse the compiled solve. The error
 cases fail before any solve.
 """
@@ -80,7 +80,7 @@ def _build_runs(tmp_path_factory):
         props,
         pulse20,
         out_dir=base / "api",
-        options=sj.SolveOptions(duration=0.005, n_axial=8, n_bending=4),
+        options=sj.SolveOptions(duration=0.005, n_axial=8, n_bending=4, n_save=51),
     )
     return out
 
@@ -167,11 +167,12 @@ def test_timeseries_columns(runs):
         d = runs["base"] / units
         with open(d / "timeseries.csv", newline="") as fh:
             header = next(csv.reader(fh))
-        assert header == list(resp.columns(units)) + ["valid"]
+        assert header == list(resp.columns(units)) + ["valid", "within_limits"]
         assert header[0] == "t_ms"
         data = read_timeseries(d / "timeseries.csv")
         assert set(np.unique(data["valid"])) <= {0.0, 1.0}
-        assert len(data["t_ms"]) == 401 and data["t_ms"][-1] == pytest.approx(5.0)
+        # saved every 0.1 ms (--save-every-ms), the paper's 40 ms in 400 steps
+        assert len(data["t_ms"]) == 51 and data["t_ms"][-1] == pytest.approx(5.0)
     assert "midspan_deflection_in" in header or "midspan_deflection_m" in header
 
 
@@ -258,7 +259,12 @@ def test_cli_equals_python_api(runs):
     cli = read_timeseries(runs["base"] / "imperial" / "timeseries.csv")
     api = read_timeseries(runs["base"] / "api" / "timeseries.csv")
     direct = sj.simulate(
-        sj.Properties.paper_1970(), sj.constant(20.0), duration=0.005, n_axial=8, n_bending=4
+        sj.Properties.paper_1970(),
+        sj.constant(20.0),
+        duration=0.005,
+        n_axial=8,
+        n_bending=4,
+        n_save=51,
     ).columns("imperial")
     for k, v in direct.items():
         np.testing.assert_array_equal(cli[k], api[k], err_msg=k)
@@ -342,27 +348,28 @@ def test_column_peaks_have_time_and_location(runs):
     assert h["value"] == s["peaks"]["max_stress_max"]["value"]
     assert h["value"] >= s["peaks"]["midspan_stress_total_max"]["value"] * (1 - 1e-9)
     table = sj.format_peaks(s)
-    assert "over the column" in table.splitlines()[1] and "x [in]" in table
+    assert "model: elastic column, rigid seat" in table.splitlines()[1]
+    assert "over the column" in table.splitlines()[2] and "x [in]" in table
 
 
 def test_peak_past_the_validity_exit_is_flagged(runs):
-    # the 5 ms run stays valid; declare it outside the theory from saved time 300 on (a slope
+    # the 5 ms run stays valid; declare it outside the theory from saved time 38 on (a slope
     # past the limit) and the peaks reached later must be flagged, with the in-theory peak
     resp, _ = runs["api"]
     slope = np.asarray(resp.max_slope).copy()
-    slope[300:] = 2 * sj.SLOPE_LIMIT
+    slope[38:] = 2 * sj.SLOPE_LIMIT
     cut = eqx.tree_at(lambda r: r.max_slope, resp, jnp.asarray(slope))
-    assert int(np.argmax(~np.asarray(cut.valid))) == 300
+    assert int(np.argmax(~np.asarray(cut.valid))) == 38
     plain = _summary(runs["base"] / "api")
     s = sj.summarize_run(
         cut, sj.Properties.paper_1970(), sj.constant(20.0), settings=plain["settings"]
     )
     e = s["peaks"]["max_stress_max"]
     v = np.asarray(resp.max_stress) / PSI
-    assert int(np.argmax(v)) >= 300  # rising to the end of the run
+    assert int(np.argmax(v)) >= 38  # rising to the end of the run
     assert e["outside_theory"] is True
     inside = e["in_theory"]
-    j = int(np.argmax(v[:300]))
+    j = int(np.argmax(v[:38]))
     assert inside["value"] == pytest.approx(v[j], rel=1e-12)
     assert inside["t_ms"] == pytest.approx(float(resp.t[j]) * 1e3, rel=1e-12)
     assert inside["x"] == pytest.approx(float(resp.max_stress_x[j]) / IN, rel=1e-12)

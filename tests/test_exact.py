@@ -93,13 +93,20 @@ def test_energy_balance(paper_exact):
     assert np.max(np.abs(np.asarray(resp.dissipated_energy))) < 1e-9 * work.max()
 
 
-def test_validity_has_no_slope_limit(paper_exact):
+def test_validity_holds_past_0_5_rad_and_ends_where_the_column_folds_back(paper_exact):
     # Past 0.5 rad (at 16.7 ms in the moderate-rotation model) the chain is still inside its
-    # theory; only the linear elastic material's strain limit applies (8 % < 10 % here).
+    # theory, up to where its tangent turns past a quarter turn somewhere (|theta| > pi/2):
+    # from there the column folds back towards the seat, which the chain (no self- or seat
+    # contact) cannot represent. The paper's 20 G case reaches 1.58 rad at 40 ms, with the
+    # strain under its 10 % limit (8 %): validity ends at the first saved time past pi/2.
     resp, _ = paper_exact
-    assert np.max(np.asarray(resp.max_slope)) > 1.5
-    assert bool(np.all(np.asarray(resp.valid)))
-    assert resp.slope_limit == float("inf")
+    slope = np.asarray(resp.max_slope)
+    assert resp.slope_limit == sj.FOLD_LIMIT == np.pi / 2
+    first = int(np.argmax(slope > np.pi / 2))
+    assert first > 0 and slope[first - 1] > 1.5
+    valid = np.asarray(resp.valid)
+    assert valid[:first].all() and not valid[first:].any()
+    assert np.max(np.asarray(resp.max_strain)) < 0.1
 
 
 def test_small_rotation_limit_is_the_moderate_rotation_model(paper):

@@ -29,6 +29,7 @@ from spinejax import (
 )
 from spinejax._cli import main
 from spinejax._sensitivity.sobol import SobolIndex, _output_indices, sobol_caveats
+from spinejax._uq import CENSORING_NOTE
 
 CHUNK = 16  # the chunk of every run (the small model is conftest's uq_small)
 SPEC3_OUTPUTS = '["peak_stress_total", "peak_stress_bending", "peak_base_force"]'
@@ -264,6 +265,14 @@ def test_evaluate_matches_the_local_nominal(spec3, local3):
     for o in ("peak_stress_total", "peak_base_force"):
         # the same solve, once by vmap/shard_map and once under jacfwd: rounding only
         assert out[o][0] == pytest.approx(local3.outputs_si[o], rel=1e-10)
+    # and the same censoring: the local analysis's caveat names exactly the outputs whose
+    # nominal peak the Monte Carlo engine flags as censored (20 G for 8 ms: the peaks are
+    # still rising at the run's end), in the Monte Carlo's words
+    censored = [o for o in spec3.outputs if bool(out[f"censored_{o}"][0])]
+    assert censored  # the case has some
+    (caveat,) = [c for c in local3.caveats if c.startswith(CENSORING_NOTE)]
+    named = caveat[len(CENSORING_NOTE) :]
+    assert [o for o in spec3.outputs if o in named] == censored
 
 
 def test_sobol_caveats_below_the_resolving_sample_size():

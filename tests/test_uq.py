@@ -548,24 +548,27 @@ def test_censored_peaks_and_the_bounds_of_the_exceedance(uq_small, tmp_path):
     # Constant 20 G on the small model: the column's largest stress rises throughout the
     # 8 ms (the bow grows), so with peak_window = "valid" every sample that leaves the
     # validity range (the soft ones, E below about 1100 psi) has its peak at its last valid
-    # time, still rising: censored; a sample valid throughout peaks at the end of the window,
-    # which is not a validity exit: not censored. Known answer: censored == not valid.
+    # time, still rising: censored at the validity exit; a sample valid throughout peaks at
+    # the last saved time of the run, still rising: censored at the run's end. Known
+    # answer: every peak is censored, the reason is the exit exactly for the invalid ones.
     spec = _censor_spec(uq_small)
     assert spec.failure is not None and spec.failure.output == "peak_max_stress"  # the default
     res = run_mc(spec, 16, tmp_path / "c", seed=1, chunk=CHUNK, progress=False)
     assert res is not None
     df = res.samples
     ok, valid, cens = (df[k].to_numpy(bool) for k in ("ok", "valid", "censored"))
-    assert ok.all() and 0 < cens.sum() < len(df)
-    np.testing.assert_array_equal(cens, ~valid)
+    assert ok.all() and cens.all() and 0 < valid.sum() < len(df)
     np.testing.assert_array_equal(df["censored_peak_max_stress"], cens)
-    assert set(df.loc[cens, "censored_reason"]) == {"peak at validity exit, still rising"}
-    assert set(df.loc[~cens, "censored_reason"]) == {""}
-    # the censored peak is at the last valid saved time (one save step, 0.25 ms, before
-    # the first invalid one)
+    assert set(df.loc[~valid, "censored_reason"]) == {"peak at validity exit, still rising"}
+    assert set(df.loc[valid, "censored_reason"]) == {"peak at the end of the run, still rising"}
+    np.testing.assert_allclose(df.loc[valid, "window_end"], 8e-3)
+    np.testing.assert_allclose(df.loc[valid, "t_peak_max_stress"], 8e-3)
+    # a peak censored at the exit is at the last valid saved time (one save step, 0.25 ms,
+    # before the first invalid one)
+    at_exit = ~valid
     dt = 8e-3 / 32
-    np.testing.assert_allclose(df.loc[cens, "t_peak_max_stress"], df.loc[cens, "window_end"])
-    np.testing.assert_allclose(df.loc[cens, "window_end"], df.loc[cens, "t_invalid"] - dt)
+    np.testing.assert_allclose(df.loc[at_exit, "t_peak_max_stress"], df.loc[at_exit, "window_end"])
+    np.testing.assert_allclose(df.loc[at_exit, "window_end"], df.loc[at_exit, "t_invalid"] - dt)
     # the location is on the column, the span-wise maximum is at least the mid-span one
     assert ((df["x_peak_max_stress"] >= 0) & (df["x_peak_max_stress"] <= 18 * IN)).all()
     assert (df["peak_max_stress"] >= df["peak_stress_total"] * (1 - 1e-9)).all()
@@ -575,6 +578,7 @@ def test_censored_peaks_and_the_bounds_of_the_exceedance(uq_small, tmp_path):
     exc = df["exceeds"].to_numpy(bool)
     k_lo, k_up, n = int(exc.sum()), int((exc | cens).sum()), len(df)
     assert k_up > k_lo  # the soft censored samples are below 500 psi at their exit
+    assert not exc[at_exit].all()
     assert ex.censored == int(cens.sum()) and ex.k == k_lo
     assert ex.lower is not None and ex.upper is not None
     assert (ex.lower["k"], ex.upper["k"]) == (k_lo, k_up)

@@ -114,9 +114,10 @@ def add_units(p, default: str | None = "imperial", help: str | None = None) -> N
     )
 
 
-def add_solve_options(p, names, defaults: SolveOptions | None = None) -> None:
-    """``--NAME`` flags for these ``SolveOptions`` fields (one definition: SolveOptions)."""
-    add_option_arguments(p, names, defaults)
+def add_solve_options(p, names, defaults: SolveOptions | None = None, *, chosen_later=None) -> None:
+    """``--NAME`` flags for these ``SolveOptions`` fields (one definition: SolveOptions);
+    ``chosen_later``: see ``add_option_arguments``."""
+    add_option_arguments(p, names, defaults, chosen_later=chosen_later)
 
 
 def solve_options(args, names, base: SolveOptions | None = None) -> SolveOptions:
@@ -219,7 +220,7 @@ def build_properties(preset: str, file_values: dict[str, Any], set_values: dict[
 
 def build_pulse(spec: str, gz: float | None, duration_s: float | None = None):
     """The ``--pulse`` (``parse_pulse``: a CSV at its own amplitude unless ``gz`` is given);
-    with ``duration_s`` a table spanning under 1 % of the run warns (``PulseWarning``)."""
+    with ``duration_s``, ``check_pulse_against`` it."""
     try:
         pulse = parse_pulse(spec, gz)
     except FileNotFoundError as e:
@@ -229,6 +230,28 @@ def build_pulse(spec: str, gz: float | None, duration_s: float | None = None):
         raise CLIError(msg if msg.startswith("--pulse") else f"--pulse: {msg}") from None
     except (OSError, UnicodeDecodeError) as e:
         raise CLIError(f"--pulse {spec!r}: cannot read the file ({e})") from None
-    if duration_s is not None and isinstance(pulse, Tabulated):
-        pulse.check_against(duration_s)
+    if duration_s is not None:
+        check_pulse_against(pulse, duration_s)
     return pulse
+
+
+def check_pulse_against(pulse, duration_s: float) -> None:
+    """A table spanning under 1 % of a run of ``duration_s`` [s] warns (``PulseWarning``:
+    most likely a time column in the wrong unit)."""
+    if isinstance(pulse, Tabulated):
+        pulse.check_against(duration_s)
+
+
+def save_count(duration_s: float, every_s: float) -> int:
+    """The number of saved times over ``duration_s`` [s] at an interval of at most
+    ``every_s`` [s]: the interval itself when the duration is a multiple of it, so that one
+    pulse run for different durations is saved at the same times (and its peaks, taken over
+    the saved times, do not move with the duration)."""
+    steps = max(1, math.ceil(duration_s / every_s * (1 - 1e-9)))
+    return steps + 1
+
+
+def command_line(args) -> str:
+    """The command line as given (``spinejax`` and its arguments, shell-quoted; ``main``
+    records it on ``args``), for the records of the files a command writes."""
+    return getattr(args, "command_line", f"spinejax {args.command}")

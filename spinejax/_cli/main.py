@@ -11,9 +11,11 @@ from __future__ import annotations
 
 import contextlib
 import os
+import shlex
 import sys
 import tempfile
 import traceback
+import warnings
 from pathlib import Path
 
 import jax
@@ -100,6 +102,26 @@ def enable_compilation_cache() -> Path | None:
     return Path(d) / "programs"
 
 
+@contextlib.contextmanager
+def one_line_warnings(prog: str):
+    """Within it, warnings print as one line each, ``PROG: warning: MESSAGE``, once per
+    message (Python's default shows the warning's source line, and a message raised from
+    two places would print twice)."""
+    seen: set[str] = set()
+
+    def show(message, category, filename, lineno, file=None, line=None):
+        text = " ".join(str(message).split())
+        if text in seen:
+            return
+        seen.add(text)
+        print(f"{prog}: warning: {text}", file=file or sys.stderr)
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("default")
+        warnings.showwarning = show
+        yield
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run ``spinejax`` with ``argv`` (default ``sys.argv[1:]``); returns the exit status.
 
@@ -126,10 +148,14 @@ def main(argv: list[str] | None = None) -> int:
             )
         return _fail(prog, f"choose a command: {', '.join(COMMANDS)} (see 'spinejax --help')", 2)
     prog = f"spinejax {args.command}"
+    args.command_line = shlex.join(["spinejax", *argv])  # for the records of what it writes
     if extra:
         return _fail(prog, f"unrecognized arguments: {' '.join(extra)} (see '{prog} --help')", 2)
     try:
-        with program_cache(programs) if programs else contextlib.nullcontext():
+        with (
+            program_cache(programs) if programs else contextlib.nullcontext(),
+            one_line_warnings(prog),
+        ):
             return COMMANDS[args.command].run(args)
     except CLIError as e:
         return _fail(e.prog or prog, str(e), EXIT_INPUT)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import sys
 
+from .._forcing import covering_duration
 from .._report import FORMATS, run_simulation
 from .common import (
     EXIT_STATUS,
@@ -14,13 +15,18 @@ from .common import (
     add_units,
     build_properties,
     build_pulse,
+    check_pulse_against,
+    command_line,
     parse_set,
     positive_float,
     read_properties_file,
+    save_count,
     solve_options,
 )
 
 NAME = "simulate"
+#: The saved times' interval [ms] by default: the paper's 40 ms in 400 steps.
+SAVE_EVERY_MS = 0.1
 SOLVE_FLAGS = (
     "duration",
     "supports",
@@ -55,7 +61,10 @@ properties (--set NAME=VALUE and --properties FILE.toml; VALUE needs a unit):
                             e.g. restraint_stiffness=20kN/m**2 restraint_damping=300N*s/m**2
   cushion_stiffness, cushion_damping, base_mass  seat cushion (with --seat cushion: the
                             pulse is the seat pan's; stiffness and mass must be > 0)
-                            e.g. cushion_stiffness=80kN/m cushion_damping=1kN*s/m base_mass=10kg
+                            e.g. cushion_stiffness=300kN/m cushion_damping=2kN*s/m base_mass=10kg
+  cushion_stroke  the cushion's usable stroke (default 50 mm): the model's cushion is
+                            linear and never bottoms out, so a run is outside the model
+                            from the first time the cushion compresses past it
   A properties file holds NAME = "VALUE UNIT" lines; every dimensional value needs its
   unit (a bare number is refused), lam_bar and zeta_* are bare numbers:
       E = "7428 psi"
@@ -72,14 +81,27 @@ pulses (--pulse; the peak is --gz G, default 20, for the analytic shapes):
                               is --gz G. The acceleration is zero after the table's end
                               (and before its start). summary.json "pulse" records the
                               source, the peak it ran at and whether it was scaled.
+  Without --duration-ms a run lasts 40 ms or until its pulse ends, when that is later; a
+  duration given is kept, and the table says when the run stops before its pulse does.
 
 output (--out DIR, written complete or not at all):
   timeseries.csv   every channel with its unit in the column name (base_accel_g: a(t)),
-                   and valid (0/1)
+                   valid (0/1: in the theory: within the validity limits at this and
+                   every earlier time; 0 from the first time past a limit on, the one
+                   definition the summary's peaks, the figure's shading, Monte Carlo and
+                   the fits use) and within_limits (0/1: within the limits at this time
+                   alone; not validity: a state can come back within them, its history
+                   cannot). Limits: slope |y'| <= 0.5 rad (exact kinematics: the
+                   tangent's angle |theta| <= pi/2, past which the column folds back
+                   towards the seat), axial strain <= 10 %, a cushion within its stroke
   summary.json     headline: the largest compressive fibre stress over the column; peaks
                    with their times and locations (x from the base), each reached outside
-                   the theory marked ("outside_theory") with the in-theory peak beside it;
-                   the pulse, bending share, validity flags, DRI, settings
+                   the theory marked ("outside_theory") with the in-theory peak beside it,
+                   each at the last saved time of its window and still rising there marked
+                   "still_rising" (a bound, not the peak; the table writes >= or <=); the
+                   model (material, seat, restraint, kinematics), the pulse and whether the
+                   run covers it ("window"), bending share, validity flags, the DRI (of the
+                   seat pan's pulse), settings (the command line as given)
   response.png     a span x time map of the fibre stress with the critical section, a(t),
                    deflection, forces, mid-span stresses and slope with its validity limit
   timeseries.mat   (--format mat) the same columns and the summary's numbers, for MATLAB
@@ -90,11 +112,11 @@ examples:
   spinejax simulate                                  # the paper: 20 G, 40 ms, pinned
   spinejax simulate --gz 10 --units si --out run10
   spinejax simulate --set E=7428psi --set Y0=1.5in --supports clamped
-  spinejax simulate --pulse half-sine:100 --gz 15 --duration-ms 120
+  spinejax simulate --pulse half-sine:100 --gz 15 --duration-ms 120   # past the pulse
   spinejax simulate --pulse seat.csv --properties subject.toml   # as measured
   spinejax simulate --pulse seat.csv --gz 18                      # scaled to 18 G
   spinejax simulate --format mat                                  # also timeseries.mat
-  spinejax simulate --kinematics exact     # finite rotations: trust it past 0.5 rad
+  spinejax simulate --kinematics exact     # finite rotations, up to a quarter turn (pi/2)
 
 """
     + EXIT_STATUS
@@ -133,7 +155,19 @@ def add_parser(sub) -> None:
         metavar="constant|half-sine:MS|trapezoid:RISE,PLATEAU,FALL|FILE.csv",
         help="pulse shape (default: constant); see 'pulses' below",
     )
-    add_solve_options(sim, SOLVE_FLAGS)
+    add_solve_options(
+        sim,
+        SOLVE_FLAGS,
+        chosen_later={"duration": "40, or the pulse's end when later, so the run covers it"},
+    )
+    sim.add_argument(
+        "--save-every-ms",
+        type=positive_float("a positive time in ms"),
+        default=SAVE_EVERY_MS,
+        metavar="T",
+        help="interval of the saved times in milliseconds (default: %(default)g; the same "
+        "pulse then gives the same saved times and peaks whatever the duration)",
+    )
     sim.add_argument(
         "--set",
         action="append",
@@ -166,13 +200,17 @@ def run(args) -> int:
     file_values = read_properties_file(args.properties) if args.properties else {}
     props = build_properties(args.preset, file_values, set_values)
     options = solve_options(args, SOLVE_FLAGS)
-    pulse = build_pulse(args.pulse, args.gz, options.t_end)
+    pulse = build_pulse(args.pulse, args.gz)
+    if args.duration is None:  # not given: the run covers its pulse
+        options = options.replace(duration=covering_duration(pulse, options.duration))
+    options = options.replace(n_save=save_count(options.duration, args.save_every_ms * 1e-3))
+    check_pulse_against(pulse, options.t_end)
     settings = {
         "preset": args.preset,
         "properties_file": args.properties,
         "overrides_file": dict(file_values),
         "overrides_set": dict(set_values),
-        "command": "spinejax simulate",
+        "command": command_line(args),
         "gz_requested": args.gz,
     }
     run_simulation(

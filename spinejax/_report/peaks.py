@@ -5,6 +5,7 @@ it), and, for the force minima, whether there is tension at all; the pulse as it
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -20,8 +21,10 @@ from .summary import (
     check_units,
     dri_summary,
     finite_or_none,
+    model_record,
     property_table,
     validity_flags,
+    window_record,
 )
 
 # key of summary["peaks"] -> (channel, "max" | "min", location channel or None)
@@ -47,10 +50,18 @@ HEADLINE = "max_stress_max"
 # solve gives there is its truncation residual (0.24-0.48 lbf at the paper's 20 G). A
 # minimum is tension only when it is more negative than this many times that residual.
 TENSION_RESIDUALS = 2.0
+# Where the force at t = 0 is exactly 0 (a seat cushion's, the exact chain's) the residual
+# says nothing, and a minimum of round-off size (-1e-6 lbf against a 1,000 lbf peak) is not
+# tension: a tension counts only past this fraction of the force's peak magnitude, far above
+# the time stepping's error (rtol 1e-8) and far below any tension that matters.
+TENSION_FLOOR = 1e-6
 
 OUTSIDE_NOTE = (
     "outside_theory: the peak was reached at or after the first saved time outside the "
-    "theory's validity limits (slope or strain); in_theory is the largest value before it"
+    "theory's validity limits (slope or strain); in_theory is the largest value before it. "
+    "still_rising: the peak is at the last saved time (of the run; in in_theory, of the "
+    "part inside the theory) and the channel was still rising into it: the run or the "
+    "theory ended before the peak did, so the value is a bound, not the peak"
 )
 
 
@@ -79,34 +90,53 @@ def _value(resp: Response, name: str, loc: str | None, i: int, units: str) -> di
     return out
 
 
+def _rising_into(v: np.ndarray, i: int, how: str) -> bool:
+    """Whether the channel was still moving towards its extreme (``how``) into saved time
+    ``i``: the peak there is a bound, not the peak."""
+    if i == 0:
+        return False
+    return bool(v[i] > v[i - 1]) if how == "max" else bool(v[i] < v[i - 1])
+
+
 def peak_entry(resp: Response, name: str, how: str, loc: str | None, units: str) -> dict[str, Any]:
-    """One peak (max or min over the run) of channel ``name``; ``outside_theory`` True when it
-    was reached at or after the validity exit, with ``in_theory``, the peak over the valid
-    prefix (None when the run starts outside the theory)."""
+    """One peak (max or min over the run) of channel ``name``.
+
+    ``outside_theory``: True when it was reached at or after the validity exit, with
+    ``in_theory``, the peak over the valid part of the run (None when the run starts
+    outside the theory). ``still_rising``: the peak is at the run's last saved time and the
+    channel was still moving towards it there, so the run ended before the peak did: the
+    value is a lower bound of the peak (an upper bound for a minimum). In ``in_theory``,
+    ``still_rising`` says the same of the last time inside the theory (the peak the theory
+    can give is at its validity exit)."""
     v = np.asarray(getattr(resp, name), dtype=float)
     i = _pick(v, how)
     out = _value(resp, name, loc, i, units)
     invalid = np.flatnonzero(~np.asarray(resp.valid))
     exit_i = int(invalid[0]) if invalid.size else len(v)
+    out["still_rising"] = bool(i == len(v) - 1 and _rising_into(v, i, how))
     out["outside_theory"] = bool(i >= exit_i)
     if out["outside_theory"]:
-        out["in_theory"] = (
-            _value(resp, name, loc, _pick(v[:exit_i], how), units) if exit_i > 0 else None
-        )
+        if exit_i > 0:
+            j = _pick(v[:exit_i], how)
+            out["in_theory"] = _value(resp, name, loc, j, units)
+            out["in_theory"]["still_rising"] = bool(j == exit_i - 1 and _rising_into(v, j, how))
+        else:
+            out["in_theory"] = None
     return out
 
 
 def tension_check(entry: dict[str, Any], resp: Response, name: str) -> dict[str, Any]:
     """Mark a force minimum: ``tension`` True only when it is below -TENSION_RESIDUALS times
-    the residual at t = 0 (where the exact force is 0); otherwise its value is None and the
-    note says there is no tension. The same rule for its ``in_theory`` minimum."""
+    the residual at t = 0 (where the exact force is 0) and below -TENSION_FLOOR times the
+    force's peak magnitude; otherwise its value is None and the note says there is no
+    tension. The same rule for its ``in_theory`` minimum."""
     v = np.asarray(getattr(resp, name), dtype=float)
     residual = abs(float(v[0]))
-    tol = TENSION_RESIDUALS * residual + 1e-12 * float(np.nanmax(np.abs(v)))
+    tol = max(TENSION_RESIDUALS * residual, TENSION_FLOOR * float(np.nanmax(np.abs(v))))
     note = (
         f"no tension: the minimum is within the residual at t = 0 (|{name}| there, where the "
         f"exact value is 0, times {TENSION_RESIDUALS:g}: the modal truncation's, or the exact "
-        "chain's lumped base mass)"
+        f"chain's lumped base mass) or within {TENSION_FLOOR:g} of the force's peak (round-off)"
     )
     for e in (entry, entry.get("in_theory")):
         if not e:
@@ -119,11 +149,20 @@ def tension_check(entry: dict[str, Any], resp: Response, name: str) -> dict[str,
     return entry
 
 
-def peak_table(resp: Response, units: str) -> dict[str, dict[str, Any]]:
-    """summary.json ``peaks``: every entry of ``PEAKS``, the force minima checked for
-    tension."""
+#: The seat cushion's own peaks (seat='cushion'), after ``PEAKS``.
+CUSHION_PEAKS: dict[str, tuple[str, str, str | None]] = {
+    "seat_force_max": ("seat_force", "max", None),
+    "cushion_compression_max": ("cushion_compression", "max", None),
+    "cushion_travel_max": ("cushion_travel", "max", None),
+}
+
+
+def peak_table(resp: Response, units: str, seat: str = "rigid") -> dict[str, dict[str, Any]]:
+    """summary.json ``peaks``: every entry of ``PEAKS`` (and ``CUSHION_PEAKS`` with
+    ``seat='cushion'``), the force minima checked for tension."""
     out = {}
-    for key, (name, how, loc) in PEAKS.items():
+    table = {**PEAKS, **CUSHION_PEAKS} if seat == "cushion" else PEAKS
+    for key, (name, how, loc) in table.items():
         e = peak_entry(resp, name, how, loc, units)
         out[key] = tension_check(e, resp, name) if how == "min" and "force" in name else e
     return out
@@ -136,6 +175,15 @@ def describe_pulse(pulse: Pulse) -> str:
     return str(describe()) if callable(describe) else type(pulse).__name__
 
 
+def pulse_name(pulse: Pulse) -> str:
+    """``describe_pulse`` with a file named by its name alone, not its path (for titles
+    and headers; summary.json's ``pulse.source`` keeps the path)."""
+    text = describe_pulse(pulse)
+    if isinstance(pulse, Tabulated):
+        text = text.replace(pulse.source, Path(pulse.source).name, 1)
+    return text
+
+
 def pulse_record(pulse: Pulse) -> dict[str, Any]:
     """The pulse as it ran: ``source`` (its description: the file and whether it ran as
     measured or scaled), ``kind``, ``peak_G`` (the peak |a| it ran at, in G) and ``scaled``
@@ -144,6 +192,7 @@ def pulse_record(pulse: Pulse) -> dict[str, Any]:
     requested peak), and for a table its time span (a(t) is zero after its end)."""
     out: dict[str, Any] = {
         "source": describe_pulse(pulse),
+        "name": pulse_name(pulse),
         "kind": type(pulse).__name__,
         "peak_G": float(pulse.peak_G),
         "scaled": getattr(pulse, "scaled_to_G", None) is not None,
@@ -179,7 +228,8 @@ def summarize_run(
     check_units(units)
     settings = dict(settings or {})
     duration = float(np.asarray(resp.t)[-1])
-    peaks = peak_table(resp, units)
+    seat = settings.get("seat", "rigid")
+    peaks = peak_table(resp, units, seat)
     return {
         "spinejax_version": __version__,
         "units": units,
@@ -188,6 +238,8 @@ def summarize_run(
         "settings": settings,
         "pulse": pulse_record(pulse),
         "properties": property_table(props, units, settings.get("supports", "pinned")),
+        "model": model_record(props, settings, units),
+        "window": window_record(resp, pulse),
         "headline": {
             "what": "largest compressive fibre stress over the column (either fibre)",
             "key": HEADLINE,
@@ -197,7 +249,7 @@ def summarize_run(
         "peaks_note": OUTSIDE_NOTE,
         "bending_share": bending_shares(resp, units),
         "validity": validity_flags(resp),
-        "dri": dri_summary(pulse, duration) if with_dri else None,
+        "dri": dri_summary(pulse, duration, seat) if with_dri else None,
         "channels": channel_stats(resp, units),
         "solver": {"ok": bool(resp.ok), "num_steps": int(resp.num_steps)},
     }

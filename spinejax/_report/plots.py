@@ -12,20 +12,30 @@ from pathlib import Path
 import numpy as np
 
 from .._misc import new_figure
-from .._response import SLOPE_LIMIT, STRAIN_LIMIT, Response
+from .._response import FOLD_LIMIT, SLOPE_LIMIT, STRAIN_LIMIT, Response
 from .summary import channel_unit, first_true_ms
 
+#: The critical-section marker is drawn where the column's maximum stress is at least this
+#: fraction of its peak (below it the location of a near-zero maximum is arbitrary).
+SECTION_SHOWN = 0.02
+
 INVALID_NOTE = (
-    f"grey: outside the theory (slope > {SLOPE_LIMIT:g} rad or axial strain > "
-    f"{100 * STRAIN_LIMIT:g} %)"
+    f"grey: outside the theory (from the first time past slope {SLOPE_LIMIT:g} rad or axial "
+    f"strain {100 * STRAIN_LIMIT:g} %)"
 )
 
 
 def invalid_note(resp: Response) -> str:
-    """What the grey shading means for ``resp``: the exact kinematics has no slope limit."""
+    """What the grey shading means for ``resp`` (the limits of its kinematics, and the
+    cushion's stroke when it has one)."""
+    cushion = bool(np.any(np.asarray(resp.cushion_travel) != 0))
+    stroke = ", or the cushion past its stroke" if cushion else ""
     if resp.kinematics == "moderate":
-        return INVALID_NOTE
-    return f"grey: outside the theory (axial strain > {100 * STRAIN_LIMIT:g} %; exact kinematics)"
+        return INVALID_NOTE[:-1] + stroke + ")"
+    return (
+        "grey: outside the model (from the first |theta| > 90 deg, folding back, or axial "
+        f"strain > {100 * STRAIN_LIMIT:g} %{stroke}; exact kinematics)"
+    )
 
 
 def shade_invalid(ax, resp: Response) -> None:
@@ -117,7 +127,18 @@ def _plot_stress_map(fig, a, resp: Response, units: str) -> None:
     mesh = a.pcolormesh(t_ms, x, z, shading="auto", cmap="magma")
     fig.colorbar(mesh, ax=a, label=f"compressive fibre stress, compression > 0 [{label}]")
     xs = np.asarray(resp.max_stress_x) * xscale
-    a.plot(t_ms, xs, "c.", ms=2, label="critical section (x of the column's maximum)")
+    # Where the column is still nearly unstressed (the first instants of a pulse that starts
+    # from 0) its maximum's location is arbitrary and jumps along the span: the marker is
+    # drawn where the maximum is at least SECTION_SHOWN of its peak.
+    peak = np.asarray(resp.max_stress)
+    shown = peak >= SECTION_SHOWN * float(np.nanmax(peak))
+    a.plot(
+        t_ms[shown],
+        xs[shown],
+        "c.",
+        ms=2,
+        label=f"critical section (where >= {SECTION_SHOWN:.0%} of the peak)",
+    )
     a.legend(loc="upper left", fontsize=8)
     _shade_map(a, resp)
 
@@ -145,19 +166,33 @@ def plot_response(resp: Response, path: str | Path, *, units: str = "imperial", 
     _plot_stress_map(fig, ax[0, 0], resp, units)
     _panel(ax[0, 1], resp, units, _COLUMN_STRESSES, "max over the column, compression > 0")
     ax[0, 1].set_title("Fibre stress over the column")
+    cushion = bool(np.any(np.asarray(resp.cushion_travel) != 0))
     a = ax[1, 0]
     t, y, _ = _series(resp, "base_accel", units)
-    a.plot(t, y, "C1", label="base acceleration a(t)")
+    a.plot(t, y, "C1", label="seat-pan acceleration a(t)" if cushion else "base acceleration a(t)")
     a.set_ylim(bottom=min(0.0, 1.1 * float(np.min(y))), top=max(1.0, 1.1 * float(np.max(y))))
-    a.set_ylabel("base acceleration [G]")
-    a.set_title("Base (seat) acceleration")
+    a.set_ylabel("acceleration [G]")
+    a.set_title("Seat-pan acceleration (the input)" if cushion else "Base (seat) acceleration")
     a = ax[1, 1]
     t, y, lab = _series(resp, "midspan_deflection", units)
     a.plot(t, y, "C0", label="mid-span deflection y - y0")
     a.plot(*_series(resp, "axial_shortening", units)[:2], "C1", label="axial shortening")
+    if cushion:
+        t, y, _ = _series(resp, "cushion_compression", units)
+        a.plot(t, y, "C2", label="cushion compression")
+        # its stroke, from compression / travel where the travel is not ~0
+        travel = np.asarray(resp.cushion_travel)
+        k = int(np.argmax(np.abs(travel)))
+        a.axhline(y[k] / travel[k], color="C2", ls="--", lw=1, label="cushion stroke")
     a.set_ylabel(f"displacement [{lab}]")
-    a.set_title("Deflection and shortening")
-    _panel(ax[2, 0], resp, units, _FORCES, "axial force, compression > 0")
+    a.set_title("Deflection and shortening" + (", cushion" if cushion else ""))
+    _panel(
+        ax[2, 0],
+        resp,
+        units,
+        _FORCES + ((("seat_force", "C1:", "seat pan (cushion force)"),) if cushion else ()),
+        "axial force, compression > 0",
+    )
     ax[2, 0].set_title("Axial force")
     _plot_stresses(ax[2, 1], resp, units)
     ax[2, 1].set_title("Mid-span fibre stress (either fibre, largest, and its parts)")
@@ -168,8 +203,9 @@ def plot_response(resp: Response, path: str | Path, *, units: str = "imperial", 
     if resp.kinematics == "moderate":
         a.plot(t, y, "C0", label="max |y'| over the column")
         a.axhline(SLOPE_LIMIT, color="C3", ls="--", label=f"validity limit {SLOPE_LIMIT:g} rad")
-    else:  # the exact chain has no slope limit
+    else:
         a.plot(t, y, "C0", label="max |theta| over the column (exact kinematics)")
+        a.axhline(FOLD_LIMIT, color="C3", ls="--", label="validity limit pi/2 (folding back)")
     a.set_ylabel("slope [rad]")
     a.set_title("Maximum slope")
     for a in ax.flat[1:]:

@@ -115,8 +115,8 @@ def run_simulation(
         if figures:
             label, factor = display_unit("length", units)
             title = (
-                f"{record['pulse']} pulse, {record['gz']:g} G, {options.supports} ends, "
-                f"Y0 = {float(props.Y0) * factor:.3g} {label}"
+                f"{summary['pulse']['name']} pulse, {record['gz']:g} G, {options.supports} "
+                f"ends, Y0 = {float(props.Y0) * factor:.3g} {label}\n{summary['model']['text']}"
             )
             plot_response(resp, tmp / "response.png", units=units, title=title)
     say("done")
@@ -124,59 +124,110 @@ def run_simulation(
     return resp, summary
 
 
-def _peak_line(label: str, e: dict[str, Any]) -> str:
+_CUSHION_ROWS = (
+    ("seat force, max compression", "seat_force_max"),
+    ("cushion compression, max", "cushion_compression_max"),
+    ("cushion travel (compression / stroke)", "cushion_travel_max"),
+)
+
+
+def _number(e: dict[str, Any]) -> str:
+    """A peak's value; a peak still rising (falling, for a minimum) at the last saved time
+    of its window is a bound on the peak, written '>=' ('<=')."""
     if e.get("tension") is False:
-        v, note = "no tension", ""
-    else:
-        v = "n/a" if e["value"] is None else f"{e['value']:.4g}"
-        note = ""
+        return "no tension"
+    if e["value"] is None:
+        return "n/a"
+    bound = ("<=" if e["value"] < 0 else ">=") if e.get("still_rising") else ""
+    return f"{bound}{e['value']:.4g}"
+
+
+def _peak_line(label: str, e: dict[str, Any]) -> str:
+    v = _number(e)
+    note = ""
     x = f"{e['x']:.3g}" if e.get("x") is not None else ""
     if e.get("outside_theory"):
         inside = e.get("in_theory")
         note = "  * outside the theory; in theory: " + (
             "none (invalid from the start)"
             if inside is None
-            else "no tension"
-            if inside.get("tension") is False
-            else "n/a"
-            if inside["value"] is None
-            else f"{inside['value']:.4g} at {inside['t_ms']:.2f} ms"
+            else _number(inside)
+            if inside.get("tension") is False or inside["value"] is None
+            else f"{_number(inside)} at {inside['t_ms']:.2f} ms"
             + (f", x = {inside['x']:.3g}" if inside.get("x") is not None else "")
         )
     return f"  {label:<38}{v:>12}  {e['unit']:<8}{e['t_ms']:>8.2f}{x:>9}{note}"
 
 
+def _bound_note(pk: dict[str, Any]) -> str | None:
+    """The legend of the '>=' / '<=' marks, when the table has any."""
+    at_end = any(e.get("still_rising") for e in pk.values())
+    at_exit = any((e.get("in_theory") or {}).get("still_rising") for e in pk.values())
+    if not (at_end or at_exit):
+        return None
+    where = [
+        w
+        for w, on in (
+            ("at the end of the run", at_end),
+            ("(in theory) at the last time inside the theory", at_exit),
+        )
+        if on
+    ]
+    return (
+        "  >= / <=: still rising (falling) " + " and ".join(where) + ": the peak lies "
+        "beyond it, so the value is a bound, not the peak"
+    )
+
+
 def format_peaks(summary: dict[str, Any]) -> str:
     """The peaks table ``spinejax simulate`` prints, from a run's summary (``summarize_run``
-    with its ``settings``): the headline (the largest compressive fibre stress over the
-    column), the peaks with their units, times and locations (x from the base), each peak
-    reached outside the theory marked with the in-theory peak beside it, the bending shares,
-    the DRI and the validity."""
+    with its ``settings``): the header (properties, pulse, window, ends, modes) and the model
+    (material, seat, restraint, kinematics), the headline (the largest compressive fibre
+    stress over the column), the peaks with their units, times and locations (x from the
+    base), each peak reached outside the theory marked with the in-theory peak beside it and
+    each still rising at the end of its window marked as a bound, the seat cushion's peaks,
+    the bending shares, the DRI and the validity."""
     s = summary["settings"]
     pk = summary["peaks"]
+    pulse = summary.get("pulse", {})
     head = (
         f"spinejax {summary['spinejax_version']}: {s.get('preset') or 'custom'} properties, "
-        f"{s.get('pulse')} pulse at {s.get('gz'):g} G, {s.get('duration_ms'):g} ms, "
+        f"{pulse.get('name') or s.get('pulse')} pulse at {s.get('gz'):g} G, "
+        f"{s.get('duration_ms'):g} ms, "
         + (
             f"{s.get('supports')} ends ({s.get('n_axial')} axial / {s.get('n_bending')} bending "
             "modes)"
             if s.get("kinematics", "moderate") == "moderate"
-            else f"{s.get('supports')} ends (exact kinematics, {s.get('n_segments')} segments)"
+            else f"{s.get('supports')} ends"
         )
     )
     h = pk["max_stress_max"]
     xu = h.get("x_unit", "")
+    flags = [
+        f
+        for f, on in (
+            ("outside the theory", h["outside_theory"]),
+            ("still rising at the end of the run", h.get("still_rising")),
+        )
+        if on
+    ]
     headline = (
         f"  largest compressive fibre stress over the column: {h['value']:.4g} {h['unit']} "
         f"at x = {h['x']:.3g} {xu} from the base, t = {h['t_ms']:.2f} ms"
-        + (" (outside the theory)" if h["outside_theory"] else "")
+        + (f" ({'; '.join(flags)})" if flags else "")
     )
-    lines = [
-        head,
+    lines = [head]
+    if summary.get("model"):
+        lines.append(f"  model: {summary['model']['text']}")
+    window = summary.get("window") or {}
+    if window.get("note"):
+        lines.append(f"  NOTE: {window['note']}")
+    lines += [
         headline,
         f"  {'quantity':<38}{'value':>12}  {'unit':<8}{'t [ms]':>8}{'x [' + xu + ']':>9}",
     ]
-    lines += [_peak_line(label, pk[key]) for label, key in _PEAK_ROWS]
+    rows = _PEAK_ROWS + tuple(r for r in _CUSHION_ROWS if r[1] in pk)
+    lines += [_peak_line(label, pk[key]) for label, key in rows]
     bs = summary["bending_share"]
     for label, key in (("at end", "at_end"), ("at peak stress", "at_peak_total_stress")):
         e = bs[key]
@@ -184,32 +235,49 @@ def format_peaks(summary: dict[str, Any]) -> str:
         lines.append(f"  {'mid-span bending share ' + label:<38}{v:>12}  {'%':<8}{e['t_ms']:>8.2f}")
     if summary.get("dri"):
         d = summary["dri"]
+        after = "  (after the run's end: the DRI model runs past it)" if d["peak_after_run"] else ""
         lines.append(
-            f"  {'DRI (Stech-Payne)':<38}{d['value']:>12.4g}  {'G':<8}{d['t_peak_ms']:>8.2f}"
+            f"  {'DRI of the seat pan (Stech-Payne)':<38}{d['value']:>12.4g}  {'G':<8}"
+            f"{d['t_peak_ms']:>8.2f}{'':>9}{after}"
         )
         lines.append(f"  {'DRI reached within the run':<38}{d['value_within_window']:>12.4g}  G")
     val = summary["validity"]
     if val["valid_throughout"]:
         lines.append(
-            "  validity: slope and strain within the limits throughout"
-            if val["slope_limit_rad"] is not None
-            else "  validity: strain within its limit throughout (exact kinematics: no slope limit)"
+            "  validity: within the limits throughout ("
+            + _limits_text(val)
+            + (", cushion within its stroke" if "cushion_travel_max" in pk else "")
+            + ")"
         )
     else:
         parts = []
         if val["first_slope_exceeded_t_ms"] is not None:
             t = val["first_slope_exceeded_t_ms"]
-            parts.append(f"slope > {val['slope_limit_rad']:g} rad at {t:.2f} ms")
+            parts.append(f"{val['slope_measure']} > {val['slope_limit_rad']:.4g} rad at {t:.2f} ms")
         if val["first_strain_exceeded_t_ms"] is not None:
             t = val["first_strain_exceeded_t_ms"]
             parts.append(f"strain > {100 * val['strain_limit']:g} % at {t:.2f} ms")
+        if val.get("first_stroke_exceeded_t_ms") is not None:
+            t = val["first_stroke_exceeded_t_ms"]
+            parts.append(f"cushion past its stroke (bottomed out, not modelled) at {t:.2f} ms")
         lines.append(
-            "  validity: " + "; ".join(parts) + " (later results outside the theory; "
-            "peaks marked * were reached there)"
+            "  validity: " + "; ".join(parts) + " (from then on outside the theory, "
+            "timeseries.csv valid = 0; peaks marked * were reached there)"
         )
+    note = _bound_note(pk)
+    if note:
+        lines.append(note)
     if any(e.get("tension") is False for e in pk.values()):
         lines.append(
             "  no tension: the force minimum is within the residual at t = 0 (modal "
-            "truncation, or the exact chain's lumped base mass; the exact force there is 0)"
+            "truncation, or the exact chain's lumped base mass; the exact force there is 0) "
+            "or within round-off of the force's peak"
         )
     return "\n".join(lines)
+
+
+def _limits_text(val: dict[str, Any]) -> str:
+    return (
+        f"{val['slope_measure']} <= {val['slope_limit_rad']:.4g} rad, strain <= "
+        f"{100 * val['strain_limit']:g} %"
+    )

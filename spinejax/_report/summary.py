@@ -10,7 +10,7 @@ import numpy as np
 
 from .._dri import OMEGA, ZETA, dri
 from .._errors import OptionError
-from .._forcing import Pulse
+from .._forcing import Pulse, pulse_end_time
 from .._options import SolveOptions
 from .._properties import PROPERTY_FIELDS, Properties
 from .._response import CHANNELS, STRAIN_LIMIT, Response
@@ -151,27 +151,123 @@ def channel_stats(resp: Response, units: str) -> dict[str, dict[str, Any]]:
 
 def validity_flags(resp: Response) -> dict[str, Any]:
     """The limits and the first saved times [ms] past the slope limit, the strain limit or
-    either (None: never), and whether the run stays valid throughout."""
+    either (None: never), the last saved time in the theory, and whether the run stays in
+    the theory throughout. A run is in the theory up to its first time past a limit and
+    outside it from then on (``Response.valid``)."""
     t_ms = np.asarray(resp.t) * 1e3
     slope = np.asarray(resp.max_slope) > resp.slope_limit
     strain = np.asarray(resp.max_strain) > STRAIN_LIMIT
+    valid = np.asarray(resp.valid)
+    inside = np.flatnonzero(valid)
     return {
-        "slope_limit_rad": finite_or_none(resp.slope_limit),  # null: exact kinematics
+        "slope_limit_rad": finite_or_none(resp.slope_limit),
+        "slope_measure": "|y'|" if resp.kinematics == "moderate" else "|theta|",
         "strain_limit": STRAIN_LIMIT,
-        "valid_throughout": bool(not (slope | strain).any()),
-        "first_invalid_t_ms": first_true_ms(slope | strain, t_ms),
+        "valid_throughout": bool(valid.all()),
+        "first_invalid_t_ms": first_true_ms(~valid, t_ms),
+        "last_valid_t_ms": float(t_ms[inside[-1]]) if inside.size else None,
         "first_slope_exceeded_t_ms": first_true_ms(slope, t_ms),
         "first_strain_exceeded_t_ms": first_true_ms(strain, t_ms),
+        "first_stroke_exceeded_t_ms": first_true_ms(np.asarray(resp.cushion_travel) > 1.0, t_ms),
         "note": (
             "first saved time at which max |y'| exceeds the slope limit or max |axial strain| "
-            "the strain limit (null: never); later results are outside the moderate-rotation, "
-            "small-strain theory"
+            "the strain limit (null: never); from then on every result is outside the "
+            "moderate-rotation, small-strain theory (timeseries.csv: valid = 0), even where "
+            "the slope comes back under its limit (within_limits = 1); with a seat cushion, "
+            "also its first time past the cushion's stroke (first_stroke_exceeded_t_ms: it "
+            "has bottomed out, which the model's linear cushion does not represent)"
             if resp.kinematics == "moderate"
-            else "exact kinematics: no slope limit; first saved time at which max |axial "
-            "strain| exceeds the strain limit (null: never), past which the linear elastic "
-            "material is outside its range"
+            else "exact kinematics: first saved time at which the tangent's angle |theta| "
+            "exceeds a quarter turn somewhere on the column (the column folds back towards "
+            "the seat: the chain has no self-contact or seat contact) or max |axial strain| "
+            "the strain limit (the linear elastic material's range); null: never; every "
+            "later result is outside the model's range (timeseries.csv: valid = 0)"
         ),
     }
+
+
+def model_record(props: Properties, settings: dict[str, Any], units: str) -> dict[str, Any]:
+    """What ran besides the column's basic properties, each as a short text in the display
+    units: the material model, the seat, the lateral restraint, the kinematics, modal
+    damping, the head-torso mass's eccentricity and rotary inertia (``settings``: the
+    recorded solve options ``viscoelastic``, ``seat``, ``kinematics``, ``n_segments``);
+    ``text`` is the one line the table's header and the figure's title print."""
+
+    def q(name: str) -> str:
+        value, label = _display(float(np.asarray(getattr(props, name))), _kind(name), units)
+        return f"{value:.4g} {label}".strip()
+
+    def nonzero(*names: str) -> bool:
+        return any(float(np.asarray(getattr(props, n))) != 0 for n in names)
+
+    visc = settings.get("viscoelastic", "elastic")
+    material = {
+        "elastic": "elastic",
+        "kelvin_voigt": f"Kelvin-Voigt (kv_tau = {q('kv_tau')})",
+        "sls": f"standard linear solid (sls_tau = {q('sls_tau')}, sls_ratio = {q('sls_ratio')})",
+    }.get(visc, visc)
+    seat = settings.get("seat", "rigid")
+    seat_text = (
+        "rigid seat"
+        if seat == "rigid"
+        else f"seat cushion (k_c = {q('cushion_stiffness')}, c_c = {q('cushion_damping')}, "
+        f"base mass {q('base_mass')}, stroke {q('cushion_stroke')})"
+    )
+    restraint = (
+        f"lateral restraint (k_r = {q('restraint_stiffness')}, c_r = {q('restraint_damping')})"
+        if nonzero("restraint_stiffness", "restraint_damping")
+        else "no restraint"
+    )
+    kin = settings.get("kinematics", "moderate")
+    kinematics = (
+        "moderate-rotation kinematics"
+        if kin == "moderate"
+        else f"exact kinematics ({settings.get('n_segments')} segments)"
+    )
+    out: dict[str, Any] = {
+        "material": material,
+        "seat": seat_text,
+        "restraint": restraint,
+        "kinematics": kinematics,
+    }
+    extras = []
+    if nonzero("zeta_axial", "zeta_bending"):
+        out["damping"] = (
+            f"modal damping (zeta_axial = {q('zeta_axial')}, zeta_bending = {q('zeta_bending')})"
+        )
+        extras.append(out["damping"])
+    if nonzero("head_offset", "head_inertia"):
+        out["head_mass"] = f"head-torso mass offset {q('head_offset')}, inertia {q('head_inertia')}"
+        extras.append(out["head_mass"])
+    if nonzero("rotary_inertia"):
+        out["rotary_inertia"] = f"rotary inertia omega^2 = {q('rotary_inertia')}"
+        extras.append(out["rotary_inertia"])
+    out["text"] = ", ".join([f"{material} column", seat_text, restraint, kinematics, *extras])
+    return out
+
+
+def _kind(name: str) -> str:
+    return PROPERTY_FIELDS[name][0]
+
+
+def window_record(resp: Response, pulse: Pulse) -> dict[str, Any]:
+    """The run's time window against its pulse: the run's end, the pulse's end (None: a
+    sustained pulse) and whether the run covers it (a run that stops before its pulse
+    ends leaves the rest of the loading out)."""
+    end_ms = float(np.asarray(resp.t)[-1]) * 1e3
+    pulse_end = pulse_end_time(pulse)
+    covers = pulse_end is None or end_ms >= pulse_end * 1e3 * (1 - 1e-9)
+    out: dict[str, Any] = {
+        "run_end_ms": end_ms,
+        "pulse_end_ms": None if pulse_end is None else pulse_end * 1e3,
+        "covers_pulse": bool(covers),
+    }
+    if pulse_end is not None and not covers:
+        out["note"] = (
+            f"the run ends at {end_ms:.4g} ms, before its pulse does "
+            f"({pulse_end * 1e3:.4g} ms): the loading after the run's end is not simulated"
+        )
+    return out
 
 
 def bending_shares(resp: Response, units: str) -> dict[str, Any]:
@@ -196,17 +292,24 @@ def bending_shares(resp: Response, units: str) -> dict[str, Any]:
     return {"at_end": at(len(st) - 1), "at_peak_total_stress": at(int(np.nanargmax(st)))}
 
 
-def dri_summary(pulse: Pulse, duration: float) -> dict[str, Any]:
-    """The Dynamic Response Index of ``pulse`` [G], the time of its peak, the value reached
-    within ``duration`` [s] (the run's window) and how far the DRI model was integrated."""
+def dri_summary(pulse: Pulse, duration: float, seat: str = "rigid") -> dict[str, Any]:
+    """The Dynamic Response Index of ``pulse`` [G], the time of its peak (``peak_after_run``
+    when that is past the run's end), the value reached within ``duration`` [s] (the run's
+    window), how far the DRI model was integrated, and ``input``: the DRI is of the input
+    pulse a(t), the seat pan's acceleration (with ``seat='cushion'`` the column's base
+    moves otherwise; on the rigid seat the base moves with the seat pan)."""
     value, t, delta = dri(pulse, duration=duration)
     t = np.asarray(t)
     x = np.asarray(delta) * OMEGA**2 / G0
     inside = t <= duration * (1 + 1e-12)
+    t_peak = float(t[int(np.argmax(x))])
     return {
         "value": float(value),
         "unit": "G",
-        "t_peak_ms": float(t[int(np.argmax(x))] * 1e3),
+        "input": "the seat pan's acceleration a(t), the input pulse"
+        + (" (the cushion's seat pan, not the column's base)" if seat == "cushion" else ""),
+        "t_peak_ms": t_peak * 1e3,
+        "peak_after_run": bool(t_peak > duration * (1 + 1e-12)),
         "value_within_window": float(np.max(x[inside])),
         "integrated_to_ms": float(t[-1] * 1e3),
         "omega_rad_s": OMEGA,

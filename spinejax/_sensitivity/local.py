@@ -19,7 +19,7 @@ from .._errors import SolveError
 from .._properties import Properties
 from .._solve import simulate
 from .._units import G0
-from .._uq import FIELDS, Spec, peak_outputs, pulse_end_time, scaled_pulse
+from .._uq import CENSORING_NOTE, FIELDS, Spec, peak_outputs, pulse_end_time, scaled_pulse
 
 # Time-history channels of the local analysis.
 LOCAL_CHANNELS = (
@@ -63,6 +63,7 @@ class LocalSensitivity:
     series: dict[str, np.ndarray]
     series_sensitivity: dict[str, np.ndarray]
     note: str
+    caveats: tuple[str, ...] = ()
     run: dict[str, Any] = field(default_factory=dict)
 
     method = "local"
@@ -78,6 +79,7 @@ class LocalSensitivity:
             "ranking": self.ranking,
             "channels": self.channels,
             "note": self.note,
+            "caveats": list(self.caveats),
             **self.run,
         }
         if self.run:
@@ -148,10 +150,11 @@ def local_sensitivity(spec: Spec, *, channels=LOCAL_CHANNELS) -> LocalSensitivit
         red = peak_outputs(resp, settings.peak_window)
         scal = jnp.stack([red[k] for k in model_outs])
         ser = jnp.stack([getattr(resp, c) for c in channels])
-        return scal, ser, resp.ok, resp.t
+        cens = jnp.stack([red.get(f"censored_{k}", jnp.zeros((), bool)) for k in model_outs])
+        return scal, ser, resp.ok, resp.t, cens, red["valid"], red["t_invalid"]
 
     fj = jax.jit(lambda th: (f(th), jax.jacfwd(lambda t: f(t)[:2])(th)))
-    (scal, ser, ok, t), (jscal, jser) = fj(theta0)
+    (scal, ser, ok, t, cens, valid, t_invalid), (jscal, jser) = fj(theta0)
     if not bool(ok):
         raise SolveError("the nominal solve of the local analysis failed; check the spec")
     scal, ser, jscal, jser = (np.asarray(v) for v in (scal, ser, jscal, jser))
@@ -197,4 +200,20 @@ def local_sensitivity(spec: Spec, *, channels=LOCAL_CHANNELS) -> LocalSensitivit
         series={c: ser[i] for i, c in enumerate(channels)},
         series_sensitivity={c: sens[i] for i, c in enumerate(channels)},
         note=_NOTE + (_NOTE_D if d_derived else ""),
+        caveats=tuple(_nominal_caveats(model_outs, np.asarray(cens), bool(valid), t_invalid)),
     )
+
+
+def _nominal_caveats(outputs, censored, valid: bool, t_invalid) -> list[str]:
+    """The Monte Carlo's caveats (``censoring_caveat``) for the one nominal sample: its
+    censored peaks, and its validity exit."""
+    out = []
+    names = [k for k, c in zip(outputs, censored, strict=True) if c]
+    if names:
+        out.append(f"{CENSORING_NOTE}: at the nominal point, " + ", ".join(names))
+    if not valid:
+        out.append(
+            f"the nominal solve leaves the theory at {float(t_invalid) * 1e3:.4g} ms: its "
+            "outputs after that time are outside the theory's validity limits"
+        )
+    return out

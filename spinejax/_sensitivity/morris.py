@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 
 from .._errors import OptionError
-from .._uq import Engine, Spec
+from .._uq import Engine, Spec, censoring_caveat
 from .common import analysed_outputs, evaluate_design, require_independent
 
 MORRIS_RANGE = (0.005, 0.995)  # the quantile range Morris' [0, 1] grid is mapped onto
@@ -67,6 +67,7 @@ class MorrisResult:
     seed: int
     confidence: float
     outputs: dict[str, MorrisOutput]
+    caveats: tuple[str, ...] = ()
     samples: Any = field(default=None, repr=False, compare=False)
     run: dict[str, Any] = field(default_factory=dict)
 
@@ -87,6 +88,7 @@ class MorrisResult:
             "outputs": {k: v.to_json() for k, v in self.outputs.items()},
             "note": "mu_star: mean |elementary effect| per unit of each input's quantile range "
             f"{MORRIS_RANGE[0]:g} to {MORRIS_RANGE[1]:g}, in the output's SI unit",
+            "caveats": list(self.caveats),
             **self.run,
         }
 
@@ -163,4 +165,5 @@ def morris_analysis(
         confidence=conf,
         outputs=outputs,
         samples=df,
+        caveats=tuple(c for c in [censoring_caveat(df, spec.outputs)] if c),
     )

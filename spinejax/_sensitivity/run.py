@@ -145,6 +145,7 @@ def format_sensitivity(res: SensitivityResult) -> str:
         lines += _ranked_rows(
             res.outputs, lambda v: v.ranking_by_mu_star, 5, lambda i: f"{i.mu_star_relative:.2f}"
         )
+    lines += [f"  caveat: {c}" for c in res.caveats]
     return "\n".join(lines)
 
 

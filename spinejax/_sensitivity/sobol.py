@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from .._errors import OptionError
-from .._uq import EPS, Engine, Spec, sample_unit
+from .._uq import EPS, Engine, Spec, censoring_caveat, sample_unit
 from .common import analysed_outputs, evaluate_design, require_independent
 
 
@@ -245,6 +245,7 @@ class SobolResult:
     confidence: float
     bootstrap: int
     outputs: dict[str, SobolOutput]
+    caveats: tuple[str, ...] = ()
     samples: Any = field(default=None, repr=False, compare=False)
     run: dict[str, Any] = field(default_factory=dict)
 
@@ -266,6 +267,7 @@ class SobolResult:
             "confidence": self.confidence,
             "bootstrap": self.bootstrap,
             "outputs": {k: v.to_json() for k, v in self.outputs.items()},
+            "caveats": list(self.caveats),
             **self.run,
         }
 
@@ -371,4 +373,5 @@ def sobol_analysis(
         bootstrap=n_boot,
         outputs=outputs,
         samples=df,
+        caveats=tuple(c for c in [censoring_caveat(df, spec.outputs)] if c),
     )

@@ -49,9 +49,11 @@ from .spec import Input as Input
 from .spec import McSettings as McSettings
 from .spec import Spec as Spec
 from .spec import display_kind as display_kind
+from .statistics import CENSORING_NOTE as CENSORING_NOTE
 from .statistics import Exceedance as Exceedance
 from .statistics import McSummary as McSummary
 from .statistics import OutputSummary as OutputSummary
+from .statistics import censoring_caveat as censoring_caveat
 from .statistics import format_summary as format_summary
 from .statistics import quantile_ci as quantile_ci
 from .statistics import rank_correlations as rank_correlations

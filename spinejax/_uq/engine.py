@@ -25,6 +25,7 @@ _DIAGNOSTICS = (
     "load_ratio",
     "exceeds",
     "ok",
+    "valid",
     "result",
     "num_steps",
     "slope_exceeded",
@@ -53,38 +54,41 @@ _SERIES_PEAKS = {
     "peak_slope": ("max_slope", 1.0),
     "peak_strain": ("max_strain", 1.0),
 }
-#: The reason written beside a censored peak (``censored_reason`` of the sample table).
-CENSORED_REASON = "peak at validity exit, still rising"
+#: The reasons written beside a censored peak (``censored_reason`` of the sample table):
+#: its window ended at the sample's validity exit (peak_window = 'valid'), or at the run's
+#: end, with the output still rising.
+CENSORED_AT_EXIT = "peak at validity exit, still rising"
+CENSORED_AT_END = "peak at the end of the run, still rising"
 
 
 def peak_outputs(resp: Response, window: str) -> dict[str, Any]:
     """The scalar outputs and diagnostics of one solve (JAX, traceable): the peaks of
     ``OUTPUTS`` over the whole window (``window='full'``) or over its part before the
-    sample first left the validity range ('valid'), with ok, result, num_steps, the
-    slope/strain flags, the first invalid time [s] and the end of the window used [s].
+    sample first left the validity range ('valid', ``Response.valid``), with ok, result,
+    num_steps, ``valid`` (in the theory throughout), the slope/strain flags, the first
+    invalid time [s] and the end of the window used [s].
 
-    ``censored_<output>``: the peak is right-censored - with ``window='valid'``, the sample
-    left the validity range, its peak is at the last valid time (the validity exit) and
-    the output was still rising there (the theory no longer covers where it would peak)."""
+    ``censored_<output>``: the peak is right-censored: it is at the window's last saved
+    time and the output was still rising into it, so the window ended before the peak did
+    (the true peak is larger). The window ends at the validity exit (``window='valid'``,
+    when the sample left the theory: ``window_at_exit``) or at the run's end."""
     t = resp.t
     valid = resp.valid
     invalid = ~valid
     any_inv = jnp.any(invalid)
     if window == "valid":
-        w = jnp.cumprod(valid.astype(jnp.int32)) > 0
-        w = w.at[0].set(True)
+        w = valid.at[0].set(True)
     else:
         w = jnp.ones_like(valid)
     neg = -jnp.inf
     last = jnp.argmax(jnp.where(w, t, neg))  # index of the window's end
-    exit_cut = any_inv if window == "valid" else jnp.zeros((), bool)
     out: dict[str, Any] = {}
     for name, (channel, sign) in _SERIES_PEAKS.items():
         x = sign * getattr(resp, channel)
         k = jnp.argmax(jnp.where(w, x, neg))
         out[name] = sign * x[k]
         rising = x[last] > x[jnp.maximum(last - 1, 0)]
-        out[f"censored_{name}"] = exit_cut & (k == last) & rising & (last > 0)
+        out[f"censored_{name}"] = (k == last) & rising & (last > 0)
     st = resp.midspan_stress_total
     k = jnp.argmax(jnp.where(w, st, neg))
     km = jnp.argmax(jnp.where(w, resp.max_stress, neg))
@@ -97,10 +101,12 @@ def peak_outputs(resp: Response, window: str) -> dict[str, Any]:
         ok=resp.ok,
         result=resp.result,
         num_steps=resp.num_steps,
+        valid=resp.ok & jnp.all(valid),
         slope_exceeded=jnp.any(resp.max_slope > resp.slope_limit),
         strain_exceeded=jnp.any(resp.max_strain > STRAIN_LIMIT),
         t_invalid=jnp.where(any_inv, t[jnp.argmax(invalid)], jnp.nan),
         window_end=t[last],
+        window_at_exit=any_inv if window == "valid" else jnp.zeros((), bool),
     )
     return out
 
@@ -222,9 +228,12 @@ def evaluate_samples(
         if name[len("censored_") :] not in spec.outputs:
             out.pop(name)
     main = primary_output(spec)
-    cens = out.get(f"censored_{main}", np.zeros(len(x), bool))
-    out["censored"] = np.asarray(cens, bool)
-    out["censored_reason"] = np.where(cens, CENSORED_REASON, "")
+    cens = np.asarray(out.get(f"censored_{main}", np.zeros(len(x), bool)), bool)
+    at_exit = np.asarray(out.pop("window_at_exit"), bool)
+    out["censored"] = cens
+    out["censored_reason"] = np.where(
+        cens, np.where(at_exit, CENSORED_AT_EXIT, CENSORED_AT_END), ""
+    )
     if spec.failure is not None:
         assert strength is not None
         load = out[spec.failure.output]
@@ -244,8 +253,8 @@ def _column_order(k: str):
 
 def sample_table(spec: Spec, x: np.ndarray, out: dict[str, np.ndarray], start: int = 0):
     """A pandas DataFrame: sample index, the uncertain inputs (by name, SI / G), every
-    property used (``prop_*``), the outputs and the diagnostics, and ``valid`` (ok and
-    inside the slope and strain limits throughout)."""
+    property used (``prop_*``), the outputs and the diagnostics, with ``valid`` (ok and in
+    the theory throughout: ``Response.valid`` at every saved time)."""
     import pandas as pd
 
     n = x.shape[0]
@@ -255,10 +264,9 @@ def sample_table(spec: Spec, x: np.ndarray, out: dict[str, np.ndarray], start: i
     for k in sorted(out, key=_column_order):
         cols[k] = out[k]
     df = pd.DataFrame(cols)
-    for k in ("ok", "slope_exceeded", "strain_exceeded", "exceeds", "censored"):
+    for k in ("ok", "valid", "slope_exceeded", "strain_exceeded", "exceeds", "censored"):
         if k in df:
             df[k] = df[k].astype(bool)
-    df["valid"] = df["ok"] & ~df["slope_exceeded"] & ~df["strain_exceeded"]
     for k in [c for c in df if c.startswith("censored_") and c != "censored_reason"]:
         df[k] = df[k].astype(bool)
     for k in ("result", "num_steps"):

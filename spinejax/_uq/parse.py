@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import tomllib
 from pathlib import Path
@@ -248,7 +249,8 @@ class SpecParser:
         units = data.get("units", "imperial")
         if units not in ("imperial", "si"):
             raise self.err("units", f"got {units!r}, expected 'imperial' or 'si'")
-        model = self.model(self.table(data, "model"))
+        model_table = self.table(data, "model")
+        model = self.model(model_table)
         fixed, inputs = self.properties(self.table(data, "properties"))
         pulse_spec, gz, f_inputs = self.forcing(self.table(data, "forcing"))
         inputs += f_inputs
@@ -272,6 +274,10 @@ class SpecParser:
             units=units,
             raw=data,
         )
+        if not {"t_end", "duration"} & set(model_table):  # no window given: cover the pulse
+            end = spec.longest_pulse()
+            if end is not None and end > model.t_end:
+                spec = dataclasses.replace(spec, model=model.replace(t_end=end))
         try:
             spec.pulse  # noqa: B018 - builds (and so checks) the nominal pulse
             spec.base_values()  # the preset with the fixed values and the medians: validated

@@ -54,11 +54,15 @@ def plot_histograms(spec: Spec, df, summary: McSummary, path) -> Path:
         if "quantiles" in st:
             for q, ls in (("q05", ":"), ("q50", "--"), ("q95", ":")):
                 ax.axvline(st["quantiles"][q]["value"], color="k", ls=ls, lw=1)
+        if spec.failure is not None and name == spec.failure.output:
+            _strength_marks(ax, spec, df, ok, e.si_to_unit)
         ax.set_xlabel(axis_label(name, e.unit))
         ax.set_ylabel("samples")
     for ax in list(axes.flat)[len(names) :]:
         ax.set_visible(False)
-    axes.flat[0].legend(fontsize=7)
+    for ax in axes.flat[: len(names)]:
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=7)
     c = summary.counts
     fig.suptitle(
         f"{spec.title}: {c['ok']} of {c['total']} samples ok, {c['invalid']} left the "
@@ -67,6 +71,20 @@ def plot_histograms(spec: Spec, df, summary: McSummary, path) -> Path:
     )
     fig.savefig(path, dpi=110)
     return Path(path)
+
+
+def _strength_marks(ax, spec: Spec, df, ok, factor: float) -> None:
+    """The failure strength on the histogram of its output: a red line at a fixed strength,
+    a red band over the 5-95 % range of a sampled one (with its median)."""
+    assert spec.failure is not None
+    if spec.failure.strength is not None:
+        ax.axvline(spec.failure.strength * factor, color="tab:red", lw=1.5, label="strength")
+        return
+    s = df.loc[ok, "strength"].to_numpy(float) * factor
+    if s.size:
+        lo, mid, hi = np.quantile(s, [0.05, 0.5, 0.95])
+        ax.axvspan(lo, hi, color="tab:red", alpha=0.15, lw=0, label="strength, 5-95 %")
+        ax.axvline(mid, color="tab:red", lw=1.5, label="strength, median")
 
 
 def plot_ecdf(spec: Spec, df, summary: McSummary, path) -> Path:

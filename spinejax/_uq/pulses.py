@@ -2,15 +2,9 @@
 
 from __future__ import annotations
 
-from .._dri import pulse_end
 from .._errors import PulseError
 from .._forcing import Constant, HalfSine, Pulse, Tabulated, Trapezoid, parse_pulse
-
-
-def pulse_end_time(pulse: Pulse) -> float | None:
-    """End time [s] of a finite pulse as a float, or None for a sustained one."""
-    end = pulse_end(pulse)
-    return None if end is None else float(end)
+from .._forcing import pulse_end_time as pulse_end_time
 
 
 def unit_pulse(pulse_spec: str) -> Pulse:

@@ -230,6 +230,28 @@ class Spec:
             p = scaled_pulse(p, p.amplitude, self.input("duration").dist.median() / end)
         return p
 
+    def longest_pulse(self) -> float | None:
+        """The latest end [s] of any sample's pulse (None: a sustained pulse): the nominal
+        pulse's end, or the top of the sampled ``duration``'s range (its 1 - EPS quantile)."""
+        end = pulse_end_time(self.unit_pulse)
+        if end is None:
+            return None
+        if "duration" in self.names:
+            return float(self.input("duration").dist.ppf(np.asarray([1 - EPS]))[0])
+        return end
+
+    @property
+    def window_note(self) -> str | None:
+        """A note when the runs end before the longest pulse does (an explicit ``t_end``
+        shorter than it), else None."""
+        end = self.longest_pulse()
+        if end is None or self.model.t_end >= end * (1 - 1e-9):
+            return None
+        return (
+            f"the runs end at {self.model.t_end * 1e3:.4g} ms (model.t_end), before the pulse "
+            f"does (up to {end * 1e3:.4g} ms): the loading after t_end is not simulated"
+        )
+
     @functools.cached_property
     def unit_pulse(self) -> Pulse:
         """The pulse shape with a peak of 1 m/s^2 and its nominal times."""

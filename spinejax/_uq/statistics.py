@@ -157,8 +157,9 @@ class OutputSummary:
     ``stats_si``/``stats``: ``sample_statistics`` in SI and in the display ``unit``
     (value_si * ``si_to_unit``); ``valid_only``: the same (display unit) over the samples
     valid throughout; ``non_finite_among_ok``: successful samples with a non-finite value;
-    ``censored``: successful samples whose peak is right-censored (at the validity exit,
-    still rising: the true peak is larger; see ``peak_outputs``).
+    ``censored``: successful samples whose peak is right-censored (still rising at the end
+    of its window, the validity exit or the run's end: the true peak is larger; see
+    ``peak_outputs``).
     """
 
     description: str
@@ -362,6 +363,28 @@ def _output_summary(spec: Spec, df, name: str, conf: float) -> OutputSummary:
     )
 
 
+#: How every job that reports a sampled peak (mc, sensitivity) words its censoring.
+CENSORING_NOTE = (
+    "censored peaks (still rising at the end of their window: the validity exit, or the "
+    "run's end; the true peak is larger, so statistics and sensitivities of these outputs "
+    "describe where the window ends, not the peak)"
+)
+
+
+def censoring_caveat(df, outputs) -> str | None:
+    """The one sentence on censored peaks of a sample table ``df`` (``sample_table``): for
+    each of ``outputs`` with censored peaks among the successful samples, how many; None
+    when there are none. The Monte Carlo summary and every sensitivity method state it
+    alike."""
+    ok = df["ok"].to_numpy(bool)
+    counts = {k: int((ok & _censored(df, k)).sum()) for k in outputs}
+    counts = {k: v for k, v in counts.items() if v}
+    if not counts:
+        return None
+    n_ok = int(ok.sum())
+    return f"{CENSORING_NOTE}: " + ", ".join(f"{k} {v} of {n_ok}" for k, v in counts.items())
+
+
 def _censored(df, name: str) -> np.ndarray:
     col = f"censored_{name}"
     return df[col].to_numpy(bool) if col in df else np.zeros(len(df), bool)
@@ -448,7 +471,7 @@ def summarize_samples(
         fixed_properties_si=spec.fixed,
         pulse=spec.pulse_spec,
         gz=spec.gz,
-        model=spec.model.as_dict(),
+        model={**spec.model.as_dict(), **({"window_note": n} if (n := spec.window_note) else {})},
         counts=_counts(spec, df, conf),
         outputs={name: _output_summary(spec, df, name, conf) for name in spec.outputs},
         exceedance=_exceedance(spec, df, conf),
@@ -474,11 +497,12 @@ def format_summary(summary: McSummary) -> str:
             f"{name:<26}{e.unit:>6}{st['mean']:>12.5g}{q['q05']['value']:>12.5g}"
             f"{q['q50']['value']:>12.5g}{q['q95']['value']:>12.5g}"
         )
+    if summary.model.get("window_note"):
+        lines.append(f"NOTE: {summary.model['window_note']}")
     censored = {k: e.censored for k, e in summary.outputs.items() if e.censored}
     if censored:
         lines.append(
-            "censored peaks (at the validity exit, still rising; the true peak is larger): "
-            + ", ".join(f"{k} {v} of {c['ok']}" for k, v in censored.items())
+            f"{CENSORING_NOTE}: " + ", ".join(f"{k} {v} of {c['ok']}" for k, v in censored.items())
         )
     ex = summary.exceedance
     if ex:
