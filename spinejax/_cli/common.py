@@ -167,6 +167,7 @@ def _example(name: str) -> str:
         "M": "M=0.055lbf*s**2/in",
         "d": "d=0.9in",
         "mu": "mu=1100kg/m**3",
+        "cushion_stroke": "cushion_stroke=2in",
     }.get(name, f"{name}=VALUE UNIT")
 
 
@@ -242,12 +243,26 @@ def check_pulse_against(pulse, duration_s: float) -> None:
         pulse.check_against(duration_s)
 
 
+#: Most saved times of one run: every saved time holds every channel (and, for the
+#: figure, the span-wise fields on 65 stations), so 200,001 is already ~100 MB of
+#: output; a 2 s record at the default 0.1 ms interval is 20,001.
+MAX_SAVED = 200_001
+
+
 def save_count(duration_s: float, every_s: float) -> int:
     """The number of saved times over ``duration_s`` [s] at an interval of at most
     ``every_s`` [s]: the interval itself when the duration is a multiple of it, so that one
     pulse run for different durations is saved at the same times (and its peaks, taken over
-    the saved times, do not move with the duration)."""
+    the saved times, do not move with the duration). More than ``MAX_SAVED`` is refused
+    (``CLIError`` naming --save-every-ms)."""
     steps = max(1, math.ceil(duration_s / every_s * (1 - 1e-9)))
+    if steps + 1 > MAX_SAVED:
+        raise CLIError(
+            f"--save-every-ms: got {every_s * 1e3:g} ms for a {duration_s * 1e3:g} ms run "
+            f"({steps + 1:,} saved times); expected at most {MAX_SAVED:,} saved times (each "
+            "holds every channel), e.g. --save-every-ms "
+            f"{math.ceil(duration_s / (MAX_SAVED - 1) * 1e3 * 1e4) / 1e4:g}"
+        )
     return steps + 1
 
 
