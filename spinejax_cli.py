@@ -1,14 +1,17 @@
 """Launcher of the ``spinejax`` console script (and ``python -m spinejax_cli``).
 
 It lives outside the ``spinejax`` package because it must set the process environment
-before JAX and equinox are imported, and importing anything under ``spinejax`` imports them.
-Importing ``spinejax`` itself changes no environment (only x64 mode, documented there).
+before JAX and equinox are imported, and importing anything under ``spinejax`` imports them,
+and answer Ctrl-C from the first moment (``answer_interrupts``). Importing ``spinejax``
+itself changes no environment (only x64 mode, documented there) and no signal handler.
 """
 
 from __future__ import annotations
 
 import os
+import signal
 import sys
+import threading
 
 
 def configure_environment(environ=os.environ) -> None:
@@ -29,7 +32,67 @@ def configure_environment(environ=os.environ) -> None:
         environ["XLA_FLAGS"] = f"{flags} --xla_force_host_platform_device_count={n or 1}".strip()
 
 
+def answer_interrupts() -> None:
+    """Answer Ctrl-C (SIGINT) within milliseconds, whatever the process is doing.
+
+    A Python signal handler runs on the main thread between bytecodes only: it waits for an
+    XLA compile or solve to return (seconds), and the KeyboardInterrupt it raises inside
+    JAX's own callbacks is swallowed (the run carries on) or unwinds through C++ (an
+    abort, "pure virtual method called"). So the handler here does nothing itself: the
+    signal's byte, written by the interpreter's C-level handler to a wakeup pipe, wakes a
+    thread of its own, which removes what the command had not finished
+    (``spinejax._misc.abandon_partial``: staging folders, files being written; a folder
+    already renamed into place and finished Monte Carlo chunks are kept), flushes stdout,
+    prints one line naming what was kept and ends the process with status 130, without
+    unwinding anything into JAX. Only the console script does this; in-process calls keep
+    Python's KeyboardInterrupt."""
+    read, write = os.pipe()
+    os.set_blocking(write, False)  # the C handler must never block
+    signal.signal(signal.SIGINT, _ignore)
+    signal.set_wakeup_fd(write, warn_on_full_buffer=False)
+    threading.Thread(
+        target=_exit_on_interrupt, args=(read,), name="spinejax-interrupt", daemon=True
+    ).start()
+
+
+def _ignore(signum, frame) -> None:
+    """The Python-level handler: the interrupt thread does the work."""
+
+
+def _exit_on_interrupt(fd: int) -> None:
+    while signal.SIGINT not in os.read(fd, 64):
+        pass
+    prog, note = "spinejax", "nothing was written"  # spinejax._misc.NOTHING_WRITTEN
+    try:
+        # spinejax._misc is imported with the command; before then nothing is written
+        abandon = getattr(sys.modules.get("spinejax._misc"), "abandon_partial", None)
+        if abandon is not None:
+            prog, note = abandon()
+    except Exception as e:  # a bug; still exit now, and say what is not known
+        note = f"the clean-up failed ({type(e).__name__}: {e}): partial output may be left"
+    # what the command printed so far; on a thread of its own, as a stream blocked on a
+    # full pipe would block this one
+    flush = threading.Thread(target=_flush, daemon=True)
+    flush.start()
+    flush.join(0.5)
+    try:
+        clear = "\r\x1b[2K" if sys.stderr.isatty() else ""  # over a progress bar and ^C
+        os.write(2, f"{clear}{prog}: error: interrupted; {note}\n".encode())
+    except (OSError, ValueError):  # a closed stream: nothing more can be said
+        pass
+    os._exit(130)
+
+
+def _flush() -> None:
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):  # a closed pipe or stream
+            pass
+
+
 def main() -> int:
+    answer_interrupts()
     if "jax" not in sys.modules:
         configure_environment()
     # imported only now: importing spinejax imports JAX, which reads the environment once

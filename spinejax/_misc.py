@@ -1,6 +1,6 @@
-"""The one copy of each output helper: the staged output folder, the JSON writer, the
-progress bar and the figure factory, shared by every command; and the reader of the TOML
-input files."""
+"""The one copy of each output helper: the staged output folder, the file written whole,
+the JSON writer, the progress bar and the figure factory, shared by every command; what an
+interrupt removes; and the reader of the TOML input files."""
 
 from __future__ import annotations
 
@@ -12,14 +12,145 @@ import re
 import shutil
 import sys
 import tempfile
+import threading
 import tomllib
 from collections.abc import Iterable, Iterator
 from pathlib import Path
-from typing import Any
+from typing import Any, BinaryIO
 
 import numpy as np
 
 from ._errors import OutputError
+
+# ---- what an interrupt removes --------------------------------------------------------------
+# The console script answers Ctrl-C on a thread of its own and ends the process at once
+# (spinejax_cli.answer_interrupts): a Python signal handler would wait for a compile or a
+# solve to return, and a KeyboardInterrupt raised inside JAX is swallowed or crashes XLA.
+# Before it exits it calls ``abandon_partial``, which removes every path registered here
+# (staging folders, the folders made for them, files being written, a Monte Carlo folder
+# before its first chunk), so nothing half-written is left, and returns the note of what
+# was kept (a folder renamed into place, finished chunks). Every change of that state
+# holds ``_GUARD``, which ``abandon_partial`` takes and never gives back: a commit (the
+# renames of a finished output, with its note) completes first, and none starts after.
+# In-process callers (the Python API, tests) get a KeyboardInterrupt instead; the helpers
+# below remove their partial paths on it.
+
+NOTHING_WRITTEN = "nothing was written"
+_GUARD = threading.RLock()
+# partial path -> "tree" (a folder and all in it), "dir" (a folder, removed when empty) or
+# "file"; in the order registered, removed newest first (a folder's contents before it)
+_PARTIAL: dict[Path, str] = {}
+_STATE = {"prog": "spinejax", "note": NOTHING_WRITTEN}
+
+
+def begin_command(prog: str) -> None:
+    """A command starts (``spinejax._cli.main``): ``prog`` names it in the interrupt line,
+    and the note is reset to ``NOTHING_WRITTEN``."""
+    with _GUARD:
+        _STATE.update(prog=prog, note=NOTHING_WRITTEN)
+
+
+def set_interrupt_note(note: str) -> None:
+    """What is true of the output if the process is interrupted from now on (the line
+    reads 'PROG: error: interrupted; NOTE'). Set with the change it describes, inside
+    ``commit()``."""
+    with _GUARD:
+        _STATE["note"] = note
+
+
+def interrupt_note() -> str:
+    """The note of ``set_interrupt_note`` (``NOTHING_WRITTEN`` until something is kept)."""
+    return _STATE["note"]
+
+
+def register_partial(path: str | Path, kind: str) -> Path:
+    """Remove ``path`` if the process is interrupted, until ``keep_partial``: ``kind`` is
+    'tree' (a folder and everything in it), 'dir' (a folder, only when empty: one made to
+    hold another) or 'file'. Register before creating (removing what is absent is a
+    no-op), or create inside ``commit()``. Returns ``path``."""
+    path = Path(path)
+    with _GUARD:
+        _PARTIAL[path] = kind
+    return path
+
+
+def keep_partial(*paths: str | Path) -> None:
+    """These registered paths are finished: an interrupt leaves them."""
+    with _GUARD:
+        for p in paths:
+            _PARTIAL.pop(Path(p), None)
+
+
+def remove_partial(*paths: str | Path) -> None:
+    """Remove those of ``paths`` that are still registered, in this order, and forget them
+    (the clean-up of an exception); a path already kept is left alone."""
+    with _GUARD:
+        for p in map(Path, paths):
+            kind = _PARTIAL.pop(p, None)
+            if kind is not None:
+                _remove(p, kind)
+
+
+@contextlib.contextmanager
+def commit() -> Iterator[None]:
+    """Hold off an interrupt's clean-up while the block runs: renames into place, the
+    registrations they end and the note that describes them happen together or not at
+    all."""
+    with _GUARD:
+        yield
+
+
+def abandon_partial() -> tuple[str, str]:
+    """The clean-up of an interrupt (called by the console script's signal thread just
+    before it ends the process): wait for a commit in progress, then remove every partial
+    path, newest first, and block every later commit. Returns the command's name and the
+    note of what was kept."""
+    _GUARD.acquire()  # never released: the process ends next
+    for p, kind in reversed(list(_PARTIAL.items())):
+        _remove(p, kind)
+    _PARTIAL.clear()
+    return _STATE["prog"], _STATE["note"]
+
+
+def _remove(p: Path, kind: str) -> None:
+    try:
+        if kind == "file":
+            os.unlink(p)
+        elif kind == "dir":
+            os.rmdir(p)
+        else:
+            # renamed first: a file the main thread opens under the old name after this
+            # fails instead of landing in a folder being removed
+            gone = p.with_name(f".{p.name.lstrip('.')}.removing-{os.getpid()}")
+            try:
+                os.rename(p, gone)
+            except FileNotFoundError:
+                return
+            except OSError:
+                gone = p
+            shutil.rmtree(gone, ignore_errors=True)
+    except OSError:
+        pass
+
+
+def make_folders(target: Path) -> list[Path]:
+    """Create the missing folders above and including ``target``, each registered as
+    partial ('dir'); returns them deepest first (for ``remove_partial``/``keep_partial``).
+    On an error the ones made are removed and the ``OSError`` raised."""
+    created = []
+    p = target
+    while not p.exists():
+        created.append(p)
+        p = p.parent
+    try:
+        with _GUARD:
+            for d in reversed(created):
+                register_partial(d, "dir")
+                d.mkdir()
+    except OSError:
+        remove_partial(*created)
+        raise
+    return created
 
 
 @contextlib.contextmanager
@@ -31,6 +162,7 @@ def staged_output(out_dir: str | Path, known: Iterable[str]) -> Iterator[Path]:
     before anything is computed. The finished folder gets the permissions the umask allows.
     On any failure (an exception, Ctrl-C) the staging folder and any parent folders created
     for it are removed, so nothing is left under the target's name and a previous run stays.
+    The rename is a ``commit``: an interrupt's note then says the folder was written.
     """
     known = set(known)
     target = Path(out_dir).absolute()
@@ -50,33 +182,65 @@ def staged_output(out_dir: str | Path, known: Iterable[str]) -> Iterator[Path]:
                 "choose a new folder or empty it"
             )
     parent = target.parent
-    created = []
-    p = parent
-    while not p.exists():
-        created.append(p)
-        p = p.parent
+    created: list[Path] = []
     try:
-        for d in reversed(created):
-            d.mkdir()
-        tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.partial-", dir=parent))
+        created = make_folders(parent)
+        with _GUARD:  # made and registered together: an interrupt finds it or none
+            tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.partial-", dir=parent))
+            register_partial(tmp, "tree")
     except OSError as e:
-        _remove_created(created)
+        remove_partial(*created)
         raise OutputError(
             f"--out {str(out_dir)!r}: cannot create the output folder ({e.strerror or e})"
         ) from None
+    old = tmp  # the folder the previous output moves to, if there is one
     try:
         yield tmp
         os.chmod(tmp, 0o777 & ~_umask())  # mkdtemp makes 0o700
-        if target.exists():
-            old = Path(tempfile.mkdtemp(prefix=f".{target.name}.old-", dir=parent))
-            os.rename(target, old / "previous")
-            os.rename(tmp, target)
-            shutil.rmtree(old, ignore_errors=True)
-        else:
-            os.rename(tmp, target)
+        with commit():
+            if target.exists():
+                old = Path(tempfile.mkdtemp(prefix=f".{target.name}.old-", dir=parent))
+                register_partial(old, "tree")
+                os.rename(target, old / "previous")
+                try:
+                    os.rename(tmp, target)
+                except OSError:
+                    try:
+                        os.rename(old / "previous", target)  # the previous output stays
+                    except OSError:
+                        keep_partial(old)  # it holds the previous output: never removed
+                    raise
+            else:
+                os.rename(tmp, target)
+            keep_partial(tmp, *created)
+            set_interrupt_note(f"{str(out_dir)!r} was already written complete")
+        remove_partial(old)
     except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        _remove_created(created)
+        remove_partial(tmp, old, *created)
+        raise
+
+
+@contextlib.contextmanager
+def whole_file(path: str | Path) -> Iterator[BinaryIO]:
+    """Write ``path`` whole or not at all: yield a new file beside it (``.NAME.tmp-PID``),
+    open for binary writing; on success it is flushed to disk (a crash then leaves the
+    previous file or the new one, never half) and renamed onto ``path``; on an exception or
+    an interrupt it is removed and a previous ``path`` stays."""
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    with _GUARD:  # opened and registered together
+        fh = open(tmp, "wb")  # closed below, before the rename
+        register_partial(tmp, "file")
+    try:
+        with fh:
+            yield fh
+            fh.flush()
+            os.fsync(fh.fileno())
+        with commit():
+            os.replace(tmp, path)
+            keep_partial(tmp)
+    except BaseException:
+        remove_partial(tmp)
         raise
 
 
@@ -84,12 +248,6 @@ def _umask() -> int:
     mask = os.umask(0)
     os.umask(mask)
     return mask
-
-
-def _remove_created(created: list[Path]) -> None:
-    for d in created:  # deepest first
-        with contextlib.suppress(OSError):
-            d.rmdir()
 
 
 def jsonable(x: Any) -> Any:
@@ -114,10 +272,11 @@ def jsonable(x: Any) -> Any:
 
 
 def write_json(path: str | Path, data: Any) -> None:
-    """Write ``data`` as indented JSON (through ``jsonable``; NaN and inf become null)."""
-    with open(path, "w") as fh:
-        json.dump(jsonable(data), fh, indent=2, allow_nan=False)
-        fh.write("\n")
+    """Write ``data`` as indented JSON (through ``jsonable``; NaN and inf become null),
+    whole or not at all (``whole_file``: a run's manifest is rewritten in place)."""
+    text = json.dumps(jsonable(data), indent=2, allow_nan=False) + "\n"
+    with whole_file(path) as fh:
+        fh.write(text.encode())
 
 
 def _flat_scalars(d: Any, prefix: str, out: dict[str, float]) -> None:

@@ -42,6 +42,8 @@ import equinox as eqx
 import jax
 import jax.core
 
+from ._misc import whole_file
+
 _FOLDER: ContextVar[Path | None] = ContextVar("spinejax_program_cache", default=None)
 _DISTRIBUTIONS = ("jax", "jaxlib", "equinox", "diffrax", "optimistix", "lineax")
 _CONFIG = (
@@ -175,8 +177,7 @@ def _write(path: Path, data: bytes) -> None:
     cannot be written only costs the next run its tracing."""
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_name(f"{path.name}.{os.getpid()}.tmp")
-        tmp.write_bytes(data)
-        os.replace(tmp, path)
+        with whole_file(path) as fh:  # an interrupt removes it half-written
+            fh.write(data)
     except OSError:
         pass

@@ -1,12 +1,20 @@
 """Test helpers shared by the test files: tree comparison, central differences, the
-straight rod's axial roots by brentq, and the small solve settings of the quick tests."""
+straight rod's axial roots by brentq, the small solve settings of the quick tests, and the
+console script run and interrupted at a chosen moment."""
 
 import functools
 import hashlib
 import math
 import os
+import pty
+import re
+import select
+import signal
 import subprocess
 import sys
+import tempfile
+import time
+from collections.abc import Callable
 from pathlib import Path
 
 import equinox as eqx
@@ -34,6 +42,64 @@ def run_runtime_bound(*args: str) -> subprocess.CompletedProcess:
     )
     assert proc.returncode == 0, proc.stderr[-3000:]
     return proc
+
+
+#: This tree's launcher, run by path: the installed console script is a copy of it made at
+#: install time (hatch's force-include), stale after an edit until a reinstall.
+LAUNCHER = Path(__file__).resolve().parents[1] / "spinejax_cli.py"
+
+
+def thread_count(pid: int) -> int:
+    """The threads of process ``pid`` (Linux /proc; 0 once it is gone)."""
+    try:
+        return len(os.listdir(f"/proc/{pid}/task"))
+    except OSError:
+        return 0
+
+
+def interrupt_cli(
+    argv: list[str], cwd: Path, at: Callable[[int, str], bool], **env: str
+) -> tuple[int, list[str], float]:
+    """Run ``spinejax *argv`` (``LAUNCHER``) in ``cwd``, ``env`` added to the environment,
+    with stderr on a pseudo-terminal (the CLI prints its status lines and progress bars
+    only to a terminal); send SIGINT as soon as ``at(pid, stderr so far)`` holds (polled
+    every 10 ms). Returns the exit status, the stderr lines written after the signal and
+    the seconds from the signal to the exit."""
+    master, slave = pty.openpty()
+    text, sent_at, mark = "", None, 0
+    with tempfile.TemporaryFile() as stdout:
+        proc = subprocess.Popen(
+            [sys.executable, str(LAUNCHER), *argv],
+            cwd=cwd,
+            stdin=subprocess.DEVNULL,
+            stdout=stdout,
+            stderr=slave,
+            env={**os.environ, **env},
+        )
+        os.close(slave)
+        try:
+            deadline = time.monotonic() + 300
+            while time.monotonic() < deadline:
+                if select.select([master], [], [], 0.01)[0]:
+                    try:
+                        chunk = os.read(master, 65536)
+                    except OSError:  # EIO: every writer of the terminal is gone
+                        chunk = b""
+                    if not chunk:
+                        break
+                    text += chunk.decode(errors="replace")
+                if sent_at is None and proc.poll() is None and at(proc.pid, text):
+                    proc.send_signal(signal.SIGINT)
+                    sent_at, mark = time.monotonic(), len(text)
+            code = proc.wait(timeout=60)
+            answered = time.monotonic()
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+            os.close(master)
+    assert sent_at is not None, f"the command ended before the moment (status {code}): {text}"
+    after = text[mark:].replace("\x1b[2K", "")
+    return code, [ln for ln in re.split(r"[\r\n]+", after) if ln.strip()], answered - sent_at
 
 
 def tree_allclose(x, y, *, rtol=1e-8, atol=1e-12):

@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -17,6 +18,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+from helpers import interrupt_cli
 from scipy import stats
 
 from spinejax import (
@@ -399,6 +401,117 @@ def test_resume_after_a_kill_gives_the_uninterrupted_result(spec_d, tmp_path):
     assert _strip_times(full) == _strip_times(resumed)
     for f in ("summary.json", "histograms.png", "ecdf.png", "scatter.png", "manifest.json"):
         assert (tmp_path / "cut" / f).is_file(), f
+
+
+def test_a_folder_left_before_the_first_chunk_starts_afresh(spec_d, tmp_path):
+    # What an interruption before the first chunk can leave (issue 25.4: the folder of
+    # `timeout -s INT 5 spinejax mc ...` held an empty chunks/ and both reruns were refused
+    # with "already holds files and no manifest.json"): one command starts it afresh
+    spec = spec_d()
+    empty = tmp_path / "empty"  # what a kill during the first chunk's compile leaves
+    (empty / "chunks").mkdir(parents=True)
+    between = tmp_path / "between"  # a kill between the chunk file and its manifest
+    (between / "chunks").mkdir(parents=True)
+    (between / "chunks" / "chunk-00000.parquet").write_bytes(b"never listed")
+    (between / ".manifest.json.tmp-123").write_bytes(b"{")
+    listed_none = tmp_path / "listed_none"  # a manifest listing no finished chunk
+    (listed_none / "chunks").mkdir(parents=True)
+    (listed_none / "manifest.json").write_text(json.dumps({"seed": 9, "n": 7, "chunks": {}}))
+    for folder, resume in ((empty, False), (between, True), (listed_none, False)):
+        res = run_mc(spec, 16, folder, seed=5, chunk=CHUNK, progress=False, resume=resume)
+        assert res is not None and res.summary.counts["total"] == 16, folder
+        man = json.loads((folder / "manifest.json").read_text())
+        assert man["complete"] and man["seed"] == 5 and sorted(man["chunks"]) == ["0"]
+        assert not [p for p in folder.rglob(".*")], folder  # no temporary files left
+    # a folder holding anything else is not taken for a run, and the message says what it holds
+    other = tmp_path / "other"
+    (other / "chunks").mkdir(parents=True)
+    (other / "notes.txt").write_text("mine")
+    with pytest.raises(OutputError, match=r"no manifest\.json, so no Monte Carlo run.*notes\.txt"):
+        run_mc(spec, 16, other, seed=5, chunk=CHUNK, progress=False, resume=True)
+    assert sorted(p.name for p in other.iterdir()) == ["chunks", "notes.txt"]
+
+
+def _interrupt_call(monkeypatch, at_call: int) -> None:
+    """The Monte Carlo loop's ``at_call``-th chunk raises KeyboardInterrupt (a Ctrl-C in a
+    notebook or another in-process caller)."""
+    import spinejax._uq.run as uq_run
+
+    real, calls = uq_run.evaluate_samples, []
+
+    def evaluate(*a, **kw):
+        calls.append(1)
+        if len(calls) == at_call:
+            raise KeyboardInterrupt
+        return real(*a, **kw)
+
+    monkeypatch.setattr(uq_run, "evaluate_samples", evaluate)
+
+
+def test_cli_mc_interrupted_in_process_says_what_it_kept(
+    spec_d_text, tmp_path, capsys, monkeypatch
+):
+    spec_file = tmp_path / "d.toml"
+    spec_file.write_text(spec_d_text.replace("STRENGTH", "1000"))
+    out = tmp_path / "run"
+    argv = ["mc", str(spec_file), "--n", "40", "--chunk", str(CHUNK), "--out", str(out)]
+    argv += ["--quiet", "--no-figures"]
+    # interrupted during the first chunk: the folder made for the run is removed
+    with monkeypatch.context() as m:
+        _interrupt_call(m, 1)
+        assert main(argv) == 130
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["spinejax mc: error: interrupted; nothing was written"]
+    assert list(tmp_path.iterdir()) == [spec_file]
+    # interrupted during the second chunk: the first is kept, and the line says so
+    with monkeypatch.context() as m:
+        _interrupt_call(m, 2)
+        assert main(argv) == 130
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [
+        f"spinejax mc: error: interrupted; 1 of 3 chunks are finished and kept in "
+        f"{str(out)!r}: rerun the same command with --resume to continue"
+    ]
+    assert sorted(p.name for p in out.iterdir()) == ["chunks", "manifest.json"]
+    assert [p.name for p in (out / "chunks").iterdir()] == ["chunk-00000.parquet"]
+    # and the same command with --resume finishes it
+    assert main([*argv, "--resume"]) == 0
+    assert len(pd.read_parquet(out / "samples.parquet")) == 40
+
+
+@pytest.mark.skipif(not Path("/proc/self/task").is_dir(), reason="needs pseudo-terminals")
+def test_cli_mc_interrupted_after_a_chunk_resumes_with_one_command(
+    spec_d_text, tmp_path, monkeypatch
+):
+    # SIGINT to the console script once a chunk is listed (issue 25.4); the resume runs
+    # in this process, on this file's compiled solve
+    (tmp_path / "d.toml").write_text(spec_d_text.replace("STRENGTH", "1000"))
+    n, n_chunks = 8 * CHUNK, 8
+    argv = ["mc", "d.toml", "--n", str(n), "--chunk", str(CHUNK), "--out", "run", "--quiet"]
+    argv += ["--no-figures"]
+    run = tmp_path / "run"
+    code, lines, seconds = interrupt_cli(
+        argv, tmp_path, lambda pid, text: (run / "manifest.json").exists()
+    )
+    listed = json.loads((run / "manifest.json").read_text())["chunks"]
+    k = len(listed)
+    assert 1 <= k < n_chunks
+    assert (code, lines) == (
+        130,
+        [
+            f"spinejax mc: error: interrupted; {k} of {n_chunks} chunks are finished and kept "
+            "in 'run': rerun the same command with --resume to continue"
+        ],
+    )
+    assert seconds < 1.0, seconds
+    # finished chunks only (one more may be in place, not yet listed), no temporary file
+    assert sorted(p.name for p in run.iterdir()) == ["chunks", "manifest.json"]
+    files = sorted(p.name for p in (run / "chunks").iterdir())
+    assert all(re.fullmatch(r"chunk-\d{5}\.parquet", f) for f in files), files
+    assert {c["file"].removeprefix("chunks/") for c in listed.values()} <= set(files)
+    monkeypatch.chdir(tmp_path)
+    assert main([*argv, "--resume"]) == 0
+    assert list(pd.read_parquet(run / "samples.parquet")["sample"]) == list(range(n))
 
 
 def test_failed_and_invalid_samples_are_counted_not_dropped(tmp_path, uq_small):

@@ -20,8 +20,16 @@ from .._properties import (
 
 PRESETS = ("paper-1970",)
 UNITS = ("imperial", "si")
-#: The last line of the help of a command that runs once (``main`` maps the errors).
-EXIT_STATUS = "exit status: 0 success, 2 bad input, 1 the run failed, 70 internal error (a bug).\n"
+#: How an interrupted command ends (every command; spinejax_cli.answer_interrupts).
+INTERRUPTED = (
+    "130 interrupted (Ctrl-C, at any moment: the command stops at once, leaves nothing\n"
+    "half-written and says in one line what it kept)"
+)
+#: The last lines of the help of a command that runs once (``main`` maps the errors).
+EXIT_STATUS = (
+    f"exit status: 0 success, 2 bad input, 1 the run failed, 70 internal error (a bug),\n"
+    f"{INTERRUPTED}.\n"
+)
 
 
 class CLIError(SpinejaxInputError):

@@ -14,12 +14,13 @@ from .._fit import (
     write_design_csv,
 )
 from .._misc import staged_output, write_json
-from .common import CLIError, add_command, add_out, add_switches, positive_float
+from .common import INTERRUPTED, CLIError, add_command, add_out, add_switches, positive_float
 
 NAME = "design"
 FILES = ("design.json", "design.csv", "design.png")
 
-HELP = """\
+HELP = (
+    """\
 Experiment design: which candidate measurements identify the free parameters, and how well.
 
 A design file (TOML; see fit/README.md, Experiment design) is a campaign's preset, [fixed],
@@ -46,8 +47,11 @@ examples:
   spinejax design fit/design_wave_resonance.toml --target 0.02 --set wave_speed+resonance
 
 exit status: 0 success (also when no set meets the target: the table says so), 2 bad
-input, 1 failure while writing, 70 internal error.
+input, 1 failure while writing, 70 internal error,
 """
+    + INTERRUPTED
+    + ".\n"
+)
 
 
 def add_parser(sub) -> None:

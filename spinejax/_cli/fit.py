@@ -25,7 +25,7 @@ from .._fit import (
 )
 from .._fit import fit as run_fit
 from .._misc import staged_output, write_json
-from .common import add_command, add_out, add_switches, positive_int
+from .common import INTERRUPTED, add_command, add_out, add_switches, positive_int
 
 NAME = "fit"
 EXIT_NOT_CONVERGED = 3
@@ -37,7 +37,8 @@ POSTERIOR_SAMPLES = 500
 POSTERIOR_WARMUP = 500
 POSTERIOR_CHAINS = 4
 
-HELP = """\
+HELP = (
+    """\
 Fit properties of the curved-spine model to data, with uncertainty.
 
 A campaign (TOML; see fit/README.md) names the free parameters (start, optional bounds and
@@ -66,13 +67,17 @@ outputs in --out:
 The terminal table shows the campaign's units.
 
 exit status: 0 converged, 3 not converged (result.json still written), 2 bad input,
-1 failure while writing.
+1 failure while writing, 70 internal error (a bug),
+"""
+    + INTERRUPTED
+    + """.
 
 examples:
   spinejax fit fit/literature_soft.toml --out fit-soft
   spinejax fit fit/synthetic_drop.toml --out fit-drop --multistart 8
   spinejax fit fit/synthetic_drop.toml --out fit-drop --posterior
 """
+)
 
 
 def add_parser(sub) -> None:

@@ -4,7 +4,9 @@ exit statuses.
 Exit status: 0 success; 2 bad input (``SpinejaxInputError``: command line, properties,
 pulse, spec, campaign); 1 the run failed (``SolveError``, ``OutputError``, a file that cannot
 be written); 3 a fit that did not converge; 70 an internal error (a bug in spinejax: one
-line on stderr, the traceback in a file, or printed with ``--debug``); 130 interrupted.
+line on stderr, the traceback in a file, or printed with ``--debug``); 130 interrupted
+(Ctrl-C: one line saying what was kept; in the console script answered at once by
+``spinejax_cli.answer_interrupts``, here for in-process calls).
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ from pathlib import Path
 import jax
 
 from .._errors import OutputError, SolveError, SpinejaxInputError
+from .._misc import begin_command, interrupt_note
 from .._programs import program_cache
 from .._version import __version__
 from . import design, fit, mc, paper, sensitivity, simulate
@@ -43,7 +46,8 @@ def build_parser() -> Parser:
         ),
         epilog="Run 'spinejax COMMAND --help' for the options of a command. "
         "Exit status: 0 success, 2 bad input, 1 the run failed, 3 a fit did not converge, "
-        "70 internal error. A second run of the same shape starts faster: compiled and "
+        "70 internal error, 130 interrupted (Ctrl-C: nothing half-written is left; the line "
+        "says what was kept). A second run of the same shape starts faster: compiled and "
         "traced programs are kept in ~/.cache/spinejax/jax (SPINEJAX_CACHE_DIR=DIR moves "
         "it, SPINEJAX_NO_CACHE=1 turns it off; deleting the folder is always safe).",
     )
@@ -126,6 +130,7 @@ def main(argv: list[str] | None = None) -> int:
             )
         return _fail(prog, f"choose a command: {', '.join(COMMANDS)} (see 'spinejax --help')", 2)
     prog = f"spinejax {args.command}"
+    begin_command(prog)
     if extra:
         return _fail(prog, f"unrecognized arguments: {' '.join(extra)} (see '{prog} --help')", 2)
     try:
@@ -140,7 +145,7 @@ def main(argv: list[str] | None = None) -> int:
     except SolveError as e:
         return _fail(prog, f"the solve failed: {e}", EXIT_FAILED)
     except KeyboardInterrupt:
-        return _fail(prog, "interrupted; nothing was written", EXIT_INTERRUPTED)
+        return _fail(prog, f"interrupted; {interrupt_note()}", EXIT_INTERRUPTED)
     except OSError as e:
         where = f" {e.filename!r}" if getattr(e, "filename", None) else ""
         return _fail(prog, f"cannot write the output{where}: {e.strerror or e}", EXIT_FAILED)

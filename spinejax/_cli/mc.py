@@ -11,7 +11,7 @@ from typing import Any
 import jax
 
 from .._uq import Spec, load_spec, run_mc
-from .common import CLIError, add_command, add_int, add_out, add_switches, add_units
+from .common import EXIT_STATUS, CLIError, add_command, add_int, add_out, add_switches, add_units
 
 NAME = "mc"
 
@@ -58,8 +58,12 @@ examples:
   spinejax mc uq/paper_20g.toml --n 4096 --sobol --out mc20q --chunk 512
   spinejax mc uq/paper_20g.toml --n 2000 --out mc20 --resume     # after an interruption
 
-exit status: 0 success, 2 bad input, 1 the run failed, 130 interrupted (resume with --resume).
+interrupted (Ctrl-C, or a kill): the chunks already finished stay in DIR and the line says
+how many; the same command with --resume continues from there. A run stopped before its
+first chunk leaves nothing to resume: the same command starts it afresh, --resume or not.
+
 """
+    + EXIT_STATUS
 )
 
 
@@ -169,13 +173,7 @@ def add_parser(sub) -> None:
 
 def run(args) -> int:
     spec, shared = prepare(args)
-    try:
-        run_mc(spec, args.n, args.out, sobol=args.sobol, resume=args.resume, **shared)
-    except KeyboardInterrupt:
-        print(
-            f"spinejax mc: error: interrupted; the finished chunks are kept in "
-            f"{args.out!r}: rerun with --resume to continue",
-            file=sys.stderr,
-        )
-        return 130
+    # an interrupt is answered by main (or the console script's signal thread) with the
+    # note run_mc keeps of what is finished
+    run_mc(spec, args.n, args.out, sobol=args.sobol, resume=args.resume, **shared)
     return 0

@@ -4,7 +4,7 @@ spec (the spec flags are those of ``spinejax mc``)."""
 from __future__ import annotations
 
 from .._sensitivity import METHODS, run_sensitivity
-from .common import add_command, add_int, add_out
+from .common import EXIT_STATUS, add_command, add_int, add_out
 from .mc import SPEC_HELP, add_spec_arguments, prepare
 
 NAME = "sensitivity"
@@ -30,8 +30,8 @@ examples:
   spinejax sensitivity uq/paper_20g.toml --method sobol --n 512 --out sens-sobol
   spinejax sensitivity uq/paper_20g.toml --method morris --n 30 --out sens-morris
 
-exit status: 0 success, 2 bad input, 1 the run failed.
 """
+    + EXIT_STATUS
 )
 
 

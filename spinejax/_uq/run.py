@@ -5,6 +5,9 @@ from __future__ import annotations
 
 import json
 import os
+import re
+import shutil
+import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -14,7 +17,16 @@ import jax
 import numpy as np
 
 from .._errors import OptionError, OutputError, SpecError
-from .._misc import jsonable
+from .._misc import (
+    commit,
+    keep_partial,
+    make_folders,
+    register_partial,
+    remove_partial,
+    set_interrupt_note,
+    whole_file,
+    write_json,
+)
 from .._misc import progress as progress_bar
 from .._properties import PROPERTY_FIELDS
 from .._units import si_label
@@ -45,29 +57,35 @@ class McResult:
         return self.summary.to_json()
 
 
-def _write_atomic(path: Path, data: bytes) -> None:
-    # fsync then rename: a kill leaves the previous manifest or the new one, never half
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    with open(tmp, "wb") as fh:
-        fh.write(data)
-        fh.flush()
-        os.fsync(fh.fileno())
-    os.replace(tmp, path)
-
-
-def _write_json_atomic(path: Path, data: Any) -> None:
-    text = json.dumps(jsonable(data), indent=2, allow_nan=False) + "\n"
-    _write_atomic(path, text.encode())
-
-
 def _write_parquet(path: Path, df) -> None:
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    df.to_parquet(tmp, index=False)
-    os.replace(tmp, path)
+    with whole_file(path) as fh:
+        df.to_parquet(fh, index=False)
 
 
-def _prepare_out(out_dir: Path, resume: bool, expect: dict[str, Any]) -> dict[str, Any]:
-    """Open (or create) the run folder; returns the manifest (existing on --resume)."""
+# What run_mc leaves in a folder before its manifest lists a chunk (chunk files the manifest
+# never listed, a kill's temporary files): such a folder starts afresh.
+_CHUNK = re.compile(r"chunk-\d{5}\.parquet")
+# The temporary names of whole_file and of the final files' staging folder: what a kill
+# (SIGKILL, a power cut) can leave; swept when the run folder is opened.
+_LEFTOVER = re.compile(r"\..+\.(tmp|partial|removing)-\w+")
+
+
+def _sweep_leftovers(out_dir: Path) -> None:
+    for folder in (out_dir, out_dir / "chunks"):
+        if folder.is_dir():
+            for p in folder.iterdir():
+                if _LEFTOVER.fullmatch(p.name):
+                    if p.is_dir():
+                        shutil.rmtree(p, ignore_errors=True)
+                    else:
+                        p.unlink(missing_ok=True)
+
+
+def _prepare_out(out_dir: Path, resume: bool, expect: dict[str, Any]) -> tuple[dict, list[Path]]:
+    """Open (or create) the run folder. Returns the manifest (the existing run's when it has
+    finished chunks and ``resume``, else a fresh one) and the paths made for this run,
+    registered as partial until the first chunk is listed (an interrupt before then leaves
+    nothing)."""
     man_path = out_dir / "manifest.json"
     if out_dir.exists() and not out_dir.is_dir():
         raise OutputError(f"--out {str(out_dir)!r} exists and is not a folder")
@@ -76,15 +94,21 @@ def _prepare_out(out_dir: Path, resume: bool, expect: dict[str, Any]) -> dict[st
         raise OutputError(
             f"--out {str(out_dir)!r} is the current folder or above it; name a new folder"
         )
+    fresh = {**expect, "chunks": {}, "complete": False}
     if man_path.exists():
         try:
             man = json.loads(man_path.read_text())
         except (OSError, ValueError) as e:
             raise OutputError(f"--out {str(out_dir)!r}: unreadable manifest.json ({e})") from None
+        listed = {"chunks": dict(man.get("chunks", {}))}
+        done = len(_done_chunks(out_dir, listed, int(man.get("n_chunks", 0))))
+        if done == 0:  # interrupted before its first chunk: nothing to keep
+            _sweep_leftovers(out_dir)
+            return fresh, []
         if not resume:
             raise OutputError(
                 f"--out {str(out_dir)!r} already holds a Monte Carlo run "
-                f"({len(man.get('chunks', {}))} of {man.get('n_chunks', '?')} chunks done); "
+                f"({done} of {man.get('n_chunks', '?')} chunks done); "
                 "pass --resume to continue it, or choose a new folder"
             )
         for key, value in expect.items():
@@ -99,17 +123,35 @@ def _prepare_out(out_dir: Path, resume: bool, expect: dict[str, Any]) -> dict[st
                     f"({man.get(key)!r}, now {value!r}); rerun with the same settings or "
                     "choose a new folder"
                 )
-        return man
-    if out_dir.exists() and any(out_dir.iterdir()):
-        raise OutputError(
-            f"--out {str(out_dir)!r} already holds files and no manifest.json; choose a new "
-            "folder or empty it"
-        )
+        _sweep_leftovers(out_dir)
+        return man, []
+    if out_dir.exists():
+        _sweep_leftovers(out_dir)
+        chunks = out_dir / "chunks"
+        foreign = sorted(p.name for p in out_dir.iterdir() if p.name != "chunks")
+        if chunks.exists():
+            if chunks.is_dir():
+                foreign += sorted(
+                    f"chunks/{p.name}" for p in chunks.iterdir() if not _CHUNK.fullmatch(p.name)
+                )
+            else:
+                foreign.append("chunks")
+        if foreign:
+            shown = ", ".join(foreign[:3]) + (", ..." if len(foreign) > 3 else "")
+            raise OutputError(
+                f"--out {str(out_dir)!r} holds files but no manifest.json, so no Monte Carlo "
+                f"run of spinejax ({shown}); choose a new folder or empty it"
+            )
+    made: list[Path] = []  # deepest first, as they are removed
     try:
-        (out_dir / "chunks").mkdir(parents=True, exist_ok=True)
+        made = make_folders(out_dir)
+        if made:  # this run's folder: all of it goes if no chunk is finished
+            register_partial(out_dir, "tree")
+        made = make_folders(out_dir / "chunks") + made
     except OSError as e:
+        remove_partial(*made)
         raise OutputError(f"--out {str(out_dir)!r}: cannot create it ({e.strerror or e})") from None
-    return {**expect, "chunks": {}, "complete": False}
+    return fresh, made
 
 
 def _rows(i: int, chunk: int, n: int) -> tuple[int, int]:
@@ -207,47 +249,62 @@ def run_mc(
         "chunk": int(chunk),
         "n_chunks": n_chunks,
     }
-    man: dict[str, Any] = _prepare_out(out_dir, resume, expect) if lead else {"chunks": {}}
-    man.setdefault("spec", spec.canonical())
-    man.setdefault("spec_source", spec.source)
-    man.setdefault("columns_units", column_units(spec))
-    done = _done_chunks(out_dir, man, n_chunks)
-    if jax.process_count() > 1:
-        from jax.experimental import multihost_utils
+    man: dict[str, Any] = {"chunks": {}}
+    provisional: list[Path] = []  # removed in this order if no chunk is finished
+    if lead:
+        man, provisional = _prepare_out(out_dir, resume, expect)
+    try:  # until a chunk is listed, an exception removes what this call made
+        man.setdefault("spec", spec.canonical())
+        man.setdefault("spec_source", spec.source)
+        man.setdefault("columns_units", column_units(spec))
+        done = _done_chunks(out_dir, man, n_chunks)
+        if jax.process_count() > 1:
+            from jax.experimental import multihost_utils
 
-        mask = np.zeros(n_chunks, np.int32)
-        mask[sorted(done)] = 1
-        mask = np.asarray(multihost_utils.broadcast_one_to_all(mask))
-        done = {int(i) for i in np.flatnonzero(mask)}
-    x = spec.transform(spec.sample_unit(int(n), seed=seed, sobol=sobol))
-    engine = Engine(spec.model, devices)
-    t0 = time.time()
-    computed = 0
-    initial = sum(_rows(i, chunk, n)[1] - _rows(i, chunk, n)[0] for i in done)
-    with progress_bar(
-        n, desc="spinejax mc", enabled=progress and lead, initial=initial, unit="sample"
-    ) as bar:
-        for i in range(n_chunks):
-            if i in done:
-                continue
-            if stop_after is not None and computed >= stop_after:
-                return None
-            a, b = _rows(i, chunk, n)
-            tc = time.time()
-            out = evaluate_samples(spec, x[a:b], engine=engine, pad_to=chunk)
-            df = sample_table(spec, x[a:b], out, start=a)
-            if lead:
-                name = f"chunks/chunk-{i:05d}.parquet"
-                _write_parquet(out_dir / name, df)
-                man["chunks"][str(i)] = {
-                    "rows": [a, b],
-                    "file": name,
-                    "seconds": round(time.time() - tc, 3),
-                }
-                man["devices"] = engine.info()
-                _write_json_atomic(out_dir / "manifest.json", man)
-            computed += 1
-            bar.update(b - a)
+            mask = np.zeros(n_chunks, np.int32)
+            mask[sorted(done)] = 1
+            mask = np.asarray(multihost_utils.broadcast_one_to_all(mask))
+            done = {int(i) for i in np.flatnonzero(mask)}
+        x = spec.transform(spec.sample_unit(int(n), seed=seed, sobol=sobol))
+        engine = Engine(spec.model, devices)
+        t0 = time.time()
+        computed = 0
+        initial = sum(_rows(i, chunk, n)[1] - _rows(i, chunk, n)[0] for i in done)
+        if lead and done:
+            set_interrupt_note(_kept_note(out_dir, len(done), n_chunks))
+        with progress_bar(
+            n, desc="spinejax mc", enabled=progress and lead, initial=initial, unit="sample"
+        ) as bar:
+            for i in range(n_chunks):
+                if i in done:
+                    continue
+                if stop_after is not None and computed >= stop_after:
+                    keep_partial(*provisional)
+                    return None
+                a, b = _rows(i, chunk, n)
+                tc = time.time()
+                out = evaluate_samples(spec, x[a:b], engine=engine, pad_to=chunk)
+                df = sample_table(spec, x[a:b], out, start=a)
+                if lead:
+                    name = f"chunks/chunk-{i:05d}.parquet"
+                    _write_parquet(out_dir / name, df)
+                    man["chunks"][str(i)] = {
+                        "rows": [a, b],
+                        "file": name,
+                        "seconds": round(time.time() - tc, 3),
+                    }
+                    man["devices"] = engine.info()
+                    done.add(i)
+                    with commit():  # listed, kept and said together
+                        write_json(out_dir / "manifest.json", man)
+                        keep_partial(*provisional)
+                        set_interrupt_note(_kept_note(out_dir, len(done), n_chunks))
+                    provisional = []
+                computed += 1
+                bar.update(b - a)
+    except BaseException:
+        remove_partial(*provisional)
+        raise
     if not lead:
         return None
     df = pd.concat(
@@ -268,19 +325,45 @@ def run_mc(
     if computed == 0 and man.get("complete"):  # a no-op resume keeps the run's timings
         meta["compute_seconds"] = _previous_timings(out_dir) or meta["compute_seconds"]
     summary = summarize_samples(spec, df, meta=meta, version=__version__)
-    _write_parquet(out_dir / "samples.parquet", df)
-    _write_json_atomic(out_dir / "summary.json", summary.to_json())
-    write_summary_csv(out_dir / "summary.csv", summary)
-    files = [
-        out_dir / "manifest.json",
-        out_dir / "samples.parquet",
-        out_dir / "summary.json",
-        out_dir / "summary.csv",
-    ]
-    if figures:
-        files += plot_all(spec, df, summary, out_dir)
-    man["complete"] = True
-    _write_json_atomic(out_dir / "manifest.json", man)
+    was_complete = bool(man.get("complete"))
+    set_interrupt_note(
+        f"the run in {str(out_dir)!r} is complete; its summary is the one written before"
+        if was_complete
+        else f"all {n_chunks} chunks are finished in {str(out_dir)!r} but not yet summarized: "
+        "rerun the same command with --resume to write the summary (nothing is recomputed)"
+    )
+    # the final files are made in a folder of their own and moved in together, so the
+    # folder never holds a summary of some other call
+    with commit():
+        stage = Path(tempfile.mkdtemp(prefix=".final.partial-", dir=out_dir))
+        register_partial(stage, "tree")
+    try:
+        _write_parquet(stage / "samples.parquet", df)
+        write_json(stage / "summary.json", summary.to_json())
+        write_summary_csv(stage / "summary.csv", summary)
+        names = ["manifest.json", "samples.parquet", "summary.json", "summary.csv"]
+        if figures:
+            names += [p.name for p in plot_all(spec, df, summary, stage)]
+        man["complete"] = True
+        write_json(stage / "manifest.json", man)
+        with commit():
+            for name in names[1:] + names[:1]:  # the manifest says complete last
+                os.replace(stage / name, out_dir / name)
+            shutil.rmtree(stage, ignore_errors=True)  # empty now
+            keep_partial(stage)
+            set_interrupt_note(f"the run in {str(out_dir)!r} is complete")
+    except BaseException:
+        remove_partial(stage)
+        raise
+    files = [out_dir / name for name in names]
     if echo is not None:
         echo.write(format_summary(summary) + "\n")
     return McResult(summary=summary, samples=df, out_dir=out_dir, files=tuple(files))
+
+
+def _kept_note(out_dir: Path, done: int, n_chunks: int) -> str:
+    """The interrupt note of a run with ``done`` of ``n_chunks`` chunks listed."""
+    return (
+        f"{done} of {n_chunks} chunks are finished and kept in {str(out_dir)!r}: rerun the same "
+        "command with --resume to continue"
+    )
