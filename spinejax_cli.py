@@ -38,9 +38,9 @@ def answer_interrupts() -> None:
     A Python signal handler runs on the main thread between bytecodes only: it waits for an
     XLA compile or solve to return (seconds), and the KeyboardInterrupt it raises inside
     JAX's own callbacks is swallowed (the run carries on) or unwinds through C++ (an
-    abort, "pure virtual method called"). So the handler here does nothing itself: the
-    signal's byte, written by the interpreter's C-level handler to a wakeup pipe, wakes a
-    thread of its own, which removes what the command had not finished
+    abort, "pure virtual method called"). So no handler here raises: the signal's byte,
+    written at once by the interpreter's C-level handler to a wakeup pipe, wakes a thread
+    of its own, which removes what the command had not finished
     (``spinejax._misc.abandon_partial``: staging folders, files being written; a folder
     already renamed into place and finished Monte Carlo chunks are kept), flushes stdout,
     prints one line naming what was kept and ends the process with status 130, without
@@ -48,26 +48,33 @@ def answer_interrupts() -> None:
     Python's KeyboardInterrupt."""
     read, write = os.pipe()
     os.set_blocking(write, False)  # the C handler must never block
-    signal.signal(signal.SIGINT, _ignore)
+
+    def poke(signum, frame) -> None:
+        # the Python-level handler: wakes the thread too, later (between bytecodes), in
+        # case a library has since taken the wakeup fd for its own (asyncio does)
+        try:
+            os.write(write, bytes([signal.SIGINT]))
+        except OSError:  # the pipe is full: the thread is awake already
+            pass
+
+    signal.signal(signal.SIGINT, poke)
     signal.set_wakeup_fd(write, warn_on_full_buffer=False)
     threading.Thread(
         target=_exit_on_interrupt, args=(read,), name="spinejax-interrupt", daemon=True
     ).start()
 
 
-def _ignore(signum, frame) -> None:
-    """The Python-level handler: the interrupt thread does the work."""
-
-
 def _exit_on_interrupt(fd: int) -> None:
     while signal.SIGINT not in os.read(fd, 64):
         pass
     prog, note = "spinejax", "nothing was written"  # spinejax._misc.NOTHING_WRITTEN
+    bar = False
     try:
         # spinejax._misc is imported with the command; before then nothing is written
-        abandon = getattr(sys.modules.get("spinejax._misc"), "abandon_partial", None)
-        if abandon is not None:
-            prog, note = abandon()
+        misc = sys.modules.get("spinejax._misc")
+        if misc is not None and hasattr(misc, "progress_drawn"):  # (imported in full)
+            prog, note = misc.abandon_partial()
+            bar = misc.progress_drawn()
     except Exception as e:  # a bug; still exit now, and say what is not known
         note = f"the clean-up failed ({type(e).__name__}: {e}): partial output may be left"
     # what the command printed so far; on a thread of its own, as a stream blocked on a
@@ -76,8 +83,10 @@ def _exit_on_interrupt(fd: int) -> None:
     flush.start()
     flush.join(0.5)
     try:
-        clear = "\r\x1b[2K" if sys.stderr.isatty() else ""  # over a progress bar and ^C
-        os.write(2, f"{clear}{prog}: error: interrupted; {note}\n".encode())
+        # a line of its own: over a progress bar and the ^C on a terminal, below a bar
+        # in a log
+        start = "\r\x1b[2K" if sys.stderr.isatty() else "\n" if bar else ""
+        os.write(2, f"{start}{prog}: error: interrupted; {note}\n".encode())
     except (OSError, ValueError):  # a closed stream: nothing more can be said
         pass
     os._exit(130)

@@ -14,6 +14,7 @@ import sys
 import tempfile
 import threading
 import tomllib
+import weakref
 from collections.abc import Iterable, Iterator
 from pathlib import Path
 from typing import Any, BinaryIO
@@ -41,6 +42,7 @@ _GUARD = threading.RLock()
 # "file"; in the order registered, removed newest first (a folder's contents before it)
 _PARTIAL: dict[Path, str] = {}
 _STATE = {"prog": "spinejax", "note": NOTHING_WRITTEN}
+_BARS: weakref.WeakSet = weakref.WeakSet()  # the progress bars made (progress_drawn)
 
 
 def begin_command(prog: str) -> None:
@@ -334,7 +336,7 @@ def progress(total: int, *, desc: str, enabled: bool = True, initial: int = 0, u
         return bar
     from tqdm import tqdm
 
-    return tqdm(
+    bar = tqdm(
         total=total,
         initial=initial,
         unit=unit,
@@ -343,6 +345,14 @@ def progress(total: int, *, desc: str, enabled: bool = True, initial: int = 0, u
         desc=desc,
         leave=False,
     )
+    _BARS.add(bar)
+    return bar
+
+
+def progress_drawn() -> bool:
+    """Whether a bar of ``progress`` is on stderr now (tqdm disables a bar it closes): the
+    interrupt line then starts on a line of its own."""
+    return any(not b.disable for b in list(_BARS))
 
 
 def new_figure(nrows: int, ncols: int, size: tuple[float, float], *, margins=None):

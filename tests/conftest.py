@@ -118,6 +118,7 @@ _LONGEST_FIRST = (
     "test_model_gradients.py",  # 89
     "test_stress.py",  # 74
     "test_cli.py",  # 74
+    "test_interrupts.py",  # 68 alone (-n 0) on the shared dev VM, added after the run
     "test_uq.py",  # 62
     "test_model_dynamics.py",  # 48
     "test_refinements.py",  # 47
