@@ -146,7 +146,13 @@ def test_mc_interrupted_before_its_first_chunk_leaves_nothing(tmp_path, uq_small
     code, lines, seconds = interrupt_cli(
         argv, tmp_path, lambda pid, text: (tmp_path / "run").exists()
     )
-    assert (code, lines) == (130, ["spinejax mc: error: interrupted; nothing was written"])
+    assert (code, lines) == (
+        130,
+        [
+            "spinejax mc: error: interrupted; no chunk had finished, so nothing was written: "
+            "the same command starts afresh"
+        ],
+    )
     assert seconds < ANSWER_S, seconds
     assert _entries(tmp_path) == ["spec.toml"]
 

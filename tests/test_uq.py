@@ -461,7 +461,10 @@ def test_cli_mc_interrupted_in_process_says_what_it_kept(
         _interrupt_call(m, 1)
         assert main(argv) == 130
     err = capsys.readouterr().err.strip().splitlines()
-    assert err == ["spinejax mc: error: interrupted; nothing was written"]
+    assert err == [
+        "spinejax mc: error: interrupted; no chunk had finished, so nothing was written: the "
+        "same command starts afresh"
+    ]
     assert list(tmp_path.iterdir()) == [spec_file]
     # interrupted during the second chunk: the first is kept, and the line says so
     with monkeypatch.context() as m:

@@ -251,13 +251,16 @@ def run_mc(
     }
     man: dict[str, Any] = {"chunks": {}}
     provisional: list[Path] = []  # removed in this order if no chunk is finished
+    done: set[int] = set()
     if lead:
-        man, provisional = _prepare_out(out_dir, resume, expect)
+        with commit():  # the folder made and the note that says what it holds, together
+            man, provisional = _prepare_out(out_dir, resume, expect)
+            done = _done_chunks(out_dir, man, n_chunks)
+            set_interrupt_note(_kept_note(out_dir, len(done), n_chunks))
     try:  # until a chunk is listed, an exception removes what this call made
         man.setdefault("spec", spec.canonical())
         man.setdefault("spec_source", spec.source)
         man.setdefault("columns_units", column_units(spec))
-        done = _done_chunks(out_dir, man, n_chunks)
         if jax.process_count() > 1:
             from jax.experimental import multihost_utils
 
@@ -270,8 +273,6 @@ def run_mc(
         t0 = time.time()
         computed = 0
         initial = sum(_rows(i, chunk, n)[1] - _rows(i, chunk, n)[0] for i in done)
-        if lead and done:
-            set_interrupt_note(_kept_note(out_dir, len(done), n_chunks))
         with progress_bar(
             n, desc="spinejax mc", enabled=progress and lead, initial=initial, unit="sample"
         ) as bar:
@@ -363,6 +364,8 @@ def run_mc(
 
 def _kept_note(out_dir: Path, done: int, n_chunks: int) -> str:
     """The interrupt note of a run with ``done`` of ``n_chunks`` chunks listed."""
+    if not done:  # the folder made for the run is removed with it
+        return "no chunk had finished, so nothing was written: the same command starts afresh"
     return (
         f"{done} of {n_chunks} chunks are finished and kept in {str(out_dir)!r}: rerun the same "
         "command with --resume to continue"
