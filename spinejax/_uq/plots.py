@@ -60,9 +60,9 @@ def plot_histograms(spec: Spec, df, summary: McSummary, path) -> Path:
         ax.set_ylabel("samples")
     for ax in list(axes.flat)[len(names) :]:
         ax.set_visible(False)
-    for ax in axes.flat[: len(names)]:
-        if ax.get_legend_handles_labels()[0]:
-            ax.legend(fontsize=7)
+    axes.flat[0].legend(fontsize=7)
+    if spec.failure is not None and spec.failure.output in names[1:]:  # its strength marks
+        axes.flat[names.index(spec.failure.output)].legend(fontsize=7)
     c = summary.counts
     fig.suptitle(
         f"{spec.title}: {c['ok']} of {c['total']} samples ok, {c['invalid']} left the "

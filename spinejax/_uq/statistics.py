@@ -328,7 +328,7 @@ def _counts(spec: Spec, df, conf: float) -> dict[str, Any]:
     if n and not valid.any():
         counts["caveat"] = (
             "no sample stayed inside the validity range throughout (valid_only n = 0): every "
-            "statistic includes peaks outside the theory or censored at its exit"
+            "statistic includes peaks outside the theory or censored at the end of their window"
         )
     t_inv = df.loc[ok & ~valid, "t_invalid"].to_numpy(float)
     if t_inv.size >= 2:
@@ -511,6 +511,6 @@ def format_summary(summary: McSummary) -> str:
         lines.append(
             f"caveat: no sample stayed inside the theory's validity range throughout "
             f"(valid_only n = 0 of {c['total']}): every statistic above includes peaks "
-            "outside it or censored at its exit"
+            "outside it or censored at the end of their window"
         )
     return "\n".join(lines)
