@@ -45,6 +45,7 @@ from ._fit import Chains as Chains
 from ._fit import CoverageStudy as CoverageStudy
 from ._fit import Design as Design
 from ._fit import DesignResult as DesignResult
+from ._fit import DrawFit as DrawFit
 from ._fit import FitResult as FitResult
 from ._fit import FreeParameter as FreeParameter
 from ._fit import ParameterCoverage as ParameterCoverage

@@ -231,7 +231,7 @@ def test_levenberg_marquardt_gets_the_jacobian_as_a_matrix():
         rtol=0,
         atol=1e-15,
     )
-    zs, chi2, ok = levenberg_marquardt(
+    zs, chi2, ok, _ = levenberg_marquardt(
         lambda z, a: rosen(z, a)[:2], jnp.asarray([-1.2, 1.0]), 100, a
     )
     assert bool(ok) and float(chi2) < 1e-20

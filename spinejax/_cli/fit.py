@@ -10,10 +10,12 @@ from typing import Any
 from .. import __version__
 from .._errors import OptionError
 from .._fit import (
+    DECREMENT_TOL,
     ESS_MIN,
     FIGURES,
     POSTERIOR_FIGURE,
     RHAT_MAX,
+    VERDICT_RULES,
     FitResult,
     Posterior,
     Problem,
@@ -24,6 +26,7 @@ from .._fit import (
     write_fit_mat,
 )
 from .._fit import fit as run_fit
+from .._fit.optimise import POLISH_STEPS
 from .._misc import staged_output, write_json
 from .common import add_command, add_out, add_switches, positive_int
 
@@ -51,9 +54,9 @@ outputs in --out:
   result.json   per parameter: estimate, unit, standard error, 95 % Wald and profile
                 intervals in SI, the same in the campaign's unit (in_campaign_unit: the
                 unit its start was written in, MPa for a modulus in SI), verdict
-                (identifiable | practically non-identifiable | structurally
-                non-identifiable) and its evidence; correlation matrix; objective, chi2,
-                dof, p-value, consistent flag; converged flag; settings; version
+                (below) and its evidence; correlation matrix; objective, chi2, dof,
+                p-value, consistent flag; converged flag and convergence (the reason, the
+                chi2 still to be gained); warnings; settings; version
   result.mat    (--format mat) the same numbers, and the data, sigma and predictions
   fit.png       data against the fit, in the data files' units
   profiles.png  profile likelihoods in the campaign's units (not with --no-profile)
@@ -65,6 +68,14 @@ outputs in --out:
 
 The terminal table shows the campaign's units.
 
+converged: the chi2 still to be gained at the best start (the Newton decrement g^T F^-1 g,
+the drop a Gauss-Newton step predicts) is at most {tol:g}, after the optimiser and up to
+{polish} Gauss-Newton steps, and no parameter sits at a bound; otherwise the reason is
+printed (the step limit, a bound, a nearly flat direction).
+
+verdicts, per parameter, the first that applies:
+{verdicts}
+
 exit status: 0 converged, 3 not converged (result.json still written), 2 bad input,
 1 failure while writing.
 
@@ -75,12 +86,23 @@ examples:
 """
 
 
+def _help() -> str:
+    """``HELP`` with the convergence test's numbers and every verdict's rule."""
+    import textwrap
+
+    rules = "\n".join(
+        textwrap.fill(f"{label}: {rule}", width=88, initial_indent="  ", subsequent_indent="    ")
+        for label, rule in VERDICT_RULES.items()
+    )
+    return HELP.format(tol=DECREMENT_TOL, polish=POLISH_STEPS, verdicts=rules)
+
+
 def add_parser(sub) -> None:
     p = add_command(
         sub,
         NAME,
         "fit properties to data (a TOML campaign) with uncertainty",
-        HELP,
+        _help(),
     )
     p.add_argument("campaign", help="campaign TOML file, e.g. fit/literature_soft.toml")
     add_out(p, "spinejax-fit")
@@ -190,7 +212,10 @@ def run(args) -> int:
     if post_opts is not None:
         print_posterior(post, doc["posterior"])
     if not res.converged:
-        print(f"spinejax fit: the fit did not converge (see {out / RESULT})", file=sys.stderr)
+        print(
+            f"spinejax fit: the fit did not converge: {res.convergence} (see {out / RESULT})",
+            file=sys.stderr,
+        )
         return EXIT_NOT_CONVERGED
     return 0
 
@@ -233,6 +258,7 @@ def print_table(res: FitResult) -> None:
         print("  * conditional on a model the chi2 test rejects")
     pv = "n/a (dof <= 0)" if res.p_value is None else f"{res.p_value:.3g}"
     print(f"chi2 = {res.chi2_data:.4g}, dof = {res.dof}, p = {pv}, converged = {res.converged}")
+    print(f"convergence: {res.convergence}")
 
 
 def posterior_options(args, opts: dict[str, Any]) -> dict[str, Any] | None:

@@ -12,6 +12,7 @@ from .campaign import load_campaign as load_campaign
 from .campaign import read_scalar_data as read_scalar_data
 from .campaign import read_series as read_series
 from .campaign import scalar_from_row as scalar_from_row
+from .coverage import coverage_study as coverage_study
 from .design import Candidate as Candidate
 from .design import Design as Design
 from .design import DesignResult as DesignResult
@@ -26,6 +27,7 @@ from .design_report import plot_design as plot_design
 from .design_report import spread_check as spread_check
 from .design_report import write_design_csv as write_design_csv
 from .identify import fit as fit
+from .optimise import DECREMENT_TOL as DECREMENT_TOL
 from .optimise import METHODS as METHODS
 from .optimise import fit_compile_count as fit_compile_count
 from .plots import FIGURES as FIGURES
@@ -45,12 +47,13 @@ from .problem import Problem as Problem
 from .problem import ScalarData as ScalarData
 from .problem import SeriesData as SeriesData
 from .profiles import CHI2_95_1DOF as CHI2_95_1DOF
+from .result import VERDICT_RULES as VERDICT_RULES
 from .result import VERDICTS as VERDICTS
 from .result import CoverageStudy as CoverageStudy
+from .result import DrawFit as DrawFit
 from .result import FitResult as FitResult
 from .result import ParameterCoverage as ParameterCoverage
 from .result import ParameterFit as ParameterFit
 from .result import Profile as Profile
 from .result import Verdict as Verdict
 from .result import write_fit_mat as write_fit_mat
-from .uncertainty import coverage_study as coverage_study

@@ -15,12 +15,27 @@ from .optimise import multistart as run_multistart
 from .problem import Problem
 from .profiles import ProfileScan, profile_scan
 from .result import NO_INTERVAL, FitResult, ParameterFit, Profile, si_unit
-from .uncertainty import curvature, goodness_of_fit, profile_of, verdicts
+from .uncertainty import (
+    MISFIT_P,
+    Curvature,
+    convergence,
+    curvature,
+    goodness_of_fit,
+    group_misfit,
+    profile_of,
+    verdicts,
+)
 
-#: An observation whose whitened residual at the best fit exceeds this is named in the
-#: warnings of a rejected or unconverged fit (1 sigma: with few data a rejected fit can
-#: spread its misfit over all of them).
-MISFIT_SIGMAS = 1.0
+#: What a fit that reads a resonance with the default observable is told when it cannot
+#: follow it (a jump, or no convergence): issue 25, item 6.
+AXIAL_FREQUENCY_HINT = (
+    "{ids} read as axial_frequency: the coupled linear mode with the largest effective "
+    "mass, which jumps from one mode to another as the parameters change, so a fit cannot "
+    "follow it where two modes share the effective mass; to read a measured resonance as "
+    "the straight rod's first axial mode (smooth in every parameter; what most literature "
+    'values assume), add observable_map = {{ axial_frequency = "axial_frequency_rod" }} to '
+    "[scalars]"
+)
 
 
 def fit(
@@ -116,36 +131,55 @@ def _outside_theory(problem: Problem, valid: np.ndarray) -> dict[str, tuple[int,
     return out
 
 
-def _misfits(problem: Problem, pred: np.ndarray, data: np.ndarray, sigma: np.ndarray) -> list:
-    """Sentences naming the observations the best fit misses by more than
-    ``MISFIT_SIGMAS`` sigma (scalars) or by an rms of that (each series channel), worst
-    first, in the data file's units."""
-    out = []
+def _p_text(t) -> str:
+    """The p-value of a ``GroupMisfit`` in words."""
+    if t.dof == 0:
+        return "no residual freedom: the fit has as many parameters as these data fix"
+    return "p < 1e-300" if t.p < 1e-300 else f"p = {t.p:.2g}"
+
+
+def _misfits(problem: Problem, pred: np.ndarray, data: np.ndarray, curv: Curvature, r, J):
+    """Sentences for the warnings of a rejected or unconverged fit: each observation and
+    each series channel whose chi^2 at the best fit is improbable under the noise model
+    (``group_misfit``: p < ``MISFIT_P``) is "not reproduced", worst first, in the data
+    file's units, with its p-value; when the model is rejected and no single one is, the
+    one of smallest p is named as the largest misfit."""
+    _, sigma = problem.data_vector()
+    found = []
     for j, d in enumerate(problem.scalars):
-        r = (pred[j] - data[j]) / sigma[j]
-        if abs(r) > MISFIT_SIGMAS:
-            kind = OBSERVABLES[d.observable][0]
-            label, f = shown_unit(kind, f"1 {d.unit}" if d.unit else None)
-            out.append(
-                (
-                    abs(r),
-                    f"observation {d.id} ({d.observable}) is not reproduced: measured "
-                    f"{data[j] * f:.4g} +- {sigma[j] * f:.3g} {label}, the closest the model "
-                    f"comes is {pred[j] * f:.4g} {label} ({r:+.1f} sigma)",
-                )
+        t = group_misfit(r, J, curv.covariance, np.array([j]))
+        kind = OBSERVABLES[d.observable][0]
+        label, f = shown_unit(kind, f"1 {d.unit}" if d.unit else None)
+        found.append(
+            (
+                t,
+                f"observation {d.id} ({d.observable})",
+                f"measured {data[j] * f:.4g} +- {sigma[j] * f:.3g} {label}, the closest the "
+                f"model comes is {pred[j] * f:.4g} {label} "
+                f"({(pred[j] - data[j]) / sigma[j]:+.1f} sigma)",
             )
+        )
     j = len(problem.scalars)
     for s in problem.series:
+        n = len(s.times)
         for ch in s.channels:
-            n = len(s.times)
-            w = ((pred[j : j + n] - data[j : j + n]) / sigma[j : j + n])[s.used]
-            rms = float(np.sqrt(np.mean(w**2)))
-            if rms > MISFIT_SIGMAS:
-                out.append(
-                    (rms, f"series {s.id}, {ch} is not reproduced: rms misfit {rms:.2f} sigma")
+            rows = j + np.flatnonzero(s.used)
+            t = group_misfit(r, J, curv.covariance, rows)
+            rms = float(np.sqrt(t.chi2 / max(t.n, 1)))
+            found.append(
+                (
+                    t,
+                    f"series {s.id}, {ch}",
+                    f"chi2 = {t.chi2:.4g} on {t.n} points (rms misfit {rms:.2f} sigma), "
+                    f"expected {t.scale * t.dof:.4g} +- {t.scale * np.sqrt(2 * t.dof):.2g}",
                 )
+            )
             j += n
-    return [m for _, m in sorted(out, key=lambda x: -x[0])]
+    found.sort(key=lambda x: x[0].p)
+    out = [
+        f"{what} is not reproduced ({_p_text(p)}): {how}" for p, what, how in found if p < MISFIT_P
+    ]
+    return out, found
 
 
 def _fit(
@@ -182,7 +216,7 @@ def _fit(
         z = np.asarray(best.z)
         z_start = np.asarray(best.start)
         curv = curvature(batch.jacobian[best.index], batch.residuals[best.index])
-        converged = best.converged and curv.stationary()
+        converged, why = convergence(problem, best, curv, max_steps=max_steps, method=method)
         bar.update(1)
 
         scan: ProfileScan | None = None
@@ -202,7 +236,9 @@ def _fit(
         f.name: (profile_of(f, scan, i) if scan is not None else Profile())
         for i, f in enumerate(problem.free)
     }
-    verdict = verdicts(problem, curv, profiles, profile, z=z, z_start=z_start, converged=converged)
+    verdict = verdicts(
+        problem, curv, profiles, profile, z=z, z_start=z_start, converged=converged, why=why
+    )
 
     r = batch.residuals[best.index]
     dvec, svec = problem.data_vector()
@@ -249,10 +285,23 @@ def _fit(
             f"the model is rejected: chi2 = {chi2_data:.4g} on {dof} degrees of freedom "
             f"({pv}); every interval below is conditional on a model the data reject"
         )
-    if rejected or not converged:
-        warnings += _misfits(problem, pred, dvec, svec)
     if not converged:
-        warnings.append("the fit did not converge to a stationary point")
+        warnings.append(f"the fit did not converge: {why}")
+    if rejected or not converged:
+        named, found = _misfits(
+            problem, pred, dvec, curv, batch.residuals[best.index], batch.jacobian[best.index]
+        )
+        if rejected and not named and found:
+            t, what, how = found[0]
+            named = [
+                f"the largest misfit is {what} ({_p_text(t)}): {how}; no single observation "
+                f"is improbable at p < {MISFIT_P:g}"
+            ]
+        warnings += named
+    axial = [d.id for d in problem.scalars if d.observable == "axial_frequency"]
+    jumped = any("not smooth" in p.profile.note for p in parameters.values())
+    if axial and (jumped or not converged):
+        warnings.append(AXIAL_FREQUENCY_HINT.format(ids=", ".join(axial)))
     for sid, (n, t) in outside.items():
         if n:
             assert t is not None
@@ -271,6 +320,8 @@ def _fit(
         p_value=p_value,
         consistent=consistent,
         converged=converged,
+        convergence=why,
+        decrement=best.decrement,
         starts=best.starts,
         fisher_eigenvalues=curv.eigenvalues,
         predictions=pred,

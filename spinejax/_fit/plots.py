@@ -18,7 +18,10 @@ FIGURES = ("fit.png", "profiles.png", "correlation.png")
 
 
 def plot_fit(res: FitResult, path: str | Path) -> None:
-    """Scalar residuals in sigma (one bar per observation) and each series channel's data
+    """The scalar observations, each measured value +- sigma and the fitted model's value
+    divided by the measured value's size (so that wave speeds, frequencies and moduli share one
+    axis), the residual in sigma written beside each; an exactly determined fit (dof <= 0:
+    no residual degrees of freedom) says so on that panel. Then each series channel's data
     (with sigma as error bars) against the fitted model, in the unit of the data file's
     column (SI for a series built without one)."""
     problem = res.problem
@@ -29,14 +32,41 @@ def plot_fit(res: FitResult, path: str | Path) -> None:
     k = 0
     if ns:
         ax = axes[k]
-        rel = (res.data[:ns] - res.predictions[:ns]) / res.sigma[:ns]
-        ax.bar(range(ns), rel)
-        ax.set_xticks(
-            range(ns), [d.id for d in problem.scalars], rotation=30, ha="right", fontsize=7
-        )
-        ax.axhline(0, color="k", lw=0.5)
-        ax.set_ylabel("(data - model) / sigma")
+        d, m, sg = res.data[:ns], res.predictions[:ns], res.sigma[:ns]
+        scale = np.where(d != 0, np.abs(d), sg)  # a measured 0 is shown in sigma
+        x = np.arange(ns)
+        ax.errorbar(x, d / scale, yerr=sg / scale, fmt="o", ms=4, label="measured +- sigma")
+        ax.plot(x, m / scale, "x", color="C3", ms=8, mew=2, label="model")
+        for i in range(ns):
+            ax.annotate(
+                f"{(m[i] - d[i]) / sg[i]:+.2g} sigma",
+                (x[i], m[i] / scale[i]),
+                xytext=(6, 0),
+                textcoords="offset points",
+                fontsize=7,
+                va="center",
+            )
+        ax.set_xticks(x, [o.id for o in problem.scalars], rotation=30, ha="right", fontsize=7)
+        ax.set_xlim(-0.5, ns - 0.5)
+        ax.set_ylabel("value / |measured|")
         ax.set_title("scalar observations")
+        if res.dof <= 0:
+            what = (
+                "the model passes through the data"
+                if res.consistent
+                else "the model cannot match them"
+            )
+            ax.text(
+                0.5,
+                0.02,
+                f"dof = {res.dof}: as many parameters as data, no residual\n"
+                f"degrees of freedom (no chi2 test); {what}",
+                transform=ax.transAxes,
+                ha="center",
+                va="bottom",
+                fontsize=7,
+            )
+        ax.legend(fontsize=7, loc="upper right")
         k += 1
     off = ns
     for s in problem.series:

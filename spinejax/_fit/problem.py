@@ -322,6 +322,29 @@ class Problem:
             changes["options"] = changes.get("options", self.options).replace(**solve)
         return dataclasses.replace(self, **changes)
 
+    def with_data(self, data: np.ndarray) -> Problem:
+        """A copy measured as ``data`` [SI], shape (n_rows,), in the order of
+        ``data_vector`` (scalars, then each series' channels): the same shape of problem,
+        so its fits reuse the compiled programs (a noise draw of a coverage study)."""
+        d = np.asarray(data, float)
+        n_rows = len(self.data_vector()[0])
+        if d.shape != (n_rows,) or not np.all(np.isfinite(d)):
+            raise CampaignError(
+                f"data: got shape {d.shape}{'' if np.all(np.isfinite(d)) else ' with NaN'}, "
+                f"expected ({n_rows},) finite values (the data vector)"
+            )
+        scalars = tuple(
+            dataclasses.replace(s, value=float(v))
+            for s, v in zip(self.scalars, d[: len(self.scalars)], strict=True)
+        )
+        j, series = len(self.scalars), []
+        for s in self.series:
+            n = len(s.times)
+            chans = {ch: d[j + i * n : j + (i + 1) * n].copy() for i, ch in enumerate(s.channels)}
+            series.append(dataclasses.replace(s, channels=chans))
+            j += n * len(s.channels)
+        return dataclasses.replace(self, scalars=scalars, series=tuple(series))
+
     @property
     def names(self) -> list[str]:
         """The free parameters' names, in order (the order of z)."""

@@ -11,6 +11,7 @@ import numpy as np
 from .._misc import write_mat_file
 from .._properties import PROPERTY_FIELDS
 from .._units import si_label
+from .optimise import DECREMENT_TOL
 from .problem import Problem
 
 # The verdicts a parameter can get (see fit/README.md, "What the verdicts mean").
@@ -27,7 +28,24 @@ VERDICTS = (
     UNDETERMINED,
 )
 #: Verdicts under which no standard error or interval is reported (they would mislead).
-NO_INTERVAL = (STRUCTURALLY_NON_IDENTIFIABLE, AT_BOUND)
+NO_INTERVAL = (STRUCTURALLY_NON_IDENTIFIABLE, AT_BOUND, UNDETERMINED)
+#: What each verdict means, in the order they are tried (the first that applies); the
+#: one text of ``spinejax fit --help`` and result.json's ``verdicts`` (fit/README.md says
+#: the same at length).
+VERDICT_RULES: dict[str, str] = {
+    AT_BOUND: "the estimate sits at a bound of its range, or ran toward 0 or infinity in a "
+    "fit that did not converge: the model cannot reach the data inside the parameter space; "
+    "no standard error or interval",
+    STRUCTURALLY_NON_IDENTIFIABLE: "a null direction of the Fisher matrix loads on it and "
+    "its profile is flat: the data fix only a combination of parameters; no standard error "
+    "or interval",
+    UNDETERMINED: "the fit did not converge, or the profile is not smooth or found a better "
+    "fit: no standard error or interval can be trusted",
+    PRACTICALLY_NON_IDENTIFIABLE: "the profile stays below Delta chi2 = 3.84 on a side: "
+    "a standard error, and an interval open on that side",
+    IDENTIFIABLE: "the profile interval is closed on both sides (or, without profiles, the "
+    "Wald interval): a standard error and the interval",
+}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -76,8 +94,9 @@ class ParameterFit:
     given in SI); ``conditional``: the fit's model was rejected by its chi^2 test, so every
     interval is conditional on a model the data reject.
 
-    Under a verdict in ``NO_INTERVAL`` (structurally non-identifiable, at a bound) the
-    standard error and both intervals are None: the numbers would mislead."""
+    Under a verdict in ``NO_INTERVAL`` (structurally non-identifiable, at a bound,
+    undetermined) the standard error and both intervals are None: the numbers would
+    mislead (the profile's grid and Delta chi^2 stay, as evidence)."""
 
     name: str
     estimate: float
@@ -136,8 +155,11 @@ class FitResult:
     best fit (data and priors); ``chi2_data`` its data part; ``dof`` = n_data - k;
     ``p_value`` of chi2_data on dof degrees of freedom (None when dof <= 0);
     ``consistent`` whether the data pass the test (p >= 0.01; for dof <= 0 whether the
-    model matches them exactly); ``converged`` (a start converged to a stationary point);
-    ``starts`` the number of starts; ``fisher_eigenvalues`` (k,) of J^T J in z, ascending;
+    model matches them exactly); ``converged``: the best start ended with at most
+    ``optimise.DECREMENT_TOL`` of chi^2 still to be gained (the Newton decrement) and no
+    parameter at a bound; ``convergence`` the sentence that says so, or why not;
+    ``decrement`` [chi^2 units] the decrement there; ``starts`` the number of starts;
+    ``fisher_eigenvalues`` (k,) of J^T J in z, ascending;
     ``predictions``, ``data``, ``sigma`` [SI], shape (n_data,), in the data vector's order;
     ``warnings``: what a reader must know first, in words (a rejected model, observations
     the model cannot reproduce, data outside the theory's validity), in that order;
@@ -166,6 +188,8 @@ class FitResult:
     warnings: tuple[str, ...] = ()
     outside_theory: dict[str, tuple[int, float | None]] = dataclasses.field(default_factory=dict)
     dropped: dict[str, int] = dataclasses.field(default_factory=dict)
+    convergence: str = ""
+    decrement: float = float("nan")
 
     @property
     def model_rejected(self) -> bool:
@@ -221,6 +245,13 @@ class FitResult:
             p_value=self.p_value,
             consistent=self.consistent,
             converged=self.converged,
+            convergence=dict(
+                converged=self.converged,
+                reason=self.convergence,
+                decrement=_finite_or_none(self.decrement),
+                tolerance=DECREMENT_TOL,
+            ),
+            verdicts=dict(VERDICT_RULES),
             multistart=self.starts,
             fisher_eigenvalues=np.asarray(self.fisher_eigenvalues).tolist(),
             n_data=self.problem.n_data,
@@ -235,11 +266,12 @@ class FitResult:
 
 @dataclasses.dataclass(frozen=True)
 class ParameterCoverage:
-    """Coverage of one parameter's 95 % intervals: ``coverage`` the fraction of converged
-    draws whose Wald interval held the truth; ``mc_standard_error`` sqrt(p (1 - p) / n);
-    ``mean_estimate`` [SI] over those draws; ``truth`` [SI]; ``profile_coverage`` and
-    ``profile_mc_standard_error`` the same for the profile-likelihood interval (None when
-    not computed)."""
+    """Coverage of one parameter's 95 % intervals: ``coverage`` the fraction of the
+    counted draws whose Wald interval held the truth; ``mc_standard_error`` sqrt(p (1 - p)
+    / n); ``mean_estimate`` [SI] over the draws' estimates; ``truth`` [SI];
+    ``profile_coverage`` and ``profile_mc_standard_error`` the same for the
+    profile-likelihood interval (None when not computed). Which draws count is the
+    study's ``mode`` (``CoverageStudy``)."""
 
     coverage: float
     mc_standard_error: float
@@ -250,22 +282,106 @@ class ParameterCoverage:
 
 
 @dataclasses.dataclass(frozen=True)
+class DrawFit:
+    """What ``fit`` reported for one noise draw of a coverage study run as the fits run
+    (``mode`` 'as-fit'): ``draw`` its index; ``converged`` and ``convergence`` (the
+    sentence); ``chi2`` (data) and ``p_value``; per parameter name the ``estimate`` [SI],
+    ``wald_95`` and ``profile_95`` [SI] as reported (None where the fit gives none) and
+    the ``verdict``; ``not_reproduced`` how many warnings say an observation or channel is
+    not reproduced; ``seconds`` the fit's wall time."""
+
+    draw: int
+    converged: bool
+    convergence: str
+    chi2: float
+    p_value: float | None
+    estimate: dict[str, float]
+    wald_95: dict[str, tuple[float | None, float | None]]
+    profile_95: dict[str, tuple[float | None, float | None]]
+    verdict: dict[str, str]
+    not_reproduced: int
+    seconds: float = float("nan")
+
+    @classmethod
+    def from_result(cls, draw: int, res: FitResult, seconds: float = float("nan")) -> DrawFit:
+        """The record of draw ``draw`` from its ``FitResult``."""
+        return cls(
+            draw=draw,
+            converged=res.converged,
+            convergence=res.convergence,
+            chi2=res.chi2_data,
+            p_value=res.p_value,
+            estimate=res.estimate,
+            wald_95=res.wald95,
+            profile_95=res.profile95,
+            verdict=res.verdict,
+            not_reproduced=sum("is not reproduced" in w for w in res.warnings),
+            seconds=seconds,
+        )
+
+    @classmethod
+    def from_json(cls, d: dict[str, Any]) -> DrawFit:
+        """The inverse of ``dataclasses.asdict`` through JSON (intervals as pairs)."""
+        d = dict(d)
+        for key in ("wald_95", "profile_95"):
+            d[key] = {n: (v[0], v[1]) for n, v in d[key].items()}
+        d["seconds"] = float("nan") if d.get("seconds") is None else d["seconds"]
+        return cls(**d)
+
+    def covers(self, name: str, truth: float, kind: str) -> bool:
+        """Whether the ``kind`` ('wald' or 'profile') interval of ``name`` holds ``truth``;
+        False for an unconverged draw or a missing end (a miss, not a skipped draw)."""
+        lo, hi = (self.wald_95 if kind == "wald" else self.profile_95)[name]
+        return self.converged and lo is not None and hi is not None and lo <= truth <= hi
+
+
+@dataclasses.dataclass(frozen=True)
 class CoverageStudy:
     """The result of ``coverage_study``: ``n_draws`` noise draws, ``n_converged`` of them
-    fitted to convergence (only those are counted), ``parameters``: name ->
-    ``ParameterCoverage``."""
+    fitted to convergence, ``parameters``: name -> ``ParameterCoverage``; ``mode``:
+    'truth-start' (each draw refitted by LM from the truth; only converged draws are
+    counted) or 'as-fit' (each draw fitted as ``fit`` and ``spinejax fit`` do, from the
+    campaign's starts; every draw is counted, an unconverged one or a missing interval
+    as a miss); ``draws``: the ``DrawFit`` of each draw ('as-fit' only)."""
 
     n_draws: int
     n_converged: int
     parameters: dict[str, ParameterCoverage]
+    mode: str = "truth-start"
+    draws: tuple[DrawFit, ...] = ()
+
+    @property
+    def convergence_rate(self) -> float:
+        """n_converged / n_draws."""
+        return self.n_converged / self.n_draws
+
+    @property
+    def verdict_counts(self) -> dict[str, int]:
+        """'as-fit': how many draws got each combination of verdicts ('E: identifiable,
+        lam_bar: ...' -> count), and 'not converged' for the unconverged draws."""
+        out: dict[str, int] = {}
+        for d in self.draws:
+            key = ", ".join(f"{n}: {v}" for n, v in d.verdict.items())
+            key = key if d.converged else f"not converged; {key}"
+            out[key] = out.get(key, 0) + 1
+        return out
 
     def to_json(self) -> dict[str, Any]:
-        """As a plain dict: n_draws, n_converged, parameters: {name: {coverage, ...}}."""
+        """As a plain dict: n_draws, n_converged, convergence_rate, mode, parameters:
+        {name: {coverage, ...}}, verdict_counts and draws ('as-fit')."""
         return dict(
             n_draws=self.n_draws,
             n_converged=self.n_converged,
+            convergence_rate=self.convergence_rate,
+            mode=self.mode,
             parameters={n: dataclasses.asdict(p) for n, p in self.parameters.items()},
+            verdict_counts=self.verdict_counts,
+            draws=[dataclasses.asdict(d) for d in self.draws],
         )
+
+
+def _finite_or_none(v: float) -> float | None:
+    return float(v) if np.isfinite(v) else None
 
 
 def _nan_if_none(v: float | None) -> float:

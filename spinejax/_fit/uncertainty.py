@@ -1,7 +1,8 @@
 """Uncertainty of a fit: the Laplace / Gauss-Newton covariance (J^T J)^-1 in z, mapped to
 physical units by the delta method; profile likelihoods (each parameter held on a grid, the
-others re-optimised, vmapped) and their 95 % intervals where Delta chi^2 = 3.84; a verdict
-per parameter; the chi^2 goodness of fit; and a frequentist coverage check of the intervals.
+others re-optimised, vmapped) and their 95 % intervals where Delta chi^2 = 3.84; whether the
+fit converged, and why not; a verdict per parameter; the chi^2 goodness of fit, of the whole
+and of each observation and series channel.
 """
 
 from __future__ import annotations
@@ -9,22 +10,17 @@ from __future__ import annotations
 import dataclasses
 import math
 
-import jax
-import jax.numpy as jnp
 import numpy as np
 
-from .._errors import CampaignError
-from .optimise import solve_batch
+from .optimise import DECREMENT_TOL, POLISH_STEPS, Multistart
 from .problem import FreeParameter, Problem
-from .profiles import Z_95, ProfileScan, locate_crossings
+from .profiles import ProfileScan
 from .result import (
     AT_BOUND,
     IDENTIFIABLE,
     PRACTICALLY_NON_IDENTIFIABLE,
     STRUCTURALLY_NON_IDENTIFIABLE,
     UNDETERMINED,
-    CoverageStudy,
-    ParameterCoverage,
     Profile,
     Verdict,
 )
@@ -34,7 +30,8 @@ from .result import (
 class Curvature:
     """The Gauss-Newton picture at a point z: ``fisher`` J^T J (k, k); its ``eigenvalues``
     (ascending) and ``eigenvectors`` (columns); ``covariance`` its pseudo-inverse; ``se_z``
-    the standard errors in z; ``correlation`` (k, k); ``gradient`` J^T r."""
+    the standard errors in z; ``correlation`` (k, k); ``gradient`` J^T r; ``decrement``
+    g^T F^+ g."""
 
     fisher: np.ndarray
     eigenvalues: np.ndarray
@@ -44,11 +41,12 @@ class Curvature:
     correlation: np.ndarray
     gradient: np.ndarray
 
-    def stationary(self) -> bool:
-        """Whether the gradient is small against the curvature (a converged LM or Adam run
-        must also end at a stationary point)."""
-        scale = np.sqrt(np.maximum(np.diag(self.fisher), 1e-300))
-        return not np.any(np.abs(self.gradient) > 1e-3 * scale + 1e-6)
+    @property
+    def decrement(self) -> float:
+        """The Newton decrement g^T F^+ g [chi^2 units]: the chi^2 still to be gained, as a
+        Gauss-Newton step predicts it (exact for a linear model); the fits' convergence
+        test asks for at most ``optimise.DECREMENT_TOL``."""
+        return float(self.gradient @ self.covariance @ self.gradient)
 
 
 def curvature(jacobian: np.ndarray, residuals: np.ndarray) -> Curvature:
@@ -123,6 +121,7 @@ def verdicts(
     z: np.ndarray,
     z_start: np.ndarray,
     converged: bool,
+    why: str = "",
 ) -> dict[str, Verdict]:
     """A verdict per parameter, the first that applies of:
 
@@ -131,8 +130,9 @@ def verdicts(
     - structurally non-identifiable: a null direction of the Fisher matrix (eigenvalue
       < 1e-9 of the largest) loads on it (> 0.1) and its profile is flat (max Delta chi2
       < 1, or no profile): no standard error or interval is reported;
-    - undetermined: the fit did not converge, or the profile is not smooth (a jump) or
-      found a better fit than the best: no interval can be trusted;
+    - undetermined: the fit did not converge (``why``, from ``convergence``), or the
+      profile is not smooth (a jump) or found a better fit than the best: no standard
+      error or interval can be trusted;
     - practically non-identifiable: the profile interval stays open on a side;
     - identifiable otherwise (the interval is closed)."""
     evals, evecs = curv.eigenvalues, curv.eigenvectors
@@ -161,10 +161,11 @@ def verdicts(
                 "range); no standard error or interval",
             )
         elif not converged:
-            why = "the fit did not converge to a stationary point: no interval can be trusted"
-            out[f.name] = Verdict(UNDETERMINED, f"{why}; {prof.note}" if prof.note else why)
+            text = f"the fit did not converge ({why or 'see its warnings'}): no standard error or "
+            text += "interval can be trusted"
+            out[f.name] = Verdict(UNDETERMINED, f"{text}; {prof.note}" if prof.note else text)
         elif prof.note:
-            out[f.name] = Verdict(UNDETERMINED, prof.note)
+            out[f.name] = Verdict(UNDETERMINED, f"{prof.note}: no standard error or interval")
         elif profiled and (lo is None or hi is None):
             side = (
                 "both sides" if lo is None and hi is None else ("below" if lo is None else "above")
@@ -200,91 +201,108 @@ def goodness_of_fit(chi2_data: float, n_data: int, k: int) -> tuple[int, float |
     return dof, None, bool(chi2_data < 1e-6 * max(n_data, 1))
 
 
-def coverage_study(
-    problem: Problem,
-    truth: dict[str, float],
-    clean: np.ndarray,
-    *,
-    n_draws: int = 100,
-    seed: int = 0,
-    max_steps: int = 50,
-    profile: bool = True,
-    chunk: int = 10,
-) -> CoverageStudy:
-    """Frequentist check of the reported 95 % intervals: add ``n_draws`` Gaussian noise draws
-    (the problem's sigmas) to noise-free data ``clean`` [SI], shape (n_data,), made at
-    ``truth`` (name -> SI value; ideally by an independent solver), refit each (LM started
-    at the truth: the study is about the intervals, not the global search), and count how
-    often the interval covers the truth: the Gauss-Newton (Wald, in the unconstrained
-    space) interval, and with ``profile`` the profile-likelihood interval the fits report
-    (each end located by ``locate_crossings``, as ``fit`` does). ``chunk`` problems run
-    per compiled batch.
-
-    Returns a ``CoverageStudy``: per parameter the coverage of each interval, its Monte
-    Carlo standard error sqrt(p (1 - p) / n), the mean estimate and the truth, over the
-    draws whose fit converged (only those are counted)."""
-    missing = [f.name for f in problem.free if f.name not in truth]
-    if missing:
-        raise CampaignError(f"truth: no value for the free parameters {missing}")
-    res = problem.residuals()
-    k = len(problem.free)
-    z_true = np.array([float(f.to_z(jnp.asarray(truth[f.name]))) for f in problem.free])
-    _, s = problem.data_vector()
-    clean = np.asarray(clean, float)
-    if clean.shape != s.shape:
-        raise CampaignError(f"clean: got shape {clean.shape}, expected {s.shape} (the data vector)")
-    noise = np.asarray(jax.random.normal(jax.random.PRNGKey(seed), (n_draws, s.size))) * s
-    draws = clean[None, :] + noise
-    fits = solve_batch(
-        res, np.repeat(z_true[None], n_draws, 0), data=draws, chunk=chunk, max_steps=max_steps
+def convergence(
+    problem: Problem, best: Multistart, curv: Curvature, *, max_steps: int, method: str
+) -> tuple[bool, str]:
+    """Whether the fit converged, and the sentence that says so or why not. Converged: the
+    best start (``optimise.best_start``) ends with a finite objective, a chi^2 still to be
+    gained (the Newton decrement) of at most ``DECREMENT_TOL``, and no parameter at a
+    bound of its range. Otherwise the reason, the first that applies: no start could be
+    solved; a parameter at a bound (the minimum lies outside the parameter space; the
+    verdicts say which); a start that ended lower than the best converged one without
+    converging; the decrement left after the optimiser (its steps, and whether that was
+    its limit) and the polish, with the direction that holds most of it when that is a
+    nearly flat one (a Fisher eigenvalue below 1e-6 of the largest)."""
+    z = np.asarray(best.z, float)
+    if not np.isfinite(best.chi2):
+        return False, "no start could be solved: the objective is not finite at any of them"
+    edges = [
+        f"{f.name} {e}"
+        for i, f in enumerate(problem.free)
+        if f.bounded and (e := at_edge(f, float(z[i]), float(z[i]))) is not None
+    ]
+    if edges:
+        return False, "; ".join(edges) + ": the minimum lies outside the parameter space"
+    dec = best.decrement if best.decrement > 0 else 0.0  # g^T F^+ g >= 0: < 0 is round-off
+    if best.converged:
+        return True, (
+            f"the chi^2 still to be gained (Newton decrement) is {dec:.2g} <= {DECREMENT_TOL:g}"
+        )
+    what = "Levenberg-Marquardt" if method == "lm" else "Adam"
+    limit = " (its limit, max_steps)" if best.steps >= max_steps else ""
+    why = (
+        f"the chi^2 still to be gained (Newton decrement) is {dec:.3g} > {DECREMENT_TOL:g} "
+        f"after {best.steps} {what} steps{limit} and up to {POLISH_STEPS} Gauss-Newton steps"
     )
-    ok = fits.ok.copy()
-    se = np.full((n_draws, k), np.nan)
-    for d in range(n_draws):
-        F = fits.jacobian[d].T @ fits.jacobian[d]
-        if ok[d] and np.all(np.isfinite(F)) and np.linalg.matrix_rank(F) == k:
-            se[d] = np.sqrt(np.diag(np.linalg.inv(F)))
-        else:
-            ok[d] = False
-    wald = np.abs(fits.z - z_true[None]) <= Z_95 * se
-    covered = {"wald": wald}
-    if profile:
-        S = n_draws * 2 * k
-        draw = np.repeat(np.arange(n_draws), 2 * k)
-        held = np.tile(np.repeat(np.arange(k), 2), n_draws)
-        sign = np.tile([-1.0, 1.0], n_draws * k)
-        first = Z_95 * np.where(np.isfinite(se[draw, held]), se[draw, held], 0.1)
-        cr = locate_crossings(
-            res,
-            fits.z[draw],
-            held,
-            sign,
-            fits.chi2[draw],
-            t_lo=np.zeros(S),
-            q_lo=np.zeros(S),
-            t_hi=np.full(S, np.inf),
-            q_hi=np.full(S, np.nan),
-            first=first,
-            data=draws[draw],
-            chunk=chunk,
-            max_steps=max_steps,
+    if best.lower > 0:
+        why = (
+            f"start {best.index + 1} of {best.starts} ended {best.lower:.3g} lower in chi^2 than "
+            f"the best converged start, and did not converge: {why}"
         )
-        t = np.where(cr.status == "closed", cr.t, np.inf).reshape(n_draws, k, 2)
-        lo, hi = fits.z - t[..., 0], fits.z + t[..., 1]
-        covered["profile"] = (lo <= z_true[None]) & (z_true[None] <= hi)
-    n = int(ok.sum())
-    params = {}
-    for i, f in enumerate(problem.free):
-        cov = {}
-        for kind, c in covered.items():
-            p = float(c[ok, i].mean()) if n else float("nan")
-            cov[kind] = (p, math.sqrt(p * (1 - p) / n) if n else float("nan"))
-        params[f.name] = ParameterCoverage(
-            coverage=cov["wald"][0],
-            mc_standard_error=cov["wald"][1],
-            mean_estimate=float(np.mean([float(f.from_z(v)) for v in fits.z[ok, i]])),
-            truth=float(truth[f.name]),
-            profile_coverage=cov["profile"][0] if profile else None,
-            profile_mc_standard_error=cov["profile"][1] if profile else None,
-        )
-    return CoverageStudy(n_draws=n_draws, n_converged=n, parameters=params)
+    lam, vec = curv.eigenvalues, curv.eigenvectors
+    if np.isfinite(dec) and lam[-1] > 0:
+        keep = lam > 1e-12 * lam[-1]
+        share = np.where(keep, (vec.T @ curv.gradient) ** 2 / np.where(keep, lam, 1.0), 0.0)
+        j = int(np.argmax(share))
+        if lam[j] < 1e-6 * lam[-1]:
+            combo = " ".join(
+                f"{v:+.3f} {'logit' if f.bounded else 'ln'} {f.name}"
+                for v, f in zip(vec[:, j], problem.free, strict=True)
+                if abs(v) > 0.05
+            )
+            why += (
+                f", mostly along a nearly flat direction (Fisher eigenvalue {lam[j]:.3g}, "
+                f"{lam[j] / lam[-1]:.2g} of the largest): {combo}"
+            )
+    return False, why
+
+
+#: A group of data (a scalar observation, or a series channel) whose chi^2 at the best fit
+#: is this improbable under the noise model is "not reproduced".
+MISFIT_P = 1e-3
+
+
+@dataclasses.dataclass(frozen=True)
+class GroupMisfit:
+    """The chi^2 test of one group of data at the best fit: ``chi2`` the sum of its
+    whitened residuals squared over its ``n`` fitted data; under the noise model (and the
+    linearised fit) chi2 ~ ``scale`` x chi^2_``dof`` (Satterthwaite, see ``group_misfit``);
+    ``p`` = P(a draw exceeds chi2); 0 when the group has no residual freedom (the fit
+    passes through it whatever the noise) and the model misses it anyway, 1 when it has
+    none and is matched."""
+
+    chi2: float
+    n: int
+    dof: float
+    scale: float
+    p: float
+
+
+def group_misfit(
+    residuals: np.ndarray, jacobian: np.ndarray, covariance: np.ndarray, rows: np.ndarray
+) -> GroupMisfit:
+    """The chi^2 test of the data ``rows`` (indices into the whitened ``residuals`` r (m,),
+    with ``jacobian`` J (m, k) and the fit's ``covariance`` F^+ (k, k)).
+
+    At a linearised best fit the residuals are r = (I - H) e with e ~ N(0, I) and the hat
+    matrix H = J F^+ J^T, so the group's chi^2 = |r_G|^2 is a weighted sum of chi^2_1
+    variables, the weights the eigenvalues of A = I - H_GG: mean tr A, variance 2 tr A^2,
+    with tr A = n - tr M, tr A^2 = n - 2 tr M + tr M^2, M = F^+ J_G^T J_G (k, k). It is
+    approximated by c chi^2_nu with the same mean and variance (Satterthwaite): c =
+    tr A^2 / tr A, nu = (tr A)^2 / tr A^2. For n data of small leverage nu -> n, c -> 1
+    (chi^2_n); a group that fixes the parameters alone (an exactly determined fit) has
+    tr A -> 0: no residual is expected there."""
+    from scipy.stats import chi2 as chi2_dist
+
+    rows = np.asarray(rows, int)
+    r = np.asarray(residuals, float)[rows]
+    Jg = np.asarray(jacobian, float)[rows]
+    c2 = float(r @ r)
+    n = len(rows)
+    M = np.asarray(covariance, float) @ (Jg.T @ Jg)
+    t1 = n - float(np.trace(M))
+    t2 = n - 2 * float(np.trace(M)) + float(np.trace(M @ M))
+    if t1 < 1e-9 * max(n, 1) or t2 <= 0:
+        return GroupMisfit(c2, n, 0.0, 1.0, 0.0 if c2 > 1e-6 * max(n, 1) else 1.0)
+    scale, dof = t2 / t1, t1**2 / t2
+    return GroupMisfit(c2, n, dof, scale, float(chi2_dist.sf(c2 / scale, dof)))
