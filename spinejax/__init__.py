@@ -39,6 +39,9 @@ from ._errors import SolveError as SolveError
 from ._errors import SpecError as SpecError
 from ._errors import SpinejaxInputError as SpinejaxInputError
 from ._errors import UnitError as UnitError
+from ._fit import DECREMENT_TOL as DECREMENT_TOL
+from ._fit import VERDICT_RULES as VERDICT_RULES
+from ._fit import VERDICTS as VERDICTS
 from ._fit import Campaign as Campaign
 from ._fit import Candidate as Candidate
 from ._fit import Chains as Chains

@@ -137,6 +137,35 @@ def test_fit_counts_and_drops_data_outside_the_theory(drop):
         assert math.isclose(kept.estimate[n], v, rel_tol=1e-6), n
 
 
+def test_misfit_warnings_follow_the_noise(drop):
+    # The drop campaign's data with the head load cell reading 5 % high: chi2 = 181.5 on
+    # 180 dof, p = 0.50, a consistent fit. Levenberg-Marquardt cut off after 3 steps: the
+    # Gauss-Newton polish finishes it (chi^2 still to be gained 2e-6), and no channel is
+    # called "not reproduced". (Before: "did not converge", and "head_force is not
+    # reproduced: rms misfit 1.10 sigma", an rms a correct model gives.) Reading 10 % high,
+    # the model is rejected (p = 9e-7) and the misfit is the head force's alone: its chi^2
+    # 156 on 61 points against 60 +- 11 under the noise model, p = 1.5e-10; base force and
+    # deflection stay unnamed (before, base force was named too, at rms 1.09 sigma).
+    prob, _, _ = drop
+    s = prob.series[0]
+
+    def head_high(factor):
+        ch = dict(s.channels, head_force=s.channels["head_force"] * factor)
+        return prob.replace(series=(dataclasses.replace(s, channels=ch),))
+
+    res = fit(head_high(1.05), multistart=2, profile=False, max_steps=3)
+    assert res.converged and res.consistent and res.p_value > 0.4, res.convergence
+    assert not any("not reproduced" in w for w in res.warnings), res.warnings
+    bad = fit(head_high(1.10), multistart=2, profile=False)
+    assert bad.converged and bad.model_rejected and bad.p_value < 1e-5
+    named = [w for w in bad.warnings if "not reproduced" in w]
+    assert len(named) == 1 and named[0].startswith(
+        "series drop-1, head_force is not reproduced (p = "
+    )
+    p = float(named[0].split("(p = ")[1].split(")")[0])
+    assert p < 1e-6
+
+
 # The coverage study as a script of its own (see the test): argv = repository root, output.
 _COVERAGE_SCRIPT = """
 import json, sys
@@ -314,6 +343,15 @@ def test_cli_fit_writes_result_and_exit_codes(tmp_path, capsys):
     assert math.isclose(shown["profile_95"][1] * PSI, e["profile_95"][1], rel_tol=1e-12)
     table = capsys.readouterr().out
     assert f"E          psi    {shown['estimate']:>11.5g}" in table
+    assert doc["convergence"]["converged"] is True and "Newton decrement" in table
+    # every verdict the code can give is explained, the same words in result.json and --help
+    assert list(doc["verdicts"]) == list(sj.VERDICT_RULES) and set(sj.VERDICT_RULES) == set(
+        sj.VERDICTS
+    )
+    assert main(["fit", "--help"]) == 0
+    help_text = " ".join(capsys.readouterr().out.split())
+    for label, rule in sj.VERDICT_RULES.items():
+        assert f"{label}: {rule}" in help_text
     # --format mat: the same numbers for MATLAB
     mat = loadmat(out / "result.mat")
     assert math.isclose(float(mat["estimate_si"][0, 0]), e["estimate"], rel_tol=1e-12)
@@ -330,6 +368,11 @@ def test_cli_fit_writes_result_and_exit_codes(tmp_path, capsys):
         ]
     )
     assert rc == 3 and json.loads((bad / "result.json").read_text())["converged"] is False
+    # ... and says why, on stderr and in result.json: the step limit, along a flat direction
+    why = json.loads((bad / "result.json").read_text())["convergence"]
+    assert why["converged"] is False and why["decrement"] > why["tolerance"] == sj.DECREMENT_TOL
+    err = capsys.readouterr().err
+    assert "its limit, max_steps" in why["reason"] and why["reason"] in err
     # no profiles computed: no (empty) profiles figure
     assert (bad / "fit.png").exists() and not (bad / "profiles.png").exists()
     # bad input -> exit 2, one line

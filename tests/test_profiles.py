@@ -207,6 +207,47 @@ def test_coupled_frequency_jump_is_detected():
     res = fit(prob.replace(scalars=scal), **opts)
     assert "identifiable" not in res.verdict.values()
     assert "not smooth" in res.evidence["lam_bar"]
+    # undetermined: no standard error or interval beside "no interval can be trusted"
+    assert all(
+        p.standard_error is None and p.profile.interval == (None, None)
+        for p in res.parameters.values()
+    )
+    assert any(FIX in w for w in res.warnings)  # and the way out is named
+
+
+FIX = 'observable_map = { axial_frequency = "axial_frequency_rod" }'
+
+
+def test_one_resonance_campaign_is_told_the_reading_a_fit_can_use(tmp_path):
+    # Issue 25, item 6: a wave speed (250 +- 25 ft/s) and one resonance (15 +- 1.5 Hz), E
+    # and lam_bar free. Read as the default axial_frequency (the coupled mode of largest
+    # effective mass) the fit ends where the dominant mode switches, with chi^2 still to
+    # be gained: not converged, and the warnings name the observable_map line. Read as the
+    # straight rod's first mode it is exactly determined: the closed form beta = 2 pi L f
+    # / c, lam_bar = 1 / (beta tan beta), E = c^2 M / (lam_bar A L) to 1e-6.
+    (tmp_path / "d.csv").write_text(
+        "id,observable,value,sigma,unit\nc,wave_speed,250,25,ft/s\nf,axial_frequency,15,1.5,Hz\n"
+    )
+    text = (
+        '[free.E]\nstart = "10000 psi"\n[free.lam_bar]\nstart = 0.33\n[scalars]\nfile = "d.csv"\n'
+    )
+    (tmp_path / "coupled.toml").write_text(text)
+    (tmp_path / "rod.toml").write_text(text + FIX + "\n")
+    prob, _, _ = load_campaign(tmp_path / "coupled.toml")
+    res = fit(prob, multistart=6, profile=False)
+    assert not res.converged and "Newton decrement" in res.convergence
+    assert set(res.verdict.values()) == {"undetermined"}
+    assert any(FIX in w and "f read as axial_frequency" in w for w in res.warnings)
+    prob, _, _ = load_campaign(tmp_path / "rod.toml")
+    rod = fit(prob, multistart=6, profile=False)
+    assert rod.converged and not any(FIX in w for w in rod.warnings)
+    c, f, p = 250 * 0.3048, 15.0, prob.base
+    beta = 2 * math.pi * float(p.L) * f / c
+    lam = 1 / (beta * math.tan(beta))
+    assert math.isclose(rod.estimate["lam_bar"], lam, rel_tol=1e-6)
+    assert math.isclose(
+        rod.estimate["E"], c**2 * float(p.M) / (lam * float(p.A) * float(p.L)), rel_tol=1e-6
+    )
 
 
 def test_levenberg_marquardt_gets_the_jacobian_as_a_matrix():
@@ -236,3 +277,132 @@ def test_levenberg_marquardt_gets_the_jacobian_as_a_matrix():
     )
     assert bool(ok) and float(chi2) < 1e-20
     np.testing.assert_allclose(zs, [1.0, 1.0], atol=1e-9)
+
+
+def test_decrement_is_the_chi2_still_to_be_gained():
+    # The convergence test's number, g^T F^+ g (g = J^T r, F = J^T J), is the chi^2 a
+    # Gauss-Newton step gains: for a linear model exactly chi2(z) - chi2_min, whose square
+    # root is the distance to the minimum in standard errors (the metric F). Checked at
+    # points 0.01 .. 3 standard errors from the minimum, to 1e-9 relative (round-off of
+    # the normal equations), and the Gauss-Newton step lands on the minimum.
+    import jax
+
+    from spinejax._fit.optimise import gauss_newton
+
+    res = _linear_problem()
+    A, d, s = (np.asarray(v) for v in (res.A, res.data, res.sigma))
+    W = np.diag(1 / s**2)
+    C = np.linalg.inv(A.T @ W @ A)
+    z_hat = C @ A.T @ W @ d
+    L = np.linalg.cholesky(C)
+    rng = np.random.default_rng(3)
+    chi2_min = float(np.sum(np.asarray(res(jnp.asarray(z_hat))) ** 2))
+    for dist in (0.01, 0.3, 3.0):
+        u = rng.normal(size=3)
+        z = z_hat + dist * L @ (u / np.linalg.norm(u))  # `dist` standard errors away
+        r = np.asarray(res(jnp.asarray(z)))
+        J = np.asarray(jax.jacfwd(res)(jnp.asarray(z)))
+        dec = curvature(J, r).decrement
+        assert math.isclose(dec, float(r @ r) - chi2_min, rel_tol=1e-9)
+        assert math.isclose(dec, dist**2, rel_tol=1e-9)
+        dz, dec_jax = gauss_newton(jnp.asarray(J), jnp.asarray(r), jnp.ones(3))
+        assert math.isclose(float(dec_jax), dec, rel_tol=1e-9)
+        np.testing.assert_allclose(z + np.asarray(dz), z_hat, atol=1e-9)
+
+
+def test_a_fit_stopped_short_is_polished_to_the_same_answer():
+    # Levenberg-Marquardt cut off after one step (of the 10 or so it needs from the start,
+    # a factor 3 away in E): the Gauss-Newton polish after it brings the chi^2 still to be
+    # gained below 1e-3, so the fit is converged, at the estimate of the full fit to 1e-3
+    # standard errors. (Before: "did not converge", LM's own flag.)
+    prob, _, _ = _cheap_problem()
+    full = fit(prob, multistart=3, profile=False)
+    cut = fit(prob, multistart=3, max_steps=1, profile=False)
+    assert full.converged and cut.converged, cut.convergence
+    assert cut.decrement <= sj.DECREMENT_TOL
+    assert "Newton decrement" in cut.convergence
+    for n in prob.names:
+        se = full.se[n]
+        assert se is not None and abs(cut.estimate[n] - full.estimate[n]) < 1e-3 * se, n
+
+
+def test_group_misfit_p_values_follow_the_noise_model():
+    # The "not reproduced" test of one group of data at the best fit: its chi^2 against
+    # c chi^2_nu (Satterthwaite, with the leverage of the fit). Under the noise model its
+    # p-value is uniform: over 4000 noise draws of a linear model (10 data, 3 parameters;
+    # a group of 3 precise data, of leverage 2.1 out of 3), the fraction below
+    # 0.01, 0.05 and 0.5 is within 4 binomial s.e. of it. The plain chi^2_n (no leverage)
+    # would not be: its p-values for that group are far too large (checked, so that the
+    # test can tell the two apart).
+    from scipy.stats import chi2 as chi2_dist
+
+    from spinejax._fit.uncertainty import group_misfit
+
+    rng = np.random.default_rng(11)
+    A = rng.normal(size=(10, 3))
+    A[:3] *= 8.0  # three precise data: they carry most of the information
+    groups = {"high leverage": np.arange(3), "rest": np.arange(3, 10), "one": np.array([5])}
+    F = A.T @ A
+    cov = np.linalg.inv(F)
+    H = A @ cov @ A.T
+    assert np.trace(H[:3, :3]) > 2.0  # the group's leverage, out of 3
+    n = 4000
+    p = {g: np.empty(n) for g in groups}
+    naive = np.empty(n)
+    for i in range(n):
+        r = (np.eye(10) - H) @ rng.normal(size=10)  # the residuals at the fit
+        for g, rows in groups.items():
+            p[g][i] = group_misfit(r, A, cov, rows).p
+        naive[i] = chi2_dist.sf(float(r[:3] @ r[:3]), 3)
+    for g in groups:
+        for q in (0.01, 0.05, 0.5):
+            frac = float(np.mean(p[g] < q))
+            assert abs(frac - q) < 4 * math.sqrt(q * (1 - q) / n), (g, q, frac)
+    assert np.mean(naive < 0.05) < 0.005  # chi^2_3 ignores the leverage: almost never small
+
+
+def test_coverage_study_as_the_fits_run_counts_every_fit(tmp_path):
+    # Mode 'as-fit': every draw fitted by fit() from the campaign's starts (3 starts, 5
+    # profile points), every draw counted. On the closed-form problem all 40 converge and
+    # both intervals cover at 0.95 within 3 Monte Carlo s.e. (0.034 for 40 draws). The
+    # per-draw records go to a file: a second call with more draws fits only the new ones
+    # (the first ones come back from the file unchanged), and a file of another study is
+    # refused. With lam_bar boxed into [0.7, 0.85] around its truth 0.771 some optima fall
+    # outside the box: those fits do not converge (at a bound) and give no interval, and
+    # they count as misses, not as skipped draws.
+    prob, truth, clean = _cheap_problem()
+    opts = dict(multistart=3, profile_points=5)
+    record = tmp_path / "draws.jsonl"
+    first = sj.coverage_study(
+        prob, truth, clean, n_draws=20, seed=5, fit_options=opts, record=record
+    )
+    out = sj.coverage_study(prob, truth, clean, n_draws=40, seed=5, fit_options=opts, record=record)
+    assert len(record.read_text().splitlines()) == 41  # the header and 40 draws, none twice
+    assert out.draws[:20] == first.draws
+    assert out.mode == "as-fit" and out.n_converged == 40 and out.convergence_rate == 1.0
+    tol = 3 * math.sqrt(0.95 * 0.05 / 40)
+    for n, rec in out.parameters.items():
+        assert rec.profile_coverage is not None
+        assert abs(rec.profile_coverage - 0.95) <= tol, (n, rec)
+        assert abs(rec.coverage - 0.95) <= tol, (n, rec)
+    with pytest.raises(sj.CampaignError, match="holds another study .*fit_options"):
+        sj.coverage_study(
+            prob,
+            truth,
+            clean,
+            n_draws=2,
+            seed=5,
+            fit_options=dict(opts, multistart=2),
+            record=record,
+        )
+    boxed = prob.replace(
+        free=(prob.free[0], sj.FreeParameter("lam_bar", 0.75, lower=0.7, upper=0.85))
+    )
+    box = sj.coverage_study(boxed, truth, clean, n_draws=20, seed=5, fit_options=opts)
+    missed = [d for d in box.draws if not d.converged]
+    assert 0 < len(missed) < 20 and box.n_converged == 20 - len(missed)
+    assert all("bound" in d.convergence and d.profile_95["E"] == (None, None) for d in missed)
+    for n, rec in box.parameters.items():
+        hits = sum(d.converged and d.covers(n, truth[n], "profile") for d in box.draws)
+        assert rec.profile_coverage == hits / 20  # over all 20 draws
+        assert rec.profile_coverage <= box.n_converged / 20

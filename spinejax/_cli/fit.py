@@ -4,6 +4,7 @@ the figures."""
 from __future__ import annotations
 
 import sys
+import textwrap
 from pathlib import Path
 from typing import Any
 
@@ -13,6 +14,7 @@ from .._fit import (
     DECREMENT_TOL,
     ESS_MIN,
     FIGURES,
+    POLISH_STEPS,
     POSTERIOR_FIGURE,
     RHAT_MAX,
     VERDICT_RULES,
@@ -26,7 +28,6 @@ from .._fit import (
     write_fit_mat,
 )
 from .._fit import fit as run_fit
-from .._fit.optimise import POLISH_STEPS
 from .._misc import staged_output, write_json
 from .common import add_command, add_out, add_switches, positive_int
 
@@ -88,8 +89,6 @@ examples:
 
 def _help() -> str:
     """``HELP`` with the convergence test's numbers and every verdict's rule."""
-    import textwrap
-
     rules = "\n".join(
         textwrap.fill(f"{label}: {rule}", width=88, initial_indent="  ", subsequent_indent="    ")
         for label, rule in VERDICT_RULES.items()

@@ -29,6 +29,7 @@ from .design_report import write_design_csv as write_design_csv
 from .identify import fit as fit
 from .optimise import DECREMENT_TOL as DECREMENT_TOL
 from .optimise import METHODS as METHODS
+from .optimise import POLISH_STEPS as POLISH_STEPS
 from .optimise import fit_compile_count as fit_compile_count
 from .plots import FIGURES as FIGURES
 from .plots import plot_all as plot_all

@@ -134,7 +134,7 @@ def _outside_theory(problem: Problem, valid: np.ndarray) -> dict[str, tuple[int,
 def _p_text(t) -> str:
     """The p-value of a ``GroupMisfit`` in words."""
     if t.dof == 0:
-        return "no residual freedom: the fit has as many parameters as these data fix"
+        return "an exactly determined fit must match it: it has no residual freedom"
     return "p < 1e-300" if t.p < 1e-300 else f"p = {t.p:.2g}"
 
 
@@ -177,7 +177,9 @@ def _misfits(problem: Problem, pred: np.ndarray, data: np.ndarray, curv: Curvatu
             j += n
     found.sort(key=lambda x: x[0].p)
     out = [
-        f"{what} is not reproduced ({_p_text(p)}): {how}" for p, what, how in found if p < MISFIT_P
+        f"{what} is not reproduced ({_p_text(t)}): {how}"
+        for t, what, how in found
+        if t.p < MISFIT_P
     ]
     return out, found
 

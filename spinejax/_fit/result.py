@@ -20,6 +20,7 @@ PRACTICALLY_NON_IDENTIFIABLE = "practically non-identifiable"
 STRUCTURALLY_NON_IDENTIFIABLE = "structurally non-identifiable"
 AT_BOUND = "at a bound"
 UNDETERMINED = "undetermined"
+#: Every verdict a parameter can get.
 VERDICTS = (
     IDENTIFIABLE,
     PRACTICALLY_NON_IDENTIFIABLE,
