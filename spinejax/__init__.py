@@ -39,12 +39,16 @@ from ._errors import SolveError as SolveError
 from ._errors import SpecError as SpecError
 from ._errors import SpinejaxInputError as SpinejaxInputError
 from ._errors import UnitError as UnitError
+from ._fit import DECREMENT_TOL as DECREMENT_TOL
+from ._fit import VERDICT_RULES as VERDICT_RULES
+from ._fit import VERDICTS as VERDICTS
 from ._fit import Campaign as Campaign
 from ._fit import Candidate as Candidate
 from ._fit import Chains as Chains
 from ._fit import CoverageStudy as CoverageStudy
 from ._fit import Design as Design
 from ._fit import DesignResult as DesignResult
+from ._fit import DrawFit as DrawFit
 from ._fit import FitResult as FitResult
 from ._fit import FreeParameter as FreeParameter
 from ._fit import ParameterCoverage as ParameterCoverage

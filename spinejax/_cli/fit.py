@@ -4,16 +4,20 @@ the figures."""
 from __future__ import annotations
 
 import sys
+import textwrap
 from pathlib import Path
 from typing import Any
 
 from .. import __version__
 from .._errors import OptionError
 from .._fit import (
+    DECREMENT_TOL,
     ESS_MIN,
     FIGURES,
+    POLISH_STEPS,
     POSTERIOR_FIGURE,
     RHAT_MAX,
+    VERDICT_RULES,
     FitResult,
     Posterior,
     Problem,
@@ -52,9 +56,9 @@ outputs in --out:
   result.json   per parameter: estimate, unit, standard error, 95 % Wald and profile
                 intervals in SI, the same in the campaign's unit (in_campaign_unit: the
                 unit its start was written in, MPa for a modulus in SI), verdict
-                (identifiable | practically non-identifiable | structurally
-                non-identifiable) and its evidence; correlation matrix; objective, chi2,
-                dof, p-value, consistent flag; converged flag; settings; version
+                (below) and its evidence; correlation matrix; objective, chi2, dof,
+                p-value, consistent flag; converged flag and convergence (the reason, the
+                chi2 still to be gained); warnings; settings; version
   result.mat    (--format mat) the same numbers, and the data, sigma and predictions
   fit.png       data against the fit, in the data files' units
   profiles.png  profile likelihoods in the campaign's units (not with --no-profile)
@@ -65,6 +69,14 @@ outputs in --out:
                 posterior_95 beside each parameter's profile_95 and wald_95
 
 The terminal table shows the campaign's units.
+
+converged: the chi2 still to be gained at the best start (the Newton decrement g^T F^-1 g,
+the drop a Gauss-Newton step predicts) is at most {tol:g}, after the optimiser and up to
+{polish} Gauss-Newton steps, and no parameter sits at a bound; otherwise the reason is
+printed (the step limit, a bound, a nearly flat direction).
+
+verdicts, per parameter, the first that applies:
+{verdicts}
 
 exit status: 0 converged, 3 not converged (result.json still written), 2 bad input,
 1 failure while writing, 70 internal error (a bug),
@@ -80,12 +92,21 @@ examples:
 )
 
 
+def _help() -> str:
+    """``HELP`` with the convergence test's numbers and every verdict's rule."""
+    rules = "\n".join(
+        textwrap.fill(f"{label}: {rule}", width=88, initial_indent="  ", subsequent_indent="    ")
+        for label, rule in VERDICT_RULES.items()
+    )
+    return HELP.format(tol=DECREMENT_TOL, polish=POLISH_STEPS, verdicts=rules)
+
+
 def add_parser(sub) -> None:
     p = add_command(
         sub,
         NAME,
         "fit properties to data (a TOML campaign) with uncertainty",
-        HELP,
+        _help(),
     )
     p.add_argument("campaign", help="campaign TOML file, e.g. fit/literature_soft.toml")
     add_out(p, "spinejax-fit")
@@ -195,7 +216,10 @@ def run(args) -> int:
     if post_opts is not None:
         print_posterior(post, doc["posterior"])
     if not res.converged:
-        print(f"spinejax fit: the fit did not converge (see {out / RESULT})", file=sys.stderr)
+        print(
+            f"spinejax fit: the fit did not converge: {res.convergence} (see {out / RESULT})",
+            file=sys.stderr,
+        )
         return EXIT_NOT_CONVERGED
     return 0
 
@@ -238,6 +262,7 @@ def print_table(res: FitResult) -> None:
         print("  * conditional on a model the chi2 test rejects")
     pv = "n/a (dof <= 0)" if res.p_value is None else f"{res.p_value:.3g}"
     print(f"chi2 = {res.chi2_data:.4g}, dof = {res.dof}, p = {pv}, converged = {res.converged}")
+    print(f"convergence: {res.convergence}")
 
 
 def posterior_options(args, opts: dict[str, Any]) -> dict[str, Any] | None:
