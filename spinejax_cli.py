@@ -14,10 +14,12 @@ import sys
 def configure_environment(environ=os.environ) -> None:
     """The CLI process's settings, each kept when the user already set it:
 
-    - ``EQX_ON_ERROR=nan``: equinox's runtime checks are host callbacks, and JAX never
-      stores a program with a host callback in its persistent compilation cache, so every
-      run would recompile the solve (3 s). The CLI validates its inputs on the host first,
-      and a NaN is reported as a failed solve. The Python API keeps equinox's default.
+    - ``EQX_ON_ERROR=nan``: equinox's runtime checks are host callbacks otherwise, and JAX
+      never stores a program with a host callback in its persistent compilation cache (nor
+      can ``jax.export`` store it: ``spinejax._programs``). The solves hold none whatever
+      the mode (``spinejax._checks``); this covers any other check of the libraries'. The
+      CLI validates its inputs on the host first, and a NaN is reported as a failed solve.
+      The Python API keeps equinox's default.
     - one XLA CPU device per core (``--xla_force_host_platform_device_count``), so
       ``spinejax mc`` / ``sensitivity`` run one solve per core (faster on a CPU than a
       vmapped batch on one device); accelerators are unaffected.

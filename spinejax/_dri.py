@@ -50,6 +50,7 @@ import jax
 import jax.core
 import jax.numpy as jnp
 
+from ._checks import nan_checks
 from ._errors import SolveError
 from ._forcing import Constant, HalfSine, Pulse, Tabulated, Trapezoid
 from ._programs import Program
@@ -89,6 +90,7 @@ def _field(tau, y, args):
     return (v, f - 2.0 * zeta * v - x)
 
 
+@nan_checks()  # its save times are a linspace from 0 to t1 (_checks)
 def _dri_core(pulse, duration, omega, zeta, rtol, atol, *, n_save, newton_steps, max_steps):
     dtype = jnp.result_type(float)
     omega = jnp.asarray(omega, dtype)

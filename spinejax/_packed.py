@@ -26,6 +26,7 @@ import jax
 import jax.extend
 import jax.numpy as jnp
 
+from ._checks import nan_checks
 from ._dynamics import initial_state, vector_field
 from ._model import Modal, assemble
 from ._properties import Properties
@@ -116,20 +117,21 @@ def solve_packed(
     if jumps:
         jt = jnp.sort(jnp.concatenate([jnp.ravel(jnp.asarray(j, dtype)) for j in jumps]))
         controller = dfx.ClipStepSizeController(controller, jump_ts=jt)
-    sol = dfx.diffeqsolve(
-        dfx.ODETerm(field),
-        solver,
-        t0=jnp.zeros((), dtype),
-        t1=ts[-1].astype(dtype),
-        dt0=dt0,
-        y0=U0,
-        args=(modal, pulse, tunit, aunit),
-        saveat=dfx.SaveAt(ts=ts.astype(dtype)),
-        stepsize_controller=controller,
-        adjoint=adjoint,
-        max_steps=max_steps,
-        throw=False,
-    )
+    with nan_checks():  # the save times are checked on the host (_checks)
+        sol = dfx.diffeqsolve(
+            dfx.ODETerm(field),
+            solver,
+            t0=jnp.zeros((), dtype),
+            t1=ts[-1].astype(dtype),
+            dt0=dt0,
+            y0=U0,
+            args=(modal, pulse, tunit, aunit),
+            saveat=dfx.SaveAt(ts=ts.astype(dtype)),
+            stepsize_controller=controller,
+            adjoint=adjoint,
+            max_steps=max_steps,
+            throw=False,
+        )
     assert sol.ys is not None  # saved at ts
     ys = jnp.moveaxis(sol.ys, 0, 1)
     return ys, sol.result, sol.stats["num_steps"], modal, modal_axes, props_axes

@@ -19,10 +19,11 @@ the cache.
 
 The folder is trusted as JAX's own cache folder is: what is in it is loaded and run.
 
-Only programs without host callbacks can be exported, so the cache is active only where
-equinox's runtime checks are off or NaN-valued (``EQX_ON_ERROR=nan``, which the console
-script sets; see ``spinejax_cli``). Elsewhere, and outside ``program_cache``, a ``Program``
-is exactly its ``eqx.filter_jit``.
+Only programs without host callbacks can be exported. The solves hold none whatever
+equinox's mode (``spinejax._checks``), but other equinox runtime checks are callbacks unless
+NaN-valued, so the cache is active only where equinox's checks are off or NaN-valued
+(``EQX_ON_ERROR=nan``, which the console script sets; see ``spinejax_cli``). Elsewhere, and
+outside ``program_cache``, a ``Program`` is exactly its ``eqx.filter_jit``.
 """
 
 from __future__ import annotations

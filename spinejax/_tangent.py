@@ -50,6 +50,8 @@ import numpy as np
 import optimistix as optx
 from jax.custom_derivatives import SymbolicZero
 
+from ._checks import nan_checks
+
 
 class ForwardSensitivity(dfx.ForwardMode):
     """Forward-mode derivatives of a solve from the forward sensitivity equations.
@@ -77,20 +79,21 @@ def _diffeqsolve(
     controller = dfx.PIDController(rtol=rtol, atol=atol, norm=norm)
     if jump_ts is not None:
         controller = dfx.ClipStepSizeController(controller, jump_ts=jump_ts)
-    sol = dfx.diffeqsolve(
-        dfx.ODETerm(field),
-        solver,
-        t0=jnp.zeros((), ts_nd.dtype),
-        t1=ts_nd[-1],
-        dt0=dt0,
-        y0=y0,
-        args=args,
-        saveat=dfx.SaveAt(ts=ts_nd),
-        stepsize_controller=controller,
-        adjoint=adjoint,
-        max_steps=max_steps,
-        throw=False,
-    )
+    with nan_checks():  # the save times are checked on the host (_checks)
+        sol = dfx.diffeqsolve(
+            dfx.ODETerm(field),
+            solver,
+            t0=jnp.zeros((), ts_nd.dtype),
+            t1=ts_nd[-1],
+            dt0=dt0,
+            y0=y0,
+            args=args,
+            saveat=dfx.SaveAt(ts=ts_nd),
+            stepsize_controller=controller,
+            adjoint=adjoint,
+            max_steps=max_steps,
+            throw=False,
+        )
     return sol.ys, sol.result, sol.stats["num_steps"]
 
 

@@ -5,26 +5,54 @@ import tempfile
 import pytest
 
 # ---- XLA's CPU compiler, set for a compile-bound suite (before JAX starts a backend) ----
-# Most of this suite's time is XLA compiling solves (~6-8 s a program on the 2-core CI VM;
-# a test that runs 5 programs for a few ms each is ~50 s of compiling). Two flags cut that:
-# the classic loop emitters instead of the new MLIR fusion emitters, and LLVM's optimisation
-# level 0. Measured on that VM with the same tests: test_model_gradients.py's vmap-of-grad
-# 84.5 -> 46.5 s, test_exact.py 67.7 -> 45.6 s; a 32/32-mode solve compiles in 2.2 s
-# instead of 7.2 s and runs 1.6x slower, so the runtime-bound tests (the NUTS posterior,
-# the coverage study) run slower, and the clean-clone CI still went from 34 to 21.5 min.
-# (Classic emitters without LLVM's expensive passes keep the run time, but compiled slower
-# and the whole CI was slower with them.) The programs are the same HLO in IEEE arithmetic
-# without fast-math either way (XLA's default), so every tolerance below means what it
-# says. The library, the CLI and benchmarks/ keep XLA's defaults; a user's own XLA_FLAGS
-# come first and are kept. The two tests that run long rather than compile much (the NUTS
-# posterior, the coverage study) run in a subprocess with XLA's defaults instead
-# (helpers.run_runtime_bound): 121 + 77 s there against 234 + 194 s under these flags.
-TEST_XLA_FLAGS = "--xla_cpu_use_fusion_emitters=false --xla_backend_optimization_level=0"
+# Most of this suite's time is tracing and compiling solves, for tests that then run a few
+# milliseconds. XLA's classic CPU emitters at LLVM's optimisation level 0 compile a solve in
+# a quarter of the time of XLA's defaults and run it 1.6-3x slower. The programs are the
+# same HLO in IEEE arithmetic without fast-math either way (XLA's default), so every
+# tolerance below means what it says; `SPINEJAX_TEST_XLA=default` runs the suite at XLA's
+# defaults instead (checked: it passes so too), `=fast` with the classic emitters without
+# LLVM's expensive passes (half the default compile, the default run time). The library,
+# the CLI and benchmarks/ keep XLA's defaults; a user's own XLA_FLAGS come first and are
+# kept. The tests that run long rather than compile much run in a subprocess at the user's
+# flags (helpers.run_runtime_bound).
+TEST_XLA_FLAGS = {
+    "o0": "--xla_cpu_use_fusion_emitters=false --xla_backend_optimization_level=0",
+    "fast": "--xla_cpu_use_fusion_emitters=false --xla_llvm_disable_expensive_passes=true",
+    "default": "",
+}[os.environ.get("SPINEJAX_TEST_XLA", "o0")]
 # The user's own, kept for the runtime-bound tests' subprocesses (helpers.run_runtime_bound);
 # set by the controller before it appends, inherited unchanged by the xdist workers.
 os.environ.setdefault("SPINEJAX_TEST_USER_XLA_FLAGS", os.environ.get("XLA_FLAGS", ""))
-if "xla_backend_optimization_level" not in os.environ.get("XLA_FLAGS", ""):
+if TEST_XLA_FLAGS and TEST_XLA_FLAGS.split()[0] not in os.environ.get("XLA_FLAGS", ""):
     os.environ["XLA_FLAGS"] = f"{os.environ.get('XLA_FLAGS', '')} {TEST_XLA_FLAGS}".strip()
+
+# ---- one compilation cache for the run's processes ---------------------------------------
+# JAX's persistent compilation cache in one folder for this run: made by the controller
+# before the xdist workers start, inherited by them and by every subprocess a test starts
+# (the CLI, the notebooks, the runtime-bound studies) through the environment, removed after
+# the run. A program compiled by one process is loaded by the next that needs it (the same
+# canonical solve in two workers, a CLI subprocess after the in-process runs). It can store
+# the solves because they hold no host callback (spinejax._checks), although equinox's
+# runtime checks raise here (EQX_ON_ERROR is left at its default). The cache key holds the
+# program, the XLA flags and the versions, so no test depends on a warm cache, and a
+# stale entry cannot be loaded. The CLI's own cache (SPINEJAX_CACHE_DIR: its compiled and
+# traced programs) is the same folder, so the user's ~/.cache is neither read nor written.
+# SPINEJAX_TEST_CACHE=DIR keeps the cache in DIR across runs instead (a developer's
+# repeated runs of the fast tier then compile only what an edit changed).
+_RUN_CACHE = "SPINEJAX_TEST_RUN_CACHE"
+if _RUN_CACHE not in os.environ:
+    kept = os.environ.get("SPINEJAX_TEST_CACHE")
+    if kept:
+        os.makedirs(kept, exist_ok=True)
+    os.environ[_RUN_CACHE] = kept or tempfile.mkdtemp(prefix="spinejax-test-jax-cache-")
+    _OWN_CACHE = not kept
+else:
+    _OWN_CACHE = False
+os.environ["SPINEJAX_CACHE_DIR"] = os.environ[_RUN_CACHE]
+os.environ["JAX_COMPILATION_CACHE_DIR"] = os.environ[_RUN_CACHE]
+# programs that compile in under 0.5 s (the eager ops, small jits) cost more to store and
+# look up than to compile again
+os.environ.setdefault("JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS", "0.5")
 
 import jax  # noqa: E402
 
@@ -34,29 +62,6 @@ import jax  # noqa: E402
 jax.config.update("jax_enable_x64", True)
 jax.config.update("jax_numpy_rank_promotion", "raise")
 jax.config.update("jax_numpy_dtype_promotion", "strict")
-
-# ---- the CLI's compilation cache: one new folder per test run ----------------------------
-# spinejax._cli.main turns on JAX's persistent compilation cache (enable_compilation_cache,
-# default ~/.cache/spinejax/jax) for the rest of the process, so the in-process CLI, fit and
-# posterior tests used to switch their xdist worker to the user's home cache: those tests,
-# and every later file on that worker, read a warm home cache and wrote into it. Its
-# SPINEJAX_CACHE_DIR points instead at a folder made for this run (by the controller, before
-# the workers start; they inherit it through the environment) and removed after it: no test
-# depends on a warm cache, and the user's cache is neither read nor written. Measured, this
-# changes no time: JAX stores no program with a host callback, which equinox's runtime
-# checks are (EQX_ON_ERROR is left at its default here), so nearly all solves, grads and
-# jacfwds are not stored, and only small programs were found in the home cache (test_cli.py
-# -n 0: 32 hits saving 0.1 s of compile with the warm home cache, 172 s; 188 s with the new
-# folder, within this machine's noise). For the same reason a persistent cache switched on
-# for the whole suite would save nothing measurable (measured in test_model_gradients.py
-# and test_tangent.py: 0.1 s); it is not.
-_RUN_CACHE = "SPINEJAX_TEST_RUN_CACHE"
-if _RUN_CACHE not in os.environ:
-    os.environ[_RUN_CACHE] = tempfile.mkdtemp(prefix="spinejax-test-jax-cache-")
-    _OWN_CACHE = True
-else:
-    _OWN_CACHE = False
-os.environ["SPINEJAX_CACHE_DIR"] = os.environ[_RUN_CACHE]
 
 
 def pytest_unconfigure(config):

@@ -9,12 +9,14 @@ import subprocess
 import sys
 from pathlib import Path
 
+import equinox as eqx
+import jax
+import jax.numpy as jnp
 import numpy as np
 from helpers import SHORT
 
 import spinejax as sj
-from spinejax._programs import program_cache
-from spinejax._solve import _solve_program
+from spinejax._programs import Program, program_cache
 
 # Run where equinox's checks are NaN-valued (EQX_ON_ERROR is read at import: the suite's
 # own processes keep 'raise'), as the console script runs. argv: the cache folder, output.
@@ -108,20 +110,54 @@ def test_stored_programs_match_the_jitted_ones_bit_for_bit(tmp_path):
     assert sum(f.startswith("fit_batch-") for f in r["files_4"]) == 1
 
 
-def test_a_program_with_host_callbacks_runs_through_jit(tmp_path, monkeypatch, paper):
-    # In this process equinox's checks raise, so the solve holds host callbacks, which
-    # jax.export refuses: the cache says so once (a marker file) and the jitted function
-    # runs, with its numbers.
+def test_a_program_with_host_callbacks_runs_through_jit(tmp_path, monkeypatch):
+    # jax.export refuses a program with a host callback: the cache says so once (a marker
+    # file) and the jitted function runs, with its numbers, compiled once.
+    def fn(x):
+        y = jax.pure_callback(np.sin, jax.ShapeDtypeStruct(x.shape, x.dtype), x)
+        return 2.0 * y
+
+    program = Program("callback_probe", fn)
+    x = jnp.linspace(0.0, 1.0, 5)
+    ref = program(x)
     monkeypatch.setenv("EQX_ON_ERROR", "nan")  # what the cache reads; equinox read 'raise'
-    pulse = sj.constant(20.0)
-    ref = sj.simulate(paper, pulse, options=SHORT)
-    before = _solve_program.jit._cached._cache_size()
     with program_cache(tmp_path):
-        r = sj.simulate(paper, pulse, options=SHORT)
+        got = program(x)
     assert [f.suffix for f in tmp_path.iterdir()] == [".unexportable"]
-    np.testing.assert_array_equal(np.asarray(r.head_force), np.asarray(ref.head_force))
-    assert _solve_program.jit._cached._cache_size() == before  # the same compiled solve
+    np.testing.assert_array_equal(np.asarray(got), 2.0 * np.sin(np.asarray(x)))
+    np.testing.assert_array_equal(np.asarray(got), np.asarray(ref))
+    assert program.jit._cached._cache_size() == 1  # the same compiled program
     monkeypatch.setenv("EQX_ON_ERROR", "raise")
     with program_cache(tmp_path / "off"):  # inactive: nothing is written
-        sj.simulate(paper, pulse, options=SHORT)
+        program(x)
     assert not (tmp_path / "off").exists()
+
+
+def test_solves_hold_no_host_callback_under_equinox_default(paper):
+    # This process runs equinox's default EQX_ON_ERROR=raise, under which every equinox
+    # runtime check is a host callback. diffrax's checks of the save times are traced as
+    # NaN-valued ones instead (spinejax._checks: the save times are checked on the host),
+    # so the single, batched, shared-stepping, reverse- and forward-mode solves and the DRI
+    # are programs JAX's persistent compilation cache can store.
+    assert os.environ.get("EQX_ON_ERROR", "raise") == "raise"
+    pulse = sj.constant(20.0)
+    batch = eqx.tree_at(lambda p: p.E, paper, paper.E * np.linspace(0.9, 1.1, 16))
+    fwd = SHORT.replace(adjoint=sj.ForwardSensitivity())
+
+    def final_force(E, options):
+        r = sj.simulate(paper.replace(E=E), pulse, options=options, throw=False)
+        return r.base_force[-1]
+
+    programs = {
+        "simulate": lambda: sj.simulate(paper, pulse, options=SHORT, throw=False),
+        "per-sample batch": lambda: sj.simulate_batch(
+            batch, pulse, options=SHORT, stepping="per-sample"
+        ),
+        "shared batch": lambda: sj.simulate_batch(batch, pulse, options=SHORT, stepping="shared"),
+        "grad": lambda: jax.grad(final_force)(paper.E, SHORT),
+        "jacfwd": lambda: jax.jacfwd(final_force)(paper.E, fwd),
+        "dri": lambda: sj.dri(pulse),
+    }
+    for name, run in programs.items():
+        text = jax.jit(run).lower().as_text()
+        assert "callback" not in text, name

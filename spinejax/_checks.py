@@ -1,0 +1,54 @@
+"""diffrax's runtime checks inside spinejax's solves, traced without host callbacks.
+
+``diffrax.diffeqsolve`` checks at run time, with ``equinox.error_if``, that the save times
+increase and lie between t0 and t1. Under equinox's default (``EQX_ON_ERROR=raise``) each
+check is a host callback in the compiled program, and JAX never stores a program with a host
+callback in its persistent compilation cache (nor can ``jax.export`` serialise one): every
+process would compile every solve again. spinejax makes those checks true before any solve
+(``SolveOptions`` refuses save times that are not finite, non-negative and strictly
+increasing; t0 = 0 and t1 is the last save time; the DRI's are a ``linspace`` from 0 to its
+t1), so they cannot fire. Traced inside ``nan_checks()``, equinox builds them as it does
+under ``EQX_ON_ERROR=nan``: a failed check would make the output NaN, which spinejax reports
+as a failed solve (``ok`` False), and the program holds no callback.
+
+Only ``raise`` is changed: a user's ``breakpoint`` (debugging) or ``off`` is kept. equinox
+reads the mode while it traces a check, so the context only has to cover the tracing of
+the solve. It passes ``on_error='nan'`` explicitly (the hidden argument of
+``equinox.error_if``) rather than changing equinox's global mode: equinox traces its
+checks through a jitted helper whose cache would otherwise return a check traced under
+the other mode. A lock keeps two threads tracing at once from restoring each other's.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import functools
+import threading
+from collections.abc import Iterator
+from typing import Any
+
+from equinox import _errors as _eqx_errors
+
+_LOCK = threading.RLock()
+_RAISING = _eqx_errors.branched_error_if
+
+
+@functools.wraps(_RAISING)
+def _as_nan(x, pred, index, msgs, *, on_error: Any = "default"):
+    return _RAISING(x, pred, index, msgs, on_error="nan" if on_error == "default" else on_error)
+
+
+@contextlib.contextmanager
+def nan_checks() -> Iterator[None]:
+    """Trace equinox's runtime checks as NaN-valued instead of raising host callbacks
+    (only where equinox's mode is its default, ``raise``)."""
+    if getattr(_eqx_errors, "EQX_ON_ERROR", None) != "raise":
+        yield
+        return
+    with _LOCK:
+        before = _eqx_errors.branched_error_if
+        _eqx_errors.branched_error_if = _as_nan
+        try:
+            yield
+        finally:
+            _eqx_errors.branched_error_if = before
