@@ -109,12 +109,26 @@ TSP = np.linspace(0.0, 105.82, 1059)
 
 
 #: (supports, n_cells, axial_refine, split) of the FD solutions read from tests/data instead
-#: of solved (each takes minutes; tests/make_fd_reference.py writes them).
+#: of solved (tests/make_fd_reference.py writes them): the 256-cell levels take minutes each,
+#: and the 64- and 128-cell levels of the grid-convergence checks (test_reference_fd) ~1 min
+#: of one core together, every run. A stored file is checked against the FD solver's
+#: current source (``paper_fd``), so the checks prove what solving them would.
 STORED_FD = (
     ("pinned", 256, 4, True),
     ("clamped", 256, 4, True),
     ("pinned", 256, 1, True),
     ("pinned", 256, 1, False),
+    *(
+        (s, n, r, split)
+        for n in (64, 128)
+        for s, r, split in (
+            ("pinned", 4, True),
+            ("pinned", 1, True),
+            ("pinned", 1, False),
+            ("clamped", 1, False),
+        )
+    ),
+    ("clamped", 256, 1, False),
 )
 _DATA = Path(__file__).resolve().parent / "data"
 

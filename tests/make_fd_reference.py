@@ -7,7 +7,7 @@ the suite reads them from here; every file records a hash of the FD solver's sou
 its arguments, and the tests refuse a file whose hash no longer matches (``helpers.paper_fd``):
 after a change to tests/reference_fd.py or tests/exact_rod.py, run
 
-    python tests/make_fd_reference.py [pinned|clamped] [r4|r1|unsplit]
+    python tests/make_fd_reference.py [pinned|clamped] [r4|r1|unsplit] [64|128|256]
 
 and commit the new files.
 """
@@ -21,7 +21,7 @@ from helpers import STORED_FD, fd_source_hash, paper_fd_compute, stored_fd_path
 
 def main(argv: list[str]) -> None:
     for case in STORED_FD:
-        tags = {case[0], "unsplit" if not case[3] else f"r{case[2]}"}
+        tags = {case[0], "unsplit" if not case[3] else f"r{case[2]}", str(case[1])}
         if not set(argv) <= tags:  # every word given must name this case
             continue
         t = time.time()

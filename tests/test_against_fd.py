@@ -18,7 +18,8 @@ import spinejax as sj
 
 # one xdist worker runs this file and its partner (test_against_fd / test_reference_fd): the
 # paper's FD solutions (helpers.paper_fd, cached) are made or read once for both
-pytestmark = pytest.mark.xdist_group("paper_fd")
+# the modal defaults (32 / 32 modes) against the 256-cell FD reference: verification tier
+pytestmark = [pytest.mark.verification, pytest.mark.xdist_group("paper_fd")]
 
 
 @pytest.mark.parametrize("supports", ["pinned", "clamped"])

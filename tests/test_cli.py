@@ -38,8 +38,13 @@ FAST = ["--duration-ms", "5", "--n-axial", "8", "--n-bending", "4"]
 IN, LBF, PSI = 0.0254, 4.4482216152605, 6894.757293168361
 
 
-def _sim(out: Path, *extra: str) -> int:
-    return main(["simulate", *FAST, "--out", str(out), *extra])
+def _sim(out: Path, *extra: str, figures: bool = False) -> int:
+    # without the figure unless it is the point (test_simulate_draws_its_figure): drawing
+    # response.png costs ~4 s a run and needs the span-wise fields, another program
+    return main(["simulate", *FAST, "--out", str(out), *extra, *([] if figures else NO_FIG)])
+
+
+NO_FIG = ["--no-figures"]
 
 
 _RUNS: dict = {}
@@ -70,9 +75,6 @@ def _build_runs(tmp_path_factory):
         "pulsefile": _sim(base / "pulsefile", "--pulse", str(pulse), "--gz", "12"),
         "measured": _sim(base / "measured", "--pulse", str(pulse)),
         "mat": _sim(base / "mat", "--format", "mat"),
-        "paper": main(
-            ["paper", "--out", str(base / "paper"), "--n-axial", "8", "--n-bending", "4"]
-        ),
     }
     out["codes"] = codes
     props, pulse20 = sj.Properties.paper_1970(), sj.constant(20.0)
@@ -81,6 +83,7 @@ def _build_runs(tmp_path_factory):
         pulse20,
         out_dir=base / "api",
         options=sj.SolveOptions(duration=0.005, n_axial=8, n_bending=4),
+        figures=False,
     )
     return out
 
@@ -94,15 +97,35 @@ def test_all_runs_succeed(runs):
     for name in ("imperial", "si", "set", "file", "pulsefile", "measured", "mat"):
         d = runs["base"] / name
         assert sorted(p.name for p in d.iterdir()) == [
-            "response.png",
             "summary.json",
             "timeseries.csv",
         ] + (["timeseries.mat"] if name == "mat" else [])
-        assert (d / "response.png").stat().st_size > 10_000
+        assert sorted(_summary(d)["files"]) == sorted(p.name for p in d.iterdir())
     # no staging folders left beside the outputs
     assert not [p for p in runs["base"].iterdir() if ".partial-" in p.name or ".old-" in p.name]
 
 
+@pytest.mark.verification  # the figure (~4 s a save) and the span-wise fields' program
+def test_simulate_draws_its_figure(runs, tmp_path):
+    # The default run draws response.png beside the files, from a solve that also returns
+    # the span-wise fields: the same numbers as the run without the figure.
+    out = tmp_path / "fig"
+    assert _sim(out, figures=True) == 0
+    assert sorted(p.name for p in out.iterdir()) == [
+        "response.png",
+        "summary.json",
+        "timeseries.csv",
+    ]
+    assert (out / "response.png").stat().st_size > 10_000
+    assert _summary(out)["files"] == ["timeseries.csv", "summary.json", "response.png"]
+    a = read_timeseries(out / "timeseries.csv")
+    b = read_timeseries(runs["base"] / "imperial" / "timeseries.csv")
+    assert list(a) == list(b)
+    for k in a:
+        np.testing.assert_allclose(a[k], b[k], rtol=1e-12, atol=1e-12, err_msg=k)
+
+
+@pytest.mark.verification  # a fresh interpreter: JAX imported, the solve traced and compiled
 def test_console_script_entry_point_and_subprocess(runs, tmp_path):
     eps = importlib.metadata.entry_points(group="console_scripts")
     (ep,) = [e for e in eps if e.name == "spinejax"]
@@ -427,6 +450,7 @@ def test_huge_mode_counts_are_refused(tmp_path, capsys):
     assert not (tmp_path / "o").exists()
 
 
+@pytest.mark.verification  # draws the figure
 def test_paper_fig4_plots_the_anterior_fibre(runs, monkeypatch, tmp_path):
     resp, _ = runs["api"]
     made = []
@@ -447,8 +471,10 @@ def test_paper_fig4_plots_the_anterior_fibre(runs, monkeypatch, tmp_path):
     assert not np.allclose(resp.midspan_stress_anterior, resp.midspan_stress_total)
 
 
-def test_paper_command(runs):
-    d = runs["base"] / "paper"
+@pytest.mark.verification  # Figs. 2-4: eight 40 ms solves and three figures
+def test_paper_command(tmp_path):
+    d = tmp_path / "paper"
+    assert main(["paper", "--out", str(d), "--n-axial", "8", "--n-bending", "4"]) == 0
     names = {p.name for p in d.iterdir()}
     assert {
         "fig2_midspan_deflection.png",

@@ -156,6 +156,7 @@ def test_half_sine_matches_closed_form(gz, ms):
     )
 
 
+@pytest.mark.verification  # a reverse-mode program of the DRI
 def test_differentiable_in_amplitude_and_jittable():
     # The model is linear: DRI = A * DRI(1 m/s^2), so dDRI/dA = DRI(1 m/s^2) exactly.
     f = lambda A: dri(sj.Constant(amplitude=A))[0]  # noqa: E731

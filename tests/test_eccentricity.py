@@ -265,6 +265,7 @@ def _loss(theta, props, adjoint=None):
     return jnp.mean((r.max_stress / 1e6) ** 2) + jnp.mean((r.base_force / 1e3) ** 2)
 
 
+@pytest.mark.verification  # a forward-sensitivity program
 def test_derivative_in_head_offset_and_inertia_matches_central_difference(paper):
     # d loss / d (e, J) by the forward sensitivities (jax.jacfwd through simulate with
     # ForwardSensitivity, the fits' path: one augmented solve, two tangent columns) against
@@ -280,6 +281,7 @@ def test_derivative_in_head_offset_and_inertia_matches_central_difference(paper)
         assert abs(float(jac[i]) - fd) <= 1e-5 * abs(fd), (i, float(jac[i]), fd)
 
 
+@pytest.mark.verification  # a vmapped batch program
 def test_batch_over_head_offset_equals_single_and_does_not_recompile(paper):
     # simulate_batch over three offsets (vmapped per-sample solves) equals the single solves
     # to rel 1e-8 of each channel's peak: each sample takes the steps it takes alone; the

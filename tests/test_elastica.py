@@ -50,6 +50,7 @@ def test_energy_balance(bending):
     assert np.max(o["work"]) > 0
 
 
+@pytest.mark.verification  # grid convergence
 def test_second_order_grid_convergence():
     # A smooth (C-infinity) base pulse a(t) = a0 sin^2(pi t / 40) avoids the onset kinks that
     # limit pointwise convergence after a sudden step; then every output converges at O(h^2).
@@ -104,6 +105,7 @@ def test_inextensible_limit_of_the_elastica_formula():
     assert abs(P - np.pi**2 / S**2) < 1e-8 * P
 
 
+@pytest.mark.verification  # elastica against the FD reference
 def test_small_amplitude_agrees_with_moderate_rotation_fd():
     # A tenth of the paper's bow (slope b = pi Y0 / L = 0.035 rad) at ~2 G (a = 2e-4: axial
     # strain < 1 %, slope change < 1e-3 rad) over the paper's window t <= 106, both solvers

@@ -42,6 +42,7 @@ def paper_exact(paper):
     return resp, ref
 
 
+@pytest.mark.verification  # the paper's 20 G case on 32 segments over 40 ms
 def test_agrees_with_the_numpy_elastica(paper, paper_exact):
     # The same discrete model (nodes at equal arc length on the bow, exact turning angles,
     # lumped masses) written twice: the JAX one in the base frame relative to rest, its arc
@@ -82,6 +83,7 @@ def test_agrees_with_the_numpy_elastica(paper, paper_exact):
     assert bool(resp.ok) and resp.kinematics == "exact"
 
 
+@pytest.mark.verification  # the paper's 20 G case on 32 segments over 40 ms
 def test_energy_balance(paper_exact):
     # The chain is the Euler-Lagrange system of its discrete Lagrangian, so kinetic + strain
     # energy equals the base's work exactly, semi-discretely; what is left is the
@@ -93,6 +95,7 @@ def test_energy_balance(paper_exact):
     assert np.max(np.abs(np.asarray(resp.dissipated_energy))) < 1e-9 * work.max()
 
 
+@pytest.mark.verification  # the paper's 20 G case on 32 segments over 40 ms
 def test_validity_has_no_slope_limit(paper_exact):
     # Past 0.5 rad (at 16.7 ms in the moderate-rotation model) the chain is still inside its
     # theory; only the linear elastic material's strain limit applies (8 % < 10 % here).
@@ -102,6 +105,7 @@ def test_validity_has_no_slope_limit(paper_exact):
     assert resp.slope_limit == float("inf")
 
 
+@pytest.mark.verification  # beside the modal defaults (32 / 32 modes)
 def test_small_rotation_limit_is_the_moderate_rotation_model(paper):
     # A bow of 0.1 in (slope b = pi Y0 / L = 0.017 rad) at 2 G over 40 ms: rotations and
     # strains are small, and the two theories differ by what the moderate-rotation one
@@ -123,6 +127,7 @@ def test_small_rotation_limit_is_the_moderate_rotation_model(paper):
         assert np.max(np.abs(a - b)) < bar * np.max(np.abs(b)), name
 
 
+@pytest.mark.verification  # reverse- and forward-mode programs of the chain
 def test_derivatives_against_central_differences(paper):
     # The chain's geometry (arc length, Newton inversion) and the solve are traced, so the
     # outputs are differentiable in the bow Y0, the mass ratio and E. Forward sensitivities
@@ -148,6 +153,7 @@ def test_derivatives_against_central_differences(paper):
         assert abs(grad[i] - fd[0]) < 1e-6 * abs(fd[0]), (i, grad[i], fd[0])
 
 
+@pytest.mark.verification  # the paper's 20 G case on 32 segments over 40 ms
 def test_batch_matches_single_and_does_not_recompile(paper, paper_exact):
     # A batch over E and Y0 gives each sample's single solve (round-off), and new property
     # values reuse the compiled programs (the chain's geometry is traced, not static).

@@ -33,6 +33,7 @@ def test_time_of_flight_matches_wave_speed(paper):
     assert abs(t - expect) < 1e-3 * expect
 
 
+@pytest.mark.verification  # a 2 s record, 8,001 saved times
 def test_linear_frequency_matches_spectral_peak(paper):
     # The coupled linear eigenproblem against the spectrum of a simulated free response after a
     # small (0.05 G) 2 ms pulse: the shortening's dominant peak within 0.3 % (2 s record,
@@ -93,6 +94,7 @@ def drop():
     return prob, opts, meta
 
 
+@pytest.mark.verification  # fits through the drop campaign's solves
 def test_synthetic_recovery_from_finite_difference_data(drop):
     # Data made by the independent FD solver (no inverse crime) plus 2 % noise; 8 axial and 4
     # bending modes differ from the FD data by < 0.1 sigma. The truth must lie inside the
@@ -107,6 +109,7 @@ def test_synthetic_recovery_from_finite_difference_data(drop):
         assert res.verdict[n] == "identifiable"
 
 
+@pytest.mark.verification  # fits through the drop campaign's solves
 def test_fit_counts_and_drops_data_outside_the_theory(drop):
     # The drop campaign's shape (so the fit reuses the compiled program of the recovery fit)
     # with its data made by the model itself at 25 G instead of 10 G: the column leaves the
@@ -165,6 +168,7 @@ out.write_text(json.dumps(res.to_json()))
 """
 
 
+@pytest.mark.verification  # coverage: 100 refits
 def test_interval_coverage_over_noise_draws(tmp_path):
     # 100 vmapped noise draws on the noise-free FD data: the 95 % Wald intervals must cover
     # the truth at the nominal rate within 3 Monte Carlo standard errors (sqrt(.95 .05 / 100)

@@ -114,6 +114,7 @@ def test_missing_pulse_file(tmp_path):
         sj.Tabulated.from_csv(tmp_path / "nope.csv")
 
 
+@pytest.mark.verification  # a 401-sample table's and a half-sine's programs
 def test_tabulated_pulse_reproduces_analytic_pulse(paper, tmp_path):
     # A finely tabulated half-sine (linear interpolation error ~ (pi h / T)^2 / 8 = 7.7e-6
     # of the peak for 401 samples) gives the analytic half-sine's response to ~1e-5. (1001

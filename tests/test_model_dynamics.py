@@ -10,6 +10,11 @@ from exact_rod import straight_rod_step
 
 import spinejax as sj
 
+# the paper's 20 G case at production mode counts and windows (16 / 8 to 64 modes, up to
+# 300 ms): verification tier; the fast tier checks the same energy identity on the tiny
+# canonical configuration (test_refinements, test_eccentricity, test_seat)
+pytestmark = pytest.mark.verification
+
 
 def test_work_energy_balance_paper_20g(paper):
     # The semi-discrete Galerkin system is exactly Lagrangian (quadrature energy), so

@@ -56,6 +56,7 @@ def test_grad_matches_central_difference(paper, ad_grad, name):
     assert abs(ad - fd) <= 1e-5 * abs(fd), (name, ad, fd)
 
 
+@pytest.mark.verification  # a ForwardMode Jacobian program
 def test_jacfwd_equals_grad(paper, ad_grad):
     # Forward mode (diffrax.ForwardMode) and reverse mode must give the same gradient, to
     # round-off of the two different linearisations (rel 1e-9).
@@ -72,6 +73,7 @@ def test_jacfwd_equals_grad(paper, ad_grad):
     np.testing.assert_allclose(np.asarray(jf), np.asarray(rev), rtol=1e-9)
 
 
+@pytest.mark.verification  # four programs: vmap of grad, grad of vmap, vmap, loop
 def test_vmap_of_grad_equals_grad_of_vmap(paper):
     amp = jnp.asarray(15 * sj.G0)
     Es = jnp.array([8e6, 1e7, 1.3e7]) * 6894.757 / 1e4 * 1.0  # 800..1300 psi in Pa
@@ -107,7 +109,14 @@ def test_new_property_values_do_not_recompile(paper):
     assert sj.compile_count() == n0
 
 
-@pytest.mark.parametrize("chunk", [None, 1, 2])
+@pytest.mark.parametrize(
+    "chunk",
+    [
+        pytest.param(None, marks=pytest.mark.verification),  # one program each: the CPU
+        1,  # default (1) is the fast tier's
+        pytest.param(2, marks=pytest.mark.verification),
+    ],
+)
 def test_batch_equals_single_and_isolates_failures(paper, chunk):
     # A sample that cannot finish within max_steps (a 100x stiffer column needs 65 Dopri8
     # steps, the others 14) is flagged, and the other samples equal their single solves exactly
@@ -140,7 +149,7 @@ def test_batch_equals_single_and_isolates_failures(paper, chunk):
         assert np.all(np.isfinite(np.asarray(got.base_force)))
 
 
-@pytest.mark.parametrize("chunk", [None, 1])
+@pytest.mark.parametrize("chunk", [pytest.param(None, marks=pytest.mark.verification), 1])
 def test_batch_with_shared_scalar_fields_equals_single(paper, chunk):
     # Fields left scalar are shared by the batch (computed once, one quadrature matrix); the
     # samples must still equal their single solves, to round-off (measured 1.6e-15 of peak;

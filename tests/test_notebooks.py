@@ -7,6 +7,9 @@ from pathlib import Path
 
 import pytest
 
+# each notebook is a fresh interpreter (JAX and spinejax imported cold) drawing figures
+pytestmark = pytest.mark.verification
+
 NB = sorted((Path(__file__).resolve().parents[1] / "notebooks").glob("[0-9]*.py"))
 
 

@@ -44,6 +44,7 @@ def test_shared_stepping_matches_per_sample_solves(paper):
     assert sj.compile_count() == n0
 
 
+@pytest.mark.verification  # shared-stepping and batch programs with a batched pulse
 def test_a_non_finite_sample_does_not_touch_the_others(paper):
     # Sample 1's pulse is NaN: it is frozen and left out of the error norm, so it neither
     # stalls the controller nor poisons the others, which match their per-sample solves as

@@ -28,6 +28,7 @@ def _mc_error(series: np.ndarray) -> float:
     return float(np.std(series, ddof=1)) / math.sqrt(ess)
 
 
+@pytest.mark.verification  # NUTS
 def test_linear_gaussian_posterior_matches_the_analytic_one():
     # r(z) = (A z - d) / sigma with a flat prior in z: the posterior is exactly normal, with
     # covariance S = (A^T W A)^-1 and mean S A^T W d (W = diag(1 / sigma^2)). A column is
@@ -107,6 +108,7 @@ def _small_drop_campaign(tmp_path: Path) -> Path:
     return path
 
 
+@pytest.mark.verification  # NUTS
 def test_cli_posterior_covers_the_synthetic_drop_truth(tmp_path):
     # The shipped synthetic drop test (FD-generated data, 2 % noise) through
     # `spinejax fit --posterior`: the truth (data/synthetic_drop_truth.json) must lie inside

@@ -193,6 +193,7 @@ def test_rejected_model_is_said_first_and_marks_every_interval():
     assert res.parameters["E"].to_json()["conditional_on_rejected_model"] is True
 
 
+@pytest.mark.verification  # runtime-bound: 14 batches of fits through the coupled eigenproblem
 def test_coupled_frequency_jump_is_detected():
     # The soft camp read with the curved column's coupled resonance: the dominant mode
     # switches as lam_bar varies (2.4 Hz <-> ~14 Hz), so the profile jumps and the fit ends

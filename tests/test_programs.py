@@ -13,6 +13,7 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
+import pytest
 from helpers import SHORT
 
 import spinejax as sj
@@ -78,6 +79,7 @@ out.write_text(json.dumps(res))
 ROOT = Path(__file__).resolve().parents[1]
 
 
+@pytest.mark.verification  # a fresh interpreter exporting a solve and a fit
 def test_stored_programs_match_the_jitted_ones_bit_for_bit(tmp_path):
     (tmp_path / "run.py").write_text(_SCRIPT)
     folder = tmp_path / "programs"

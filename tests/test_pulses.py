@@ -129,7 +129,9 @@ def test_normal_pulses_do_not_warn(seat, tmp_path):
 def _props_run(tmp_path, text, *extra):
     f = tmp_path / "subject.toml"
     f.write_text(text)
-    return main(["simulate", *FAST, "--properties", str(f), *extra, "--out", str(tmp_path / "o")])
+    # no figure: the file's values are the point, read back from summary.json
+    argv = ["simulate", *FAST, "--properties", str(f), *extra, "--no-figures"]
+    return main([*argv, "--out", str(tmp_path / "o")])
 
 
 def test_bare_dimensional_value_in_properties_file_is_refused(tmp_path, capsys):

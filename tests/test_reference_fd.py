@@ -92,6 +92,7 @@ def test_clamped_bending_frequency():
 # --------------------------------------------------------------------------
 # Straight rod, constant base acceleration: exact P(0,t) = a t for t < 2L
 # --------------------------------------------------------------------------
+@pytest.mark.verification  # the FD reference at 64-128 cells over the paper's window
 def test_straight_rod_base_force_exact():
     ts = np.linspace(0.0, 2 * L - 10.0, 1501)  # before the reflected front (+ its discrete spread)
     errs = {}
@@ -116,6 +117,7 @@ def test_straight_rod_base_force_exact():
 # --------------------------------------------------------------------------
 # Energy balance
 # --------------------------------------------------------------------------
+@pytest.mark.verification  # the FD reference at 64-128 cells over the paper's window
 def test_energy_balance_20G_pinned():
     r = fd_solve(L, LAM, Y0, A20, TS, supports="pinned", n_cells=64)
     W = r["work"]
@@ -173,11 +175,19 @@ def _orders(runs, key, norm=lambda e: np.max(np.abs(e))):
 
 
 def _impulse(F):
-    return np.concatenate([[0.0], np.cumsum(0.5 * (F[1:] + F[:-1]) * np.diff(TS))])
+    return np.concatenate([[0.0], np.cumsum(0.5 * (F[1:] + F[:-1]) * np.diff(TSP))])
+
+
+@pytest.mark.verification  # grid convergence at 64-256 cells
+def _paper_levels(supports):
+    """The paper's 20 G case (helpers' constants: A20X, TSP) on the unsplit scheme at 64,
+    128 and 256 cells, read from tests/data (helpers.paper_fd checks each against the FD
+    solver's source)."""
+    return {n: dict(paper_fd(supports, n, 1, False)) for n in (64, 128, 256)}
 
 
 def test_grid_convergence_paper_case_pinned():
-    runs = {n: fd_solve(L, LAM, Y0, A20, TS, supports="pinned", n_cells=n) for n in (64, 128, 256)}
+    runs = _paper_levels("pinned")
     for key in ("midspan_deflection", "head_displacement", "max_slope", "base_force"):
         d, p = _orders(runs, key)
         print(f"20G pinned {key}: max diffs {d[0]:.3e} {d[1]:.3e}, observed order {p[0]:.2f}")
@@ -197,6 +207,7 @@ def test_grid_convergence_paper_case_pinned():
     assert p[0] > 1.5
 
 
+@pytest.mark.verification  # grid convergence at 64-256 cells
 def test_grid_convergence_forces_smooth_ramp():
     # Same case but a(t) ramps up smoothly (C2, 5 time units): forces are then
     # smooth and converge at second order in the max norm.
@@ -217,8 +228,9 @@ def test_grid_convergence_forces_smooth_ramp():
         assert p[0] > 1.5
 
 
+@pytest.mark.verification  # grid convergence at 64-256 cells
 def test_grid_convergence_paper_case_clamped():
-    runs = {n: fd_solve(L, LAM, Y0, A20, TS, supports="clamped", n_cells=n) for n in (64, 128, 256)}
+    runs = _paper_levels("clamped")
     d, p = _orders(runs, "midspan_deflection")
     print(f"20G clamped midspan_deflection: observed order {p[0]:.2f}")
     assert p[0] > 1.5
@@ -227,6 +239,7 @@ def test_grid_convergence_paper_case_clamped():
 # --------------------------------------------------------------------------
 # Closed-form straight rod (exact_rod.StraightRod)
 # --------------------------------------------------------------------------
+@pytest.mark.verification  # the FD reference at 64-128 cells over the paper's window
 def test_closed_form_rod_matches_method_of_steps():
     # Two independent constructions of the same characteristics solution: the
     # closed form (polynomial x exponential per 2L segment) and the numerical
@@ -296,6 +309,7 @@ def test_split_rejects_callable_acceleration():
         fd_solve(L, LAM, Y0, lambda t: A20X, [0.0, 1.0], n_cells=16, split=True)
 
 
+@pytest.mark.verification  # the FD reference at 64-128 cells over the paper's window
 def test_split_clamped_agrees_with_unsplit():
     ts = np.linspace(0.0, TP, 266)
     r0 = fd_solve(L, LAM, Y0, A20X, ts, supports="clamped", n_cells=64)
@@ -327,6 +341,7 @@ def _rel_orders(runs, key):
     return d, [np.log2(d[i] / d[i + 1]) for i in range(len(d) - 1)]
 
 
+@pytest.mark.verification  # the paper's case at 64-256 cells
 def test_split_matches_unsplit_deflection(paper_runs):
     # Same continuum problem, same bending scheme: the deflections agree far
     # inside the unsplit scheme's own discretisation error at N = 256.
@@ -346,6 +361,7 @@ def test_split_matches_unsplit_deflection(paper_runs):
     assert np.max(np.abs(r1["energy"] - W)) / np.max(np.abs(W)) < 1e-5
 
 
+@pytest.mark.verification  # the paper's case at 64-256 cells
 def test_split_grid_convergence_forces(paper_runs):
     # With the exact rod carrying the onset kinks, the pointwise force error
     # converges at ~h^1.25 on N = 64, 128, 256 (unsplit: h^0.4-0.75).  Not
@@ -433,6 +449,7 @@ def test_refined_split_straight_rod_is_exact():
         np.testing.assert_array_equal(r[k], cf[k])
 
 
+@pytest.mark.verification  # the paper's case at 64-256 cells
 def test_refined_split_grid_convergence_forces(paper_runs):
     # The remainder's dispersion error dominates the split scheme's force error;
     # on an axial grid 4x finer (w: 256..1024 cells, y: N = 64..256) the base and

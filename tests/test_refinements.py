@@ -321,6 +321,7 @@ def _loss(props, viscoelastic):
     return jnp.mean((r.max_stress / 1e6) ** 2) + jnp.mean((r.midspan_deflection / 0.01) ** 2)
 
 
+@pytest.mark.verification  # a reverse-mode program of the SLS model
 def test_grad_through_simulate_matches_central_difference(paper):
     # jax.grad through the solve w.r.t. the new properties (the SLS model with rotary inertia
     # on: sls_tau, sls_ratio, rotary_inertia) against a central difference of d loss / d ln(x)
@@ -341,6 +342,7 @@ def test_grad_through_simulate_matches_central_difference(paper):
         assert abs(ad - fd) <= 1e-5 * abs(fd) + 1e-7 * loss, (name, ad, fd)
 
 
+@pytest.mark.verification  # a shared-stepping program of the SLS model
 def test_batch_shared_stepping_equals_single(paper):
     # A batch over the new properties (sls_ratio and rotary_inertia per sample) stepped as one
     # system (stepping='shared', spinejax/_packed.py: the internal strains and the dissipation

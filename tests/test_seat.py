@@ -248,6 +248,7 @@ def test_cushion_rigid_column_limit(paper):
 # ---- the cushion: convergence to the rigid seat ---------------------------------------------
 
 
+@pytest.mark.verification  # a convergence study (half-sine programs)
 def test_cushion_converges_to_rigid_seat(paper):
     # The paper's column (curved, 20 G) under a 10 ms half-sine seat pulse (undamped cushion,
     # m_p = 10 kg): as k_c grows the cushioned response tends to the rigid seat's. Max-norm
@@ -348,6 +349,7 @@ def _loss(props, adjoint=None):
     return jnp.mean((r.base_force / 1e3) ** 2) + jnp.mean((r.midspan_deflection / 0.01) ** 2)
 
 
+@pytest.mark.verification  # a forward-mode program of the cushion
 def test_cushion_gradient_matches_central_difference(paper):
     # Forward mode through the solve (diffrax ForwardMode: one jvp program) w.r.t. ln k_c,
     # against a central difference of relative step 1.5e-5 of the primal program the other
@@ -366,6 +368,7 @@ def test_cushion_gradient_matches_central_difference(paper):
     assert abs(fd) > 1e-3 * loss  # the stiffness matters
 
 
+@pytest.mark.verification  # shared-stepping and batch programs of the cushion
 def test_cushion_batches_and_does_not_recompile(paper):
     # A batch over cushion_stiffness and the base mass stepped as one system
     # (stepping='shared': the right-hand side vmapped over the batch, one step-size
@@ -439,7 +442,8 @@ def test_cli_simulate_with_a_cushion(tmp_path, capsys):
     out = tmp_path / "run"
     fast = ["--duration-ms", "5", "--n-axial", "8", "--n-bending", "4"]
     sets = ["--set", "cushion_stiffness=80kN/m", "--set", "base_mass=10kg"]
-    assert main(["simulate", *fast, "--seat", "cushion", *sets, "--out", str(out)]) == 0
+    argv = ["simulate", *fast, "--seat", "cushion", *sets, "--no-figures", "--out", str(out)]
+    assert main(argv) == 0
     header = (out / "timeseries.csv").read_text().splitlines()[0]
     assert "seat_force_lbf" in header and "cushion_compression_in" in header
     bad = ["--set", "cushion_stiffness=80kN", "--set", "base_mass=10kg"]

@@ -99,6 +99,7 @@ def fine(request, paper):
     return request.param, r, tuple(np.asarray(c) for c in coarse)
 
 
+@pytest.mark.verification  # 32 / 32 modes on 1,025 stations
 def test_default_stations_resolve_the_maximum(fine):
     """2. The default stations (65, refined) against 1025 stations of the same solve: the
     maximum within 1e-3 of its peak and its location within 0.15 in (measured pinned 3.9e-4
@@ -113,6 +114,7 @@ def test_default_stations_resolve_the_maximum(fine):
     assert err < 1e-3 and dx < 0.15, (err, dx)
 
 
+@pytest.mark.verification  # 32 / 32 modes on 1,025 stations
 def test_other_channels_are_consistent(fine, paper):
     """4. max_stress = max(anterior, posterior) (to round-off: the same profiles); the
     tensile maximum and max_stress equal the largest of their profiles on the fine grid
@@ -133,7 +135,7 @@ def test_other_channels_are_consistent(fine, paper):
 
 
 # ---- 3. against the independent finite-difference reference -------------------------------
-@pytest.mark.slow  # two FD solves, ~40 s each on a loaded 2-core machine
+@pytest.mark.verification  # two FD solves at 128 cells
 def test_max_stress_agrees_with_finite_differences(fine, paper):
     """The FD solution's span-wise maximum compressive fibre stress, sigma = P/A + E d
     |y'' - y0''| at its nodes, against spinejax's default-station max_stress: within 1 % of
@@ -188,6 +190,7 @@ def peak_grad(paper):
     return jax.grad(_peak)(paper)
 
 
+@pytest.mark.verification  # a reverse-mode program over 40 ms
 @pytest.mark.parametrize("name", ["E", "Y0"])
 def test_peak_max_stress_gradient(paper, peak_grad, name):
     """jax.grad of the peak over time of max_stress against central differences (rel 1e-4:

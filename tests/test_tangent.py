@@ -5,6 +5,8 @@ of tightly converged solves, against forward-mode autodiff through the solver
 Small models (8 axial / 4 bending modes, 20 ms) keep each compile to seconds; the sensitivity
 equations do not depend on the mode counts."""
 
+import functools
+
 import diffrax as dfx
 import jax
 import jax.numpy as jnp
@@ -56,56 +58,69 @@ def _rel(a, b):
     return np.max(np.abs(a - b), axis=1) / scale
 
 
-@pytest.fixture(scope="module")
-def jacobians(paper):
-    out = {}
+@functools.cache
+def _jacobians(pulse_name):
+    """(sensitivity Jacobian, ForwardMode's (half-sine only) or None, 4th-order central
+    differences, the jacfwd program, its value) for one pulse, once per process."""
+    paper = sj.Properties.paper_1970()
+    pulse = PULSES[pulse_name]
     th = _theta(paper)
-    for name, pulse in PULSES.items():
-        program = _jacobian_and_value(_fn(paper, pulse, sj.ForwardSensitivity()))
-        sens, value = program(th)
-        fm = None
-        if name == "half-sine":  # one pulse is enough for the comparison (compile time)
-            fm = np.asarray(jax.jit(jax.jacfwd(_fn(paper, pulse, dfx.ForwardMode())))(th))
-        # fourth-order central differences of solves at rtol 1e-12, truncation O(h^4), plus
-        # the solver's noise (its step choices move with the parameters) amplified by 1/h.
-        # A step of 1e-4 of E and lam_bar: they move the time unit, so the constant pulse's
-        # wave front sweeps across the saved times and their columns are sharply curved
-        # (at 1e-3 the truncation reaches 7e-4 of a column's peak). Y0 only scales the bow,
-        # a smooth dependence: 1e-3 there, because at 1e-4 the noise reached 1.4e-6 (XLA's
-        # default compile) to 4.8e-6 (LLVM -O0: other round-off, so other step
-        # choices) of the head force's Y0 column, while the sensitivity Jacobian itself moved
-        # by 3e-11 between the two; at 1e-3 it is <= 3.4e-7 under both. (The two-point rule
-        # would need h ~ 1e-5 for E and lam_bar, and its noise there is worse still.)
-        f_tight = jax.jit(_fn(paper, pulse, None, rtol=1e-12))
-        cols = []
-        for i in range(3):
-            h = (1e-4, 1e-4, 1e-3)[i] * th[i]
-            e = jnp.zeros(3).at[i].set(h)
-            f1, f2 = f_tight(th + e) - f_tight(th - e), f_tight(th + 2 * e) - f_tight(th - 2 * e)
-            cols.append((8 * f1 - f2) / (12 * h))
-        out[name] = (np.asarray(sens), fm, np.asarray(jnp.stack(cols, -1)))
-        out[name, "program"] = program
-        out[name, "value"] = np.asarray(value)
-    return out
+    program = _jacobian_and_value(_fn(paper, pulse, sj.ForwardSensitivity()))
+    sens, value = program(th)
+    fm = None
+    if pulse_name == "half-sine":  # one pulse is enough for the comparison (compile time)
+        fm = np.asarray(jax.jit(jax.jacfwd(_fn(paper, pulse, dfx.ForwardMode())))(th))
+    # fourth-order central differences of solves at rtol 1e-12, truncation O(h^4), plus
+    # the solver's noise (its step choices move with the parameters) amplified by 1/h.
+    # A step of 1e-4 of E and lam_bar: they move the time unit, so the constant pulse's
+    # wave front sweeps across the saved times and their columns are sharply curved
+    # (at 1e-3 the truncation reaches 7e-4 of a column's peak). Y0 only scales the bow,
+    # a smooth dependence: 1e-3 there, because at 1e-4 the noise reached 1.4e-6 (XLA's
+    # default compile) to 4.8e-6 (LLVM -O0: other round-off, so other step
+    # choices) of the head force's Y0 column, while the sensitivity Jacobian itself moved
+    # by 3e-11 between the two; at 1e-3 it is <= 3.4e-7 under both. (The two-point rule
+    # would need h ~ 1e-5 for E and lam_bar, and its noise there is worse still.)
+    f_tight = jax.jit(_fn(paper, pulse, None, rtol=1e-12))
+    cols = []
+    for i in range(3):
+        h = (1e-4, 1e-4, 1e-3)[i] * th[i]
+        e = jnp.zeros(3).at[i].set(h)
+        f1, f2 = f_tight(th + e) - f_tight(th - e), f_tight(th + 2 * e) - f_tight(th - 2 * e)
+        cols.append((8 * f1 - f2) / (12 * h))
+    return np.asarray(sens), fm, np.asarray(jnp.stack(cols, -1)), program, np.asarray(value)
 
 
-@pytest.mark.parametrize("pulse", list(PULSES))
+@pytest.fixture(scope="module")
+def jacobians():
+    """``jacobians(pulse_name)``: that pulse's Jacobians (``_jacobians``), computed when a
+    test first needs them (the fast tier needs only the constant pulse's)."""
+    return _jacobians
+
+
+@pytest.mark.parametrize(
+    "pulse",
+    [
+        "constant",
+        pytest.param("half-sine", marks=pytest.mark.verification),  # a second set of programs
+    ],
+)
 def test_sensitivity_jacobian_matches_central_differences(jacobians, pulse):
     # The sensitivity equations ride on the state's step sequence (rtol 1e-10) without an
     # error control of their own, so the tangent's error is of the order of the state's,
     # grown by the ~100 steps; 2e-6 of each column's peak bounds that and the central
     # difference's own error (measured: 1e-11 to 1.0e-6 at these settings; the largest is
     # the half-sine's head force in lam_bar, as large under either compile, see above).
-    sens, _, fd = jacobians[pulse]
+    sens, _, fd, _, _ = jacobians(pulse)
     assert np.all(_rel(sens, fd) < 2e-6), _rel(sens, fd)
 
 
+@pytest.mark.verification  # a further Jacobian program each
 def test_sensitivity_agrees_with_forward_mode_autodiff(jacobians):
     # ForwardMode differentiates the discrete solve, including the adaptive step choice,
     # whose derivative is noise of the order of the tolerance: the two agree to that
     # (measured up to 3.4e-6 of a column's peak at rtol 1e-10, where the sensitivity is
     # within 2e-6 of the converged central difference).
-    sens, fm, _ = jacobians["half-sine"]
+    sens, fm, _, _, _ = jacobians("half-sine")
     assert np.all(_rel(sens, fm) < 1e-5), _rel(sens, fm)
 
 
@@ -117,13 +132,14 @@ def test_forward_sensitivity_takes_the_forward_solves_steps(paper, jacobians):
     pulse = PULSES["constant"]
     f = _fn(paper, pulse, sj.ForwardSensitivity())
     th = _theta(paper)
-    y = jacobians["constant", "value"]
+    y = jacobians("constant")[4]
     # (another step sequence at rtol 1e-10 would differ by ~1e-10; measured 2e-12 of the
     # channels' peaks: round-off from a differently fused program)
     y, y0 = np.asarray(y), np.asarray(jax.jit(f)(th))
     assert np.all(np.max(np.abs(y - y0), axis=1) < 1e-11 * np.max(np.abs(y0), axis=1))
 
 
+@pytest.mark.verification  # a further Jacobian program each
 def test_moving_jump_falls_back_to_forward_mode(paper):
     # A tabulated pulse jumps at its ends, which move with r/c: the sensitivity equations
     # would miss that impulse, so ForwardSensitivity acts as ForwardMode (identical Jacobian).
@@ -143,6 +159,7 @@ def test_moving_jump_falls_back_to_forward_mode(paper):
     assert np.all(np.isfinite(a)) and np.all(np.max(np.abs(a), axis=1) > 0)
 
 
+@pytest.mark.verification  # a further Jacobian program each
 def test_vmap_of_sensitivity_jacobian(paper, jacobians):
     # A batch of Jacobians (the fits' multistart) is the per-sample Jacobians, to what
     # vmapping a solve changes: the batched loop's fused arithmetic moves the last bits of
@@ -152,6 +169,6 @@ def test_vmap_of_sensitivity_jacobian(paper, jacobians):
     jf = jax.jacfwd(_fn(paper, pulse, sj.ForwardSensitivity()))
     ths = jnp.stack([_theta(paper) * s for s in (0.9, 1.1)])
     batch = jax.jit(jax.vmap(jf))(ths)
-    one = jacobians["half-sine", "program"]  # the fixture's compiled jacfwd of this pulse
+    one = jacobians("half-sine")[3]  # the fixture's compiled jacfwd of this pulse
     for i in range(2):
         assert np.all(_rel(np.asarray(batch[i]), np.asarray(one(ths[i])[0])) < 1e-7)

@@ -487,6 +487,7 @@ Y0 = {dist = "uniform", low = "1.5 in", high = "2.5 in"}
 SHARD_OUTPUTS = '["peak_stress_total", "peak_stress_bending", "peak_base_force", "bending_share"]'
 
 
+@pytest.mark.verification  # a fresh interpreter with two XLA devices
 def test_two_devices_equal_one_device(tmp_path, uq_small):
     text = uq_small(SPEC_SHARD_BODY, outputs=SHARD_OUTPUTS)
     spec = parse_spec(text, "s")

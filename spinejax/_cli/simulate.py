@@ -11,6 +11,7 @@ from .common import (
     add_command,
     add_out,
     add_solve_options,
+    add_switches,
     add_units,
     build_properties,
     build_pulse,
@@ -82,6 +83,7 @@ output (--out DIR, written complete or not at all):
                    the pulse, bending share, validity flags, DRI, settings
   response.png     a span x time map of the fibre stress with the critical section, a(t),
                    deflection, forces, mid-span stresses and slope with its validity limit
+                   (not with --no-figures)
   timeseries.mat   (--format mat) the same columns and the summary's numbers, for MATLAB
   A force minimum is reported as tension only when it is below the modal truncation
   residual (the force at t = 0, exactly 0 in the theory); otherwise "no tension".
@@ -158,6 +160,7 @@ def add_parser(sub) -> None:
         help="also write this format (repeatable): mat writes timeseries.mat for MATLAB; "
         "csv and json (timeseries.csv, summary.json) are always written",
     )
+    add_switches(sim, {"--no-figures": "write timeseries.csv and summary.json only (no figure)"})
     add_out(sim, "spinejax-out")
 
 
@@ -184,6 +187,7 @@ def run(args) -> int:
         settings=settings,
         echo=sys.stdout,
         formats=[f for f in args.formats if f == "mat"],
+        figures=not args.no_figures,
         status=sys.stderr if sys.stderr.isatty() else None,
     )
     return 0
