@@ -137,6 +137,44 @@ def test_fit_counts_and_drops_data_outside_the_theory(drop):
         assert math.isclose(kept.estimate[n], v, rel_tol=1e-6), n
 
 
+# Noise-free FD data of a 12 G, 25 ms half-sine drop recorded to 60 ms (61 samples: the
+# drop fixture's shape; data/make_synthetic_drop.py), and 2 % of each channel's peak.
+REPLICATES = ROOT / "tests" / "data" / "drop_12g_25ms_to_60ms_clean.csv"
+REPLICATE_SIGMA = {
+    "base_force_lbf": "12.4762 lbf",
+    "head_force_lbf": "7.05294 lbf",
+    "midspan_deflection_in": "0.0360234 in",
+}
+
+
+def test_the_verdict_does_not_depend_on_the_number_of_starts(drop):
+    # Noise replicates of a drop test (draws 0, 3 and 39 of default_rng(7)), fitted from the
+    # campaign's starts with 1 and 2 starts. Every fit must be converged, consistent (p 0.71
+    # .. 0.98), with the same verdicts, no channel called "not reproduced", and the same
+    # estimates to 1e-3 standard errors whatever the number of starts. Before (convergence
+    # needed |g_i| <= 1e-3 sqrt(F_ii) and LM's own flag) draw 3 reached the same minimum
+    # with 1 and 2 starts (estimates 3e-9 apart) and was converged with 1 start, "did not
+    # converge" with every parameter undetermined with 2, and warned there that the
+    # mid-span deflection was not reproduced (measured on 2 cores, alone; 0 and 39 flip with
+    # 1 and 8 starts in a batch of 8). The column leaves the moderate-rotation theory from
+    # ~34 ms on (warned); the FD data solve the same equations, so the fits stay consistent.
+    prob, _, _ = drop
+    clean = read_series(REPLICATES, REPLICATE_SIGMA, "half-sine:25", 12.0, id="hs")
+    base = prob.replace(series=(clean,))
+    d0, s = base.data_vector()
+    noise = np.random.default_rng(7).standard_normal((40, d0.size)) * s
+    for draw in (0, 3, 39):
+        p = base.with_data(d0 + noise[draw])
+        one, two = (fit(p, multistart=m, profile=False) for m in (1, 2))
+        assert one.converged and two.converged, (draw, one.convergence, two.convergence)
+        assert one.consistent and one.verdict == two.verdict
+        assert set(one.verdict.values()) == {"identifiable"}
+        assert not any("not reproduced" in w for w in one.warnings + two.warnings)
+        for n in p.names:
+            se = one.se[n]
+            assert se is not None and abs(one.estimate[n] - two.estimate[n]) < 1e-3 * se, (draw, n)
+
+
 def test_misfit_warnings_follow_the_noise(drop):
     # The drop campaign's data with the head load cell reading 5 % high: chi2 = 181.5 on
     # 180 dof, p = 0.50, a consistent fit. Levenberg-Marquardt cut off after 3 steps: the
