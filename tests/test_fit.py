@@ -148,22 +148,23 @@ REPLICATE_SIGMA = {
 
 
 def test_the_verdict_does_not_depend_on_the_number_of_starts(drop):
-    # Noise replicates of a drop test (draws 0, 3 and 39 of default_rng(7)), fitted from the
-    # campaign's starts with 1 and 2 starts. Every fit must be converged, consistent (p 0.71
-    # .. 0.98), with the same verdicts, no channel called "not reproduced", and the same
+    # Noise replicates of a drop test (draws 3, 12 and 17 of default_rng(7)), fitted from
+    # the campaign's starts with 1 and 2 starts. Every fit must be converged, consistent (p
+    # 0.2 .. 0.9), with the same verdicts, no channel called "not reproduced", and the same
     # estimates to 1e-3 standard errors whatever the number of starts. Before (convergence
-    # needed |g_i| <= 1e-3 sqrt(F_ii) and LM's own flag) draw 3 reached the same minimum
-    # with 1 and 2 starts (estimates 3e-9 apart) and was converged with 1 start, "did not
-    # converge" with every parameter undetermined with 2, and warned there that the
-    # mid-span deflection was not reproduced (measured on 2 cores, alone; 0 and 39 flip with
-    # 1 and 8 starts in a batch of 8). The column leaves the moderate-rotation theory from
-    # ~34 ms on (warned); the FD data solve the same equations, so the fits stay consistent.
+    # needed LM's own flag and |g_i| <= 1e-3 sqrt(F_ii)) each reached the same minimum with
+    # 1 and 2 starts (chi2 equal to 1e-8) but was converged with one and not with the other,
+    # every parameter then undetermined: under this suite's settings draws 12 and 17 with 2
+    # starts (12 also warning that two channels were "not reproduced"), under the command
+    # line's draw 3 with 2 starts (40 draws each: 2 and 1 flips). The column leaves the
+    # moderate-rotation theory from ~34 ms on (warned); the FD data solve the same
+    # equations, so the fits stay consistent.
     prob, _, _ = drop
     clean = read_series(REPLICATES, REPLICATE_SIGMA, "half-sine:25", 12.0, id="hs")
     base = prob.replace(series=(clean,))
     d0, s = base.data_vector()
     noise = np.random.default_rng(7).standard_normal((40, d0.size)) * s
-    for draw in (0, 3, 39):
+    for draw in (3, 12, 17):
         p = base.with_data(d0 + noise[draw])
         one, two = (fit(p, multistart=m, profile=False) for m in (1, 2))
         assert one.converged and two.converged, (draw, one.convergence, two.convergence)
@@ -235,11 +236,12 @@ out.write_text(json.dumps(res.to_json()))
 def test_interval_coverage_over_noise_draws(tmp_path):
     # 100 vmapped noise draws on the noise-free FD data: the 95 % Wald intervals must cover
     # the truth at the nominal rate within 3 Monte Carlo standard errors (sqrt(.95 .05 / 100)
-    # = 0.022). Measured: E 0.94, lam_bar 0.98, Y0 0.96. (The profile intervals' coverage is
-    # tested on a closed-form problem in test_profiles.py: here it would cost 6 located ends
-    # per draw, ~15x this test.) 100 refits are runtime-bound: the study runs in its own
-    # process at XLA's default compile flags, 77 s against 194 s in-process under the
-    # suite's, alone on the CI VM (helpers.run_runtime_bound).
+    # = 0.022). Measured: E 0.96, lam_bar 0.95, Y0 0.97, all 100 converged. (The profile
+    # intervals' coverage is tested on a closed-form problem in test_profiles.py, and on this
+    # campaign fitted as `spinejax fit` fits it by benchmarks/coverage_drop.py: here it
+    # would cost 6 located ends per draw, ~15x this test.) 100 refits are runtime-bound:
+    # the study runs in its own process at XLA's default compile flags, 77 s against 194 s
+    # in-process under the suite's, alone on the CI VM (helpers.run_runtime_bound).
     (tmp_path / "run.py").write_text(_COVERAGE_SCRIPT)
     run_runtime_bound(str(tmp_path / "run.py"), str(ROOT), str(tmp_path / "out.json"))
     out = json.loads((tmp_path / "out.json").read_text())

@@ -156,11 +156,38 @@ def _campaign(name, **replace):
     return (prob.replace(**replace) if replace else prob), opts
 
 
-def test_structurally_non_identifiable_gets_no_interval():
+def _reported_as_the_rules_say(res, capsys):
+    """Issue 25, item 7: for every parameter, the standard error and intervals that
+    result.json and the terminal table show are the ones its verdict allows
+    (sj.VERDICT_RULES): none under at a bound, structurally non-identifiable and
+    undetermined; an open side exactly for practically non-identifiable; both ends for
+    identifiable when profiled."""
+    from spinejax._cli.fit import print_table
+
+    print_table(res)
+    rows = {line.split()[0]: line for line in capsys.readouterr().out.splitlines() if line}
+    for n, p in res.parameters.items():
+        doc = p.to_json()
+        label = doc["verdict"]
+        assert label in sj.VERDICT_RULES
+        hidden = label in ("at a bound", "structurally non-identifiable", "undetermined")
+        ends = doc["profile_95"] if p.profile.values else doc["wald_95"]
+        if hidden:
+            assert doc["standard_error"] is None and doc["wald_95"] == [None, None], n
+            assert doc["profile_95"] == [None, None]
+            assert rows[n].endswith(f" {'-':>10} {'none':>24}  {label}"), rows[n]
+        else:
+            assert doc["standard_error"] is not None and None not in doc["wald_95"], n
+            open_side = None in ends
+            assert open_side == (label == "practically non-identifiable"), n
+
+
+def test_structurally_non_identifiable_gets_no_interval(capsys):
     # E and M move together along a valley of exactly equal fit: no SE, no interval, and the
     # reason in words; lam_bar (fixed by f / c alone) keeps its interval.
     prob, opts = _campaign("non_identifiable")
     res = fit(prob, **opts)
+    _reported_as_the_rules_say(res, capsys)
     for n in ("E", "M"):
         p = res.parameters[n]
         assert p.verdict.label == "structurally non-identifiable"
@@ -170,30 +197,36 @@ def test_structurally_non_identifiable_gets_no_interval():
     assert res.verdict["lam_bar"] == "identifiable" and res.se["lam_bar"] is not None
 
 
-def test_stiff_camp_says_the_model_cannot_reach_the_data():
+def test_stiff_camp_says_the_model_cannot_reach_the_data(capsys):
     # 44 Hz at 191 ft/s needs f > c / (4 L): lam_bar runs to 0 and E to infinity. Both are
     # 'at a bound' with no interval, and the warnings name the frequency the model misses
-    # and the closest it comes (the rod's limit c / (4 L) = 31.8 Hz at 191 ft/s).
+    # and the closest it comes (the rod's limit c / (4 L) = 31.8 Hz at 191 ft/s), and say
+    # why the fit stopped short.
     prob, opts = _campaign("literature_stiff")
     res = fit(prob, profile=False, **opts)
+    _reported_as_the_rules_say(res, capsys)
     assert not res.converged and res.chi2_data > 1.0
     assert res.verdict == {"E": "at a bound", "lam_bar": "at a bound"}
     assert "toward 0" in res.evidence["lam_bar"] and "toward infinity" in res.evidence["E"]
     text = " ".join(res.warnings)
     assert "ref7_frequency" in text and "closest the model comes" in text
+    # why it stopped: LM used all its steps, chasing a nearly flat valley (E lam_bar fixed)
+    assert "its limit, max_steps" in res.convergence
+    assert "nearly flat direction" in res.convergence and "ln E" in res.convergence
 
 
-def test_rejected_model_is_said_first_and_marks_every_interval():
+def test_rejected_model_is_said_first_and_marks_every_interval(capsys):
     # four data, two parameters: the chi2 test rejects (p << 0.01)
     prob, opts = _campaign("literature_both")
     res = fit(prob, **opts)
+    _reported_as_the_rules_say(res, capsys)
     assert res.dof == 2 and res.p_value < 1e-6 and res.consistent is False
     assert res.model_rejected and res.warnings[0].startswith("the model is rejected")
     assert all(p.conditional for p in res.parameters.values())
     assert res.parameters["E"].to_json()["conditional_on_rejected_model"] is True
 
 
-def test_coupled_frequency_jump_is_detected():
+def test_coupled_frequency_jump_is_detected(capsys):
     # The soft camp read with the curved column's coupled resonance: the dominant mode
     # switches as lam_bar varies (2.4 Hz <-> ~14 Hz), so the profile jumps and the fit ends
     # at a kink. No parameter may be called identifiable; the evidence names the jump.
@@ -207,6 +240,7 @@ def test_coupled_frequency_jump_is_detected():
     res = fit(prob.replace(scalars=scal), **opts)
     assert "identifiable" not in res.verdict.values()
     assert "not smooth" in res.evidence["lam_bar"]
+    _reported_as_the_rules_say(res, capsys)
     # undetermined: no standard error or interval beside "no interval can be trusted"
     assert all(
         p.standard_error is None and p.profile.interval == (None, None)

@@ -18,6 +18,7 @@ from .result import NO_INTERVAL, FitResult, ParameterFit, Profile, si_unit
 from .uncertainty import (
     MISFIT_P,
     Curvature,
+    GroupMisfit,
     convergence,
     curvature,
     goodness_of_fit,
@@ -131,19 +132,29 @@ def _outside_theory(problem: Problem, valid: np.ndarray) -> dict[str, tuple[int,
     return out
 
 
-def _p_text(t) -> str:
+def _p_text(t: GroupMisfit) -> str:
     """The p-value of a ``GroupMisfit`` in words."""
     if t.dof == 0:
         return "an exactly determined fit must match it: it has no residual freedom"
     return "p < 1e-300" if t.p < 1e-300 else f"p = {t.p:.2g}"
 
 
-def _misfits(problem: Problem, pred: np.ndarray, data: np.ndarray, curv: Curvature, r, J):
-    """Sentences for the warnings of a rejected or unconverged fit: each observation and
+def _misfits(
+    problem: Problem,
+    pred: np.ndarray,
+    data: np.ndarray,
+    curv: Curvature,
+    r: np.ndarray,
+    J: np.ndarray,
+) -> tuple[list[str], list[tuple[GroupMisfit, str, str]]]:
+    """Sentences for the warnings of a rejected or unconverged fit, from the best fit's
+    predictions ``pred`` and the ``data`` [SI] (n_rows,), its ``curv``ature and whitened
+    residuals ``r`` (m,) with their Jacobian ``J`` (m, k): each observation and
     each series channel whose chi^2 at the best fit is improbable under the noise model
     (``group_misfit``: p < ``MISFIT_P``) is "not reproduced", worst first, in the data
     file's units, with its p-value; when the model is rejected and no single one is, the
-    one of smallest p is named as the largest misfit."""
+    one of smallest p is named as the largest misfit. Returns (the sentences, every
+    group's (test, what, how) by increasing p)."""
     _, sigma = problem.data_vector()
     found = []
     for j, d in enumerate(problem.scalars):
