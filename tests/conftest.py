@@ -13,16 +13,21 @@ import pytest
 # defaults instead (checked: it passes so too), `=fast` with the classic emitters without
 # LLVM's expensive passes (half the default compile, the default run time). The library,
 # the CLI and benchmarks/ keep XLA's defaults; a user's own XLA_FLAGS come first and are
-# kept. The tests that run long rather than compile much run in a subprocess at the user's
-# flags (helpers.run_runtime_bound).
-TEST_XLA_FLAGS = {
+# kept. The tests that run long rather than compile much (the NUTS posterior, the coverage
+# study, a profile of the coupled eigenproblem) run in a subprocess with the `fast` flags
+# after the user's (helpers.run_runtime_bound): measured for the posterior, 96 CPU s there
+# against 131 at XLA's defaults and ~230 under `o0` (its run time tripled).
+_FLAGS = {
     "o0": "--xla_cpu_use_fusion_emitters=false --xla_backend_optimization_level=0",
     "fast": "--xla_cpu_use_fusion_emitters=false --xla_llvm_disable_expensive_passes=true",
     "default": "",
-}[os.environ.get("SPINEJAX_TEST_XLA", "o0")]
-# The user's own, kept for the runtime-bound tests' subprocesses (helpers.run_runtime_bound);
-# set by the controller before it appends, inherited unchanged by the xdist workers.
-os.environ.setdefault("SPINEJAX_TEST_USER_XLA_FLAGS", os.environ.get("XLA_FLAGS", ""))
+}
+TEST_XLA_FLAGS = _FLAGS[os.environ.get("SPINEJAX_TEST_XLA", "o0")]
+# The runtime-bound subprocesses' flags (helpers.run_runtime_bound): the user's own and
+# `fast`; set by the controller before it appends, inherited unchanged by the xdist workers.
+os.environ.setdefault(
+    "SPINEJAX_TEST_RUNTIME_XLA_FLAGS", f"{os.environ.get('XLA_FLAGS', '')} {_FLAGS['fast']}".strip()
+)
 if TEST_XLA_FLAGS and TEST_XLA_FLAGS.split()[0] not in os.environ.get("XLA_FLAGS", ""):
     os.environ["XLA_FLAGS"] = f"{os.environ.get('XLA_FLAGS', '')} {TEST_XLA_FLAGS}".strip()
 

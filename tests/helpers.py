@@ -24,11 +24,12 @@ SHORT = sj.SolveOptions(duration=0.01, n_save=6, n_axial=5, n_bending=3)
 
 def run_runtime_bound(*args: str) -> subprocess.CompletedProcess:
     """``python *args`` for work that runs long rather than compiles much (a NUTS posterior,
-    a coverage study), with XLA_FLAGS as the user gave them: without the suite's
-    compile-time flags (tests/conftest.py), under which compiled code runs 1.6-3.5x slower.
+    a coverage study), with the user's XLA_FLAGS and the classic emitters without LLVM's
+    expensive passes instead of the suite's LLVM -O0 (tests/conftest.py), under which
+    compiled code runs 1.6-3.5x slower: half XLA's default compile time at its run time.
     The arithmetic is the same either way (IEEE, no fast-math). Asserts that it succeeded;
     returns the finished process (stdout and stderr as text)."""
-    env = dict(os.environ, XLA_FLAGS=os.environ.get("SPINEJAX_TEST_USER_XLA_FLAGS", ""))
+    env = dict(os.environ, XLA_FLAGS=os.environ["SPINEJAX_TEST_RUNTIME_XLA_FLAGS"])
     proc = subprocess.run(
         [sys.executable, *args], env=env, capture_output=True, text=True, timeout=900
     )

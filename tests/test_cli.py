@@ -632,6 +632,29 @@ def test_configure_environment_keeps_what_the_user_set():
     assert flags[1].startswith("--xla_force_host_platform_device_count=")
 
 
+def test_configure_environment_picks_the_compile_flags_by_command():
+    # The first run of a command compiles its programs: the single solves of simulate and
+    # paper at LLVM -O0 (a quarter of the compile, ~1.6x the run time of tens of ms), the
+    # long-running commands without LLVM's expensive passes (half the compile, the same run
+    # time); a user's own compiler settings win, and no command (the API) adds nothing.
+    assert spinejax_cli.command_of(["--debug", "fit", "c.toml", "--out", "o"]) == "fit"
+    assert spinejax_cli.command_of(["--help"]) is None
+    for command, flag in (
+        ("simulate", "--xla_backend_optimization_level=0"),
+        ("paper", "--xla_backend_optimization_level=0"),
+        ("fit", "--xla_llvm_disable_expensive_passes=true"),
+        ("mc", "--xla_llvm_disable_expensive_passes=true"),
+    ):
+        env: dict[str, str] = {}
+        spinejax_cli.configure_environment(env, command=command)
+        flags = env["XLA_FLAGS"].split()
+        assert flag in flags and "--xla_cpu_use_fusion_emitters=false" in flags, command
+    env = {"XLA_FLAGS": "--xla_backend_optimization_level=3"}
+    spinejax_cli.configure_environment(env, command="simulate")
+    assert env["XLA_FLAGS"].split()[0] == "--xla_backend_optimization_level=3"
+    assert not any("fusion_emitters" in f for f in env["XLA_FLAGS"].split())
+
+
 def test_import_spinejax_leaves_the_environment_alone():
     env = {k: v for k, v in os.environ.items() if k not in ("EQX_ON_ERROR", "XLA_FLAGS")}
     code = (

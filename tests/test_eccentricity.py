@@ -14,6 +14,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from canonical import TINY
 from helpers import finite_difference_jvp, power_balance
 from scipy.integrate import solve_bvp
 
@@ -34,8 +35,9 @@ from spinejax._outputs import _observe
 # one xdist worker runs this file: the few compiled programs are shared by its tests
 pytestmark = pytest.mark.xdist_group("eccentricity")
 
-# test_refinements' small configuration (10 ms, 8 axial / 6 bending modes, 11 saved times).
-SMALL = sj.SolveOptions(duration=0.010, n_save=11, n_axial=8, n_bending=6, rtol=1e-10, atol=1e-12)
+# the suite's canonical configuration (10 ms, 8 axial / 6 bending modes, 11 saved times:
+# tests/canonical.py)
+SMALL = TINY
 # A head/upper-torso mass centre ~3 cm forward of the spine (docs/refinements.md): forward is
 # the concave (anterior) side of the paper's column, so e < 0 in the property's convention (+ on
 # the bow's side). J: a 25 kg head and upper torso with a radius of gyration of ~0.12 m about

@@ -7,13 +7,16 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from canonical import TINY
 
 import spinejax as sj
 from spinejax._packed import assemble_batch
 
-# Light enough for CI, long enough (20 ms at 20 G) for the bending response and the wave
-# reflections to develop: the shared controller's steps differ from each sample's own.
-OPTS = sj.SolveOptions(duration=0.02, n_save=41, n_axial=16, n_bending=8)
+# The canonical configuration (tests/canonical.py: 8 axial / 6 bending modes, 11 saved
+# times) over 20 ms at 20 G, long enough for the bending response and the wave reflections
+# to develop: the shared controller's steps differ from each sample's own. rtol 1e-8, the
+# default: the agreement below is the time integration's error.
+OPTS = TINY.replace(duration=0.02, rtol=1e-8, atol=1e-10)
 CHANNELS = ("max_stress", "base_force", "head_force", "midspan_deflection", "midspan_stress_total")
 
 

@@ -3,6 +3,7 @@ whose answer is +-1.96 sigma), their coverage over noise draws beside the Wald i
 the verdicts in plain words on the cases that show each, validity of the data used, and one
 compiled program per campaign shape."""
 
+import json
 import math
 from pathlib import Path
 
@@ -10,6 +11,7 @@ import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from helpers import run_runtime_bound
 from jaxtyping import Array
 
 import spinejax as sj
@@ -193,21 +195,45 @@ def test_rejected_model_is_said_first_and_marks_every_interval():
     assert res.parameters["E"].to_json()["conditional_on_rejected_model"] is True
 
 
+# The coupled-frequency fit as a script of its own (see the test): argv = repository root,
+# output.
+_COUPLED_SCRIPT = """
+import json, sys
+from pathlib import Path
+
+import jax
+
+import spinejax as sj
+
+# the suite's strict modes (tests/conftest.py)
+jax.config.update("jax_numpy_rank_promotion", "raise")
+jax.config.update("jax_numpy_dtype_promotion", "strict")
+root, out = Path(sys.argv[1]), Path(sys.argv[2])
+prob, opts, _ = sj.load_campaign(root / "fit" / "literature_soft.toml")
+scal = tuple(
+    sj.ScalarData(id=d.id, observable="axial_frequency", value=d.value, sigma=d.sigma)
+    if d.observable == "axial_frequency_rod"
+    else d
+    for d in prob.scalars
+)
+res = sj.fit(prob.replace(scalars=scal), **opts)
+out.write_text(json.dumps({"verdict": res.verdict, "evidence": res.evidence}))
+"""
+
+
 @pytest.mark.verification  # runtime-bound: 14 batches of fits through the coupled eigenproblem
-def test_coupled_frequency_jump_is_detected():
+def test_coupled_frequency_jump_is_detected(tmp_path):
     # The soft camp read with the curved column's coupled resonance: the dominant mode
     # switches as lam_bar varies (2.4 Hz <-> ~14 Hz), so the profile jumps and the fit ends
-    # at a kink. No parameter may be called identifiable; the evidence names the jump.
-    prob, opts = _campaign("literature_soft")
-    scal = tuple(
-        sj.ScalarData(id=d.id, observable="axial_frequency", value=d.value, sigma=d.sigma)
-        if d.observable == "axial_frequency_rod"
-        else d
-        for d in prob.scalars
-    )
-    res = fit(prob.replace(scalars=scal), **opts)
-    assert "identifiable" not in res.verdict.values()
-    assert "not smooth" in res.evidence["lam_bar"]
+    # at a kink. No parameter may be called identifiable; the evidence names the jump. The
+    # fits run long rather than compile much (the eigenproblem and its derivative at every
+    # residual): in their own process at the runtime-bound flags (helpers.run_runtime_bound),
+    # 66 CPU s in-process under the suite's.
+    (tmp_path / "run.py").write_text(_COUPLED_SCRIPT)
+    run_runtime_bound(str(tmp_path / "run.py"), str(ROOT), str(tmp_path / "out.json"))
+    res = json.loads((tmp_path / "out.json").read_text())
+    assert "identifiable" not in res["verdict"].values()
+    assert "not smooth" in res["evidence"]["lam_bar"]
 
 
 def test_levenberg_marquardt_gets_the_jacobian_as_a_matrix():

@@ -14,7 +14,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from helpers import SHORT
+from canonical import TINY
 
 import spinejax as sj
 from spinejax._programs import Program, program_cache
@@ -139,25 +139,22 @@ def test_solves_hold_no_host_callback_under_equinox_default(paper):
     # This process runs equinox's default EQX_ON_ERROR=raise, under which every equinox
     # runtime check is a host callback. diffrax's checks of the save times are traced as
     # NaN-valued ones instead (spinejax._checks: the save times are checked on the host),
-    # so the single, batched, shared-stepping, reverse- and forward-mode solves and the DRI
-    # are programs JAX's persistent compilation cache can store.
+    # so the solves are programs JAX's persistent compilation cache can store. One program
+    # through each of the three places spinejax calls diffrax (the single and per-sample
+    # solves in _tangent, with its forward-sensitivity solve; the shared-stepping batch in
+    # _packed; the DRI), traced, not compiled.
     assert os.environ.get("EQX_ON_ERROR", "raise") == "raise"
     pulse = sj.constant(20.0)
     batch = eqx.tree_at(lambda p: p.E, paper, paper.E * np.linspace(0.9, 1.1, 16))
-    fwd = SHORT.replace(adjoint=sj.ForwardSensitivity())
+    fwd = TINY.replace(adjoint=sj.ForwardSensitivity())
 
-    def final_force(E, options):
-        r = sj.simulate(paper.replace(E=E), pulse, options=options, throw=False)
-        return r.base_force[-1]
+    def final_force(E):
+        return sj.simulate(paper.replace(E=E), pulse, options=fwd, throw=False).base_force[-1]
 
     programs = {
-        "simulate": lambda: sj.simulate(paper, pulse, options=SHORT, throw=False),
-        "per-sample batch": lambda: sj.simulate_batch(
-            batch, pulse, options=SHORT, stepping="per-sample"
-        ),
-        "shared batch": lambda: sj.simulate_batch(batch, pulse, options=SHORT, stepping="shared"),
-        "grad": lambda: jax.grad(final_force)(paper.E, SHORT),
-        "jacfwd": lambda: jax.jacfwd(final_force)(paper.E, fwd),
+        "simulate": lambda: sj.simulate(paper, pulse, options=TINY, throw=False),
+        "forward sensitivity": lambda: jax.jacfwd(final_force)(paper.E),
+        "shared batch": lambda: sj.simulate_batch(batch, pulse, options=TINY, stepping="shared"),
         "dri": lambda: sj.dri(pulse),
     }
     for name, run in programs.items():

@@ -9,6 +9,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from canonical import TINY
 from helpers import finite_difference_jvp, power_balance
 from scipy.optimize import brentq
 
@@ -18,9 +19,9 @@ from spinejax._dynamics import initial_state, rates, split_state, vector_field
 # one xdist worker runs this file: the few compiled programs are shared by its tests
 pytestmark = pytest.mark.xdist_group("refinements")
 
-# Every solve here uses this one small configuration (10 ms, 8 axial / 6 bending modes, 11
-# saved times), so each material model compiles once.
-SMALL = sj.SolveOptions(duration=0.010, n_save=11, n_axial=8, n_bending=6, rtol=1e-10, atol=1e-12)
+# Every solve here uses the suite's canonical configuration (10 ms, 8 axial / 6 bending
+# modes, 11 saved times: tests/canonical.py), so each material model compiles once.
+SMALL = TINY
 # Plausible values (docs/refinements.md): the intervertebral disc's loss tangent is ~0.1-0.2 at
 # 1-10 Hz; a Kelvin-Voigt retardation time of 2 ms gives tan delta = omega tau = 0.15 at the first
 # axial mode (12 Hz), and a standard linear solid relaxing to half its instantaneous modulus

@@ -3,11 +3,14 @@ the peaks table."""
 
 from __future__ import annotations
 
+import contextvars
+import threading
 import time
 from collections.abc import Iterable
 from pathlib import Path
 from typing import Any, TextIO
 
+from .._dri import dri
 from .._errors import OptionError
 from .._forcing import Pulse
 from .._misc import staged_output, write_json
@@ -102,7 +105,17 @@ def run_simulation(
 
     with staged_output(out_dir, OUTPUT_FILES) as tmp:
         say("solving (the first solve of a shape compiles first)")
+        # The summary's DRI is a second program: traced and compiled beside the solve's
+        # compile (XLA compiles without holding the GIL), so a cold start pays the longer of
+        # the two compiles instead of their sum; summarize_run's own call then finds it.
+        # The thread runs in this context (the CLI's program cache is a context variable).
+        ctx = contextvars.copy_context()
+        warm_dri = threading.Thread(
+            target=ctx.run, args=(_warm_dri, pulse, options.t_end), daemon=True
+        )
+        warm_dri.start()
         resp = simulate(props, pulse, options=options.replace(fields=figures or options.fields))
+        warm_dri.join()
         say("solved; writing")
         summary = summarize_run(resp, props, pulse, units=units, settings=record)
         files = ["timeseries.csv", "summary.json"] + (["response.png"] if figures else [])
@@ -122,6 +135,15 @@ def run_simulation(
     say("done")
     print_to(echo, format_peaks(summary) + f"\nwrote {out_dir}/ ({', '.join(files)})")
     return resp, summary
+
+
+def _warm_dri(pulse: Pulse, duration: float) -> None:
+    """Compile (or load) the DRI's program for ``pulse``; a failure is left to the summary's
+    own call, which reports it."""
+    try:
+        dri(pulse, duration=duration)
+    except Exception:  # noqa: BLE001
+        pass
 
 
 def _peak_line(label: str, e: dict[str, Any]) -> str:
