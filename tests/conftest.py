@@ -117,27 +117,27 @@ def uq_small():
 # `--dist loadfile` hands whole files to the workers in collection order, and a file handed
 # out last can leave the other worker idle for minutes (measured: 113 s of 1310 on two
 # workers). Handing out the longest files first (longest first is the classic
-# list-scheduling rule) shortens the tail. The order inside a file is kept. Seconds each
-# file took in a full run on the 2-core CI VM (2 workers, 2026-12-17: 1,294 s of test time
-# in 774 s of wall time), with the posterior and coverage tests in their subprocesses.
+# list-scheduling rule) shortens the tail. The order inside a file is kept. CPU seconds each
+# file took in a full run on the 2-core VM (both tiers, 2026-12-23, benchmarks/compile_log.py:
+# the tests' own and their subprocesses'); the fast tier keeps the same order.
 _LONGEST_FIRST = (
-    "test_fit.py",  # 216
-    "test_posterior.py",  # 137
-    "test_reference_fd.py",  # 103
-    "test_notebooks.py",  # 98
-    "test_model_gradients.py",  # 89
-    "test_stress.py",  # 74
-    "test_cli.py",  # 74
-    "test_uq.py",  # 62
-    "test_model_dynamics.py",  # 48
+    "test_fit.py",  # 147
+    "test_posterior.py",  # 125
+    "test_model_gradients.py",  # 95
+    "test_stress.py",  # 66
+    "test_notebooks.py",  # 66
+    "test_profiles.py",  # 60
+    "test_uq.py",  # 58
+    "test_cli.py",  # 54
+    "test_model_dynamics.py",  # 49
+    "test_tangent.py",  # 47
     "test_refinements.py",  # 47
-    "test_tangent.py",  # 46
-    "test_profiles.py",  # 41
-    "test_programs.py",  # 37 alone (-n 0), added after the run
-    "test_exact.py",  # 40
-    "test_packed.py",  # 39
-    "test_seat.py",  # 33
-    "test_eccentricity.py",  # 25
+    "test_exact.py",  # 46
+    "test_seat.py",  # 36
+    "test_programs.py",  # 33
+    "test_packed.py",  # 30
+    "test_eccentricity.py",  # 22
+    "test_reference_fd.py",  # 20
 )
 
 
