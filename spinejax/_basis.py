@@ -49,6 +49,9 @@ def _newton_roots(lam_bar, k, iters):
     return eps
 
 
+# jitted: outside a trace (a property table's frequency, the CLI's summary) its ~12
+# elementwise steps would each compile a program of their own
+@functools.partial(jax.jit, static_argnums=1)
 def axial_roots(lam_bar: Float[Array, ""], n: int) -> Float[Array, " n"]:
     """The first ``n`` roots of beta tan beta = 1/lam_bar, beta_k in ((k-1) pi, (k-1/2) pi).
 

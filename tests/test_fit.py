@@ -1,7 +1,6 @@
 """Identification: observables, fits of the literature camps, identifiability verdicts,
 synthetic recovery from independent finite-difference data, coverage, bad campaigns."""
 
-import dataclasses
 import json
 import math
 from pathlib import Path
@@ -87,62 +86,13 @@ def test_soft_camp_is_exactly_determined():
         assert res.verdict[n] == "identifiable"
 
 
-@pytest.fixture(scope="module")
-def drop():
-    prob, opts = _campaign("synthetic_drop", n_axial=8, n_bending=4)
-    meta = json.loads((ROOT / "data" / "synthetic_drop_truth.json").read_text())
-    return prob, opts, meta
-
-
-@pytest.mark.verification  # fits through the drop campaign's solves
-def test_synthetic_recovery_from_finite_difference_data(drop):
-    # Data made by the independent FD solver (no inverse crime) plus 2 % noise; 8 axial and 4
-    # bending modes differ from the FD data by < 0.1 sigma. The truth must lie inside the
-    # reported 95 % profile intervals, and the fit must pass its own chi2 test.
-    prob, opts, meta = drop
-    res = fit(prob, multistart=2, profile_points=9)
-    assert res.converged and res.consistent
-    for n, truth in meta["truth_si"].items():
-        lo, hi = res.profile95[n]
-        assert lo is not None and hi is not None
-        assert lo <= truth <= hi, (n, lo, truth, hi)
-        assert res.verdict[n] == "identifiable"
-
-
-@pytest.mark.verification  # fits through the drop campaign's solves
-def test_fit_counts_and_drops_data_outside_the_theory(drop):
-    # The drop campaign's shape (so the fit reuses the compiled program of the recovery fit)
-    # with its data made by the model itself at 25 G instead of 10 G: the column leaves the
-    # moderate-rotation theory (slope > 0.5 rad) at 24.5 ms of the 30 ms record. The fit
-    # must count the points past it, warn, and with valid_only refit without them,
-    # recovering the truth (noise-free data of the same model: the point is the bookkeeping).
-    prob, _, meta = drop
-    s = prob.series[0]
-    truth = meta["truth_si"]
-    pulse = sj.half_sine(25.0, 30.0)
-    r = sj.simulate(prob.base.replace(**truth), pulse, options=prob.options, ts=s.times)
-    bad = ~np.asarray(r.valid)
-    assert 10 <= bad.sum() <= 14 and bad[-1] and not bad[0]
-    t_out = float(np.asarray(s.times)[bad][0])
-    series = dataclasses.replace(
-        s, pulse=pulse, channels={c: np.asarray(getattr(r, c)) for c in s.channels}
-    )
-    hot = prob.replace(series=(series,))
-    n_bad = int(bad.sum()) * len(s.channels)
-    res = fit(hot, multistart=2, profile=False)
-    assert res.outside_theory[s.id] == (n_bad, t_out)
-    assert any("outside the moderate-rotation theory" in w for w in res.warnings)
-    assert res.to_json()["outside_theory"][s.id]["points"] == n_bad
-    kept = fit(hot, multistart=2, profile=False, valid_only=True)
-    assert kept.dropped == {s.id: n_bad} and kept.problem.n_data == hot.n_data - n_bad
-    assert kept.outside_theory[s.id] == (0, None)
-    for n, v in truth.items():
-        assert math.isclose(kept.estimate[n], v, rel_tol=1e-6), n
-
-
-# The coverage study as a script of its own (see the test): argv = repository root, output.
-_COVERAGE_SCRIPT = """
-import json, sys
+# The drop campaign's fits as a script of their own (the tests below read its output): the
+# recovery from the FD data, the bookkeeping of data outside the theory, and the coverage
+# study. They run long rather than compile much, and through one compiled program (one
+# campaign shape): in their own process at the runtime-bound flags (helpers.
+# run_runtime_bound), traced and compiled once for the three. argv = repository root, output.
+_DROP_SCRIPT = """
+import dataclasses, json, sys
 from pathlib import Path
 
 import jax
@@ -154,32 +104,104 @@ import spinejax as sj
 jax.config.update("jax_numpy_rank_promotion", "raise")
 jax.config.update("jax_numpy_dtype_promotion", "strict")
 root, out = Path(sys.argv[1]), Path(sys.argv[2])
+# 8 axial and 4 bending modes differ from the FD data by < 0.1 sigma
 prob, _, _ = sj.load_campaign(root / "fit" / "synthetic_drop.toml")
-prob = prob.replace(n_axial=8, n_bending=4)  # as the drop fixture
+prob = prob.replace(n_axial=8, n_bending=4)
 meta = json.loads((root / "data" / "synthetic_drop_truth.json").read_text())
+truth = meta["truth_si"]
+
+rec = sj.fit(prob, multistart=2, profile_points=9)
+recovery = dict(
+    converged=bool(rec.converged), consistent=bool(rec.consistent), profile95=rec.profile95,
+    verdict=rec.verdict,
+)
+
+s = prob.series[0]
+pulse = sj.half_sine(25.0, 30.0)
+r = sj.simulate(prob.base.replace(**truth), pulse, options=prob.options, ts=s.times)
+bad = ~np.asarray(r.valid)
+series = dataclasses.replace(
+    s, pulse=pulse, channels={c: np.asarray(getattr(r, c)) for c in s.channels}
+)
+hot = prob.replace(series=(series,))
+res = sj.fit(hot, multistart=2, profile=False)
+kept = sj.fit(hot, multistart=2, profile=False, valid_only=True)
+outside = dict(
+    series=s.id, channels=len(s.channels), bad=int(bad.sum()), bad_first=bool(bad[0]),
+    bad_last=bool(bad[-1]), t_out=float(np.asarray(s.times)[bad][0]),
+    outside_theory=res.outside_theory[s.id], warnings=res.warnings,
+    json_points=int(res.to_json()["outside_theory"][s.id]["points"]),
+    dropped={k: int(v) for k, v in kept.dropped.items()},
+    kept_n_data=int(kept.problem.n_data), hot_n_data=int(hot.n_data),
+    kept_outside=kept.outside_theory[s.id], kept_estimate=kept.estimate,
+)
+
 clean = sj.read_series(
     root / "data" / "synthetic_drop_clean.csv", meta["sigma"], meta["pulse"], meta["gz"]
 )
 vec = np.concatenate([clean.channels[ch] for ch in prob.series[0].channels])
-res = sj.coverage_study(
-    prob, meta["truth_si"], vec, n_draws=100, seed=3, profile=False, chunk=2, max_steps=200
+cov = sj.coverage_study(
+    prob, truth, vec, n_draws=100, seed=3, profile=False, chunk=2, max_steps=200
 )
-out.write_text(json.dumps(res.to_json()))
+out.write_text(json.dumps(dict(recovery=recovery, outside=outside, coverage=cov.to_json())))
 """
 
 
+@pytest.fixture(scope="module")
+def drop_studies(tmp_path_factory):
+    """The output of ``_DROP_SCRIPT``, and the truth (data/synthetic_drop_truth.json)."""
+    tmp = tmp_path_factory.mktemp("drop")
+    (tmp / "run.py").write_text(_DROP_SCRIPT)
+    run_runtime_bound(str(tmp / "run.py"), str(ROOT), str(tmp / "out.json"))
+    meta = json.loads((ROOT / "data" / "synthetic_drop_truth.json").read_text())
+    return json.loads((tmp / "out.json").read_text()), meta["truth_si"]
+
+
+@pytest.mark.verification  # fits through the drop campaign's solves
+def test_synthetic_recovery_from_finite_difference_data(drop_studies):
+    # Data made by the independent FD solver (no inverse crime) plus 2 % noise; 8 axial and 4
+    # bending modes differ from the FD data by < 0.1 sigma. The truth must lie inside the
+    # reported 95 % profile intervals, and the fit must pass its own chi2 test.
+    out, truth = drop_studies
+    res = out["recovery"]
+    assert res["converged"] and res["consistent"]
+    for n, t in truth.items():
+        lo, hi = res["profile95"][n]
+        assert lo is not None and hi is not None
+        assert lo <= t <= hi, (n, lo, t, hi)
+        assert res["verdict"][n] == "identifiable"
+
+
+@pytest.mark.verification  # fits through the drop campaign's solves
+def test_fit_counts_and_drops_data_outside_the_theory(drop_studies):
+    # The drop campaign's shape (so the fit reuses the compiled program of the recovery fit)
+    # with its data made by the model itself at 25 G instead of 10 G: the column leaves the
+    # moderate-rotation theory (slope > 0.5 rad) at 24.5 ms of the 30 ms record. The fit
+    # must count the points past it, warn, and with valid_only refit without them,
+    # recovering the truth (noise-free data of the same model: the point is the bookkeeping).
+    out, truth = drop_studies
+    o = out["outside"]
+    assert 10 <= o["bad"] <= 14 and o["bad_last"] and not o["bad_first"]
+    n_bad = o["bad"] * o["channels"]
+    assert o["outside_theory"] == [n_bad, o["t_out"]]
+    assert any("outside the moderate-rotation theory" in w for w in o["warnings"])
+    assert o["json_points"] == n_bad
+    assert o["dropped"] == {o["series"]: n_bad} and o["kept_n_data"] == o["hot_n_data"] - n_bad
+    assert o["kept_outside"] == [0, None]
+    for n, v in truth.items():
+        assert math.isclose(o["kept_estimate"][n], v, rel_tol=1e-6), n
+
+
 @pytest.mark.verification  # coverage: 100 refits
-def test_interval_coverage_over_noise_draws(tmp_path):
+def test_interval_coverage_over_noise_draws(drop_studies):
     # 100 vmapped noise draws on the noise-free FD data: the 95 % Wald intervals must cover
     # the truth at the nominal rate within 3 Monte Carlo standard errors (sqrt(.95 .05 / 100)
     # = 0.022). Measured: E 0.94, lam_bar 0.98, Y0 0.96. (The profile intervals' coverage is
     # tested on a closed-form problem in test_profiles.py: here it would cost 6 located ends
-    # per draw, ~15x this test.) 100 refits are runtime-bound: the study runs in its own
-    # process at XLA's default compile flags, 77 s against 194 s in-process under the
-    # suite's, alone on the CI VM (helpers.run_runtime_bound).
-    (tmp_path / "run.py").write_text(_COVERAGE_SCRIPT)
-    run_runtime_bound(str(tmp_path / "run.py"), str(ROOT), str(tmp_path / "out.json"))
-    out = json.loads((tmp_path / "out.json").read_text())
+    # per draw, ~15x this test.) 100 refits are runtime-bound: the study runs in the drop
+    # campaign's own process (_DROP_SCRIPT), 51 CPU s there against 194 s in-process under
+    # the suite's flags.
+    out = drop_studies[0]["coverage"]
     print(json.dumps(out, indent=1))
     assert out["n_draws"] == 100 and out["n_converged"] >= 95
     for n, rec in out["parameters"].items():
