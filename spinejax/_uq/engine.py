@@ -3,6 +3,8 @@ table of a batch's inputs, outputs and diagnostics."""
 
 from __future__ import annotations
 
+import concurrent.futures
+import contextvars
 import functools
 from typing import Any
 
@@ -216,8 +218,13 @@ def evaluate_samples(
     engine = engine or Engine(spec.model)
     props, forcing, strength = spec.columns(x)
     spec.check_samples(props)
-    out = engine(props, forcing, spec.unit_pulse, pad_to=pad_to)
-    out["dri"] = dri_values(spec, forcing)
+    # The DRI (its own program) beside the solves: on a cold start its trace and compile
+    # overlap theirs (XLA compiles without holding the GIL). The thread runs in this
+    # context (the CLI's program cache is a context variable).
+    with concurrent.futures.ThreadPoolExecutor(1) as pool:
+        dri_out = pool.submit(contextvars.copy_context().run, dri_values, spec, forcing)
+        out = engine(props, forcing, spec.unit_pulse, pad_to=pad_to)
+        out["dri"] = dri_out.result()
     for name in [k for k in out if k.startswith("censored_")]:
         if name[len("censored_") :] not in spec.outputs:
             out.pop(name)
