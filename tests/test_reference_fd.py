@@ -178,7 +178,6 @@ def _impulse(F):
     return np.concatenate([[0.0], np.cumsum(0.5 * (F[1:] + F[:-1]) * np.diff(TSP))])
 
 
-@pytest.mark.verification  # grid convergence at 64-256 cells
 def _paper_levels(supports):
     """The paper's 20 G case (helpers' constants: A20X, TSP) on the unsplit scheme at 64,
     128 and 256 cells, read from tests/data (helpers.paper_fd checks each against the FD
@@ -186,6 +185,7 @@ def _paper_levels(supports):
     return {n: dict(paper_fd(supports, n, 1, False)) for n in (64, 128, 256)}
 
 
+@pytest.mark.verification  # grid convergence at 64-256 cells
 def test_grid_convergence_paper_case_pinned():
     runs = _paper_levels("pinned")
     for key in ("midspan_deflection", "head_displacement", "max_slope", "base_force"):
