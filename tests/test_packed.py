@@ -29,7 +29,9 @@ def test_shared_stepping_matches_per_sample_solves(paper):
     # Each sample alone is integrated to rtol 1e-8 (time-integration error ~1e-6 of peak,
     # README); one controller over the batch takes steps no coarser than the worst sample
     # needs, so the two agree to that error: 2e-5 of each channel's peak is the bar (measured
-    # 6e-7 for the stress). Properties spread by +-20 %, lam_bar included (per-sample axial
+    # 1.9e-8 for the stress, 1.0e-7 for the head force, 38 shared steps against each sample's
+    # 29-38; 6e-7 for the stress at 16 / 8 modes and 41 saves, the settings before the
+    # canonical ones). Properties spread by +-20 %, lam_bar included (per-sample axial
     # matrices).
     batch = _batch(paper, [0.8, 1.0, 1.2, 0.9])
     pulse = sj.constant(20.0)
