@@ -13,16 +13,21 @@ import pytest
 # defaults instead (checked: it passes so too), `=fast` with the classic emitters without
 # LLVM's expensive passes (half the default compile, the default run time). The library,
 # the CLI and benchmarks/ keep XLA's defaults; a user's own XLA_FLAGS come first and are
-# kept. The tests that run long rather than compile much run in a subprocess at the user's
-# flags (helpers.run_runtime_bound).
-TEST_XLA_FLAGS = {
+# kept. The tests that run long rather than compile much (the NUTS posterior, the coverage
+# study, a profile of the coupled eigenproblem) run in a subprocess with the `fast` flags
+# after the user's (helpers.run_runtime_bound): measured for the posterior, 96 CPU s there
+# against 131 at XLA's defaults and ~230 under `o0` (its run time tripled).
+_FLAGS = {
     "o0": "--xla_cpu_use_fusion_emitters=false --xla_backend_optimization_level=0",
     "fast": "--xla_cpu_use_fusion_emitters=false --xla_llvm_disable_expensive_passes=true",
     "default": "",
-}[os.environ.get("SPINEJAX_TEST_XLA", "o0")]
-# The user's own, kept for the runtime-bound tests' subprocesses (helpers.run_runtime_bound);
-# set by the controller before it appends, inherited unchanged by the xdist workers.
-os.environ.setdefault("SPINEJAX_TEST_USER_XLA_FLAGS", os.environ.get("XLA_FLAGS", ""))
+}
+TEST_XLA_FLAGS = _FLAGS[os.environ.get("SPINEJAX_TEST_XLA", "o0")]
+# The runtime-bound subprocesses' flags (helpers.run_runtime_bound): the user's own and
+# `fast`; set by the controller before it appends, inherited unchanged by the xdist workers.
+os.environ.setdefault(
+    "SPINEJAX_TEST_RUNTIME_XLA_FLAGS", f"{os.environ.get('XLA_FLAGS', '')} {_FLAGS['fast']}".strip()
+)
 if TEST_XLA_FLAGS and TEST_XLA_FLAGS.split()[0] not in os.environ.get("XLA_FLAGS", ""):
     os.environ["XLA_FLAGS"] = f"{os.environ.get('XLA_FLAGS', '')} {TEST_XLA_FLAGS}".strip()
 
@@ -112,28 +117,28 @@ def uq_small():
 # `--dist loadfile` hands whole files to the workers in collection order, and a file handed
 # out last can leave the other worker idle for minutes (measured: 113 s of 1310 on two
 # workers). Handing out the longest files first (longest first is the classic
-# list-scheduling rule) shortens the tail. The order inside a file is kept. Seconds each
-# file took in a full run on the 2-core CI VM (2 workers, 2026-12-17: 1,294 s of test time
-# in 774 s of wall time), with the posterior and coverage tests in their subprocesses.
+# list-scheduling rule) shortens the tail. The order inside a file is kept. CPU seconds each
+# file took in a full run on the 2-core VM (both tiers, 2026-12-23, benchmarks/compile_log.py:
+# the tests' own and their subprocesses'); the fast tier keeps the same order.
 _LONGEST_FIRST = (
-    "test_fit.py",  # 216
-    "test_posterior.py",  # 137
-    "test_reference_fd.py",  # 103
-    "test_notebooks.py",  # 98
-    "test_model_gradients.py",  # 89
-    "test_stress.py",  # 74
-    "test_cli.py",  # 74
-    "test_interrupts.py",  # 68 alone (-n 0) on the shared dev VM, added after the run
-    "test_uq.py",  # 62
-    "test_model_dynamics.py",  # 48
+    "test_fit.py",  # 147
+    "test_posterior.py",  # 125
+    "test_model_gradients.py",  # 95
+    "test_stress.py",  # 66
+    "test_notebooks.py",  # 66
+    "test_profiles.py",  # 60
+    "test_uq.py",  # 58
+    "test_cli.py",  # 54
+    "test_interrupts.py",  # 68 alone (-n 0) on the shared dev VM, not in the measured run
+    "test_model_dynamics.py",  # 49
+    "test_tangent.py",  # 47
     "test_refinements.py",  # 47
-    "test_tangent.py",  # 46
-    "test_profiles.py",  # 41
-    "test_programs.py",  # 37 alone (-n 0), added after the run
-    "test_exact.py",  # 40
-    "test_packed.py",  # 39
-    "test_seat.py",  # 33
-    "test_eccentricity.py",  # 25
+    "test_exact.py",  # 46
+    "test_seat.py",  # 36
+    "test_programs.py",  # 33
+    "test_packed.py",  # 30
+    "test_eccentricity.py",  # 22
+    "test_reference_fd.py",  # 20
 )
 
 

@@ -3,6 +3,7 @@ whose answer is +-1.96 sigma), their coverage over noise draws beside the Wald i
 the verdicts in plain words on the cases that show each, validity of the data used, and one
 compiled program per campaign shape."""
 
+import json
 import math
 from pathlib import Path
 
@@ -10,6 +11,7 @@ import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from helpers import run_runtime_bound
 from jaxtyping import Array
 
 import spinejax as sj
@@ -165,13 +167,20 @@ def _reported_as_the_rules_say(res, capsys):
     from spinejax._cli.fit import print_table
 
     print_table(res)
-    rows = {line.split()[0]: line for line in capsys.readouterr().out.splitlines() if line}
-    for n, p in res.parameters.items():
-        doc = p.to_json()
+    docs = {n: p.to_json() for n, p in res.parameters.items()}
+    profiled = {n: bool(p.profile.values) for n, p in res.parameters.items()}
+    _check_reported(docs, profiled, capsys.readouterr().out)
+
+
+def _check_reported(docs: dict, profiled: dict, table: str) -> None:
+    """``_reported_as_the_rules_say`` on each parameter's result.json entry, whether it was
+    profiled, and the terminal table's text."""
+    rows = {line.split()[0]: line for line in table.splitlines() if line}
+    for n, doc in docs.items():
         label = doc["verdict"]
         assert label in sj.VERDICT_RULES
         hidden = label in ("at a bound", "structurally non-identifiable", "undetermined")
-        ends = doc["profile_95"] if p.profile.values else doc["wald_95"]
+        ends = doc["profile_95"] if profiled[n] else doc["wald_95"]
         if hidden:
             assert doc["standard_error"] is None and doc["wald_95"] == [None, None], n
             assert doc["profile_95"] == [None, None]
@@ -226,28 +235,64 @@ def test_rejected_model_is_said_first_and_marks_every_interval(capsys):
     assert res.parameters["E"].to_json()["conditional_on_rejected_model"] is True
 
 
+# The coupled-frequency fit as a script of its own (see the test): argv = repository root,
+# output.
+_COUPLED_SCRIPT = """
+import contextlib, io, json, sys
+from pathlib import Path
+
+import jax
+
+import spinejax as sj
+from spinejax._cli.fit import print_table
+
+# the suite's strict modes (tests/conftest.py)
+jax.config.update("jax_numpy_rank_promotion", "raise")
+jax.config.update("jax_numpy_dtype_promotion", "strict")
+root, out = Path(sys.argv[1]), Path(sys.argv[2])
+prob, opts, _ = sj.load_campaign(root / "fit" / "literature_soft.toml")
+scal = tuple(
+    sj.ScalarData(id=d.id, observable="axial_frequency", value=d.value, sigma=d.sigma)
+    if d.observable == "axial_frequency_rod"
+    else d
+    for d in prob.scalars
+)
+res = sj.fit(prob.replace(scalars=scal), **opts)
+table = io.StringIO()
+with contextlib.redirect_stdout(table):
+    print_table(res)
+doc = dict(
+    verdict=res.verdict,
+    evidence=res.evidence,
+    warnings=res.warnings,
+    parameters={n: p.to_json() for n, p in res.parameters.items()},
+    profiled={n: bool(p.profile.values) for n, p in res.parameters.items()},
+    table=table.getvalue(),
+)
+out.write_text(json.dumps(doc))
+"""
+
+
 @pytest.mark.verification  # runtime-bound: 14 batches of fits through the coupled eigenproblem
-def test_coupled_frequency_jump_is_detected(capsys):
+def test_coupled_frequency_jump_is_detected(tmp_path):
     # The soft camp read with the curved column's coupled resonance: the dominant mode
     # switches as lam_bar varies (2.4 Hz <-> ~14 Hz), so the profile jumps and the fit ends
-    # at a kink. No parameter may be called identifiable; the evidence names the jump.
-    prob, opts = _campaign("literature_soft")
-    scal = tuple(
-        sj.ScalarData(id=d.id, observable="axial_frequency", value=d.value, sigma=d.sigma)
-        if d.observable == "axial_frequency_rod"
-        else d
-        for d in prob.scalars
-    )
-    res = fit(prob.replace(scalars=scal), **opts)
-    assert "identifiable" not in res.verdict.values()
-    assert "not smooth" in res.evidence["lam_bar"]
-    _reported_as_the_rules_say(res, capsys)
-    # undetermined: no standard error or interval beside "no interval can be trusted"
+    # at a kink. No parameter may be called identifiable; the evidence names the jump, no
+    # standard error or interval stands beside "undetermined", and the warnings name the
+    # way out. The fits run long rather than compile much (the eigenproblem and its
+    # derivative at every residual): in their own process at the runtime-bound flags
+    # (helpers.run_runtime_bound), 66 CPU s in-process under the suite's.
+    (tmp_path / "run.py").write_text(_COUPLED_SCRIPT)
+    run_runtime_bound(str(tmp_path / "run.py"), str(ROOT), str(tmp_path / "out.json"))
+    res = json.loads((tmp_path / "out.json").read_text())
+    assert "identifiable" not in res["verdict"].values()
+    assert "not smooth" in res["evidence"]["lam_bar"]
+    _check_reported(res["parameters"], res["profiled"], res["table"])
     assert all(
-        p.standard_error is None and p.profile.interval == (None, None)
-        for p in res.parameters.values()
+        p["standard_error"] is None and p["profile_95"] == [None, None]
+        for p in res["parameters"].values()
     )
-    assert any(FIX in w for w in res.warnings)  # and the way out is named
+    assert any(FIX in w for w in res["warnings"])
 
 
 FIX = 'observable_map = { axial_frequency = "axial_frequency_rod" }'
