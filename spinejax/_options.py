@@ -23,8 +23,9 @@ import numpy as np
 from jaxtyping import Array, Float
 
 from ._basis import SUPPORTS
-from ._errors import OptionError
+from ._errors import OptionError, PropertyError
 from ._model import KINEMATICS, SEATS, VISCOELASTIC, ModelConfig
+from ._properties import Properties, property_unit
 from ._units import to_si
 
 # Solvers by name; a diffrax solver object is accepted as it is.
@@ -414,3 +415,55 @@ def options_from_args(args: Any, names: Iterable[str], base: SolveOptions | None
             continue
         kw[name] = v * 1e-3 if _FIELDS[name].metadata["kind"] == "time" else v
     return (base or SolveOptions()).replace(**kw)
+
+
+#: Properties the exact-kinematics chain (``_exact``) does not model: they must be 0 there.
+EXACT_ZERO = (
+    "zeta_axial",
+    "zeta_bending",
+    "rotary_inertia",
+    "head_offset",
+    "head_inertia",
+    "restraint_stiffness",
+    "restraint_damping",
+)
+
+
+def check_for_model(
+    props: Properties, *, viscoelastic: str, seat: str, kinematics: str = "moderate"
+) -> None:
+    """The checks that depend on the model options (``validate`` holds the rest):
+    viscoelastic='sls' needs a positive relaxation time ``sls_tau``; seat='cushion' needs a
+    positive cushion stiffness (without one the base is not supported) and a positive base
+    mass (without one the base's effective mass is only the truncated axial modes' residual,
+    which tends to 0 as modes are added: a stiff system, docs/refinements.md);
+    kinematics='exact' needs the refinements of the modal model off (``EXACT_ZERO``).
+    Skipped for traced values."""
+    if kinematics == "exact":
+        for name in EXACT_ZERO:
+            v = getattr(props, name)
+            if not isinstance(v, jax.core.Tracer) and np.any(np.asarray(v) != 0):
+                got = np.asarray(v)[np.flatnonzero(np.asarray(v) != 0)[0]] if np.ndim(v) else v
+                raise PropertyError(
+                    f"{name}: got {float(got):.6g} {property_unit(name)} with kinematics='exact', "
+                    "expected 0 (the exact-kinematics chain is the paper's undamped elastic "
+                    "column; docs/refinements.md, Exact kinematics)"
+                )
+    need = []
+    if viscoelastic == "sls":
+        need.append(("sls_tau", "s", "viscoelastic='sls'", "docs/refinements.md, SLS"))
+    if seat == "cushion":
+        where = "docs/refinements.md, Seat cushion"
+        need += [
+            ("cushion_stiffness", "N/m", "seat='cushion'", where),
+            ("base_mass", "kg", "seat='cushion'", where),
+        ]
+    for name, unit, option, where in need:
+        v = getattr(props, name)
+        if isinstance(v, jax.core.Tracer):
+            continue
+        if not np.all(np.asarray(v) > 0):
+            raise PropertyError(
+                f"{name}: got {np.min(np.asarray(v)):.6g} {unit}, expected a positive value "
+                f"with {option} ({where})"
+            )

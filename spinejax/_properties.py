@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from typing import Any
 
 import equinox as eqx
@@ -17,7 +18,19 @@ from ._basis import axial_roots
 from ._errors import PropertyError, UnitError
 from ._units import from_text, in_user_unit, to_si
 
-_asarray = jnp.asarray
+
+def _si(name: str) -> Callable[[Any], Array]:
+    """The converter of property field ``name``: arrays and numbers are SI (what jit, grad
+    and vmap pass); a unit string (``'7428 psi'``) or a pint Quantity is converted to SI
+    for the field's unit kind."""
+
+    def convert(v: Any) -> Array:
+        if isinstance(v, str) or hasattr(v, "magnitude"):
+            return jnp.asarray(to_si(v, name, PROPERTY_FIELDS[name][0]))
+        return jnp.asarray(v)
+
+    return convert
+
 
 #: The properties of the column: name -> (unit kind, description), in field order; the
 #: unit kind is what a quantity given for it must convert to (``to_si``), e.g. 'pressure'.
@@ -143,28 +156,59 @@ class Properties(eqx.Module):
     force A E, acceleration c^2/r; L = L-bar/r, lambda = M/(mu A r) = lam_bar L.
     """
 
-    E: Float[Array, ""] = eqx.field(converter=_asarray)
-    A: Float[Array, ""] = eqx.field(converter=_asarray)
-    r: Float[Array, ""] = eqx.field(converter=_asarray)
-    L: Float[Array, ""] = eqx.field(converter=_asarray)
-    Y0: Float[Array, ""] = eqx.field(converter=_asarray)
-    M: Float[Array, ""] = eqx.field(converter=_asarray)
-    lam_bar: Float[Array, ""] = eqx.field(converter=_asarray)
-    d: Float[Array, ""] = eqx.field(converter=_asarray)
-    zeta_axial: Float[Array, ""] = eqx.field(converter=_asarray, default=0.0)
-    zeta_bending: Float[Array, ""] = eqx.field(converter=_asarray, default=0.0)
-    rotary_inertia: Float[Array, ""] = eqx.field(converter=_asarray, default=0.0)
-    kv_tau: Float[Array, ""] = eqx.field(converter=_asarray, default=0.0)
-    sls_tau: Float[Array, ""] = eqx.field(converter=_asarray, default=0.0)
-    sls_ratio: Float[Array, ""] = eqx.field(converter=_asarray, default=1.0)
-    head_offset: Float[Array, ""] = eqx.field(converter=_asarray, default=0.0)
-    head_inertia: Float[Array, ""] = eqx.field(converter=_asarray, default=0.0)
-    restraint_stiffness: Float[Array, ""] = eqx.field(converter=_asarray, default=0.0)
-    restraint_damping: Float[Array, ""] = eqx.field(converter=_asarray, default=0.0)
-    cushion_stiffness: Float[Array, ""] = eqx.field(converter=_asarray, default=0.0)
-    cushion_damping: Float[Array, ""] = eqx.field(converter=_asarray, default=0.0)
-    base_mass: Float[Array, ""] = eqx.field(converter=_asarray, default=0.0)
-    cushion_stroke: Float[Array, ""] = eqx.field(converter=_asarray, default=0.05)
+    E: Float[Array, ""] = eqx.field(converter=_si("E"))
+    A: Float[Array, ""] = eqx.field(converter=_si("A"))
+    r: Float[Array, ""] = eqx.field(converter=_si("r"))
+    L: Float[Array, ""] = eqx.field(converter=_si("L"))
+    Y0: Float[Array, ""] = eqx.field(converter=_si("Y0"))
+    M: Float[Array, ""] = eqx.field(converter=_si("M"))
+    lam_bar: Float[Array, ""] = eqx.field(converter=_si("lam_bar"))
+    d: Float[Array, ""] = eqx.field(converter=_si("d"))
+    zeta_axial: Float[Array, ""] = eqx.field(converter=_si("zeta_axial"), default=0.0)
+    zeta_bending: Float[Array, ""] = eqx.field(converter=_si("zeta_bending"), default=0.0)
+    rotary_inertia: Float[Array, ""] = eqx.field(converter=_si("rotary_inertia"), default=0.0)
+    kv_tau: Float[Array, ""] = eqx.field(converter=_si("kv_tau"), default=0.0)
+    sls_tau: Float[Array, ""] = eqx.field(converter=_si("sls_tau"), default=0.0)
+    sls_ratio: Float[Array, ""] = eqx.field(converter=_si("sls_ratio"), default=1.0)
+    head_offset: Float[Array, ""] = eqx.field(converter=_si("head_offset"), default=0.0)
+    head_inertia: Float[Array, ""] = eqx.field(converter=_si("head_inertia"), default=0.0)
+    restraint_stiffness: Float[Array, ""] = eqx.field(
+        converter=_si("restraint_stiffness"), default=0.0
+    )
+    restraint_damping: Float[Array, ""] = eqx.field(converter=_si("restraint_damping"), default=0.0)
+    cushion_stiffness: Float[Array, ""] = eqx.field(converter=_si("cushion_stiffness"), default=0.0)
+    cushion_damping: Float[Array, ""] = eqx.field(converter=_si("cushion_damping"), default=0.0)
+    base_mass: Float[Array, ""] = eqx.field(converter=_si("base_mass"), default=0.0)
+    cushion_stroke: Float[Array, ""] = eqx.field(converter=_si("cushion_stroke"), default=0.05)
+
+    def __repr__(self) -> str:
+        # values, not equinox's array shapes: the column's eight constants, then the
+        # refinements that are set (non-default)
+        parts = []
+        for f in dataclasses.fields(self):
+            v = getattr(self, f.name)
+            if isinstance(v, jax.core.Tracer):
+                parts.append(f"{f.name}=traced{list(np.shape(v))}")
+                continue
+            if not hasattr(v, "shape") and not isinstance(v, float | int):
+                parts.append(f"{f.name}={v!r}")  # a pytree's other half (None, a spec, ...)
+                continue
+            if np.ndim(v):
+                a = np.asarray(v, dtype=float)
+                shown = f"{a.min():.6g}..{a.max():.6g}{property_unit(f.name)}"
+                parts.append(f"{f.name}=[{shown}]{list(a.shape)}")
+                continue
+            x = float(v)
+            if f.default is not dataclasses.MISSING and x == f.default:
+                continue
+            parts.append(f"{f.name}={x:.6g}{property_unit(f.name)}")
+        return f"Properties({', '.join(parts)})"
+
+    def __check_init__(self):
+        # every construction path with concrete values (the constructor, ``create``,
+        # ``paper_1970``) meets the same checks; ``replace`` calls them too (tree_at does
+        # not construct). Traced values are checked by the solve, which reports per sample.
+        validate(self)
 
     # ---- derived quantities (all differentiable) ----
     @property
@@ -270,9 +314,8 @@ class Properties(eqx.Module):
         if missing:
             raise PropertyError(f"missing properties {sorted(missing)}")
         vals.setdefault("d", math.sqrt(3.0) * vals["r"])
-        props = cls(**vals)
-        check_properties(vals, written=q)
-        return props
+        check_properties(vals, written=q)  # first: its message speaks the user's units
+        return cls(**vals)
 
     @classmethod
     def paper_1970(cls, **overrides: Any) -> Properties:
@@ -297,6 +340,7 @@ class Properties(eqx.Module):
         out = eqx.tree_at(
             lambda p: [getattr(p, k) for k in new], self, [jnp.asarray(v) for v in new.values()]
         )
+        validate(out)
         return out
 
     def as_dict(self) -> dict[str, float]:
@@ -355,7 +399,8 @@ def _kind(name: str) -> str:
     return "density" if name == "mu" else PROPERTY_FIELDS.get(name, ("dimensionless",))[0]
 
 
-def _unit(name: str) -> str:
+def property_unit(name: str) -> str:
+    """' <SI unit>' of property ``name`` (a leading space), '' when dimensionless."""
     u = _SI_UNIT.get(_kind(name), "")
     return f" {u}" if u else ""
 
@@ -375,7 +420,7 @@ def in_range(name: str, v: Any) -> np.ndarray:
 
 
 def check_properties(
-    values: Mapping[str, Any],
+    values: Mapping[str, Any] | Properties,
     *,
     prefix: str = "",
     error: type[Exception] = PropertyError,
@@ -383,20 +428,23 @@ def check_properties(
 ) -> None:
     """Raise ``error`` naming the field when any value is non-physical.
 
-    ``values``: property name -> SI value(s), each a scalar or an array of samples (all of
-    one shape); the names a mapping lacks are not checked. Vectorised: the same rules for a
-    single run and a batch of 10^5 samples. Besides each property's range, the joint limits
-    pi Y0 / L <= 0.5 (initial slope, moderate-rotation theory) and r < L (slender column).
+    ``values``: a ``Properties``, or property name -> SI value(s), each a scalar or an
+    array of samples (all of one shape); the names a mapping lacks are not checked.
+    Vectorised: the same rules for a single run and a batch of 10^5 samples. Besides each
+    property's range, the joint limits pi Y0 / L <= 0.5 (initial slope, moderate-rotation
+    theory) and r < L (slender column).
     ``prefix`` is put before the field name in the message (e.g. ``'properties.'``);
     ``written`` (name -> the value as the user wrote it, e.g. ``'4.5 in'``) makes the
     message show single values in the user's unit.
     """
+    if isinstance(values, Properties):
+        values = {k: getattr(values, k) for k in PROPERTY_FIELDS}
     written = written or {}
 
     def shown(k: str, v: np.ndarray, mask: np.ndarray) -> str:
         if v.ndim == 0 and k in written:
             return in_user_unit(float(v), written[k], _kind(k))
-        return _shown(v, mask) + _unit(k)
+        return _shown(v, mask) + property_unit(k)
 
     arrays = {k: np.asarray(v, dtype=float) for k, v in values.items()}
     for k, v in arrays.items():
@@ -459,55 +507,3 @@ def validate(props: Properties) -> None:
     if any(isinstance(v, jax.core.Tracer) for v in leaves):
         return
     check_properties({k: getattr(props, k) for k in PROPERTY_FIELDS})
-
-
-#: Properties the exact-kinematics chain (``_exact``) does not model: they must be 0 there.
-EXACT_ZERO = (
-    "zeta_axial",
-    "zeta_bending",
-    "rotary_inertia",
-    "head_offset",
-    "head_inertia",
-    "restraint_stiffness",
-    "restraint_damping",
-)
-
-
-def check_for_model(
-    props: Properties, *, viscoelastic: str, seat: str, kinematics: str = "moderate"
-) -> None:
-    """The checks that depend on the model options (``validate`` holds the rest):
-    viscoelastic='sls' needs a positive relaxation time ``sls_tau``; seat='cushion' needs a
-    positive cushion stiffness (without one the base is not supported) and a positive base
-    mass (without one the base's effective mass is only the truncated axial modes' residual,
-    which tends to 0 as modes are added: a stiff system, docs/refinements.md);
-    kinematics='exact' needs the refinements of the modal model off (``EXACT_ZERO``).
-    Skipped for traced values."""
-    if kinematics == "exact":
-        for name in EXACT_ZERO:
-            v = getattr(props, name)
-            if not isinstance(v, jax.core.Tracer) and np.any(np.asarray(v) != 0):
-                got = np.asarray(v)[np.flatnonzero(np.asarray(v) != 0)[0]] if np.ndim(v) else v
-                raise PropertyError(
-                    f"{name}: got {float(got):.6g} {_unit(name)} with kinematics='exact', "
-                    "expected 0 (the exact-kinematics chain is the paper's undamped elastic "
-                    "column; docs/refinements.md, Exact kinematics)"
-                )
-    need = []
-    if viscoelastic == "sls":
-        need.append(("sls_tau", "s", "viscoelastic='sls'", "docs/refinements.md, SLS"))
-    if seat == "cushion":
-        where = "docs/refinements.md, Seat cushion"
-        need += [
-            ("cushion_stiffness", "N/m", "seat='cushion'", where),
-            ("base_mass", "kg", "seat='cushion'", where),
-        ]
-    for name, unit, option, where in need:
-        v = getattr(props, name)
-        if isinstance(v, jax.core.Tracer):
-            continue
-        if not np.all(np.asarray(v) > 0):
-            raise PropertyError(
-                f"{name}: got {np.min(np.asarray(v)):.6g} {unit}, expected a positive value "
-                f"with {option} ({where})"
-            )

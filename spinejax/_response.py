@@ -210,7 +210,9 @@ class Response(eqx.Module):
         return jnp.cumprod(jnp.asarray(inside, jnp.int32), axis=-1).astype(bool)
 
     def columns(self, units: str = "si") -> dict[str, np.ndarray]:
-        """The CSV columns: ``t_ms`` then every channel with its unit suffix."""
+        """The CSV columns: ``t_ms`` then every channel with its unit suffix, in ``units``
+        ('si' or 'imperial', either case)."""
+        units = units.lower() if isinstance(units, str) else units
         if units not in UNIT_SYSTEMS:
             raise OptionError(f"units: got {units!r}, expected one of {sorted(UNIT_SYSTEMS)}")
         sysu = UNIT_SYSTEMS[units]
@@ -225,3 +227,21 @@ class Response(eqx.Module):
             else:
                 out[name] = v
         return out
+
+    def to_dataframe(self, units: str = "si") -> Any:
+        """A pandas DataFrame of ``columns(units)``: one row per saved time, the columns
+        named with their unit suffix (``t_ms``, ``midspan_deflection_m``, ...), as the CLI's
+        timeseries.csv. A batch (channels (B, T)) gives B * T rows with a ``sample``
+        column first."""
+        import pandas as pd
+
+        cols = self.columns(units)
+        t = cols["t_ms"]
+        first = np.asarray(self.midspan_deflection)
+        if first.ndim == 1:
+            return pd.DataFrame(cols)
+        b, n = first.shape
+        flat = {"sample": np.repeat(np.arange(b), n)}
+        flat["t_ms"] = np.tile(t, b) if t.ndim == 1 else t.reshape(-1)
+        flat.update({k: np.asarray(v).reshape(-1) for k, v in cols.items() if k != "t_ms"})
+        return pd.DataFrame(flat)

@@ -15,15 +15,15 @@ from ._dynamics import (
     initial_state,
     vector_field,
 )
-from ._errors import OptionError, PropertyError, SolveError
+from ._errors import OptionError, PropertyError, PulseError, SolveError
 from ._exact import solve_exact
 from ._forcing import Pulse
 from ._model import assemble
-from ._options import SolveOptions
+from ._options import SolveOptions, check_for_model
 from ._outputs import outputs, tail_recovery
 from ._packed import solve_packed
 from ._programs import Program
-from ._properties import Properties, check_for_model, validate
+from ._properties import PROPERTY_FIELDS, Properties, validate
 from ._response import CHANNELS as CHANNELS
 from ._response import SLOPE_LIMIT as SLOPE_LIMIT
 from ._response import STRAIN_LIMIT as STRAIN_LIMIT
@@ -276,9 +276,20 @@ def simulate(
     Returns a ``Response`` with the channels of ``CHANNELS`` (SI) at the saved times, each
     of shape (T,).
     """
+    _check_arguments(props, pulse, batch=False)
     opts = _options(options, changes)
     args, static = _prepare(props, opts)
-    resp = _solve_program(props, pulse, *args, **static)
+    try:
+        resp = _solve_program(props, pulse, *args, **static)
+    except TypeError as e:
+        if "custom_vjp" not in str(e):
+            raise
+        raise OptionError(
+            "adjoint: forward-mode differentiation (jax.jacfwd, jax.jvp) of simulate needs "
+            "a forward-mode adjoint; the default, reverse mode's RecursiveCheckpointAdjoint, "
+            "supports jax.grad and jax.jacrev only. Pass "
+            "options=SolveOptions(adjoint=sj.ForwardSensitivity()) (or diffrax.ForwardMode())"
+        ) from e
     if throw and not isinstance(resp.ok, jax.core.Tracer):
         check(resp, max_steps=opts.max_steps)
     return resp
@@ -316,13 +327,15 @@ def simulate_batch(
     Never raises for a failed sample: each sample's ``ok`` (shape (B,)) and ``result`` say
     whether it succeeded; a failed or non-finite sample does not touch the others. Channels
     have shape (B, T). ``options`` and ``**changes`` as for ``simulate``."""
-    leaves = jax.tree_util.tree_leaves(props)
-    batched = {jnp.shape(v) for v in leaves if jnp.ndim(v) != 0}
-    if any(jnp.ndim(v) > 1 for v in leaves) or len(batched) != 1:
+    _check_arguments(props, pulse, batch=True)
+    shapes = {k: jnp.shape(getattr(props, k)) for k in PROPERTY_FIELDS}
+    batched = {s for s in shapes.values() if s != ()}
+    if any(len(s) > 1 for s in shapes.values()) or len(batched) != 1:
+        shown = ", ".join(f"{k} {s}" for k, s in shapes.items() if s != ()) or "all scalar"
         raise PropertyError(
             "props: simulate_batch expects each property either scalar or with one leading "
-            "batch axis of the same size (at least one batched), got shapes "
-            f"{[jnp.shape(v) for v in leaves]}"
+            f"batch axis of the same size (at least one batched), got {shown}; for one "
+            "column call simulate(props, pulse)"
         )
     if pulse_axis not in (None, 0):
         raise OptionError(
@@ -346,6 +359,33 @@ def simulate_batch(
         ts, shape, rtol, atol = args
         return _solve_packed_jit(props, pulse, ts, shape, rtol, atol, pulse_axis, **static)
     return _solve_batch_jit(props, pulse, *args, pulse_axis=pulse_axis, chunk=chunk, **static)
+
+
+def _check_arguments(props: Any, pulse: Any, *, batch: bool) -> None:
+    """Refuse what ``simulate`` / ``simulate_batch`` cannot take, saying what to pass
+    instead (before anything is traced)."""
+    if not isinstance(props, Properties):
+        raise PropertyError(
+            f"props: got {type(props).__name__}, expected a spinejax.Properties "
+            "(Properties.paper_1970(), Properties.create(E='10000 psi', ...))"
+        )
+    if not isinstance(pulse, Pulse):
+        raise PulseError(
+            f"pulse: got {type(pulse).__name__} {pulse!r:.40}, expected a spinejax pulse: "
+            "sj.constant(20) (20 G held), sj.half_sine(20, 100) (20 G for 100 ms), "
+            "sj.trapezoid(gz, rise_ms, plateau_ms, fall_ms) or "
+            "sj.Tabulated.from_arrays(times_s, accel_ms2)"
+        )
+    if not batch:
+        shaped = {k: jnp.shape(getattr(props, k)) for k in PROPERTY_FIELDS}
+        shaped = {k: s for k, s in shaped.items() if s != ()}
+        if shaped:
+            shown = ", ".join(f"{k} has shape {s}" for k, s in shaped.items())
+            raise PropertyError(
+                f"props: {shown}; simulate solves one column (every property a scalar). "
+                "For a batch of properties call simulate_batch(props, pulse): each field "
+                "scalar or with one leading batch axis"
+            )
 
 
 def check(resp: Response, *, max_steps: int | None = None) -> None:

@@ -136,6 +136,14 @@ def _auto_docstring(obj) -> bool:
     return not doc or doc.startswith(f"{obj.__name__}(")
 
 
+def test_all_is_the_reexports_and_nothing_else_is_public():
+    # issue 31: `sj.jax` was a public name and there was no __all__
+    assert sorted(sj.__all__) == _public_names()
+    loose = [n for n in dir(sj) if not n.startswith("_") and n not in sj.__all__]
+    # the subpackages' modules are attributes once imported; they are private (underscored)
+    assert not loose, loose
+
+
 def test_every_public_name_has_a_docstring():
     names = _public_names()
     assert len(names) > 20  # the parse found the re-exports

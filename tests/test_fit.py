@@ -85,6 +85,11 @@ def test_soft_camp_is_exactly_determined():
         lo, hi = res.profile95[n]
         assert lo < res.estimate[n] < hi
         assert res.verdict[n] == "identifiable"
+    # issue 31: a short repr with the estimates and the test, not the nested problem
+    text = repr(res)
+    assert text.startswith(f"FitResult(E={res.estimate['E']:.6g} +- ")
+    assert "(identifiable)" in text and "on 0 dof" in text and "converged" in text
+    assert len(text) < 300
 
 
 @pytest.fixture(scope="module")

@@ -322,6 +322,8 @@ def test_mc_bending_stress_is_lognormal_like_d(kd, spec_d, tmp_path):
     df = pd.read_parquet(tmp_path / "d" / "samples.parquet")
     pd.testing.assert_frame_equal(res.samples, df)
     assert df["ok"].all() and len(df) == 400
+    n_files = len(res.files)  # issue 31: a short repr, not the whole sample table
+    assert repr(res).startswith(f"McResult(400 samples in {str(tmp_path / 'd')!r}, {n_files} files")
     # sigma_b = E d kappa with kappa independent of d: exact up to rounding (1e-12)
     ratio = df["peak_stress_bending"] / df["d"]
     assert np.allclose(ratio, kd, rtol=1e-12, atol=0)

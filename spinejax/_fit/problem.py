@@ -189,9 +189,17 @@ class SeriesData:
                     f"series {self.id!r}: unknown channel {ch!r}; "
                     f"expected one of {sorted(CHANNELS)}"
                 )
-            if np.shape(v) != t.shape or not np.all(np.isfinite(v)):
+            if np.shape(v) != t.shape:
                 raise CampaignError(
-                    f"series {self.id!r}, channel {ch}: values must be finite, one per time"
+                    f"series {self.id!r}, channel {ch}: got {np.size(v)} values of shape "
+                    f"{np.shape(v)} for {t.size} times, expected one value per time "
+                    f"(shape {t.shape})"
+                )
+            if not np.all(np.isfinite(v)):
+                bad = int(np.flatnonzero(~np.isfinite(np.asarray(v, dtype=float)))[0])
+                raise CampaignError(
+                    f"series {self.id!r}, channel {ch}: got {np.asarray(v).flat[bad]} at "
+                    f"t = {t[bad]:.6g} s (sample {bad}), expected finite values"
                 )
             s = self.sigmas.get(ch)
             if s is None or not (math.isfinite(s) and s > 0):

@@ -192,6 +192,19 @@ class FitResult:
     convergence: str = ""
     decrement: float = float("nan")
 
+    def __repr__(self) -> str:
+        # short: the estimates and the test, not the nested problem and arrays
+        ests = []
+        for n, p in self.parameters.items():
+            se = "" if p.standard_error is None else f" +- {p.standard_error:.3g}"
+            ests.append(f"{n}={p.estimate:.6g}{se} ({p.verdict.label})")
+        p = "" if self.p_value is None else f", p={self.p_value:.3g}"
+        state = "converged" if self.converged else "not converged"
+        return (
+            f"FitResult({', '.join(ests)}; chi2={self.chi2_data:.6g} on {self.dof} dof{p}, "
+            f"{state}, {len(self.warnings)} warnings) [SI]"
+        )
+
     @property
     def model_rejected(self) -> bool:
         """Whether the chi^2 test rejects the model (p < 0.01, or an exactly determined

@@ -11,6 +11,7 @@ from typing import Any
 import numpy as np
 
 from .._forcing import Pulse, Tabulated
+from .._options import SolveOptions
 from .._properties import Properties
 from .._response import Response
 from .._version import __version__
@@ -23,6 +24,7 @@ from .summary import (
     finite_or_none,
     model_record,
     property_table,
+    solve_settings,
     validity_flags,
     window_record,
 )
@@ -215,6 +217,7 @@ def summarize_run(
     pulse: Pulse,
     *,
     units: str = "imperial",
+    options: SolveOptions | None = None,
     settings: dict[str, Any] | None = None,
     with_dri: bool = True,
 ) -> dict[str, Any]:
@@ -224,9 +227,16 @@ def summarize_run(
     stress over the column), the peaks (with time, location and whether outside the theory),
     bending shares, validity flags, the DRI (``with_dri``) and every channel's statistics.
     Forces and stresses are compression positive, so a channel's max is its peak compression
-    and its min its peak tension."""
+    and its min its peak tension. ``options``: the run's ``SolveOptions``, recorded in
+    ``settings`` (``solve_settings``) with the pulse; ``settings`` adds to or overrides
+    them (``format_peaks`` needs the solve's, from one or the other)."""
     check_units(units)
-    settings = dict(settings or {})
+    settings = {
+        "pulse": describe_pulse(pulse),
+        "gz": float(pulse.peak_G),
+        **({} if options is None else solve_settings(options)),
+        **(settings or {}),
+    }
     duration = float(np.asarray(resp.t)[-1])
     seat = settings.get("seat", "rigid")
     peaks = peak_table(resp, units, seat)

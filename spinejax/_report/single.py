@@ -210,6 +210,13 @@ def format_peaks(summary: dict[str, Any]) -> str:
     each still rising at the end of its window marked as a bound, the seat cushion's peaks,
     the bending shares, the DRI and the validity."""
     s = summary["settings"]
+    missing = [k for k in ("gz", "duration_ms", "supports", "n_axial", "n_bending") if k not in s]
+    if missing:
+        raise OptionError(
+            f"summary: its settings lack {missing}, which the table's header names; make it "
+            "with summarize_run(resp, props, pulse, options=<the run's SolveOptions>), or "
+            "run with run_simulation(props, pulse, options=...), which records them"
+        )
     pk = summary["peaks"]
     pulse = summary.get("pulse", {})
     head = (

@@ -52,6 +52,13 @@ class McResult:
     out_dir: Path
     files: tuple[Path, ...]
 
+    def __repr__(self) -> str:
+        # short: not the whole sample table
+        return (
+            f"McResult({len(self.samples)} samples in {str(self.out_dir)!r}, "
+            f"{len(self.files)} files; .summary, .samples [SI])"
+        )
+
     def to_json(self) -> dict[str, Any]:
         """The content of summary.json."""
         return self.summary.to_json()
@@ -109,7 +116,8 @@ def _prepare_out(out_dir: Path, resume: bool, expect: dict[str, Any]) -> tuple[d
             raise OutputError(
                 f"--out {str(out_dir)!r} already holds a Monte Carlo run "
                 f"({done} of {man.get('n_chunks', '?')} chunks done); "
-                "pass --resume to continue it, or choose a new folder"
+                "pass resume=True to continue it (the command line's --resume), or choose "
+                "a new folder"
             )
         for key, value in expect.items():
             if man.get(key) != value:

@@ -1,0 +1,123 @@
+"""The Python API's refusals (issue 31, in part): what was passed, what was expected and
+what to call instead, in Python terms, for the mistakes a notebook user makes. Each case
+failed on f304eb6 with an error that did not name the mistake (quoted beside it), or
+passed silently."""
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from canonical import TINY
+
+import spinejax as sj
+from spinejax import OptionError, PropertyError, PulseError
+
+PULSE = sj.constant(20.0)
+
+
+def test_simulate_refuses_a_number_for_the_pulse(paper):
+    # was: AttributeError: 'int' object has no attribute 'jump_times'
+    with pytest.raises(PulseError, match=r"pulse: got int 20, expected a spinejax pulse"):
+        sj.simulate(paper, 20)
+    with pytest.raises(PropertyError, match=r"props: got dict, expected a spinejax.Properties"):
+        sj.simulate({"E": 5e7}, PULSE)
+
+
+def test_simulate_of_batched_properties_names_simulate_batch(paper):
+    # was: TypeError: div got incompatible shapes for broadcasting: (401,), (2,)
+    batch = paper.replace(E=jnp.array([5e7, 6e7]))
+    with pytest.raises(PropertyError, match=r"E has shape \(2,\).*call simulate_batch"):
+        sj.simulate(batch, PULSE, options=TINY)
+
+
+def test_mismatched_batch_lengths_name_the_fields(paper):
+    # was: 22 bare shapes, no field names
+    batch = paper.replace(E=jnp.array([5e7, 6e7]), Y0=jnp.array([0.03, 0.04, 0.05]))
+    with pytest.raises(PropertyError, match=r"got E \(2,\), Y0 \(3,\)"):
+        sj.simulate_batch(batch, PULSE, options=TINY)
+
+
+def test_forward_mode_names_the_adjoint_to_use(paper):
+    # was: JAX's "can't apply forward-mode autodiff (jvp) to a custom_vjp function"
+    def peak(E):
+        return sj.simulate(paper.replace(E=E), PULSE, options=TINY).base_force.max()
+
+    with pytest.raises(OptionError, match=r"ForwardSensitivity"):
+        jax.jacfwd(peak)(paper.E)
+
+
+def test_negative_properties_are_refused_on_every_construction_path(paper):
+    # was: replace and the plain constructor took E = -5 Pa; the run came out NaN
+    with pytest.raises(PropertyError, match=r"^E: got -5 Pa, expected a positive value"):
+        paper.replace(E=-5.0)
+    fields = {k: getattr(paper, k) for k in sj.PROPERTY_FIELDS}
+    with pytest.raises(PropertyError, match=r"^lam_bar: got -0.33, expected a positive value"):
+        sj.Properties(**{**fields, "lam_bar": -0.33})
+    # a batch is checked sample by sample, naming how many are bad
+    with pytest.raises(PropertyError, match=r"E: got 1 of 3 samples \(e.g. -1\) Pa"):
+        paper.replace(E=jnp.array([5e7, -1.0, 6e7]))
+    # traced values are the solve's to check: jit, grad and vmap still construct freely
+    assert jax.jit(lambda E: paper.replace(E=E).E)(-1.0) == -1.0
+
+
+def test_the_plain_constructor_takes_units(paper):
+    # was: "Value '7428 psi' with dtype <U8 is not a valid JAX array type", nine frames deep
+    fields = {k: getattr(paper, k) for k in sj.PROPERTY_FIELDS}
+    p = sj.Properties(**{**fields, "E": "7428 psi", "L": "18 in"})
+    assert np.isclose(float(p.E), 7428 * 6894.757293168361, rtol=1e-12)
+    assert np.isclose(float(p.L), 18 * 0.0254, rtol=1e-12)
+    with pytest.raises(sj.UnitError, match=r"E"):
+        sj.Properties(**{**fields, "E": "7428 in"})
+
+
+def test_check_properties_takes_a_properties(paper):
+    # was: 'Properties' object has no attribute 'items'
+    sj.check_properties(paper)  # the paper's column is valid
+    bad = eqx.tree_at(lambda p: p.r, paper, paper.L * 2)  # tree_at skips the constructor
+    with pytest.raises(PropertyError, match=r"^r: got .*expected the radius of gyration << L"):
+        sj.check_properties(bad)
+
+
+def test_format_peaks_says_what_the_summary_lacks(paper):
+    # was: TypeError: unsupported format string passed to NoneType.__format__
+    r = sj.simulate(paper, PULSE, options=TINY)
+    bare = sj.summarize_run(r, paper, PULSE, with_dri=False)
+    with pytest.raises(OptionError, match=r"settings lack \['duration_ms', 'supports'.*options="):
+        sj.format_peaks(bare)
+    # with the run's options the table is made, and its header names them
+    text = sj.format_peaks(sj.summarize_run(r, paper, PULSE, options=TINY, with_dri=False))
+    assert "20 G, 10 ms, pinned ends (8 axial / 6 bending modes)" in text
+
+
+def test_series_data_of_the_wrong_length_says_so(paper):
+    # was: "values must be finite, one per time" for a length mismatch
+    t = np.linspace(0.0, 0.01, 11)
+    with pytest.raises(sj.CampaignError, match=r"got 10 values .* for 11 times"):
+        sj.SeriesData(
+            id="s",
+            pulse=PULSE,
+            times=t,
+            channels={"base_force": np.ones(10)},
+            sigmas={"base_force": 1.0},
+        )
+    with pytest.raises(sj.CampaignError, match=r"got nan at t = 0.003 s \(sample 3\)"):
+        v = np.ones(11)
+        v[3] = np.nan
+        sj.SeriesData(
+            id="s", pulse=PULSE, times=t, channels={"base_force": v}, sigmas={"base_force": 1.0}
+        )
+
+
+def test_run_mc_into_a_used_folder_speaks_python(tmp_path):
+    # was: "pass --resume", a command-line flag, to a Python caller
+    from spinejax._uq.run import _prepare_out
+
+    out = tmp_path / "run"
+    (out / "chunks").mkdir(parents=True)
+    (out / "manifest.json").write_text(
+        '{"n_chunks": 2, "chunks": {"0": {"file": "chunks/chunk_0.npz"}}}'
+    )
+    (out / "chunks" / "chunk_0.npz").write_bytes(b"")
+    with pytest.raises(sj.OutputError, match=r"pass resume=True to continue it"):
+        _prepare_out(out, False, {})
