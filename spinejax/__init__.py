@@ -39,6 +39,7 @@ from ._errors import SolveError as SolveError
 from ._errors import SpecError as SpecError
 from ._errors import SpinejaxInputError as SpinejaxInputError
 from ._errors import UnitError as UnitError
+from ._errors import UnitWarning as UnitWarning
 from ._fit import DECREMENT_TOL as DECREMENT_TOL
 from ._fit import VERDICT_RULES as VERDICT_RULES
 from ._fit import VERDICTS as VERDICTS
@@ -242,6 +243,7 @@ __all__ = [
     "Tabulated",
     "Trapezoid",
     "UnitError",
+    "UnitWarning",
     "VERDICTS",
     "VERDICT_RULES",
     "Verdict",

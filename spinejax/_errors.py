@@ -44,6 +44,11 @@ class PulseWarning(UserWarning):
     run, or a time column whose values look like the other unit (ms vs s)."""
 
 
+class UnitWarning(UserWarning):
+    """A value that is physical but far outside what a spinal column has: most likely a
+    number given in another unit than SI (``Properties.paper_1970(E=7428)``: Pa, not psi)."""
+
+
 class SolveError(RuntimeError):
     """The solve failed: the reason (step limit, non-finite state, ...) is in the message."""
 

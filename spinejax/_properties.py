@@ -16,6 +16,7 @@ from jaxtyping import Array, Float
 
 from ._basis import axial_roots
 from ._errors import PropertyError, UnitError
+from ._plausible import warn_implausible
 from ._units import from_text, in_user_unit, to_si
 
 
@@ -501,9 +502,12 @@ def property_from_text(name: str, value: Any, where: str = "", field: str | None
 
 def validate(props: Properties) -> None:
     """Raise ``PropertyError`` naming the field when a concrete property is non-physical
-    (``check_properties`` on every field). Skipped for traced values (inside jit/vmap),
-    where checks cannot be made in Python."""
+    (``check_properties`` on every field), and warn (``UnitWarning``) when a single value is
+    far outside what a spinal column has (``_plausible``: most likely a unit slip). Skipped
+    for traced values (inside jit/vmap), where checks cannot be made in Python."""
     leaves = [getattr(props, k) for k in PROPERTY_FIELDS]
     if any(isinstance(v, jax.core.Tracer) for v in leaves):
         return
-    check_properties({k: getattr(props, k) for k in PROPERTY_FIELDS})
+    values = {k: getattr(props, k) for k in PROPERTY_FIELDS}
+    check_properties(values)
+    warn_implausible({k: float(v) for k, v in values.items() if np.ndim(v) == 0})

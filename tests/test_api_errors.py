@@ -3,6 +3,8 @@ what to call instead, in Python terms, for the mistakes a notebook user makes. E
 failed on f304eb6 with an error that did not name the mistake (quoted beside it), or
 passed silently."""
 
+import warnings
+
 import equinox as eqx
 import jax
 import jax.numpy as jnp
@@ -121,3 +123,17 @@ def test_run_mc_into_a_used_folder_speaks_python(tmp_path):
     (out / "chunks" / "chunk_0.npz").write_bytes(b"")
     with pytest.raises(sj.OutputError, match=r"pass resume=True to continue it"):
         _prepare_out(out, False, {})
+
+
+def test_a_bare_number_far_from_a_spine_warns_naming_the_unit(paper):
+    # was: paper_1970(E=7428) ran at E = 7428 Pa (psi meant) without a word
+    with pytest.warns(sj.UnitWarning, match=r"E = 7428 Pa .* write '7428 psi'") as rec:
+        sj.Properties.paper_1970(E=7428)
+    assert rec[0].filename == __file__  # it points at the user's line, not at spinejax's
+    with pytest.warns(sj.UnitWarning, match=r"L = 18 m .* write '18 in'"):
+        paper.replace(L=18.0)
+    with pytest.warns(sj.UnitWarning, match=r"M = 0.055 kg .* write '0.055 lb s\^2/in'"):
+        sj.Properties.paper_1970(M=0.055)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        sj.Properties.paper_1970(E="7428 psi", L="18 in")  # the same numbers with units
