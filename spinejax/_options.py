@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import math
+import warnings
 from collections.abc import Iterable, Mapping
 from typing import Any
 
@@ -23,8 +24,9 @@ import numpy as np
 from jaxtyping import Array, Float
 
 from ._basis import SUPPORTS
-from ._errors import OptionError, PropertyError
+from ._errors import OptionError, PropertyError, UnitWarning
 from ._model import KINEMATICS, SEATS, VISCOELASTIC, ModelConfig
+from ._plausible import user_stacklevel
 from ._properties import Properties, property_unit
 from ._units import to_si
 
@@ -54,7 +56,22 @@ def _opt(default: Any, help: str, *, kind: str, static: bool = True, **meta: Any
     ('time' = a quantity with a time unit, 'int', 'tolerance', 'choice', 'bool', 'array',
     'object'); ``lo`` is an integer's minimum, ``choices`` a choice's values, ``cli`` False
     keeps it off the command line."""
+    if kind == "time":  # a unit string or a pint Quantity is converted once, here
+        return eqx.field(
+            default=default,
+            static=static,
+            converter=_seconds,
+            metadata=dict(kind=kind, help=help, **meta),
+        )
     return eqx.field(default=default, static=static, metadata=dict(kind=kind, help=help, **meta))
+
+
+def _seconds(v: Any) -> Any:
+    """A time option's value [s]: numbers (and traced values) as given, SI; ``'40 ms'`` or
+    a pint Quantity converted."""
+    if isinstance(v, str) or hasattr(v, "magnitude"):
+        return to_si(v, "duration", "time")
+    return v
 
 
 class SolveOptions(eqx.Module):
@@ -273,6 +290,11 @@ def _from_text(f: dataclasses.Field, value: Any, where: str) -> Any:
     return value
 
 
+#: Runs longer than this [s] warn: a bare number is seconds, and such a duration is most
+#: likely milliseconds meant (the paper's window is 0.040 s; a long drop record is ~2 s).
+MAX_PLAUSIBLE_DURATION = 10.0
+
+
 def _check_field(f: dataclasses.Field, v: Any) -> None:
     name, kind = f.name, f.metadata["kind"]
     if isinstance(v, jax.core.Tracer):
@@ -294,6 +316,14 @@ def _check_field(f: dataclasses.Field, v: Any) -> None:
             or not (math.isfinite(v) and v > 0)
         ):
             raise OptionError(f"{name}: got {v!r} s, expected a positive finite time")
+        if v > MAX_PLAUSIBLE_DURATION:
+            warnings.warn(
+                f"{name} = {v:g} s is longer than any ejection or drop test (the model's "
+                f"runs last milliseconds to seconds); a bare number is seconds: if it was "
+                f"meant as {v:g} ms, write '{v:g} ms'",
+                UnitWarning,
+                stacklevel=user_stacklevel(),
+            )
     elif kind == "bool":
         if not isinstance(v, bool):
             raise OptionError(f"{name}: got {v!r}, expected True or False")

@@ -9,6 +9,7 @@ and cadaver spines, naming the unit that would make it plausible.
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import sys
 import warnings
@@ -31,12 +32,15 @@ PLAUSIBLE: dict[str, tuple[float, float, str, tuple[tuple[str, float], ...]]] = 
 }
 
 
-_INSIDE = tuple(
-    os.path.dirname(m.__file__ or "") + os.sep for m in (sys.modules[__package__ or ""], eqx)
+# Frames that are never the user's line: spinejax's, equinox's (a Module's construction)
+# and dataclasses.replace's (SolveOptions.replace).
+_INSIDE = (
+    *(os.path.dirname(m.__file__ or "") + os.sep for m in (sys.modules[__package__ or ""], eqx)),
+    dataclasses.__file__,
 )
 
 
-def _user_level() -> int:
+def user_stacklevel() -> int:
     """The ``stacklevel`` of the first frame outside spinejax and equinox: the user's line
     that made the value (the constructor, ``replace``, ``create`` all reach here)."""
     level, f = 1, sys._getframe(1)
@@ -65,5 +69,5 @@ def warn_implausible(values: Mapping[str, float]) -> None:
             f"{name} = {v:.4g} {unit} is far outside what a spinal column has ({lo:g} to "
             f"{hi:g} {unit}); a bare number is SI: {hint}",
             UnitWarning,
-            stacklevel=_user_level(),
+            stacklevel=user_stacklevel(),
         )

@@ -137,3 +137,16 @@ def test_a_bare_number_far_from_a_spine_warns_naming_the_unit(paper):
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         sj.Properties.paper_1970(E="7428 psi", L="18 in")  # the same numbers with units
+
+
+def test_solve_options_take_a_duration_with_its_unit():
+    # was: SolveOptions(duration="40 ms") said "got '40 ms' s"; duration=40 (ms meant) ran 40 s
+    assert sj.SolveOptions(duration="40 ms").duration == pytest.approx(0.040, rel=1e-15)
+    with pytest.raises(sj.UnitError, match=r"duration: '40 kg' has dimension \[mass\]"):
+        sj.SolveOptions(duration="40 kg")
+    with pytest.warns(sj.UnitWarning, match=r"duration = 40 s .* write '40 ms'") as rec:
+        sj.SolveOptions(duration=40)
+    assert rec[0].filename == __file__
+    with pytest.warns(sj.UnitWarning, match=r"duration = 30 s") as rec:
+        sj.SolveOptions().replace(duration=30)
+    assert rec[0].filename == __file__
