@@ -500,14 +500,16 @@ def property_from_text(name: str, value: Any, where: str = "", field: str | None
     return si
 
 
-def validate(props: Properties) -> None:
+def validate(props: Properties, *, plausibility: bool = True) -> None:
     """Raise ``PropertyError`` naming the field when a concrete property is non-physical
     (``check_properties`` on every field), and warn (``UnitWarning``) when a single value is
-    far outside what a spinal column has (``_plausible``: most likely a unit slip). Skipped
+    far outside what a spinal column has (``_plausible``: most likely a unit slip; the
+    construction paths warn, the solve, with ``plausibility=False``, does not again). Skipped
     for traced values (inside jit/vmap), where checks cannot be made in Python."""
     leaves = [getattr(props, k) for k in PROPERTY_FIELDS]
     if any(isinstance(v, jax.core.Tracer) for v in leaves):
         return
     values = {k: getattr(props, k) for k in PROPERTY_FIELDS}
     check_properties(values)
-    warn_implausible({k: float(v) for k, v in values.items() if np.ndim(v) == 0})
+    if plausibility:
+        warn_implausible({k: float(v) for k, v in values.items() if np.ndim(v) == 0})

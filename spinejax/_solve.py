@@ -228,7 +228,7 @@ def _options(options: SolveOptions | None, changes: dict[str, Any]) -> SolveOpti
 def _prepare(props: Properties, opts: SolveOptions) -> tuple[tuple, dict[str, Any]]:
     """Split validated options into the traced arguments of the jitted solve (save times,
     shape, tolerances: new values do not recompile) and its static settings."""
-    validate(props)
+    validate(props, plausibility=False)  # its construction warned already
     check_for_model(
         props, viscoelastic=opts.viscoelastic, seat=opts.seat, kinematics=opts.kinematics
     )

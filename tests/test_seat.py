@@ -220,7 +220,8 @@ def test_cushion_rigid_column_limit(paper):
     # from t = 0 (a slope jump c_c a / m of the base acceleration) and rings the column's
     # first axial mode at (c_c / m) / omega_1 of the force (2.4e-3 at E x 1e4; with c_c = 0
     # measured 2.5e-4); bound 3e-3.
-    p = paper.replace(E=float(paper.E) * 1e4, **CUSHION)
+    with pytest.warns(sj.UnitWarning, match=r"E = 6.895e\+11 Pa"):  # stiff on purpose
+        p = paper.replace(E=float(paper.E) * 1e4, **CUSHION)
     r = sj.simulate(p, sj.constant(20), options=OPTS)
     ts = np.asarray(r.t)
     m_col = float(p.M + p.mu * p.A * p.L)
