@@ -20,11 +20,10 @@ import json
 import os
 from pathlib import Path
 
-from spinejax import fit, load_campaign
+from spinejax import fit, format_fit, load_campaign
 
 SMOKE = os.environ.get("SPINEJAX_SMOKE") == "1"
 ROOT = Path(__file__).resolve().parents[1] if "__file__" in globals() else Path("..")
-PSI = 6894.757293168361
 
 # %% [markdown]
 # ## The two literature camps, and both together
@@ -34,13 +33,8 @@ CAMPS = ("literature_soft", "literature_both", "non_identifiable")
 for name in CAMPS[:1] if SMOKE else CAMPS:  # smoke: one camp runs the same code
     problem, opts, _ = load_campaign(ROOT / "fit" / f"{name}.toml")
     res = fit(problem, **opts)
-    est = {k: (f"{v / PSI:.0f} psi" if k == "E" else f"{v:.3g}") for k, v in res.estimate.items()}
-    p = "n/a" if res.p_value is None else f"{res.p_value:.2g}"
-    print(f"{name:<18} {est}  chi2={res.chi2_data:.3g} dof={res.dof} p={p}")
-    for w in res.warnings:  # a rejected model, misfits, unconverged: said first
-        print(f"    WARNING: {w}")
-    for k, v in res.verdict.items():
-        print(f"    {k:<8} {v}: {res.evidence[k]}")
+    print(f"== {name}")
+    print(format_fit(res))  # spinejax fit's table: warnings first, then each verdict
 
 # %% [markdown]
 # ## A synthetic drop test (data from the finite-difference solver)

@@ -90,6 +90,11 @@ def test_soft_camp_is_exactly_determined():
     assert text.startswith(f"FitResult(E={res.estimate['E']:.6g} +- ")
     assert "(identifiable)" in text and "on 0 dof" in text and "converged" in text
     assert len(text) < 300
+    # and the CLI's table as text (issue 31: notebooks hand-rolled their prints)
+    table = sj.format_fit(res).splitlines()
+    assert table[0].startswith("parameter  unit      estimate    std err") and len(table) == 5
+    assert table[1].split()[0] == "E" and table[1].endswith("identifiable")
+    assert table[-1].startswith("convergence: ")
 
 
 @pytest.fixture(scope="module")

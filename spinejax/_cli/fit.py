@@ -21,6 +21,7 @@ from .._fit import (
     FitResult,
     Posterior,
     Problem,
+    format_fit,
     load_campaign,
     plot_all,
     plot_posterior,
@@ -225,44 +226,8 @@ def run(args) -> int:
 
 
 def print_table(res: FitResult) -> None:
-    """The warnings first (a rejected model, observations the model cannot reproduce, data
-    outside the theory), then the estimates, standard errors, 95 % intervals (profile, or
-    Wald when profiles were skipped) and verdicts in the campaign's units, the evidence of
-    every verdict but 'identifiable', and the chi^2 test."""
-    for w in res.warnings:
-        print(f"WARNING: {w}")
-    profiled = any(p.profile.values for p in res.parameters.values())
-    kind = "profile" if profiled else "Wald"
-    mark = " *" if res.model_rejected else ""
-    print(
-        f"{'parameter':<10} {'unit':<6} {'estimate':>11} {'std err':>10} "
-        f"{'95 % ' + kind + mark:>24}  verdict"
-    )
-
-    def num(v, fmt):
-        return "-" if v is None else format(v, fmt)
-
-    notes = []
-    for n, p in res.parameters.items():
-        v = p.in_shown_unit()
-        lo, hi = v["profile_95"] if profiled else v["wald_95"]
-        if v["standard_error"] is None:
-            iv = "none"
-        else:
-            iv = f"[{'open' if lo is None else f'{lo:.4g}'}, " + (
-                f"{'open' if hi is None else f'{hi:.4g}'}]"
-            )
-        se = num(v["standard_error"], ".3g")
-        print(f"{n:<10} {v['unit']:<6} {v['estimate']:>11.5g} {se:>10} {iv:>24}  {p.verdict.label}")
-        if p.verdict.label != "identifiable":
-            notes.append(f"  {n}: {p.verdict.evidence}")
-    for line in notes:
-        print(line)
-    if mark:
-        print("  * conditional on a model the chi2 test rejects")
-    pv = "n/a (dof <= 0)" if res.p_value is None else f"{res.p_value:.3g}"
-    print(f"chi2 = {res.chi2_data:.4g}, dof = {res.dof}, p = {pv}, converged = {res.converged}")
-    print(f"convergence: {res.convergence}")
+    """Print ``format_fit(res)``: the table of ``spinejax fit``."""
+    print(format_fit(res))
 
 
 def posterior_options(args, opts: dict[str, Any]) -> dict[str, Any] | None:

@@ -58,3 +58,4 @@ from .result import ParameterFit as ParameterFit
 from .result import Profile as Profile
 from .result import Verdict as Verdict
 from .result import write_fit_mat as write_fit_mat
+from .table import format_fit as format_fit

@@ -1,0 +1,46 @@
+"""The fit's table, as `spinejax fit` prints it: ``format_fit``."""
+
+from __future__ import annotations
+
+from .result import FitResult
+
+
+def format_fit(res: FitResult) -> str:
+    """The table ``spinejax fit`` prints, as text: the warnings first (a rejected model,
+    observations the model cannot reproduce, data outside the theory), then the estimates,
+    standard errors, 95 % intervals (profile, or Wald when profiles were skipped) and
+    verdicts in the campaign's units, the evidence of every verdict but 'identifiable', and
+    the chi^2 test with the convergence sentence."""
+    lines = [f"WARNING: {w}" for w in res.warnings]
+    profiled = any(p.profile.values for p in res.parameters.values())
+    kind = "profile" if profiled else "Wald"
+    mark = " *" if res.model_rejected else ""
+    lines.append(
+        f"{'parameter':<10} {'unit':<6} {'estimate':>11} {'std err':>10} "
+        f"{'95 % ' + kind + mark:>24}  verdict"
+    )
+    notes = []
+    for n, p in res.parameters.items():
+        v = p.in_shown_unit()
+        lo, hi = v["profile_95"] if profiled else v["wald_95"]
+        if v["standard_error"] is None:
+            iv = "none"
+        else:
+            iv = f"[{'open' if lo is None else f'{lo:.4g}'}, " + (
+                f"{'open' if hi is None else f'{hi:.4g}'}]"
+            )
+        se = "-" if v["standard_error"] is None else format(v["standard_error"], ".3g")
+        lines.append(
+            f"{n:<10} {v['unit']:<6} {v['estimate']:>11.5g} {se:>10} {iv:>24}  {p.verdict.label}"
+        )
+        if p.verdict.label != "identifiable":
+            notes.append(f"  {n}: {p.verdict.evidence}")
+    lines += notes
+    if mark:
+        lines.append("  * conditional on a model the chi2 test rejects")
+    pv = "n/a (dof <= 0)" if res.p_value is None else f"{res.p_value:.3g}"
+    lines.append(
+        f"chi2 = {res.chi2_data:.4g}, dof = {res.dof}, p = {pv}, converged = {res.converged}"
+    )
+    lines.append(f"convergence: {res.convergence}")
+    return "\n".join(lines)
