@@ -284,11 +284,12 @@ def test_fit_counts_and_drops_data_outside_the_theory(drop_studies):
 def test_interval_coverage_over_noise_draws(drop_studies):
     # 100 vmapped noise draws on the noise-free FD data: the 95 % Wald intervals must cover
     # the truth at the nominal rate within 3 Monte Carlo standard errors (sqrt(.95 .05 / 100)
-    # = 0.022). Measured: E 0.94, lam_bar 0.98, Y0 0.96. (The profile intervals' coverage is
-    # tested on a closed-form problem in test_profiles.py: here it would cost 6 located ends
-    # per draw, ~15x this test.) 100 refits are runtime-bound: the study runs in the drop
-    # campaign's own process (_DROP_SCRIPT), 51 CPU s there against 194 s in-process under
-    # the suite's flags.
+    # = 0.022). Measured: E 0.96, lam_bar 0.95, Y0 0.97, all 100 converged. (The profile
+    # intervals' coverage is tested on a closed-form problem in test_profiles.py, and on
+    # this campaign fitted as `spinejax fit` fits it by benchmarks/coverage_drop.py: here it
+    # would cost 6 located ends per draw, ~15x this test.) 100 refits are runtime-bound:
+    # the study runs in the drop campaign's own process (_DROP_SCRIPT), 51 CPU s there
+    # against 194 s in-process under the suite's flags.
     out = drop_studies[0]["coverage"]
     print(json.dumps(out, indent=1))
     assert out["n_draws"] == 100 and out["n_converged"] >= 95
