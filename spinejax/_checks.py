@@ -17,6 +17,12 @@ the solve. It passes ``on_error='nan'`` explicitly (the hidden argument of
 ``equinox.error_if``) rather than changing equinox's global mode: equinox traces its
 checks through a jitted helper whose cache would otherwise return a check traced under
 the other mode. A lock keeps two threads tracing at once from restoring each other's.
+
+The one check spinejax means to raise, a failed single solve of ``simulate(throw=True)``
+under ``jit``, ``grad`` or ``vmap`` (``raise_if``), is placed outside the solve's own
+program, on its outputs, in the caller's trace: the solve's program stays free of host
+callbacks (it is the one stored). It follows equinox's mode, so where that is ``nan`` (the
+console script's) or ``off`` it adds no callback either.
 """
 
 from __future__ import annotations
@@ -36,6 +42,16 @@ _RAISING = _eqx_errors.branched_error_if
 @functools.wraps(_RAISING)
 def _as_nan(x, pred, index, msgs, *, on_error: Any = "default"):
     return _RAISING(x, pred, index, msgs, on_error="nan" if on_error == "default" else on_error)
+
+
+def raise_if(x, pred, index, msgs):
+    """``equinox.branched_error_if(x, pred, index, msgs)`` in equinox's own mode
+    (``EQX_ON_ERROR``, as equinox read it), passed explicitly: equinox caches the traced
+    check by its arguments, so a check traced under one mode is not reused under another.
+    'raise': a host callback in the caller's program that raises ``msgs[index]`` where
+    ``pred``; 'nan': the arrays of ``x`` become NaN there, no callback; 'off': ``x``."""
+    mode: Any = getattr(_eqx_errors, "EQX_ON_ERROR", "default")
+    return _RAISING(x, pred, index, msgs, on_error=mode)
 
 
 @contextlib.contextmanager

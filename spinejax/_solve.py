@@ -11,6 +11,7 @@ import jax.core
 import jax.numpy as jnp
 import numpy as np
 
+from ._checks import raise_if
 from ._dynamics import (
     initial_state,
     vector_field,
@@ -271,7 +272,14 @@ def simulate(
             32 axial / 32 bending modes, pinned ends, Dopri8 at rtol 1e-8).
         **changes: any ``SolveOptions`` field by name, applied on top of ``options``
             (``duration=0.02, n_bending=16``, ...).
-        throw: raise ``SolveError`` on failure (only with concrete inputs, outside jit).
+        throw: raise when the solve fails, saying why (the step limit, a non-finite state,
+            another diffrax failure); False: return the failed ``Response`` (``ok`` False,
+            ``result`` diffrax's code). With concrete inputs a ``SolveError``. Under
+            ``jit``, ``grad`` or ``vmap`` (traced inputs) the check is in the program, as
+            ``diffrax.diffeqsolve(throw=True)``'s is: equinox's runtime error with the same
+            message (under ``vmap``, if any sample fails), raised when the channels are
+            used; with ``EQX_ON_ERROR=nan`` the channels become NaN instead (``ok`` and
+            ``result`` say why) and the program holds no host callback (``_checks``).
 
     Returns a ``Response`` with the channels of ``CHANNELS`` (SI) at the saved times, each
     of shape (T,).
@@ -279,8 +287,11 @@ def simulate(
     opts = _options(options, changes)
     args, static = _prepare(props, opts)
     resp = _solve_program(props, pulse, *args, **static)
-    if throw and not isinstance(resp.ok, jax.core.Tracer):
-        check(resp, max_steps=opts.max_steps)
+    if not throw:
+        return resp
+    if isinstance(resp.ok, jax.core.Tracer):
+        return _raise_if_failed(resp, max_steps=opts.max_steps, end=_concrete_end(opts))
+    check(resp, max_steps=opts.max_steps)
     return resp
 
 
@@ -348,27 +359,67 @@ def simulate_batch(
     return _solve_batch_jit(props, pulse, *args, pulse_axis=pulse_axis, chunk=chunk, **static)
 
 
+_STEP_LIMIT = int(dfx.RESULTS.max_steps_reached._value)
+
+
+def _failure_reasons(
+    max_steps: int | None, end_ms: float | None = None, last_ms: float | None = None
+) -> list[str]:
+    """Why a solve failed, by its diffrax result code (``Response.result``): the step
+    limit, another diffrax failure, and at code 0 (diffrax succeeded, an output is not
+    finite) the non-finite state. ``end_ms``: the last save time [ms]; ``last_ms``: the
+    last saved time with finite outputs [ms]; each said where known (concrete). The one
+    wording of ``SolveError`` (``check``) and of the in-program check (``simulate``)."""
+    upto = "the last save time" if end_ms is None else f"t = {end_ms:.4g} ms"
+    reached = "" if last_ms is None else f" (last saved time reached {last_ms:.4g} ms)"
+    at = "" if last_ms is None else f" (last saved time {last_ms:.4g} ms)"
+    after = "" if last_ms is None else f" after {last_ms:.4g} ms"
+    msgs = [f"solve failed with diffrax result code {i}{at}" for i in range(len(dfx.RESULTS))]
+    msgs[0] = (
+        f"non-finite state: the solution became NaN/inf{after}; the response has left the "
+        "range the model can represent (check the properties and the pulse)"
+    )
+    msgs[_STEP_LIMIT] = (
+        f"step limit reached: max_steps={max_steps} steps were not enough to reach {upto}"
+        f"{reached}; raise max_steps, loosen rtol, or shorten the duration"
+    )
+    return msgs
+
+
+def _concrete_end(opts: SolveOptions) -> float | None:
+    """The last save time [ms] where the options hold it concretely (not traced)."""
+    if isinstance(opts.ts, jax.core.Tracer) or isinstance(opts.duration, jax.core.Tracer):
+        return None
+    return opts.t_end * 1e3
+
+
+def _raise_if_failed(resp: Response, *, max_steps: int, end: float | None) -> Response:
+    """``resp`` with the check of a traced single solve attached to its channels: equinox's
+    runtime error saying why (``_failure_reasons``) where ``ok`` is False, in equinox's mode
+    (``_checks.raise_if``). ``ok``, ``result`` and ``num_steps`` are left as they are."""
+    channels, flags = eqx.partition(resp, eqx.is_inexact_array)
+    checked = raise_if(channels, ~resp.ok, resp.result, _failure_reasons(max_steps, end))
+    return eqx.combine(checked, flags)
+
+
 def check(resp: Response, *, max_steps: int | None = None) -> None:
-    """Raise ``SolveError`` saying why when a (single, concrete) solve failed."""
+    """Raise ``SolveError`` saying why when a (single) solve with a concrete ``ok`` failed
+    (its channels may be traced: under ``jax.grad`` the last finite time is then not
+    said)."""
     if bool(resp.ok):
         return
     code = int(resp.result)
-    t = np.asarray(resp.t)
-    good = np.isfinite(np.asarray(resp.midspan_deflection)) & np.isfinite(
-        np.asarray(resp.base_force)
-    )
-    last = t[good][-1] * 1e3 if good.any() else 0.0
-    if code == int(dfx.RESULTS.max_steps_reached._value):
-        raise SolveError(
-            f"step limit reached: max_steps={max_steps} steps were not enough to reach "
-            f"t = {t[-1] * 1e3:.4g} ms (last saved time reached {last:.4g} ms); raise max_steps, "
-            "loosen rtol, or shorten the duration"
-        )
-    if code != 0:
-        raise SolveError(
-            f"solve failed with diffrax result code {code} (last saved time {last:.4g} ms)"
-        )
-    raise SolveError(
-        f"non-finite state: the solution became NaN/inf after {last:.4g} ms; the response has "
-        "left the range the model can represent (check the properties and the pulse)"
-    )
+    traced = [isinstance(v, jax.core.Tracer) for v in (resp.midspan_deflection, resp.base_force)]
+    end = last = None
+    if not isinstance(resp.t, jax.core.Tracer):
+        t = np.asarray(resp.t)
+        end = t[-1] * 1e3
+        if not any(traced):
+            good = np.isfinite(np.asarray(resp.midspan_deflection)) & np.isfinite(
+                np.asarray(resp.base_force)
+            )
+            last = t[good][-1] * 1e3 if good.any() else 0.0
+    reasons = _failure_reasons(max_steps, end, last)
+    if not 0 <= code < len(reasons):
+        raise SolveError(f"solve failed with diffrax result code {code}")
+    raise SolveError(reasons[code])
