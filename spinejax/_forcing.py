@@ -54,6 +54,33 @@ class Pulse(eqx.Module):
         listed step counts; a pulse whose only jump is at t = 0 says False."""
         return bool(self.steps())
 
+    def end(self) -> Float[Array, ""] | None:
+        """End time [s] of a finite pulse (a JAX scalar: traceable), None for a sustained
+        one. By default the last of ``jump_times()`` when it lists any, else None."""
+        jumps = self.jump_times()
+        if jumps:
+            return jnp.max(jnp.stack([jnp.asarray(j) for j in jumps]))
+        return None
+
+    def rescaled(self, amplitude, scale) -> Pulse:
+        """The same shape with peak ``amplitude`` [m/s^2] and its times multiplied by
+        ``scale`` (traceable: both may be JAX values); what an uncertainty spec samples.
+        A pulse without a time scale of its own refuses (``PulseError``)."""
+        raise PulseError(f"unsupported pulse {type(self).__name__} for an uncertainty spec")
+
+    def check_against(self, duration: float) -> None:
+        """Warn (``PulseWarning``) when the pulse looks wrong for a run of ``duration`` [s];
+        nothing to say by default (``Tabulated`` checks its span)."""
+
+    def title(self) -> str:
+        """``describe()`` as a title or header shows it (a file by its name alone)."""
+        return self.describe()
+
+    def record_fields(self) -> dict:
+        """What summary.json's pulse record adds for this kind of pulse (``_report.peaks.
+        pulse_record``); none by default."""
+        return {}
+
     @property
     def peak_G(self) -> Float[Array, ""]:
         return self.amplitude / G0
@@ -73,6 +100,12 @@ class Constant(Pulse):
     def jumps_after_start(self) -> bool:
         return False  # its one jump is at t = 0, which no time unit moves
 
+    def end(self) -> None:
+        return None  # sustained
+
+    def rescaled(self, amplitude, scale) -> Constant:
+        return Constant(amplitude=amplitude)
+
     def describe(self) -> str:
         return "constant"
 
@@ -89,6 +122,12 @@ class HalfSine(Pulse):
 
     def jump_times(self):
         return [self.duration]
+
+    def end(self) -> Float[Array, ""]:
+        return self.duration
+
+    def rescaled(self, amplitude, scale) -> HalfSine:
+        return HalfSine(amplitude=amplitude, duration=self.duration * scale)
 
     def describe(self) -> str:
         return f"half-sine:{float(self.duration) * 1e3:g}"
@@ -115,6 +154,17 @@ class Trapezoid(Pulse):
         t1 = self.rise
         t2 = t1 + self.plateau
         return [t1, t2, t2 + self.fall]
+
+    def end(self) -> Float[Array, ""]:
+        return self.rise + self.plateau + self.fall
+
+    def rescaled(self, amplitude, scale) -> Trapezoid:
+        return Trapezoid(
+            amplitude=amplitude,
+            rise=self.rise * scale,
+            plateau=self.plateau * scale,
+            fall=self.fall * scale,
+        )
 
     def describe(self) -> str:
         ms = [float(v) * 1e3 for v in (self.rise, self.plateau, self.fall)]
@@ -152,11 +202,37 @@ class Tabulated(Pulse):
             return f"{self.source} ({self.measured_peak_G:.4g} G as measured)"
         return f"{self.source} (scaled from {self.measured_peak_G:.4g} G to {self.scaled_to_G:g} G)"
 
+    def title(self) -> str:
+        """``describe()`` with the file named by its name alone, not its path."""
+        return self.describe().replace(self.source, Path(self.source).name, 1)
+
+    def record_fields(self) -> dict:
+        """The file, its measured and scaled peaks and its time span (a(t) is zero after
+        its end)."""
+        t_ms = np.asarray(self.times) * 1e3
+        return dict(
+            file=self.source,
+            measured_peak_G=self.measured_peak_G,
+            scaled_to_G=self.scaled_to_G,
+            table_ms=[float(t_ms[0]), float(t_ms[-1])],
+            after_table="a(t) = 0 after the table's last time",
+        )
+
     def steps(self):
         return [
             (self.times[0], self.amplitude * self.shape[0]),
             (self.times[-1], -self.amplitude * self.shape[-1]),
         ]
+
+    def end(self) -> Float[Array, ""]:
+        return self.times[-1]  # the table holds zero after it
+
+    def rescaled(self, amplitude, scale) -> Tabulated:
+        """The same table at peak ``amplitude`` with its times times ``scale`` (its
+        measured and scaled peaks are not carried: it runs at the sample's own)."""
+        return Tabulated(
+            amplitude=amplitude, times=self.times * scale, shape=self.shape, source=self.source
+        )
 
     def scaled(self, gz: float) -> Tabulated:
         """The same table scaled so that its peak |a| is ``gz`` G (recorded in
@@ -314,19 +390,9 @@ def pulse_end(pulse: Pulse):
     last tabulated time (the table holds zero after it); ``Constant``: None. Another pulse
     ends at its last jump time when it declares any (``jump_times()``), else None. A JAX
     scalar for the finite pulses (traceable, so a pulse's durations may be traced).
+    Each pulse says it (``Pulse.end``).
     """
-    if isinstance(pulse, Constant):
-        return None
-    if isinstance(pulse, HalfSine):
-        return pulse.duration
-    if isinstance(pulse, Trapezoid):
-        return pulse.rise + pulse.plateau + pulse.fall
-    if isinstance(pulse, Tabulated):
-        return pulse.times[-1]
-    jumps = pulse.jump_times()
-    if jumps:
-        return jnp.max(jnp.stack([jnp.asarray(j) for j in jumps]))
-    return None
+    return pulse.end()
 
 
 def pulse_end_time(pulse: Pulse) -> float | None:

@@ -5,6 +5,7 @@ import json
 import math
 import warnings
 
+import jax.numpy as jnp
 import numpy as np
 import pytest
 
@@ -52,6 +53,49 @@ def test_csv_pulse_is_used_as_measured(seat):
 def test_base_pulse_has_describe():
     assert sj.constant(5).describe() == "constant"
     assert sj.Pulse.describe(sj.constant(5)) == "Constant"  # the base class's default
+
+
+class _Ramp(sj.Pulse):
+    """A user's pulse: a ramp to its amplitude over 10 ms, held (one jump time)."""
+
+    amplitude: float = 1.0
+
+    def __call__(self, t):
+        return self.amplitude * jnp.clip(t / 0.01, 0.0, 1.0)
+
+    def jump_times(self):
+        return [0.01]
+
+
+def test_each_pulse_says_its_end_and_rescales_itself(seat):
+    # what depends on a pulse's kind is a method of its class (issue 30): the end of the
+    # finite pulses, the uncertainty specs' rescaling, the report's title and record
+    c, h = sj.constant(20), sj.half_sine(20, 100)
+    tr, tab = sj.trapezoid(20, 10, 50, 10), sj.parse_pulse(str(seat))
+    assert isinstance(tab, sj.Tabulated)
+    assert sj.pulse_end(c) is None
+    assert float(sj.pulse_end(h)) == float(h.duration)
+    assert float(sj.pulse_end(tr)) == float(tr.rise + tr.plateau + tr.fall)
+    assert float(sj.pulse_end(tab)) == float(tab.times[-1])
+    r = tr.rescaled(5.0, 2.0)
+    assert type(r) is sj.Trapezoid and float(r.amplitude) == 5.0
+    np.testing.assert_array_equal(
+        [float(v) for v in (r.rise, r.plateau, r.fall)],
+        [float(v) * 2.0 for v in (tr.rise, tr.plateau, tr.fall)],
+    )
+    rt = tab.rescaled(3.0, 0.5)
+    np.testing.assert_array_equal(np.asarray(rt.times), 0.5 * np.asarray(tab.times))
+    assert rt.source == tab.source and rt.measured_peak_G is None
+    assert float(h.rescaled(1.0, 3.0).duration) == float(h.duration) * 3.0
+    assert (
+        type(c.rescaled(2.0, 9.0)) is sj.Constant and float(c.rescaled(2.0, 9.0).amplitude) == 2.0
+    )
+    assert tab.title() == "seat.csv (16 G as measured)" and h.title() == h.describe()
+    assert tab.record_fields()["table_ms"] == pytest.approx([0.0, 5.0]) and h.record_fields() == {}
+    # a user's pulse gets the defaults: its end at its last jump time, no time scale
+    assert float(sj.pulse_end(_Ramp())) == 0.01
+    with pytest.raises(sj.PulseError, match="unsupported pulse _Ramp for an uncertainty spec"):
+        _Ramp().rescaled(1.0, 2.0)
 
 
 def test_16g_pulse_runs_at_16g_through_simulate(paper, seat):

@@ -8,7 +8,7 @@ import math
 from typing import Any
 
 from .._errors import SpinejaxInputError
-from .._forcing import Tabulated, parse_pulse
+from .._forcing import parse_pulse
 from .._misc import read_toml
 from .._options import SolveOptions, add_option_arguments, options_from_args
 from .._properties import (
@@ -246,9 +246,8 @@ def build_pulse(spec: str, gz: float | None, duration_s: float | None = None):
 
 def check_pulse_against(pulse, duration_s: float) -> None:
     """A table spanning under 1 % of a run of ``duration_s`` [s] warns (``PulseWarning``:
-    most likely a time column in the wrong unit)."""
-    if isinstance(pulse, Tabulated):
-        pulse.check_against(duration_s)
+    most likely a time column in the wrong unit): ``Pulse.check_against``."""
+    pulse.check_against(duration_s)
 
 
 #: Most saved times of one run: every saved time holds every channel (and, for the

@@ -5,12 +5,11 @@ it), and, for the force minima, whether there is tension at all; the pulse as it
 
 from __future__ import annotations
 
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from .._forcing import Pulse, Tabulated
+from .._forcing import Pulse
 from .._properties import Properties
 from .._response import Response
 from .._version import __version__
@@ -178,10 +177,8 @@ def describe_pulse(pulse: Pulse) -> str:
 def pulse_name(pulse: Pulse) -> str:
     """``describe_pulse`` with a file named by its name alone, not its path (for titles
     and headers; summary.json's ``pulse.source`` keeps the path)."""
-    text = describe_pulse(pulse)
-    if isinstance(pulse, Tabulated):
-        text = text.replace(pulse.source, Path(pulse.source).name, 1)
-    return text
+    title = getattr(pulse, "title", None)  # Pulse.title; a duck-typed pulse: its description
+    return str(title()) if callable(title) else describe_pulse(pulse)
 
 
 def pulse_record(pulse: Pulse) -> dict[str, Any]:
@@ -197,15 +194,8 @@ def pulse_record(pulse: Pulse) -> dict[str, Any]:
         "peak_G": float(pulse.peak_G),
         "scaled": getattr(pulse, "scaled_to_G", None) is not None,
     }
-    if isinstance(pulse, Tabulated):
-        t_ms = np.asarray(pulse.times) * 1e3
-        out.update(
-            file=pulse.source,
-            measured_peak_G=pulse.measured_peak_G,
-            scaled_to_G=pulse.scaled_to_G,
-            table_ms=[float(t_ms[0]), float(t_ms[-1])],
-            after_table="a(t) = 0 after the table's last time",
-        )
+    fields = getattr(pulse, "record_fields", dict)  # a table: its file, peaks and span
+    out.update(fields())
     return out
 
 

@@ -2,8 +2,7 @@
 
 from __future__ import annotations
 
-from .._errors import PulseError
-from .._forcing import Constant, HalfSine, Pulse, Tabulated, Trapezoid, parse_pulse
+from .._forcing import Pulse, parse_pulse
 from .._forcing import pulse_end_time as pulse_end_time
 
 
@@ -14,20 +13,6 @@ def unit_pulse(pulse_spec: str) -> Pulse:
 
 def scaled_pulse(pulse: Pulse, amplitude, scale) -> Pulse:
     """The pulse with peak ``amplitude`` [m/s^2] and its times multiplied by ``scale``
-    (traceable: both may be JAX values)."""
-    if isinstance(pulse, Constant):
-        return Constant(amplitude=amplitude)
-    if isinstance(pulse, HalfSine):
-        return HalfSine(amplitude=amplitude, duration=pulse.duration * scale)
-    if isinstance(pulse, Trapezoid):
-        return Trapezoid(
-            amplitude=amplitude,
-            rise=pulse.rise * scale,
-            plateau=pulse.plateau * scale,
-            fall=pulse.fall * scale,
-        )
-    if isinstance(pulse, Tabulated):
-        return Tabulated(
-            amplitude=amplitude, times=pulse.times * scale, shape=pulse.shape, source=pulse.source
-        )
-    raise PulseError(f"unsupported pulse {type(pulse).__name__} for an uncertainty spec")
+    (traceable: both may be JAX values): ``Pulse.rescaled``; a pulse kind without a time
+    scale raises ``PulseError``."""
+    return pulse.rescaled(amplitude, scale)
