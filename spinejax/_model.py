@@ -79,7 +79,7 @@ from ._basis import (
     default_quadrature,
     gauss_legendre,
 )
-from ._dynamics import base_force, rates
+from ._dynamics import Modal, base_force, rates
 from ._errors import OptionError
 from ._properties import Properties
 
@@ -152,81 +152,6 @@ class ModelConfig(eqx.Module):
     @property
     def quad(self) -> int:
         return self.n_quad or default_quadrature(self.n_axial, self.n_bending)
-
-
-class Modal(eqx.Module):
-    """The assembled non-dimensional modal system for one set of properties (all traced)."""
-
-    L: Float[Array, ""]
-    lam: Float[Array, ""]
-    beta: Float[Array, " na"]
-    m: Float[Array, " na"]  # axial modal masses
-    k: Float[Array, " na"]  # axial modal stiffnesses = omega^2 m
-    b: Float[Array, " na"]  # participation of the rigid base motion
-    phiL: Float[Array, " na"]  # phi_n(L)
-    wq: Float[Array, " q"]  # quadrature weights in x (sum = L)
-    dphi: Float[Array, "q na"]  # phi_n'(x_q)
-    dphiT: Float[Array, "na q"]  # its transpose, stored (see accelerations)
-    dpsi_xi: Float[Array, "q nb"]  # d psi_j / d xi at xi_q (property-independent)
-    kb: Float[Array, " nb"]  # bending modal stiffnesses
-    mb: Float[Array, " nb"]  # bending modal masses: L + omega^2 G_jj / L (L without rotary)
-    rot: Float[Array, "nb nb"] | None  # clamped: the rotary mass matrix omega^2 G / L
-    mb_inv: Float[Array, "nb nb"] | None  # clamped: inverse of the mass matrix L I + rot
-    Yrest: Float[Array, " nb"]  # coefficients of the stress-free shape y0
-    dy0: Float[Array, " q"]  # y0'(x_q)
-    zeta_a: Float[Array, ""]
-    zeta_b: Float[Array, ""]
-    tau_kv: Float[Array, ""]  # Kelvin-Voigt retardation time, non-dimensional
-    tau_sls: Float[Array, ""]  # SLS relaxation time, non-dimensional
-    g_sls: Float[Array, ""]  # SLS relaxing fraction 1 - E_inf / E
-    ecc: Float[Array, ""]  # head-torso mass centre's lateral offset e / r
-    J_head: Float[Array, ""]  # its moment of inertia J / (mu A r^3)
-    dpsiL: Float[Array, " nb"] | None  # pinned: psi_j'(L), the top's slope per mode
-    top_g: Float[Array, " nb"] | None  # pinned: B^-1 dpsiL (B the bending mass matrix)
-    top_sa: Float[Array, ""]  # sum phiL^2 / m (the top's axial modal flexibility)
-    top_sb: Float[Array, ""]  # dpsiL . B^-1 dpsiL (the top's rotational one; 0 clamped)
-    kr: Float[Array, ""]  # restraint stiffness k_r r^2 / (A E)
-    cr: Float[Array, ""]  # restraint damping c_r c r / (A E)
-    kc: Float[Array, ""]  # cushion stiffness k_c r / (A E)
-    cc: Float[Array, ""]  # cushion damping c_c c / (A E)
-    mp: Float[Array, ""]  # base mass m_p / (mu A r)
-    supports: str = eqx.field(static=True)
-    n_bending: int = eqx.field(static=True)
-    viscoelastic: str = eqx.field(static=True, default="elastic")
-    seat: str = eqx.field(static=True, default="rigid")
-    # seat='cushion': the accelerations (W'', Y'') of a unit base acceleration at rest and
-    # dP(0)/da = base_force(1, W''_a) (``seat_accelerations``); None for the rigid seat
-    seat_Wa: Float[Array, " na"] | None = None
-    seat_Ya: Float[Array, " nb"] | None = None
-    seat_dPda: Float[Array, ""] | None = None
-
-    @property
-    def omega_a(self):
-        return self.beta / self.L
-
-    @property
-    def omega_b(self):
-        """Bending modal frequencies sqrt((kb + k_r L) / mb) of the straight column on its
-        restraint (k_r L: the restraint's modal stiffness, G = L I), the damping ratios'
-        reference, so that ``zeta_bending`` stays each mode's fraction of critical damping
-        with a restraint (exact for pinned ends; for clamped ends with rotary inertia, of
-        the diagonal of the mass matrix)."""
-        return jnp.sqrt((self.kb + self.kr * self.L) / self.mb)
-
-    @property
-    def n_internal(self) -> int:
-        """States after the base's three: the dissipated energy (viscoelastic models) and
-        the SLS internal strains (n_axial + n_bending)."""
-        if self.viscoelastic == "elastic":
-            return 0
-        if self.viscoelastic == "kelvin_voigt":
-            return 1
-        return 1 + self.beta.shape[0] + self.n_bending
-
-    @property
-    def n_seat(self) -> int:
-        """States of the seat pan after all the others: (V_s, U_s) with a cushion."""
-        return 2 if self.seat == "cushion" else 0
 
 
 def default_shape(config: ModelConfig) -> np.ndarray:

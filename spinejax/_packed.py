@@ -27,8 +27,8 @@ import jax.extend
 import jax.numpy as jnp
 
 from ._checks import nan_checks
-from ._dynamics import initial_state, vector_field
-from ._model import Modal, assemble
+from ._dynamics import Modal, initial_state, vector_field
+from ._model import assemble
 from ._properties import Properties
 
 

@@ -254,6 +254,61 @@ def test_subpackages_are_used_through_their_init():
     assert not bad, "imports reaching into another subpackage's modules:\n" + "\n".join(bad)
 
 
+def _import_graph() -> dict[str, set[str]]:
+    """Module -> the spinejax modules it imports, anywhere in its file (``TYPE_CHECKING``
+    blocks too): ``from P import m`` of a submodule m is an import of P.m, of a name one of
+    P itself."""
+    known = {_dotted(p) for p in _modules()}
+    graph: dict[str, set[str]] = {}
+    for path in _modules():
+        me, out = _dotted(path), set()
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom):
+                source = _resolve(path, node)
+                for a in node.names:
+                    sub = f"{source}.{a.name}"
+                    out.add(sub if sub in known else source)
+            elif isinstance(node, ast.Import):
+                out |= {a.name for a in node.names}
+        graph[me] = {m for m in out if m in known and m != me}
+    return graph
+
+
+def test_no_import_circle():
+    # No module imports, through any chain, a module that imports it (issue 30: _model and
+    # _dynamics did, one of them under TYPE_CHECKING). Strongly connected components of the
+    # import graph (Tarjan's algorithm): every one must be a single module.
+    graph = _import_graph()
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    circles: list[list[str]] = []
+
+    def visit(v: str) -> None:
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        for w in sorted(graph[v]):
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            component = []
+            while True:
+                w = stack.pop()
+                component.append(w)
+                if w == v:
+                    break
+            if len(component) > 1:
+                circles.append(sorted(component))
+
+    for v in sorted(graph):
+        if v not in index:
+            visit(v)
+    assert not circles, f"import circles: {circles}"
+
+
 def _allowed_locally(module: str) -> bool:
     return any(module == m or module.startswith(m + ".") for m in LOCAL_IMPORT_ALLOWED)
 
