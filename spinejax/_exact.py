@@ -52,6 +52,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
 
+from ._options import SolveOptions
 from ._outputs import make_response
 from ._response import Response
 from ._stress import span_maxima
@@ -184,21 +185,7 @@ def _observe(ch: Chain, pulse, tunit, aunit, t, z):
     )
 
 
-def solve_exact(
-    props,
-    pulse,
-    ts,
-    rtol,
-    atol,
-    *,
-    n_segments: int,
-    solver,
-    max_steps,
-    adjoint,
-    n_field,
-    fields,
-    dt0,
-) -> Response:
+def solve_exact(props, pulse, opts: SolveOptions) -> Response:
     """One solve of the chain from the stress-free bow at rest; the ``Response`` of the
     moderate-rotation model's channels (``_outputs.outputs``), read off the nodes:
     mid-span is the material point s = S / 2 (x0 = L / 2), the axial force at a node the
@@ -206,10 +193,13 @@ def solve_exact(
     length, ``max_slope`` the largest |theta| (the tangent's angle, not tan theta), the span
     maxima over the nodes (refined in s, located at the bow's x of that material point).
     ``axial_coords`` / ``bending_coords`` hold the nodes' dX_1..dX_N / dY_1..dY_{N-1}
-    (non-dimensional, per r)."""
+    (non-dimensional, per r). ``opts``: the solve's options, as ``_solve._prepare`` makes
+    them (save times and tolerances as arrays)."""
     dtype = jnp.result_type(props.E)
+    n_segments = opts.n_segments
     ch = build_chain(props, n_segments)
     tunit, aunit = props.time_unit, props.accel_unit
+    ts = opts.save_times()  # the array _prepare made
     ts_nd = ts.astype(dtype) / tunit
     z0 = jnp.zeros(2 * (2 * n_segments - 1) + 3, dtype)
     args = (ch, pulse, tunit, aunit)
@@ -218,14 +208,13 @@ def solve_exact(
         args,
         z0,
         ts_nd,
-        rtol,
-        atol,
+        opts.rtol,
+        opts.atol,
         pulse=pulse,
         tunit=tunit,
-        solver=solver,
-        max_steps=max_steps,
-        adjoint=adjoint,
-        dt0=dt0,
+        solver=opts.diffrax_solver,
+        max_steps=opts.max_steps,
+        adjoint=opts.diffrax_adjoint,
     )
     obs = jax.vmap(lambda t, z: _observe(ch, pulse, tunit, aunit, t, z))(ts_nd, ys)
     r, E, F = props.r, props.E, props.force_unit
@@ -238,7 +227,7 @@ def solve_exact(
     for name in [k for k in maxima if k.endswith("_x")]:
         maxima[name] = r * jnp.interp(maxima[name] / r, ch.s, ch.X0)
     base_force = F * obs["base_force"]
-    xi = np.linspace(0.0, 1.0, n_field)
+    xi = np.linspace(0.0, 1.0, opts.n_field)
     x_field = props.L * jnp.asarray(xi, dtype)
     on_field = jax.vmap(lambda v: jnp.interp(x_field / r, ch.X0, v))
     kinetic, strain, work = (energy * obs[k] for k in ("kinetic", "strain", "work"))
@@ -278,4 +267,4 @@ def solve_exact(
         force_field=F * on_field(obs["P_field"]),
         stress_field=on_field(sig_a_field + jnp.abs(sig_b_field)),
     )
-    return make_response(out, field_of if fields else None, result, num_steps, "exact")
+    return make_response(out, field_of if opts.fields else None, result, num_steps, "exact")

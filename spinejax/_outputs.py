@@ -25,6 +25,7 @@ from ._dynamics import (
     split_seat,
     split_state,
 )
+from ._options import SolveOptions
 from ._response import Response
 from ._stress import span_maxima
 
@@ -154,16 +155,18 @@ def tail_recovery(config) -> bool:
     )
 
 
-def outputs(props, modal, pulse, ts, ys, result, num_steps, *, config, n_field, fields, n_tail):
+def outputs(props, modal, pulse, ys, result, num_steps, opts: SolveOptions):
     """The ``Response`` of one sample from its solved modal states ``ys`` (T, n) at the
-    dimensional save times ``ts`` (T,): observations, the closed-form tail-mode forces,
-    dimensional channels, span maxima, and the success flag (diffrax ``result`` and every
-    output finite). Shared by the per-sample and the packed batch solves."""
+    dimensional save times ``opts.ts`` (T,) (``opts`` as ``_solve._prepare`` makes them):
+    observations, the closed-form tail-mode forces, dimensional channels, span maxima, and
+    the success flag (diffrax ``result`` and every output finite). Shared by the per-sample
+    and the packed batch solves."""
     dtype = jnp.result_type(props.E)
     tunit = props.time_unit
     aunit = props.accel_unit
+    ts, config, n_tail = opts.save_times(), opts.config, opts.n_tail
     ts_nd = ts.astype(dtype) / tunit
-    xi_field = np.linspace(0.0, 1.0, n_field)
+    xi_field = np.linspace(0.0, 1.0, opts.n_field)
     obs = jax.vmap(lambda t, s: _observe(modal, pulse, tunit, aunit, t, s, xi_field))(ts_nd, ys)
     if n_tail and pulse.steps() and tail_recovery(config):
         tail = _tail_forces(props, config.n_axial, n_tail, pulse, ts_nd, tunit, aunit, xi_field)
@@ -216,7 +219,7 @@ def outputs(props, modal, pulse, ts, ys, result, num_steps, *, config, n_field, 
         force_field=F * obs["P_field"],
         stress_field=sig_a_field + jnp.abs(sig_b_field),
     )
-    return make_response(out, field_of if fields else None, result, num_steps, "moderate")
+    return make_response(out, field_of if opts.fields else None, result, num_steps, "moderate")
 
 
 FIELD_NAMES = ("fields_x", "deflection_field", "force_field", "stress_field")

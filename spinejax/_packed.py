@@ -29,6 +29,7 @@ import jax.numpy as jnp
 from ._checks import nan_checks
 from ._dynamics import Modal, initial_state, vector_field
 from ._model import assemble
+from ._options import SolveOptions
 from ._properties import Properties
 
 
@@ -77,26 +78,14 @@ def _worst_sample_rms(err) -> jax.Array:
     return jnp.max(jnp.where(jnp.isfinite(rms), rms, 0.0))
 
 
-def solve_packed(
-    props,
-    pulse,
-    ts,
-    shape,
-    rtol,
-    atol,
-    pulse_axis,
-    *,
-    config,
-    solver,
-    max_steps,
-    adjoint,
-    dt0,
-):
-    """Integrate a batch as one (B, n) system (see the module docstring). Returns (ys of
-    shape (B, T, n), non-dimensional per sample; diffrax result; number of steps;
-    modal; modal_axes; props_axes)."""
+def solve_packed(props, pulse, opts: SolveOptions, pulse_axis):
+    """Integrate a batch as one (B, n) system (see the module docstring) under the solve's
+    options ``opts`` (as ``_solve._prepare`` makes them). Returns (ys of shape (B, T, n),
+    non-dimensional per sample; diffrax result; number of steps; modal; modal_axes;
+    props_axes)."""
     dtype = jnp.result_type(props.E)
-    modal, modal_axes, props_axes = assemble_batch(props, config, shape)
+    ts = opts.save_times()  # the array _prepare made
+    modal, modal_axes, props_axes = assemble_batch(props, opts.config, opts.initial_shape)
     tunit, aunit = props.time_unit, props.accel_unit
     unit_axis = 0 if jnp.ndim(tunit) == 1 else None
 
@@ -112,7 +101,7 @@ def solve_packed(
         return jnp.where(alive, dU, 0.0)
 
     U0 = jax.vmap(initial_state, in_axes=(modal_axes,))(modal)
-    controller = dfx.PIDController(rtol=rtol, atol=atol, norm=_worst_sample_rms)
+    controller = dfx.PIDController(rtol=opts.rtol, atol=opts.atol, norm=_worst_sample_rms)
     jumps = pulse.jump_times()
     if jumps:
         jt = jnp.sort(jnp.concatenate([jnp.ravel(jnp.asarray(j, dtype)) for j in jumps]))
@@ -120,16 +109,16 @@ def solve_packed(
     with nan_checks():  # the save times are checked on the host (_checks)
         sol = dfx.diffeqsolve(
             dfx.ODETerm(field),
-            solver,
+            opts.diffrax_solver,
             t0=jnp.zeros((), dtype),
             t1=ts[-1].astype(dtype),
-            dt0=dt0,
+            dt0=None,
             y0=U0,
             args=(modal, pulse, tunit, aunit),
             saveat=dfx.SaveAt(ts=ts.astype(dtype)),
             stepsize_controller=controller,
-            adjoint=adjoint,
-            max_steps=max_steps,
+            adjoint=opts.diffrax_adjoint,
+            max_steps=opts.max_steps,
             throw=False,
         )
     assert sol.ys is not None  # saved at ts

@@ -32,43 +32,16 @@ from ._response import Response
 from ._tangent import integrate
 
 
-def _solve_core(
-    props,
-    pulse,
-    ts,
-    shape,
-    rtol,
-    atol,
-    *,
-    config,
-    solver,
-    max_steps,
-    adjoint,
-    n_field,
-    fields,
-    dt0,
-    n_tail=512,
-):
-    if config.kinematics == "exact":
-        return solve_exact(
-            props,
-            pulse,
-            ts,
-            rtol,
-            atol,
-            n_segments=config.n_segments,
-            solver=solver,
-            max_steps=max_steps,
-            adjoint=adjoint,
-            n_field=n_field,
-            fields=fields,
-            dt0=dt0,
-        )
+def _solve_core(props, pulse, opts: SolveOptions):
+    """One solve under the options ``opts`` of ``_prepare`` (the whole object: its static
+    fields shape the program, its save times, initial shape and tolerances are traced)."""
+    if opts.kinematics == "exact":
+        return solve_exact(props, pulse, opts)
     dtype = jnp.result_type(props.E)
-    modal = assemble(props, config, shape)
+    modal = assemble(props, opts.config, opts.initial_shape)
     tunit = props.time_unit
     aunit = props.accel_unit
-    ts_nd = ts.astype(dtype) / tunit
+    ts_nd = opts.save_times().astype(dtype) / tunit
     state0 = initial_state(modal)
     args = (modal, pulse, tunit, aunit)
     ys, result, num_steps = integrate(
@@ -76,28 +49,15 @@ def _solve_core(
         args,
         state0,
         ts_nd,
-        rtol,
-        atol,
+        opts.rtol,
+        opts.atol,
         pulse=pulse,
         tunit=tunit,
-        solver=solver,
-        max_steps=max_steps,
-        adjoint=adjoint,
-        dt0=dt0,
+        solver=opts.diffrax_solver,
+        max_steps=opts.max_steps,
+        adjoint=opts.diffrax_adjoint,
     )
-    return outputs(
-        props,
-        modal,
-        pulse,
-        ts,
-        ys,
-        result,
-        num_steps,
-        config=config,
-        n_field=n_field,
-        fields=fields,
-        n_tail=n_tail,
-    )
+    return outputs(props, modal, pulse, ys, result, num_steps, opts)
 
 
 # the single solve: stored and reused across runs inside _programs.program_cache (the CLI)
@@ -106,9 +66,9 @@ _solve_jit = _solve_program.jit
 
 
 @eqx.filter_jit
-def _solve_batch_jit(props, pulse, ts, shape, rtol, atol, pulse_axis, chunk, **static):
+def _solve_batch_jit(props, pulse, opts, pulse_axis, chunk):
     def one(p, pu):
-        return _solve_core(p, pu, ts, shape, rtol, atol, **static)
+        return _solve_core(p, pu, opts)
 
     if chunk is None:  # batched fields have one axis, shared ones none
         props_axes = jax.tree_util.tree_map(lambda v: 0 if jnp.ndim(v) == 1 else None, props)
@@ -125,27 +85,13 @@ def _solve_batch_jit(props, pulse, ts, shape, rtol, atol, pulse_axis, chunk, **s
 
 
 @eqx.filter_jit
-def _solve_packed_jit(
-    props, pulse, ts, shape, rtol, atol, pulse_axis, *, n_field, fields, n_tail, **static
-):
+def _solve_packed_jit(props, pulse, opts, pulse_axis):
     ys, result, num_steps, modal, modal_axes, props_axes = solve_packed(
-        props, pulse, ts, shape, rtol, atol, pulse_axis, **static
+        props, pulse, opts, pulse_axis
     )
 
     def one(p, m, pu, y):
-        return outputs(
-            p,
-            m,
-            pu,
-            ts,
-            y,
-            result,
-            num_steps,
-            config=static["config"],
-            n_field=n_field,
-            fields=fields,
-            n_tail=n_tail,
-        )
+        return outputs(p, m, pu, y, result, num_steps, opts)
 
     return jax.vmap(one, in_axes=(props_axes, modal_axes, pulse_axis, 0))(props, modal, pulse, ys)
 
@@ -226,31 +172,34 @@ def _options(options: SolveOptions | None, changes: dict[str, Any]) -> SolveOpti
     )
 
 
-def _prepare(props: Properties, opts: SolveOptions) -> tuple[tuple, dict[str, Any]]:
-    """Split validated options into the traced arguments of the jitted solve (save times,
-    shape, tolerances: new values do not recompile) and its static settings."""
+def _prepare(props: Properties, opts: SolveOptions) -> SolveOptions:
+    """The validated options as the jitted solve takes them, whole: the save times
+    (``ts``, from ``duration`` and ``n_save`` when not given), the duration, the initial
+    shape and the tolerances as arrays, traced (new values do not recompile); the static
+    fields shape the program. ``n_tail`` is 0 where the tail recovery does not apply
+    (``tail_recovery``: viscoelastic, cushion, exact), so its value there compiles nothing
+    new."""
     validate(props)
     check_for_model(
         props, viscoelastic=opts.viscoelastic, seat=opts.seat, kinematics=opts.kinematics
     )
+    if opts.n_tail and not tail_recovery(opts.config):
+        opts = opts.replace(n_tail=0)
     dtype = jnp.result_type(props.E)
-    args = (
+    traced = (
         opts.save_times(),
+        jnp.asarray(opts.duration, dtype),
         None if opts.initial_shape is None else jnp.asarray(opts.initial_shape),
         jnp.asarray(opts.rtol, dtype),
         jnp.asarray(opts.atol, dtype),
     )
-    static = dict(
-        config=opts.config,
-        solver=opts.diffrax_solver,
-        max_steps=opts.max_steps,
-        adjoint=opts.diffrax_adjoint,
-        n_field=opts.n_field,
-        fields=opts.fields,
-        dt0=None,
-        n_tail=opts.n_tail if tail_recovery(opts.config) else 0,  # 0 for exact too
+    # tree_at, not replace: these fields were checked when opts was made (as numbers)
+    return eqx.tree_at(
+        lambda o: (o.ts, o.duration, o.initial_shape, o.rtol, o.atol),
+        opts,
+        traced,
+        is_leaf=lambda x: x is None,
     )
-    return args, static
 
 
 def simulate(
@@ -285,8 +234,7 @@ def simulate(
     of shape (T,).
     """
     opts = _options(options, changes)
-    args, static = _prepare(props, opts)
-    resp = _solve_program(props, pulse, *args, **static)
+    resp = _solve_program(props, pulse, _prepare(props, opts))
     if not throw:
         return resp
     if isinstance(resp.ok, jax.core.Tracer):
@@ -343,7 +291,7 @@ def simulate_batch(
     if stepping not in STEPPINGS:
         raise OptionError(f"stepping: got {stepping!r}, expected one of {list(STEPPINGS)}")
     opts = _options(options, changes)
-    args, static = _prepare(props, opts)
+    prepared = _prepare(props, opts)
     (n,) = batched.pop()
     chunk = batch_chunk(n, chunk)  # validated whichever stepping is used
     if opts.kinematics == "exact":  # the packed system is the modal one
@@ -354,9 +302,8 @@ def simulate_batch(
             )
         stepping = "per-sample"
     if (default_stepping(props) if stepping == "auto" else stepping) == "shared":
-        ts, shape, rtol, atol = args
-        return _solve_packed_jit(props, pulse, ts, shape, rtol, atol, pulse_axis, **static)
-    return _solve_batch_jit(props, pulse, *args, pulse_axis=pulse_axis, chunk=chunk, **static)
+        return _solve_packed_jit(props, pulse, prepared, pulse_axis)
+    return _solve_batch_jit(props, pulse, prepared, pulse_axis=pulse_axis, chunk=chunk)
 
 
 _STEP_LIMIT = int(dfx.RESULTS.max_steps_reached._value)

@@ -7,6 +7,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from canonical import TINY
 from helpers import SHORT, finite_difference_jvp, tree_allclose
 
 import spinejax as sj
@@ -106,6 +107,26 @@ def test_new_property_values_do_not_recompile(paper):
     for E, lam, y0, gz in [(5e7, 0.2, 0.03, 10.0), (8e7, 0.5, 0.01, 25.0)]:
         p = paper.replace(E=E, lam_bar=lam, Y0=y0)
         sj.simulate(p, sj.constant(gz), options=SINGLE)
+    assert sj.compile_count() == n0
+
+
+def test_new_times_tolerances_and_unused_tail_modes_do_not_recompile(paper):
+    # The options go whole into the program (_solve._prepare): their save times, duration
+    # and tolerances are traced, their static fields shape it; n_tail, where the tail
+    # recovery does not apply (a viscoelastic column), is set to 0 and compiles nothing new.
+    pulse = sj.constant(20)
+    kv = TINY.replace(viscoelastic="kelvin_voigt")
+    sj.simulate(paper, pulse, options=TINY)
+    sj.simulate(paper, pulse, options=kv)
+    n0 = sj.compile_count()
+    for opts in (
+        TINY.replace(duration=0.008),
+        TINY.replace(rtol=1e-9, atol=1e-11),
+        TINY.replace(ts=jnp.linspace(0.0, 0.012, 11)),
+        kv.replace(n_tail=64),
+        kv.replace(n_tail=0, duration=0.02),
+    ):
+        sj.simulate(paper, pulse, options=opts)
     assert sj.compile_count() == n0
 
 
