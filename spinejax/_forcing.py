@@ -16,7 +16,8 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
 
-from ._errors import PulseError, PulseWarning, UnitError
+from ._errors import PulseError, PulseWarning, UnitError, UnitWarning
+from ._plausible import user_stacklevel
 from ._units import G0, time_column_scale
 
 _asarray = jnp.asarray
@@ -250,16 +251,27 @@ class Tabulated(Pulse):
 
     def check_against(self, duration: float) -> None:
         """Warn (``PulseWarning``) when the table spans less than 1 % of a run of
-        ``duration`` [s]: most likely a time column in the wrong unit (not again when
-        ``from_csv`` already warned of its time column's unit)."""
+        ``duration`` [s], or the run ends before the table's second time: most likely a
+        time column in the wrong unit (not again when ``from_csv`` already warned of its
+        time column's unit). ``simulate`` calls it."""
         span = float(self.times[-1] - self.times[0])
-        if span < 0.01 * float(duration) and not self.unit_warned:
+        if self.unit_warned:
+            return
+        if span < 0.01 * float(duration):
             warnings.warn(
                 f"{self.source}: the pulse spans {span * 1e3:.4g} ms, under 1 % of the "
                 f"{float(duration) * 1e3:.4g} ms run (a(t) is zero after the table ends); "
                 "check the time column's unit (t_ms or t_s)",
                 PulseWarning,
-                stacklevel=2,
+                stacklevel=user_stacklevel(),
+            )
+        elif float(self.times[1]) >= float(duration):
+            warnings.warn(
+                f"{self.source}: the {float(duration) * 1e3:.4g} ms run ends before the "
+                f"table's second time ({float(self.times[1]) * 1e3:.4g} ms), so it sees one "
+                "interval of the table; check the time unit (from_arrays takes seconds)",
+                PulseWarning,
+                stacklevel=user_stacklevel(),
             )
 
     @classmethod
@@ -417,20 +429,40 @@ def constant(gz: float) -> Constant:
 
 def half_sine(gz: float, duration_ms: float) -> HalfSine:
     """A half-sine pulse of peak ``gz`` G lasting ``duration_ms`` milliseconds (from t = 0)."""
-    return HalfSine(
+    pulse = HalfSine(
         amplitude=_positive(gz, "gz") * G0, duration=_positive(duration_ms, "duration_ms") * 1e-3
     )
+    _warn_if_brief(float(duration_ms), f"half_sine({gz:g}, {float(duration_ms) * 1e3:g})")
+    return pulse
 
 
 def trapezoid(gz: float, rise_ms: float, plateau_ms: float, fall_ms: float) -> Trapezoid:
     """A trapezoid of peak ``gz`` G: linear rise over ``rise_ms``, plateau ``plateau_ms``
     (may be 0), linear fall over ``fall_ms`` (milliseconds, from t = 0)."""
-    return Trapezoid(
+    pulse = Trapezoid(
         amplitude=_positive(gz, "gz") * G0,
         rise=_positive(rise_ms, "rise_ms") * 1e-3,
         plateau=_nonneg(plateau_ms, "plateau_ms") * 1e-3,
         fall=_positive(fall_ms, "fall_ms") * 1e-3,
     )
+    ms = [float(v) for v in (rise_ms, plateau_ms, fall_ms)]
+    _warn_if_brief(sum(ms), f"trapezoid({gz:g}, " + ", ".join(f"{v * 1e3:g}" for v in ms) + ")")
+    return pulse
+
+
+#: Pulses shorter than this [ms] warn: the times of ``half_sine`` and ``trapezoid`` are
+#: milliseconds, and an ejection or drop pulse lasts milliseconds to hundreds of them.
+MIN_PLAUSIBLE_PULSE_MS = 1.0
+
+
+def _warn_if_brief(total_ms: float, meant: str) -> None:
+    if total_ms < MIN_PLAUSIBLE_PULSE_MS:
+        warnings.warn(
+            f"a {total_ms:g} ms pulse is shorter than any ejection or drop pulse; its times "
+            f"are milliseconds: if they were meant as seconds, write {meant}",
+            UnitWarning,
+            stacklevel=user_stacklevel(),
+        )
 
 
 def _positive(v, name):

@@ -235,6 +235,9 @@ def simulate(
     """
     _check_arguments(props, pulse, batch=False)
     opts = _options(options, changes)
+    end = _concrete_end(opts)
+    if end is not None and not any(isinstance(x, jax.core.Tracer) for x in jax.tree.leaves(pulse)):
+        pulse.check_against(end * 1e-3)  # a table in the wrong time unit, say
     try:
         resp = _solve_program(props, pulse, _prepare(props, opts))
     except TypeError as e:

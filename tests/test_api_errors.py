@@ -150,3 +150,22 @@ def test_solve_options_take_a_duration_with_its_unit():
     with pytest.warns(sj.UnitWarning, match=r"duration = 30 s") as rec:
         sj.SolveOptions().replace(duration=30)
     assert rec[0].filename == __file__
+
+
+def test_pulse_times_in_the_wrong_unit_warn(paper):
+    # was: half_sine(20, 0.1) (0.1 s meant) ran a 0.1 ms pulse, and a table of times in ms
+    # given to from_arrays (seconds) ran inside its first interval: both silently
+    with pytest.warns(sj.UnitWarning, match=r"a 0.1 ms pulse .* write half_sine\(20, 100\)"):
+        sj.half_sine(20, 0.1)
+    with pytest.warns(sj.UnitWarning, match=r"write trapezoid\(20, 10, 50, 10\)"):
+        sj.trapezoid(20, 0.01, 0.05, 0.01)
+    t_ms = np.linspace(0.0, 100.0, 101)
+    tab = sj.Tabulated.from_arrays(t_ms, 20 * sj.G0 * np.sin(np.pi * t_ms / 100))
+    with pytest.warns(sj.PulseWarning, match=r"run ends before the table's second time") as rec:
+        sj.simulate(paper, tab, options=TINY)  # simulate runs the pulse's own checks
+    assert rec[0].filename == __file__
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        sj.half_sine(20, 100)
+        ok = sj.Tabulated.from_arrays(t_ms * 1e-3, 20 * sj.G0 * np.sin(np.pi * t_ms / 100))
+        sj.simulate(paper, ok, options=TINY)
