@@ -254,9 +254,10 @@ class Tabulated(Pulse):
         ``duration`` [s], or the run ends before the table's second time: most likely a
         time column in the wrong unit (not again when ``from_csv`` already warned of its
         time column's unit). ``simulate`` calls it."""
-        span = float(self.times[-1] - self.times[0])
         if self.unit_warned:
             return
+        t = np.asarray(self.times)  # numpy: the check may run inside a trace (jit, jacfwd)
+        span = float(t[-1] - t[0])
         if span < 0.01 * float(duration):
             warnings.warn(
                 f"{self.source}: the pulse spans {span * 1e3:.4g} ms, under 1 % of the "
@@ -265,10 +266,10 @@ class Tabulated(Pulse):
                 PulseWarning,
                 stacklevel=user_stacklevel(),
             )
-        elif float(self.times[1]) >= float(duration):
+        elif float(t[1]) >= float(duration):
             warnings.warn(
                 f"{self.source}: the {float(duration) * 1e3:.4g} ms run ends before the "
-                f"table's second time ({float(self.times[1]) * 1e3:.4g} ms), so it sees one "
+                f"table's second time ({float(t[1]) * 1e3:.4g} ms), so it sees one "
                 "interval of the table; check the time unit (from_arrays takes seconds)",
                 PulseWarning,
                 stacklevel=user_stacklevel(),

@@ -169,3 +169,6 @@ def test_pulse_times_in_the_wrong_unit_warn(paper):
         sj.half_sine(20, 100)
         ok = sj.Tabulated.from_arrays(t_ms * 1e-3, 20 * sj.G0 * np.sin(np.pi * t_ms / 100))
         sj.simulate(paper, ok, options=TINY)
+    # the check runs inside a trace too (a table closed over by a jitted function)
+    peak = jax.jit(lambda E: sj.simulate(paper.replace(E=E), ok, options=TINY).base_force[-1])
+    assert np.isfinite(float(peak(paper.E)))
