@@ -170,17 +170,15 @@ def peak_table(resp: Response, units: str, seat: str = "rigid") -> dict[str, dic
 
 
 def describe_pulse(pulse: Pulse) -> str:
-    """The pulse's own description ('constant', 'half-sine:100', a file name), or its class
-    name for a user's Pulse subclass without ``describe``."""
-    describe = getattr(pulse, "describe", None)
-    return str(describe()) if callable(describe) else type(pulse).__name__
+    """The pulse's own description (``Pulse.describe``: 'constant', 'half-sine:100', a
+    file name)."""
+    return str(pulse.describe())
 
 
 def pulse_name(pulse: Pulse) -> str:
-    """``describe_pulse`` with a file named by its name alone, not its path (for titles
-    and headers; summary.json's ``pulse.source`` keeps the path)."""
-    title = getattr(pulse, "title", None)  # Pulse.title; a duck-typed pulse: its description
-    return str(title()) if callable(title) else describe_pulse(pulse)
+    """``describe_pulse`` with a file named by its name alone, not its path (``Pulse.title``;
+    for titles and headers; summary.json's ``pulse.source`` keeps the path)."""
+    return str(pulse.title())
 
 
 def pulse_record(pulse: Pulse) -> dict[str, Any]:
@@ -196,8 +194,7 @@ def pulse_record(pulse: Pulse) -> dict[str, Any]:
         "peak_G": float(pulse.peak_G),
         "scaled": getattr(pulse, "scaled_to_G", None) is not None,
     }
-    fields = getattr(pulse, "record_fields", dict)  # a table: its file, peaks and span
-    out.update(fields())
+    out.update(pulse.record_fields())  # a table: its file, peaks and span
     return out
 
 

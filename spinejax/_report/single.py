@@ -20,9 +20,9 @@ from .._response import Response
 from .._solve import simulate
 from .._units import display_unit
 from .output import OUTPUT_FILES, print_to
-from .peaks import describe_pulse, summarize_run
+from .peaks import summarize_run
 from .plots import plot_response
-from .summary import check_units, solve_settings
+from .summary import check_units
 from .timeseries import write_mat, write_timeseries
 
 # The rows of the peaks table: label -> key of summary["peaks"]; the column's maxima first.
@@ -89,14 +89,7 @@ def run_simulation(
         if f not in FORMATS:
             raise OptionError(f"formats: got {f!r}, expected some of {list(FORMATS)}")
     options = SolveOptions() if options is None else options
-    record = {
-        "preset": None,
-        "pulse": describe_pulse(pulse),
-        "gz": float(pulse.peak_G),
-        **solve_settings(options),
-        "units": units,
-    }
-    record.update(settings or {})
+    record = {"preset": None, "units": units, **(settings or {})}
     start = time.perf_counter()
 
     def say(text: str) -> None:
@@ -117,7 +110,7 @@ def run_simulation(
         resp = simulate(props, pulse, options=options.replace(fields=figures or options.fields))
         warm_dri.join()
         say("solved; writing")
-        summary = summarize_run(resp, props, pulse, units=units, settings=record)
+        summary = summarize_run(resp, props, pulse, units=units, options=options, settings=record)
         files = ["timeseries.csv", "summary.json"] + (["response.png"] if figures else [])
         files += ["timeseries.mat"] if "mat" in formats else []
         summary["files"] = files
@@ -128,8 +121,9 @@ def run_simulation(
         if figures:
             label, factor = display_unit("length", units)
             title = (
-                f"{summary['pulse']['name']} pulse, {record['gz']:g} G, {options.supports} "
-                f"ends, Y0 = {float(props.Y0) * factor:.3g} {label}\n{summary['model']['text']}"
+                f"{summary['pulse']['name']} pulse, {summary['settings']['gz']:g} G, "
+                f"{options.supports} ends, Y0 = {float(props.Y0) * factor:.3g} {label}\n"
+                f"{summary['model']['text']}"
             )
             plot_response(resp, tmp / "response.png", units=units, title=title)
     say("done")
