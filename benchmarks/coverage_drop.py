@@ -125,7 +125,7 @@ def main() -> None:
             for m in args.multistart:
                 studies[m] = sj.coverage_study(
                     problem,
-                    meta["truth_si"],
+                    {k: np.float64(v) for k, v in meta["truth_si"].items()},
                     clean,
                     n_draws=d,
                     fit_options=dict(opts, multistart=m),
@@ -136,7 +136,7 @@ def main() -> None:
                 case=args.case,
                 data=str(CASES[args.case]["clean"].relative_to(ROOT)),
                 fit_options=opts,
-                truth=meta["truth_si"],
+                truth={k: np.float64(v) for k, v in meta["truth_si"].items()},
                 multistart={str(m): summary(s) for m, s in studies.items()},
             )
             write_json(args.out / f"{stem}.json", doc)

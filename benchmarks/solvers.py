@@ -34,7 +34,7 @@ def accuracy_and_time(p):
         "20G pinned": (sj.constant(20), pinned),
         "10G pinned": (sj.constant(10), pinned),
         "20G clamped": (sj.constant(20), clamped),
-        "half-sine 20G 10ms": (sj.half_sine(20, 10.0), pinned),
+        "half-sine 20G 10ms": (sj.half_sine(20, "10 ms"), pinned),
     }
     rows = []
     for name, (pulse, base) in cases.items():

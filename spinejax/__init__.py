@@ -87,10 +87,6 @@ from ._forcing import HalfSine as HalfSine
 from ._forcing import Pulse as Pulse
 from ._forcing import Tabulated as Tabulated
 from ._forcing import Trapezoid as Trapezoid
-from ._forcing import constant as constant
-from ._forcing import half_sine as half_sine
-from ._forcing import parse_pulse as parse_pulse
-from ._forcing import trapezoid as trapezoid
 from ._linear import LinearModes as LinearModes
 from ._linear import linear_modes as linear_modes
 from ._model import ModelConfig as ModelConfig
@@ -106,6 +102,10 @@ from ._options import SolveOptions as SolveOptions
 from ._properties import PROPERTY_FIELDS as PROPERTY_FIELDS
 from ._properties import Properties as Properties
 from ._properties import check_properties as check_properties
+from ._pulses import constant as constant
+from ._pulses import half_sine as half_sine
+from ._pulses import parse_pulse as parse_pulse
+from ._pulses import trapezoid as trapezoid
 from ._report import OUTPUT_FILES as OUTPUT_FILES
 from ._report import format_paper as format_paper
 from ._report import format_peaks as format_peaks

@@ -44,17 +44,19 @@ The peak must be inside the window.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import diffrax as dfx
 import jax
 import jax.core
 import jax.numpy as jnp
+import numpy as np
 
 from ._checks import nan_checks
 from ._errors import SolveError
 from ._forcing import Pulse, pulse_end
 from ._programs import Program
-from ._units import G0
+from ._units import G0, user_value
 
 OMEGA = 52.9  # rad/s, natural frequency of the Stech-Payne model
 ZETA = 0.224  # damping ratio of the Stech-Payne model
@@ -130,7 +132,7 @@ _dri_program = Program("dri", _dri_core)
 def dri(
     pulse: Pulse,
     *,
-    duration: float = 0.040,
+    duration: Any = np.float64(0.040),
     omega: float = OMEGA,
     zeta: float = ZETA,
     rtol: float = 1e-10,
@@ -143,7 +145,8 @@ def dri(
 
     Args:
         pulse: base acceleration a(t) [m/s^2] (``sj.constant``, ``sj.half_sine``, ...).
-        duration: shortest integration window [s]; the window is lengthened so the peak is
+        duration: shortest integration window, with its unit (``'40 ms'``) or an array in
+            seconds (the API's unit rule; default 40 ms); the window is lengthened so the peak is
             always inside it (see the module docstring: ``max(duration, T_d)`` for a sustained
             pulse, ``max(duration, t_end + 3 T_d)`` for one that ends).
         omega, zeta: natural frequency [rad/s] and damping ratio of the model (defaults:
@@ -162,7 +165,7 @@ def dri(
     """
     value, t, delta, ok = _dri_program(
         pulse,
-        jnp.asarray(duration, float),
+        jnp.asarray(user_value(duration, "duration", "time"), float),
         jnp.asarray(omega, float),
         jnp.asarray(zeta, float),
         jnp.asarray(rtol, float),

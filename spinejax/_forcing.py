@@ -10,15 +10,16 @@ import dataclasses
 import math
 import warnings
 from pathlib import Path
+from typing import Any
 
 import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
 
-from ._errors import PulseError, PulseWarning, UnitError, UnitWarning
+from ._errors import PulseError, PulseWarning, UnitError
 from ._plausible import user_stacklevel
-from ._units import G0, time_column_scale
+from ._units import G0, time_column_scale, user_value
 
 _asarray = jnp.asarray
 #: Peak [G] of an analytic ``--pulse`` when no ``gz`` is given.
@@ -276,10 +277,18 @@ class Tabulated(Pulse):
             )
 
     @classmethod
-    def from_arrays(cls, times_s, accel_ms2, *, source: str = "table") -> Tabulated:
-        """A table of times [s] and accelerations [m/s^2], used at its own amplitude."""
-        t = np.asarray(times_s, dtype=float)
-        a = np.asarray(accel_ms2, dtype=float)
+    def from_arrays(cls, times, accel, *, source: str = "table") -> Tabulated:
+        """A table of times and base accelerations, used at its own amplitude.
+
+        Args:
+            times: shape (n,), increasing: an array (or list) in seconds, SI by the API's
+                unit rule, or a pint Quantity array in any time unit.
+            accel: shape (n,): an array (or list) in m/s^2, or a pint Quantity array (in G:
+                ``a_G * sj.G0``, since pint's ``G`` is the gravitational constant).
+            source: a name for messages and plots.
+        """
+        t = np.asarray(user_value(_array(times), "times", "time"), dtype=float)
+        a = np.asarray(user_value(_array(accel), "accel", "acceleration"), dtype=float)
         _check_table(t, a, source)
         peak = float(np.max(np.abs(a)))
         if peak == 0:
@@ -373,6 +382,25 @@ def _warn_unit_lookalike(tcol: str, last: float, where: str) -> bool:
     return False
 
 
+def _positive(v, name):
+    v = float(v)
+    if not (math.isfinite(v) and v > 0):
+        raise PulseError(f"{name}: got {v}, expected a positive finite number")
+    return v
+
+
+def _nonneg(v, name):
+    v = float(v)
+    if not (math.isfinite(v) and v >= 0):
+        raise PulseError(f"{name}: got {v}, expected a non-negative finite number")
+    return v
+
+
+def _array(v: Any) -> Any:
+    """A list or tuple of numbers as the array it stands for (SI by contract)."""
+    return np.asarray(v, dtype=float) if isinstance(v, list | tuple) else v
+
+
 def _check_table(t, a, source):
     if t.ndim != 1 or a.shape != t.shape:
         raise PulseError(f"{source}: time and acceleration must be 1-D of equal length")
@@ -423,109 +451,12 @@ def covering_duration(pulse: Pulse, duration: float) -> float:
     return float(duration) if end is None else max(float(duration), end)
 
 
-def constant(gz: float) -> Constant:
-    """The paper's suddenly applied, constant +Gz acceleration of ``gz`` G."""
-    return Constant(amplitude=_positive(gz, "gz") * G0)
-
-
-def half_sine(gz: float, duration_ms: float) -> HalfSine:
-    """A half-sine pulse of peak ``gz`` G lasting ``duration_ms`` milliseconds (from t = 0)."""
-    pulse = HalfSine(
-        amplitude=_positive(gz, "gz") * G0, duration=_positive(duration_ms, "duration_ms") * 1e-3
-    )
-    _warn_if_brief(float(duration_ms), f"half_sine({gz:g}, {float(duration_ms) * 1e3:g})")
-    return pulse
-
-
-def trapezoid(gz: float, rise_ms: float, plateau_ms: float, fall_ms: float) -> Trapezoid:
-    """A trapezoid of peak ``gz`` G: linear rise over ``rise_ms``, plateau ``plateau_ms``
-    (may be 0), linear fall over ``fall_ms`` (milliseconds, from t = 0)."""
-    pulse = Trapezoid(
-        amplitude=_positive(gz, "gz") * G0,
-        rise=_positive(rise_ms, "rise_ms") * 1e-3,
-        plateau=_nonneg(plateau_ms, "plateau_ms") * 1e-3,
-        fall=_positive(fall_ms, "fall_ms") * 1e-3,
-    )
-    ms = [float(v) for v in (rise_ms, plateau_ms, fall_ms)]
-    _warn_if_brief(sum(ms), f"trapezoid({gz:g}, " + ", ".join(f"{v * 1e3:g}" for v in ms) + ")")
-    return pulse
-
-
-#: Pulses shorter than this [ms] warn: the times of ``half_sine`` and ``trapezoid`` are
-#: milliseconds, and an ejection or drop pulse lasts milliseconds to hundreds of them.
-MIN_PLAUSIBLE_PULSE_MS = 1.0
-
-
-def _warn_if_brief(total_ms: float, meant: str) -> None:
-    if total_ms < MIN_PLAUSIBLE_PULSE_MS:
-        warnings.warn(
-            f"a {total_ms:g} ms pulse is shorter than any ejection or drop pulse; its times "
-            f"are milliseconds: if they were meant as seconds, write {meant}",
-            UnitWarning,
-            stacklevel=user_stacklevel(),
-        )
-
-
-def _positive(v, name):
-    v = float(v)
-    if not (math.isfinite(v) and v > 0):
-        raise PulseError(f"{name}: got {v}, expected a positive finite number")
-    return v
-
-
-def _nonneg(v, name):
-    v = float(v)
-    if not (math.isfinite(v) and v >= 0):
-        raise PulseError(f"{name}: got {v}, expected a non-negative finite number")
-    return v
-
-
-def parse_pulse(spec: str, gz: float | None = None) -> Pulse:
-    """Parse the CLI's ``--pulse`` string: ``constant``, ``half-sine:MS``,
-    ``trapezoid:RISE,PLATEAU,FALL`` (ms), of peak ``gz`` G (20 G when None), or
-    ``FILE.csv``: a measured pulse at its own amplitude, or scaled so its peak is ``gz`` G
-    when ``gz`` is given (``Tabulated.describe`` says which)."""
-    s = spec.strip()
-    if s.endswith(".csv"):
-        tab = Tabulated.from_csv(s)
-        return tab if gz is None else tab.scaled(gz)
-    peak = DEFAULT_GZ if gz is None else gz
-    if s == "constant":
-        return constant(peak)
-    if s.startswith("half-sine:"):
-        try:
-            ms = float(s.split(":", 1)[1])
-        except ValueError:
-            raise PulseError(
-                f"--pulse {spec!r}: expected half-sine:MS, e.g. half-sine:100"
-            ) from None
-        return half_sine(peak, ms)
-    if s.startswith("trapezoid:"):
-        parts = s.split(":", 1)[1].split(",")
-        try:
-            rise, plateau, fall = (float(p) for p in parts)
-        except ValueError:
-            raise PulseError(
-                f"--pulse {spec!r}: expected trapezoid:RISE,PLATEAU,FALL in ms, "
-                "e.g. trapezoid:10,50,10"
-            ) from None
-        return trapezoid(peak, rise, plateau, fall)
-    raise PulseError(
-        f"--pulse {spec!r}: unknown pulse; expected constant, half-sine:MS, "
-        "trapezoid:RISE,PLATEAU,FALL or FILE.csv"
-    )
-
-
 __all__ = [
     "Pulse",
     "Constant",
     "HalfSine",
     "Trapezoid",
     "Tabulated",
-    "constant",
-    "half_sine",
-    "trapezoid",
-    "parse_pulse",
     "pulse_end",
     "pulse_end_time",
     "covering_duration",

@@ -28,7 +28,7 @@ from ._errors import OptionError, PropertyError, UnitWarning
 from ._model import KINEMATICS, SEATS, VISCOELASTIC, ModelConfig
 from ._plausible import user_stacklevel
 from ._properties import Properties, property_unit
-from ._units import to_si
+from ._units import from_text, user_value
 
 # Solvers by name; a diffrax solver object is accepted as it is.
 SOLVERS: dict[str, type[dfx.AbstractSolver]] = {
@@ -67,11 +67,15 @@ def _opt(default: Any, help: str, *, kind: str, static: bool = True, **meta: Any
 
 
 def _seconds(v: Any) -> Any:
-    """A time option's value [s]: numbers (and traced values) as given, SI; ``'40 ms'`` or
-    a pint Quantity converted."""
-    if isinstance(v, str) or hasattr(v, "magnitude"):
-        return to_si(v, "duration", "time")
-    return v
+    """A time option's value [s], by the API's unit rule (``user_value``): ``'40 ms'`` or a
+    pint Quantity converted; an array (or a traced value) is SI; a bare Python number is
+    refused (``duration=40``: seconds or milliseconds?). A concrete value is stored as a
+    NumPy float64 (an SI value by the same rule, so ``replace`` passes it again), and equal
+    durations from any path share one compiled program."""
+    v = user_value(v, "duration", "time")
+    if isinstance(v, jax.core.Tracer) or np.ndim(v) > 0:
+        return v
+    return np.float64(v)
 
 
 class SolveOptions(eqx.Module):
@@ -128,7 +132,7 @@ class SolveOptions(eqx.Module):
     what was expected); ``replace(**changes)`` returns a validated copy.
     """
 
-    duration: float = _opt(0.040, "simulated time", kind="time", static=False)
+    duration: float = _opt(np.float64(0.040), "simulated time", kind="time", static=False)
     n_save: int = _opt(401, "number of saved times", kind="int", lo=2)
     ts: Float[Array, " T"] | None = _opt(
         None, "save times [s]", kind="array", static=False, cli=False
@@ -275,14 +279,9 @@ _FIELDS = {f.name: f for f in dataclasses.fields(SolveOptions)}
 def _from_text(f: dataclasses.Field, value: Any, where: str) -> Any:
     """A file's or the command line's value of field ``f`` as the field takes it."""
     kind = f.metadata["kind"]
-    if kind == "time":
-        if isinstance(value, int | float) and not isinstance(value, bool):
-            raise OptionError(
-                f"{where}: got the bare number {value!r}, expected a time with its unit "
-                f'(e.g. "{value} ms")'
-            )
+    if kind == "time":  # the one unit rule (a bare number is refused), in SI
         try:
-            return to_si(value, where, "time")
+            return np.float64(from_text(value, where, "time"))
         except ValueError as e:
             raise OptionError(str(e)) from None
     if kind == "tolerance" and isinstance(value, int) and not isinstance(value, bool):
@@ -315,7 +314,8 @@ def _check_field(f: dataclasses.Field, v: Any) -> None:
             or not isinstance(v, float | int)
             or not (math.isfinite(v) and v > 0)
         ):
-            raise OptionError(f"{name}: got {v!r} s, expected a positive finite time")
+            shown = float(v) if isinstance(v, float | int) else v  # not np.float64(...)
+            raise OptionError(f"{name}: got {shown!r} s, expected a positive finite time")
         if v > MAX_PLAUSIBLE_DURATION:
             warnings.warn(
                 f"{name} = {v:g} s is longer than any ejection or drop test (the model's "
@@ -443,7 +443,8 @@ def options_from_args(args: Any, names: Iterable[str], base: SolveOptions | None
         v = getattr(args, name)
         if v is None:
             continue
-        kw[name] = v * 1e-3 if _FIELDS[name].metadata["kind"] == "time" else v
+        # a time flag is in milliseconds by its name (--duration-ms): SI from here on
+        kw[name] = np.float64(v * 1e-3) if _FIELDS[name].metadata["kind"] == "time" else v
     return (base or SolveOptions()).replace(**kw)
 
 

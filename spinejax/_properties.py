@@ -17,18 +17,17 @@ from jaxtyping import Array, Float
 from ._basis import axial_roots
 from ._errors import PropertyError, UnitError
 from ._plausible import warn_implausible
-from ._units import from_text, in_user_unit, to_si
+from ._units import from_text, in_user_unit, user_value
 
 
 def _si(name: str) -> Callable[[Any], Array]:
-    """The converter of property field ``name``: arrays and numbers are SI (what jit, grad
-    and vmap pass); a unit string (``'7428 psi'``) or a pint Quantity is converted to SI
-    for the field's unit kind."""
+    """The converter of property field ``name``: the API's unit rule (``user_value``): a
+    unit string (``'7428 psi'``) or a pint Quantity is converted to SI for the field's unit
+    kind; arrays are SI (what jit, grad and vmap pass); a bare Python number is refused for
+    a dimensional field (``E=7428``: psi or Pa?), except zero."""
 
     def convert(v: Any) -> Array:
-        if isinstance(v, str) or hasattr(v, "magnitude"):
-            return jnp.asarray(to_si(v, name, PROPERTY_FIELDS[name][0]))
-        return jnp.asarray(v)
+        return jnp.asarray(user_value(v, name, PROPERTY_FIELDS[name][0]))
 
     return convert
 
@@ -180,7 +179,9 @@ class Properties(eqx.Module):
     cushion_stiffness: Float[Array, ""] = eqx.field(converter=_si("cushion_stiffness"), default=0.0)
     cushion_damping: Float[Array, ""] = eqx.field(converter=_si("cushion_damping"), default=0.0)
     base_mass: Float[Array, ""] = eqx.field(converter=_si("base_mass"), default=0.0)
-    cushion_stroke: Float[Array, ""] = eqx.field(converter=_si("cushion_stroke"), default=0.05)
+    cushion_stroke: Float[Array, ""] = eqx.field(
+        converter=_si("cushion_stroke"), default=np.float64(0.05)
+    )
 
     def __repr__(self) -> str:
         # values, not equinox's array shapes: the column's eight constants, then the
@@ -286,7 +287,8 @@ class Properties(eqx.Module):
     @classmethod
     def create(cls, **quantities: Any) -> Properties:
         """Build from quantities with units (pint Quantities or strings such as
-        ``'10000 psi'``; plain numbers are taken as SI). Give ``lam_bar`` or the density
+        ``'10000 psi'``; arrays are SI, a bare Python number for a dimensional property is
+        refused: the API's unit rule, ``user_value``). Give ``lam_bar`` or the density
         ``mu`` (one is derived from the other); ``d`` defaults to sqrt(3) r.
 
         Raises ``PropertyError`` (a ValueError) naming the field for unknown names or
@@ -300,9 +302,9 @@ class Properties(eqx.Module):
                 f"unknown property {sorted(unknown)}; expected one of "
                 f"{sorted(PROPERTY_FIELDS) + ['mu']}"
             )
-        vals = {k: to_si(v, k, PROPERTY_FIELDS[k][0]) for k, v in q.items() if k != "mu"}
+        vals = {k: user_value(v, k, PROPERTY_FIELDS[k][0]) for k, v in q.items() if k != "mu"}
         if "mu" in q:
-            mu = to_si(q["mu"], "mu", "density")
+            mu = user_value(q["mu"], "mu", "density")
             if "lam_bar" in vals:
                 raise PropertyError("give either lam_bar or mu, not both (one is derived)")
             for need in ("M", "A", "L"):
@@ -314,7 +316,7 @@ class Properties(eqx.Module):
         missing = {"E", "A", "r", "L", "Y0", "M", "lam_bar"} - set(vals)
         if missing:
             raise PropertyError(f"missing properties {sorted(missing)}")
-        vals.setdefault("d", math.sqrt(3.0) * vals["r"])
+        vals.setdefault("d", math.sqrt(3.0) * np.asarray(vals["r"]))
         check_properties(vals, written=q)  # first: its message speaks the user's units
         return cls(**vals)
 
@@ -329,7 +331,9 @@ class Properties(eqx.Module):
         return cls.create(**q)
 
     def replace(self, **values: Any) -> Properties:
-        """A copy with some fields replaced (SI floats or quantities with units)."""
+        """A copy with some fields replaced: quantities with units (``'2 in'``, a pint
+        Quantity) or arrays in SI (what traced code passes); a bare Python number is refused
+        for a dimensional field (the unit rule, ``user_value``), zero excepted."""
         new = {}
         for k, v in values.items():
             k = PROPERTY_ALIASES.get(k, k)
@@ -337,7 +341,7 @@ class Properties(eqx.Module):
                 raise PropertyError(
                     f"unknown property {k!r}; expected one of {sorted(PROPERTY_FIELDS)}"
                 )
-            new[k] = v if hasattr(v, "shape") else to_si(v, k, PROPERTY_FIELDS[k][0])
+            new[k] = user_value(v, k, PROPERTY_FIELDS[k][0])
         out = eqx.tree_at(
             lambda p: [getattr(p, k) for k in new], self, [jnp.asarray(v) for v in new.values()]
         )

@@ -220,7 +220,7 @@ def simulate(
         options: a ``SolveOptions`` (default ``SolveOptions()``: 40 ms saved at 401 points,
             32 axial / 32 bending modes, pinned ends, Dopri8 at rtol 1e-8).
         **changes: any ``SolveOptions`` field by name, applied on top of ``options``
-            (``duration=0.02, n_bending=16``, ...).
+            (``duration="20 ms", n_bending=16``, ...).
         throw: raise when the solve fails, saying why (the step limit, a non-finite state,
             another diffrax failure); False: return the failed ``Response`` (``ok`` False,
             ``result`` diffrax's code). With concrete inputs a ``SolveError``. Under
@@ -333,9 +333,9 @@ def _check_arguments(props: Any, pulse: Any, *, batch: bool) -> None:
     if not isinstance(pulse, Pulse):
         raise PulseError(
             f"pulse: got {type(pulse).__name__} {pulse!r:.40}, expected a spinejax pulse: "
-            "sj.constant(20) (20 G held), sj.half_sine(20, 100) (20 G for 100 ms), "
-            "sj.trapezoid(gz, rise_ms, plateau_ms, fall_ms) or "
-            "sj.Tabulated.from_arrays(times_s, accel_ms2)"
+            "sj.constant(20) (20 G held), sj.half_sine(20, '100 ms') (20 G for 100 ms), "
+            "sj.trapezoid(gz, rise, plateau, fall) or "
+            "sj.Tabulated.from_arrays(times, accel)"
         )
     if not batch:
         shaped = {k: jnp.shape(getattr(props, k)) for k in PROPERTY_FIELDS}

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 from typing import Any, cast
 
+import numpy as np
 import pint
 
 from ._errors import OptionError, UnitError
@@ -190,6 +191,8 @@ UNIT_EXAMPLES = {
     "damping": "1 kN*s/m",
     "stiffness_per_length": "20 kN/m**2",
     "damping_per_length": "200 N*s/m**2",
+    "moment": "10 N*m",
+    "energy": "1 J",
 }
 
 
@@ -198,23 +201,99 @@ def from_text(value: Any, field: str, kind: str) -> float:
 
     Dimensional kinds need a unit (``'7428 psi'``): a bare number (or a string holding only
     a number, ``'7428'``) is refused with an error naming ``field`` and an example, since it
-    cannot be known which unit was meant.
+    cannot be known which unit was meant. Zero needs no unit (it is zero in every unit).
     Dimensionless kinds (lambda-bar, damping ratios) stay bare numbers. The Python API
-    (``to_si``) keeps taking plain numbers as SI, as documented there."""
+    applies the same rule through ``user_value``, which also takes arrays as SI."""
     if kind == "dimensionless":
         if isinstance(value, str):
             return to_si(value, field, kind)
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise UnitError(f"{field}: got {value!r}, expected a number")
         return to_si(value, field, kind)
-    if isinstance(value, bool) or isinstance(value, int | float) or _is_number(value):
-        example = UNIT_EXAMPLES.get(kind, "VALUE UNIT")
-        raise UnitError(
-            f"{field}: got the bare number {value!r}, expected a {kind.replace('_', ' ')} with "
-            "its unit (a bare number is ambiguous: it needs a unit), "
-            f'e.g. {field.rsplit(".", 1)[-1]} = "{example}"'
-        )
+    if is_bare_number(value):
+        if float(value) == 0.0:
+            return 0.0
+        raise UnitError(bare_number_message(value, field, kind))
     return to_si(value, field, kind)
+
+
+def is_bare_number(value: Any) -> bool:
+    """Whether ``value`` is a number a user typed without a unit: a Python ``int`` or
+    ``float`` (not a bool, a NumPy scalar or an array) or a string holding only a number."""
+    return type(value) in (int, float) or _is_number(value)
+
+
+def bare_number_message(value: Any, field: str, kind: str) -> str:
+    """The one refusal of a bare number for a dimensional value (TOML, the CLI and the
+    Python API say the same)."""
+    example = UNIT_EXAMPLES.get(kind, "VALUE UNIT")
+    return (
+        f"{field}: got the bare number {value!r}, expected a {kind.replace('_', ' ')} with "
+        "its unit (a bare number is ambiguous: it needs a unit), "
+        f'e.g. {field.rsplit(".", 1)[-1]} = "{example}"'
+    )
+
+
+#: What the Python API adds to the refusal: where SI values go instead.
+SI_PATH_HINT = (
+    "; values already in SI go in as arrays (np.asarray(x), jnp.asarray(x)), "
+    "which the API takes as SI"
+)
+
+
+def as_si(values: Any) -> dict[str, Any]:
+    """``values`` (name -> value) with its plain numbers marked as SI (NumPy float64): for
+    spinejax's own code, which holds SI floats from a parsed file and hands them to the
+    API; strings and quantities pass unchanged (``user_value`` converts them)."""
+    return {k: np.float64(v) if type(v) in (int, float) else v for k, v in values.items()}
+
+
+#: The channels' kinds (``CHANNELS``) in the unit rule's terms, and the SI units of the two
+#: that the unit tables do not name.
+_CHANNEL_KINDS = {
+    "accel": "acceleration",
+    "rad": "dimensionless",
+    "ratio": "dimensionless",
+    "strain": "dimensionless",
+}
+_EXTRA_SI = {"moment": "N*m", "energy": "J"}
+
+
+def user_value(value: Any, field: str, kind: str) -> Any:
+    """A dimensional argument of the Python API, in SI: the CLI's unit rule (``from_text``)
+    plus the documented SI path.
+
+    - a unit string (``'7428 psi'``, ``'40 ms'``, ``'20 G'``) or a pint Quantity (scalar or
+      array) is converted to SI (a NumPy float64 or array, which passes this rule again);
+    - an array (NumPy, JAX, a NumPy scalar, a tracer under ``jit``/``grad``/``vmap``) is SI
+      by contract and is returned unchanged;
+    - a bare Python ``int``/``float`` is refused (``UnitError`` naming ``field``, an example
+      and the SI path), except zero and dimensionless kinds.
+    """
+    kind = _CHANNEL_KINDS.get(kind, kind)
+    target = _SI.get(kind) or _EXTRA_SI[kind]
+    if not isinstance(value, str | pint.Quantity) and hasattr(value, "dtype"):
+        return value
+    if kind in _EXTRA_SI or (isinstance(value, pint.Quantity) and np.ndim(value.magnitude) > 0):
+        if is_bare_number(value):
+            if float(value) == 0.0:
+                return np.float64(0.0)
+            raise UnitError(bare_number_message(value, field, kind) + SI_PATH_HINT)
+        q = _parse(value, field)
+        try:
+            out = np.asarray(q.to(target).magnitude, dtype=float)
+        except pint.errors.DimensionalityError:
+            raise UnitError(
+                f"{field}: {value!r} has dimension {q.dimensionality}, expected {kind} "
+                f"(convertible to {target})"
+            ) from None
+        return np.float64(out) if out.ndim == 0 else out
+    if kind != "dimensionless" and is_bare_number(value) and float(value) != 0.0:
+        raise UnitError(bare_number_message(value, field, kind) + SI_PATH_HINT)
+    # a NumPy scalar: SI by the same contract, so the result goes back in unchanged
+    if kind == "dimensionless" and not isinstance(value, str | pint.Quantity):
+        return np.float64(to_si(value, field, kind))
+    return np.float64(from_text(value, field, kind))
 
 
 def _is_number(text: Any) -> bool:

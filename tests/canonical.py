@@ -18,4 +18,4 @@ the program is the same; change anything else and it is another.
 
 import spinejax as sj
 
-TINY = sj.SolveOptions(duration=0.010, n_save=11, n_axial=8, n_bending=6, rtol=1e-10, atol=1e-12)
+TINY = sj.SolveOptions(duration="10 ms", n_save=11, n_axial=8, n_bending=6, rtol=1e-10, atol=1e-12)

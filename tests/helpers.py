@@ -27,7 +27,7 @@ import spinejax as sj
 
 # The quick solves of the batching, recompile and failure tests: 10 ms at 6 saved times,
 # 5 axial / 3 bending modes (a Dopri8 solve of the paper's column takes 14 steps).
-SHORT = sj.SolveOptions(duration=0.01, n_save=6, n_axial=5, n_bending=3)
+SHORT = sj.SolveOptions(duration="10 ms", n_save=6, n_axial=5, n_bending=3)
 
 
 def run_runtime_bound(*args: str) -> subprocess.CompletedProcess:

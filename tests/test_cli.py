@@ -82,7 +82,7 @@ def _build_runs(tmp_path_factory):
         props,
         pulse20,
         out_dir=base / "api",
-        options=sj.SolveOptions(duration=0.005, n_axial=8, n_bending=4, n_save=51),
+        options=sj.SolveOptions(duration="5 ms", n_axial=8, n_bending=4, n_save=51),
         figures=False,
     )
     return out
@@ -284,7 +284,7 @@ def test_cli_equals_python_api(runs):
     direct = sj.simulate(
         sj.Properties.paper_1970(),
         sj.constant(20.0),
-        duration=0.005,
+        duration="5 ms",
         n_axial=8,
         n_bending=4,
         n_save=51,

@@ -111,7 +111,7 @@ def test_half_sine_closed_form_is_the_duhamel_integral():
 
 @pytest.mark.parametrize("gz", [10.0, 20.0])
 def test_constant_step_matches_closed_form(gz):
-    value, t, delta = dri(sj.constant(gz), duration=0.040)
+    value, t, delta = dri(sj.constant(gz), duration="40 ms")
     assert float(value) == pytest.approx(step_dri(gz), rel=RTOL)
     assert float(value) == pytest.approx(1.4857481277 * gz, rel=1e-9)
     # the returned history is the step response itself
@@ -131,7 +131,7 @@ def test_constant_window_always_contains_the_first_overshoot():
     """The first overshoot is at pi / omega_d = 61 ms: a 10 ms or a 40 ms request still
     integrates a full damped period; a longer request is honoured."""
     for duration in (0.010, 0.040, 0.5):
-        value, t, _ = dri(sj.constant(10.0), duration=duration)
+        value, t, _ = dri(sj.constant(10.0), duration=np.float64(duration))
         assert float(value) == pytest.approx(step_dri(10.0), rel=RTOL)
         period = 2 * math.pi / (OMEGA * math.sqrt(1 - ZETA**2))
         assert float(t[-1]) >= max(duration, period) * (1 - 1e-12)
@@ -146,7 +146,7 @@ def test_constant_window_always_contains_the_first_overshoot():
     ],
 )
 def test_half_sine_matches_closed_form(gz, ms):
-    value, t, delta = dri(sj.half_sine(gz, ms))
+    value, t, delta = dri(sj.half_sine(gz, f"{ms} ms"))
     assert float(value) == pytest.approx(closed_form_dri(gz * G0, ms * 1e-3), rel=RTOL)
     exact, _ = half_sine_response(np.asarray(t), gz * G0, ms * 1e-3)
     np.testing.assert_allclose(np.asarray(delta), exact, rtol=0, atol=RTOL * np.max(exact))

@@ -42,7 +42,7 @@ SMALL = TINY
 # the concave (anterior) side of the paper's column, so e < 0 in the property's convention (+ on
 # the bow's side). J: a 25 kg head and upper torso with a radius of gyration of ~0.12 m about
 # its centre, 25 * 0.12^2 = 0.36 kg m^2; the paper's M is 9.6 kg, so ~0.14 kg m^2 for its mass.
-ECC = dict(head_offset=-0.03, head_inertia=0.14)
+ECC = dict(head_offset="-30 mm", head_inertia="0.14 kg*m**2")
 
 
 def _random_state(m, scale=0.05, seed=3):
@@ -162,8 +162,8 @@ def _sine_coeffs_of_xi(n):
     "viscoelastic,extra",
     [
         ("elastic", dict(rotary_inertia=1.0, zeta_bending=0.05)),
-        ("kelvin_voigt", dict(kv_tau=2e-3)),
-        ("sls", dict(sls_tau=1.5e-2, sls_ratio=0.5, rotary_inertia=1.0)),
+        ("kelvin_voigt", dict(kv_tau="2 ms")),
+        ("sls", dict(sls_tau="15 ms", sls_ratio=0.5, rotary_inertia=1.0)),
     ],
 )
 def test_power_balance_of_the_right_hand_side(paper, viscoelastic, extra):
@@ -188,7 +188,7 @@ def test_power_balance_of_the_right_hand_side(paper, viscoelastic, extra):
 # 20 ms: the axial wave reaches the head at 12.9 ms; before that the head hardly accelerates
 # and its moment lam e (a + w_tt(L) - e theta_tt) is small. Same program as SMALL (save times
 # and tolerances are traced).
-LONGER = SMALL.replace(duration=0.020)
+LONGER = SMALL.replace(duration="20 ms")
 
 
 def test_energy_balance_along_the_20g_solve(paper):
@@ -365,7 +365,9 @@ def test_linear_modes_with_the_eccentric_mass(paper):
     f0 = np.sort(np.asarray(sj.linear_modes(paper, n_axial=na, n_bending=nb).frequencies))
     fJ = np.sort(
         np.asarray(
-            sj.linear_modes(paper.replace(head_inertia=0.14), n_axial=na, n_bending=nb).frequencies
+            sj.linear_modes(
+                paper.replace(head_inertia="0.14 kg*m**2"), n_axial=na, n_bending=nb
+            ).frequencies
         )
     )
     assert np.all(fJ <= f0 * (1 + 1e-12)) and np.any(fJ < f0 * (1 - 1e-3))

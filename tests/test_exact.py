@@ -122,7 +122,7 @@ def test_small_rotation_limit_is_the_moderate_rotation_model(paper):
     # displacement 1.6e-4 of peak (on 64 segments it halves with Y0 squared: the theory's
     # b^2), mid-span deflection 2.3e-3, base force 1.2e-2 (7.5e-3 on 64 segments).
     # Bars: 5e-4, 5e-3, 2e-2. The same solve program as the fixture's (no new compile).
-    props = paper.replace(Y0=0.1 * 0.0254)
+    props = paper.replace(Y0="0.1 in")
     exact = sj.simulate(props, sj.constant(2), **KW)
     modal = sj.simulate(props, sj.constant(2), n_save=101)
     for name, bar in (
@@ -150,7 +150,7 @@ def test_derivatives_against_central_differences(paper):
         r = sj.simulate(p, sj.constant(20), **(kw | options))
         return jnp.stack([r.max_stress[-1] / 1e6, r.base_force[-1] / 1e3])
 
-    small: dict[str, Any] = dict(n_segments=8, duration=0.01, n_save=11)
+    small: dict[str, Any] = dict(n_segments=8, duration="10 ms", n_save=11)
     jac = jax.jacfwd(lambda th: outputs(th, adjoint=sj.ForwardSensitivity(), **small))(theta)
     grad = jax.grad(lambda th: outputs(th, **small)[0])(theta)
     for i in range(3):
@@ -202,7 +202,7 @@ def test_segments_without_exact_kinematics_are_refused():
         sj.SolveOptions(n_segments=64)
 
 
-@pytest.mark.parametrize("name, value", [("head_offset", -0.03), ("zeta_axial", 0.05)])
+@pytest.mark.parametrize("name, value", [("head_offset", "-30 mm"), ("zeta_axial", 0.05)])
 def test_refused_properties(paper, name, value):
     # the chain models none of the modal model's refinements: a non-zero one is an error,
     # not silently dropped

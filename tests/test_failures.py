@@ -14,7 +14,7 @@ from canonical import TINY
 import spinejax as sj
 
 # 5 steps are too few for 10 ms (as test_inputs.test_step_limit_is_reported)
-LIMITED = dict(duration=0.01, n_axial=4, n_bending=2, max_steps=5)
+LIMITED = dict(duration="10 ms", n_axial=4, n_bending=2, max_steps=5)
 STEP_LIMIT = "step limit reached: max_steps=5 steps were not enough to reach t = 10 ms"
 NON_FINITE = "non-finite state: the solution became NaN/inf"
 

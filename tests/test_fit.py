@@ -40,7 +40,7 @@ def test_linear_frequency_matches_spectral_peak(paper):
     # zero-padded Hann spectrum; the residual is the small nonlinearity and the finite record).
     fa = float(sj.axial_frequency(paper))
     ts = np.linspace(0, 2.0, 8001)
-    r = sj.simulate(paper, sj.half_sine(0.05, 2), ts=ts, n_axial=16, n_bending=8)
+    r = sj.simulate(paper, sj.half_sine(0.05, "2 ms"), ts=ts, n_axial=16, n_bending=8)
     x = np.asarray(r.axial_shortening)
     x = x - x.mean()
     X = np.abs(np.fft.rfft(x * np.hanning(x.size), n=8 * x.size))
@@ -196,7 +196,7 @@ root, out = Path(sys.argv[1]), Path(sys.argv[2])
 prob, _, _ = sj.load_campaign(root / "fit" / "synthetic_drop.toml")
 prob = prob.replace(n_axial=8, n_bending=4)
 meta = json.loads((root / "data" / "synthetic_drop_truth.json").read_text())
-truth = meta["truth_si"]
+truth = {k: np.float64(v) for k, v in meta["truth_si"].items()}  # SI: arrays
 
 rec = sj.fit(prob, multistart=2, profile_points=9)
 recovery = dict(
@@ -205,7 +205,7 @@ recovery = dict(
 )
 
 s = prob.series[0]
-pulse = sj.half_sine(25.0, 30.0)
+pulse = sj.half_sine(25.0, "30 ms")
 r = sj.simulate(prob.base.replace(**truth), pulse, options=prob.options, ts=s.times)
 bad = ~np.asarray(r.valid)
 series = dataclasses.replace(

@@ -32,7 +32,7 @@ def test_si_and_imperial_agree():
     )
     b = sj.Properties.create(
         E="68.94757293168361 MPa",
-        A=1.8 * 0.0254**2,
+        A=np.float64(1.8 * 0.0254**2),  # an SI value: an array (NumPy scalar)
         r="13.3858 mm",
         L="0.4572 m",
         Y0="50.8 mm",
@@ -53,7 +53,7 @@ def test_mu_and_lam_bar_are_one_property(paper):
     [
         (dict(E="-5 psi"), "E: got .* expected a positive"),
         (dict(E="0 psi"), "E: got .* expected a positive"),
-        (dict(E=float("nan")), "E: value nan is not finite"),
+        (dict(E="nan psi"), "E: value .* is not finite"),
         (dict(M="inf kg"), "M: value .* not finite"),
         (dict(E="10000 furlongs"), "E: .*furlongs"),
         (dict(E="3 in"), "E: .* expected pressure"),
@@ -73,7 +73,7 @@ def test_bad_properties_name_the_field(kw, match):
         (dict(n_axial=0), "n_axial: got 0"),
         (dict(n_bending=0), "n_bending: got 0"),
         (dict(supports="free"), "supports: got 'free'"),
-        (dict(duration=-1.0), "duration: got -1.0"),
+        (dict(duration="-1 s"), "duration: got -1.0"),
         (dict(ts=np.array([0.0, 0.002, 0.001])), "ts: expected .* strictly increasing"),
         (dict(rtol=0.0), "rtol: got 0.0"),
         (dict(solver="euler4"), "solver: got 'euler4'"),
@@ -87,7 +87,7 @@ def test_bad_options_name_the_field(paper, kw, match):
 
 def test_step_limit_is_reported(paper):
     with pytest.raises(sj.SolveError, match="step limit reached: max_steps=5"):
-        sj.simulate(paper, sj.constant(20), duration=0.01, n_axial=4, n_bending=2, max_steps=5)
+        sj.simulate(paper, sj.constant(20), duration="10 ms", n_axial=4, n_bending=2, max_steps=5)
 
 
 @pytest.mark.parametrize(
@@ -127,20 +127,20 @@ def test_tabulated_pulse_reproduces_analytic_pulse(paper, tmp_path):
     tab = sj.Tabulated.from_csv(f)
     assert math.isclose(float(tab.peak_G), 12.0, rel_tol=1e-9)
     kw: dict[str, Any] = dict(
-        duration=0.03, n_save=31, n_axial=8, n_bending=4, rtol=1e-10, atol=1e-12
+        duration="30 ms", n_save=31, n_axial=8, n_bending=4, rtol=1e-10, atol=1e-12
     )
     a = sj.simulate(paper, tab, **kw)
-    b = sj.simulate(paper, sj.half_sine(12, 20), **kw)
+    b = sj.simulate(paper, sj.half_sine(12, "20 ms"), **kw)
     for ch in ("midspan_deflection", "base_force"):
         x, y = np.asarray(getattr(a, ch)), np.asarray(getattr(b, ch))
         assert np.max(np.abs(x - y)) < 1e-5 * np.max(np.abs(y))
 
 
 def test_pulse_shapes():
-    hs = sj.half_sine(10, 50)
+    hs = sj.half_sine(10, "50 ms")
     assert math.isclose(float(hs(0.025)), 10 * sj.G0, rel_tol=1e-12)
     assert float(hs(0.06)) == 0.0
-    tr = sj.trapezoid(8, 10, 20, 5)
+    tr = sj.trapezoid(8, "10 ms", "20 ms", "5 ms")
     np.testing.assert_allclose(
         np.asarray(tr(np.array([0.005, 0.02, 0.0325, 0.04]))),
         np.array([4, 8, 4, 0]) * sj.G0,

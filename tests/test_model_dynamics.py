@@ -104,7 +104,7 @@ def test_quasi_static_amplification(paper, ratio):
     # 0.5 %, which moves the amplification only at second order (~1e-5); damping settles the
     # transients (the static state does not depend on it); a tiny Y0 keeps the stretching
     # nonlinearity ~1e-8. Tolerance 1e-4.
-    p = paper.replace(lam_bar=100.0, Y0=0.002 * 0.0254, zeta_axial=0.7, zeta_bending=0.5)
+    p = paper.replace(lam_bar=100.0, Y0="0.002 in", zeta_axial=0.7, zeta_bending=0.5)
     L, lam = float(p.L_nd), float(p.lam_nd)
     a_nd = ratio * (math.pi / L) ** 2 / (lam + L / 2)  # P(L/2) = ratio * P_cr
     ts = np.array([0.0, 40000 * float(p.time_unit)])
@@ -124,7 +124,7 @@ def test_quasi_static_amplification(paper, ratio):
 def test_quadrature_is_converged(paper):
     # The default Gauss rule integrates the modal products to round-off: doubling it changes
     # nothing beyond the integrator's tolerance.
-    kw = dict(duration=0.02, n_save=21, n_axial=12, n_bending=6, rtol=1e-11, atol=1e-13)
+    kw = dict(duration="20 ms", n_save=21, n_axial=12, n_bending=6, rtol=1e-11, atol=1e-13)
     a = sj.simulate(paper, sj.constant(20), **kw)
     q = sj.ModelConfig(n_axial=12, n_bending=6).quad
     b = sj.simulate(paper, sj.constant(20), n_quad=2 * q, **kw)

@@ -19,7 +19,9 @@ pytestmark = pytest.mark.xdist_group("gradients")
 # Short window and few modes keep each compile cheap; rtol 1e-12 makes the solution smooth in
 # the parameters to ~1e-12, so a central difference with a relative step 1.5e-6 is accurate to
 # ~1e-7 and the rel 1e-5 is a real test.
-SMOOTH = sj.SolveOptions(duration=0.012, n_save=13, n_axial=6, n_bending=4, rtol=1e-12, atol=1e-14)
+SMOOTH = sj.SolveOptions(
+    duration="12 ms", n_save=13, n_axial=6, n_bending=4, rtol=1e-12, atol=1e-14
+)
 
 
 # The single solves of the recompile and batch tests below: SHORT with a step limit that the
@@ -50,7 +52,7 @@ def test_grad_matches_central_difference(paper, ad_grad, name):
         x0, g = amp0, float(ga)
         f = lambda s: _loss(paper, amp0 * (1 + s))  # noqa: E731
     else:
-        x0, g = float(getattr(paper, name)), float(getattr(gp, name))
+        x0, g = np.float64(getattr(paper, name)), float(getattr(gp, name))
         f = lambda s: _loss(paper.replace(**{name: x0 * (1 + s)}), amp0)  # noqa: E731
     fd = float(finite_difference_jvp(f, 0.0, 1.0, scale=100.0))  # d loss / d ln(x)
     ad = g * x0
@@ -104,7 +106,7 @@ def test_vmap_of_grad_equals_grad_of_vmap(paper):
 def test_new_property_values_do_not_recompile(paper):
     sj.simulate(paper, sj.constant(20), options=SINGLE)
     n0 = sj.compile_count()
-    for E, lam, y0, gz in [(5e7, 0.2, 0.03, 10.0), (8e7, 0.5, 0.01, 25.0)]:
+    for E, lam, y0, gz in [("50 MPa", 0.2, "30 mm", 10.0), ("80 MPa", 0.5, "10 mm", 25.0)]:
         p = paper.replace(E=E, lam_bar=lam, Y0=y0)
         sj.simulate(p, sj.constant(gz), options=SINGLE)
     assert sj.compile_count() == n0
@@ -120,11 +122,11 @@ def test_new_times_tolerances_and_unused_tail_modes_do_not_recompile(paper):
     sj.simulate(paper, pulse, options=kv)
     n0 = sj.compile_count()
     for opts in (
-        TINY.replace(duration=0.008),
+        TINY.replace(duration="8 ms"),
         TINY.replace(rtol=1e-9, atol=1e-11),
         TINY.replace(ts=jnp.linspace(0.0, 0.012, 11)),
         kv.replace(n_tail=64),
-        kv.replace(n_tail=0, duration=0.02),
+        kv.replace(n_tail=0, duration="20 ms"),
     ):
         sj.simulate(paper, pulse, options=opts)
     assert sj.compile_count() == n0
@@ -156,7 +158,7 @@ def test_batch_equals_single_and_isolates_failures(paper, chunk):
     assert int(out.result[1]) == int(dfx.RESULTS.max_steps_reached._value)
     for i in (0, 2):
         single = sj.simulate(
-            paper.replace(E=float(Es[i])),
+            paper.replace(E=Es[i]),
             sj.Constant(amplitude=float(pulses.amplitude[i])),
             options=opts,
         )
@@ -184,9 +186,7 @@ def test_batch_with_shared_scalar_fields_equals_single(paper, chunk):
     )
     assert out.midspan_stress_total.shape == (2, 6) and np.all(np.asarray(out.ok))
     for i in range(2):
-        single = sj.simulate(
-            paper.replace(E=float(Es[i]), Y0=float(y0s[i])), sj.constant(20), options=SINGLE
-        )
+        single = sj.simulate(paper.replace(E=Es[i], Y0=y0s[i]), sj.constant(20), options=SINGLE)
         peak = float(np.max(np.abs(single.midspan_stress_total)))
         np.testing.assert_allclose(
             np.asarray(out.midspan_stress_total[i]),
@@ -201,12 +201,12 @@ def test_batch_rejects_mismatched_batch_sizes(paper):
         lambda p: (p.E, p.Y0), paper, (jnp.array([6.9e7, 9e7]), jnp.array([0.03, 0.04, 0.05]))
     )
     with pytest.raises(ValueError, match="same size"):
-        sj.simulate_batch(bad, sj.constant(20), duration=0.01, n_save=6)
+        sj.simulate_batch(bad, sj.constant(20), duration="10 ms", n_save=6)
     with pytest.raises(ValueError, match="chunk"):
         sj.simulate_batch(
             eqx.tree_at(lambda p: p.E, paper, jnp.array([6.9e7, 9e7])),
             sj.constant(20),
-            duration=0.01,
+            duration="10 ms",
             n_save=6,
             chunk=0,
         )

@@ -16,7 +16,7 @@ from spinejax._packed import assemble_batch
 # times) over 20 ms at 20 G, long enough for the bending response and the wave reflections
 # to develop: the shared controller's steps differ from each sample's own. rtol 1e-8, the
 # default: the agreement below is the time integration's error.
-OPTS = TINY.replace(duration=0.02, rtol=1e-8, atol=1e-10)
+OPTS = TINY.replace(duration="20 ms", rtol=1e-8, atol=1e-10)
 CHANNELS = ("max_stress", "base_force", "head_force", "midspan_deflection", "midspan_stress_total")
 
 
@@ -76,7 +76,7 @@ def test_matrices_stay_shared_unless_their_property_varies(paper, varying):
     assert (axes.dphi is None) == ("lam_bar" not in varying)
     assert axes.Yrest == 0 and axes.kb is None
     for i in range(2):
-        one = paper.replace(**{k: float(v[i]) for k, v in vals.items()})
+        one = paper.replace(**{k: v[i] for k, v in vals.items()})
         single = sj.assemble(one, OPTS.config)
         for name in ("dphi", "beta", "m", "b", "kb", "Yrest", "dy0", "wq"):
             leaf, ax = getattr(modal, name), getattr(axes, name)

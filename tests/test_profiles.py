@@ -101,10 +101,10 @@ def _cheap_problem():
     # test), E and lam_bar free in log space: nonlinear, and cheap enough for 100 draws
     # with profiles.
     base = sj.Properties.paper_1970()
-    E, lam = 3171 * 6894.757, 0.771
+    E, lam = np.float64(3171 * 6894.757), 0.771
     truth = dict(E=E, lam_bar=lam)
     p = base.replace(**truth)
-    vals = [float(p.wave_speed), float(p.axial_frequency()), E]
+    vals = [np.float64(p.wave_speed), np.float64(p.axial_frequency()), E]  # SI: arrays
     obs = ["wave_speed", "axial_frequency_rod", "E"]
     scalars = tuple(
         sj.ScalarData(id=o, observable=o, value=v, sigma=0.1 * v)
@@ -112,7 +112,7 @@ def _cheap_problem():
     )
     prob = sj.Problem(
         base=base,
-        free=(sj.FreeParameter("E", 1e4 * 6894.757), sj.FreeParameter("lam_bar", 0.33)),
+        free=(sj.FreeParameter("E", "10000 psi"), sj.FreeParameter("lam_bar", 0.33)),
         scalars=scalars,
     )
     return prob, truth, np.asarray(vals)
@@ -146,7 +146,7 @@ def test_a_second_fit_of_the_same_shape_compiles_nothing():
             )
             for d, e in zip(prob.scalars, rng.normal(size=3), strict=True)
         ),
-        free=(sj.FreeParameter("E", 8e3 * 6894.757), sj.FreeParameter("lam_bar", 0.5)),
+        free=(sj.FreeParameter("E", "8000 psi"), sj.FreeParameter("lam_bar", 0.5)),
     )
     b = fit(other, multistart=3, profile_points=5)
     assert sj.fit_compile_count() == n0

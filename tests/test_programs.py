@@ -33,7 +33,7 @@ from spinejax._programs import program_cache
 from spinejax._solve import _solve_program
 
 folder, out = Path(sys.argv[1]), Path(sys.argv[2])
-opts = sj.SolveOptions(duration=0.01, n_save=6, n_axial=5, n_bending=3)
+opts = sj.SolveOptions(duration="10 ms", n_save=6, n_axial=5, n_bending=3)
 p, pulse = sj.Properties.paper_1970(), sj.constant(20.0)
 stiffer = p.replace(E=1.3 * p.E)
 

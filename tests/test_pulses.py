@@ -70,8 +70,8 @@ class _Ramp(sj.Pulse):
 def test_each_pulse_says_its_end_and_rescales_itself(seat):
     # what depends on a pulse's kind is a method of its class (issue 30): the end of the
     # finite pulses, the uncertainty specs' rescaling, the report's title and record
-    c, h = sj.constant(20), sj.half_sine(20, 100)
-    tr, tab = sj.trapezoid(20, 10, 50, 10), sj.parse_pulse(str(seat))
+    c, h = sj.constant(20), sj.half_sine(20, "100 ms")
+    tr, tab = sj.trapezoid(20, "10 ms", "50 ms", "10 ms"), sj.parse_pulse(str(seat))
     assert isinstance(tab, sj.Tabulated)
     assert sj.pulse_end(c) is None
     assert float(sj.pulse_end(h)) == float(h.duration)
@@ -101,7 +101,7 @@ def test_each_pulse_says_its_end_and_rescales_itself(seat):
 def test_16g_pulse_runs_at_16g_through_simulate(paper, seat):
     # base_accel is a(t) at the saved times; the 3 ms plateau holds saved times, so its peak
     # is the table's 16 G exactly (to round-off: the plateau needs no interpolation).
-    r = sj.simulate(paper, sj.parse_pulse(str(seat)), duration=0.005, n_axial=8, n_bending=4)
+    r = sj.simulate(paper, sj.parse_pulse(str(seat)), duration="5 ms", n_axial=8, n_bending=4)
     assert float(np.max(np.asarray(r.base_accel))) / sj.G0 == pytest.approx(16.0, rel=1e-12)
 
 

@@ -27,8 +27,8 @@ SMALL = TINY
 # axial mode (12 Hz), and a standard linear solid relaxing to half its instantaneous modulus
 # (the paper's E is "instantaneous", chosen above the static values) in 15 ms has its largest
 # loss, tan delta = 0.35, near the same frequency. Rotary inertia: the section's own (1).
-KV = dict(kv_tau=2e-3)
-SLS = dict(sls_tau=1.5e-2, sls_ratio=0.5)
+KV = dict(kv_tau="2 ms")
+SLS = dict(sls_tau="15 ms", sls_ratio=0.5)
 
 
 def _rest_jacobian(props, supports="pinned", viscoelastic="elastic", na=5, nb=4):
@@ -95,7 +95,7 @@ def test_refinements_at_zero_are_the_elastic_model(paper, supports):
     na, nb = 6, 4
     x = 1e-2 * np.random.default_rng(0).standard_normal(2 * na + 2 * nb)
     out = {}
-    for ve, extra in [("elastic", {}), ("kelvin_voigt", {}), ("sls", dict(sls_tau=1e-3))]:
+    for ve, extra in [("elastic", {}), ("kelvin_voigt", {}), ("sls", dict(sls_tau="1 ms"))]:
         p = paper.replace(**extra)
         cfg = sj.ModelConfig(n_axial=na, n_bending=nb, supports=supports, viscoelastic=ve)
         m = sj.assemble(p, cfg)
@@ -185,7 +185,7 @@ def test_kelvin_voigt_modal_damping(straight, supports):
     # are s = w (-zeta +- i sqrt(1 - zeta^2)) with |s| = w, the elastic frequency, and
     # zeta_n = tau w_n / 2 = eta w_n / (2 E). Eigenvalues of the Jacobian of the solver's own
     # right-hand side against that: rel 1e-9 (a non-symmetric eigenproblem of size 18).
-    p = straight.replace(kv_tau=5e-4, rotary_inertia=0.5)
+    p = straight.replace(kv_tau="0.5 ms", rotary_inertia=0.5)
     J, m = _rest_jacobian(p, supports, "kelvin_voigt")
     s = np.linalg.eigvals(_drop_base_states(J, m))
     s = s[np.imag(s) > 0]  # every mode is underdamped here: one per conjugate pair
@@ -205,7 +205,7 @@ def test_sls_dispersion_relation(straight):
     # oscillations (frequency and decay from E* at the modal frequency) and one relaxation
     # root. The eigenvalues of the solver's right-hand side (with the modal internal strains)
     # against the roots of these cubics, mode by mode: rel 1e-9.
-    p = straight.replace(sls_tau=4e-3, sls_ratio=0.4, rotary_inertia=1.0)
+    p = straight.replace(sls_tau="4 ms", sls_ratio=0.4, rotary_inertia=1.0)
     J, m = _rest_jacobian(p, "pinned", "sls")
     s = np.linalg.eigvals(_drop_base_states(J, m))
     tau, g = float(p.sls_tau / p.time_unit), 1 - float(p.sls_ratio)
@@ -336,7 +336,7 @@ def test_grad_through_simulate_matches_central_difference(paper):
     g = jax.grad(_loss)(p, "sls")
     loss = float(_loss(p, "sls"))
     for name in ("sls_tau", "sls_ratio", "rotary_inertia"):
-        x0 = float(getattr(p, name))
+        x0 = np.float64(getattr(p, name))  # SI: an array (the unit rule)
         f = lambda s, name=name, x0=x0: _loss(p.replace(**{name: x0 * (1 + s)}), "sls")
         fd = float(finite_difference_jvp(f, 0.0, 1.0, scale=1000.0))
         ad = float(getattr(g, name)) * x0
@@ -353,13 +353,13 @@ def test_batch_shared_stepping_equals_single(paper):
     # agrees to rel 1e-10, measured, and is left out for CI time.) New values do not recompile.
     ratios = jnp.array([0.3, 0.6, 0.9])
     rots = jnp.array([0.0, 0.5, 1.0])
-    pb = paper.replace(sls_tau=1.5e-2, sls_ratio=ratios, rotary_inertia=rots)
+    pb = paper.replace(sls_tau="15 ms", sls_ratio=ratios, rotary_inertia=rots)
     kw = dict(options=SMALL, viscoelastic="sls")
     shared = sj.simulate_batch(pb, sj.constant(20), stepping="shared", **kw)
     n0 = None
     for i in range(3):
         one = sj.simulate(
-            paper.replace(sls_tau=1.5e-2, sls_ratio=ratios[i], rotary_inertia=rots[i]),
+            paper.replace(sls_tau="15 ms", sls_ratio=ratios[i], rotary_inertia=rots[i]),
             sj.constant(20),
             **kw,
         )

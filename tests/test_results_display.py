@@ -14,7 +14,7 @@ def test_properties_repr_shows_values_with_units(paper):
     text = repr(paper)
     assert text.startswith("Properties(E=6.89476e+07 Pa, A=0.00116129 m^2, r=0.0133858 m,")
     assert "lam_bar=0.33," in text and "kv_tau" not in text  # defaults are not shown
-    refined = paper.replace(kv_tau=1e-3, E=jnp.array([5e7, 6e7]))
+    refined = paper.replace(kv_tau="1 ms", E=jnp.array([5e7, 6e7]))
     assert "E=[5e+07..6e+07 Pa][2]" in repr(refined) and "kv_tau=0.001 s" in repr(refined)
 
 

@@ -29,11 +29,11 @@ pytestmark = pytest.mark.xdist_group("seat")
 # Every cushion solve uses these settings (8 axial / 6 bending modes, 21 saved times): the
 # constant pulse and the half-sine each compile one program.
 OPTS = sj.SolveOptions(
-    duration=0.020, n_save=21, n_axial=8, n_bending=6, rtol=1e-10, atol=1e-12, seat="cushion"
+    duration="20 ms", n_save=21, n_axial=8, n_bending=6, rtol=1e-10, atol=1e-12, seat="cushion"
 )
 # Plausible values (docs/refinements.md): a foam seat cushion of 80 kN/m with 1 kN s/m, the
 # pelvis and lower torso (10 kg) on it.
-CUSHION = dict(cushion_stiffness=8e4, cushion_damping=1e3, base_mass=10.0)
+CUSHION = dict(cushion_stiffness="80 kN/m", cushion_damping="1 kN*s/m", base_mass="10 kg")
 
 
 # ---- the restraint --------------------------------------------------------------------------
@@ -69,7 +69,7 @@ def test_winkler_foundation_frequencies(straight, supports):
     # L I in the orthonormal modes, so it shifts the diagonal). From the linearised
     # right-hand side's eigenvalues (linear_modes): rel 1e-12 (round-off).
     kr = 2e4  # N/m^2: omega^2 shift comparable to the first pinned mode's (k_nd / (pi/L)^4 ~ 1)
-    p = straight.replace(restraint_stiffness=kr)
+    p = straight.replace(restraint_stiffness=np.float64(kr))
     k_nd = kr * float(p.r) ** 2 / float(p.force_unit)
     modes = sj.linear_modes(p, n_axial=4, n_bending=6, supports=supports)
     f = np.asarray(modes.frequencies)
@@ -92,7 +92,7 @@ def test_modal_damping_ratio_is_of_the_restrained_modes(straight):
     # -Re(lambda) / |lambda| = zeta exactly (round-off, 1e-10), where the free column's
     # frequency as the reference would give zeta omega_free / omega (up to 22 % off here).
     zeta = 0.05
-    p = straight.replace(restraint_stiffness=2e4, zeta_bending=zeta)
+    p = straight.replace(restraint_stiffness="20 kN/m**2", zeta_bending=zeta)
     m = sj.assemble(p, sj.ModelConfig(n_axial=4, n_bending=6))
     na, nb = 4, 6
 
@@ -140,7 +140,7 @@ def test_restraint_static_beam_column_on_elastic_support(paper):
     # (8 modes). Measured rel errors of A - Y0 (the deflection) with P = 0.6 of the
     # restrained column's buckling load: 3.8e-6 at lam_bar 100, 3.8e-8 at lam_bar 1e3 (the
     # 1 / lam_bar^2 of the argument); at 1e3, bound 1e-6.
-    p = paper.replace(Y0=0.005, lam_bar=1e3, restraint_stiffness=2e4)
+    p = paper.replace(Y0="5 mm", lam_bar=1e3, restraint_stiffness="20 kN/m**2")
     m = sj.assemble(p, sj.ModelConfig(n_axial=8, n_bending=6))
     L, lam, k = float(m.L), float(m.lam), float(m.kr)
     pw = math.pi / L
@@ -221,7 +221,7 @@ def test_cushion_rigid_column_limit(paper):
     # first axial mode at (c_c / m) / omega_1 of the force (2.4e-3 at E x 1e4; with c_c = 0
     # measured 2.5e-4); bound 3e-3.
     with pytest.warns(sj.UnitWarning, match=r"E = 6.895e\+11 Pa"):  # stiff on purpose
-        p = paper.replace(E=float(paper.E) * 1e4, **CUSHION)
+        p = paper.replace(E=paper.E * 1e4, **CUSHION)
     r = sj.simulate(p, sj.constant(20), options=OPTS)
     ts = np.asarray(r.t)
     m_col = float(p.M + p.mu * p.A * p.L)
@@ -265,12 +265,14 @@ def test_cushion_converges_to_rigid_seat(paper):
     # displacement orders within 0.2 of 1 at every doubling pair, force orders > 0.55 and the
     # last pair's > 0.9. Under a step (the paper's constant pulse) the force does not converge
     # in max norm (a spring in series overshoots), see the docs.
-    pulse = sj.half_sine(20, 10)
+    pulse = sj.half_sine(20, "10 ms")
     rigid = sj.simulate(paper, pulse, options=OPTS.replace(seat="rigid"))
     kcs = [1e6, 4e6, 1.6e7, 6.4e7]
     errs = {ch: [] for ch in ("midspan_deflection", "axial_shortening", "base_force", "max_stress")}
     for kc in kcs:
-        r = sj.simulate(paper.replace(cushion_stiffness=kc, base_mass=10.0), pulse, options=OPTS)
+        r = sj.simulate(
+            paper.replace(cushion_stiffness=np.float64(kc), base_mass="10 kg"), pulse, options=OPTS
+        )
         for ch in errs:
             a, b = np.asarray(getattr(rigid, ch)), np.asarray(getattr(r, ch))
             errs[ch].append(float(np.max(np.abs(b - a)) / np.max(np.abs(a))))
@@ -296,13 +298,13 @@ def test_cushion_power_balance_of_the_right_hand_side(paper, viscoelastic):
     p = paper.replace(
         zeta_axial=0.05,
         zeta_bending=0.03,
-        restraint_stiffness=2e4,
-        restraint_damping=300.0,
-        kv_tau=2e-3,
+        restraint_stiffness="20 kN/m**2",
+        restraint_damping="300 N*s/m**2",
+        kv_tau="2 ms",
         # with the eccentric head-torso mass too: its coupling enters the base's
         # acceleration through the unit response R_a and dP(0)/da (the merged models)
-        head_offset=-0.03,
-        head_inertia=0.1,
+        head_offset="-30 mm",
+        head_inertia="0.1 kg*m**2",
         **CUSHION,
     )
     na, nb = 6, 4
@@ -333,7 +335,7 @@ def test_cushion_energy_balance_along_a_solve(paper):
     # 1.8e-13 of the work, bound 1e-8. With c_c = 1 kN s/m it grows monotonically (to 0.40 of
     # the work at 20 ms).
     r = sj.simulate(
-        paper.replace(cushion_stiffness=8e4, base_mass=10.0), sj.constant(20), options=OPTS
+        paper.replace(cushion_stiffness="80 kN/m", base_mass="10 kg"), sj.constant(20), options=OPTS
     )
     work = np.asarray(r.base_work)
     assert float(np.max(np.abs(np.asarray(r.dissipated_energy)))) < 1e-8 * float(np.max(work))
@@ -379,12 +381,12 @@ def test_cushion_batches_and_does_not_recompile(paper):
     # loop to rel 1e-9 except near zero crossings (abs 2e-15 m); left out for CI time.)
     kcs = jnp.array([4e4, 8e4, 1.6e5])
     mps = jnp.array([8.0, 10.0, 12.0])
-    pb = paper.replace(cushion_stiffness=kcs, cushion_damping=1e3, base_mass=mps)
+    pb = paper.replace(cushion_stiffness=kcs, cushion_damping="1 kN*s/m", base_mass=mps)
     shared = sj.simulate_batch(pb, sj.constant(20), options=OPTS, stepping="shared")
     n0 = None
     for i in range(3):
         one = sj.simulate(
-            paper.replace(cushion_stiffness=kcs[i], cushion_damping=1e3, base_mass=mps[i]),
+            paper.replace(cushion_stiffness=kcs[i], cushion_damping="1 kN*s/m", base_mass=mps[i]),
             sj.constant(20),
             options=OPTS,
         )
@@ -403,10 +405,10 @@ def test_cushion_options_and_properties_are_validated(paper):
     with pytest.raises(sj.PropertyError, match="cushion_stiffness: got 0 N/m"):
         sj.simulate(paper, sj.constant(20), options=OPTS)
     with pytest.raises(sj.PropertyError, match="base_mass: got 0 kg"):
-        sj.simulate(paper.replace(cushion_stiffness=8e4), sj.constant(20), options=OPTS)
+        sj.simulate(paper.replace(cushion_stiffness="80 kN/m"), sj.constant(20), options=OPTS)
     for bad, msg in [
         (dict(restraint_stiffness="-1 kN/m**2"), "restraint_stiffness: got -1"),
-        (dict(cushion_damping=-1.0), "cushion_damping: got -1"),
+        (dict(cushion_damping="-1 N*s/m"), "cushion_damping: got -1"),
         (dict(base_mass="-2 kg"), "base_mass: got -2"),
     ]:
         with pytest.raises(sj.PropertyError, match=msg):

@@ -176,7 +176,7 @@ def test_max_stress_agrees_with_finite_differences(fine, paper):
 
 
 # ---- 5. differentiability ------------------------------------------------------------------
-SMALL = sj.SolveOptions(duration=0.04, n_save=21, n_axial=8, n_bending=6, rtol=1e-12, atol=1e-14)
+SMALL = sj.SolveOptions(duration="40 ms", n_save=21, n_axial=8, n_bending=6, rtol=1e-12, atol=1e-14)
 
 
 def _peak(props):
@@ -197,7 +197,7 @@ def test_peak_max_stress_gradient(paper, peak_grad, name):
     rtol 1e-12 makes the solve smooth in the parameter to ~1e-10 and the sqrt(eps) relative
     step's truncation error is ~1e-11; the peak is at the last time, 40 ms, still rising,
     and its station does not change within the step, checked below)."""
-    x0 = float(getattr(paper, name))
+    x0 = np.float64(getattr(paper, name))  # SI: an array (the unit rule)
     fn = lambda v: _peak(paper.replace(**{name: v}))  # noqa: E731
     g = getattr(peak_grad, name)
     fd = finite_difference_jvp(fn, jnp.asarray(x0), jnp.asarray(1.0), scale=abs(x0))

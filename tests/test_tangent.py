@@ -15,11 +15,11 @@ import pytest
 
 import spinejax as sj
 
-OPTS = sj.SolveOptions(duration=0.02, n_save=81, n_axial=8, n_bending=4, rtol=1e-10, atol=1e-12)
+OPTS = sj.SolveOptions(duration="20 ms", n_save=81, n_axial=8, n_bending=4, rtol=1e-10, atol=1e-12)
 CHANNELS = ("base_force", "head_force", "midspan_deflection", "midspan_stress_total")
 PULSES = {
     "constant": sj.constant(20.0),  # the paper's: a jump at t = 0, a fixed time
-    "half-sine": sj.half_sine(10.0, 15.0),  # a slope jump at 15 ms, which moves with r/c
+    "half-sine": sj.half_sine(10.0, "15 ms"),  # a slope jump at 15 ms, which moves with r/c
 }
 
 

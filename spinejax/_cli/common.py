@@ -8,7 +8,6 @@ import math
 from typing import Any
 
 from .._errors import SpinejaxInputError
-from .._forcing import parse_pulse
 from .._misc import read_toml
 from .._options import SolveOptions, add_option_arguments, options_from_args
 from .._properties import (
@@ -17,6 +16,8 @@ from .._properties import (
     Properties,
     property_from_text,
 )
+from .._pulses import parse_pulse
+from .._units import as_si
 
 PRESETS = ("paper-1970",)
 UNITS = ("imperial", "si")
@@ -224,7 +225,7 @@ def build_properties(preset: str, file_values: dict[str, Any], set_values: dict[
             merged.pop("lam_bar")
         elif "lam_bar" in set_values and "mu" not in set_values:
             merged.pop("mu")
-    return Properties.paper_1970(**merged)
+    return Properties.paper_1970(**as_si(merged))
 
 
 def build_pulse(spec: str, gz: float | None, duration_s: float | None = None):

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import sys
 
+import numpy as np
+
 from .._forcing import covering_duration
 from .._report import FORMATS, run_simulation
 from .common import (
@@ -205,7 +207,7 @@ def run(args) -> int:
     options = solve_options(args, SOLVE_FLAGS)
     pulse = build_pulse(args.pulse, args.gz)
     if args.duration is None:  # not given: the run covers its pulse
-        options = options.replace(duration=covering_duration(pulse, options.duration))
+        options = options.replace(duration=np.float64(covering_duration(pulse, options.duration)))
     options = options.replace(n_save=save_count(options.duration, args.save_every_ms * 1e-3))
     check_pulse_against(pulse, options.t_end)
     settings = {

@@ -20,12 +20,12 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from .._errors import CampaignError, SpinejaxInputError
-from .._forcing import parse_pulse
 from .._observables import FIT_OPTIONS, OBSERVABLES
 from .._options import SolveOptions
 from .._properties import PROPERTY_FIELDS, Properties, property_from_text
+from .._pulses import parse_pulse
 from .._response import CHANNELS
-from .._units import UNIT_SYSTEMS, from_text, time_column_scale, to_si, ureg, written_unit
+from .._units import UNIT_SYSTEMS, as_si, from_text, time_column_scale, to_si, ureg, written_unit
 from .problem import FreeParameter, Problem, ScalarData, SeriesData
 
 SCALAR_COLUMNS = ("id", "observable", "value", "sigma", "unit")
@@ -113,7 +113,12 @@ def scalar_from_row(
         v = to_si(f"{value} {unit}", f"data {rid} value", kind)
         s = to_si(f"{sigma} {unit}", f"data {rid} sigma", kind)
         return ScalarData(
-            id=rid, observable=obs, value=v, sigma=s, source=row.get("source") or "", unit=unit
+            id=rid,
+            observable=obs,
+            value=np.float64(v),  # SI (the unit rule: arrays are SI)
+            sigma=np.float64(s),
+            source=row.get("source") or "",
+            unit=unit,
         )
     except SpinejaxInputError as e:
         raise CampaignError(f"{where}: {e}") from None
@@ -205,7 +210,7 @@ def read_series(
                 s_si = from_text(s, field, si_kind)
             if not (math.isfinite(s_si) and s_si > 0):
                 raise CampaignError(f"{field}: got {s!r}, expected a positive value")
-            sigmas[ch] = s_si
+            sigmas[ch] = np.float64(s_si)  # SI
         pulse = parse_pulse(pulse_spec, gz)
     except (SpinejaxInputError, ValueError) as e:
         raise CampaignError(f"{where}: {e}") from None
@@ -215,7 +220,7 @@ def read_series(
         times=t,
         channels=channels,
         sigmas=sigmas,
-        overrides=overrides or {},
+        overrides=as_si(overrides or {}),
         columns=columns,
     )
 
@@ -274,7 +279,7 @@ def _free(name: str, f: Any, where: str) -> FreeParameter:
     }
     unit = written_unit(f["start"])
     try:
-        return FreeParameter(name=name, unit="" if unit is None else str(unit), **q)
+        return FreeParameter(name=name, unit="" if unit is None else str(unit), **as_si(q))
     except CampaignError as e:
         raise CampaignError(f"{key}: {e}") from None
 

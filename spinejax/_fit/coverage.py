@@ -25,6 +25,8 @@ import numpy as np
 from .._errors import CampaignError
 from .._misc import jsonable
 from .._misc import progress as progress_bar
+from .._properties import PROPERTY_FIELDS
+from .._units import user_value
 from .identify import fit
 from .optimise import solve_batch
 from .problem import Problem
@@ -62,7 +64,8 @@ def coverage_study(
 ) -> CoverageStudy:
     """Frequentist check of the reported 95 % intervals: add ``n_draws`` Gaussian noise draws
     (the problem's sigmas; ``noise_draws`` with ``seed``) to noise-free data ``clean`` [SI],
-    shape (n_rows,), made at ``truth`` (name -> SI value; ideally by an independent solver),
+    shape (n_rows,), made at ``truth`` (name -> value by the unit rule: ``"5000 psi"`` or an
+    array in SI; ideally made by an independent solver),
     refit each, and count how often each interval covers the truth.
 
     Without ``fit_options`` (mode 'truth-start'): LM started at the truth (at most
@@ -87,6 +90,11 @@ def coverage_study(
     missing = [f.name for f in problem.free if f.name not in truth]
     if missing:
         raise CampaignError(f"truth: no value for the free parameters {missing}")
+    # the unit rule: '5000 psi', a pint Quantity or an array in SI
+    truth = {
+        n: float(user_value(v, f"truth.{n}", PROPERTY_FIELDS[n][0])) if n in PROPERTY_FIELDS else v
+        for n, v in truth.items()
+    }
     _, s = problem.data_vector()
     clean = np.asarray(clean, float)
     if clean.shape != s.shape:

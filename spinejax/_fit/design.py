@@ -142,14 +142,16 @@ class Candidate:
         """The measurement as fit data (``ScalarData`` / ``SeriesData``; the values are
         placeholders, 0: a design only needs the model's predictions and sigma)."""
         if self.observable is not None:
-            return ScalarData(id=self.id, observable=self.observable, value=0.0, sigma=self.sigma)
+            return ScalarData(
+                id=self.id, observable=self.observable, value=0.0, sigma=np.float64(self.sigma)
+            )
         assert self.pulse is not None and self.channel is not None
         return SeriesData(
             id=self.id,
             pulse=self.pulse,
             times=self.times,
             channels={self.channel: np.zeros(self.n_data)},
-            sigmas={self.channel: self.sigma},
+            sigmas={self.channel: np.float64(self.sigma)},
         )
 
 
@@ -223,7 +225,7 @@ class Design:
                     pulse=pulse,
                     times=members[0].times,
                     channels={str(m.channel): np.zeros(m.n_data) for m in members},
-                    sigmas={str(m.channel): m.sigma for m in members},
+                    sigmas={str(m.channel): np.float64(m.sigma) for m in members},
                 )
             )
         order = [(c.id, 1) for c in scalars]

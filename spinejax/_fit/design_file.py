@@ -9,9 +9,9 @@ from pathlib import Path
 from typing import Any
 
 from .._errors import CampaignError, SpinejaxInputError
-from .._forcing import parse_pulse
 from .._misc import read_toml
 from .._observables import OBSERVABLES
+from .._pulses import parse_pulse
 from .._response import CHANNELS
 from .._units import from_text, ureg
 from .campaign import _quote, _table, model_part

@@ -91,7 +91,9 @@ def fit(
     if valid_only and any(n for n, _ in res.outside_theory.values()):
         kept, dropped = within_theory(problem, res)
         start = kept.replace(
-            free=tuple(dataclasses.replace(f, start=res.estimate[f.name]) for f in kept.free)
+            free=tuple(
+                dataclasses.replace(f, start=np.float64(res.estimate[f.name])) for f in kept.free
+            )
         )
         res = dataclasses.replace(_fit(start, **kw), dropped=dropped)
     return res
@@ -114,7 +116,7 @@ def within_theory(problem: Problem, res: FitResult) -> tuple[Problem, dict[str, 
                 f"({t_bad * 1e3:.4g} ms): nothing of it is within the theory"
             )
         dropped[s.id] = int((~keep).sum()) * len(s.channels)
-        series.append(dataclasses.replace(s, t_max=t_bad))
+        series.append(dataclasses.replace(s, t_max=np.float64(t_bad)))
     return problem.replace(series=tuple(series)), dropped
 
 

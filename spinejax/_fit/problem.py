@@ -28,7 +28,7 @@ from .._properties import PROPERTY_FIELDS, Properties
 from .._response import CHANNELS
 from .._solve import simulate
 from .._tangent import ForwardSensitivity
-from .._units import shown_unit
+from .._units import shown_unit, user_value, written_unit
 
 
 def from_unconstrained(z, bounded: bool, lower, upper):
@@ -45,16 +45,29 @@ def to_unconstrained(x, bounded: bool, lower, upper):
     return jnp.log(x)
 
 
+def _set_si(obj: Any, attr: str, field: str, kind: str) -> None:
+    """Put ``obj.attr`` in SI by the API's unit rule (``user_value``: a unit string or pint
+    Quantity converted, an array taken as SI, a bare Python number refused for a dimensional
+    kind): a scalar becomes a NumPy float64, which passes the rule again (``replace``)."""
+    v = getattr(obj, attr)
+    if v is not None:
+        v = user_value(v, field, kind)
+        object.__setattr__(obj, attr, np.float64(v) if np.ndim(v) == 0 else np.asarray(v, float))
+
+
 @dataclasses.dataclass(frozen=True)
 class FreeParameter:
     """A free property.
 
-    Fields: ``name`` (a key of ``PROPERTY_FIELDS``); ``start`` [SI]; optional ``lower`` and
-    ``upper`` bounds [SI] (both or neither: the logit transform; without them the property
-    is fitted in log space and must be positive); optional normal prior ``prior_mean`` /
-    ``prior_sd`` [SI] on the physical value; ``unit``, the unit tables, figures and error
-    messages show it in (a pint spelling such as ``'psi'``; '' for SI, MPa for a modulus).
-    Bad values raise ``CampaignError``."""
+    Fields: ``name`` (a key of ``PROPERTY_FIELDS``); ``start``; optional ``lower`` and
+    ``upper`` bounds (both or neither: the logit transform; without them the property is
+    fitted in log space and must be positive); optional normal prior ``prior_mean`` /
+    ``prior_sd`` on the physical value; ``unit``, the unit tables, figures and error
+    messages show it in (a pint spelling such as ``'psi'``; '' for SI, MPa for a modulus;
+    default: the unit ``start`` was written in). The values follow the API's unit rule
+    (``'8000 psi'``, a pint Quantity, or an array in SI; a bare Python number only for a
+    dimensionless property such as ``lam_bar``) and are stored in SI.
+    Bad values raise ``CampaignError`` (``UnitError`` for a missing or wrong unit)."""
 
     name: str
     start: float
@@ -79,6 +92,11 @@ class FreeParameter:
                 f"free parameter {self.name!r}: unknown property; expected one of "
                 f"{sorted(PROPERTY_FIELDS)}"
             )
+        if not self.unit and (written := written_unit(self.start)) is not None:
+            object.__setattr__(self, "unit", f"{written:~}")
+        kind = PROPERTY_FIELDS[self.name][0]
+        for attr in ("start", "lower", "upper", "prior_mean", "prior_sd"):
+            _set_si(self, attr, f"{self.name}.{attr}", kind)
         if (self.lower is None) != (self.upper is None):
             raise CampaignError(f"{self.name}: give both bounds or neither")
         if not math.isfinite(self.start):
@@ -128,7 +146,8 @@ class FreeParameter:
 @dataclasses.dataclass(frozen=True)
 class ScalarData:
     """One scalar observation: ``id``; ``observable`` (a key of ``OBSERVABLES``); ``value``
-    and ``sigma`` (> 0) in the observable's SI unit; ``source`` (free text); ``unit`` the
+    and ``sigma`` (> 0), by the API's unit rule (``'150 ft/s'``, a pint Quantity, or an
+    array in the observable's SI unit), stored in SI; ``source`` (free text); ``unit`` the
     unit the data file wrote it in (messages show it; '' for SI)."""
 
     id: str
@@ -144,6 +163,9 @@ class ScalarData:
                 f"data {self.id!r}: unknown observable {self.observable!r}; expected one of "
                 f"{sorted(OBSERVABLES)}"
             )
+        kind = OBSERVABLES[self.observable][0]
+        for attr in ("value", "sigma"):
+            _set_si(self, attr, f"data {self.id}.{attr}", kind)
         if not (math.isfinite(self.value) and math.isfinite(self.sigma)):
             raise CampaignError(
                 f"data {self.id!r}: value {self.value} or sigma {self.sigma} is not finite"
@@ -156,11 +178,14 @@ class ScalarData:
 class SeriesData:
     """A measured time history under one pulse.
 
-    Fields: ``id``; ``pulse`` (the experiment's base acceleration); ``times`` [s], shape
-    (T,), strictly increasing; ``channels``: channel name (a key of ``CHANNELS``) -> values
-    [SI], shape (T,); ``sigmas``: channel -> sigma [SI] (> 0); ``overrides``: properties of
-    this specimen only [SI]; ``columns``: channel -> the data file's column name (its unit
-    suffix, e.g. ``base_force_lbf``, is the unit figures show it in; SI when absent);
+    Fields: ``id``; ``pulse`` (the experiment's base acceleration); ``times``, shape (T,),
+    strictly increasing; ``channels``: channel name (a key of ``CHANNELS``) -> values, shape
+    (T,); ``sigmas``: channel -> sigma (> 0); ``overrides``: properties of this specimen
+    only. Every value follows the API's unit rule (arrays are SI: ``times`` in s, a force
+    channel in N; a pint Quantity or a unit string is converted: ``sigmas={'base_force':
+    '50 lbf'}``; a bare Python number is refused for a dimensional value); ``columns``:
+    channel -> the data file's column name (its unit suffix, e.g. ``base_force_lbf``, is the
+    unit figures show it in; SI when absent);
     ``t_max`` [s]: samples at or after it stay in the data vector but are not fitted
     (weight 0; ``fit(valid_only=True)`` sets it where the theory ends), None: all used."""
 
@@ -180,6 +205,28 @@ class SeriesData:
         return np.ones(t.shape, bool) if self.t_max is None else t < self.t_max
 
     def __post_init__(self):
+        _set_si(self, "times", f"series {self.id}.times", "time")
+        _set_si(self, "t_max", f"series {self.id}.t_max", "time")
+        where = f"series {self.id}"
+        chans = {
+            ch: user_value(v, f"{where}.channels.{ch}", CHANNELS[ch][0]) if ch in CHANNELS else v
+            for ch, v in self.channels.items()
+        }
+        sig = {
+            ch: np.float64(user_value(v, f"{where}.sigmas.{ch}", CHANNELS[ch][0]))
+            if ch in CHANNELS and v is not None
+            else v
+            for ch, v in self.sigmas.items()
+        }
+        over = {
+            k: user_value(v, f"{where}.overrides.{k}", PROPERTY_FIELDS[k][0])
+            if k in PROPERTY_FIELDS
+            else v
+            for k, v in self.overrides.items()
+        }
+        object.__setattr__(self, "channels", chans)
+        object.__setattr__(self, "sigmas", sig)
+        object.__setattr__(self, "overrides", over)
         t = np.asarray(self.times)
         if t.ndim != 1 or t.size < 2 or not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0):
             raise CampaignError(f"series {self.id!r}: times must be finite and strictly increasing")
@@ -342,7 +389,7 @@ class Problem:
                 f"expected ({n_rows},) finite values (the data vector)"
             )
         scalars = tuple(
-            dataclasses.replace(s, value=float(v))
+            dataclasses.replace(s, value=np.float64(v))
             for s, v in zip(self.scalars, d[: len(self.scalars)], strict=True)
         )
         j, series = len(self.scalars), []

@@ -10,10 +10,10 @@ from typing import Any, TextIO
 import numpy as np
 
 from .._errors import OptionError
-from .._forcing import constant
 from .._misc import staged_output, write_json
 from .._options import SolveOptions
 from .._properties import Properties
+from .._pulses import constant
 from .._response import Response
 from .._solve import simulate
 from .._units import G0

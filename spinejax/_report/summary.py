@@ -298,7 +298,7 @@ def dri_summary(pulse: Pulse, duration: float, seat: str = "rigid") -> dict[str,
     window), how far the DRI model was integrated, and ``input``: the DRI is of the input
     pulse a(t), the seat pan's acceleration (with ``seat='cushion'`` the column's base
     moves otherwise; on the rigid seat the base moves with the seat pan)."""
-    value, t, delta = dri(pulse, duration=duration)
+    value, t, delta = dri(pulse, duration=np.float64(duration))
     t = np.asarray(t)
     x = np.asarray(delta) * OMEGA**2 / G0
     inside = t <= duration * (1 + 1e-12)

@@ -167,15 +167,15 @@ def local_sensitivity(spec: Spec, *, channels=LOCAL_CHANNELS) -> LocalSensitivit
         }
     if "dri" in spec.outputs:  # linear single-DOF model: central differences in ln(input)
         t_end = settings.t_end
-        values["dri"] = float(dri(build(theta0)[1], duration=t_end)[0])
+        values["dri"] = float(dri(build(theta0)[1], duration=np.float64(t_end))[0])
         elastic["dri"] = {n: 0.0 for n in names}
         h = 1e-4
         for j, n in enumerate(names):
             if n in ("gz", "duration"):
                 e = np.zeros(len(names))
                 e[j] = h
-                up = float(dri(build(theta0 + e)[1], duration=t_end)[0])
-                dn = float(dri(build(theta0 - e)[1], duration=t_end)[0])
+                up = float(dri(build(theta0 + e)[1], duration=np.float64(t_end))[0])
+                dn = float(dri(build(theta0 - e)[1], duration=np.float64(t_end))[0])
                 elastic["dri"][n] = (math.log(up) - math.log(dn)) / (2 * h)
     if spec.failure is not None:
         k = spec.failure.output

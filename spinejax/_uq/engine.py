@@ -194,7 +194,9 @@ class Engine:
 
 @eqx.filter_jit
 def _dri_batch(pulse, amps, scales, t_end):
-    return jax.vmap(lambda a, s: dri(scaled_pulse(pulse, a, s), duration=t_end)[0])(amps, scales)
+    return jax.vmap(lambda a, s: dri(scaled_pulse(pulse, a, s), duration=np.float64(t_end))[0])(
+        amps, scales
+    )
 
 
 def dri_values(spec: Spec, forcing: np.ndarray) -> np.ndarray:
@@ -203,7 +205,7 @@ def dri_values(spec: Spec, forcing: np.ndarray) -> np.ndarray:
     t_end = spec.model.t_end
     if not any(i.group == "forcing" for i in spec.inputs):
         pulse = scaled_pulse(shape, forcing[0, 0], forcing[0, 1])
-        return np.full(forcing.shape[0], float(dri(pulse, duration=t_end)[0]))
+        return np.full(forcing.shape[0], float(dri(pulse, duration=np.float64(t_end))[0]))
     return np.asarray(_dri_batch(shape, forcing[:, 0], forcing[:, 1], t_end))
 
 

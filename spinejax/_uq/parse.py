@@ -277,7 +277,7 @@ class SpecParser:
         if not {"t_end", "duration"} & set(model_table):  # no window given: cover the pulse
             end = spec.longest_pulse()
             if end is not None and end > model.t_end:
-                spec = dataclasses.replace(spec, model=model.replace(t_end=end))
+                spec = dataclasses.replace(spec, model=model.replace(t_end=np.float64(end)))
         try:
             spec.pulse  # noqa: B018 - builds (and so checks) the nominal pulse
             spec.base_values()  # the preset with the fixed values and the medians: validated

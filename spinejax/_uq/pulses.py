@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
-from .._forcing import Pulse, parse_pulse
+from .._forcing import Pulse
 from .._forcing import pulse_end_time as pulse_end_time
+from .._pulses import parse_pulse
 
 
 def unit_pulse(pulse_spec: str) -> Pulse:

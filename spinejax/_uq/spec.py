@@ -14,10 +14,11 @@ from typing import Any
 import numpy as np
 
 from .._errors import OptionError, SpecError
-from .._forcing import Pulse, parse_pulse
+from .._forcing import Pulse
 from .._options import OPTION_NAMES, SolveOptions
 from .._properties import PAPER_1970, PROPERTY_FIELDS, Properties, check_properties
-from .._units import G0, display_unit, si_label
+from .._pulses import parse_pulse
+from .._units import G0, as_si, display_unit, si_label
 from .distributions import EPS, Dist, gaussian_copula, sample_unit
 from .pulses import pulse_end_time, scaled_pulse, unit_pulse
 
@@ -371,7 +372,7 @@ class Spec:
             q.pop(name, None)
         # the uncertain ones at their medians, only to complete the preset's set
         med = {i.name: i.dist.median() for i in self.inputs if i.group == "properties"}
-        props = Properties.paper_1970(**{**q, **med})
+        props = Properties.paper_1970(**as_si({**q, **med}))
         out = props.as_dict()
         if self.uses_mu:
             out.pop("lam_bar")
