@@ -62,7 +62,7 @@ OUT.mkdir(parents=True, exist_ok=True)
 
 spec = load_spec(ROOT / "uq" / "paper_20g.toml")
 if SMOKE:
-    spec = spec.replace_model(n_axial=6, n_bending=3, t_end=0.010, n_save=41, rtol=1e-7)
+    spec = spec.replace_model(n_axial=6, n_bending=3, duration="10 ms", n_save=41, rtol=1e-7)
 N_MC = 64 if SMOKE else 4096
 N_SOBOL = 16 if SMOKE else 512
 CHUNK = 64 if SMOKE else 512  # one chunk shape: one compile for the Monte Carlo and Sobol

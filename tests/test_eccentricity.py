@@ -275,7 +275,7 @@ def test_derivative_in_head_offset_and_inertia_matches_central_difference(paper)
     # truncation (~h^2, h / e = 3e-3) and its noise (~rtol loss / h = 5e-7 of the
     # derivative) allow rel 1e-5. Measured: 9.0e-7 for e, 3.9e-7 for J (the derivatives are
     # small: 3 cm changes the loss by 3e-4 of itself, the moment acting late in the 20 ms).
-    theta = jnp.array([ECC["head_offset"], ECC["head_inertia"]])
+    theta = jnp.array([-0.03, 0.14])  # ECC in SI: e [m], J [kg m^2]
     jac = jax.jacfwd(_loss)(theta, paper, sj.ForwardSensitivity())
     for i, h in ((0, 1e-4), (1, 1e-4)):
         t = jnp.zeros(2).at[i].set(1.0)
@@ -297,7 +297,7 @@ def test_batch_over_head_offset_equals_single_and_does_not_recompile(paper):
     n0 = None
     for i, e in enumerate(np.asarray(es)):
         one = sj.simulate(
-            paper.replace(head_offset=float(e), head_inertia=J), sj.constant(20), options=SMALL
+            paper.replace(head_offset=e, head_inertia=J), sj.constant(20), options=SMALL
         )
         for ch in ("midspan_deflection", "base_force", "max_stress", "midspan_moment"):
             a, c = np.asarray(getattr(one, ch)), np.asarray(getattr(batch, ch))[i]

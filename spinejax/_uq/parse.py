@@ -295,8 +295,9 @@ class SpecParser:
         return v
 
     def model(self, t: dict) -> McSettings:
-        """[model]: the solve options (``SolveOptions.from_table``; ``t_end`` is the
-        duration) and the Monte Carlo settings ``peak_window`` and ``dtype``."""
+        """[model]: the solve options (``SolveOptions.from_table``: ``duration``, the name
+        everywhere; ``t_end``, the older key, is read as it) and the Monte Carlo settings
+        ``peak_window`` and ``dtype``."""
         t = dict(t)
         own: dict[str, Any] = {}
         for k, choices in (("peak_window", ("full", "valid")), ("dtype", ("float64", "float32"))):

@@ -112,8 +112,8 @@ class McSettings:
         return self.options.t_end
 
     def replace(self, **changes: Any) -> McSettings:
-        """A copy with some settings changed: any ``SolveOptions`` field (``t_end`` for
-        ``duration``), ``peak_window`` or ``dtype``. ``SpecError`` names a bad one."""
+        """A copy with some settings changed: any ``SolveOptions`` field (``duration``;
+        the older name ``t_end`` is read as it), ``peak_window`` or ``dtype``. ``SpecError`` names a bad one."""
         own = {k: changes.pop(k) for k in ("peak_window", "dtype") if k in changes}
         if "t_end" in changes:
             changes["duration"] = changes.pop("t_end")
@@ -249,8 +249,8 @@ class Spec:
         if end is None or self.model.t_end >= end * (1 - 1e-9):
             return None
         return (
-            f"the runs end at {self.model.t_end * 1e3:.4g} ms (model.t_end), before the pulse "
-            f"does (up to {end * 1e3:.4g} ms): the loading after t_end is not simulated"
+            f"the runs end at {self.model.t_end * 1e3:.4g} ms (model.duration), before the pulse "
+            f"does (up to {end * 1e3:.4g} ms): the loading after the run's end is not simulated"
         )
 
     @functools.cached_property
@@ -277,7 +277,8 @@ class Spec:
 
     def replace_model(self, **changes) -> Spec:
         """A copy with some solve settings changed (e.g. fewer modes for a quick look):
-        ``SolveOptions`` fields (``t_end`` for ``duration``), ``peak_window``, ``dtype``."""
+        ``SolveOptions`` fields (``duration``; ``t_end`` is read as it), ``peak_window``,
+        ``dtype``."""
         return dataclasses.replace(self, model=self.model.replace(**changes))
 
     def canonical(self) -> dict[str, Any]:
