@@ -70,6 +70,7 @@ from ._fit import fit as fit
 from ._fit import fit_compile_count as fit_compile_count
 from ._fit import format_design as format_design
 from ._fit import format_fit as format_fit
+from ._fit import format_posterior as format_posterior
 from ._fit import format_set as format_set
 from ._fit import load_campaign as load_campaign
 from ._fit import load_design as load_design
@@ -266,6 +267,7 @@ __all__ = [
     "format_design",
     "format_fit",
     "format_paper",
+    "format_posterior",
     "format_peaks",
     "format_sensitivity",
     "format_set",

@@ -27,6 +27,7 @@ MAX_MODULE_LINES = 550
 # Optional heavy dependencies a function may import where it needs them (import cost, or
 # not needed by most users); anything else is imported at the top of its module.
 LOCAL_IMPORT_ALLOWED = (
+    "arviz",
     "blackjax",
     "corner",
     "matplotlib",

@@ -1,6 +1,9 @@
 """Results in a notebook (issue 31, in part): value reprs and a DataFrame of a response,
 in the units asked for, equal to the CLI's CSV columns."""
 
+import dataclasses
+import sys
+
 import jax.numpy as jnp
 import numpy as np
 import pytest
@@ -44,3 +47,136 @@ def test_to_dataframe_of_a_batch_has_a_sample_column(paper):
     assert list(df.columns[:2]) == ["sample", "t_ms"] and len(df) == 2 * TINY.n_save
     one = df[df["sample"] == 1]
     np.testing.assert_array_equal(one["base_force_N"].to_numpy(), np.asarray(rb.base_force[1]))
+
+
+# ---- a posterior for a reader: format_posterior, repr, to_arviz ---------------------------
+PSI = 6894.757293168361  # Pa
+
+
+class _BigProblem:
+    """Stands in for the nested Problem: what a dataclass repr would dump."""
+
+    def __repr__(self):
+        return "Problem(" + "x" * 5000 + ")"
+
+
+@pytest.fixture(scope="module")
+def post():
+    """A Posterior of E (shown in psi) and lam_bar from 4 AR(1) chains (phi = 0.5) x 500
+    draws, with the project's own R-hat and ESS of them (blackjax, as sample_posterior)."""
+    from spinejax._fit.posterior import diagnostics
+
+    rng = np.random.default_rng(0)
+    z = np.zeros((4, 500, 2))
+    e = rng.normal(size=z.shape)
+    for t in range(1, 500):
+        z[:, t] = 0.5 * z[:, t - 1] + e[:, t]
+    x = np.stack([7400 * PSI * (1 + 0.02 * z[..., 0]), 0.33 + 0.01 * z[..., 1]], axis=-1)
+    rhat, ess = diagnostics(x)
+    params = {}
+    for i, (n, unit, shown) in enumerate(
+        [("E", "Pa", ("psi", 1 / PSI)), ("lam_bar", "1", ("", 1.0))]
+    ):
+        flat = x[..., i].ravel()
+        lo, hi = np.quantile(flat, [0.025, 0.975])
+        params[n] = sj.ParameterPosterior(
+            name=n,
+            unit=unit,
+            samples=x[..., i],
+            mean=float(flat.mean()),
+            sd=float(flat.std(ddof=1)),
+            median=float(np.median(flat)),
+            ci_95=(float(lo), float(hi)),
+            rhat=float(rhat[i]),
+            ess=float(ess[i]),
+            shown=shown,
+        )
+    return sj.Posterior(
+        problem=_BigProblem(),  # type: ignore[arg-type]
+        parameters=params,
+        samples=x,
+        num_chains=4,
+        num_warmup=100,
+        num_samples=500,
+        seed=3,
+        start="fit",
+        divergences=0,
+        acceptance_rate=0.81,
+        step_size=np.full(4, 0.4),
+        gradients=8000,
+        seconds=12.0,
+        compile_seconds=5.0,
+        passed=True,
+        warnings=(),
+    )
+
+
+def test_format_posterior_is_a_table_in_the_campaigns_units(post):
+    text = sj.format_posterior(post)
+    lines = text.splitlines()
+    assert (
+        lines[0]
+        == "posterior (NUTS): 4 chains x 500 draws after 100 warmup steps, 12 s (5 s compiling)"
+    )
+    assert lines[1].split() == "parameter unit mean sd 2.5 % 50 % 97.5 % R-hat ESS".split()
+    e = post.parameters["E"]
+    q = np.quantile(e.samples.ravel(), [0.025, 0.5, 0.975]) / PSI
+    row = lines[2].split()
+    assert row[:2] == ["E", "psi"]
+    # the values in psi (7400 psi +- 2 %), not Pa
+    assert float(row[2]) == pytest.approx(e.mean / PSI, rel=1e-5) and 7300 < float(row[2]) < 7500
+    assert float(row[3]) == pytest.approx(e.sd / PSI, rel=1e-3)
+    np.testing.assert_allclose([float(v) for v in row[4:7]], q, rtol=1e-5)
+    assert float(row[7]) == pytest.approx(e.rhat, abs=1e-4) and float(row[8]) == round(e.ess)
+    assert lines[3].split()[:2] == ["lam_bar", "1"]
+    assert lines[-1] == (
+        "divergences = 0, acceptance = 0.81, diagnostics: pass (R-hat < 1.01, ESS > 100)"
+    )
+    failed = dataclasses.replace(post, passed=False, warnings=("E: R-hat 1.02 >= 1.01",))
+    assert sj.format_posterior(failed).endswith("diagnostics: FAIL: E: R-hat 1.02 >= 1.01")
+
+
+def test_posterior_repr_is_one_short_line(post):
+    # was: the dataclass repr, the whole nested problem and every draw
+    text = repr(post)
+    assert "xxxx" not in text and len(text) < 200 and "\n" not in text
+    e = post.parameters["E"]
+    assert text.startswith(f"Posterior(E={e.mean / PSI:.5g} +- {e.sd / PSI:.3g} psi (R-hat ")
+    assert "4 chains x 500 draws, 0 divergences, passed)" in text
+
+
+def test_to_arviz_agrees_with_the_projects_diagnostics(post):
+    az = pytest.importorskip("arviz")
+    idata = post.to_arviz()
+    e = idata.posterior["E"]
+    assert e.dims == ("chain", "draw") and e.shape == (4, 500)
+    assert e.attrs["units"] == "psi" and e.attrs["si_unit"] == "Pa"
+    np.testing.assert_allclose(
+        e.values * e.attrs["to_si"], post.parameters["E"].samples, rtol=1e-14
+    )
+    assert idata.posterior["lam_bar"].attrs["units"] == "1"
+    si = post.to_arviz(units="si").posterior["E"]
+    np.testing.assert_array_equal(si.values, post.parameters["E"].samples)
+    assert si.attrs["units"] == "Pa"
+    for n in ("E", "lam_bar"):
+        p = post.parameters[n]
+        # method="identity": Gelman-Rubin's R-hat and Geyer's ESS on the draws as they are,
+        # the estimators blackjax (the project's) computes: the same numbers to rounding for
+        # R-hat; ESS to 1 % (the two truncate the autocorrelation sum slightly differently:
+        # 0.2 % apart on independent draws, measured)
+        assert float(az.rhat(idata, method="identity")[n]) == pytest.approx(p.rhat, rel=1e-9)
+        assert float(az.ess(idata, method="identity")[n]) == pytest.approx(p.ess, rel=0.01)
+        # ArviZ's defaults (rank-normalized split R-hat, bulk ESS) are other estimators of the
+        # same quantities: on well-mixed chains within 0.01 and 10 %
+        assert float(az.rhat(idata)[n]) == pytest.approx(p.rhat, abs=0.01)
+        assert float(az.ess(idata)[n]) == pytest.approx(p.ess, rel=0.1)
+    summary = az.summary(idata, kind="stats")
+    assert summary.loc["E", "mean"] == pytest.approx(post.parameters["E"].mean / PSI, abs=0.01)
+    with pytest.raises(sj.OptionError, match=r"units: got 'psi'"):
+        post.to_arviz(units="psi")
+
+
+def test_to_arviz_without_arviz_names_the_extra(post, monkeypatch):
+    monkeypatch.setitem(sys.modules, "arviz", None)  # import arviz raises ImportError
+    with pytest.raises(ImportError, match=r"pip install spinejax\[arviz\]"):
+        post.to_arviz()

@@ -12,16 +12,15 @@ from .. import __version__
 from .._errors import OptionError
 from .._fit import (
     DECREMENT_TOL,
-    ESS_MIN,
     FIGURES,
     POLISH_STEPS,
     POSTERIOR_FIGURE,
-    RHAT_MAX,
     VERDICT_RULES,
     FitResult,
     Posterior,
     Problem,
     format_fit,
+    format_posterior,
     load_campaign,
     plot_all,
     plot_posterior,
@@ -283,35 +282,10 @@ def add_posterior(
 
 
 def print_posterior(post: Posterior | None, block: dict[str, Any]) -> None:
-    """The posterior table: mean, sd, 95 % credible interval in the campaign's units, R-hat
-    and ESS per parameter; divergences, acceptance, the run time and the verdict of the
-    diagnostics."""
+    """The posterior table (``format_posterior``: mean, sd, quantiles in the campaign's
+    units, R-hat and ESS per parameter; divergences, acceptance, the run time and the
+    verdict of the diagnostics), or why sampling was skipped."""
     if post is None:
         print(f"posterior: skipped ({block.get('skipped', '')})")
         return
-    print(
-        f"posterior (NUTS): {post.num_chains} chains x {post.num_samples} draws after "
-        f"{post.num_warmup} warmup steps, {post.seconds:.0f} s "
-        f"({post.compile_seconds:.0f} s compiling)"
-    )
-    print(
-        f"{'parameter':<10} {'unit':<6} {'mean':>11} {'sd':>10} {'95 % credible':>24} "
-        f"{'R-hat':>7} {'ESS':>7}"
-    )
-    for n, p in post.parameters.items():
-        v = p.in_shown_unit()
-        lo, hi = v["ci_95"]
-        iv = f"[{lo:.4g}, {hi:.4g}]"
-        print(
-            f"{n:<10} {v['unit']:<6} {v['mean']:>11.5g} {v['sd']:>10.3g} {iv:>24} "
-            f"{p.rhat:>7.4f} {p.ess:>7.0f}"
-        )
-    verdict = (
-        f"pass (R-hat < {RHAT_MAX}, ESS > {ESS_MIN:g})"
-        if post.passed
-        else "FAIL: " + "; ".join(post.warnings)
-    )
-    print(
-        f"divergences = {post.divergences}, acceptance = {post.acceptance_rate:.2f}, "
-        f"diagnostics: {verdict}"
-    )
+    print(format_posterior(post))

@@ -43,6 +43,7 @@ from .posterior import Posterior as Posterior
 from .posterior import posterior_log_density as posterior_log_density
 from .posterior import sample_nuts as sample_nuts
 from .posterior import sample_posterior as sample_posterior
+from .posterior_display import format_posterior as format_posterior
 from .problem import FreeParameter as FreeParameter
 from .problem import Problem as Problem
 from .problem import ScalarData as ScalarData

@@ -38,13 +38,12 @@ from jaxtyping import Array, Float
 from .._errors import OptionError
 from .._misc import progress as progress_bar
 from .identify import fit
+from .posterior_display import ESS_MIN as ESS_MIN
+from .posterior_display import RHAT_MAX as RHAT_MAX
+from .posterior_display import posterior_repr, to_arviz
 from .problem import FreeParameter, Problem
 from .result import FitResult, si_unit
 
-# Pass marks of the diagnostics (Vehtari et al. 2021): R-hat below 1.01 and a bulk
-# effective sample size above 100 for every parameter.
-RHAT_MAX = 1.01
-ESS_MIN = 100.0
 GRADIENTS = ("reverse", "forward")
 POSTERIOR_FIGURE = "posterior.png"
 PRIOR_RULE = (
@@ -368,6 +367,15 @@ class Posterior:
     def ess(self) -> dict[str, float]:
         """name -> effective sample size."""
         return {n: p.ess for n, p in self.parameters.items()}
+
+    def __repr__(self) -> str:
+        return posterior_repr(self)  # one line: the means and the verdict, not the problem
+
+    def to_arviz(self, units: str = "campaign") -> Any:
+        """The draws as an ArviZ ``InferenceData``: a variable per parameter, dims (chain,
+        draw), in the campaign's unit (``units='campaign'``) or SI (``'si'``), the unit in
+        its attrs. Needs ArviZ: ``pip install spinejax[arviz]``."""
+        return to_arviz(self, units)
 
     def to_json(self) -> dict[str, Any]:
         """The ``posterior`` block of result.json (the draws themselves are left out)."""
