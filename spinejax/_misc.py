@@ -328,23 +328,24 @@ class _NoBar:
 
 
 def progress(total: int, *, desc: str, enabled: bool = True, initial: int = 0, unit: str = "it"):
-    """A tqdm bar on stderr (``update(k)``, ``set_description(text)``, ``close()``, usable
-    as a context manager), or a silent stand-in when ``enabled`` is False."""
+    """A tqdm bar (``update(k)``, ``set_description(text)``, ``close()``, usable as a
+    context manager), or a silent stand-in when ``enabled`` is False. ``tqdm.auto``'s: in a
+    Jupyter notebook the notebook's widget bar, elsewhere the text bar on stderr (also in a
+    notebook whose kernel lacks ipywidgets, where tqdm's widget bar cannot be made)."""
     if not enabled:
         bar = _NoBar()
         bar.n = initial
         return bar
-    from tqdm import tqdm
+    from tqdm import tqdm as text_bar
+    from tqdm.auto import tqdm as auto_bar
 
-    bar = tqdm(
-        total=total,
-        initial=initial,
-        unit=unit,
-        file=sys.stderr,
-        dynamic_ncols=True,
-        desc=desc,
-        leave=False,
+    kwargs: dict[str, Any] = dict(
+        total=total, initial=initial, unit=unit, dynamic_ncols=True, desc=desc, leave=False
     )
+    try:
+        bar = auto_bar(file=sys.stderr, **kwargs)
+    except ImportError:  # tqdm.notebook without ipywidgets ("IProgress not found")
+        bar = text_bar(file=sys.stderr, **kwargs)
     _BARS.add(bar)
     return bar
 

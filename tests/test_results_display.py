@@ -180,3 +180,90 @@ def test_to_arviz_without_arviz_names_the_extra(post, monkeypatch):
     monkeypatch.setitem(sys.modules, "arviz", None)  # import arviz raises ImportError
     with pytest.raises(ImportError, match=r"pip install spinejax\[arviz\]"):
         post.to_arviz()
+
+
+# ---- Monte Carlo in memory, its units named ---------------------------------------------
+MC_BODY = """
+[forcing]
+gz = 20
+[properties]
+E = {dist = "lognormal", median = "10000 psi", gsd = 1.3}
+"""
+
+
+@pytest.fixture(scope="module")
+def mc_spec(uq_small):
+    return sj.parse_spec(uq_small(MC_BODY), "mem.toml")
+
+
+@pytest.fixture(scope="module")
+def mem(mc_spec, tmp_path_factory):
+    here = tmp_path_factory.mktemp("cwd")
+    with pytest.MonkeyPatch.context() as mp:
+        mp.chdir(here)
+        res = sj.run_mc(mc_spec, 16, seed=2, chunk=16, progress=False)  # no folder named
+    assert list(here.iterdir()) == []  # nothing written
+    return res
+
+
+def test_run_mc_in_memory_equals_the_run_in_a_folder(mem, mc_spec, tmp_path):
+    # was: run_mc needed a folder (TypeError without out_dir)
+    assert mem.out_dir is None and mem.files == () and len(mem.samples) == 16
+    assert repr(mem).startswith("McResult(16 samples in memory, 0 files;")
+    disk = sj.run_mc(mc_spec, 16, tmp_path / "run", seed=2, chunk=16, progress=False, figures=False)
+    assert (tmp_path / "run" / "samples.parquet").is_file()
+    for col in ("E", "peak_stress_total", "dri", "ok"):
+        np.testing.assert_array_equal(mem.samples[col].to_numpy(), disk.samples[col].to_numpy())
+    assert (
+        mem.summary.outputs["peak_stress_total"].stats
+        == disk.summary.outputs["peak_stress_total"].stats
+    )
+    with pytest.raises(sj.OptionError, match=r"resume=True: a run in memory .* pass out_dir"):
+        sj.run_mc(mc_spec, 16, resume=True)
+
+
+def test_mc_samples_and_summary_name_their_units(mem):
+    # was: the summary's mean peak stress 2633 (psi) beside mc.samples' 18,155,610 (Pa), with
+    # nothing in the names to tell them apart
+    o = mem.summary.outputs["peak_stress_total"]
+    assert (o.unit, o.unit_si) == ("psi", "Pa") and "[imperial units]" in repr(mem)
+    assert mem.units["peak_stress_total"] == "Pa" and mem.units["E"] == "Pa"
+    assert mem.samples.attrs["units"] == mem.units
+    df = mem.to_dataframe()  # the SI unit in every dimensional column's name
+    assert {"peak_stress_total_Pa", "E_Pa", "prop_A_m2", "t_peak_stress_s"} <= set(df.columns)
+    assert "peak_stress_total" not in df.columns and "dri" in df.columns  # DRI: dimensionless
+    ok = mem.samples["ok"].to_numpy(bool)
+    pa = df["peak_stress_total_Pa"].to_numpy()[ok]
+    assert o.stats["mean"] == pytest.approx(pa.mean() / PSI, rel=1e-9)
+    assert 50 < o.stats["mean"] < 500 and pa.mean() > 3e5  # psi beside Pa
+    table = mem.summary_dataframe()
+    row = table[table["name"] == "peak_stress_total"].iloc[0]
+    assert row["unit"] == "psi" and row["mean"] == pytest.approx(o.stats["mean"], rel=1e-12)
+
+
+def test_progress_is_tqdm_auto_the_notebook_bar_in_a_notebook(mc_spec, monkeypatch):
+    # was: tqdm's text bar always, also in a notebook
+    import tqdm
+    import tqdm.auto
+
+    made = []
+
+    class Auto(tqdm.tqdm):  # what tqdm.auto gives: the widget bar under a Jupyter kernel
+        def __init__(self, *a, **k):
+            made.append(k["total"])
+            super().__init__(*a, **k)
+
+    monkeypatch.setattr(tqdm.auto, "tqdm", Auto)
+    res = sj.run_mc(mc_spec, 16, seed=2, chunk=16, progress=True)  # in memory, with a bar
+    assert made == [16] and len(res.samples) == 16
+
+    class NoWidgets(tqdm.tqdm):  # tqdm.notebook in a kernel without ipywidgets
+        def __init__(self, *a, **k):
+            raise ImportError("IProgress not found. Please update jupyter and ipywidgets.")
+
+    from spinejax._misc import progress
+
+    monkeypatch.setattr(tqdm.auto, "tqdm", NoWidgets)
+    with progress(3, desc="x") as bar:  # falls back to the text bar
+        bar.update(3)
+    assert type(bar) is tqdm.tqdm and bar.n == 3

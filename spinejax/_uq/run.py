@@ -9,7 +9,7 @@ import re
 import shutil
 import tempfile
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -35,33 +35,65 @@ from .engine import Engine, evaluate_samples, sample_table
 from .plots import plot_all
 from .spec import FIELDS, OUTPUTS, Spec, display_kind
 from .statistics import McSummary, format_summary, summarize_samples
-from .tables import write_summary_csv
+from .tables import SUMMARY_COLUMNS, summary_rows, write_summary_csv
 
 
 @dataclass(frozen=True)
 class McResult:
     """A finished Monte Carlo run.
 
-    ``summary``: the ``McSummary`` written to summary.json; ``samples``: the sample table
-    (pandas DataFrame, one row per sample: inputs, ``prop_*``, outputs, diagnostics, SI);
-    ``out_dir``: the run folder; ``files``: the files written there (manifest.json,
-    samples.parquet, summary.json and the figures)."""
+    ``summary``: the ``McSummary`` written to summary.json, in the spec's display units
+    (``summary.units``, e.g. 'imperial': each output's ``OutputSummary.unit``, e.g. psi;
+    ``summary_dataframe()`` is its table with a ``unit`` column); ``samples``: the sample
+    table (pandas DataFrame, one row per sample: inputs, ``prop_*``, outputs, diagnostics)
+    in SI throughout, as samples.parquet (e.g. ``peak_stress_total`` in Pa); ``units``:
+    column -> its SI unit ('' for dimensionless ones), also in ``samples.attrs['units']``;
+    ``to_dataframe()`` is the sample table with the SI unit in each column's name;
+    ``out_dir``: the run folder (None for a run in memory, ``run_mc(spec, n)``); ``files``:
+    the files written there (manifest.json, samples.parquet, summary.json and the
+    figures; none in memory)."""
 
     summary: McSummary
     samples: Any
-    out_dir: Path
+    out_dir: Path | None
     files: tuple[Path, ...]
+    units: dict[str, str] = field(default_factory=dict)
 
     def __repr__(self) -> str:
         # short: not the whole sample table
+        where = "in memory" if self.out_dir is None else f"in {str(self.out_dir)!r}"
         return (
-            f"McResult({len(self.samples)} samples in {str(self.out_dir)!r}, "
-            f"{len(self.files)} files; .summary, .samples [SI])"
+            f"McResult({len(self.samples)} samples {where}, {len(self.files)} files; "
+            f".summary [{self.summary.units} units], .samples [SI, .units])"
         )
 
     def to_json(self) -> dict[str, Any]:
         """The content of summary.json."""
         return self.summary.to_json()
+
+    def to_dataframe(self) -> Any:
+        """A copy of ``samples`` (SI) whose columns carry their unit in the name, as
+        ``Response.to_dataframe`` does: ``peak_stress_total_Pa``, ``prop_A_m2``,
+        ``t_peak_stress_s``, ``amplitude_m_per_s2``; dimensionless columns keep their
+        names."""
+        return self.samples.rename(
+            columns={k: f"{k}_{_suffix(u)}" for k, u in self.units.items() if u and u != "G"}
+        )
+
+    def summary_dataframe(self) -> Any:
+        """The summary's statistics as a pandas DataFrame, the rows and columns of
+        summary.csv (``SUMMARY_COLUMNS``): one row per output in its display unit (the
+        ``unit`` column: psi where the spec's units are imperial), then the exceedance
+        rows."""
+        import pandas as pd
+
+        rows = summary_rows(self.summary)
+        return pd.DataFrame([{c: r.get(c) for c in SUMMARY_COLUMNS} for r in rows])
+
+
+def _suffix(unit: str) -> str:
+    """An SI unit label as a column-name suffix: 'm^2' -> 'm2', 'm/s^2' -> 'm_per_s2'."""
+    return unit.replace("^", "").replace("/", "_per_").replace("*", "_").replace(" ", "_")
 
 
 def _write_parquet(path: Path, df) -> None:
@@ -208,7 +240,7 @@ def column_units(spec: Spec) -> dict[str, str]:
 def run_mc(
     spec: Spec,
     n: int,
-    out_dir: str | Path,
+    out_dir: str | Path | None = None,
     *,
     seed: int = 0,
     sobol: bool = False,
@@ -220,7 +252,11 @@ def run_mc(
     devices=None,
     echo=None,
 ) -> McResult | None:
-    """Monte Carlo of ``spec`` with ``n`` samples into the folder ``out_dir``.
+    """Monte Carlo of ``spec`` with ``n`` samples, in memory or into the folder ``out_dir``.
+
+    ``out_dir=None`` (the default) runs in memory: the same samples and the same summary,
+    nothing written (no folder, no chunks, no figures; ``resume`` and ``stop_after`` need a
+    folder), and the ``McResult`` has ``out_dir`` None and no files.
 
     Draws the samples (seeded; plain or scrambled Sobol with ``sobol``), evaluates them
     ``chunk`` at a time on every device (``Engine``), writes each chunk to
@@ -245,6 +281,22 @@ def run_mc(
         raise SpecError(
             f"{spec.source}: no uncertain inputs (no distribution in [properties], [forcing] or "
             "[failure]): nothing to sample; use spinejax simulate for one run"
+        )
+    units = column_units(spec)
+    if out_dir is None:
+        if resume or stop_after is not None:
+            what = "resume=True" if resume else "stop_after"
+            raise OptionError(f"{what}: a run in memory keeps no chunks; pass out_dir, a folder")
+        return _run_in_memory(
+            spec,
+            int(n),
+            seed=seed,
+            sobol=sobol,
+            chunk=chunk,
+            progress=progress,
+            devices=devices,
+            echo=echo,
+            units=units,
         )
     out_dir = Path(out_dir)
     lead = jax.process_index() == 0
@@ -367,7 +419,50 @@ def run_mc(
     files = [out_dir / name for name in names]
     if echo is not None:
         echo.write(format_summary(summary) + "\n")
-    return McResult(summary=summary, samples=df, out_dir=out_dir, files=tuple(files))
+    df.attrs["units"] = dict(units)
+    return McResult(summary=summary, samples=df, out_dir=out_dir, files=tuple(files), units=units)
+
+
+def _run_in_memory(
+    spec: Spec,
+    n: int,
+    *,
+    seed: int,
+    sobol: bool,
+    chunk: int,
+    progress: bool,
+    devices,
+    echo,
+    units: dict[str, str],
+) -> McResult:
+    """``run_mc`` without a folder: the same draws, chunks and summary, kept in memory."""
+    import pandas as pd
+
+    x = spec.transform(spec.sample_unit(n, seed=seed, sobol=sobol))
+    engine = Engine(spec.model, devices)
+    t0 = time.time()
+    frames = []
+    with progress_bar(n, desc="spinejax mc", enabled=progress, unit="sample") as bar:
+        for i in range(-(-n // chunk)):
+            a, b = _rows(i, chunk, n)
+            out = evaluate_samples(spec, x[a:b], engine=engine, pad_to=chunk)
+            frames.append(sample_table(spec, x[a:b], out, start=a))
+            bar.update(b - a)
+    df = pd.concat(frames, ignore_index=True)
+    seconds = round(time.time() - t0, 3)
+    meta = {
+        "n": n,
+        "seed": int(seed),
+        "sampler": "sobol" if sobol else "random",
+        "chunk": int(chunk),
+        "devices": engine.info(),
+        "compute_seconds": {"this_call": seconds, "all_chunks": seconds},
+    }
+    summary = summarize_samples(spec, df, meta=meta, version=__version__)
+    if echo is not None:
+        echo.write(format_summary(summary) + "\n")
+    df.attrs["units"] = dict(units)
+    return McResult(summary=summary, samples=df, out_dir=None, files=(), units=units)
 
 
 def _kept_note(out_dir: Path, done: int, n_chunks: int) -> str:
