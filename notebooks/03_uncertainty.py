@@ -105,8 +105,9 @@ print(f"failure: {spec.failure.output} > strength")
 # `local_sensitivity` differentiates the whole solve with `jax.jacfwd` (diffrax's
 # `ForwardMode`): one forward solve carries the tangents of every input. The elasticity
 # d ln(output) / d ln(input) says by how many per cent the output moves for one per cent
-# change of the input. `d` (the extreme-fibre distance, not in the paper) follows r as
-# d = sqrt(3) r, as in the Monte Carlo; its own column varies d at fixed r.
+# change of the input. Only what the spec makes uncertain is differentiated (its fixed
+# values are held); `d` (the extreme-fibre distance, not in the paper) follows r as
+# d = sqrt(3) r, as in the Monte Carlo, so it has no column of its own.
 
 # %%
 t = time.time()

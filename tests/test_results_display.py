@@ -3,6 +3,7 @@ in the units asked for, equal to the CLI's CSV columns."""
 
 import dataclasses
 import sys
+import warnings
 
 import jax.numpy as jnp
 import numpy as np
@@ -267,3 +268,24 @@ def test_progress_is_tqdm_auto_the_notebook_bar_in_a_notebook(mc_spec, monkeypat
     with progress(3, desc="x") as bar:  # falls back to the text bar
         bar.update(3)
     assert type(bar) is tqdm.tqdm and bar.n == 3
+
+
+def test_plot_posterior_warns_as_python_warns_not_through_the_root_logger(post, tmp_path, caplog):
+    # was: corner's "Too few points to create valid contours" on the root logger
+    few = {n: dataclasses.replace(p, samples=p.samples[:, :3]) for n, p in post.parameters.items()}
+    short = dataclasses.replace(post, parameters=few, num_samples=3)
+    with pytest.warns(UserWarning, match=r"plot_posterior: corner: Too few points") as rec:
+        sj.plot_posterior(short, tmp_path / "post.png")
+    assert rec[0].filename == __file__ and not caplog.records
+    assert (tmp_path / "post.png").stat().st_size > 10_000
+
+
+def test_plot_response_without_fields_says_which_option(run, tmp_path):
+    # was: only matplotlib's "No artists with labels found to put in legend"
+    with warnings.catch_warnings(record=True) as rec:
+        warnings.simplefilter("always")
+        sj.plot_response(run, tmp_path / "r.png")
+    msgs = [str(w.message) for w in rec]
+    assert len(msgs) == 1 and "no span-wise fields" in msgs[0] and "fields=True" in msgs[0]
+    assert rec[0].filename == __file__
+    assert (tmp_path / "r.png").stat().st_size > 10_000

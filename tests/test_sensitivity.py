@@ -157,39 +157,35 @@ def local3(spec3):
 def test_local_sensitivities_match_finite_differences(spec3, local3):
     res = local3
     names = res.inputs
-    assert {"E", "Y0", "d", "gz", "L"} <= set(names)
+    # only what the spec makes uncertain is differentiated (issue 31: was every property
+    # with a non-zero value, gz and the duration too; the strength moves no model output)
+    assert names == ["E", "Y0", "d"] and res.uncertain == spec3.names
+    assert set(res.nominal_si) == set(names)
     # central differences in ln(input) through the same compiled (sharded) solve; step 1e-4:
     # the closed-form tail modes of the force recovery oscillate at up to ~50 (r/c)^-1, so a
     # relative step of 1e-3 in E moves their phase by ~2.6 rad at 40 ms and the difference
     # quotient no longer resolves them; at 1e-4 the truncation is ~1e-6 and the adaptive
     # stepping at rtol 1e-9 adds noise ~rtol / h = 1e-5
     h = 1e-4
-    nominal = res.nominal_si
-    picks = ["E", "Y0", "gz"]
     x0 = spec3.transform(np.full((1, spec3.dim), 0.5))
     rows = []
-    for name in picks:
+    for name in names:
         for sgn in (1, -1):
             x = x0.copy()
-            if name in spec3.names:
-                x[0, spec3.names.index(name)] *= math.exp(sgn * h)
-                rows.append((x, None))
-            else:
-                rows.append((x, math.exp(sgn * h)))
-    props, forcing, _ = spec3.columns(np.concatenate([r[0] for r in rows]))
-    for i, (_, gscale) in enumerate(rows):
-        if gscale is not None:
-            forcing[i, 0] *= gscale
+            x[0, spec3.names.index(name)] *= math.exp(sgn * h)
+            rows.append(x)
+    props, forcing, _ = spec3.columns(np.concatenate(rows))
     engine = Engine(spec3.model)
     out = engine(props, forcing, spec3.unit_pulse, pad_to=CHUNK)
-    for k, name in enumerate(picks):
+    for k, name in enumerate(names):
         for o in ("peak_stress_total", "peak_base_force"):
             up, dn = out[o][2 * k], out[o][2 * k + 1]
             fd = (math.log(up) - math.log(dn)) / (2 * h)
             ad = res.elasticity[o][name]
             # 1e-4 absolute on elasticities of order 1: well above the FD error above
             assert ad == pytest.approx(fd, abs=1e-4), (o, name, ad, fd)
-    assert nominal["gz"] == pytest.approx(20.0)
+    # the base force does not depend on the fibre distance d
+    assert res.elasticity["peak_base_force"]["d"] == 0.0
 
 
 def test_local_exact_relations(local3):

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import contextlib
+import logging
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -147,6 +150,29 @@ def plot_all(res: FitResult, folder: str | Path) -> list[str]:
     return [*written, "correlation.png"]
 
 
+@contextlib.contextmanager
+def _corner_warnings():
+    """corner writes its warnings to the root logger (``logging.warning``: "Too few points
+    to create valid contours"), which a notebook shows as a bare 'WARNING:root:' line or
+    not at all: they are taken off the root logger while corner draws and raised as one
+    ``UserWarning`` each, naming plot_posterior and what to do."""
+    seen: list[str] = []
+
+    def keep(record: logging.LogRecord) -> bool:
+        seen.append(record.getMessage())
+        return False  # not logged
+
+    root = logging.getLogger()
+    root.addFilter(keep)
+    try:
+        yield
+    finally:
+        root.removeFilter(keep)
+    for msg in dict.fromkeys(seen):  # each once
+        hint = " (too few draws for the 2-D densities: sample more)" if "few" in msg else ""
+        warnings.warn(f"plot_posterior: corner: {msg}{hint}", UserWarning, stacklevel=4)
+
+
 def plot_posterior(post: Posterior, path: str | Path) -> None:
     """The corner plot of the draws (``corner``) in the campaign's units: each parameter's
     histogram with its 2.5, 50 and 97.5 % quantiles, and each pair's 2-D density."""
@@ -166,14 +192,15 @@ def plot_posterior(post: Posterior, path: str | Path) -> None:
     fig = Figure(figsize=(size, size))
     FigureCanvasAgg(fig)
     fig.subplots(k, k, squeeze=False)
-    corner.corner(
-        np.column_stack(cols),
-        labels=labels,
-        quantiles=[0.025, 0.5, 0.975],
-        show_titles=True,
-        title_fmt=".4g",
-        fig=fig,
-    )
+    with _corner_warnings():
+        corner.corner(
+            np.column_stack(cols),
+            labels=labels,
+            quantiles=[0.025, 0.5, 0.975],
+            show_titles=True,
+            title_fmt=".4g",
+            fig=fig,
+        )
     fig.text(  # in the empty upper-right triangle, clear of the titles
         0.97,
         0.97,

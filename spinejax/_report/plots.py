@@ -7,6 +7,7 @@ Every panel is shaded grey from the first saved time outside the theory's validi
 
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -93,8 +94,8 @@ def _finish_axes(ax) -> None:
     for a in ax.flat:
         a.set_xlabel("time [ms]")
         a.grid(alpha=0.3)
-        if a.get_legend() is None:
-            a.legend(fontsize=8)
+        if a.get_legend() is None and a.get_legend_handles_labels()[0]:
+            a.legend(fontsize=8)  # not on a panel with nothing labelled (matplotlib warns)
 
 
 def _shade_map(a, resp: Response) -> None:
@@ -160,7 +161,17 @@ def plot_response(resp: Response, path: str | Path, *, units: str = "imperial", 
     (needs ``resp.stress_field``: solve with ``fields=True``) with the critical section, the
     column's maximum fibre stresses (each fibre named), the base acceleration a(t) in G,
     mid-span deflection and axial shortening, the axial forces (base, head, mid-span), the
-    mid-span fibre stresses, and the maximum slope with its validity limit."""
+    mid-span fibre stresses, and the maximum slope with its validity limit. A response
+    without the fields gets the other panels, the map's panel says so, and a
+    ``UserWarning`` names the option."""
+    if resp.stress_field is None or resp.fields_x is None:
+        warnings.warn(
+            "plot_response: the response has no span-wise fields, so the fibre-stress map "
+            "is left empty (the other panels are drawn); solve with fields=True "
+            "(simulate(..., fields=True) or SolveOptions(fields=True)) for it",
+            UserWarning,
+            stacklevel=2,
+        )
     margins = dict(left=0.07, right=0.985, bottom=0.04, top=0.915, hspace=0.32, wspace=0.3)
     fig, ax = new_figure(4, 2, (12, 14), margins=margins)
     _plot_stress_map(fig, ax[0, 0], resp, units)

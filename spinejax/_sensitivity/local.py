@@ -36,16 +36,17 @@ _NOTE = (
     "the sampled maximum). Time histories: p dy(t)/dp / max_t |y(t)|. DRI: central "
     "differences (it depends on the pulse only)."
 )
-_NOTE_D = " d follows r (d = sqrt(3) r) as in the Monte Carlo; the d column varies d at fixed r."
+_NOTE_D = " d follows r (d = sqrt(3) r) as in the Monte Carlo."
 
 
 @dataclass(frozen=True)
 class LocalSensitivity:
     """The local analysis of a spec (``local_sensitivity``).
 
-    ``inputs``: the inputs differentiated (every property with a non-zero nominal value, the
-    G level, the pulse duration); ``nominal_si``: their values (SI; G for gz); ``uncertain``:
-    the spec's uncertain inputs; ``outputs_si``: nominal output values (SI);
+    ``inputs``: the inputs differentiated (the spec's uncertain properties, mu, G level and
+    pulse duration with a non-zero nominal value; what it fixes is not differentiated);
+    ``nominal_si``: their values (SI; G for gz); ``uncertain``: the spec's uncertain inputs
+    (the strength too); ``outputs_si``: nominal output values (SI);
     ``elasticity[output][input]`` = d ln(output)/d ln(input) (None where the output is 0);
     ``ranking[output]``: inputs by |elasticity|; ``t`` (T,) [s]; ``series[channel]`` (T,)
     [SI] and ``series_sensitivity[channel]`` (T, inputs) = p dy/dp / max |y|; ``run``:
@@ -88,8 +89,11 @@ class LocalSensitivity:
 
 
 def _local_inputs(spec: Spec) -> tuple[list[str], dict[str, float]]:
-    """The inputs of the local analysis and their nominal values (SI; G for gz): every
-    property with a non-zero nominal value, the G level and the pulse duration."""
+    """The inputs of the local analysis and the nominal point (SI; G for gz): the inputs
+    are the spec's uncertain model inputs (properties, mu, gz, the pulse duration; not the
+    strength, which no model output depends on) with a non-zero nominal value; the point
+    holds every property (d where it follows r too), gz, the duration where the pulse
+    ends, and mu where the spec uses it."""
     x = spec.transform(np.full((1, spec.dim), 0.5)) if spec.dim else np.zeros((1, 0))
     props, forcing, _ = spec.columns(x)
     nominal = dict(zip(FIELDS, props[0]))
@@ -105,35 +109,32 @@ def _local_inputs(spec: Spec) -> tuple[list[str], dict[str, float]]:
     order = [f for f in FIELDS if f in nominal] + [
         k for k in ("mu", "gz", "duration") if k in nominal
     ]
-    names = [k for k in order if nominal[k] != 0]
-    return names, {k: float(nominal[k]) for k in names}
+    names = [k for k in order if k in spec.names and nominal[k] != 0]
+    return names, {k: float(v) for k, v in nominal.items()}
 
 
 def local_sensitivity(spec: Spec, *, channels=LOCAL_CHANNELS) -> LocalSensitivity:
     """Normalized sensitivities of ``spec``'s outputs and of the time histories of
-    ``channels`` at the nominal point (see the module docstring); one forward solve carries
-    the tangents of every input. Raises ``SolveError`` when the nominal solve fails."""
-    names, nominal = _local_inputs(spec)
+    ``channels`` to each of the spec's uncertain inputs, at the nominal point (see the
+    module docstring); what the spec fixes is held at its value, not differentiated. One
+    forward solve carries the tangents of every input. Raises ``SolveError`` when the
+    nominal solve fails."""
+    names, point = _local_inputs(spec)
+    nominal = {k: point[k] for k in names}
     settings = spec.model
     options = settings.options.replace(adjoint=dfx.ForwardMode())
     shape = spec.unit_pulse
     end0 = pulse_end_time(shape)
-    theta0 = jnp.log(jnp.asarray([nominal[k] for k in names]))
+    theta0 = jnp.log(jnp.asarray([nominal[k] for k in names], dtype=float))
     d_derived = spec.d_derived
-    r_nom = nominal["r"]
-    fixed = {f: nominal[f] for f in FIELDS if f in nominal}
-    zero = {f: 0.0 for f in FIELDS if f not in nominal and f != "lam_bar"}
     model_outs = [k for k in spec.outputs if k != "dri"]
 
     def build(theta):
-        v = {k: jnp.exp(theta[i]) for i, k in enumerate(names)}
-        vals = {
-            **{k: jnp.asarray(x) for k, x in fixed.items()},
-            **{k: jnp.asarray(x) for k, x in zero.items()},
-        }
-        vals.update({k: v[k] for k in FIELDS if k in v})
-        if d_derived and "d" in v:
-            vals["d"] = v["d"] * vals["r"] / r_nom  # d follows r, as in the Monte Carlo
+        v = {k: jnp.asarray(x) for k, x in point.items()}
+        v.update({k: jnp.exp(theta[i]) for i, k in enumerate(names)})
+        vals = {f: v.get(f, jnp.asarray(0.0)) for f in FIELDS}
+        if d_derived:
+            vals["d"] = point["d"] * v["r"] / point["r"]  # d follows r, as in the Monte Carlo
         if "mu" in v:
             vals["lam_bar"] = vals["M"] / (v["mu"] * vals["A"] * vals["L"])
         amp = v["gz"] * G0
@@ -142,7 +143,7 @@ def local_sensitivity(spec: Spec, *, channels=LOCAL_CHANNELS) -> LocalSensitivit
             scale = v["duration"] / end0
         else:
             scale = jnp.asarray(1.0)
-        return Properties(**{f: vals[f] for f in FIELDS}), scaled_pulse(shape, amp, scale)
+        return Properties(**vals), scaled_pulse(shape, amp, scale)
 
     def f(theta):
         props, pulse = build(theta)
