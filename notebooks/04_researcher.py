@@ -87,7 +87,7 @@ res
 # `Response.to_dataframe` gives the CLI's CSV columns, each named with its unit.
 
 # %%
-best = guess.replace(E=res.estimate["E"])
+best = problem.props(res.z)  # the Properties at the best fit (res.estimate: the SI numbers)
 fitted = sj.simulate(best, pulse, options=record)
 df = fitted.to_dataframe("imperial")
 df["measured_base_force_lbf"] = force / 4.4482216152605
