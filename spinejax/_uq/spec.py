@@ -113,7 +113,8 @@ class McSettings:
 
     def replace(self, **changes: Any) -> McSettings:
         """A copy with some settings changed: any ``SolveOptions`` field (``duration``;
-        the older name ``t_end`` is read as it), ``peak_window`` or ``dtype``. ``SpecError`` names a bad one."""
+        the older name ``t_end`` is read as it), ``peak_window`` or ``dtype``. ``SpecError``
+        names a bad one."""
         own = {k: changes.pop(k) for k in ("peak_window", "dtype") if k in changes}
         if "t_end" in changes:
             changes["duration"] = changes.pop("t_end")
