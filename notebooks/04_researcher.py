@@ -62,9 +62,7 @@ print(f"{t.size} samples over {t[-1] * 1e3:.0f} ms, peak base force {force.max()
 guess = sj.Properties.paper_1970(E="6000 psi")
 problem = sj.Problem(
     base=guess,
-    free=(
-        sj.FreeParameter("E", start=np.asarray(guess.E), unit="psi"),
-    ),  # start: the guess's E [Pa]
+    free=(sj.FreeParameter("E", start="6000 psi"),),  # shown in the unit it is written in
     series=(
         sj.SeriesData(
             id="drop-1",
