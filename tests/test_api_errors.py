@@ -3,6 +3,7 @@ what to call instead, in Python terms, for the mistakes a notebook user makes. E
 failed on f304eb6 with an error that did not name the mistake (quoted beside it), or
 passed silently."""
 
+import dataclasses
 import warnings
 
 import equinox as eqx
@@ -155,6 +156,11 @@ BARE_E = (
         (lambda p: sj.half_sine(20, 0.1), "duration"),
         (lambda p: sj.trapezoid(20, 10, 50, 10), "rise"),
         (lambda p: sj.dri(PULSE, duration=0.04), "duration"),
+        (lambda p: sj.FreeParameter("E", 8000), "E.start"),
+        (lambda p: sj.FreeParameter("E", "8000 psi", lower=1e6, upper="2e4 psi"), "E.lower"),
+        (lambda p: sj.ScalarData("c", "wave_speed", "150 ft/s", 5.0), "data c.sigma"),
+        (lambda p: _series(sigmas={"base_force": 50.0}), "series s.sigmas.base_force"),
+        (lambda p: sj.Candidate("c", sigma=2.0, observable="wave_speed"), "candidate 'c'.sigma"),
     ],
 )
 def test_a_bare_number_for_a_dimensional_argument_is_refused(paper, call, field):
@@ -162,6 +168,30 @@ def test_a_bare_number_for_a_dimensional_argument_is_refused(paper, call, field)
     with pytest.raises(sj.UnitError, match=rf"^{field}: got the bare number .* with its unit") as e:
         call(paper)
     assert "values already in SI go in as arrays" in str(e.value)  # the documented SI path
+
+
+def _series(**kw):
+    t = np.linspace(0.0, 0.01, 11)
+    base = dict(id="s", pulse=PULSE, times=t, channels={"base_force": np.ones(11)})
+    return sj.SeriesData(**{**base, **kw})
+
+
+def test_fit_data_take_quantities_with_units():
+    # was: FreeParameter(start="8000 psi") and a sigma of "50 lbf": TypeError, must be real
+    f = sj.FreeParameter("E", "8000 psi", lower="1000 psi", upper="20 ksi")
+    assert f.start == pytest.approx(8000 * 6894.757293168361, rel=1e-12)
+    assert f.upper == pytest.approx(20e3 * 6894.757293168361, rel=1e-12)
+    assert f.fmt(f.start) == "8000 psi"  # shown in the unit it was written in
+    assert sj.FreeParameter("lam_bar", 0.4).start == 0.4  # dimensionless: bare
+    s = _series(sigmas={"base_force": "50 lbf"})
+    assert s.sigmas["base_force"] == pytest.approx(50 * 4.4482216152605, rel=1e-12)
+    d = sj.ScalarData("c", "wave_speed", "150 ft/s", "5 ft/s")
+    assert (d.value, d.sigma) == (pytest.approx(45.72, rel=1e-12), pytest.approx(1.524))
+    c = sj.Candidate("c", sigma="5 ft/s", observable="wave_speed")
+    assert c.sigma == pytest.approx(1.524, rel=1e-12) and c.shown_sigma() == "5 ft/s"
+    # what the classes store passes the rule again: a copy is made without a unit error
+    assert dataclasses.replace(f, start=f.start).start == f.start
+    assert dataclasses.replace(s, t_max=s.times[5]).t_max == pytest.approx(0.005)
 
 
 def test_the_python_refusal_is_the_tomls_and_the_clis(paper, tmp_path, capsys):

@@ -88,9 +88,9 @@ def test_predicted_se_matches_spread_of_refits(example):
     # 3.5 %. The 20 % is > 4 sampling sigmas beyond both: measured 1.054 and 1.049.
     design, _ = example
     cands = (
-        sj.Candidate("c", sigma=0.005 * 116 * FT, observable="wave_speed"),
-        sj.Candidate("f", sigma=0.05, observable="axial_frequency_rod"),
-        sj.Candidate("E", sigma=500 * PSI, observable="E"),
+        sj.Candidate("c", sigma=f"{0.005 * 116} ft/s", observable="wave_speed"),
+        sj.Candidate("f", sigma="0.05 Hz", observable="axial_frequency_rod"),
+        sj.Candidate("E", sigma="500 psi", observable="E"),
     )
     d = design.replace(free=design.free[:2], candidates=cands)
     chk = sj.spread_check(d, ["c", "f", "E"], n_draws=400, seed=0)

@@ -34,7 +34,7 @@ from .._observables import FIT_OPTIONS, OBSERVABLES
 from .._options import SolveOptions
 from .._properties import Properties
 from .._response import CHANNELS
-from .._units import si_label
+from .._units import si_label, user_value
 from .problem import FreeParameter, Problem, ScalarData, SeriesData
 
 #: How the best set is searched: every subset ('exhaustive'), one candidate at a time
@@ -53,25 +53,29 @@ _SIGMA_KIND = {"stress": "pressure", "accel": "acceleration", "rad": "dimensionl
 class Candidate:
     """One candidate measurement.
 
-    A scalar: ``observable`` (a key of ``OBSERVABLES``) with noise ``sigma`` [its SI unit].
+    A scalar: ``observable`` (a key of ``OBSERVABLES``) with noise ``sigma``.
     A time history: ``channel`` (a key of ``CHANNELS``) under ``pulse`` (shape, G level,
-    duration), sampled at ``rate`` [Hz] over ``window`` = (t0, t1) [s] (t0, t0 + 1/rate, ...
-    up to t1), each sample with noise ``sigma`` [the channel's SI unit]. ``sigma_text``: the
-    sigma as written (the table shows it). Bad values raise ``CampaignError``."""
+    duration), sampled at ``rate`` over ``window`` = (t0, t1) (t0, t0 + 1/rate, ... up to
+    t1), each sample with noise ``sigma``. ``sigma``, ``window`` and ``rate`` follow the
+    API's unit rule (``sigma="2 ft/s"``, ``window=("0 ms", "30 ms")``, ``rate="2 kHz"``, or
+    arrays in SI; a bare Python number is refused for a dimensional value) and are stored
+    in SI. ``sigma_text``: the sigma as written (the table shows it; default: ``sigma`` if
+    it was a string). Bad values raise ``CampaignError``."""
 
     id: str
     sigma: float
     observable: str | None = None
     channel: str | None = None
     pulse: Pulse | None = None
-    window: tuple[float, float] = (0.0, 0.04)
-    rate: float = 1000.0
+    window: tuple[Any, Any] = (0.0, np.float64(0.04))
+    rate: Any = np.float64(1000.0)
     sigma_text: str = ""
 
     def __post_init__(self):
         where = f"candidate {self.id!r}"
         if (self.observable is None) == (self.channel is None):
             raise CampaignError(f"{where}: give an observable (scalar) or a channel (series)")
+        self._to_si(where)
         if self.observable is not None and self.observable not in OBSERVABLES:
             raise CampaignError(
                 f"{where}: unknown observable {self.observable!r}; expected one of "
@@ -95,6 +99,26 @@ class Candidate:
                 )
         if not (math.isfinite(self.sigma) and self.sigma > 0):
             raise CampaignError(f"{where}: sigma = {self.sigma} must be > 0")
+
+    def _to_si(self, where: str) -> None:
+        """The values in SI by the unit rule (``user_value``), stored as NumPy floats, which
+        pass the rule again (``dataclasses.replace``)."""
+        if isinstance(self.sigma, str) and not self.sigma_text:
+            object.__setattr__(self, "sigma_text", self.sigma)
+        if self.observable in OBSERVABLES:
+            kind = OBSERVABLES[str(self.observable)][0]
+        elif self.channel in CHANNELS:
+            kind = CHANNELS[str(self.channel)][0]
+        else:
+            return  # the checks below name the unknown observable or channel
+        si = np.float64(user_value(self.sigma, f"{where}.sigma", kind))
+        object.__setattr__(self, "sigma", si)
+        t0, t1 = self.window
+        window = tuple(np.float64(user_value(t, f"{where}.window", "time")) for t in (t0, t1))
+        object.__setattr__(self, "window", window)
+        object.__setattr__(
+            self, "rate", np.float64(user_value(self.rate, f"{where}.rate", "frequency"))
+        )
 
     @property
     def kind(self) -> str:

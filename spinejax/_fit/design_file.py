@@ -8,6 +8,8 @@ import math
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from .._errors import CampaignError, SpinejaxInputError
 from .._misc import read_toml
 from .._observables import OBSERVABLES
@@ -75,7 +77,7 @@ def _candidate(c: Any, j: int, here: Path, where: str) -> Candidate:
             s = from_text(sigma, f"{key}.sigma", OBSERVABLES[obs][0])
             if not s > 0:
                 raise CampaignError(f"{key}.sigma: got {sigma!r}, expected a positive value")
-            return Candidate(id=cid, sigma=s, observable=obs, sigma_text=shown)
+            return Candidate(id=cid, sigma=np.float64(s), observable=obs, sigma_text=shown)
         ch = c["channel"]
         if ch not in CHANNELS:
             raise CampaignError(f"{key}.channel: got {ch!r}, expected one of {sorted(CHANNELS)}")
@@ -112,7 +114,13 @@ def _candidate(c: Any, j: int, here: Path, where: str) -> Candidate:
         except (SpinejaxInputError, OSError, ValueError) as e:
             raise CampaignError(f"{key}.pulse: {e}") from None
         return Candidate(
-            id=cid, sigma=s, channel=ch, pulse=pulse, window=window, rate=rate, sigma_text=shown
+            id=cid,
+            sigma=np.float64(s),  # SI (the unit rule: arrays are SI)
+            channel=ch,
+            pulse=pulse,
+            window=(np.float64(window[0]), np.float64(window[1])),
+            rate=np.float64(rate),
+            sigma_text=shown,
         )
     except CampaignError:
         raise
