@@ -56,7 +56,7 @@ from ._checks import nan_checks
 from ._errors import SolveError
 from ._forcing import Pulse, pulse_end
 from ._programs import Program
-from ._units import G0, user_value
+from ._units import G0, user_value, written_unit
 
 OMEGA = 52.9  # rad/s, natural frequency of the Stech-Payne model
 ZETA = 0.224  # damping ratio of the Stech-Payne model
@@ -129,11 +129,21 @@ def _dri_core(pulse, duration, omega, zeta, rtol, atol, *, n_save, newton_steps,
 _dri_program = Program("dri", _dri_core)
 
 
+def _angular(omega: Any) -> Any:
+    """An angular frequency [rad/s] by the unit rule: a quantity in rad/s or in Hz (x 2 pi:
+    pint takes a radian for 1, so it would read 8.42 Hz as 8.42 rad/s), or an array."""
+    v = user_value(omega, "omega", "frequency")
+    written = written_unit(omega)
+    if written is not None and "hertz" in str(written):
+        return v * (2 * math.pi)
+    return v
+
+
 def dri(
     pulse: Pulse,
     *,
     duration: Any = np.float64(0.040),
-    omega: float = OMEGA,
+    omega: Any = np.float64(OMEGA),
     zeta: float = ZETA,
     rtol: float = 1e-10,
     atol: float = 1e-12,
@@ -149,8 +159,10 @@ def dri(
             seconds (the API's unit rule; default 40 ms); the window is lengthened so the peak is
             always inside it (see the module docstring: ``max(duration, T_d)`` for a sustained
             pulse, ``max(duration, t_end + 3 T_d)`` for one that ends).
-        omega, zeta: natural frequency [rad/s] and damping ratio of the model (defaults:
-            Stech-Payne, 52.9 rad/s and 0.224).
+        omega, zeta: natural (angular) frequency and damping ratio of the model (defaults:
+            Stech-Payne, 52.9 rad/s and 0.224). ``omega`` follows the unit rule: ``'52.9
+            rad/s'``, ``'8.42 Hz'`` (cycles per second, 2 pi of them a radian each) or an
+            array in rad/s.
         rtol, atol: step-size control; atol applies to x = omega^2 delta / g [G] and its
             tau-derivative.
         n_save: samples of delta returned (and used to bracket the peak).
@@ -166,7 +178,7 @@ def dri(
     value, t, delta, ok = _dri_program(
         pulse,
         jnp.asarray(user_value(duration, "duration", "time"), float),
-        jnp.asarray(omega, float),
+        jnp.asarray(_angular(omega), float),
         jnp.asarray(zeta, float),
         jnp.asarray(rtol, float),
         jnp.asarray(atol, float),

@@ -226,7 +226,8 @@ class SolveOptions(eqx.Module):
     @property
     def t_end(self) -> float:
         """The last save time [s] (concrete options only)."""
-        return float(np.asarray(self.ts)[-1]) if self.ts is not None else float(self.duration)
+        # a NumPy float: an SI value by the API's unit rule, so it passes back in
+        return np.float64(np.asarray(self.ts)[-1] if self.ts is not None else self.duration)
 
     # ---- building ----------------------------------------------------------------------
     def replace(self, **changes: Any) -> SolveOptions:

@@ -168,5 +168,11 @@ def test_differentiable_in_amplitude_and_jittable():
 
 def test_model_parameters_are_honoured():
     # a stiffer, more damped model: step DRI depends only on zeta
-    value, _, _ = dri(sj.constant(10.0), omega=80.0, zeta=0.4)
+    value, _, _ = dri(sj.constant(10.0), omega="80 rad/s", zeta=0.4)
     assert float(value) == pytest.approx(step_dri(10.0, zeta=0.4), rel=RTOL)
+    # the unit rule: Hz is cycles per second (2 pi rad each); a bare number is refused
+    _, t_hz, _ = dri(sj.constant(10.0), omega=f"{80 / (2 * math.pi)} Hz", zeta=0.4)
+    _, t_rad, _ = dri(sj.constant(10.0), omega=np.float64(80.0), zeta=0.4)
+    np.testing.assert_allclose(np.asarray(t_hz), np.asarray(t_rad), rtol=1e-12)
+    with pytest.raises(sj.UnitError, match=r"^omega: got the bare number 80.0"):
+        dri(sj.constant(10.0), omega=80.0)

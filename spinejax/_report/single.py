@@ -131,7 +131,7 @@ def run_simulation(
     return resp, summary
 
 
-def _warm_dri(pulse: Pulse, duration: float) -> None:
+def _warm_dri(pulse: Pulse, duration: Any) -> None:
     """Compile (or load) the DRI's program for ``pulse``; a failure is left to the summary's
     own call, which reports it."""
     try:
