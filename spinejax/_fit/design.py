@@ -112,13 +112,10 @@ class Candidate:
         else:
             return  # the checks below name the unknown observable or channel
         si = np.float64(user_value(self.sigma, f"{where}.sigma", kind))
-        object.__setattr__(self, "sigma", si)
-        t0, t1 = self.window
-        window = tuple(np.float64(user_value(t, f"{where}.window", "time")) for t in (t0, t1))
-        object.__setattr__(self, "window", window)
-        object.__setattr__(
-            self, "rate", np.float64(user_value(self.rate, f"{where}.rate", "frequency"))
-        )
+        window = tuple(np.float64(user_value(t, f"{where}.window", "time")) for t in self.window)
+        rate = np.float64(user_value(self.rate, f"{where}.rate", "frequency"))
+        for name, v in (("sigma", si), ("window", window), ("rate", rate)):
+            object.__setattr__(self, name, v)
 
     @property
     def kind(self) -> str:

@@ -194,9 +194,8 @@ class Engine:
 
 @eqx.filter_jit
 def _dri_batch(pulse, amps, scales, t_end):
-    return jax.vmap(lambda a, s: dri(scaled_pulse(pulse, a, s), duration=np.float64(t_end))[0])(
-        amps, scales
-    )
+    # t_end: a NumPy float (SI by the unit rule), traced here: a new window never recompiles
+    return jax.vmap(lambda a, s: dri(scaled_pulse(pulse, a, s), duration=t_end)[0])(amps, scales)
 
 
 def dri_values(spec: Spec, forcing: np.ndarray) -> np.ndarray:
