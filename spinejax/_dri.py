@@ -53,10 +53,17 @@ import jax.numpy as jnp
 import numpy as np
 
 from ._checks import nan_checks
-from ._errors import SolveError
+from ._errors import SolveError, UnitError
 from ._forcing import Pulse, pulse_end
 from ._programs import Program
-from ._units import G0, user_value, written_unit
+from ._units import (
+    G0,
+    SI_PATH_HINT,
+    bare_number_message,
+    is_bare_number,
+    user_value,
+    written_unit,
+)
 
 OMEGA = 52.9  # rad/s, natural frequency of the Stech-Payne model
 ZETA = 0.224  # damping ratio of the Stech-Payne model
@@ -132,6 +139,8 @@ _dri_program = Program("dri", _dri_core)
 def _angular(omega: Any) -> Any:
     """An angular frequency [rad/s] by the unit rule: a quantity in rad/s or in Hz (x 2 pi:
     pint takes a radian for 1, so it would read 8.42 Hz as 8.42 rad/s), or an array."""
+    if is_bare_number(omega) and float(omega) != 0.0:
+        raise UnitError(bare_number_message(omega, "omega", "angular_frequency") + SI_PATH_HINT)
     v = user_value(omega, "omega", "frequency")
     written = written_unit(omega)
     if written is not None and "hertz" in str(written):

@@ -42,6 +42,14 @@ class Pulse(eqx.Module):
         """A short text naming the pulse (as ``--pulse`` spells it, where it has a spelling)."""
         return type(self).__name__
 
+    def __repr__(self) -> str:
+        # the values, not equinox's array shapes ('HalfSine(half-sine:30, 20 G)'); a traced
+        # pulse keeps equinox's repr
+        try:
+            return f"{type(self).__name__}({self.describe()}, {float(self.peak_G):.6g} G)"
+        except Exception:  # noqa: BLE001 - a tracer or an unfinished object
+            return eqx.Module.__repr__(self)
+
     def steps(self) -> list:
         """Discontinuities of a(t) itself, as (time [s], jump [m/s^2]) pairs. A jump excites
         every axial mode at once; the solver adds the response of the modes beyond the

@@ -1,8 +1,9 @@
 """Values far outside what a spinal column has: most likely a unit slip.
 
-A bare number given to the Python API is SI (``Properties.paper_1970(E=7428)`` is 7428 Pa,
-not psi). Such a value is physical, so it passes the range checks, and the run is silently
-another column: the paper's E = 10,000 psi is 6.9e7 Pa. This module warns
+A value with the wrong unit (``E="7428 Pa"`` for psi; an SI array computed from the wrong
+number) is physical, so it passes the range checks, and the run is silently another
+column: the paper's E = 10,000 psi is 6.9e7 Pa. (A bare Python number is refused outright:
+the unit rule, ``_units.user_value``.) This module warns
 (``UnitWarning``) when a property lies more than a factor ~10-100 beyond the range of human
 and cadaver spines, naming the unit that would make it plausible.
 """
@@ -67,7 +68,7 @@ def warn_implausible(values: Mapping[str, float]) -> None:
         )
         warnings.warn(
             f"{name} = {v:.4g} {unit} is far outside what a spinal column has ({lo:g} to "
-            f"{hi:g} {unit}); a bare number is SI: {hint}",
+            f"{hi:g} {unit}, in SI): {hint}",
             UnitWarning,
             stacklevel=user_stacklevel(),
         )

@@ -192,6 +192,7 @@ UNIT_EXAMPLES = {
     "stiffness_per_length": "20 kN/m**2",
     "damping_per_length": "200 N*s/m**2",
     "moment": "10 N*m",
+    "angular_frequency": "52.9 rad/s",
     "energy": "1 J",
 }
 
@@ -227,8 +228,10 @@ def bare_number_message(value: Any, field: str, kind: str) -> str:
     """The one refusal of a bare number for a dimensional value (TOML, the CLI and the
     Python API say the same)."""
     example = UNIT_EXAMPLES.get(kind, "VALUE UNIT")
+    what = kind.replace("_", " ")
+    article = "an" if what[0] in "aeiou" else "a"
     return (
-        f"{field}: got the bare number {value!r}, expected a {kind.replace('_', ' ')} with "
+        f"{field}: got the bare number {value!r}, expected {article} {what} with "
         "its unit (a bare number is ambiguous: it needs a unit), "
         f'e.g. {field.rsplit(".", 1)[-1]} = "{example}"'
     )

@@ -289,3 +289,9 @@ def test_plot_response_without_fields_says_which_option(run, tmp_path):
     assert len(msgs) == 1 and "no span-wise fields" in msgs[0] and "fields=True" in msgs[0]
     assert rec[0].filename == __file__
     assert (tmp_path / "r.png").stat().st_size > 10_000
+
+
+def test_pulse_reprs_show_values():
+    # was: HalfSine(amplitude=weak_f64[], duration=weak_f64[])
+    assert repr(sj.half_sine(20, "30 ms")) == "HalfSine(half-sine:30, 20 G)"
+    assert repr(sj.constant(12.5)) == "Constant(constant, 12.5 G)"
