@@ -142,14 +142,6 @@ _LONGEST_FIRST = (
 )
 
 
-def pytest_xdist_auto_num_workers(config):
-    # `-n auto`: one and a half workers a core (at most pyproject's --maxprocesses). Much of
-    # a worker's time leaves its core idle (a single-threaded XLA compile beside a
-    # multi-threaded run, subprocesses starting, the interrupt tests' waits): on the 2-core
-    # VM three workers ran the full suite in 561 s where two took 613 (2026-12-24).
-    return max(1, (3 * (os.cpu_count() or 1)) // 2)
-
-
 def pytest_collection_modifyitems(config, items):
     rank = {name: i for i, name in enumerate(_LONGEST_FIRST)}
     items.sort(key=lambda item: rank.get(item.path.name, len(rank)))  # stable: file order kept
