@@ -207,7 +207,8 @@ def test_the_python_refusal_is_the_tomls_and_the_clis(paper, tmp_path, capsys):
 def test_units_zero_and_arrays_pass_the_unit_rule(paper):
     # a unit (string or pint), zero (no unit needed) and arrays (SI by contract) all work
     assert float(paper.replace(Y0="1.5 in").Y0) == pytest.approx(1.5 * 0.0254, rel=1e-15)
-    assert float(paper.replace(Y0=0).Y0) == 0.0 and float(paper.replace(head_offset=0.0).Y0) > 0
+    assert float(paper.replace(Y0=0).Y0) == 0.0  # zero is zero in every unit
+    assert float(paper.replace(head_offset="3 cm").replace(head_offset=0.0).head_offset) == 0.0
     assert float(paper.replace(E=np.asarray(6e7)).E) == 6e7
     assert float(paper.replace(E=jnp.float64(6e7)).E) == 6e7
     assert float(sj.Properties(**paper.__dict__).E) == float(paper.E)  # arrays round-trip
