@@ -102,14 +102,18 @@ def _mode_values(modal, xi_field):
 def _tail_forces(props, n_axial, n_tail, pulse, ts_nd, tunit, aunit, xi_field):
     """Force recovery from the axial modes n_axial+1 .. n_axial+n_tail after jumps of a(t).
 
-    A jump da at time tau gives every axial mode the acceleration -g_n da cos(w_n (t - tau))
-    (g_n = b_n/m_n): the truncated modes' share of it is what makes a modal force series ring
-    and converge like 1/N after a sudden onset (the residual mass a (L + lam - sum b^2/m) at
-    t = 0+, and the refocused fronts at t = 2L, 4L, ...). Those modes see the nonlinear
-    coupling only through the slowly varying stretching term, to which they respond
-    quasi-statically with negligible acceleration; their response to the jump is linear and is
-    added here in closed form to the momentum-balance forces at the base, head and mid-span
-    (and the force field). Exact for the straight rod up to the modes beyond n_axial + n_tail.
+    A jump da at time tau gives every axial mode the acceleration -g_n da h(t - tau)
+    (g_n = b_n/m_n), h(s) = e^(-zeta w s) (cos w_d s - (zeta w / w_d) sin w_d s) with
+    w_d = w sqrt(1 - zeta^2): the unit step response's acceleration of the modal equation
+    q'' + 2 zeta w q' + w^2 q = -g a (zeta = ``zeta_axial``, every axial mode's ratio, as in
+    ``rates``; cos(w s) undamped). The truncated modes' share of it is what makes a modal
+    force series ring and converge like 1/N after a sudden onset (the residual mass
+    a (L + lam - sum b^2/m) at t = 0+, and the refocused fronts at t = 2L, 4L, ...). Those
+    modes see the nonlinear coupling only through the slowly varying stretching term, to
+    which they respond quasi-statically with negligible acceleration; their response to the
+    jump is linear and is added here in closed form to the momentum-balance forces at the
+    base, head and mid-span (and the force field). Exact for the straight rod up to the
+    modes beyond n_axial + n_tail.
     """
     dtype = jnp.result_type(props.E)
     L, lam = props.L_nd, props.lam_nd
@@ -119,6 +123,9 @@ def _tail_forces(props, n_axial, n_tail, pulse, ts_nd, tunit, aunit, xi_field):
     b = L * (1 - jnp.cos(beta)) / beta + lam * sb
     g = b / m
     omega = beta / L
+    zeta = props.zeta_axial.astype(dtype)
+    # undamped (zeta = 0): omega_d = omega and the sine's weight 0 exactly, so h = cos
+    omega_d = omega * jnp.sqrt(1.0 - zeta**2)
     xi = jnp.asarray(xi_field, dtype)
     # momentum-balance weights: P(x) = lam u_tt(L) + int_x^L u_tt dx'
     w_field = lam * sb[None, :] + (L / beta)[None, :] * (
@@ -133,7 +140,12 @@ def _tail_forces(props, n_axial, n_tail, pulse, ts_nd, tunit, aunit, xi_field):
     for tau, da in pulse.steps():
         s = ts_nd - jnp.asarray(tau, dtype) / tunit
         amp = -(jnp.asarray(da, dtype) / aunit) * g  # tail modal acceleration amplitudes (K,)
-        c = jnp.where(s[:, None] >= 0, jnp.cos(omega[None, :] * s[:, None]), 0.0)  # (T, K)
+        sk = jnp.maximum(s, 0.0)[:, None]
+        h = jnp.exp(-zeta * omega[None, :] * sk) * (
+            jnp.cos(omega_d[None, :] * sk)
+            - (zeta * omega / omega_d)[None, :] * jnp.sin(omega_d[None, :] * sk)
+        )
+        c = jnp.where(s[:, None] >= 0, h, 0.0)  # (T, K)
         ca = c * amp[None, :]
         out[0] = out[0] + ca @ b
         out[1] = out[1] + lam * (ca @ sb)

@@ -97,6 +97,25 @@ def test_straight_rod_against_characteristics(straight_case):
         assert e["base_force"] < 3e-4 and e["head_force"] < 3e-4
 
 
+def test_tail_modes_carry_the_axial_damping(straight_case):
+    # The closed-form tail (n_tail) is the truncated modes' linear response to a jump of a(t).
+    # With modal damping each of those modes rings down as e^(-zeta w s); on the linear
+    # straight rod the tail from mode 9 on must then equal modes 9..32 solved explicitly
+    # (damped) plus the tail from mode 33: the forces at 8 and 32 axial modes agree to the
+    # modes beyond 520 (measured 2e-5 of peak at zeta 0.2, 201 saves). With an undamped tail
+    # (the defect this guards) they differed by 1.2 % (base) and 3.7 % (head force).
+    p, ts, _ = straight_case
+    p = p.replace(zeta_axial=np.asarray(0.2))
+    runs = {
+        na: sj.simulate(p, sj.constant(20), ts=ts, n_axial=na, n_bending=1, rtol=1e-10, atol=1e-12)
+        for na in (8, 32)
+    }
+    for ch in ("base_force", "head_force", "midspan_force"):
+        coarse, fine = (np.asarray(getattr(runs[na], ch)) for na in (8, 32))
+        err = np.max(np.abs(coarse - fine)) / np.max(np.abs(fine))
+        assert err < 2e-4, (ch, err)
+
+
 @pytest.mark.parametrize("ratio", [0.5, 0.8])
 def test_quasi_static_amplification(paper, ratio):
     # Below buckling a slowly-settled uniform compression P amplifies the initial bow by
