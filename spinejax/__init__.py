@@ -149,6 +149,7 @@ from ._solve import simulate_batch as simulate_batch
 from ._tangent import ForwardSensitivity as ForwardSensitivity
 from ._units import G0 as G0
 from ._units import time_column_scale as time_column_scale
+from ._uq import MC_ACCURACY as MC_ACCURACY
 from ._uq import OUTPUTS as OUTPUTS
 from ._uq import Dist as Dist
 from ._uq import Engine as Engine
@@ -206,6 +207,7 @@ __all__ = [
     "LinearModes",
     "LocalSensitivity",
     "McResult",
+    "MC_ACCURACY",
     "McSettings",
     "McSummary",
     "ModelConfig",

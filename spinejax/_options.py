@@ -3,16 +3,15 @@ validated once, read by the Monte Carlo engine, the fits, the reports and the CL
 
 Adding an option is one edit here: a field with its default and its metadata (unit kind,
 range, help text). The TOML readers (``SolveOptions.from_table``) and the command line
-(``add_option_arguments``) are generated from these fields.
+(``spinejax._cli.option_flags``) are generated from these fields.
 """
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import math
 import warnings
-from collections.abc import Iterable, Mapping
+from collections.abc import Mapping
 from typing import Any
 
 import diffrax as dfx
@@ -23,6 +22,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
 
+from . import _accuracy
 from ._basis import SUPPORTS
 from ._errors import OptionError, PropertyError, UnitWarning
 from ._model import KINEMATICS, SEATS, VISCOELASTIC, ModelConfig
@@ -128,8 +128,19 @@ class SolveOptions(eqx.Module):
             within 6e-3 of peak of 256 on the paper's 20 G case; the step count grows like
             its square).
 
+        accuracy: the target error of the headline peaks (the column's maximum fibre
+            stress, the base force, the mid-span deflection) as a fraction of the peak,
+            from the finest level of the table (``_accuracy.finest()``) up to 1; None (the
+            default): the discretisation as given. Set, it chooses ``n_axial``,
+            ``n_bending``, ``rtol``, ``atol`` and ``n_tail`` from a table measured against a
+            finer solve (``benchmarks/accuracy_table.py``; the coarsest level at or below
+            the request), which must then be left at their defaults; ``measured_error``
+            says what the table measured. ``SolveOptions(accuracy=1e-3)`` is what Monte
+            Carlo and sensitivity runs use by default (``MC_ACCURACY``).
+
     Construction validates every field (``OptionError`` names the field, the value and
-    what was expected); ``replace(**changes)`` returns a validated copy.
+    what was expected); ``replace(**changes)`` returns a validated copy (a new
+    ``accuracy`` chooses afresh; changing a field the accuracy chose is refused).
     """
 
     duration: float = _opt(np.float64(0.040), "simulated time", kind="time", static=False)
@@ -178,10 +189,34 @@ class SolveOptions(eqx.Module):
         hi=MAX_SEGMENTS,
         why="the limit of the chain: its step shrinks like 1 / n_segments^2",
     )
+    accuracy: float | None = _opt(
+        None,
+        "target error of the headline peaks as a fraction of the peak: picks the mode "
+        "counts, tolerances and tail modes from a measured table (unset: as given)",
+        kind="accuracy",
+    )
+
+    def __post_init__(self):
+        # accuracy= chooses the discretisation: the fields it chooses must be left at
+        # their defaults (or equal the choice, as a copy made by replace holds them)
+        if self.accuracy is None or not _accuracy_ok(self.accuracy):
+            return  # a bad accuracy is refused by __check_init__, naming it
+        row = _accuracy.choose(self.accuracy)
+        for name in _accuracy.CHOSEN:
+            given = getattr(self, name)
+            if isinstance(given, jax.core.Tracer):
+                continue
+            if given != _FIELDS[name].default and given != row[name]:
+                raise OptionError(
+                    f"{name}: got {given!r} with accuracy={self.accuracy:g}, which chooses "
+                    f"{name}={row[name]!r}; expected one or the other (accuracy picks "
+                    f"{', '.join(_accuracy.CHOSEN)} from a measured table)"
+                )
+            setattr(self, name, row[name])
 
     def __check_init__(self):
         for f in dataclasses.fields(self):
-            _check_field(f, getattr(self, f.name))
+            check_field(f, getattr(self, f.name))
         self.config  # noqa: B018  (validates the combination)
         if self.kinematics == "moderate" and self.n_segments != _FIELDS["n_segments"].default:
             raise OptionError(
@@ -208,6 +243,20 @@ class SolveOptions(eqx.Module):
             self.kinematics,
             self.n_segments,
         )
+
+    @property
+    def measured_error(self) -> float | None:
+        """The discretisation's measured error (largest over the accuracy table's training
+        cases of the headline channels' max_t |c - c_ref| / max_t |c_ref|): the table row's
+        with ``accuracy``, the converged defaults' at the default discretisation, None for
+        another discretisation (not measured)."""
+        if self.accuracy is not None:
+            return float(_accuracy.choose(self.accuracy)["measured_error"])
+        if all(getattr(self, k) == _FIELDS[k].default for k in _accuracy.CHOSEN) and (
+            self.solver == "dopri8" and self.supports == "pinned"
+        ):
+            return _accuracy.converged_error()
+        return None
 
     @property
     def diffrax_solver(self) -> dfx.AbstractSolver:
@@ -238,6 +287,17 @@ class SolveOptions(eqx.Module):
                 f"unknown solve option {sorted(unknown)[0]!r}; the options are "
                 f"{', '.join(OPTION_NAMES)} (see SolveOptions)"
             )
+        if "accuracy" in changes:  # a new accuracy chooses afresh what it chooses
+            for name in _accuracy.CHOSEN:
+                changes.setdefault(name, _FIELDS[name].default)
+        elif self.accuracy is not None:
+            for name in _accuracy.CHOSEN:
+                if name in changes and changes[name] != getattr(self, name):
+                    raise OptionError(
+                        f"{name}: got {changes[name]!r} with accuracy={self.accuracy:g}, "
+                        f"which chooses {name}={getattr(self, name)!r}; expected one or the "
+                        "other (replace(accuracy=None, ...) sets the discretisation by hand)"
+                    )
         return dataclasses.replace(self, **changes)
 
     @classmethod
@@ -277,6 +337,11 @@ OPTION_NAMES: tuple[str, ...] = tuple(f.name for f in dataclasses.fields(SolveOp
 _FIELDS = {f.name: f for f in dataclasses.fields(SolveOptions)}
 
 
+def option_field(name: str) -> dataclasses.Field:
+    """The dataclass field of option ``name``, with its metadata (kind, help, range)."""
+    return _FIELDS[name]
+
+
 def _from_text(f: dataclasses.Field, value: Any, where: str) -> Any:
     """A file's or the command line's value of field ``f`` as the field takes it."""
     kind = f.metadata["kind"]
@@ -285,9 +350,17 @@ def _from_text(f: dataclasses.Field, value: Any, where: str) -> Any:
             return np.float64(from_text(value, where, "time"))
         except ValueError as e:
             raise OptionError(str(e)) from None
-    if kind == "tolerance" and isinstance(value, int) and not isinstance(value, bool):
+    if kind in ("tolerance", "accuracy") and isinstance(value, int) and not isinstance(value, bool):
         return float(value)
     return value
+
+
+def _accuracy_ok(v: Any) -> bool:
+    return (
+        isinstance(v, float | int)
+        and not isinstance(v, bool)
+        and _accuracy.finest() * (1 - 1e-12) <= v < 1
+    )
 
 
 #: Runs longer than this [s] warn: a bare number is seconds, and such a duration is most
@@ -295,7 +368,7 @@ def _from_text(f: dataclasses.Field, value: Any, where: str) -> Any:
 MAX_PLAUSIBLE_DURATION = 10.0
 
 
-def _check_field(f: dataclasses.Field, v: Any) -> None:
+def check_field(f: dataclasses.Field, v: Any) -> None:
     name, kind = f.name, f.metadata["kind"]
     if isinstance(v, jax.core.Tracer):
         return
@@ -309,6 +382,13 @@ def _check_field(f: dataclasses.Field, v: Any) -> None:
     elif kind == "tolerance":
         if isinstance(v, bool) or not isinstance(v, float | int) or not 0 < v < 1:
             raise OptionError(f"{name}: got {v!r}, expected a tolerance in (0, 1)")
+    elif kind == "accuracy":
+        if v is not None and not _accuracy_ok(v):
+            raise OptionError(
+                f"{name}: got {v!r}, expected a fraction of peak in [{_accuracy.finest():g}, 1) "
+                "(the finest level measured; for finer results leave accuracy unset: the "
+                f"converged defaults, measured error {_accuracy.converged_error():.1e})"
+            )
     elif kind == "time":
         if (
             isinstance(v, bool)
@@ -357,96 +437,6 @@ def _check_field(f: dataclasses.Field, v: Any) -> None:
 def option_help(name: str) -> str:
     """The help text of option ``name`` (for the CLI and docs)."""
     return _FIELDS[name].metadata["help"]
-
-
-def _converter(f: dataclasses.Field):
-    """argparse type of a field: parses and range-checks, so the error names the flag."""
-    meta = f.metadata
-
-    def conv(text: str):
-        try:
-            v = float(text) if meta["kind"] in ("time", "tolerance") else int(text)
-        except ValueError:
-            v = None
-        try:
-            if v is None:
-                raise OptionError("")
-            _check_field(f, v * 1e-3 if meta["kind"] == "time" else v)
-        except OptionError:
-            expected = {
-                "int": f"an integer >= {meta.get('lo')}"
-                + (f" and <= {meta['hi']} ({meta['why']})" if "hi" in meta else ""),
-                "tolerance": "a tolerance in (0, 1)",
-                "time": "a positive time in ms",
-            }[meta["kind"]]
-            raise argparse.ArgumentTypeError(f"expected {expected}, got {text!r}") from None
-        return v
-
-    return conv
-
-
-def add_option_arguments(
-    parser,
-    names: Iterable[str],
-    defaults: SolveOptions | None = None,
-    *,
-    chosen_later: Mapping[str, str] | None = None,
-):
-    """Add ``--NAME`` flags for the given options to an argparse parser, parsed and range-
-    checked by the field's own rule (``options_from_args`` builds the object). Times are
-    given in milliseconds (``--duration-ms``), as the paper's figures are.
-    ``chosen_later`` (name -> the help's text of its default): options whose default the
-    command chooses once its other inputs are read (the flag's value is None when not
-    given, and ``options_from_args`` leaves the option at its default)."""
-    d = defaults or SolveOptions()
-    later = dict(chosen_later or {})
-    for name in names:
-        f = _FIELDS[name]
-        meta = f.metadata
-        kind = meta["kind"]
-        default = getattr(d, name)
-        flag = f"--{name.replace('_', '-')}"
-        if kind == "time":
-            parser.add_argument(
-                f"{flag}-ms",
-                dest=name,
-                type=_converter(f),
-                default=None if name in later else default * 1e3,
-                metavar="T",
-                help=f"{meta['help']} in milliseconds (default: "
-                + (later[name] if name in later else "%(default)g")
-                + ")",
-            )
-        elif kind == "choice":
-            parser.add_argument(
-                flag,
-                dest=name,
-                choices=meta["choices"],
-                default=default,
-                help=f"{meta['help']} (default: %(default)s)",
-            )
-        else:
-            parser.add_argument(
-                flag,
-                dest=name,
-                type=_converter(f),
-                default=default,
-                metavar="N" if kind == "int" else "R",
-                help=f"{meta['help']} (default: %(default)s)",
-            )
-
-
-def options_from_args(args: Any, names: Iterable[str], base: SolveOptions | None = None):
-    """The ``SolveOptions`` from the flags ``add_option_arguments`` added (validated); a
-    flag left unset (None, ``chosen_later``) keeps the option's default."""
-    kw = {}
-    for name in names:
-        v = getattr(args, name)
-        if v is None:
-            continue
-        # a time flag is in milliseconds by its name (--duration-ms): SI from here on
-        kw[name] = np.float64(v * 1e-3) if _FIELDS[name].metadata["kind"] == "time" else v
-    return (base or SolveOptions()).replace(**kw)
 
 
 #: Properties the exact-kinematics chain (``_exact``) does not model: they must be 0 there.

@@ -124,7 +124,6 @@ def _tail_forces(props, n_axial, n_tail, pulse, ts_nd, tunit, aunit, xi_field):
     g = b / m
     omega = beta / L
     zeta = props.zeta_axial.astype(dtype)
-    # undamped (zeta = 0): omega_d = omega and the sine's weight 0 exactly, so h = cos
     omega_d = omega * jnp.sqrt(1.0 - zeta**2)
     xi = jnp.asarray(xi_field, dtype)
     # momentum-balance weights: P(x) = lam u_tt(L) + int_x^L u_tt dx'
@@ -141,10 +140,15 @@ def _tail_forces(props, n_axial, n_tail, pulse, ts_nd, tunit, aunit, xi_field):
         s = ts_nd - jnp.asarray(tau, dtype) / tunit
         amp = -(jnp.asarray(da, dtype) / aunit) * g  # tail modal acceleration amplitudes (K,)
         sk = jnp.maximum(s, 0.0)[:, None]
-        h = jnp.exp(-zeta * omega[None, :] * sk) * (
+        undamped = jnp.cos(omega[None, :] * s[:, None])
+        damped = jnp.exp(-zeta * omega[None, :] * sk) * (
             jnp.cos(omega_d[None, :] * sk)
             - (zeta * omega / omega_d)[None, :] * jnp.sin(omega_d[None, :] * sk)
         )
+        # the undamped table as its own expression: the phases w s reach ~4e4 rad, where the
+        # damped form's extra products change the last bits differently from one compiled
+        # program to another (a jvp's and the plain solve's disagreed by 1e-10 of peak)
+        h = jnp.where(zeta == 0, undamped, damped)
         c = jnp.where(s[:, None] >= 0, h, 0.0)  # (T, K)
         ca = c * amp[None, :]
         out[0] = out[0] + ca @ b

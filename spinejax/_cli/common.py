@@ -9,7 +9,7 @@ from typing import Any
 
 from .._errors import SpinejaxInputError
 from .._misc import read_toml
-from .._options import SolveOptions, add_option_arguments, options_from_args
+from .._options import SolveOptions
 from .._properties import (
     PROPERTY_ALIASES,
     PROPERTY_FIELDS,
@@ -18,6 +18,7 @@ from .._properties import (
 )
 from .._pulses import parse_pulse
 from .._units import as_si
+from .option_flags import add_option_arguments, options_from_args
 
 PRESETS = ("paper-1970",)
 UNITS = ("imperial", "si")

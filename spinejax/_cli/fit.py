@@ -176,6 +176,8 @@ def result_document(
             n_axial=o.n_axial,
             n_bending=o.n_bending,
             supports=o.supports,
+            accuracy=o.accuracy,
+            measured_error=o.measured_error,
             fixed={k: v for k, v in problem.base.as_dict().items() if k not in problem.names},
         ),
         data=[

@@ -10,8 +10,17 @@ from typing import Any
 
 import jax
 
-from .._uq import Spec, load_spec, run_mc
-from .common import EXIT_STATUS, CLIError, add_command, add_int, add_out, add_switches, add_units
+from .._uq import MC_ACCURACY, Spec, load_spec, run_mc
+from .common import (
+    EXIT_STATUS,
+    CLIError,
+    add_command,
+    add_int,
+    add_out,
+    add_solve_options,
+    add_switches,
+    add_units,
+)
 
 NAME = "mc"
 
@@ -89,6 +98,14 @@ def add_spec_arguments(p) -> None:
         "multiple of the device count)",
     )
     add_units(p, None, "units of the summary and figures (default: the spec's, else imperial)")
+    add_solve_options(
+        p,
+        ("accuracy",),
+        chosen_later={
+            "accuracy": f"the spec's [model], else {MC_ACCURACY:g}; given, it replaces the "
+            "spec's mode counts and tolerances by the measured table's choice"
+        },
+    )
     add_switches(p, {"--quiet": "no progress bar", "--no-figures": "skip the figures"})
     g = p.add_argument_group("multi-host (jax.distributed)")
     g.add_argument(
@@ -128,6 +145,8 @@ def prepare(args) -> tuple[Spec, dict[str, Any]]:
     spec = load_spec(args.spec)
     if args.units is not None:
         spec = dataclasses.replace(spec, units=args.units)
+    if args.accuracy is not None:
+        spec = spec.replace_model(accuracy=args.accuracy)
     lead = jax.process_index() == 0
     return spec, dict(
         seed=args.seed,

@@ -36,6 +36,7 @@ SOLVE_FLAGS = (
     "n_axial",
     "n_bending",
     "rtol",
+    "accuracy",
     "viscoelastic",
     "seat",
     "kinematics",

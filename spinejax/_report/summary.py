@@ -44,7 +44,9 @@ def solve_settings(options: SolveOptions) -> dict[str, Any]:
     """The solve options recorded in ``settings`` of summary.json (the same keys as always:
     ``duration_ms``, ``supports``, ``n_axial``, ``n_bending``, ``rtol``, ``atol``,
     ``n_save``; with ``ts`` given, its end time and length), then the model's options
-    ``viscoelastic``, ``seat``, ``kinematics`` (and ``n_segments`` for the exact chain)."""
+    ``viscoelastic``, ``seat``, ``kinematics`` (and ``n_segments`` for the exact chain),
+    ``n_tail``, the ``accuracy`` asked for and the discretisation's ``measured_error``
+    (``SolveOptions.measured_error``: a fraction of peak, None where not measured)."""
     out = {
         "duration_ms": options.t_end * 1e3,
         "supports": options.supports,
@@ -59,6 +61,11 @@ def solve_settings(options: SolveOptions) -> dict[str, Any]:
     }
     if options.kinematics == "exact":
         out["n_segments"] = options.n_segments
+    out["n_tail"] = options.n_tail
+    # the discretisation's accuracy: asked for (None: set by hand or the defaults) and
+    # measured (the accuracy table's peak error; None where not measured)
+    out["accuracy"] = options.accuracy
+    out["measured_error"] = options.measured_error
     return out
 
 

@@ -11,6 +11,7 @@ from typing import Any
 
 import numpy as np
 
+from .._accuracy import CHOSEN
 from .._errors import SpecError, SpinejaxInputError, UnitError
 from .._misc import read_toml
 from .._options import SolveOptions
@@ -29,6 +30,7 @@ from .spec import (
     DEFAULT_FAILURE_OUTPUT,
     DEFAULT_OUTPUTS,
     LOAD_KINDS,
+    MC_ACCURACY,
     OUTPUTS,
     Failure,
     Input,
@@ -296,7 +298,8 @@ class SpecParser:
 
     def model(self, t: dict) -> McSettings:
         """[model]: the solve options (``SolveOptions.from_table``: ``duration``, the name
-        everywhere; ``t_end``, the older key, is read as it) and the Monte Carlo settings
+        everywhere; ``t_end``, the older key, is read as it; ``accuracy``, else without a
+        mode count or tolerance ``MC_ACCURACY``) and the Monte Carlo settings
         ``peak_window`` and ``dtype``."""
         t = dict(t)
         own: dict[str, Any] = {}
@@ -305,9 +308,16 @@ class SpecParser:
                 if t[k] not in choices:
                     raise self.err(f"model.{k}", f"got {t[k]!r}, expected one of {list(choices)}")
                 own[k] = t.pop(k)
+        # without an accuracy, mode count or tolerance the spec gets the Monte Carlo's
+        # stated accuracy (MC_ACCURACY); with any of them, the file's discretisation
+        chosen = {"accuracy", *CHOSEN} & set(t)
         try:
             options = SolveOptions.from_table(
-                t, where="model", aliases={"t_end": "duration"}, error=SpecError
+                t,
+                where="model",
+                aliases={"t_end": "duration"},
+                error=SpecError,
+                base=None if chosen else SolveOptions(accuracy=MC_ACCURACY),
             )
         except SpecError as e:
             raise SpecError(f"{self.source}: {e}") from None

@@ -88,13 +88,26 @@ def display_kind(kind: str) -> str:
     return {"pressure": "stress"}.get(kind, kind)
 
 
+#: The accuracy of a Monte Carlo or sensitivity solve whose [model] table sets neither an
+#: accuracy nor a mode count or tolerance: a target error of the headline peaks of 1e-3 of
+#: the peak (SolveOptions(accuracy=...), the measured table). At N = 10,000 samples the
+#: statistical error of an exceedance probability near 0.5 is 5e-3, and a bias of 1e-3 of
+#: the peak moves it by ~1e-3 (for a peak's spread of 30 %): below the sampling error.
+MC_ACCURACY = 1e-3
+
+
+def _mc_options() -> SolveOptions:
+    return SolveOptions(accuracy=MC_ACCURACY)
+
+
 @dataclass(frozen=True)
 class McSettings:
-    """How every sample is solved: the solve options (one compile per distinct set), where
-    its peaks are taken ('full' window or its 'valid' part) and the dtype of the solve
-    ('float64' or 'float32'). Hashable: the engine's compile cache is keyed on it."""
+    """How every sample is solved: the solve options (one compile per distinct set; by
+    default ``SolveOptions(accuracy=MC_ACCURACY)``), where its peaks are taken ('full'
+    window or its 'valid' part) and the dtype of the solve ('float64' or 'float32').
+    Hashable: the engine's compile cache is keyed on it."""
 
-    options: SolveOptions = field(default_factory=SolveOptions)
+    options: SolveOptions = field(default_factory=_mc_options)
     peak_window: str = "full"
     dtype: str = "float64"
 
@@ -146,6 +159,8 @@ class McSettings:
         for k in _LISTED_IF_SET:
             if getattr(o, k) != getattr(default, k):
                 out[k] = getattr(o, k)
+        out["accuracy"] = o.accuracy
+        out["measured_error"] = o.measured_error
         return out
 
 
