@@ -386,8 +386,8 @@ def check_field(f: dataclasses.Field, v: Any) -> None:
         if v is not None and not _accuracy_ok(v):
             raise OptionError(
                 f"{name}: got {v!r}, expected a fraction of peak in [{_accuracy.finest():g}, 1) "
-                "(the finest level measured; for finer results leave accuracy unset: the "
-                f"converged defaults, measured error {_accuracy.converged_error():.1e})"
+                "(the levels the table measured; unset, the discretisation is as given, and "
+                f"the converged defaults measure {_accuracy.converged_error():.1e})"
             )
     elif kind == "time":
         if (
