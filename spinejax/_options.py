@@ -223,6 +223,11 @@ class SolveOptions(eqx.Module):
                 f"n_segments: got {self.n_segments!r} with kinematics='moderate', where it is "
                 "unused; expected kinematics='exact' (the chain's segments) or the default"
             )
+        if self.kinematics == "exact" and self.accuracy is not None:
+            raise OptionError(
+                f"accuracy: got {self.accuracy:g} with kinematics='exact', expected None (the "
+                "accuracy table is the modal model's; the chain's discretisation is n_segments)"
+            )
         if self.kinematics == "exact" and self.initial_shape is not None:
             raise OptionError(
                 "initial_shape: given with kinematics='exact', expected None (the exact chain "
@@ -246,10 +251,11 @@ class SolveOptions(eqx.Module):
 
     @property
     def measured_error(self) -> float | None:
-        """The discretisation's measured error (largest over the accuracy table's training
-        cases of the headline channels' max_t |c - c_ref| / max_t |c_ref|): the table row's
-        with ``accuracy``, the converged defaults' at the default discretisation, None for
-        another discretisation (not measured)."""
+        """The discretisation's measured error (the largest over the accuracy table's
+        training cases of the headline peaks' | max_t |c| - max_t |c_ref| | / max_t |c_ref|,
+        measured on the elastic column on a rigid seat): the table row's with ``accuracy``,
+        the converged defaults' at the default discretisation, None for another
+        discretisation (not measured)."""
         if self.accuracy is not None:
             return float(_accuracy.choose(self.accuracy)["measured_error"])
         if all(getattr(self, k) == _FIELDS[k].default for k in _accuracy.CHOSEN) and (

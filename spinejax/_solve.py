@@ -11,6 +11,7 @@ import jax.core
 import jax.numpy as jnp
 import numpy as np
 
+from ._accuracy import CHOSEN as ACCURACY_CHOOSES
 from ._checks import raise_if
 from ._dynamics import (
     initial_state,
@@ -184,7 +185,10 @@ def _prepare(props: Properties, opts: SolveOptions) -> SolveOptions:
         props, viscoelastic=opts.viscoelastic, seat=opts.seat, kinematics=opts.kinematics
     )
     if opts.n_tail and not tail_recovery(opts.config):
-        opts = opts.replace(n_tail=0)
+        # the program's own copy: the discretisation an accuracy chose is kept field by
+        # field (the accuracy itself is for the reports, which read the caller's options)
+        chosen = {k: getattr(opts, k) for k in ACCURACY_CHOOSES}
+        opts = opts.replace(accuracy=None, **{**chosen, "n_tail": 0})
     dtype = jnp.result_type(props.E)
     traced = (
         opts.save_times(),

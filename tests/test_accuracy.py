@@ -45,11 +45,26 @@ def test_accuracy_chooses_the_table_row_and_a_new_accuracy_chooses_afresh():
         (dict(accuracy="3e-3"), r"accuracy: got '3e-3', expected a fraction of peak"),
         (dict(accuracy=3e-3, n_axial=20), r"n_axial: got 20 with accuracy=0.003, which chooses"),
         (dict(accuracy=3e-3, rtol=1e-9), r"rtol: got 1e-09 with accuracy=0.003, which chooses"),
+        (dict(accuracy=3e-3, kinematics="exact"), r"accuracy: got 0.003 with kinematics='exact'"),
     ],
 )
 def test_a_bad_accuracy_or_a_clash_is_refused_naming_the_field(kw, match):
     with pytest.raises(sj.OptionError, match=match):
         sj.SolveOptions(**kw)
+
+
+def test_an_accuracy_with_a_model_without_the_tail_recovery_keeps_its_choice():
+    # a viscoelastic column has no closed-form tail (n_tail is 0 in the program): the
+    # program's options keep the mode counts and tolerances the accuracy chose
+    from spinejax._solve import _prepare
+
+    props = sj.Properties.paper_1970(kv_tau="1 ms")
+    opts = sj.SolveOptions(accuracy=3e-3, viscoelastic="kelvin_voigt")
+    prepared = _prepare(props, opts)
+    row = _accuracy.choose(3e-3)
+    assert prepared.n_tail == 0 and prepared.viscoelastic == "kelvin_voigt"
+    assert (prepared.n_axial, prepared.n_bending) == (row["n_axial"], row["n_bending"])
+    assert float(prepared.rtol) == row["rtol"] and opts.measured_error == row["measured_error"]
 
 
 def test_accuracy_in_a_file_table_and_on_the_command_line_chooses_the_same():
