@@ -90,3 +90,23 @@ def test_accuracy_levels_are_met_on_cases_the_table_was_not_built_from(level):
         worst = max(worst, *headline_error(got, ref).values())
     assert worst <= level, f"accuracy={level:g}: measured {worst:.2e} of peak"
     assert np.isfinite(worst)
+
+
+def test_accuracy_on_the_command_line_replaces_the_specs_discretisation():
+    # `spinejax mc SPEC --accuracy R`: the spec's own mode counts and tolerances give way to
+    # the table's choice; a bad value is one line naming the flag (nothing is solved here)
+    from spinejax._cli.common import CLIError
+    from spinejax._cli.main import build_parser
+    from spinejax._cli.mc import prepare
+
+    root = Path(__file__).resolve().parents[1]
+    parser = build_parser()
+    args = parser.parse_args(["mc", str(root / "uq" / "paper_20g.toml"), "--accuracy", "3e-3"])
+    spec, _ = prepare(args)
+    row = _accuracy.choose(3e-3)
+    assert (spec.options.n_axial, spec.options.n_bending) == (row["n_axial"], row["n_bending"])
+    assert spec.model.as_dict()["measured_error"] == row["measured_error"]
+    plain, _ = prepare(parser.parse_args(["mc", str(root / "uq" / "paper_20g.toml")]))
+    assert (plain.options.n_axial, plain.options.n_bending) == (32, 16)  # the file's own
+    with pytest.raises(CLIError, match=r"argument --accuracy: expected a fraction of peak in"):
+        parser.parse_args(["simulate", "--accuracy", "1e-7"])
