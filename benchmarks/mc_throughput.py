@@ -1,6 +1,9 @@
 """Monte Carlo throughput at the accuracy it needs (issue 27), against scipy in the same run.
 
-    python benchmarks/mc_throughput.py [--quick] [--out benchmarks/results]
+    python benchmarks/mc_throughput.py [--quick] [--sizes N ...] [--out benchmarks/results]
+
+On a GPU (``device`` lent): ``--sizes 10000 100000`` runs batches of 10^4 and 10^5 in one
+command; the engine vmaps the whole batch there (one solve per sample at a time only on CPUs).
 
 The spec ``uq/paper_20g.toml`` (E, A, r, L, Y0, M, lam_bar all varying: every sample its
 own axial modes), 20 G for 40 ms, 41 saved times, evaluated by ``spinejax mc``'s engine with
@@ -53,6 +56,14 @@ def main(argv=None):
 
     ap = script_parser(__doc__ or "")
     ap.add_argument("--quick", action="store_true", help="batches of 16 (a smoke run)")
+    ap.add_argument(
+        "--sizes",
+        type=int,
+        nargs="+",
+        default=[128, 1024],
+        metavar="N",
+        help="batch sizes (default: 128 1024; on a GPU e.g. 10000 100000)",
+    )
     args = ap.parse_args(argv)
     import json
 
@@ -90,7 +101,7 @@ def main(argv=None):
         (f"accuracy={sj.MC_ACCURACY:g} (MC default)", {"accuracy": sj.MC_ACCURACY}),
         ("converged defaults", {"accuracy": None}),
     ]
-    sizes = [16] if args.quick else [128, 1024]
+    sizes = [16] if args.quick else args.sizes
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
     env = dict(os.environ, XLA_FLAGS=f"--xla_force_host_platform_device_count={cores}")
     code = _CHILD.format(spec=str(ROOT / "uq" / "paper_20g.toml"), settings=settings, sizes=sizes)
