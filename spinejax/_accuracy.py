@@ -1,16 +1,16 @@
-"""Accuracy as an input: ``SolveOptions(accuracy=...)`` picks the discretisation (mode counts
-and tolerances) measured to meet a target error.
+"""Accuracy as an input: ``SolveOptions(accuracy=...)`` picks the discretisation (mode counts,
+tolerances and closed-form tail modes) measured to meet a target error.
 
 The table (``accuracy_table.json`` beside this module) is written by
 ``benchmarks/accuracy_table.py``: for each level, the cheapest candidate (measured warm
 solve time) whose error on the training cases is at most half the level, where the error is
 
-    max over cases and headline channels of  max_t |c(t) - c_ref(t)| / max_t |c_ref(t)|,
+    max over cases and headline channels of  | max_t |c(t)| - max_t |c_ref(t)| | / max_t |c_ref(t)|,
 
 the headline channels being the column's maximum fibre stress, the base force and the
 mid-span deflection, and the reference a discretisation finer than the converged defaults
-(48/48 modes, rtol 1e-10). ``tests/test_accuracy.py`` checks the levels on cases the table
-was not built from.
+(64 axial / 48 bending modes, rtol 1e-10). ``tests/test_accuracy.py`` checks the levels on
+cases the table was not built from.
 """
 
 from __future__ import annotations
@@ -30,11 +30,12 @@ def _stored() -> dict[str, Any]:
     return json.loads(text)
 
 
-def table() -> list[dict[str, Any]]:
-    """The rows, finest level last: accuracy, n_axial, n_bending, rtol, atol,
+@functools.cache
+def table() -> tuple[dict[str, Any], ...]:
+    """The rows, finest level last: accuracy, n_axial, n_bending, rtol, atol, n_tail,
     measured_error (the training set's largest error), solve_ms and vs_converged (the
     paper's case's warm solve time and its ratio to the converged default's)."""
-    return sorted(_stored()["table"], key=lambda r: -r["accuracy"])
+    return tuple(sorted(_stored()["table"], key=lambda r: -r["accuracy"]))
 
 
 def finest() -> float:
@@ -50,5 +51,4 @@ def converged_error() -> float:
 def choose(accuracy: float) -> dict[str, Any]:
     """The row for a requested accuracy: the coarsest level at or below it (a request
     between two levels gets the finer one). ``accuracy`` >= ``finest()``."""
-    rows = [r for r in table() if r["accuracy"] <= accuracy * (1 + 1e-12)]
-    return rows[0]
+    return next(r for r in table() if r["accuracy"] <= accuracy * (1 + 1e-12))

@@ -139,16 +139,23 @@ def _tail_forces(props, n_axial, n_tail, pulse, ts_nd, tunit, aunit, xi_field):
     for tau, da in pulse.steps():
         s = ts_nd - jnp.asarray(tau, dtype) / tunit
         amp = -(jnp.asarray(da, dtype) / aunit) * g  # tail modal acceleration amplitudes (K,)
-        sk = jnp.maximum(s, 0.0)[:, None]
-        undamped = jnp.cos(omega[None, :] * s[:, None])
-        damped = jnp.exp(-zeta * omega[None, :] * sk) * (
-            jnp.cos(omega_d[None, :] * sk)
-            - (zeta * omega / omega_d)[None, :] * jnp.sin(omega_d[None, :] * sk)
-        )
-        # the undamped table as its own expression: the phases w s reach ~4e4 rad, where the
-        # damped form's extra products change the last bits differently from one compiled
-        # program to another (a jvp's and the plain solve's disagreed by 1e-10 of peak)
-        h = jnp.where(zeta == 0, undamped, damped)
+
+        def undamped(s):
+            return jnp.cos(omega[None, :] * s[:, None])
+
+        def damped(s):
+            sk = jnp.maximum(s, 0.0)[:, None]
+            return jnp.exp(-zeta * omega[None, :] * sk) * (
+                jnp.cos(omega_d[None, :] * sk)
+                - (zeta * omega / omega_d)[None, :] * jnp.sin(omega_d[None, :] * sk)
+            )
+
+        # the undamped table as its own expression, and only it where zeta = 0 (a cond: one
+        # table of cosines, not four transcendental tables; under vmap over a batched zeta
+        # both are computed): the phases w s reach ~4e4 rad, where the damped form's extra
+        # products change the last bits differently from one compiled program to another
+        # (a jvp's and the plain solve's disagreed by 1e-10 of peak)
+        h = jax.lax.cond(zeta == 0, undamped, damped, s)
         c = jnp.where(s[:, None] >= 0, h, 0.0)  # (T, K)
         ca = c * amp[None, :]
         out[0] = out[0] + ca @ b

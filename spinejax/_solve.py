@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any
 
 import diffrax as dfx
@@ -11,7 +12,6 @@ import jax.core
 import jax.numpy as jnp
 import numpy as np
 
-from ._accuracy import CHOSEN as ACCURACY_CHOOSES
 from ._checks import raise_if
 from ._dynamics import (
     initial_state,
@@ -185,10 +185,9 @@ def _prepare(props: Properties, opts: SolveOptions) -> SolveOptions:
         props, viscoelastic=opts.viscoelastic, seat=opts.seat, kinematics=opts.kinematics
     )
     if opts.n_tail and not tail_recovery(opts.config):
-        # the program's own copy: the discretisation an accuracy chose is kept field by
-        # field (the accuracy itself is for the reports, which read the caller's options)
-        chosen = {k: getattr(opts, k) for k in ACCURACY_CHOOSES}
-        opts = opts.replace(accuracy=None, **{**chosen, "n_tail": 0})
+        # the program's own copy, past SolveOptions.replace's accuracy rule: the
+        # discretisation an accuracy chose stays as it is (the reports read the caller's)
+        opts = dataclasses.replace(opts, accuracy=None, n_tail=0)
     dtype = jnp.result_type(props.E)
     traced = (
         opts.save_times(),

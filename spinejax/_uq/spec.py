@@ -80,7 +80,15 @@ PEAK_WINDOWS = ("full", "valid")
 DTYPES = ("float64", "float32")
 # Solve options that summary.json lists only when a spec changes them from the default
 # (so the files of specs that do not name them stay as they were).
-_LISTED_IF_SET = ("n_quad", "n_tail", "seat", "viscoelastic", "kinematics", "n_segments")
+_LISTED_IF_SET = (
+    "n_quad",
+    "n_tail",
+    "seat",
+    "viscoelastic",
+    "kinematics",
+    "n_segments",
+    "accuracy",
+)
 
 
 def display_kind(kind: str) -> str:
@@ -159,8 +167,8 @@ class McSettings:
         for k in _LISTED_IF_SET:
             if getattr(o, k) != getattr(default, k):
                 out[k] = getattr(o, k)
-        out["accuracy"] = o.accuracy
-        out["measured_error"] = o.measured_error
+        if o.measured_error is not None:
+            out["measured_error"] = o.measured_error
         return out
 
 
