@@ -219,7 +219,12 @@ def format_peaks(summary: dict[str, Any]) -> str:
         f"{s.get('duration_ms'):g} ms, "
         + (
             f"{s.get('supports')} ends ({s.get('n_axial')} axial / {s.get('n_bending')} bending "
-            "modes)"
+            "modes"
+            + (
+                f"; accuracy {s['accuracy']:g}: peaks within {s['measured_error']:.1e} measured)"
+                if s.get("accuracy") is not None and s.get("measured_error") is not None
+                else ")"
+            )
             if s.get("kinematics", "moderate") == "moderate"
             else f"{s.get('supports')} ends"
         )
