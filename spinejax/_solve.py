@@ -85,8 +85,7 @@ def _solve_batch_jit(props, pulse, opts, pulse_axis, chunk):
     return jax.lax.map(body, xs, batch_size=None if chunk == 1 else chunk)
 
 
-@eqx.filter_jit
-def _solve_packed_jit(props, pulse, opts, pulse_axis):
+def _solve_one_pack(props, pulse, opts, pulse_axis):
     ys, result, num_steps, modal, modal_axes, props_axes = solve_packed(
         props, pulse, opts, pulse_axis
     )
@@ -95,6 +94,35 @@ def _solve_packed_jit(props, pulse, opts, pulse_axis):
         return outputs(p, m, pu, y, result, num_steps, opts)
 
     return jax.vmap(one, in_axes=(props_axes, modal_axes, pulse_axis, 0))(props, modal, pulse, ys)
+
+
+@eqx.filter_jit
+def _solve_packed_jit(props, pulse, opts, pulse_axis, pack=None):
+    """The batch as one system (``pack`` None), or ``lax.map`` over packs of ``pack``
+    samples, each one system: the batch is padded to a multiple of ``pack`` by repeating
+    its last sample, and the padding cut off the outputs."""
+    if pack is None:
+        return _solve_one_pack(props, pulse, opts, pulse_axis)
+    dyn, shared = eqx.partition(props, lambda v: jnp.ndim(v) == 1)
+    n = jnp.shape(jax.tree_util.tree_leaves(dyn)[0])[0]
+    m = -(-n // pack) * pack
+
+    def packs(v):
+        v = jnp.concatenate([v, jnp.repeat(v[-1:], m - n, axis=0)])
+        return v.reshape((m // pack, pack) + v.shape[1:])
+
+    xs = (jax.tree_util.tree_map(packs, dyn), None)
+    if pulse_axis == 0:
+        xs = (xs[0], jax.tree_util.tree_map(packs, pulse))
+
+    def body(x):
+        d, pu = x
+        return _solve_one_pack(
+            eqx.combine(d, shared), pulse if pu is None else pu, opts, pulse_axis
+        )
+
+    out = jax.lax.map(body, xs)
+    return jax.tree_util.tree_map(lambda v: v.reshape((m,) + v.shape[2:])[:n], out)
 
 
 #: How ``simulate_batch`` steps a batch: 'per-sample' (each sample its own adaptive solve,
@@ -286,8 +314,11 @@ def simulate_batch(
     ``stepping``: 'per-sample' (each sample its own adaptive step sequence, as above),
     'shared' (the batch as one system under one step-size controller whose norm is the
     worst sample's, so each sample meets its tolerance; the stages are matrix-matrix
-    products over the batch; ``chunk`` is then ignored; see ``_packed``), or 'auto'
-    (default: ``default_stepping``).
+    products over the batch; see ``_packed``), or 'auto' (default: ``default_stepping``).
+    With 'shared', an integer ``chunk`` is the size of the packs solved as one system each
+    (in turn, under ``lax.map``; the last pack padded by repeating the last sample), and
+    'auto' or None the whole batch as one. A sample's steps then depend on its pack-mates,
+    so its result moves within the tolerance with the packing.
 
     Never raises for a failed sample: each sample's ``ok`` (shape (B,)) and ``result`` say
     whether it succeeded; a failed or non-finite sample does not touch the others. Channels
@@ -312,6 +343,7 @@ def simulate_batch(
     opts = _options(options, changes)
     prepared = _prepare(props, opts)
     (n,) = batched.pop()
+    pack = None if chunk == "auto" else batch_chunk(n, chunk)  # shared stepping's packs
     chunk = batch_chunk(n, chunk)  # validated whichever stepping is used
     if opts.kinematics == "exact":  # the packed system is the modal one
         if stepping == "shared":
@@ -321,7 +353,7 @@ def simulate_batch(
             )
         stepping = "per-sample"
     if (default_stepping(props) if stepping == "auto" else stepping) == "shared":
-        return _solve_packed_jit(props, pulse, prepared, pulse_axis)
+        return _solve_packed_jit(props, pulse, prepared, pulse_axis, pack)
     return _solve_batch_jit(props, pulse, prepared, pulse_axis=pulse_axis, chunk=chunk)
 
 

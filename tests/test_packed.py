@@ -37,11 +37,15 @@ def test_shared_stepping_matches_per_sample_solves(paper):
     pulse = sj.constant(20.0)
     ref = sj.simulate_batch(batch, pulse, options=OPTS, stepping="per-sample")
     got = sj.simulate_batch(batch, pulse, options=OPTS, stepping="shared")
-    assert np.all(np.asarray(got.ok)) and np.all(np.asarray(ref.ok))
-    for ch in CHANNELS:
-        a, b = np.asarray(getattr(got, ch)), np.asarray(getattr(ref, ch))
-        peak = np.max(np.abs(b), axis=1, keepdims=True)
-        assert np.max(np.abs(a - b) / peak) < 2e-5, ch
+    # packs of 3 (chunk=3: two systems in turn, the second padded by repeating sample 3)
+    packs = sj.simulate_batch(batch, pulse, options=OPTS, stepping="shared", chunk=3)
+    assert packs.base_force.shape == ref.base_force.shape
+    for g in (got, packs):
+        assert np.all(np.asarray(g.ok)) and np.all(np.asarray(ref.ok))
+        for ch in CHANNELS:
+            a, b = np.asarray(getattr(g, ch)), np.asarray(getattr(ref, ch))
+            peak = np.max(np.abs(b), axis=1, keepdims=True)
+            assert np.max(np.abs(a - b) / peak) < 2e-5, ch
     # new property values of the same shapes reuse the program
     n0 = sj.compile_count()
     other = _batch(paper, [1.1, 0.95, 0.85, 1.05])

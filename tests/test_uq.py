@@ -644,6 +644,52 @@ def test_two_devices_equal_one_device(tmp_path, uq_small):
             assert np.allclose(two[k], v, rtol=1e-10, atol=1e-10 * scale, equal_nan=True), k
 
 
+def test_shared_stepping_meets_the_tolerance_and_is_named(uq_small):
+    # [model] stepping = "shared": each device solves its samples as one system under one
+    # step-size controller (simulate_batch's shared stepping). Each sample still meets
+    # rtol 1e-9 (time-integration error ~1e-8 of peak), so the peaks agree with the
+    # one-at-a-time engine's to 1e-6 of each (the bar; measured 1.9e-9). summary.json
+    # lists the stepping only when shared, so a spec without it keeps its digest (old runs
+    # still resume).
+    text = uq_small(SPEC_SHARD_BODY, outputs=SHARD_OUTPUTS)
+    spec = parse_spec(text, "s")
+    shared = parse_spec(text.replace("[model]\n", '[model]\nstepping = "shared"\n'), "s")
+    assert shared.model.stepping == "shared" and spec.model.stepping == "per-sample"
+    assert "stepping" not in spec.model.as_dict()
+    assert shared.model.as_dict()["stepping"] == "shared"
+    x = spec.transform(spec.sample_unit(7, seed=3))
+    one = evaluate_samples(spec, x, engine=Engine(spec.model), pad_to=CHUNK)
+    got = evaluate_samples(shared, x, engine=Engine(shared.model), pad_to=CHUNK)
+    assert got["ok"].all() and one["ok"].all()
+    assert len(set(got["num_steps"].tolist())) == 1  # one system: one step count
+    for k in ("peak_stress_total", "peak_stress_bending", "peak_base_force"):
+        assert np.max(np.abs(got[k] - one[k]) / np.abs(one[k])) < 1e-6, k
+    with pytest.raises(SpecError, match=r"model\.stepping: got 'packed', expected one of"):
+        parse_spec(text.replace("[model]\n", '[model]\nstepping = "packed"\n'), "s")
+    with pytest.raises(SpecError, match=r"model\.stepping: got 'x'"):
+        spec.replace_model(stepping="x")
+
+
+def test_stepping_on_the_command_line(tmp_path, uq_small):
+    # `spinejax mc SPEC --stepping shared` (and sensitivity: the same flags) replaces the
+    # spec's; a bad value is argparse's one line naming the flag and the choices (nothing
+    # is solved here)
+    from spinejax._cli.common import CLIError
+    from spinejax._cli.main import build_parser
+    from spinejax._cli.mc import prepare
+
+    path = tmp_path / "s.toml"
+    path.write_text(uq_small(SPEC_SHARD_BODY, outputs=SHARD_OUTPUTS))
+    parser = build_parser()
+    for command in ("mc", "sensitivity"):
+        spec, _ = prepare(parser.parse_args([command, str(path), "--stepping", "shared"]))
+        assert spec.model.stepping == "shared"
+        plain, _ = prepare(parser.parse_args([command, str(path)]))
+        assert plain.model.stepping == "per-sample"
+    with pytest.raises(CLIError, match=r"argument --stepping: invalid choice: 'packed'"):
+        parser.parse_args(["mc", str(path), "--stepping", "packed"])
+
+
 # ---------------------------------------------------------------------------------------------
 # the column's maximum, censored peaks, the unit rule (issue 12)
 

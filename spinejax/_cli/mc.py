@@ -10,7 +10,7 @@ from typing import Any
 
 import jax
 
-from .._uq import MC_ACCURACY, Spec, load_spec, run_mc
+from .._uq import MC_ACCURACY, MC_STEPPINGS, Spec, load_spec, run_mc
 from .common import (
     EXIT_STATUS,
     CLIError,
@@ -27,7 +27,8 @@ NAME = "mc"
 SPEC_HELP = """\
 the spec (TOML; docs/uncertainty.md has the schema, uq/ the shipped specs):
   outputs = ["peak_max_stress", "x_peak_max_stress", "peak_stress_total", ...]
-  [model]       t_end = "40 ms", n_axial, n_bending, supports, rtol, peak_window = "full"|"valid"
+  [model]       t_end = "40 ms", n_axial, n_bending, supports, rtol, peak_window = "full"|"valid",
+                accuracy = 1e-3, stepping = "per-sample"|"shared"
   [forcing]     pulse = "constant" | "half-sine:MS" | ...;  gz = 20 or a distribution;
                 duration = a distribution (pulses that end)
   [properties]  NAME = "VALUE UNIT" (fixed) or a distribution, e.g.
@@ -106,6 +107,15 @@ def add_spec_arguments(p) -> None:
             "spec's mode counts and tolerances by the measured table's choice"
         },
     )
+    p.add_argument(
+        "--stepping",
+        choices=MC_STEPPINGS,
+        default=None,
+        help="how each device steps its samples (default: the spec's [model] stepping, else "
+        "per-sample): per-sample (each its own adaptive steps; results independent of chunk "
+        "and device count) or shared (packs of samples as one system: faster on a CPU, each "
+        "sample within the tolerance, its last digits depending on its pack-mates)",
+    )
     add_switches(p, {"--quiet": "no progress bar", "--no-figures": "skip the figures"})
     g = p.add_argument_group("multi-host (jax.distributed)")
     g.add_argument(
@@ -147,6 +157,8 @@ def prepare(args) -> tuple[Spec, dict[str, Any]]:
         spec = dataclasses.replace(spec, units=args.units)
     if args.accuracy is not None:
         spec = spec.replace_model(accuracy=args.accuracy)
+    if args.stepping is not None:
+        spec = spec.replace_model(stepping=args.stepping)
     lead = jax.process_index() == 0
     return spec, dict(
         seed=args.seed,

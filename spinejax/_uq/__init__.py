@@ -44,6 +44,7 @@ from .run import run_mc as run_mc
 from .spec import DEFAULT_OUTPUTS as DEFAULT_OUTPUTS
 from .spec import FIELDS as FIELDS
 from .spec import MC_ACCURACY as MC_ACCURACY
+from .spec import MC_STEPPINGS as MC_STEPPINGS
 from .spec import OUTPUTS as OUTPUTS
 from .spec import Failure as Failure
 from .spec import Input as Input

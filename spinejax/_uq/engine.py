@@ -1,5 +1,6 @@
-"""The sample engine: jit(shard_map(vmap or lax.map(solve))) over every device, and the
-table of a batch's inputs, outputs and diagnostics."""
+"""The sample engine: jit(shard_map(simulate_batch)) over every device, and the table of a
+batch's inputs, outputs and diagnostics. The per-device solve is ``simulate_batch``'s, so
+its one-at-a-time / vmap / shared-stepping policy is the one place that choice is made."""
 
 from __future__ import annotations
 
@@ -18,7 +19,7 @@ from .._dri import dri
 from .._forcing import Pulse
 from .._properties import Properties
 from .._response import STRAIN_LIMIT, Response
-from .._solve import serial_is_faster, simulate
+from .._solve import serial_is_faster, simulate_batch
 from .pulses import scaled_pulse
 from .spec import FIELDS, OUTPUTS, McSettings, Spec
 
@@ -113,24 +114,39 @@ def peak_outputs(resp: Response, window: str) -> dict[str, Any]:
     return out
 
 
-def _one_sample(settings: McSettings, prow, frow, pulse):
-    props = Properties(**{f: prow[i] for i, f in enumerate(FIELDS)})
-    resp = simulate(
-        props, scaled_pulse(pulse, frow[0], frow[1]), options=settings.options, throw=False
+#: The samples a device solves as one system at a time under ``stepping = "shared"``
+#: (``McSettings``): measured on this project's 2-core CPU (uq/paper_20g.toml, accuracy
+#: 3e-3, 41 saves; README *Performance*), packs of 128 ran 1.2x the one-at-a-time engine,
+#: and the whole local batch as one system (every sample stepping at the worst one's
+#: pace) slower than packs from ~512 on.
+SHARED_PACK = 128
+
+
+def _local_batch(settings: McSettings, P, F, pulse, *, serial: bool):
+    """One device's samples: property matrix (b, F), forcing (b, 2) -> ``peak_outputs``
+    of each, arrays (b,). The solve is ``simulate_batch``'s (its per-sample or shared
+    stepping; one at a time on a CPU, vmapped on an accelerator: ``serial_is_faster``)."""
+    props = Properties(**{f: P[:, i] for i, f in enumerate(FIELDS)})
+    pulses = jax.vmap(lambda f: scaled_pulse(pulse, f[0], f[1]))(F)
+    if settings.stepping == "shared":
+        chunk = SHARED_PACK
+    else:
+        chunk = 1 if serial else None
+    resp = simulate_batch(
+        props,
+        pulses,
+        options=settings.options,
+        pulse_axis=0,
+        chunk=chunk,
+        stepping=settings.stepping,
     )
-    return peak_outputs(resp, settings.peak_window)
+    return jax.vmap(lambda r: peak_outputs(r, settings.peak_window))(resp)
 
 
 @functools.lru_cache(maxsize=32)
 def _sharded(settings: McSettings, devices: tuple):
     mesh = Mesh(np.asarray(devices, dtype=object), ("samples",))
-    serial = serial_is_faster(devices)
-
-    def local(P, F, pulse):
-        if serial:  # one sample at a time per device on a CPU (see batch_chunk)
-            return jax.lax.map(lambda pf: _one_sample(settings, pf[0], pf[1], pulse), (P, F))
-        return jax.vmap(lambda p, f: _one_sample(settings, p, f, pulse))(P, F)
-
+    local = functools.partial(_local_batch, settings, serial=serial_is_faster(devices))
     fn = jax.shard_map(
         local,
         mesh=mesh,

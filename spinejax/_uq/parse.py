@@ -27,6 +27,7 @@ from .._units import G0, from_text, in_user_unit, si_label, to_si
 from .distributions import DIST_ALIASES, DIST_KEYS, EPS, Dist, correlation_matrix
 from .pulses import pulse_end_time, unit_pulse
 from .spec import (
+    CHOICES,
     DEFAULT_FAILURE_OUTPUT,
     DEFAULT_OUTPUTS,
     LOAD_KINDS,
@@ -300,10 +301,10 @@ class SpecParser:
         """[model]: the solve options (``SolveOptions.from_table``: ``duration``, the name
         everywhere; ``t_end``, the older key, is read as it; ``accuracy``, else without a
         mode count or tolerance ``MC_ACCURACY``) and the Monte Carlo settings
-        ``peak_window`` and ``dtype``."""
+        ``peak_window``, ``dtype`` and ``stepping`` (``CHOICES``)."""
         t = dict(t)
         own: dict[str, Any] = {}
-        for k, choices in (("peak_window", ("full", "valid")), ("dtype", ("float64", "float32"))):
+        for k, choices in CHOICES.items():
             if k in t:
                 if t[k] not in choices:
                     raise self.err(f"model.{k}", f"got {t[k]!r}, expected one of {list(choices)}")

@@ -78,6 +78,14 @@ LOAD_KINDS = {"stress": "pressure", "force": "force", "length": "length"}
 DEFAULT_FAILURE_OUTPUT = "peak_max_stress"
 PEAK_WINDOWS = ("full", "valid")
 DTYPES = ("float64", "float32")
+#: How the engine steps a device's samples: 'per-sample' (each its own adaptive step
+#: sequence: a sample's result depends on nothing else in the run) or 'shared' (packs of
+#: ``engine.SHARED_PACK`` samples as one system under one step-size controller: faster,
+#: and each sample still meets the tolerance, but its steps, so its last digits, depend on
+#: its pack-mates, i.e. on the chunk and the device count).
+MC_STEPPINGS = ("per-sample", "shared")
+#: The Monte Carlo settings beside the solve options, and the values each may take.
+CHOICES = {"peak_window": PEAK_WINDOWS, "dtype": DTYPES, "stepping": MC_STEPPINGS}
 # Solve options that summary.json lists only when a spec changes them from the default
 # (so the files of specs that do not name them stay as they were).
 _LISTED_IF_SET = (
@@ -112,20 +120,21 @@ def _mc_options() -> SolveOptions:
 class McSettings:
     """How every sample is solved: the solve options (one compile per distinct set; by
     default ``SolveOptions(accuracy=MC_ACCURACY)``), where its peaks are taken ('full'
-    window or its 'valid' part) and the dtype of the solve ('float64' or 'float32').
+    window or its 'valid' part), the dtype of the solve ('float64' or 'float32') and the
+    engine's ``stepping`` (``MC_STEPPINGS``: 'per-sample', the default, or 'shared').
     Hashable: the engine's compile cache is keyed on it."""
 
     options: SolveOptions = field(default_factory=_mc_options)
     peak_window: str = "full"
     dtype: str = "float64"
+    stepping: str = "per-sample"
 
     def __post_init__(self):
-        if self.peak_window not in PEAK_WINDOWS:
-            raise OptionError(
-                f"peak_window: got {self.peak_window!r}, expected one of {list(PEAK_WINDOWS)}"
-            )
-        if self.dtype not in DTYPES:
-            raise OptionError(f"dtype: got {self.dtype!r}, expected one of {list(DTYPES)}")
+        for name, choices in CHOICES.items():
+            if getattr(self, name) not in choices:
+                raise OptionError(
+                    f"{name}: got {getattr(self, name)!r}, expected one of {list(choices)}"
+                )
 
     @property
     def t_end(self) -> float:
@@ -134,9 +143,9 @@ class McSettings:
 
     def replace(self, **changes: Any) -> McSettings:
         """A copy with some settings changed: any ``SolveOptions`` field (``duration``;
-        the older name ``t_end`` is read as it), ``peak_window`` or ``dtype``. ``SpecError``
-        names a bad one."""
-        own = {k: changes.pop(k) for k in ("peak_window", "dtype") if k in changes}
+        the older name ``t_end`` is read as it), ``peak_window``, ``dtype`` or
+        ``stepping``. ``SpecError`` names a bad one."""
+        own = {k: changes.pop(k) for k in CHOICES if k in changes}
         if "t_end" in changes:
             changes["duration"] = changes.pop("t_end")
         for k in changes:
@@ -167,6 +176,8 @@ class McSettings:
         for k in _LISTED_IF_SET:
             if getattr(o, k) != getattr(default, k):
                 out[k] = getattr(o, k)
+        if self.stepping != "per-sample":  # so a spec without it keeps its digest
+            out["stepping"] = self.stepping
         if o.measured_error is not None:
             out["measured_error"] = o.measured_error
         return out
@@ -302,7 +313,7 @@ class Spec:
     def replace_model(self, **changes) -> Spec:
         """A copy with some solve settings changed (e.g. fewer modes for a quick look):
         ``SolveOptions`` fields (``duration``; ``t_end`` is read as it), ``peak_window``,
-        ``dtype``."""
+        ``dtype``, ``stepping``."""
         return dataclasses.replace(self, model=self.model.replace(**changes))
 
     def canonical(self) -> dict[str, Any]:
