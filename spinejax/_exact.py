@@ -53,10 +53,9 @@ import numpy as np
 from jaxtyping import Array, Float
 
 from ._options import SolveOptions
-from ._outputs import make_response
+from ._outputs import build_response
 from ._response import Response
-from ._stress import span_maxima
-from ._tangent import integrate
+from ._tangent import integrate_options
 
 #: Gauss-Legendre points of the bow's arc-length integral (analytic integrand: far below
 #: round-off for any bow a column can have, b = pi Y0 / L < 1).
@@ -163,25 +162,29 @@ def _observe(ch: Chain, pulse, tunit, aunit, t, z):
     kinetic = 0.5 * jnp.sum(ch.mass * (vx**2 + vy**2))
     strain = 0.5 * jnp.sum(ch.l0 * f["N"] ** 2) + 0.5 * jnp.sum(f["kappa"][1:-1] ** 2 * ch.hbar)
     dY_full = f["Y"] - ch.Y0
+    base_force = ch.mass[0] * a - f["Gx"][0]
     return dict(
         midspan_y=f["Y"][c],
         midspan_dy=dY_full[c],
         head_u=Ub + dX[-1],
         base_u=Ub,
-        base_force=ch.mass[0] * a - f["Gx"][0],
+        base_force=base_force,
+        seat_force=base_force,  # the rigid seat (a cushion is refused with this model)
+        cushion_compression=jnp.zeros_like(base_force),
         head_force=ch.lam * f["fx"][-1] / ch.mass[-1],
         midspan_force=Pn[c],
         midspan_curv=f["kappa"][c],
         kinetic=kinetic,
         strain=strain,
         work=W,
+        dissipated=W - kinetic - strain,  # elastic: the integrator's error only
         max_slope=jnp.max(jnp.abs(jnp.arctan2(f["ty"], f["tx"]))),
         max_strain=jnp.max(jnp.abs(f["N"])),
         dy_field=dY_full,
         P_field=Pn,
         curv_field=f["kappa"],
-        dX=dX,
-        dY=dY,
+        axial_coords=dX,
+        bending_coords=dY,
     )
 
 
@@ -199,72 +202,28 @@ def solve_exact(props, pulse, opts: SolveOptions) -> Response:
     n_segments = opts.n_segments
     ch = build_chain(props, n_segments)
     tunit, aunit = props.time_unit, props.accel_unit
-    ts = opts.save_times()  # the array _prepare made
-    ts_nd = ts.astype(dtype) / tunit
     z0 = jnp.zeros(2 * (2 * n_segments - 1) + 3, dtype)
     args = (ch, pulse, tunit, aunit)
-    ys, result, num_steps = integrate(
-        vector_field,
-        args,
-        z0,
-        ts_nd,
-        opts.rtol,
-        opts.atol,
-        pulse=pulse,
-        tunit=tunit,
-        solver=opts.diffrax_solver,
-        max_steps=opts.max_steps,
-        adjoint=opts.diffrax_adjoint,
+    ys, result, num_steps = integrate_options(
+        vector_field, args, z0, opts, pulse=pulse, tunit=tunit
     )
+    ts = opts.save_times()  # the array _prepare made
+    ts_nd = ts.astype(dtype) / tunit
     obs = jax.vmap(lambda t, z: _observe(ch, pulse, tunit, aunit, t, z))(ts_nd, ys)
-    r, E, F = props.r, props.E, props.force_unit
-    energy = F * r
-    sig_a = E * obs["midspan_force"]
-    sig_b = E * props.d * obs["midspan_curv"] / r  # + on the convex side
-    sig_a_field = E * obs["P_field"]
-    sig_b_field = E * props.d * obs["curv_field"] / r
-    maxima = span_maxima(sig_a_field, sig_b_field, r * ch.s)  # located in s, then mapped to x
-    for name in [k for k in maxima if k.endswith("_x")]:
-        maxima[name] = r * jnp.interp(maxima[name] / r, ch.s, ch.X0)
-    base_force = F * obs["base_force"]
+    r = props.r
     xi = np.linspace(0.0, 1.0, opts.n_field)
     x_field = props.L * jnp.asarray(xi, dtype)
-    on_field = jax.vmap(lambda v: jnp.interp(x_field / r, ch.X0, v))
-    kinetic, strain, work = (energy * obs[k] for k in ("kinetic", "strain", "work"))
-    out = dict(
-        t=ts,
-        midspan_deflection=r * obs["midspan_dy"],
-        midspan_offset=r * obs["midspan_y"],
-        head_displacement=r * obs["head_u"],
-        base_displacement=r * obs["base_u"],
-        axial_shortening=r * (obs["base_u"] - obs["head_u"]),
-        base_force=base_force,
-        seat_force=base_force,
-        cushion_compression=jnp.zeros_like(base_force),
-        cushion_travel=jnp.zeros_like(base_force),
-        head_force=F * obs["head_force"],
-        midspan_force=F * obs["midspan_force"],
-        midspan_moment=props.EI * obs["midspan_curv"] / r,
-        midspan_stress_axial=sig_a,
-        midspan_stress_bending=jnp.abs(sig_b),
-        midspan_stress_anterior=sig_a - sig_b,
-        midspan_stress_posterior=sig_a + sig_b,
-        midspan_stress_total=sig_a + jnp.abs(sig_b),
-        kinetic_energy=kinetic,
-        strain_energy=strain,
-        base_work=work,
-        dissipated_energy=work - kinetic - strain,  # elastic: the integrator's error only
-        max_slope=obs["max_slope"],
-        max_strain=obs["max_strain"],
-        **maxima,
-        base_accel=jax.vmap(pulse)(ts.astype(dtype)),
-        axial_coords=obs["dX"],
-        bending_coords=obs["dY"],
+    return build_response(
+        props,
+        pulse,
+        ts,
+        obs,
+        result,
+        num_steps,
+        opts,
+        kinematics="exact",
+        x_field=x_field,
+        stations=r * ch.s,  # the maxima located in s, then mapped to the bow's x
+        to_x=lambda s: r * jnp.interp(s / r, ch.s, ch.X0),
+        on_field=jax.vmap(lambda v: jnp.interp(x_field / r, ch.X0, v)),
     )
-    field_of = dict(
-        fields_x=x_field,
-        deflection_field=r * on_field(obs["dy_field"]),
-        force_field=F * on_field(obs["P_field"]),
-        stress_field=on_field(sig_a_field + jnp.abs(sig_b_field)),
-    )
-    return make_response(out, field_of if opts.fields else None, result, num_steps, "exact")

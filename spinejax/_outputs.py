@@ -71,11 +71,11 @@ def _observe(modal, pulse, tunit, aunit, t, state, xi_field):
         dissipated=dissipated,
         max_slope=jnp.max(jnp.abs(dpsi_f @ Y)) / L,
         max_strain=jnp.max(jnp.abs(P_field)),
-        y_field=psi_f @ (Y - modal.Yrest),
+        dy_field=psi_f @ (Y - modal.Yrest),
         curv_field=(ddpsi_f @ Ys) / L**2 + Me * top_f,
         P_field=P_field,
-        W=W,
-        Y=Y,
+        axial_coords=W,
+        bending_coords=Y,
     )
 
 
@@ -198,17 +198,55 @@ def outputs(props, modal, pulse, ys, result, num_steps, opts: SolveOptions):
         obs["head_force"] = obs["head_force"] + tail[1]
         obs["midspan_force"] = obs["midspan_force"] + tail[2]
         obs["P_field"] = obs["P_field"] + tail[3]
+    obs["midspan_dy"] = obs["midspan_y"] - obs["midspan_y0"]
+    x_field = props.L * jnp.asarray(xi_field, dtype)
+    return build_response(
+        props, pulse, ts, obs, result, num_steps, opts, kinematics="moderate", x_field=x_field
+    )
+
+
+def build_response(
+    props,
+    pulse,
+    ts,
+    obs: dict,
+    result,
+    num_steps,
+    opts: SolveOptions,
+    *,
+    kinematics: str,
+    x_field,
+    stations=None,
+    on_field=None,
+    to_x=None,
+) -> Response:
+    """The ``Response`` of one solve, for both kinematics, from its non-dimensional
+    observations ``obs`` at the save times ``ts`` [s] (T,): the dimensional channels
+    (lengths per r, forces per A E, energies per A E r, stresses sigma = E P (axial) and
+    E d kappa (bending, + on the convex side)), the span maxima and, with ``opts.fields``,
+    the span fields at ``x_field`` [m].
+
+    ``obs`` keys, each (T,) unless said: midspan_dy, midspan_y, head_u, base_u, base_force,
+    seat_force, cushion_compression, head_force, midspan_force, midspan_curv (per r),
+    kinetic, strain, work, dissipated, max_slope, max_strain; at the span stations (T, S):
+    P_field, curv_field, dy_field; axial_coords, bending_coords (the solver's coordinates).
+    The stations are ``x_field`` itself (the modal model), or the rest arc length
+    ``stations`` [m] (the exact chain's nodes), the maxima then mapped to x by ``to_x`` and
+    the fields interpolated onto ``x_field`` by ``on_field`` ((T, S) -> (T, len(x_field)))."""
     r, E, F = props.r, props.E, props.force_unit
     energy = F * r
     kappa = obs["midspan_curv"] / r  # dimensional curvature change [1/m]
     sig_a = E * obs["midspan_force"]
-    sig_b = E * props.d * kappa  # + on the convex side
-    x_field = props.L * jnp.asarray(xi_field, dtype)
+    sig_b = E * props.d * kappa
     sig_a_field = E * obs["P_field"]
     sig_b_field = E * props.d * obs["curv_field"] / r
+    maxima = span_maxima(sig_a_field, sig_b_field, x_field if stations is None else stations)
+    if to_x is not None:
+        for name in [k for k in maxima if k.endswith("_x")]:
+            maxima[name] = to_x(maxima[name])
     out = dict(
         t=ts,
-        midspan_deflection=r * (obs["midspan_y"] - obs["midspan_y0"]),
+        midspan_deflection=r * obs["midspan_dy"],
         midspan_offset=r * obs["midspan_y"],
         head_displacement=r * obs["head_u"],
         base_displacement=r * obs["base_u"],
@@ -231,18 +269,21 @@ def outputs(props, modal, pulse, ys, result, num_steps, opts: SolveOptions):
         dissipated_energy=energy * obs["dissipated"],
         max_slope=obs["max_slope"],
         max_strain=obs["max_strain"],
-        **span_maxima(sig_a_field, sig_b_field, x_field),
-        base_accel=jax.vmap(pulse)(ts.astype(dtype)),
-        axial_coords=obs["W"],
-        bending_coords=obs["Y"],
+        **maxima,
+        base_accel=jax.vmap(pulse)(ts.astype(jnp.result_type(props.E))),
+        axial_coords=obs["axial_coords"],
+        bending_coords=obs["bending_coords"],
     )
-    field_of = dict(
-        fields_x=x_field,
-        deflection_field=r * obs["y_field"],
-        force_field=F * obs["P_field"],
-        stress_field=sig_a_field + jnp.abs(sig_b_field),
-    )
-    return make_response(out, field_of if opts.fields else None, result, num_steps, "moderate")
+    fields = None
+    if opts.fields:
+        on = (lambda v: v) if on_field is None else on_field
+        fields = dict(
+            fields_x=x_field,
+            deflection_field=r * on(obs["dy_field"]),
+            force_field=F * on(obs["P_field"]),
+            stress_field=on(sig_a_field + jnp.abs(sig_b_field)),
+        )
+    return make_response(out, fields, result, num_steps, kinematics)
 
 
 FIELD_NAMES = ("fields_x", "deflection_field", "force_field", "stress_field")

@@ -30,7 +30,7 @@ from ._response import CHANNELS as CHANNELS
 from ._response import SLOPE_LIMIT as SLOPE_LIMIT
 from ._response import STRAIN_LIMIT as STRAIN_LIMIT
 from ._response import Response
-from ._tangent import integrate
+from ._tangent import integrate_options
 
 
 def _solve_core(props, pulse, opts: SolveOptions):
@@ -38,25 +38,11 @@ def _solve_core(props, pulse, opts: SolveOptions):
     fields shape the program, its save times, initial shape and tolerances are traced)."""
     if opts.kinematics == "exact":
         return solve_exact(props, pulse, opts)
-    dtype = jnp.result_type(props.E)
     modal = assemble(props, opts.config, opts.initial_shape)
     tunit = props.time_unit
-    aunit = props.accel_unit
-    ts_nd = opts.save_times().astype(dtype) / tunit
-    state0 = initial_state(modal)
-    args = (modal, pulse, tunit, aunit)
-    ys, result, num_steps = integrate(
-        vector_field,
-        args,
-        state0,
-        ts_nd,
-        opts.rtol,
-        opts.atol,
-        pulse=pulse,
-        tunit=tunit,
-        solver=opts.diffrax_solver,
-        max_steps=opts.max_steps,
-        adjoint=opts.diffrax_adjoint,
+    args = (modal, pulse, tunit, props.accel_unit)
+    ys, result, num_steps = integrate_options(
+        vector_field, args, initial_state(modal), opts, pulse=pulse, tunit=tunit
     )
     return outputs(props, modal, pulse, ys, result, num_steps, opts)
 

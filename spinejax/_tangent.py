@@ -97,6 +97,26 @@ def _diffeqsolve(
     return sol.ys, sol.result, sol.stats["num_steps"]
 
 
+def integrate_options(field: Callable, args: Any, y0: jax.Array, opts: Any, *, pulse, tunit):
+    """``integrate`` under a solve's options (``_solve._prepare``'s copy of a
+    ``SolveOptions``: its save times, tolerances, solver, step limit and adjoint), the one
+    prelude of the modal and the exact-kinematics solves: (ys (T, n), result, steps)."""
+    ts_nd = opts.save_times().astype(y0.dtype) / tunit
+    return integrate(
+        field,
+        args,
+        y0,
+        ts_nd,
+        opts.rtol,
+        opts.atol,
+        pulse=pulse,
+        tunit=tunit,
+        solver=opts.diffrax_solver,
+        max_steps=opts.max_steps,
+        adjoint=opts.diffrax_adjoint,
+    )
+
+
 def integrate(
     field: Callable,
     args: Any,
