@@ -90,6 +90,7 @@ from ._forcing import Tabulated as Tabulated
 from ._forcing import Trapezoid as Trapezoid
 from ._linear import LinearModes as LinearModes
 from ._linear import linear_modes as linear_modes
+from ._misc import SCHEMA_VERSION as SCHEMA_VERSION
 from ._model import ModelConfig as ModelConfig
 from ._model import assemble as assemble
 from ._observables import FIT_OPTIONS as FIT_OPTIONS
@@ -213,6 +214,7 @@ __all__ = [
     "ModelConfig",
     "MorrisResult",
     "OBSERVABLES",
+    "SCHEMA_VERSION",
     "OUTPUTS",
     "OUTPUT_FILES",
     "OptionError",

@@ -273,9 +273,18 @@ def jsonable(x: Any) -> Any:
     return x
 
 
+#: The layout version of every JSON document spinejax writes (its first key,
+#: ``schema_version``): raised when a key is renamed or removed or changes its meaning or
+#: unit; a new key does not raise it (readers ignore keys they do not know).
+SCHEMA_VERSION = 1
+
+
 def write_json(path: str | Path, data: Any) -> None:
     """Write ``data`` as indented JSON (through ``jsonable``; NaN and inf become null),
-    whole or not at all (``whole_file``: a run's manifest is rewritten in place)."""
+    whole or not at all (``whole_file``: a run's manifest is rewritten in place). A
+    document (a dict) gets ``schema_version`` (``SCHEMA_VERSION``) as its first key."""
+    if isinstance(data, dict):
+        data = {"schema_version": SCHEMA_VERSION, **data}
     text = json.dumps(jsonable(data), indent=2, allow_nan=False) + "\n"
     with whole_file(path) as fh:
         fh.write(text.encode())

@@ -101,6 +101,7 @@ def test_all_runs_succeed(runs):
             "timeseries.csv",
         ] + (["timeseries.mat"] if name == "mat" else [])
         assert sorted(_summary(d)["files"]) == sorted(p.name for p in d.iterdir())
+        assert _summary(d)["schema_version"] == sj.SCHEMA_VERSION  # every JSON's first key
     # no staging folders left beside the outputs
     assert not [p for p in runs["base"].iterdir() if ".partial-" in p.name or ".old-" in p.name]
 
@@ -490,6 +491,7 @@ def test_paper_command(tmp_path):
         "paper_summary.json",
     } <= names
     s = json.loads((d / "paper_summary.json").read_text())
+    assert next(iter(s)) == "schema_version" and s["schema_version"] == sj.SCHEMA_VERSION
     assert set(s["levels"]) == {"10G", "20G"}
     assert s["checks"]["wave_speed_ft_s"] == pytest.approx(116.19, abs=0.01)
     assert s["checks"]["lumped_axial_frequency_Hz"] == pytest.approx(13.53, abs=0.01)

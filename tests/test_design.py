@@ -157,6 +157,7 @@ def test_cli_design_end_to_end(example, tmp_path, capsys):
     assert "recommended: base_force_10g" in text and "not identifiable: E, lam_bar, Y0" in text
     assert {p.name for p in out.iterdir()} == {"design.json", "design.csv", "design.png"}
     doc = json.loads((out / "design.json").read_text())
+    assert doc["schema_version"] == sj.SCHEMA_VERSION
     assert doc["recommended"]["ids"] == ["base_force_10g"]
     assert doc["asked"][0]["rank"] == 2 and doc["asked"][0]["relative_se"]["Y0"] is None
     rows = (out / "design.csv").read_text().splitlines()

@@ -408,6 +408,7 @@ def test_cli_fit_writes_result_and_exit_codes(tmp_path, capsys):
     argv = ["fit", str(ROOT / "fit" / "literature_soft.toml"), "--out", str(out)]
     assert main([*argv, "--format", "mat"]) == 0
     doc = json.loads((out / "result.json").read_text())
+    assert doc["schema_version"] == sj.SCHEMA_VERSION
     for key in (
         "parameters",
         "correlation",

@@ -15,6 +15,7 @@ import pytest
 from SALib.analyze import sobol as salib_sobol
 
 from spinejax import (
+    SCHEMA_VERSION,
     Engine,
     evaluate_samples,
     ishigami,
@@ -227,6 +228,7 @@ def test_cli_sensitivity(tmp_path, capsys, spec3_text):
         == 0
     )
     res = json.loads((out / "sensitivity.json").read_text())
+    assert res["schema_version"] == SCHEMA_VERSION
     assert res["method"] == "sobol" and res["n_base"] == 8
     assert (out / "sensitivity.png").is_file() and (out / "sobol_samples.parquet").is_file()
     text = capsys.readouterr().out

@@ -23,6 +23,7 @@ from scipy import stats
 
 from spinejax import (
     PROPERTY_FIELDS,
+    SCHEMA_VERSION,
     Engine,
     OutputError,
     SpecError,
@@ -381,6 +382,7 @@ def test_resume_after_a_kill_gives_the_uninterrupted_result(spec_d, tmp_path):
         run_mc(spec, n, tmp_path / "cut", seed=5, chunk=CHUNK, progress=False, stop_after=1) is None
     )
     man = json.loads((tmp_path / "cut" / "manifest.json").read_text())
+    assert man["schema_version"] == SCHEMA_VERSION
     assert sorted(man["chunks"]) == ["0"] and not man["complete"]
     assert not (tmp_path / "cut" / "summary.json").exists()
     # a second kill, then a chunk file lost (e.g. a kill between write and manifest update)
@@ -571,6 +573,7 @@ def test_cli_mc_writes_the_run_folder(kd, spec_d_text, tmp_path, capsys):
     text = capsys.readouterr().out
     assert "peak_stress_bending" in text and "P(peak_stress_bending > strength)" in text
     summary = json.loads((out / "summary.json").read_text())
+    assert summary["schema_version"] == SCHEMA_VERSION
     assert summary["units"] == "si" and summary["n"] == 20
     assert summary["outputs"]["peak_stress_bending"]["unit"] == "Pa"
     df = pd.read_parquet(out / "samples.parquet")
