@@ -133,7 +133,7 @@ def test_static_limit_against_the_beam_column_with_an_end_moment(paper):
     o, me = observe(m, s, pulse, p.time_unit, p.accel_unit)
     me = float(me)
     assert me == pytest.approx(Me, rel=1e-12)  # static: M_e = lam e a
-    y, k = np.asarray(o["y_field"]), np.asarray(o["curv_field"])
+    y, k = np.asarray(o["dy_field"]), np.asarray(o["curv_field"])
     scale_y, scale_k = np.max(np.abs(z_ref)), np.max(np.abs(k_ref))
     assert np.max(np.abs(y - z_ref)) < 3.2e-4 * scale_y
     mid = float(o["midspan_y"] - o["midspan_y0"])
