@@ -75,17 +75,32 @@ def test_accuracy_in_a_file_table_and_on_the_command_line_chooses_the_same():
         sj.SolveOptions.from_table({"accuracy": 3e-3, "n_bending": 40})
 
 
+@pytest.fixture(scope="module")
+def held_out():
+    """Seed 7's cases (the table was built on seed 2026's) with their reference solves:
+    the table's own reference (64 axial / 48 bending modes, rtol 1e-10; the converged
+    defaults are not fine enough: their peak error is 5e-4 of peak by the same measure),
+    solved once for both levels."""
+    return [
+        (
+            props,
+            pulse,
+            duration,
+            sj.simulate(props, pulse, duration=duration, n_save=201, **REFERENCE),
+        )
+        for _, props, pulse, duration in draw_cases(seed=7, n=5)
+    ]
+
+
 @pytest.mark.verification
 @pytest.mark.parametrize("level", [3e-3, 1e-3])
-def test_accuracy_levels_are_met_on_cases_the_table_was_not_built_from(level):
+def test_accuracy_levels_are_met_on_cases_the_table_was_not_built_from(level, held_out):
     """The table was built on seed 2026's cases with a margin of 2 (benchmarks/
     accuracy_table.py); here seed 7's, over the same spread, against the table's own
-    reference (64 axial / 48 bending modes, rtol 1e-10; the converged defaults are not fine
-    enough: their peak error is 5e-4 of peak by the same measure)."""
+    reference (``held_out``)."""
     opts = sj.SolveOptions(accuracy=level, n_save=201)
     worst = 0.0
-    for _, props, pulse, duration in draw_cases(seed=7, n=5):
-        ref = sj.simulate(props, pulse, duration=duration, n_save=201, **REFERENCE)
+    for props, pulse, duration, ref in held_out:
         got = sj.simulate(props, pulse, options=opts.replace(duration=duration))
         worst = max(worst, *headline_error(got, ref).values())
     assert worst <= level, f"accuracy={level:g}: measured {worst:.2e} of peak"
