@@ -253,3 +253,61 @@ def paper_fd(supports: str, n_cells: int, axial_refine: int, split: bool = True)
                 "regenerate it with `python tests/make_fd_reference.py` and commit it"
             )
         return {k: f[k] for k in f.files if k != "source_hash"}
+
+
+#: The FD solutions test_stress compares the span-wise maximum stress with: the paper's 20 G
+#: case on 128 cells (axial remainder 4x refined) at 201 times over 40 ms, with the span
+#: fields (the force and the curvature change at every node); ~12 s of one core each.
+STRESS_FD_TIMES = np.linspace(0.0, 0.040, 201)  # s
+STRESS_FD_CASE = dict(n_cells=128, split=True, axial_refine=4)
+
+
+def stress_fd_args() -> tuple:
+    """(L, lam, Y0, a, ts) of the stored stress FD solutions, non-dimensional, from the
+    paper's preset (as test_stress reads them)."""
+    import spinejax as sj
+
+    p = sj.Properties.paper_1970()
+    T, L, lam, Y0 = (float(v) for v in (p.time_unit, p.L_nd, p.lam_nd, p.Y0_nd))
+    return L, lam, Y0, 20 * sj.G0 / float(p.accel_unit), STRESS_FD_TIMES / T
+
+
+def _stress_fd_hash(supports: str) -> str:
+    h = hashlib.sha256()
+    here = Path(__file__).resolve().parent
+    for name in ("reference_fd.py", "exact_rod.py"):
+        h.update((here / name).read_bytes())
+    L, lam, Y0, a, ts = stress_fd_args()
+    h.update(repr((L, lam, Y0, a, ts.tolist(), supports, STRESS_FD_CASE)).encode())
+    return h.hexdigest()
+
+
+def stress_fd_path(supports: str) -> Path:
+    return _DATA / f"stress_fd_{supports}_128_r4.npz"
+
+
+def stress_fd_compute(supports: str) -> dict:
+    from reference_fd import fd_solve
+
+    fd = fd_solve(*stress_fd_args(), supports=supports, **STRESS_FD_CASE)
+    return {k: np.asarray(fd[k]) for k in ("x", "force_field", "curvature_change_field")}
+
+
+def stress_fd(supports: str) -> dict:
+    """The stored stress FD solution (``stress_fd_compute``'s x, force_field and
+    curvature_change_field), checked against the FD solver's current source and the
+    case's arguments as ``paper_fd`` checks its files: a stale file is an error."""
+    path = stress_fd_path(supports)
+    with np.load(path) as f:
+        if str(f["source_hash"]) != _stress_fd_hash(supports):
+            raise RuntimeError(
+                f"{path.name} was made by another version of the FD solver or case: "
+                "regenerate it with `python tests/make_fd_reference.py stress` and commit it"
+            )
+        return {k: f[k] for k in f.files if k != "source_hash"}
+
+
+def write_stress_fd(supports: str) -> Path:
+    path = stress_fd_path(supports)
+    np.savez_compressed(path, source_hash=_stress_fd_hash(supports), **stress_fd_compute(supports))
+    return path

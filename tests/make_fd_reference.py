@@ -8,6 +8,7 @@ its arguments, and the tests refuse a file whose hash no longer matches (``helpe
 after a change to tests/reference_fd.py or tests/exact_rod.py, run
 
     python tests/make_fd_reference.py [pinned|clamped] [r4|r1|unsplit] [64|128|256]
+    python tests/make_fd_reference.py stress [pinned|clamped]   (test_stress's, with fields)
 
 and commit the new files.
 """
@@ -16,10 +17,15 @@ import sys
 import time
 
 import numpy as np
-from helpers import STORED_FD, fd_source_hash, paper_fd_compute, stored_fd_path
+from helpers import STORED_FD, fd_source_hash, paper_fd_compute, stored_fd_path, write_stress_fd
 
 
 def main(argv: list[str]) -> None:
+    if argv[:1] == ["stress"]:  # test_stress's fields (helpers.stress_fd)
+        for supports in argv[1:] or ["pinned", "clamped"]:
+            t = time.time()
+            print(f"{write_stress_fd(supports)}: {time.time() - t:.0f} s")
+        return
     for case in STORED_FD:
         tags = {case[0], "unsplit" if not case[3] else f"r{case[2]}", str(case[1])}
         if not set(argv) <= tags:  # every word given must name this case

@@ -17,17 +17,16 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from helpers import finite_difference_jvp
-from reference_fd import fd_solve
+from helpers import STRESS_FD_CASE, STRESS_FD_TIMES, finite_difference_jvp, stress_fd
 
 import spinejax as sj
 from spinejax._stress import refined_max
 
 IN = 0.0254  # m
 PSI = 6894.757293168361  # Pa
-TS = np.linspace(0.0, 0.040, 201)
+TS = STRESS_FD_TIMES  # 201 times over 40 ms (the stored FD solutions')
 FINE = 1025  # = 64 * 16 + 1: the default 65 stations are every 16th fine station
-FD_CELLS = 128
+FD_CELLS = STRESS_FD_CASE["n_cells"]
 
 
 # ---- 1. the parabolic refinement ---------------------------------------------------------
@@ -135,7 +134,7 @@ def test_other_channels_are_consistent(fine, paper):
 
 
 # ---- 3. against the independent finite-difference reference -------------------------------
-@pytest.mark.verification  # two FD solves at 128 cells
+@pytest.mark.verification  # 32 / 32 modes on 1,025 stations against the stored FD
 def test_max_stress_agrees_with_finite_differences(fine, paper):
     """The FD solution's span-wise maximum compressive fibre stress, sigma = P/A + E d
     |y'' - y0''| at its nodes, against spinejax's default-station max_stress: within 1 % of
@@ -148,11 +147,7 @@ def test_max_stress_agrees_with_finite_differences(fine, paper):
     locations agree within 3 FD cells."""
     p = paper
     supports, r, (ms, msx) = fine
-    T, L, lam, Y0 = (float(v) for v in (p.time_unit, p.L_nd, p.lam_nd, p.Y0_nd))
-    a = 20 * sj.G0 / float(p.accel_unit)
-    fd = fd_solve(
-        L, lam, Y0, a, TS / T, supports=supports, n_cells=FD_CELLS, split=True, axial_refine=4
-    )
+    fd = stress_fd(supports)  # stored: FD_CELLS cells at TS, checked against the FD source
     sig = float(p.E) * (fd["force_field"] + float(p.d / p.r) * np.abs(fd["curvature_change_field"]))
     xfd = fd["x"] * float(p.r)
     k = np.argmax(sig, axis=0)
