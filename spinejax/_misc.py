@@ -5,6 +5,7 @@ interrupt removes; and the reader of the TOML input files."""
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import json
 import math
 import os
@@ -270,6 +271,40 @@ def jsonable(x: Any) -> Any:
     if hasattr(x, "__float__"):
         v = float(x)
         return v if math.isfinite(v) else None
+    return x
+
+
+def to_document(obj: Any, *, first: dict | None = None, last: dict | None = None) -> dict:
+    """A result dataclass as its JSON document, written from its fields: each field by its
+    name, in declaration order; a nested result through its own ``to_json`` (or, without
+    one, its fields), in dicts, lists and tuples too (tuples become lists); the rest as
+    they are (``write_json`` makes them JSON through ``jsonable``). A field's metadata can say
+    ``json=False`` (left out: a DataFrame, an in-memory object), ``json="name"`` (written
+    under that name), ``json_flatten=True`` (a dict whose keys are spliced in, where it
+    stands) or ``json_omit_none=True`` (left out while None). ``first`` and ``last``: keys
+    computed from the fields (a headline, a method's name), written before and after."""
+    out: dict[str, Any] = dict(first or {})
+    for f in dataclasses.fields(obj):
+        key = f.metadata.get("json", f.name)
+        value = getattr(obj, f.name)
+        if key is False or (value is None and f.metadata.get("json_omit_none")):
+            continue
+        if f.metadata.get("json_flatten"):
+            out.update(_documented(value))
+        else:
+            out[key] = _documented(value)
+    out.update(last or {})
+    return out
+
+
+def _documented(x: Any) -> Any:
+    if dataclasses.is_dataclass(x) and not isinstance(x, type):
+        to_json = getattr(x, "to_json", None)
+        return to_json() if to_json is not None else to_document(x)
+    if isinstance(x, dict):
+        return {k: _documented(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [_documented(v) for v in x]
     return x
 
 

@@ -30,6 +30,7 @@ import numpy as np
 
 from .._errors import CampaignError
 from .._forcing import Pulse
+from .._misc import to_document
 from .._observables import FIT_OPTIONS, OBSERVABLES
 from .._options import SolveOptions
 from .._properties import Properties
@@ -286,15 +287,7 @@ class SetScore:
         return all(v <= target for v in self.relative_se.values())
 
     def to_json(self) -> dict[str, Any]:
-        return dict(
-            ids=list(self.ids),
-            n_data=self.n_data,
-            log_det=self.log_det,
-            rank=self.rank,
-            relative_se=self.relative_se,
-            worst=self.worst[0],
-            min_eigenvalue=self.min_eigenvalue,
-        )
+        return to_document(self, last={"worst": self.worst[0]})
 
 
 @dataclasses.dataclass(frozen=True)

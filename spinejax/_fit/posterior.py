@@ -37,6 +37,7 @@ from jaxtyping import Array, Float
 
 from .._errors import OptionError
 from .._misc import progress as progress_bar
+from .._misc import to_document
 from .identify import fit
 from .posterior_display import ESS_MIN as ESS_MIN
 from .posterior_display import RHAT_MAX as RHAT_MAX
@@ -261,6 +262,10 @@ def posterior_log_density(problem: Problem) -> LogDensity:
     return logp
 
 
+_NOT_WRITTEN = {"json": False}  # the draws, the problem, the display unit: not in result.json
+_KEYED = {"json": False}  # the parameter's name: the key of its entry
+
+
 @dataclasses.dataclass(frozen=True)
 class ParameterPosterior:
     """The posterior of one free parameter, SI throughout.
@@ -270,16 +275,16 @@ class ParameterPosterior:
     interval (2.5 and 97.5 % quantiles of all draws); ``rhat`` and ``ess`` of its draws;
     ``shown``: (label, factor from SI) of the campaign's unit (as ``ParameterFit.shown``)."""
 
-    name: str
+    name: str = dataclasses.field(metadata=_KEYED)
     unit: str
-    samples: np.ndarray
+    samples: np.ndarray = dataclasses.field(metadata=_NOT_WRITTEN)
     mean: float
     sd: float
     median: float
     ci_95: tuple[float, float]
     rhat: float
     ess: float
-    shown: tuple[str, float] = ("", 1.0)
+    shown: tuple[str, float] = dataclasses.field(default=("", 1.0), metadata=_NOT_WRITTEN)
 
     def in_shown_unit(self) -> dict[str, Any]:
         """mean, sd, median and the credible interval in the ``shown`` unit, with its
@@ -296,16 +301,7 @@ class ParameterPosterior:
     def to_json(self) -> dict[str, Any]:
         """The parameter's entry of result.json's ``posterior`` block (SI, then
         ``in_campaign_unit``)."""
-        return dict(
-            unit=self.unit,
-            mean=self.mean,
-            sd=self.sd,
-            median=self.median,
-            ci_95=list(self.ci_95),
-            rhat=self.rhat,
-            ess=self.ess,
-            in_campaign_unit=self.in_shown_unit(),
-        )
+        return to_document(self, last={"in_campaign_unit": self.in_shown_unit()})
 
 
 @dataclasses.dataclass(frozen=True)
@@ -326,9 +322,9 @@ class Posterior:
 
     The dict views ``mean``, ``sd``, ``ci95``, ``rhat`` and ``ess`` are keyed by name."""
 
-    problem: Problem
+    problem: Problem = dataclasses.field(metadata=_NOT_WRITTEN)
     parameters: dict[str, ParameterPosterior]
-    samples: np.ndarray
+    samples: np.ndarray = dataclasses.field(metadata=_NOT_WRITTEN)
     num_chains: int
     num_warmup: int
     num_samples: int
@@ -379,24 +375,10 @@ class Posterior:
 
     def to_json(self) -> dict[str, Any]:
         """The ``posterior`` block of result.json (the draws themselves are left out)."""
-        return dict(
-            method="NUTS (blackjax window_adaptation + nuts)",
-            prior=PRIOR_RULE,
-            parameters={n: p.to_json() for n, p in self.parameters.items()},
-            num_chains=self.num_chains,
-            num_warmup=self.num_warmup,
-            num_samples=self.num_samples,
-            seed=self.seed,
-            start=self.start,
-            divergences=self.divergences,
-            acceptance_rate=self.acceptance_rate,
-            step_size=np.asarray(self.step_size).tolist(),
-            gradients=self.gradients,
-            seconds=self.seconds,
-            compile_seconds=self.compile_seconds,
-            thresholds=dict(rhat_max=RHAT_MAX, ess_min=ESS_MIN),
-            passed=self.passed,
-            warnings=list(self.warnings),
+        return to_document(
+            self,
+            first={"method": "NUTS (blackjax window_adaptation + nuts)", "prior": PRIOR_RULE},
+            last={"thresholds": dict(rhat_max=RHAT_MAX, ess_min=ESS_MIN)},
         )
 
 

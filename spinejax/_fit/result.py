@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from .._misc import write_mat_file
+from .._misc import to_document, write_mat_file
 from .._properties import PROPERTY_FIELDS
 from .._units import si_label
 from .optimise import DECREMENT_TOL
@@ -383,15 +383,11 @@ class CoverageStudy:
     def to_json(self) -> dict[str, Any]:
         """As a plain dict: n_draws, n_converged, convergence_rate, mode, parameters:
         {name: {coverage, ...}}, verdict_counts and draws ('as-fit')."""
-        return dict(
-            n_draws=self.n_draws,
-            n_converged=self.n_converged,
-            convergence_rate=self.convergence_rate,
-            mode=self.mode,
-            parameters={n: dataclasses.asdict(p) for n, p in self.parameters.items()},
-            verdict_counts=self.verdict_counts,
-            draws=[dataclasses.asdict(d) for d in self.draws],
-        )
+        computed = {
+            "convergence_rate": self.convergence_rate,
+            "verdict_counts": self.verdict_counts,
+        }
+        return to_document(self, last=computed)
 
 
 def _finite_or_none(v: float) -> float | None:

@@ -16,6 +16,7 @@ import numpy as np
 
 from .._dri import dri
 from .._errors import SolveError
+from .._misc import to_document
 from .._properties import Properties
 from .._solve import simulate
 from .._units import G0
@@ -39,6 +40,9 @@ _NOTE = (
 _NOTE_D = " d follows r (d = sqrt(3) r) as in the Monte Carlo."
 
 
+_CSV = {"json": False}  # the time histories: local_timeseries.csv, not sensitivity.json
+
+
 @dataclass(frozen=True)
 class LocalSensitivity:
     """The local analysis of a spec (``local_sensitivity``).
@@ -59,33 +63,20 @@ class LocalSensitivity:
     outputs_si: dict[str, float]
     elasticity: dict[str, dict[str, float | None]]
     ranking: dict[str, list[str]]
-    t: np.ndarray
+    t: np.ndarray = field(metadata=_CSV)
     channels: list[str]
-    series: dict[str, np.ndarray]
-    series_sensitivity: dict[str, np.ndarray]
+    series: dict[str, np.ndarray] = field(metadata=_CSV)
+    series_sensitivity: dict[str, np.ndarray] = field(metadata=_CSV)
     note: str
     caveats: tuple[str, ...] = ()
-    run: dict[str, Any] = field(default_factory=dict)
+    run: dict[str, Any] = field(default_factory=dict, metadata={"json_flatten": True})
 
     method = "local"
 
     def to_json(self) -> dict[str, Any]:
-        out = {
-            "method": self.method,
-            "inputs": self.inputs,
-            "nominal_si": self.nominal_si,
-            "uncertain": self.uncertain,
-            "outputs_si": self.outputs_si,
-            "elasticity": self.elasticity,
-            "ranking": self.ranking,
-            "channels": self.channels,
-            "note": self.note,
-            "caveats": list(self.caveats),
-            **self.run,
-        }
-        if self.run:
-            out["timeseries_file"] = "local_timeseries.csv"
-        return out
+        # a run's time histories are in local_timeseries.csv beside sensitivity.json
+        written = {"timeseries_file": "local_timeseries.csv"} if self.run else {}
+        return to_document(self, first={"method": self.method}, last=written)
 
 
 def _local_inputs(spec: Spec) -> tuple[list[str], dict[str, float]]:

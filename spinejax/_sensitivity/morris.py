@@ -9,10 +9,16 @@ from typing import Any
 import numpy as np
 
 from .._errors import OptionError
+from .._misc import to_document
 from .._uq import Engine, Spec, censoring_caveat
 from .common import analysed_outputs, evaluate_design, require_independent
 
 MORRIS_RANGE = (0.005, 0.995)  # the quantile range Morris' [0, 1] grid is mapped onto
+MORRIS_NOTE = (
+    "mu_star: mean |elementary effect| per unit of each input's quantile range "
+    f"{MORRIS_RANGE[0]:g} to {MORRIS_RANGE[1]:g}, in the output's SI unit"
+)
+_OMIT_NONE = {"json_omit_none": True}
 
 
 @dataclass(frozen=True)
@@ -29,7 +35,7 @@ class MorrisIndex:
     mu_star_relative: float
 
     def to_json(self) -> dict[str, Any]:
-        return dict(self.__dict__)
+        return to_document(self)
 
 
 @dataclass(frozen=True)
@@ -37,17 +43,12 @@ class MorrisOutput:
     """One output's screening: ``indices`` by input (None when undefined, ``note`` says
     why) and the inputs ranked by mu_star."""
 
-    indices: dict[str, MorrisIndex] | None = None
-    ranking_by_mu_star: list[str] | None = None
-    note: str | None = None
+    indices: dict[str, MorrisIndex] | None = field(default=None, metadata=_OMIT_NONE)
+    ranking_by_mu_star: list[str] | None = field(default=None, metadata=_OMIT_NONE)
+    note: str | None = field(default=None, metadata=_OMIT_NONE)
 
     def to_json(self) -> dict[str, Any]:
-        if self.indices is None:
-            return {"note": self.note}
-        return {
-            "indices": {k: v.to_json() for k, v in self.indices.items()},
-            "ranking_by_mu_star": self.ranking_by_mu_star,
-        }
+        return to_document(self)
 
 
 @dataclass(frozen=True)
@@ -68,29 +69,17 @@ class MorrisResult:
     confidence: float
     outputs: dict[str, MorrisOutput]
     caveats: tuple[str, ...] = ()
-    samples: Any = field(default=None, repr=False, compare=False)
-    run: dict[str, Any] = field(default_factory=dict)
+    samples: Any = field(default=None, repr=False, compare=False, metadata={"json": False})
+    run: dict[str, Any] = field(default_factory=dict, metadata={"json_flatten": True})
 
     method = "morris"
 
     def to_json(self) -> dict[str, Any]:
-        return {
-            "method": self.method,
-            "trajectories": self.trajectories,
-            "trajectories_used": self.trajectories_used,
-            "trajectories_dropped_failed": self.trajectories_dropped_failed,
-            "levels": self.levels,
-            "quantile_range": list(MORRIS_RANGE),
-            "evaluations": self.evaluations,
-            "inputs": self.inputs,
-            "seed": self.seed,
-            "confidence": self.confidence,
-            "outputs": {k: v.to_json() for k, v in self.outputs.items()},
-            "note": "mu_star: mean |elementary effect| per unit of each input's quantile range "
-            f"{MORRIS_RANGE[0]:g} to {MORRIS_RANGE[1]:g}, in the output's SI unit",
-            "caveats": list(self.caveats),
-            **self.run,
-        }
+        return to_document(
+            self,
+            first={"method": self.method},
+            last={"quantile_range": list(MORRIS_RANGE), "note": MORRIS_NOTE},
+        )
 
 
 def morris_analysis(

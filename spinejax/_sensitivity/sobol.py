@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from .._errors import OptionError
+from .._misc import to_document
 from .._uq import EPS, Engine, Spec, censoring_caveat, sample_unit
 from .common import analysed_outputs, evaluate_design, require_independent
 
@@ -157,7 +158,7 @@ class SobolIndex:
     S1_saltelli: float
 
     def to_json(self) -> dict[str, Any]:
-        return dict(self.__dict__)
+        return to_document(self)
 
 
 #: Largest bootstrap half-width of an ST that counts as resolved: the indices are shares of
@@ -212,17 +213,11 @@ class SobolOutput:
     warnings: tuple[str, ...] = ()
 
     def to_json(self) -> dict[str, Any]:
-        if self.indices is None:
-            out: dict[str, Any] = {"note": self.note}
-            if self.variance_si is not None:
-                out["variance_si"] = self.variance_si
-            return out
-        return {
-            "indices": {k: v.to_json() for k, v in self.indices.items()},
-            "ranking_by_ST": self.ranking_by_ST,
-            "variance_si": self.variance_si,
-            "warnings": list(self.warnings),
-        }
+        doc = to_document(self)
+        if self.indices is None:  # undefined: why, and the output's variance where known
+            keep = {"note"} | ({"variance_si"} if self.variance_si is not None else set())
+            return {k: v for k, v in doc.items() if k in keep}
+        return {k: v for k, v in doc.items() if k != "note"}
 
 
 @dataclass(frozen=True)
@@ -246,30 +241,20 @@ class SobolResult:
     bootstrap: int
     outputs: dict[str, SobolOutput]
     caveats: tuple[str, ...] = ()
-    samples: Any = field(default=None, repr=False, compare=False)
-    run: dict[str, Any] = field(default_factory=dict)
+    samples: Any = field(default=None, repr=False, compare=False, metadata={"json": False})
+    run: dict[str, Any] = field(default_factory=dict, metadata={"json_flatten": True})
 
     method = "sobol"
 
     def to_json(self) -> dict[str, Any]:
-        return {
-            "method": self.method,
-            "estimators": "Jansen (S1, ST); Saltelli 2010 first order beside it (S1_saltelli)",
-            "sampling": "Saltelli, A and B from one scrambled Sobol sequence of dimension 2d",
-            "n_base": self.n_base,
-            "evaluations": self.evaluations,
-            "evaluations_total": self.evaluations_total,
-            "inputs": self.inputs,
-            "base_rows_used": self.base_rows_used,
-            "base_rows_dropped_failed": self.base_rows_dropped_failed,
-            "base_rows_with_invalid_samples": self.base_rows_with_invalid_samples,
-            "seed": self.seed,
-            "confidence": self.confidence,
-            "bootstrap": self.bootstrap,
-            "outputs": {k: v.to_json() for k, v in self.outputs.items()},
-            "caveats": list(self.caveats),
-            **self.run,
-        }
+        return to_document(
+            self,
+            first={
+                "method": self.method,
+                "estimators": "Jansen (S1, ST); Saltelli 2010 first order beside it (S1_saltelli)",
+                "sampling": "Saltelli, A and B from one scrambled Sobol sequence of dimension 2d",
+            },
+        )
 
 
 def _fill_strength_rows(spec: Spec, df, x, need, strength_block):

@@ -4,12 +4,13 @@ errors, binomial intervals, rank correlations, and the typed summary of a run.""
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import diffrax as dfx
 import numpy as np
 
+from .._misc import to_document
 from .._response import SLOPE_LIMIT, STRAIN_LIMIT
 from .._units import display_unit, si_label
 from .spec import DEFAULT_QUANTILES, OUTPUTS, Spec
@@ -173,19 +174,10 @@ class OutputSummary:
     censored: int = 0
 
     def to_json(self) -> dict[str, Any]:
-        out: dict[str, Any] = {
-            "description": self.description,
-            "unit_si": self.unit_si,
-            "unit": self.unit,
-            "si_to_unit": self.si_to_unit,
-            "stats_si": self.stats_si,
-            "stats": self.stats,
-        }
-        if self.non_finite_among_ok:
-            out["non_finite_among_ok"] = self.non_finite_among_ok
-        out["censored"] = self.censored
-        out["valid_only"] = self.valid_only
-        return out
+        doc = to_document(self)
+        if not self.non_finite_among_ok:  # listed only when there are any
+            doc.pop("non_finite_among_ok")
+        return doc
 
 
 @dataclass(frozen=True)
@@ -210,8 +202,8 @@ class Exceedance:
     valid_only: dict[str, Any]
     method: str = "Wilson score interval"
     censored: int = 0
-    lower: dict[str, Any] | None = None
-    upper: dict[str, Any] | None = None
+    lower: dict[str, Any] | None = field(default=None, metadata={"json": "lower_bound"})
+    upper: dict[str, Any] | None = field(default=None, metadata={"json": "upper_bound"})
 
     @property
     def headline(self) -> str:
@@ -231,22 +223,8 @@ class Exceedance:
         )
 
     def to_json(self) -> dict[str, Any]:
-        return {
-            "headline": self.headline,
-            "reported": "lower bound" if self.censored else "estimate",
-            "censored": self.censored,
-            "lower_bound": self.lower,
-            "upper_bound": self.upper,
-            "criterion": self.criterion,
-            "strength": self.strength,
-            "k": self.k,
-            "n": self.n,
-            "probability": self.probability,
-            "ci": list(self.ci),
-            "confidence": self.confidence,
-            "method": self.method,
-            "valid_only": self.valid_only,
-        }
+        reported = "lower bound" if self.censored else "estimate"
+        return to_document(self, first={"headline": self.headline, "reported": reported})
 
 
 @dataclass(frozen=True)
@@ -258,7 +236,7 @@ class McSummary:
 
     spinejax_version: str
     spec: dict[str, str]
-    meta: dict[str, Any]
+    meta: dict[str, Any] = field(metadata={"json_flatten": True})
     units: str
     inputs: dict[str, dict[str, Any]]
     fixed_properties_si: dict[str, float]
@@ -275,21 +253,7 @@ class McSummary:
         return self.spec["title"]
 
     def to_json(self) -> dict[str, Any]:
-        return {
-            "spinejax_version": self.spinejax_version,
-            "spec": self.spec,
-            **self.meta,
-            "units": self.units,
-            "inputs": self.inputs,
-            "fixed_properties_si": self.fixed_properties_si,
-            "pulse": self.pulse,
-            "gz": self.gz,
-            "model": self.model,
-            "counts": self.counts,
-            "outputs": {k: v.to_json() for k, v in self.outputs.items()},
-            "exceedance": None if self.exceedance is None else self.exceedance.to_json(),
-            "rank_correlations": self.rank_correlations,
-        }
+        return to_document(self)
 
 
 def _counts(spec: Spec, df, conf: float) -> dict[str, Any]:
