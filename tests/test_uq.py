@@ -385,6 +385,13 @@ def test_resume_after_a_kill_gives_the_uninterrupted_result(spec_d, tmp_path):
     assert man["schema_version"] == SCHEMA_VERSION
     assert sorted(man["chunks"]) == ["0"] and not man["complete"]
     assert not (tmp_path / "cut" / "summary.json").exists()
+    # resumed with another [model] setting (here --stepping's): refused, naming it
+    other = spec.replace_model(stepping="shared")
+    with pytest.raises(
+        OutputError,
+        match=r"other \[model\] settings \(stepping the default, now 'shared'",
+    ):
+        run_mc(other, n, tmp_path / "cut", seed=5, chunk=CHUNK, progress=False, resume=True)
     # a second kill, then a chunk file lost (e.g. a kill between write and manifest update)
     run_mc(
         spec, n, tmp_path / "cut", seed=5, chunk=CHUNK, progress=False, resume=True, stop_after=1

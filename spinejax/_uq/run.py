@@ -120,7 +120,14 @@ def _sweep_leftovers(out_dir: Path) -> None:
                         p.unlink(missing_ok=True)
 
 
-def _prepare_out(out_dir: Path, resume: bool, expect: dict[str, Any]) -> tuple[dict, list[Path]]:
+def _setting(model: dict[str, Any], key: str) -> str:
+    # summary.json lists some settings only when set (so old specs keep their digest)
+    return repr(model[key]) if key in model else "the default"
+
+
+def _prepare_out(
+    out_dir: Path, resume: bool, expect: dict[str, Any], model: dict[str, Any]
+) -> tuple[dict, list[Path]]:
     """Open (or create) the run folder. Returns the manifest (the existing run's when it has
     finished chunks and ``resume``, else a fresh one) and the paths made for this run,
     registered as partial until the first chunk is listed (an interrupt before then leaves
@@ -151,6 +158,18 @@ def _prepare_out(out_dir: Path, resume: bool, expect: dict[str, Any]) -> tuple[d
                 "pass resume=True to continue it (the command line's --resume), or choose "
                 "a new folder"
             )
+        before = (man.get("spec") or {}).get("model")  # the run's [model], as listed
+        if man.get("spec_sha256") != expect["spec_sha256"] and isinstance(before, dict):
+            changed = [k for k in sorted(set(before) | set(model)) if before.get(k) != model.get(k)]
+            if changed:
+                shown = "; ".join(
+                    f"{k} {_setting(before, k)}, now {_setting(model, k)}" for k in changed
+                )
+                raise OutputError(
+                    f"--resume: {str(out_dir)!r} was started with other [model] settings "
+                    f"({shown}; set by the spec's [model], --accuracy or --stepping); rerun "
+                    "with the same settings or choose a new folder"
+                )
         for key, value in expect.items():
             if man.get(key) != value:
                 what = {
@@ -314,7 +333,7 @@ def run_mc(
     done: set[int] = set()
     if lead:
         with commit():  # the folder made and the note that says what it holds, together
-            man, provisional = _prepare_out(out_dir, resume, expect)
+            man, provisional = _prepare_out(out_dir, resume, expect, spec.model.as_dict())
             done = _done_chunks(out_dir, man, n_chunks)
             set_interrupt_note(_kept_note(out_dir, len(done), n_chunks))
     try:  # until a chunk is listed, an exception removes what this call made
