@@ -132,7 +132,7 @@ def test_run_mc_into_a_used_folder_speaks_python(tmp_path):
     )
     (out / "chunks" / "chunk_0.npz").write_bytes(b"")
     with pytest.raises(sj.OutputError, match=r"pass resume=True to continue it"):
-        _prepare_out(out, False, {})
+        _prepare_out(out, False, {}, {})
 
 
 #: The refusal's first part, the same in Python, TOML and on the command line.
