@@ -112,7 +112,8 @@ def _solve_packed_jit(props, pulse, opts, pulse_axis, pack=None):
 
 
 #: How ``simulate_batch`` steps a batch: 'per-sample' (each sample its own adaptive solve,
-#: vmapped or in chunks) or 'shared' (the batch as one system, ``_packed``).
+#: vmapped or in chunks) or 'shared' (the batch, or each pack of ``chunk``, as one system,
+#: ``_packed``).
 STEPPINGS = ("auto", "per-sample", "shared")
 
 
@@ -303,11 +304,15 @@ def simulate_batch(
     products over the batch; see ``_packed``), or 'auto' (default: ``default_stepping``).
     With 'shared', an integer ``chunk`` is the size of the packs solved as one system each
     (in turn, under ``lax.map``; the last pack padded by repeating the last sample), and
-    'auto' or None the whole batch as one. A sample's steps then depend on its pack-mates,
-    so its result moves within the tolerance with the packing.
+    'auto' or None the whole batch as one ('auto' stepping that picks shared: the whole
+    batch). A sample's steps then depend on its pack-mates, so its result moves within the
+    tolerance with the packing, and a pack shares one step count and one ``result``: a
+    pack that reaches ``max_steps`` fails as a whole (a non-finite sample is frozen and
+    fails alone).
 
     Never raises for a failed sample: each sample's ``ok`` (shape (B,)) and ``result`` say
-    whether it succeeded; a failed or non-finite sample does not touch the others. Channels
+    whether it succeeded; a failed or non-finite sample does not touch the others (with
+    shared stepping, see above: the step limit is the pack's). Channels
     have shape (B, T). ``options`` and ``**changes`` as for ``simulate``."""
     _check_arguments(props, pulse, batch=True)
     shapes = {k: jnp.shape(getattr(props, k)) for k in PROPERTY_FIELDS}
@@ -329,7 +334,9 @@ def simulate_batch(
     opts = _options(options, changes)
     prepared = _prepare(props, opts)
     (n,) = batched.pop()
-    pack = None if chunk == "auto" else batch_chunk(n, chunk)  # shared stepping's packs
+    # packs only where shared stepping is asked for with an integer chunk ('auto' stepping
+    # that picks shared keeps the whole batch as one system, whatever the chunk)
+    pack = batch_chunk(n, chunk) if stepping == "shared" and chunk != "auto" else None
     chunk = batch_chunk(n, chunk)  # validated whichever stepping is used
     if opts.kinematics == "exact":  # the packed system is the modal one
         if stepping == "shared":

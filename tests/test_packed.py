@@ -62,10 +62,14 @@ def test_a_non_finite_sample_does_not_touch_the_others(paper):
     pulses = sj.Constant(amplitude=jnp.array([20.0, jnp.nan, 15.0]) * sj.G0)
     got = sj.simulate_batch(batch, pulses, pulse_axis=0, options=OPTS, stepping="shared")
     ref = sj.simulate_batch(batch, pulses, pulse_axis=0, options=OPTS, stepping="per-sample")
-    assert np.asarray(got.ok).tolist() == [True, False, True]
-    for i in (0, 2):
-        a, b = np.asarray(got.max_stress[i]), np.asarray(ref.max_stress[i])
-        assert np.max(np.abs(a - b)) < 2e-5 * np.max(np.abs(b))
+    # and in packs of 2 (the pulses cut into packs with the properties; the second pack
+    # is sample 3 and its copy): the NaN sample fails inside its pack, alone
+    packs = sj.simulate_batch(batch, pulses, pulse_axis=0, options=OPTS, stepping="shared", chunk=2)
+    for g in (got, packs):
+        assert np.asarray(g.ok).tolist() == [True, False, True]
+        for i in (0, 2):
+            a, b = np.asarray(g.max_stress[i]), np.asarray(ref.max_stress[i])
+            assert np.max(np.abs(a - b)) < 2e-5 * np.max(np.abs(b))
 
 
 @pytest.mark.parametrize("varying", [("E", "Y0"), ("E", "lam_bar", "Y0")])

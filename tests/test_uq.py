@@ -389,7 +389,7 @@ def test_resume_after_a_kill_gives_the_uninterrupted_result(spec_d, tmp_path):
     other = spec.replace_model(stepping="shared")
     with pytest.raises(
         OutputError,
-        match=r"other \[model\] settings \(stepping the default, now 'shared'",
+        match=r"other \[model\] settings \(stepping: was unset \(the default\), now 'shared'",
     ):
         run_mc(other, n, tmp_path / "cut", seed=5, chunk=CHUNK, progress=False, resume=True)
     # a second kill, then a chunk file lost (e.g. a kill between write and manifest update)
@@ -678,6 +678,8 @@ def test_shared_stepping_meets_the_tolerance_and_is_named(uq_small):
         parse_spec(text.replace("[model]\n", '[model]\nstepping = "packed"\n'), "s")
     with pytest.raises(SpecError, match=r"model\.stepping: got 'x'"):
         spec.replace_model(stepping="x")
+    with pytest.raises(SpecError, match=r"model\.stepping: got 'shared' with kinematics='exact'"):
+        shared.replace_model(kinematics="exact", accuracy=None, n_segments=8)
 
 
 def test_stepping_on_the_command_line(tmp_path, uq_small):

@@ -113,8 +113,10 @@ def add_spec_arguments(p) -> None:
         default=None,
         help="how each device steps its samples (default: the spec's [model] stepping, else "
         "per-sample): per-sample (each its own adaptive steps; results independent of chunk "
-        "and device count) or shared (packs of samples as one system: faster on a CPU, each "
-        "sample within the tolerance, its last digits depending on its pack-mates)",
+        "and device count) or shared (packs of up to 128 samples as one system: faster on a "
+        "CPU, each sample within the tolerance, its last digits depending on its pack-mates; "
+        "a pack reaching the step limit fails as a whole). Sensitivity's local method solves "
+        "one column and ignores it",
     )
     add_switches(p, {"--quiet": "no progress bar", "--no-figures": "skip the figures"})
     g = p.add_argument_group("multi-host (jax.distributed)")

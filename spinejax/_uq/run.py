@@ -122,7 +122,7 @@ def _sweep_leftovers(out_dir: Path) -> None:
 
 def _setting(model: dict[str, Any], key: str) -> str:
     # summary.json lists some settings only when set (so old specs keep their digest)
-    return repr(model[key]) if key in model else "the default"
+    return repr(model[key]) if key in model else "unset (the default)"
 
 
 def _prepare_out(
@@ -163,7 +163,7 @@ def _prepare_out(
             changed = [k for k in sorted(set(before) | set(model)) if before.get(k) != model.get(k)]
             if changed:
                 shown = "; ".join(
-                    f"{k} {_setting(before, k)}, now {_setting(model, k)}" for k in changed
+                    f"{k}: was {_setting(before, k)}, now {_setting(model, k)}" for k in changed
                 )
                 raise OutputError(
                     f"--resume: {str(out_dir)!r} was started with other [model] settings "

@@ -79,10 +79,11 @@ DEFAULT_FAILURE_OUTPUT = "peak_max_stress"
 PEAK_WINDOWS = ("full", "valid")
 DTYPES = ("float64", "float32")
 #: How the engine steps a device's samples: 'per-sample' (each its own adaptive step
-#: sequence: a sample's result depends on nothing else in the run) or 'shared' (packs of
-#: ``engine.SHARED_PACK`` samples as one system under one step-size controller: faster,
+#: sequence: a sample's result depends on nothing else in the run) or 'shared' (packs of up
+#: to ``engine.SHARED_PACK`` samples as one system under one step-size controller: faster,
 #: and each sample still meets the tolerance, but its steps, so its last digits, depend on
-#: its pack-mates, i.e. on the chunk and the device count).
+#: its pack-mates, i.e. on the chunk and the device count, and a pack that reaches
+#: ``max_steps`` fails as a whole).
 MC_STEPPINGS = ("per-sample", "shared")
 #: The Monte Carlo settings beside the solve options, and the values each may take.
 CHOICES = {"peak_window": PEAK_WINDOWS, "dtype": DTYPES, "stepping": MC_STEPPINGS}
@@ -135,6 +136,11 @@ class McSettings:
                 raise OptionError(
                     f"{name}: got {getattr(self, name)!r}, expected one of {list(choices)}"
                 )
+        if self.stepping == "shared" and self.options.kinematics == "exact":
+            raise OptionError(
+                "stepping: got 'shared' with kinematics='exact', expected 'per-sample' (the "
+                "batch-as-one-system path is the modal model's)"
+            )
 
     @property
     def t_end(self) -> float:
