@@ -53,9 +53,10 @@ _solve_jit = _solve_program.jit
 
 
 @eqx.filter_jit
-def _solve_batch_jit(props, pulse, opts, pulse_axis, chunk):
+def _solve_batch_jit(props, pulse, opts, pulse_axis, chunk, reduce=None):
     def one(p, pu):
-        return _solve_core(p, pu, opts)
+        resp = _solve_core(p, pu, opts)
+        return resp if reduce is None else reduce(resp)
 
     if chunk is None:  # batched fields have one axis, shared ones none
         props_axes = jax.tree_util.tree_map(lambda v: 0 if jnp.ndim(v) == 1 else None, props)
@@ -83,12 +84,18 @@ def _solve_one_pack(props, pulse, opts, pulse_axis):
 
 
 @eqx.filter_jit
-def _solve_packed_jit(props, pulse, opts, pulse_axis, pack=None):
+def _solve_packed_jit(props, pulse, opts, pulse_axis, pack=None, reduce=None):
     """The batch as one system (``pack`` None), or ``lax.map`` over packs of ``pack``
     samples, each one system: the batch is padded to a multiple of ``pack`` by repeating
-    its last sample, and the padding cut off the outputs."""
+    its last sample, and the padding cut off the outputs. ``reduce``: applied to each
+    sample's ``Response`` inside the pack (as ``batch_solve``'s)."""
+
+    def solve(p, pu):
+        resp = _solve_one_pack(p, pu, opts, pulse_axis)
+        return resp if reduce is None else jax.vmap(reduce)(resp)
+
     if pack is None:
-        return _solve_one_pack(props, pulse, opts, pulse_axis)
+        return solve(props, pulse)
     dyn, shared = eqx.partition(props, lambda v: jnp.ndim(v) == 1)
     n = jnp.shape(jax.tree_util.tree_leaves(dyn)[0])[0]
     m = -(-n // pack) * pack
@@ -103,9 +110,7 @@ def _solve_packed_jit(props, pulse, opts, pulse_axis, pack=None):
 
     def body(x):
         d, pu = x
-        return _solve_one_pack(
-            eqx.combine(d, shared), pulse if pu is None else pu, opts, pulse_axis
-        )
+        return solve(eqx.combine(d, shared), pulse if pu is None else pu)
 
     out = jax.lax.map(body, xs)
     return jax.tree_util.tree_map(lambda v: v.reshape((m,) + v.shape[2:])[:n], out)
@@ -331,9 +336,34 @@ def simulate_batch(
         )
     if stepping not in STEPPINGS:
         raise OptionError(f"stepping: got {stepping!r}, expected one of {list(STEPPINGS)}")
-    opts = _options(options, changes)
-    prepared = _prepare(props, opts)
     (n,) = batched.pop()
+    return batch_solve(
+        props,
+        pulse,
+        _options(options, changes),
+        n,
+        pulse_axis=pulse_axis,
+        chunk=chunk,
+        stepping=stepping,
+    )
+
+
+def batch_solve(
+    props: Properties,
+    pulse: Pulse,
+    opts: SolveOptions,
+    n: int,
+    *,
+    pulse_axis: int | None,
+    chunk: int | str | None,
+    stepping: str,
+    reduce=None,
+):
+    """``simulate_batch`` after its argument checks (``n`` samples), with ``reduce``: a
+    function of one sample's ``Response`` (traceable; its outputs are returned, batched,
+    in the Response's place), applied inside the loop over samples or packs, so a batch
+    never holds every sample's time histories at once (the Monte Carlo engine's peaks)."""
+    prepared = _prepare(props, opts)
     # packs only where shared stepping is asked for with an integer chunk ('auto' stepping
     # that picks shared keeps the whole batch as one system, whatever the chunk)
     pack = batch_chunk(n, chunk) if stepping == "shared" and chunk != "auto" else None
@@ -346,8 +376,8 @@ def simulate_batch(
             )
         stepping = "per-sample"
     if (default_stepping(props) if stepping == "auto" else stepping) == "shared":
-        return _solve_packed_jit(props, pulse, prepared, pulse_axis, pack)
-    return _solve_batch_jit(props, pulse, prepared, pulse_axis=pulse_axis, chunk=chunk)
+        return _solve_packed_jit(props, pulse, prepared, pulse_axis, pack, reduce)
+    return _solve_batch_jit(props, pulse, prepared, pulse_axis, chunk, reduce)
 
 
 def _check_arguments(props: Any, pulse: Any, *, batch: bool) -> None:

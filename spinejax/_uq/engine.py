@@ -19,7 +19,7 @@ from .._dri import dri
 from .._forcing import Pulse
 from .._properties import Properties
 from .._response import STRAIN_LIMIT, Response
-from .._solve import serial_is_faster, simulate_batch
+from .._solve import batch_solve, serial_is_faster
 from .pulses import scaled_pulse
 from .spec import FIELDS, OUTPUTS, McSettings, Spec
 
@@ -126,23 +126,25 @@ SHARED_PACK = 128
 
 def _local_batch(settings: McSettings, P, F, pulse, *, serial: bool):
     """One device's samples: property matrix (b, F), forcing (b, 2) -> ``peak_outputs``
-    of each, arrays (b,). The solve is ``simulate_batch``'s (its per-sample or shared
-    stepping; one at a time on a CPU, vmapped on an accelerator: ``serial_is_faster``)."""
+    of each, arrays (b,). The solve is ``simulate_batch``'s (``batch_solve``: its
+    per-sample or shared stepping; one at a time on a CPU, vmapped on an accelerator:
+    ``serial_is_faster``), each sample's Response reduced to its peaks inside the loop."""
     props = Properties(**{f: P[:, i] for i, f in enumerate(FIELDS)})
     pulses = jax.vmap(lambda f: scaled_pulse(pulse, f[0], f[1]))(F)
     if settings.stepping == "shared":
         chunk = SHARED_PACK
     else:
         chunk = 1 if serial else None
-    resp = simulate_batch(
+    return batch_solve(
         props,
         pulses,
-        options=settings.options,
+        settings.options,
+        P.shape[0],
         pulse_axis=0,
         chunk=chunk,
         stepping=settings.stepping,
+        reduce=functools.partial(peak_outputs, window=settings.peak_window),
     )
-    return jax.vmap(lambda r: peak_outputs(r, settings.peak_window))(resp)
 
 
 @functools.lru_cache(maxsize=32)
