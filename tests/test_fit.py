@@ -114,9 +114,9 @@ REPLICATE_SIGMA = {
 }
 
 
-@pytest.mark.verification  # 12 fits through the drop campaign's solves
+@pytest.mark.verification  # 8 fits through the drop campaign's solves
 def test_the_verdict_does_not_depend_on_the_number_of_starts(drop):
-    # Noise replicates of a drop test (draws 3, 12 and 17 of default_rng(7)), fitted from
+    # Noise replicates of a drop test (draws 12 and 17 of default_rng(7)), fitted from
     # the campaign's starts with 1 and 2 starts. Every fit must be converged, consistent (p
     # 0.2 .. 0.9), with the same verdicts, no channel called "not reproduced", and the same
     # estimates to 1e-3 standard errors whatever the number of starts. Before (convergence
@@ -124,7 +124,9 @@ def test_the_verdict_does_not_depend_on_the_number_of_starts(drop):
     # 1 and 2 starts (chi2 equal to 1e-8) but was converged with one and not with the other,
     # every parameter then undetermined: under this suite's settings draws 12 and 17 with 2
     # starts (12 also warning that two channels were "not reproduced"), under the command
-    # line's draw 3 with 2 starts (40 draws each: 2 and 1 flips). The column leaves the
+    # line's draw 3 with 2 starts (40 draws each: 2 and 1 flips). The test runs at this
+    # suite's settings, so it fits the two draws that flipped under them (draw 3, the
+    # command line's case, passed here before the fix too). The column leaves the
     # moderate-rotation theory from ~34 ms on (warned); the FD data solve the same
     # equations, so the fits stay consistent.
     prob, _, _ = drop
@@ -132,7 +134,7 @@ def test_the_verdict_does_not_depend_on_the_number_of_starts(drop):
     base = prob.replace(series=(clean,))
     d0, s = base.data_vector()
     noise = np.random.default_rng(7).standard_normal((40, d0.size)) * s
-    for draw in (3, 12, 17):
+    for draw in (12, 17):
         p = base.with_data(d0 + noise[draw])
         one, two = (fit(p, multistart=m, profile=False) for m in (1, 2))
         assert one.converged and two.converged, (draw, one.convergence, two.convergence)
