@@ -55,7 +55,7 @@ from jaxtyping import Array, Float
 from ._options import SolveOptions
 from ._outputs import build_response
 from ._response import Response
-from ._tangent import integrate_options
+from ._tangent import integrate
 
 #: Gauss-Legendre points of the bow's arc-length integral (analytic integrand: far below
 #: round-off for any bow a column can have, b = pi Y0 / L < 1).
@@ -204,9 +204,7 @@ def solve_exact(props, pulse, opts: SolveOptions) -> Response:
     tunit, aunit = props.time_unit, props.accel_unit
     z0 = jnp.zeros(2 * (2 * n_segments - 1) + 3, dtype)
     args = (ch, pulse, tunit, aunit)
-    ys, result, num_steps = integrate_options(
-        vector_field, args, z0, opts, pulse=pulse, tunit=tunit
-    )
+    ys, result, num_steps = integrate(vector_field, args, z0, opts, pulse=pulse, tunit=tunit)
     ts = opts.save_times()  # the array _prepare made
     ts_nd = ts.astype(dtype) / tunit
     obs = jax.vmap(lambda t, z: _observe(ch, pulse, tunit, aunit, t, z))(ts_nd, ys)

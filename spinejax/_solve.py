@@ -30,7 +30,7 @@ from ._response import CHANNELS as CHANNELS
 from ._response import SLOPE_LIMIT as SLOPE_LIMIT
 from ._response import STRAIN_LIMIT as STRAIN_LIMIT
 from ._response import Response
-from ._tangent import integrate_options
+from ._tangent import integrate
 
 
 def _solve_core(props, pulse, opts: SolveOptions):
@@ -41,7 +41,7 @@ def _solve_core(props, pulse, opts: SolveOptions):
     modal = assemble(props, opts.config, opts.initial_shape)
     tunit = props.time_unit
     args = (modal, pulse, tunit, props.accel_unit)
-    ys, result, num_steps = integrate_options(
+    ys, result, num_steps = integrate(
         vector_field, args, initial_state(modal), opts, pulse=pulse, tunit=tunit
     )
     return outputs(props, modal, pulse, ys, result, num_steps, opts)

@@ -97,54 +97,25 @@ def _diffeqsolve(
     return sol.ys, sol.result, sol.stats["num_steps"]
 
 
-def integrate_options(field: Callable, args: Any, y0: jax.Array, opts: Any, *, pulse, tunit):
-    """``integrate`` under a solve's options (``_solve._prepare``'s copy of a
-    ``SolveOptions``: its save times, tolerances, solver, step limit and adjoint), the one
-    prelude of the modal and the exact-kinematics solves: (ys (T, n), result, steps)."""
-    ts_nd = opts.save_times().astype(y0.dtype) / tunit
-    return integrate(
-        field,
-        args,
-        y0,
-        ts_nd,
-        opts.rtol,
-        opts.atol,
-        pulse=pulse,
-        tunit=tunit,
-        solver=opts.diffrax_solver,
-        max_steps=opts.max_steps,
-        adjoint=opts.diffrax_adjoint,
-    )
-
-
-def integrate(
-    field: Callable,
-    args: Any,
-    y0: jax.Array,
-    ts_nd: jax.Array,
-    rtol,
-    atol,
-    *,
-    pulse,
-    tunit,
-    solver: dfx.AbstractSolver,
-    max_steps: int,
-    adjoint: dfx.AbstractAdjoint,
-    dt0=None,
-):
+def integrate(field: Callable, args: Any, y0: jax.Array, opts: Any, *, pulse, tunit):
     """Solve y' = field(t, y, args) in non-dimensional time (t [s] / ``tunit``) from ``y0``
-    and save at ``ts_nd``: (ys (T, n), diffrax result, step count). The steps are clipped
-    at the ``pulse``'s jump times. With a ``ForwardSensitivity`` adjoint (and a pulse with
-    no jump after t = 0), the jvp of the saved states is the sensitivity equations' (module
-    docstring); otherwise it is diffrax's own through ``adjoint``."""
+    and save at the save times of ``opts`` (``_solve._prepare``'s copy of a
+    ``SolveOptions``: its save times, tolerances, solver, step limit and adjoint; the one
+    prelude of the modal and the exact-kinematics solves): (ys (T, n), diffrax result,
+    step count). The steps are clipped at the ``pulse``'s jump times. With a
+    ``ForwardSensitivity`` adjoint (and a pulse with no jump after t = 0), the jvp of the
+    saved states is the sensitivity equations' (module docstring); otherwise it is
+    diffrax's own through ``adjoint``."""
+    ts_nd = opts.save_times().astype(y0.dtype) / tunit
+    rtol, atol, adjoint = opts.rtol, opts.atol, opts.diffrax_adjoint
     jumps = pulse.jump_times()
     dtype = ts_nd.dtype
     jump_ts = jnp.stack([jnp.asarray(j, dtype) for j in jumps]) / tunit if jumps else None
     sensitivity_ok = not pulse.jumps_after_start()
-    opts = dict(solver=solver, max_steps=max_steps, dt0=dt0)
+    loop = dict(solver=opts.diffrax_solver, max_steps=opts.max_steps, dt0=None)
     if not (isinstance(adjoint, ForwardSensitivity) and sensitivity_ok):
         return _diffeqsolve(
-            field, args, y0, ts_nd, jump_ts, rtol, atol, optx.rms_norm, adjoint=adjoint, **opts
+            field, args, y0, ts_nd, jump_ts, rtol, atol, optx.rms_norm, adjoint=adjoint, **loop
         )
     plain = dfx.ForwardMode()  # the inner loops are never differentiated: the cheapest loop
     flat, treedef = jax.tree_util.tree_flatten(dfx.RESULTS.successful)
@@ -153,7 +124,7 @@ def integrate(
     @jax.custom_jvp
     def states(args, y0, ts_nd, jump_ts, rtol, atol):
         ys, result, steps = _diffeqsolve(
-            field, args, y0, ts_nd, jump_ts, rtol, atol, optx.rms_norm, adjoint=plain, **opts
+            field, args, y0, ts_nd, jump_ts, rtol, atol, optx.rms_norm, adjoint=plain, **loop
         )
         return ys, jax.tree_util.tree_leaves(result)[0], steps
 
@@ -179,7 +150,7 @@ def integrate(
             atol,
             lambda e: optx.rms_norm(e[0]),  # control the state; the tangent rides along
             adjoint=plain,
-            **opts,
+            **loop,
         )
         ys, ss = both  # pyright: ignore[reportGeneralTypeIssues]  (saved: SaveAt(ts=...))
         if not _is_zero(dts):  # the nondimensional save times move with the time unit
