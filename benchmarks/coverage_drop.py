@@ -76,7 +76,7 @@ def case_problem(problem: sj.Problem, case: str) -> tuple[sj.Problem, np.ndarray
 
 
 def summary(study: sj.CoverageStudy) -> dict:
-    """What the README quotes from one multistart setting."""
+    """What docs/identification.md quotes from one multistart setting."""
     fits = study.draws
     return dict(
         n_draws=study.n_draws,

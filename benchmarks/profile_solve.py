@@ -1,4 +1,4 @@
-"""Where the time of a solve goes (the profile behind the README's "what bounds it").
+"""Where the time of a solve goes (the profile behind docs/performance.md's "what bounds it").
 
     python benchmarks/profile_solve.py [--trace] [--out benchmarks/results]
 

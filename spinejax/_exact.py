@@ -2,7 +2,7 @@
 
 The moderate-rotation model (``_model``) expands the kinematics in the slope; past 0.5 rad
 its base force is off by up to 35 % and its fibre stresses by up to 24 % of peak on the
-paper's 20 G case (README, *How far the moderate-rotation theory holds*, measured against
+paper's 20 G case (docs/model.md, *How far the moderate-rotation theory holds*, measured against
 the numpy reference ``tests/reference_elastica.py``). This module is the same
 geometrically exact rod as that reference, written in JAX so that it is an option of every
 job (``simulate``, batches, fits, Monte Carlo, the CLI): slower, differentiable, and

@@ -123,7 +123,7 @@ class SolveOptions(eqx.Module):
             stretch, on ``n_segments`` straight segments; the paper's elastic pinned column on
             a rigid seat with the half-sine bow, without modal damping or the other
             refinements; 5-50x slower; ``docs/refinements.md``, *Exact kinematics*). Past
-            0.5 rad the moderate-rotation base force is off by up to 35 % (README).
+            0.5 rad the moderate-rotation base force is off by up to 35 % (docs/model.md).
         n_segments: segments of the exact chain (even, 4 to ``MAX_SEGMENTS``; default 128:
             within 6e-3 of peak of 256 on the paper's 20 G case; the step count grows like
             its square).

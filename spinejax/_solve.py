@@ -153,7 +153,7 @@ def default_stepping(props: Properties | None = None, devices=None) -> str:
     on CPUs for a batch of at least ``MIN_SHARED_BATCH`` samples in which none of
     ``AXIAL_MATRIX_PROPERTIES`` is batched (every quadrature matrix is then one matrix for
     the batch); 'per-sample' otherwise, and on accelerators (not measured there yet).
-    Measured on a 2-core CPU (``benchmarks/stepping.py``, README *Performance*): with
+    Measured on a 2-core CPU (``benchmarks/stepping.py``, docs/performance.md): with
     lam_bar, L, r shared, shared stepping is 1.5-2.0x per-sample at batch 16 to 1,000 and
     0.8x at batch 1; with lam_bar varying it is 1.15x at 100 but 0.7x at 1,000 (the
     per-sample axial matrices stream from memory at every stage)."""
@@ -235,7 +235,7 @@ def simulate(
 ) -> Response:
     """Solve the curved-column response to a base acceleration pulse.
 
-    The paper's equations (1)-(4) (see the README's *The model*) in modal form, integrated
+    The paper's equations (1)-(4) (docs/model.md) in modal form, integrated
     by diffrax. Args:
         props: ``Properties`` (SI). Scalars; for batches use ``simulate_batch``.
         pulse: base acceleration a(t) [m/s^2] (``constant``, ``half_sine``, ``trapezoid``,

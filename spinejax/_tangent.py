@@ -12,7 +12,7 @@ bending matrix, are symbolic zeros and cost nothing). Under ``jax.jacfwd`` the k
 directions become k columns of one tangent state, while the state and the step-size control
 are computed once.
 
-What it buys, measured (README, Performance): accuracy, not speed. Its Jacobians agree with
+What it buys, measured (docs/performance.md): accuracy, not speed. Its Jacobians agree with
 central differences 5-10x more closely than ``ForwardMode``'s, whose derivative of the
 adaptive step choice is noise of the order of rtol; but a 3-column Jacobian costs about what
 ``ForwardMode``'s does (11.2x against 11.0x a solve at 32 / 32 modes), because the tangent

@@ -178,6 +178,21 @@ def test_notebooks_and_docs_use_public_names_only():
     assert not offenders, "private spinejax names in notebooks/docs:\n" + "\n".join(offenders)
 
 
+def test_links_between_the_docs_resolve():
+    # README, docs/ and the folders' READMEs link each other by relative path (the README
+    # is one screen that links into docs/): every such link names a file that exists
+    link = re.compile(r"\]\(([^)\s]+)\)")
+    files = _user_facing_files() + [ROOT / "CHANGELOG.md"]
+    broken = []
+    for path in files:
+        for target in link.findall(path.read_text()):
+            if target.startswith(("http://", "https://", "#", "mailto:")):
+                continue
+            if not (path.parent / target.split("#")[0]).exists():
+                broken.append(f"{_rel(path)}: {target}")
+    assert not broken, "links to files that do not exist:\n" + "\n".join(broken)
+
+
 # ---- layout rules -----------------------------------------------------------------------
 
 

@@ -116,7 +116,7 @@ def peak_outputs(resp: Response, window: str) -> dict[str, Any]:
 
 #: The most samples a device solves as one system at a time under ``stepping = "shared"``
 #: (``McSettings``; fewer where its share of the chunk is smaller). Measured on this
-#: project's 2-core CPU (uq/paper_20g.toml, 41 saves, 2 devices; README *Performance*):
+#: project's 2-core CPU (uq/paper_20g.toml, 41 saves, 2 devices; docs/performance.md):
 #: 1.06-1.57x the one-at-a-time engine at accuracy 3e-3 and 1e-3; the whole local batch as
 #: one system (every sample stepping at the worst one's pace) was slower than packs of 128
 #: from ~512 samples a device on. Every property is batched here (the engine does not know
