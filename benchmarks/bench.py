@@ -4,8 +4,8 @@ baseline measured in the same run, on the same machine.
     python benchmarks/bench.py [--quick] [--full-vmap] [--out benchmarks/results]
 
 Batches of 1, 100 and 1,000 samples (--full-vmap adds 10,000); --quick shrinks the
-per-core-device batch (a smoke run). The table in docs/performance.md is from one default run. Writes
-results.json and accuracy_cost.png to --out.
+per-core-device batch (a smoke run). The table in docs/performance.md is from one default
+run. Writes results.json and accuracy_cost.png to --out.
 """
 
 from __future__ import annotations

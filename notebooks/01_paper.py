@@ -61,10 +61,8 @@ for (gz, kind), r in runs.items():
 # ## Figures 2–4
 
 # %%
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
+# (Jupyter shows the figure under the cell; a script without a display draws with Agg)
+import matplotlib.pyplot as plt
 
 fig, ax = plt.subplots(1, 3, figsize=(13, 3.6), constrained_layout=True)
 for gz in (10, 20):

@@ -23,7 +23,10 @@ from pathlib import Path
 from spinejax import fit, format_fit, load_campaign
 
 SMOKE = os.environ.get("SPINEJAX_SMOKE") == "1"
-ROOT = Path(__file__).resolve().parents[1] if "__file__" in globals() else Path("..")
+# the repository: up from this script's folder or, in Jupyter, from the working directory
+# (the notebook's folder, here or in the docs), the first folder that holds fit/ and uq/
+HERE = Path(__file__).resolve().parent if "__file__" in globals() else Path.cwd()
+ROOT = next(p for p in (HERE, *HERE.parents) if (p / "fit").is_dir() and (p / "uq").is_dir())
 
 # %% [markdown]
 # ## The two literature camps, and both together

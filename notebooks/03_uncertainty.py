@@ -53,10 +53,10 @@ from spinejax import (
 )
 
 SMOKE = os.environ.get("SPINEJAX_SMOKE") == "1"
-try:
-    ROOT = Path(__file__).resolve().parents[1]
-except NameError:  # in Jupyter: the notebook's folder is the working directory
-    ROOT = Path.cwd().resolve().parent
+# the repository: up from this script's folder or, in Jupyter, from the working directory
+# (the notebook's folder, here or in the docs), the first folder that holds fit/ and uq/
+HERE = Path(__file__).resolve().parent if "__file__" in globals() else Path.cwd()
+ROOT = next(p for p in (HERE, *HERE.parents) if (p / "fit").is_dir() and (p / "uq").is_dir())
 OUT = Path(os.environ.get("SPINEJAX_NB_OUT") or tempfile.mkdtemp(prefix="spinejax-nb03-"))
 OUT.mkdir(parents=True, exist_ok=True)
 

@@ -121,7 +121,7 @@ def uq_small():
 # file took in a full run on the 2-core VM (both tiers, 2026-12-23, benchmarks/compile_log.py:
 # the tests' own and their subprocesses'); the fast tier keeps the same order.
 _LONGEST_FIRST = (
-    "test_notebooks.py",  # 144 with notebook 04 (measured 2026-12-24)
+    "test_docs.py",  # the notebooks, 144 with notebook 04 (measured 2026-12-24), + the site
     "test_fit.py",  # 147
     "test_posterior.py",  # 125
     "test_model_gradients.py",  # 95

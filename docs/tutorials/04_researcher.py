@@ -1,0 +1,1 @@
+../../notebooks/04_researcher.py
