@@ -70,6 +70,7 @@ nav:
   - Reference:
       - Python API: api.md
       - Command line: cli.md
+      - File formats: formats.md
   - Performance: performance.md
   - Development: development.md
   - Changelog: changelog.md

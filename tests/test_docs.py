@@ -43,7 +43,8 @@ def site(tmp_path_factory):
 
 
 def test_the_site_builds_with_every_page(site):
-    for page in ("guide", "model", "paper_comparison", "refinements", "fit", "data", "changelog"):
+    pages = ("guide", "formats", "model", "paper_comparison", "refinements", "fit", "data")
+    for page in (*pages, "changelog"):
         assert (site / page / "index.html").is_file(), page
     # the README is the home page, its links rewritten to the site's pages
     home = (site / "index.html").read_text()

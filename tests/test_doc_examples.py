@@ -1,0 +1,70 @@
+"""The examples and reference tables of docs/formats.md: each example file on the page is
+written out under its title's name and read by the library, as a user's file would be; the
+generated tables (every property, every [model] key) are what the code makes now."""
+
+import re
+import tomllib
+from importlib.util import module_from_spec, spec_from_file_location
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import spinejax as sj
+
+ROOT = Path(__file__).resolve().parents[1]
+PAGE = ROOT / "docs" / "formats.md"
+BLOCK = re.compile(r'```(toml|csv) title="([^"]+)"\n(.*?)```', re.S)
+
+
+@pytest.fixture(scope="module")
+def files(tmp_path_factory):
+    """The page's example files, written into one folder (they refer to each other)."""
+    out = tmp_path_factory.mktemp("formats")
+    blocks = BLOCK.findall(PAGE.read_text())
+    names = [name for _, name, _ in blocks]
+    assert len(names) == len(set(names)) == 7, names
+    for _, name, text in blocks:
+        (out / name).write_text(text)
+    return out
+
+
+def test_the_generated_tables_are_current():
+    # the hooks file by its path (docs/ is not a package; its name would shadow the stdlib's)
+    spec = spec_from_file_location("docs_site_hooks", ROOT / "docs" / "hooks" / "site.py")
+    assert spec is not None and spec.loader is not None
+    hooks = module_from_spec(spec)
+    spec.loader.exec_module(hooks)
+    assert PAGE.read_text() == hooks.formats_page(), (
+        "docs/formats.md's tables are stale: run python docs/hooks/site.py --write"
+    )
+    for name in sj.PROPERTY_FIELDS:
+        assert f"| `{name}` |" in PAGE.read_text(), name
+
+
+def test_properties_file(files):
+    values = tomllib.loads((files / "subject.toml").read_text())
+    p = sj.Properties.paper_1970(**values)  # what --properties does with the same strings
+    assert np.isclose(float(p.E), 7428 * 6894.757293168361)
+    assert float(p.lam_bar) == 0.4 and float(p.zeta_axial) == 0.05
+
+
+def test_pulse_and_series_files(files):
+    pulse = sj.Tabulated.from_csv(files / "seat.csv")
+    assert np.isclose(pulse.measured_peak_G, 12.0)
+    assert np.isclose(float(pulse.end()), 0.030)
+    series = sj.read_series(
+        files / "drop.csv", {"base_force_lbf": "12 lbf"}, str(files / "seat.csv"), None
+    )
+    assert series.times.shape == (7,) and set(series.channels) == {"base_force"}
+
+
+def test_campaign_spec_and_design_files(files):
+    campaign = sj.load_campaign(files / "campaign.toml")
+    problem = campaign[0]
+    assert [f.name for f in problem.free] == ["E", "lam_bar"]
+    assert len(problem.series) == 1 and len(problem.scalars) == 2
+    spec = sj.load_spec(files / "spec.toml")
+    assert {i.name for i in spec.inputs} >= {"E", "Y0"}
+    design = sj.load_design(files / "design.toml")
+    assert [c.id for c in design.candidates] == ["wave_speed", "base_force_10g"]
