@@ -59,9 +59,28 @@ def script_parser(doc: str) -> argparse.ArgumentParser:
     return ap
 
 
+def commit() -> str | None:
+    """The commit the benchmark ran at (with "+changes" when the tree differs from it), for
+    the tables docs/tables.py writes from the results; None outside a git checkout."""
+    import subprocess
+
+    def git(*args: str) -> str:
+        return subprocess.run(
+            ["git", *args], capture_output=True, text=True, check=True, cwd=Path(__file__).parent
+        ).stdout.strip()
+
+    try:
+        rev = git("rev-parse", "--short", "HEAD")
+        return rev + ("+changes" if git("status", "--porcelain", "--untracked-files=no") else "")
+    except (OSError, subprocess.CalledProcessError):
+        return None
+
+
 def write_results(out, name: str, res: dict) -> None:
+    """``res`` as JSON in ``out/name``, with the commit it ran at (``commit``)."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
+    res = {**res, "commit": res.get("commit", commit())}
     (out / name).write_text(json.dumps(res, indent=2, default=float) + "\n")
     print("wrote", out / name)
 

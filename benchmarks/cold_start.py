@@ -111,8 +111,14 @@ def main() -> None:
                     f"  cold/warm {row['ratio']:.2f}",
                     flush=True,
                 )
+    # the machine and commit beside the rows, for docs/tables.py (bench's helpers import
+    # JAX, which this script otherwise leaves to the commands it times)
+    sys.path.insert(0, str(Path(__file__).parent))
+    from bench import commit, machine
+
+    doc = dict(machine=machine(), commit=commit(), rows=rows)
     Path(a.out).mkdir(parents=True, exist_ok=True)
-    (Path(a.out) / "cold_start.json").write_text(json.dumps(rows, indent=1))
+    (Path(a.out) / "cold_start.json").write_text(json.dumps(doc, indent=1))
 
 
 if __name__ == "__main__":

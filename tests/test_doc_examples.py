@@ -30,16 +30,18 @@ def files(tmp_path_factory):
 
 
 def test_the_generated_tables_are_current():
-    # the hooks file by its path (docs/ is not a package; its name would shadow the stdlib's)
-    spec = spec_from_file_location("docs_site_hooks", ROOT / "docs" / "hooks" / "site.py")
+    # every table docs/tables.py writes (from the code and from the benchmarks' JSON)
+    # equals the committed one
+    spec = spec_from_file_location("docs_tables", ROOT / "docs" / "tables.py")
     assert spec is not None and spec.loader is not None
-    hooks = module_from_spec(spec)
-    spec.loader.exec_module(hooks)
-    assert PAGE.read_text() == hooks.formats_page(), (
-        "docs/formats.md's tables are stale: run python docs/hooks/site.py --write"
-    )
+    tables = module_from_spec(spec)
+    spec.loader.exec_module(tables)
+    assert tables.stale() == [], "stale tables: run python docs/tables.py"
+    text = PAGE.read_text()
     for name in sj.PROPERTY_FIELDS:
-        assert f"| `{name}` |" in PAGE.read_text(), name
+        assert f"| `{name}` |" in text, name
+    for name in tables.TABLES:  # each table is on some page
+        assert any(f"<!-- table:{name}:start" in p.read_text() for p in tables.pages()), name
 
 
 def test_properties_file(files):

@@ -9,9 +9,7 @@ elsewhere in the repository, so that each text has one copy.
   layer it comes from, each rendered from its docstring by mkdocstrings.
 - ``cli.md``: every command's ``--help``, from the argparse parsers themselves.
 
-The reference tables of ``docs/formats.md`` (every property, every ``[model]`` key) are
-written into that file from the code by ``python docs/hooks/site.py --write``;
-``tests/test_docs.py`` fails when the committed tables differ from what it writes.
+The numerical and reference tables inside the pages are written by ``docs/tables.py``.
 """
 
 from __future__ import annotations
@@ -148,64 +146,3 @@ def on_page_markdown(markdown: str, page, config, files) -> str:
     if src.endswith(".md") and (ROOT / "docs" / src).exists():
         return _relink(markdown, f"docs/{src}")
     return markdown
-
-
-# ---- the generated tables of docs/formats.md ---------------------------------------------
-
-FORMATS = ROOT / "docs" / "formats.md"
-
-
-def properties_table() -> str:
-    from spinejax import PROPERTY_FIELDS
-    from spinejax._properties import property_unit
-
-    rows = ["| name | unit kind | SI unit | what |", "| --- | --- | --- | --- |"]
-    for name, (kind, what) in PROPERTY_FIELDS.items():
-        unit = property_unit(name).strip() or "1"
-        rows.append(f"| `{name}` | {kind} | {unit} | {what} |")
-    return "\n".join(rows)
-
-
-def model_table() -> str:
-    import dataclasses
-
-    import spinejax as sj
-
-    rows = ["| key | kind | default | what |", "| --- | --- | --- | --- |"]
-    for f in dataclasses.fields(sj.SolveOptions):
-        meta = f.metadata
-        if not meta.get("file", meta.get("cli", True)):
-            continue  # not settable from a file (arrays, objects: the Python API's)
-        default = f.default
-        shown = "unset" if default is None else default
-        if meta.get("kind") == "time" and default is not None:
-            shown = f'"{float(default) * 1e3:g} ms"'
-        elif isinstance(default, str):
-            shown = f'"{default}"'
-        what = meta.get("help", "")
-        if meta.get("choices"):
-            what += ": " + ", ".join(f"`{c}`" for c in meta["choices"])
-        rows.append(f"| `{f.name}` | {meta.get('kind')} | {shown} | {what} |")
-    return "\n".join(rows)
-
-
-def _fill(text: str, name: str, table: str) -> str:
-    start = re.search(rf"<!-- {name}:start[^>]*-->\n", text)
-    end = text.index(f"<!-- {name}:end -->")
-    assert start is not None, name
-    return text[: start.end()] + table + "\n" + text[end:]
-
-
-def formats_page() -> str:
-    """docs/formats.md with its generated tables as the code makes them now."""
-    text = FORMATS.read_text()
-    text = _fill(text, "properties-table", properties_table())
-    return _fill(text, "model-table", model_table())
-
-
-if __name__ == "__main__":
-    import sys
-
-    if sys.argv[1:] != ["--write"]:
-        sys.exit("usage: python docs/hooks/site.py --write  (rewrites docs/formats.md's tables)")
-    FORMATS.write_text(formats_page())
