@@ -115,7 +115,36 @@ def cold_start() -> str:
     )
 
 
+def domain_map() -> str:
+    doc = json.loads((RESULTS / "domain_map.json").read_text())
+    durations = sorted({r["duration_ms"] for r in doc["rows"] if r["duration_ms"] is not None})
+    levels = sorted({r["gz"] for r in doc["rows"]})
+    out = []
+    for kin in dict.fromkeys(r["kinematics"] for r in doc["rows"]):
+        out += [
+            f"**{kin}** kinematics: first time outside the theory [ms] and the limit crossed",
+            "",
+            "| peak | constant | " + " | ".join(f"{d} ms" for d in durations) + " |",
+            "| --- | --- | " + " | ".join("---" for _ in durations) + " |",
+        ]
+        for g in levels:
+            cells = []
+            for d in (None, *durations):
+                r = next(
+                    x
+                    for x in doc["rows"]
+                    if x["kinematics"] == kin and x["gz"] == g and x["duration_ms"] == d
+                )
+                cells.append(
+                    "inside" if r["exit_ms"] is None else f"{r['exit_ms']:.1f} {r['limit']}"
+                )
+            out.append(f"| {g} G | " + " | ".join(cells) + " |")
+        out.append("")
+    return "\n".join(out) + "\n" + _run_line(doc, "benchmarks/results/domain_map.json")
+
+
 TABLES: dict[str, Callable[[], str]] = {
+    "domain_map": domain_map,
     "properties": properties,
     "model": model,
     "mc_throughput": mc_throughput,
