@@ -13,8 +13,9 @@ The paper's column (its table, pinned ends, rigid seat), each run lasting the pu
   64 segments at rtol 1e-6 put the exit within one saved interval (0.11 ms) of 128 segments
   at rtol 1e-8 (constant 20 G, half-sines of 100 ms at 20 G and 50 ms at 10 G: checked).
 Writes ``domain_map.json`` (each case: the first time outside the theory [ms] or None, the
-limit hit first: slope, fold (exact) or strain, the solve's success) and draws ``docs/figures/domain_map.png`` from it;
-docs/model.md's table is written from the JSON by docs/tables.py.
+limit hit first: slope, fold (exact) or strain, the solve's success) and draws
+``docs/figures/domain_map.png`` from it; docs/model.md's tables are written from the JSON by
+docs/tables.py.
 """
 
 from __future__ import annotations
@@ -57,8 +58,9 @@ def exit_of(r, strain_limit: float) -> tuple[float | None, str]:
 
 
 def measure() -> dict:
-    import spinejax as sj
     from bench import commit, machine
+
+    import spinejax as sj
 
     props = sj.Properties.paper_1970()
     cases = [("constant", None, g) for g in LEVELS_G]
