@@ -96,7 +96,8 @@ def _dri_core(pulse, duration, omega, zeta, rtol, atol, *, n_save, newton_steps,
         jumps.append(end)
     if jumps:
         controller = dfx.ClipStepSizeController(
-            controller, jump_ts=omega * jnp.stack([jnp.asarray(j, dtype) for j in jumps])
+            controller,
+            jump_ts=omega * jnp.concatenate([jnp.ravel(jnp.asarray(j, dtype)) for j in jumps]),
         )
     args = (pulse, omega, zeta)
     sol = dfx.diffeqsolve(

@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Any
 
 import equinox as eqx
+import jax
 import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
@@ -28,7 +29,8 @@ DEFAULT_GZ = 20.0
 
 class Pulse(eqx.Module):
     """Interface: ``pulse(t)`` gives a(t) [m/s^2] for t [s]; ``jump_times()`` lists the
-    instants [s] where a(t) or its slope jumps, so the step controller can step onto them."""
+    instants [s] where a(t) or its slope jumps (scalars, or arrays of instants), so the step
+    controller can step onto them."""
 
     amplitude: eqx.AbstractVar[Float[Array, ""]]
 
@@ -190,6 +192,13 @@ class Tabulated(Pulse):
     does leaves the column in free vibration from then on (``check_against`` warns when the
     table spans under 1 % of the run). ``measured_peak_G`` is the table's own peak;
     ``scaled_to_G`` is the peak it was scaled to (``scaled``), None when used as measured.
+
+    Every sample is a step end of the solve (``jump_times``: the slope jumps there), which
+    keeps a forward-sensitivity Jacobian through the table as accurate as through an
+    analytic pulse (2.8e-8 of a column's peak from central differences on a 61-sample
+    half-sine, against 2.3e-4 stepping across the samples) and costs no time at 1-10 kHz
+    (measured: 311 steps against 347 at 1 kHz, the same time at 10 kHz); a table sampled far
+    finer than the response needs costs a step per sample: resample it.
     """
 
     amplitude: Float[Array, ""] = eqx.field(converter=_asarray)
@@ -233,6 +242,28 @@ class Tabulated(Pulse):
             (self.times[0], self.amplitude * self.shape[0]),
             (self.times[-1], -self.amplitude * self.shape[-1]),
         ]
+
+    def jump_times(self):
+        # every sample: a(t) is linear between samples, so its slope jumps at each, and a
+        # step across one is a step across a kink of the right-hand side (the state's error
+        # control shrinks such steps; a forward tangent's, which has none, is not: 2e-4 of a
+        # Jacobian column's peak measured on a 61-sample half-sine); one array, not a list
+        # of scalars, so a table of thousands of samples costs one op
+        return [self.times]
+
+    def jumps_after_start(self) -> bool:
+        """True unless the table is known to be continuous after t = 0: its first value is
+        at t = 0 or zero, and its last value is zero (a table read from a file or arrays:
+        concrete). "Zero" is below 1e-12 of the table's peak, so the round-off of a sampled
+        sine's last zero (1e-16) is no jump. A traced table counts as jumping (the safe
+        answer: ``ForwardMode``)."""
+        try:
+            t0, first, last = (float(v) for v in (self.times[0], self.shape[0], self.shape[-1]))
+            peak = float(np.max(np.abs(np.asarray(self.shape))))
+        except (TypeError, jax.errors.ConcretizationTypeError):
+            return True
+        tiny = 1e-12 * peak
+        return (t0 > 0 and abs(first) > tiny) or abs(last) > tiny
 
     def end(self) -> Float[Array, ""]:
         return self.times[-1]  # the table holds zero after it

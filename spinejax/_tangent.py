@@ -34,7 +34,10 @@ The save times t_i / (r/c) move with the properties that set the time unit: thei
 adds f(t_i, y_i) dt_i. A jump of a(t) at a time that moves with the properties would put an
 impulse into the tangent that the sensitivity equations do not carry; the one pulse with a
 jump at t = 0 (``Constant``) has it at a fixed time, and a pulse with a jump after t = 0
-(``Tabulated``: ``Pulse.jumps_after_start``) falls back to ``ForwardMode``.
+(``Pulse.jumps_after_start``: a ``Tabulated`` that starts late or ends at a nonzero value)
+falls back to ``ForwardMode``. A slope jump puts no impulse into the tangent: the analytic
+pulses' ends and a table's samples are step ends, so the tangent is integrated to the same
+order as the state.
 """
 
 from __future__ import annotations
@@ -110,7 +113,11 @@ def integrate(field: Callable, args: Any, y0: jax.Array, opts: Any, *, pulse, tu
     rtol, atol, adjoint = opts.rtol, opts.atol, opts.diffrax_adjoint
     jumps = pulse.jump_times()
     dtype = ts_nd.dtype
-    jump_ts = jnp.stack([jnp.asarray(j, dtype) for j in jumps]) / tunit if jumps else None
+    jump_ts = (
+        jnp.concatenate([jnp.ravel(jnp.asarray(j, dtype)) for j in jumps]) / tunit
+        if jumps
+        else None
+    )
     sensitivity_ok = not pulse.jumps_after_start()
     loop = dict(solver=opts.diffrax_solver, max_steps=opts.max_steps, dt0=None)
     if not (isinstance(adjoint, ForwardSensitivity) and sensitivity_ok):

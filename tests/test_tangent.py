@@ -17,9 +17,14 @@ import spinejax as sj
 
 OPTS = sj.SolveOptions(duration="20 ms", n_save=81, n_axial=8, n_bending=4, rtol=1e-10, atol=1e-12)
 CHANNELS = ("base_force", "head_force", "midspan_deflection", "midspan_stress_total")
+_T = np.linspace(0.0, 0.015, 61)  # s: a measured pulse's samples, 0.25 ms apart
 PULSES = {
     "constant": sj.constant(20.0),  # the paper's: a jump at t = 0, a fixed time
     "half-sine": sj.half_sine(10.0, "15 ms"),  # a slope jump at 15 ms, which moves with r/c
+    # the same half-sine as a measured table: a slope jump at each of its 61 samples,
+    # instants fixed in seconds that move with r/c, and no jump of a(t) (it starts and
+    # ends at zero), so the sensitivity equations apply (Tabulated.jumps_after_start)
+    "table": sj.Tabulated.from_arrays(_T, 10 * sj.G0 * np.sin(np.pi * _T / _T[-1])),
 }
 
 
@@ -102,6 +107,7 @@ def jacobians():
     [
         "constant",
         pytest.param("half-sine", marks=pytest.mark.verification),  # a second set of programs
+        pytest.param("table", marks=pytest.mark.verification),  # and a third
     ],
 )
 def test_sensitivity_jacobian_matches_central_differences(jacobians, pulse):
@@ -148,6 +154,13 @@ def test_moving_jump_falls_back_to_forward_mode(paper):
     # the decision is the pulse's: only a jump at t = 0 (the paper's onset) stays put
     assert pulse.jumps_after_start() and not PULSES["constant"].jumps_after_start()
     assert not PULSES["half-sine"].jumps_after_start()  # a slope jump: no impulse
+    # nor do a table's slope jumps, when it starts and ends at zero; a table that starts
+    # late at a nonzero value jumps there, and a traced table counts as jumping (its values
+    # are unknown when the program is built)
+    assert not PULSES["table"].jumps_after_start()
+    late = sj.Tabulated.from_arrays(t, 9.80665 * 10 * np.r_[np.ones(10), 0.0])
+    assert late.jumps_after_start()
+    assert jax.jit(lambda p: jnp.asarray(p.jumps_after_start()))(PULSES["table"])
     # Identical Jacobian, shown as identical programs: the two jaxprs are equal, so they
     # compile to one XLA program and give bit-for-bit the same Jacobian (a stronger form of
     # comparing the values to rtol 1e-12, without compiling the second program, ~20 s).
