@@ -1,7 +1,7 @@
 # The documentation site: `mkdocs build --strict` (tests/test_docs.py builds it, so CI does).
 # The README is the home page, the notebooks the tutorials (executed at build time in their
-# smoke mode when SPINEJAX_SMOKE=1), the API and CLI references are generated from the
-# docstrings and the argparse parsers (docs/hooks/site.py).
+# smoke mode; SPINEJAX_SMOKE=0 in the environment runs them in full), the API and CLI
+# references are generated from the docstrings and the argparse parsers (docs/hooks/site.py).
 site_name: spinejax
 site_description: Differentiable dynamics of the curved human spine under +Gz acceleration
 docs_dir: docs

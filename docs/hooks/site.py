@@ -4,7 +4,7 @@ elsewhere in the repository, so that each text has one copy.
 - ``index.md`` is the README, ``fit.md`` / ``data.md`` / ``changelog.md`` the folders'
   READMEs and the changelog; their links are rewritten to the site's pages. The tutorials
   are the notebooks (``docs/tutorials/*.py`` link to ``notebooks/``), rendered and executed
-  by mkdocs-jupyter.
+  by mkdocs-jupyter in their smoke mode (``SPINEJAX_SMOKE=0`` in the environment: in full).
 - ``api.md``: every public name of ``spinejax`` (``spinejax.__all__``), grouped by the
   layer it comes from, each rendered from its docstring by mkdocstrings.
 - ``cli.md``: every command's ``--help``, from the argparse parsers themselves.
@@ -131,6 +131,14 @@ def cli_page() -> str:
     for name, parser in sub.choices.items():
         out += [f"## spinejax {name}", "", "```text", _help(parser).rstrip(), "```", ""]
     return "\n".join(out)
+
+
+def on_config(config):
+    # the tutorials run in their smoke mode unless asked otherwise (SPINEJAX_SMOKE=0 runs
+    # them at full resolution: minutes for the Monte Carlo notebook); the kernels that
+    # mkdocs-jupyter starts inherit the variable
+    os.environ.setdefault("SPINEJAX_SMOKE", "1")
+    return config
 
 
 def on_files(files: Files, config) -> Files:
