@@ -65,6 +65,7 @@ nav:
       - The paper, point by point: paper_comparison.md
       - Refinements: refinements.md
   - How-to:
+      - A measured pulse: howto_pulse.md
       - Identification: identification.md
       - Uncertainty and sensitivity: uncertainty.md
   - Reference:

@@ -70,3 +70,14 @@ def test_campaign_spec_and_design_files(files):
     assert {i.name for i in spec.inputs} >= {"E", "Y0"}
     design = sj.load_design(files / "design.toml")
     assert [c.id for c in design.candidates] == ["wave_speed", "base_force_10g"]
+
+
+def test_the_measured_pulse_how_to_runs(files, monkeypatch):
+    # docs/howto_pulse.md's Python block, as written, next to the formats page's seat.csv
+    # (the file it reads), with the solve made small: the how-to is about the pulse calls
+    text = (ROOT / "docs" / "howto_pulse.md").read_text()
+    code = text.split("## From Python\n\n```python\n")[1].split("```")[0]
+    code = code.replace('duration="40 ms")', 'duration="10 ms", n_axial=4, n_bending=2)')
+    assert "n_axial=4" in code
+    monkeypatch.chdir(files)
+    exec(compile(code, "howto_pulse.md", "exec"), {})
