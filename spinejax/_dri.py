@@ -91,14 +91,12 @@ def _dri_core(pulse, duration, omega, zeta, rtol, atol, *, n_save, newton_steps,
     tau1 = omega * t1
     taus = jnp.linspace(0.0, 1.0, n_save) * tau1
     controller = dfx.PIDController(rtol=rtol, atol=atol)
-    jumps = [j for j in pulse.jump_times()]
+    jumps = pulse.jump_array(dtype)
     if end is not None:
-        jumps.append(end)
-    if jumps:
-        controller = dfx.ClipStepSizeController(
-            controller,
-            jump_ts=omega * jnp.concatenate([jnp.ravel(jnp.asarray(j, dtype)) for j in jumps]),
-        )
+        at_end = jnp.ravel(jnp.asarray(end, dtype))
+        jumps = at_end if jumps is None else jnp.sort(jnp.concatenate([jumps, at_end]))
+    if jumps is not None:
+        controller = dfx.ClipStepSizeController(controller, jump_ts=omega * jumps)
     args = (pulse, omega, zeta)
     sol = dfx.diffeqsolve(
         dfx.ODETerm(_field),

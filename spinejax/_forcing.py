@@ -66,13 +66,19 @@ class Pulse(eqx.Module):
         listed step counts; a pulse whose only jump is at t = 0 says False."""
         return bool(self.steps())
 
+    def jump_array(self, dtype: Any = None) -> Float[Array, " J"] | None:
+        """Every instant of ``jump_times()`` [s] as one sorted array (what a step
+        controller's ``jump_ts`` takes), None when there is none."""
+        jumps = self.jump_times()
+        if not jumps:
+            return None
+        return jnp.sort(jnp.concatenate([jnp.ravel(jnp.asarray(j, dtype)) for j in jumps]))
+
     def end(self) -> Float[Array, ""] | None:
         """End time [s] of a finite pulse (a JAX scalar: traceable), None for a sustained
         one. By default the last of ``jump_times()`` when it lists any, else None."""
-        jumps = self.jump_times()
-        if jumps:
-            return jnp.max(jnp.stack([jnp.asarray(j) for j in jumps]))
-        return None
+        jumps = self.jump_array()
+        return None if jumps is None else jumps[-1]
 
     def rescaled(self, amplitude, scale) -> Pulse:
         """The same shape with peak ``amplitude`` [m/s^2] and its times multiplied by

@@ -102,9 +102,8 @@ def solve_packed(props, pulse, opts: SolveOptions, pulse_axis):
 
     U0 = jax.vmap(initial_state, in_axes=(modal_axes,))(modal)
     controller = dfx.PIDController(rtol=opts.rtol, atol=opts.atol, norm=_worst_sample_rms)
-    jumps = pulse.jump_times()
-    if jumps:
-        jt = jnp.sort(jnp.concatenate([jnp.ravel(jnp.asarray(j, dtype)) for j in jumps]))
+    jt = pulse.jump_array(dtype)
+    if jt is not None:
         controller = dfx.ClipStepSizeController(controller, jump_ts=jt)
     with nan_checks():  # the save times are checked on the host (_checks)
         sol = dfx.diffeqsolve(

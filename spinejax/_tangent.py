@@ -111,13 +111,8 @@ def integrate(field: Callable, args: Any, y0: jax.Array, opts: Any, *, pulse, tu
     diffrax's own through ``adjoint``."""
     ts_nd = opts.save_times().astype(y0.dtype) / tunit
     rtol, atol, adjoint = opts.rtol, opts.atol, opts.diffrax_adjoint
-    jumps = pulse.jump_times()
-    dtype = ts_nd.dtype
-    jump_ts = (
-        jnp.concatenate([jnp.ravel(jnp.asarray(j, dtype)) for j in jumps]) / tunit
-        if jumps
-        else None
-    )
+    jumps = pulse.jump_array(ts_nd.dtype)
+    jump_ts = None if jumps is None else jumps / tunit
     sensitivity_ok = not pulse.jumps_after_start()
     loop = dict(solver=opts.diffrax_solver, max_steps=opts.max_steps, dt0=None)
     if not (isinstance(adjoint, ForwardSensitivity) and sensitivity_ok):
