@@ -48,6 +48,8 @@ def model() -> str:
             shown = f'"{float(default) * 1e3:g} ms"'
         elif isinstance(default, str):
             shown = f'"{default}"'
+        elif isinstance(getattr(default, "label", None), str):  # a component, by its name
+            shown = f'"{default.label}"'
         what = meta.get("help", "")
         if meta.get("choices"):
             what += ": " + ", ".join(f"`{c}`" for c in meta["choices"])

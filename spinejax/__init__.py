@@ -4,9 +4,11 @@ A modal Galerkin model of the 1970 curved-spine paper's equations (1)-(4), integ
 diffrax, differentiable in every property, with fitting, uncertainty and sensitivity tools
 on top. Every public name is re-exported here (the modules behind them are private):
 
-- the model: ``Properties``, pulses (``constant``, ``half_sine``, ``trapezoid``,
-  ``Tabulated``), ``SolveOptions``, ``simulate``, ``simulate_batch``, ``Response``,
-  ``CHANNELS``, ``linear_modes``, ``dri``, the observables (``observe``, ``OBSERVABLES``);
+- the model: ``Properties``, the material components (``Elastic``, ``KelvinVoigt``,
+  ``SLS``, and ``ElasticLaw`` for a law of one's own; ``Material`` their interface),
+  pulses (``constant``, ``half_sine``, ``trapezoid``, ``Tabulated``), ``SolveOptions``,
+  ``simulate``, ``simulate_batch``, ``Response``, ``CHANNELS``, ``linear_modes``, ``dri``,
+  the observables (``observe``, ``OBSERVABLES``);
 - identification: ``load_campaign``, ``fit``, ``FitResult``, ``coverage_study``;
 - uncertainty: ``load_spec``, ``run_mc``, ``McResult``, ``evaluate_samples``, ...;
 - sensitivity: ``local_sensitivity``, ``sobol_analysis``, ``morris_analysis``, ...;
@@ -27,6 +29,11 @@ import jax as _jax
 _jax.config.update("jax_enable_x64", True)
 
 from ._basis import axial_roots as axial_roots
+from ._components import SLS as SLS
+from ._components import Elastic as Elastic
+from ._components import ElasticLaw as ElasticLaw
+from ._components import KelvinVoigt as KelvinVoigt
+from ._components import Material as Material
 from ._dri import dri as dri
 from ._dri import pulse_end as pulse_end
 from ._errors import CampaignError as CampaignError
@@ -194,6 +201,8 @@ __all__ = [
     "DesignResult",
     "Dist",
     "DrawFit",
+    "Elastic",
+    "ElasticLaw",
     "Engine",
     "Exceedance",
     "FIT_OPTIONS",
@@ -205,16 +214,17 @@ __all__ = [
     "G0",
     "HalfSine",
     "Input",
+    "KelvinVoigt",
     "LinearModes",
     "LocalSensitivity",
-    "McResult",
     "MC_ACCURACY",
+    "Material",
+    "McResult",
     "McSettings",
     "McSummary",
     "ModelConfig",
     "MorrisResult",
     "OBSERVABLES",
-    "SCHEMA_VERSION",
     "OUTPUTS",
     "OUTPUT_FILES",
     "OptionError",
@@ -233,7 +243,9 @@ __all__ = [
     "PulseError",
     "PulseWarning",
     "Response",
+    "SCHEMA_VERSION",
     "SLOPE_LIMIT",
+    "SLS",
     "STRAIN_LIMIT",
     "ScalarData",
     "SeriesData",
@@ -271,8 +283,8 @@ __all__ = [
     "format_design",
     "format_fit",
     "format_paper",
-    "format_posterior",
     "format_peaks",
+    "format_posterior",
     "format_sensitivity",
     "format_set",
     "format_summary",

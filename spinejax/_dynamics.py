@@ -12,6 +12,8 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
 
+from ._components.material import Material
+
 
 class Modal(eqx.Module):
     """The assembled non-dimensional modal system for one set of properties (all traced)."""
@@ -35,9 +37,7 @@ class Modal(eqx.Module):
     dy0: Float[Array, " q"]  # y0'(x_q)
     zeta_a: Float[Array, ""]
     zeta_b: Float[Array, ""]
-    tau_kv: Float[Array, ""]  # Kelvin-Voigt retardation time, non-dimensional
-    tau_sls: Float[Array, ""]  # SLS relaxation time, non-dimensional
-    g_sls: Float[Array, ""]  # SLS relaxing fraction 1 - E_inf / E
+    material: Material  # the column's law, prepared (non-dimensional parameters)
     ecc: Float[Array, ""]  # head-torso mass centre's lateral offset e / r
     J_head: Float[Array, ""]  # its moment of inertia J / (mu A r^3)
     dpsiL: Float[Array, " nb"] | None  # pinned: psi_j'(L), the top's slope per mode
@@ -51,7 +51,6 @@ class Modal(eqx.Module):
     mp: Float[Array, ""]  # base mass m_p / (mu A r)
     supports: str = eqx.field(static=True)
     n_bending: int = eqx.field(static=True)
-    viscoelastic: str = eqx.field(static=True, default="elastic")
     seat: str = eqx.field(static=True, default="rigid")
     # seat='cushion': the accelerations (W'', Y'') of a unit base acceleration at rest and
     # dP(0)/da = base_force(1, W''_a) (``seat_accelerations``); None for the rigid seat
@@ -74,13 +73,9 @@ class Modal(eqx.Module):
 
     @property
     def n_internal(self) -> int:
-        """States after the base's three: the dissipated energy (viscoelastic models) and
-        the SLS internal strains (n_axial + n_bending)."""
-        if self.viscoelastic == "elastic":
-            return 0
-        if self.viscoelastic == "kelvin_voigt":
-            return 1
-        return 1 + self.beta.shape[0] + self.n_bending
+        """States after the base's three: the material's (``Material.n_internal``: the
+        dissipated energy first, then a law's internal strains; none for an elastic law)."""
+        return self.material.n_internal(self.beta.shape[0], self.n_bending)
 
     @property
     def n_seat(self) -> int:
@@ -91,7 +86,7 @@ class Modal(eqx.Module):
 def accelerations(modal: Modal, a, W, Wd, Y, Yd, internal=None):
     """Modal accelerations (W'', Y'') and the quadrature-point axial force P(x_q).
 
-    ``internal``: the SLS internal strains (Z, Q) (``split_internal``); None: zero (the
+    ``internal``: the material's internal states (``split_internal``); None: zero (the
     instantaneous response). ``rates`` gives their rates and the dissipated power."""
     Wdd, Ydd, P, _ = rates(modal, a, W, Wd, Y, Yd, internal)
     return Wdd, Ydd, P
@@ -131,71 +126,29 @@ def _solve_masses(modal: Modal, a, Fa, Fb):
 
 def rates(modal: Modal, a, W, Wd, Y, Yd, internal=None):
     """(W'', Y'', P(x_q), extra): the accelerations, the axial force at the quadrature
-    points, and for the viscoelastic models the rates of the internal states
-    [dissipated power, Z', Q'] (``extra`` is None for the elastic model).
+    points, and for a material with internal states the rates [dissipated power, the law's
+    internal rates] (``extra`` is None for an elastic law).
 
-    The four quadrature mat-vecs are the cost of a step. The bending ones use the
-    property-independent d psi / d xi (then divide by L), so a batch over properties shares
-    one matrix and vmap turns them into matrix-matrix products; the axial matrix depends on
-    lam_bar through beta and is per sample, stored in both layouts so that neither product
-    transposes it at every stage.
-
-    Kelvin-Voigt: the axial force is P = -(eps + tau eps_t), eps_t = w_t' + y' y_t', and the
-    bending stiffness force -kb (Y - Y_rest + tau Y'): two more mat-vecs (w_t', y_t').
-
-    Standard linear solid: N = eps - g q, tau q_t + q = eps (g = 1 - E_inf/E). The internal
-    strain q is kept in the axial strain modes phi_n' (orthogonal: int phi_n' phi_m' dx =
-    k_n delta_nm): Z_n = int q phi_n' dx obeys tau Z_n' + Z_n = S_n = int eps phi_n' dx, the
-    projection commuting with the pointwise-in-x hereditary law, so the axial equation
-    (which needs only int q phi_n') is exact; the bending coupling int P y' psi_j' uses the
-    projected q = sum Z_n phi_n' / k_n (converging with n_axial). The bending part is linear
-    and diagonal in the modes: tau Q_j' + Q_j = Y_j - Y_rest,j, moment force +g kb Q.
-    Hereditary integral discretised as these first-order ODEs in the solver's own steps (no
-    convolution history is stored). Dissipated power: g tau (sum Z'^2 / k + kb Q'^2)."""
-    ve = modal.viscoelastic
+    The material (``Modal.material``, ``_components.material``) gives the stresses'
+    generalised forces and P; here the base's inertia load -a b, the modal damping and the
+    restraint are added and the masses solved. The four quadrature mat-vecs are the cost of
+    a step. The bending ones use the property-independent d psi / d xi (then divide by L),
+    so a batch over properties shares one matrix and vmap turns them into matrix-matrix
+    products; the axial matrix depends on lam_bar through beta and is per sample, stored in
+    both layouts so that neither product transposes it at every stage."""
     dy = (modal.dpsi_xi @ Y) / modal.L
     f = 0.5 * (dy**2 - modal.dy0**2)
-    Yb = Y - modal.Yrest
     damp_a = 2 * modal.zeta_a * modal.omega_a * modal.m * Wd
     # modal damping + the restraint's dashpot c G Y' (G = L I); its spring -k G (Y - Y_rest)
     damp_b = 2 * modal.zeta_b * modal.omega_b * modal.mb * Yd + modal.cr * modal.L * Yd
-    restraint = modal.kr * modal.L * Yb
-    if ve == "elastic":
-        P = -(modal.dphi @ W + f)
-        Fa = -a * modal.b - modal.k * W - modal.dphiT @ (modal.wq * f)
-        Fa = Fa - damp_a
-        Fb = -modal.kb * Yb + (modal.wq * P * dy) @ modal.dpsi_xi / modal.L
-        Fb = Fb - damp_b - restraint
-        return *_solve_masses(modal, a, Fa, Fb), P, None
-    power = jnp.sum(damp_a * Wd) + jnp.sum(damp_b * Yd)
-    if ve == "kelvin_voigt":
-        tau = modal.tau_kv
-        dwt = modal.dphi @ Wd
-        ft = dy * ((modal.dpsi_xi @ Yd) / modal.L)
-        P = -(modal.dphi @ W + f + tau * (dwt + ft))
-        Fa = -a * modal.b - modal.k * (W + tau * Wd)
-        Fa = Fa - modal.dphiT @ (modal.wq * (f + tau * ft)) - damp_a
-        Fb = -modal.kb * (Yb + tau * Yd) + (modal.wq * P * dy) @ modal.dpsi_xi / modal.L
-        Fb = Fb - damp_b - restraint
-        power = power + tau * (
-            jnp.sum(modal.k * Wd**2)
-            + jnp.sum(modal.wq * (2 * dwt + ft) * ft)
-            + jnp.sum(modal.kb * Yd**2)
-        )
-        extra = power[None]
-    else:  # sls
-        na = modal.beta.shape[0]
-        Z, Q = (jnp.zeros(na, W.dtype), jnp.zeros_like(Y)) if internal is None else internal
-        g, tau = modal.g_sls, modal.tau_sls
-        S = modal.k * W + modal.dphiT @ (modal.wq * f)
-        P = -(modal.dphi @ (W - g * Z / modal.k) + f)
-        Fa = -a * modal.b - S + g * Z - damp_a
-        Fb = -modal.kb * (Yb - g * Q) + (modal.wq * P * dy) @ modal.dpsi_xi / modal.L
-        Fb = Fb - damp_b - restraint
-        Zd = (S - Z) / tau
-        Qd = (Yb - Q) / tau
-        power = power + g * tau * (jnp.sum(Zd**2 / modal.k) + jnp.sum(modal.kb * Qd**2))
-        extra = jnp.concatenate([power[None], Zd, Qd])
+    restraint = modal.kr * modal.L * (Y - modal.Yrest)
+    P, Fa, Fb, power, internal_rates = modal.material.forces(modal, W, Wd, Y, Yd, dy, f, internal)
+    Fa = -a * modal.b + Fa - damp_a
+    Fb = Fb - damp_b - restraint
+    extra = None
+    if power is not None:  # a dissipative law: its power and the modal damping's
+        power = power + jnp.sum(damp_a * Wd) + jnp.sum(damp_b * Yd)
+        extra = jnp.concatenate([power[None], internal_rates])
     return *_solve_masses(modal, a, Fa, Fb), P, extra
 
 
@@ -207,16 +160,16 @@ def split_state(modal: Modal, state: Float[Array, " n"]):
 
 
 def split_internal(modal: Modal, state: Float[Array, " n"]):
-    """(dissipated energy, SLS internal strains (Z, Q) or None) from the flat state; the
-    dissipated energy is None for the elastic model (no such state)."""
+    """(dissipated energy, the law's internal states or None) from the flat state; the
+    dissipated energy is None for an elastic law (no such state), the internal states None
+    for a law with only the dissipation (Kelvin-Voigt)."""
     na, nb = modal.beta.shape[0], modal.n_bending
     n0 = 2 * na + 2 * nb + 3
-    rest = state[n0 : n0 + modal.n_internal]
-    if modal.viscoelastic == "elastic":
+    n = modal.n_internal
+    if n == 0:
         return None, None
-    if modal.viscoelastic == "kelvin_voigt":
-        return rest[0], None
-    return rest[0], (rest[1 : 1 + na], rest[1 + na :])
+    rest = state[n0 : n0 + n]
+    return rest[0], (rest[1:] if n > 1 else None)
 
 
 def split_seat(modal: Modal, state: Float[Array, " n"]):
@@ -384,36 +337,21 @@ def energy_terms(modal: Modal, state):
         )
     dy = (modal.dpsi_xi @ Y) / modal.L
     f = 0.5 * (dy**2 - modal.dy0**2)
-    dw = modal.dphi @ W
     Yb = Y - modal.Yrest
-    strain = (
-        0.5 * jnp.sum(modal.k * W**2)
-        + jnp.sum(modal.wq * (dw * f + 0.5 * f**2))
-        + 0.5 * jnp.sum(modal.kb * Yb**2)
-    )
+    _, internal = split_internal(modal, state)
+    strain = modal.material.stored_energy(modal, W, Y, dy, f, internal)
     strain = strain + 0.5 * modal.kr * modal.L * jnp.sum(Yb**2)  # the restraint's spring
     seat = split_seat(modal, state)
     if seat is not None:  # the base mass and the cushion's spring
         kinetic = kinetic + 0.5 * modal.mp * vb**2
         strain = strain + 0.5 * modal.kc * (seat[1] - aux[1]) ** 2
-    _, internal = split_internal(modal, state)
-    if internal is not None:
-        Z, Q = internal
-        S = modal.k * W + modal.dphiT @ (modal.wq * f)
-        strain = strain - modal.g_sls * (
-            jnp.sum((S * Z - 0.5 * Z**2) / modal.k) + jnp.sum(modal.kb * (Yb * Q - 0.5 * Q**2))
-        )
     return kinetic, strain
 
 
 def bending_stress_coords(modal: Modal, state):
-    """Coefficients of the moment's curvature M / (E I) in the modes psi_j'' / L^2:
-    Y - Y_rest (elastic), + tau Y' (Kelvin-Voigt), - g Q (SLS)."""
+    """Coefficients of the moment's curvature M / (E I) in the modes psi_j'' / L^2: the
+    material's (``Material.moment_coords``: Y - Y_rest elastic, + tau Y' Kelvin-Voigt,
+    - g Q SLS)."""
     _, _, Y, Yd, _ = split_state(modal, state)
-    Yb = Y - modal.Yrest
-    if modal.viscoelastic == "kelvin_voigt":
-        return Yb + modal.tau_kv * Yd
     _, internal = split_internal(modal, state)
-    if internal is not None:
-        return Yb - modal.g_sls * internal[1]
-    return Yb
+    return modal.material.moment_coords(modal, Y, Yd, internal)

@@ -25,11 +25,12 @@ Refinements the paper names (docs/refinements.md), each off by default:
   gains -omega^2 (y_tt')', the bending mass matrix becomes L delta_jk + omega^2 int psi_j'
   psi_k' dx (diagonal for pinned ends, a full matrix whose inverse ``assemble`` stores for
   clamped ends), the kinetic energy gains omega^2/2 int (y_t')^2 dx;
-* a viscoelastic material (static ``ModelConfig.viscoelastic``): 'kelvin_voigt'
-  (sigma = E (eps + tau eps_t), ``kv_tau``) on the axial strain eps = w' + f and on the
-  curvature, or 'sls', a standard linear solid sigma = E eps - (E - E_inf) q,
-  tau q_t + q = eps (``sls_tau``, ``sls_ratio`` = E_inf / E) with modal internal strains
-  (see ``rates``). Their dissipated energy is integrated along as a state;
+* another material (``SolveOptions.material``, a component: ``_components.material``):
+  ``KelvinVoigt`` (sigma = E (eps + tau eps_t), ``kv_tau``) on the axial strain
+  eps = w' + f and on the curvature, ``SLS``, a standard linear solid
+  sigma = E eps - (E - E_inf) q, tau q_t + q = eps (``sls_tau``, ``sls_ratio`` =
+  E_inf / E) with modal internal strains, or a law of one's own (``ElasticLaw``). The
+  viscoelastic laws' dissipated energy is integrated along as a state;
 * head-torso eccentricity (properties ``head_offset`` e, ``head_inertia`` J; the paper's
   "bending moment contribution of the head-torso mass eccentricities"): the mass centre sits
   at lateral offset e from the top, so with the top's rotation theta = y'(L) its axial
@@ -79,12 +80,12 @@ from ._basis import (
     default_quadrature,
     gauss_legendre,
 )
+from ._components.material import Elastic, Material
+from ._components.material import material as as_material
 from ._dynamics import Modal, base_force, rates
 from ._errors import OptionError
 from ._properties import Properties
 
-#: Constitutive models of the column's material (``ModelConfig.viscoelastic``).
-VISCOELASTIC = ("elastic", "kelvin_voigt", "sls")
 #: The seat under the column (``ModelConfig.seat``): 'rigid' (the paper's: the base moves with
 #: the pulse) or 'cushion' (a spring and damper between the seat pan and a base mass).
 SEATS = ("rigid", "cushion")
@@ -94,11 +95,9 @@ KINEMATICS = ("moderate", "exact")
 
 
 class ModelConfig(eqx.Module):
-    """Discretisation sizes and the material model (static: they shape arrays or the
-    program; changing them recompiles). ``viscoelastic``: 'elastic' (the paper's), or
-    'kelvin_voigt' / 'sls' (see the module docstring), which add right-hand-side work and
-    states and so are a static switch: the elastic program is the paper's, unchanged.
-    ``seat``: 'rigid' (the paper's) or 'cushion' (two more states, the seat pan's).
+    """Discretisation sizes and the model's structure (static: they shape arrays or the
+    program; changing them recompiles; the material is a component, ``assemble``'s
+    ``material``). ``seat``: 'rigid' (the paper's) or 'cushion' (two more states, the seat pan's).
     ``kinematics``: 'moderate' (the paper's, the modal model) or 'exact' (``_exact``: the
     planar extensible elastica on ``n_segments`` segments, the paper's elastic pinned column
     without the refinements; the mode counts are then unused)."""
@@ -107,7 +106,6 @@ class ModelConfig(eqx.Module):
     n_bending: int = eqx.field(static=True, default=32)
     supports: str = eqx.field(static=True, default="pinned")
     n_quad: int = eqx.field(static=True, default=0)  # 0: default_quadrature(...)
-    viscoelastic: str = eqx.field(static=True, default="elastic")
     seat: str = eqx.field(static=True, default="rigid")
     kinematics: str = eqx.field(static=True, default="moderate")
     n_segments: int = eqx.field(static=True, default=128)
@@ -121,10 +119,6 @@ class ModelConfig(eqx.Module):
             raise OptionError(f"supports: got {self.supports!r}, expected 'pinned' or 'clamped'")
         if not isinstance(self.n_quad, int) or self.n_quad < 0:
             raise OptionError(f"n_quad: got {self.n_quad!r}, expected an integer >= 0 (0 = auto)")
-        if self.viscoelastic not in VISCOELASTIC:
-            raise OptionError(
-                f"viscoelastic: got {self.viscoelastic!r}, expected one of {list(VISCOELASTIC)}"
-            )
         if self.seat not in SEATS:
             raise OptionError(f"seat: got {self.seat!r}, expected one of {list(SEATS)}")
         if self.kinematics not in KINEMATICS:
@@ -139,7 +133,6 @@ class ModelConfig(eqx.Module):
             # live in the modal model's equations only
             for name, got, want in (
                 ("supports", self.supports, "pinned"),
-                ("viscoelastic", self.viscoelastic, "elastic"),
                 ("seat", self.seat, "rigid"),
             ):
                 if got != want:
@@ -162,12 +155,18 @@ def default_shape(config: ModelConfig) -> np.ndarray:
 
 
 def assemble(
-    props: Properties, config: ModelConfig, shape: Float[Array, " nb"] | None = None
+    props: Properties,
+    config: ModelConfig,
+    shape: Float[Array, " nb"] | None = None,
+    material: Material | str | None = None,
 ) -> Modal:
-    """Build the modal system from dimensional properties (differentiable in all of them).
+    """Build the modal system from dimensional properties (differentiable in all of them,
+    and in the material's parameters).
 
     ``shape``: coefficients c_j of the stress-free shape in the bending modes, scaled so that
     y0(x) = Y0 sum_j c_j psi_j(x) / r (non-dimensional); default: ``default_shape(config)``.
+    ``material``: the column's law (a ``Material`` or its name; default ``Elastic()``, the
+    paper's).
     """
     dtype = jnp.result_type(props.E)
     L = props.L_nd
@@ -200,7 +199,6 @@ def assemble(
         rot = rho * jnp.asarray(G, dtype) / L
         mb_inv = jnp.linalg.inv(L * jnp.eye(config.n_bending, dtype=dtype) + rot)
         mb_inv = 0.5 * (mb_inv + mb_inv.T)
-    tunit = props.time_unit
     # head-torso eccentricity: the top's slope psi_j'(L) (pinned; the clamped modes have
     # psi_j'(L) = 0 exactly, the clamp reacts the moment, so nothing is carried for them)
     dpsiL = top_g = None
@@ -231,9 +229,7 @@ def assemble(
         dy0=(dpsi_xi @ Yrest) / L,
         zeta_a=props.zeta_axial.astype(dtype),
         zeta_b=props.zeta_bending.astype(dtype),
-        tau_kv=(props.kv_tau / tunit).astype(dtype),
-        tau_sls=(props.sls_tau / tunit).astype(dtype),
-        g_sls=(1 - props.sls_ratio).astype(dtype),
+        material=(Elastic() if material is None else as_material(material)).prepare(props),
         ecc=props.head_offset_nd.astype(dtype),
         J_head=props.head_inertia_nd.astype(dtype),
         dpsiL=dpsiL,
@@ -247,7 +243,6 @@ def assemble(
         mp=(props.base_mass / (props.mu * props.A * props.r)).astype(dtype),
         supports=config.supports,
         n_bending=config.n_bending,
-        viscoelastic=config.viscoelastic,
         seat=config.seat,
     )
     if config.seat == "rigid":

@@ -24,8 +24,9 @@ from jaxtyping import Array, Float
 
 from . import _accuracy
 from ._basis import SUPPORTS
+from ._components.material import MATERIALS, Elastic, Material, material
 from ._errors import OptionError, PropertyError, UnitWarning
-from ._model import KINEMATICS, SEATS, VISCOELASTIC, ModelConfig
+from ._model import KINEMATICS, SEATS, ModelConfig
 from ._plausible import user_stacklevel
 from ._properties import Properties, property_unit
 from ._units import from_text, user_value
@@ -109,10 +110,14 @@ class SolveOptions(eqx.Module):
             the force outputs in closed form (0 turns it off); removes the 1/N ringing of
             the modal forces after a sudden onset. The closed form is the elastic rod's: it
             is not applied with a viscoelastic model.
-        viscoelastic: the column's material: 'elastic' (default, the paper's), 'kelvin_voigt'
-            (sigma = E (eps + kv_tau eps_t)) or 'sls' (standard linear solid, ``sls_tau``,
-            ``sls_ratio``); static (a change recompiles), the properties it reads are
-            traced. See docs/refinements.md.
+        material: the column's law, a ``Material`` component or its name: ``Elastic()``
+            ('elastic', default, the paper's), ``KelvinVoigt()`` ('kelvin_voigt',
+            sigma = E (eps + kv_tau eps_t)), ``SLS()`` ('sls', standard linear solid,
+            ``sls_tau``, ``sls_ratio``) or a law of one's own (a subclass of
+            ``ElasticLaw``, docs/components.md). Its class shapes the program (a change
+            recompiles); its parameters, and the properties it reads, are traced. Files and
+            the command line also accept the older name ``viscoelastic``. See
+            docs/refinements.md.
         seat: 'rigid' (default, the paper's: the column's base moves with the pulse) or
             'cushion' (the pulse is the seat pan's acceleration; a spring
             ``cushion_stiffness`` and damper ``cushion_damping`` in series carry the base
@@ -169,8 +174,15 @@ class SolveOptions(eqx.Module):
     fields: bool = _opt(False, "also return the span-wise fields", kind="bool", cli=False)
     n_field: int = _opt(65, "stations of the span-wise fields", kind="int", lo=2, cli=False)
     n_tail: int = _opt(512, "closed-form tail modes of the forces (0 = off)", kind="int", lo=0)
-    viscoelastic: str = _opt(
-        "elastic", "material model of the column", kind="choice", choices=VISCOELASTIC
+    material: Material = eqx.field(
+        default=Elastic(),
+        converter=material,
+        metadata=dict(
+            kind="choice",
+            help="material model of the column",
+            choices=tuple(MATERIALS),
+            aliases=("viscoelastic",),
+        ),
     )
     seat: str = _opt(
         "rigid", "seat under the column: rigid or a cushion", kind="choice", choices=SEATS
@@ -218,6 +230,12 @@ class SolveOptions(eqx.Module):
         for f in dataclasses.fields(self):
             check_field(f, getattr(self, f.name))
         self.config  # noqa: B018  (validates the combination)
+        if self.kinematics == "exact" and not self.material.linear_elastic:
+            raise OptionError(
+                f"material: got {self.material.label!r} with kinematics='exact', expected "
+                "'elastic' (the exact-kinematics chain is the paper's elastic pinned column "
+                "on a rigid seat; docs/refinements.md, Exact kinematics)"
+            )
         if self.kinematics == "moderate" and self.n_segments != _FIELDS["n_segments"].default:
             raise OptionError(
                 f"n_segments: got {self.n_segments!r} with kinematics='moderate', where it is "
@@ -243,7 +261,6 @@ class SolveOptions(eqx.Module):
             self.n_bending,
             self.supports,
             self.n_quad,
-            self.viscoelastic,
             self.seat,
             self.kinematics,
             self.n_segments,
@@ -286,7 +303,9 @@ class SolveOptions(eqx.Module):
 
     # ---- building ----------------------------------------------------------------------
     def replace(self, **changes: Any) -> SolveOptions:
-        """A validated copy with some fields changed; unknown names raise ``TypeError``."""
+        """A validated copy with some fields changed; unknown names raise ``TypeError``
+        (``viscoelastic`` is the older name of ``material``)."""
+        changes = _unalias(changes)
         unknown = set(changes) - set(OPTION_NAMES)
         if unknown:
             raise TypeError(
@@ -319,7 +338,7 @@ class SolveOptions(eqx.Module):
         """Options from a file's table (a TOML ``[model]`` section): times are quantities
         with a unit ("40 ms"); other fields as in ``SolveOptions``. Unknown keys and bad
         values raise ``error`` naming ``where.key``."""
-        aliases = dict(aliases or {})
+        aliases = {**_ALIASES, **dict(aliases or {})}
         kw: dict[str, Any] = {}
         for key, value in table.items():
             name = aliases.get(key, key)
@@ -341,6 +360,17 @@ class SolveOptions(eqx.Module):
 
 OPTION_NAMES: tuple[str, ...] = tuple(f.name for f in dataclasses.fields(SolveOptions))
 _FIELDS = {f.name: f for f in dataclasses.fields(SolveOptions)}
+#: Older names of options, still read (files written before the material component).
+_ALIASES = {a: f.name for f in _FIELDS.values() for a in f.metadata.get("aliases", ())}
+
+
+def _unalias(changes: dict[str, Any]) -> dict[str, Any]:
+    for old, new in _ALIASES.items():
+        if old in changes:
+            if new in changes:
+                raise OptionError(f"{old}: given with {new}, its newer name; expected one of them")
+            changes = {(new if k == old else k): v for k, v in changes.items()}
+    return changes
 
 
 def option_field(name: str) -> dataclasses.Field:
@@ -417,8 +447,11 @@ def check_field(f: dataclasses.Field, v: Any) -> None:
     elif kind == "choice":
         if name == "solver" and isinstance(v, dfx.AbstractSolver):
             return
+        if name == "material" and isinstance(v, Material):
+            return
         if v not in f.metadata["choices"]:
-            extra = " or a diffrax solver" if name == "solver" else ""
+            extra = {"solver": " or a diffrax solver", "material": " or a spinejax.Material"}
+            extra = extra.get(name, "")
             raise OptionError(
                 f"{name}: got {v!r}, expected one of {list(f.metadata['choices'])}{extra}"
             )
@@ -457,17 +490,15 @@ EXACT_ZERO = (
 )
 
 
-def check_for_model(
-    props: Properties, *, viscoelastic: str, seat: str, kinematics: str = "moderate"
-) -> None:
-    """The checks that depend on the model options (``validate`` holds the rest):
-    viscoelastic='sls' needs a positive relaxation time ``sls_tau``; seat='cushion' needs a
-    positive cushion stiffness (without one the base is not supported) and a positive base
-    mass (without one the base's effective mass is only the truncated axial modes' residual,
-    which tends to 0 as modes are added: a stiff system, docs/refinements.md);
-    kinematics='exact' needs the refinements of the modal model off (``EXACT_ZERO``).
-    Skipped for traced values."""
-    if kinematics == "exact":
+def check_for_model(props: Properties, opts: SolveOptions) -> None:
+    """The checks that depend on the model's components (``validate`` holds the rest): the
+    material's own (``Material.check``: the SLS needs a positive relaxation time
+    ``sls_tau``); seat='cushion' needs a positive cushion stiffness (without one the base is
+    not supported) and a positive base mass (without one the base's effective mass is only
+    the truncated axial modes' residual, which tends to 0 as modes are added: a stiff
+    system, docs/refinements.md); kinematics='exact' needs the refinements of the modal
+    model off (``EXACT_ZERO``). Skipped for traced values."""
+    if opts.kinematics == "exact":
         for name in EXACT_ZERO:
             v = getattr(props, name)
             if not isinstance(v, jax.core.Tracer) and np.any(np.asarray(v) != 0):
@@ -477,21 +508,16 @@ def check_for_model(
                     "expected 0 (the exact-kinematics chain is the paper's undamped elastic "
                     "column; docs/refinements.md, Exact kinematics)"
                 )
-    need = []
-    if viscoelastic == "sls":
-        need.append(("sls_tau", "s", "viscoelastic='sls'", "docs/refinements.md, SLS"))
-    if seat == "cushion":
-        where = "docs/refinements.md, Seat cushion"
-        need += [
-            ("cushion_stiffness", "N/m", "seat='cushion'", where),
-            ("base_mass", "kg", "seat='cushion'", where),
-        ]
-    for name, unit, option, where in need:
+    opts.material.check(props)
+    if opts.seat != "cushion":
+        return
+    where = "docs/refinements.md, Seat cushion"
+    for name, unit in (("cushion_stiffness", "N/m"), ("base_mass", "kg")):
         v = getattr(props, name)
         if isinstance(v, jax.core.Tracer):
             continue
         if not np.all(np.asarray(v) > 0):
             raise PropertyError(
                 f"{name}: got {np.min(np.asarray(v)):.6g} {unit}, expected a positive value "
-                f"with {option} ({where})"
+                f"with seat='cushion' ({where})"
             )

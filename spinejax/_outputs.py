@@ -165,16 +165,17 @@ def _tail_forces(props, n_axial, n_tail, pulse, ts_nd, tunit, aunit, xi_field):
     return out
 
 
-def tail_recovery(config) -> bool:
+def tail_recovery(opts: SolveOptions) -> bool:
     """Whether the closed-form tail-mode force recovery (``_tail_forces``, ``n_tail``)
-    applies: the one decision, read by ``_prepare`` and ``outputs``. It is the elastic
-    rod's response to a jump of the base acceleration: not for a viscoelastic column, and
+    applies: the one decision, read by ``_prepare`` and ``outputs``. It is the linear
+    elastic rod's response to a jump of the base acceleration: not for another material
+    (``Material.linear_elastic``), and
     not with a seat cushion, under which the base acceleration has no jump (the spring), and
     not for the exact-kinematics chain, which has no modal series to complete."""
     return (
-        config.viscoelastic == "elastic"
-        and config.seat == "rigid"
-        and config.kinematics == "moderate"  # the modal series it completes
+        opts.material.linear_elastic
+        and opts.seat == "rigid"
+        and opts.kinematics == "moderate"  # the modal series it completes
     )
 
 
@@ -191,7 +192,7 @@ def outputs(props, modal, pulse, ys, result, num_steps, opts: SolveOptions):
     ts_nd = ts.astype(dtype) / tunit
     xi_field = np.linspace(0.0, 1.0, opts.n_field)
     obs = jax.vmap(lambda t, s: _observe(modal, pulse, tunit, aunit, t, s, xi_field))(ts_nd, ys)
-    if n_tail and pulse.steps() and tail_recovery(config):
+    if n_tail and pulse.steps() and tail_recovery(opts):
         tail = _tail_forces(props, config.n_axial, n_tail, pulse, ts_nd, tunit, aunit, xi_field)
         obs["base_force"] = obs["base_force"] + tail[0]
         obs["seat_force"] = obs["seat_force"] + tail[0]  # rigid seat: the base force

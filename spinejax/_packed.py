@@ -46,7 +46,9 @@ def _depends_on(fn, dyn: Any) -> list[bool]:
     return [not isinstance(v, jax.extend.core.Literal) and v in dep for v in jaxpr.outvars]
 
 
-def assemble_batch(props: Properties, config, shape) -> tuple[Modal, Modal, Properties]:
+def assemble_batch(
+    props: Properties, config, shape, material=None
+) -> tuple[Modal, Modal, Properties]:
     """The modal systems of a batch of properties (fields scalar or with one batch axis):
     returns (modal, modal_axes, props_axes), where a leaf of ``modal`` has a leading batch
     axis (its axis 0 in ``modal_axes``) only if it depends on a batched property; the
@@ -57,7 +59,7 @@ def assemble_batch(props: Properties, config, shape) -> tuple[Modal, Modal, Prop
     first = jax.tree_util.tree_map(lambda v: v[0], dyn)
 
     def build(d):
-        return assemble(eqx.combine(d, static), config, shape)
+        return assemble(eqx.combine(d, static), config, shape, material)
 
     batched = _depends_on(build, first)
     shared_modal = build(first)
@@ -85,7 +87,9 @@ def solve_packed(props, pulse, opts: SolveOptions, pulse_axis):
     props_axes)."""
     dtype = jnp.result_type(props.E)
     ts = opts.save_times()  # the array _prepare made
-    modal, modal_axes, props_axes = assemble_batch(props, opts.config, opts.initial_shape)
+    modal, modal_axes, props_axes = assemble_batch(
+        props, opts.config, opts.initial_shape, opts.material
+    )
     tunit, aunit = props.time_unit, props.accel_unit
     unit_axis = 0 if jnp.ndim(tunit) == 1 else None
 

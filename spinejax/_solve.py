@@ -38,7 +38,7 @@ def _solve_core(props, pulse, opts: SolveOptions):
     fields shape the program, its save times, initial shape and tolerances are traced)."""
     if opts.kinematics == "exact":
         return solve_exact(props, pulse, opts)
-    modal = assemble(props, opts.config, opts.initial_shape)
+    modal = assemble(props, opts.config, opts.initial_shape, opts.material)
     tunit = props.time_unit
     args = (modal, pulse, tunit, props.accel_unit)
     ys, result, num_steps = integrate(
@@ -198,13 +198,11 @@ def _prepare(props: Properties, opts: SolveOptions) -> SolveOptions:
     (``ts``, from ``duration`` and ``n_save`` when not given), the duration, the initial
     shape and the tolerances as arrays, traced (new values do not recompile); the static
     fields shape the program. ``n_tail`` is 0 where the tail recovery does not apply
-    (``tail_recovery``: viscoelastic, cushion, exact), so its value there compiles nothing
+    (``tail_recovery``: another material, cushion, exact), so its value there compiles nothing
     new."""
     validate(props, plausibility=False)  # its construction warned already
-    check_for_model(
-        props, viscoelastic=opts.viscoelastic, seat=opts.seat, kinematics=opts.kinematics
-    )
-    if opts.n_tail and not tail_recovery(opts.config):
+    check_for_model(props, opts)
+    if opts.n_tail and not tail_recovery(opts):
         # the program's own copy, past SolveOptions.replace's accuracy rule: the
         # discretisation an accuracy chose stays as it is (the reports read the caller's)
         opts = dataclasses.replace(opts, accuracy=None, n_tail=0)

@@ -59,10 +59,10 @@ def test_an_accuracy_with_a_model_without_the_tail_recovery_keeps_its_choice():
     from spinejax._solve import _prepare
 
     props = sj.Properties.paper_1970(kv_tau="1 ms")
-    opts = sj.SolveOptions(accuracy=3e-3, viscoelastic="kelvin_voigt")
+    opts = sj.SolveOptions(accuracy=3e-3, material="kelvin_voigt")
     prepared = _prepare(props, opts)
     row = _accuracy.choose(3e-3)
-    assert prepared.n_tail == 0 and prepared.viscoelastic == "kelvin_voigt"
+    assert prepared.n_tail == 0 and isinstance(prepared.material, sj.KelvinVoigt)
     assert (prepared.n_axial, prepared.n_bending) == (row["n_axial"], row["n_bending"])
     assert float(prepared.rtol) == row["rtol"] and opts.measured_error == row["measured_error"]
 

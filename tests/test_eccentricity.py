@@ -173,15 +173,17 @@ def test_power_balance_of_the_right_hand_side(paper, viscoelastic, extra):
     # force's -lam e theta'' are what the rank-2 mass coupling needs): rel 1e-11 of the power
     # scale (round-off of sums of O(1) terms). Every material model goes through rates.
     p = paper.replace(**ECC, **extra)
-    cfg = sj.ModelConfig(n_axial=6, n_bending=4, viscoelastic=viscoelastic)
-    m = sj.assemble(p, cfg)
+    cfg = sj.ModelConfig(n_axial=6, n_bending=4)
+    m = sj.assemble(p, cfg, material=viscoelastic)
     s = _random_state(m)
     args = (m, sj.Constant(amplitude=0.3 * p.accel_unit), p.time_unit, p.accel_unit)
     dE, work_rate, diss, _ = power_balance(m, s, args)
     scale = float(jnp.abs(work_rate) + jnp.abs(diss))
     assert abs(float(dE - (work_rate - diss))) < 1e-11 * scale
     # and the eccentric terms are really there: without them the balance fails at O(1)
-    kin_plain = energy_terms(sj.assemble(p.replace(head_offset=0.0, head_inertia=0.0), cfg), s)
+    kin_plain = energy_terms(
+        sj.assemble(p.replace(head_offset=0.0, head_inertia=0.0), cfg, material=viscoelastic), s
+    )
     assert abs(float(energy_terms(m, s)[0] - kin_plain[0])) > 1e-3 * abs(float(kin_plain[0]))
 
 

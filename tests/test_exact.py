@@ -183,7 +183,7 @@ def test_batch_matches_single_and_does_not_recompile(paper, paper_exact):
     "change, match",
     [
         (dict(supports="clamped"), "supports: got 'clamped' with kinematics='exact'"),
-        (dict(viscoelastic="sls"), "viscoelastic: got 'sls' with kinematics='exact'"),
+        (dict(material="sls"), "material: got 'sls' with kinematics='exact'"),
         (dict(seat="cushion"), "seat: got 'cushion' with kinematics='exact'"),
         (dict(n_segments=63), "n_segments: got 63, expected an even integer >= 4"),
         (dict(n_segments=2048), "n_segments: got 2048, expected at most 1024"),

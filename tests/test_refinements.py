@@ -33,8 +33,8 @@ SLS = dict(sls_tau="15 ms", sls_ratio=0.5)
 
 def _rest_jacobian(props, supports="pinned", viscoelastic="elastic", na=5, nb=4):
     """Jacobian of the right-hand side at rest (a = 0) and the modal system."""
-    cfg = sj.ModelConfig(n_axial=na, n_bending=nb, supports=supports, viscoelastic=viscoelastic)
-    m = sj.assemble(props, cfg)
+    cfg = sj.ModelConfig(n_axial=na, n_bending=nb, supports=supports)
+    m = sj.assemble(props, cfg, material=viscoelastic)
     s0 = initial_state(m)
     args = (m, sj.Constant(amplitude=0.0), props.time_unit, props.accel_unit)
     J = jax.jit(jax.jacfwd(lambda s, args: vector_field(0.0, s, args)))(s0, args)
@@ -60,7 +60,7 @@ def test_defaults_are_the_papers_model(paper):
     # at 0 leaves the bending mass exactly L (bit for bit: L + 0).
     assert float(paper.rotary_inertia) == 0 and float(paper.kv_tau) == 0
     assert float(paper.sls_ratio) == 1
-    assert sj.SolveOptions().viscoelastic == "elastic"
+    assert isinstance(sj.SolveOptions().material, sj.Elastic)
     m = sj.assemble(paper, sj.ModelConfig(n_axial=8, n_bending=6))
     assert initial_state(m).shape == (2 * 8 + 2 * 6 + 3,)
     assert np.array_equal(np.asarray(m.mb), np.full(6, float(m.L)))
@@ -97,8 +97,8 @@ def test_refinements_at_zero_are_the_elastic_model(paper, supports):
     out = {}
     for ve, extra in [("elastic", {}), ("kelvin_voigt", {}), ("sls", dict(sls_tau="1 ms"))]:
         p = paper.replace(**extra)
-        cfg = sj.ModelConfig(n_axial=na, n_bending=nb, supports=supports, viscoelastic=ve)
-        m = sj.assemble(p, cfg)
+        cfg = sj.ModelConfig(n_axial=na, n_bending=nb, supports=supports)
+        m = sj.assemble(p, cfg, material=ve)
         s = initial_state(m).at[: x.size].add(jnp.asarray(x))
         W, Wd, Y, Yd, _ = split_state(m, s)
         Wdd, Ydd, _, _ = rates(m, 0.37, W, Wd, Y, Yd, None)
@@ -239,8 +239,8 @@ def test_power_balance_of_the_right_hand_side(paper, supports, viscoelastic, ext
     # left). Checked by a jvp of the energy along the right-hand side at a random state:
     # rel 1e-11 of the power scale (round-off of sums of O(1) terms).
     p = paper.replace(**extra)
-    cfg = sj.ModelConfig(n_axial=6, n_bending=4, supports=supports, viscoelastic=viscoelastic)
-    m = sj.assemble(p, cfg)
+    cfg = sj.ModelConfig(n_axial=6, n_bending=4, supports=supports)
+    m = sj.assemble(p, cfg, material=viscoelastic)
     s0 = initial_state(m)
     rng = np.random.default_rng(2)
     s = s0 + 0.05 * jnp.asarray(rng.standard_normal(s0.shape))
@@ -372,8 +372,8 @@ def test_batch_shared_stepping_equals_single(paper):
 
 
 def test_options_and_properties_are_validated(paper):
-    with pytest.raises(sj.OptionError, match="viscoelastic: got 'maxwell'"):
-        sj.SolveOptions(viscoelastic="maxwell")
+    with pytest.raises(sj.OptionError, match="material: got 'maxwell'"):
+        sj.SolveOptions(material="maxwell")
     with pytest.raises(sj.PropertyError, match="sls_tau: got 0 s"):
         sj.simulate(paper, sj.constant(20), options=SMALL, viscoelastic="sls")
     for bad, msg in [
@@ -388,6 +388,7 @@ def test_options_and_properties_are_validated(paper):
     assert math.isclose(float(p.kv_tau), 2e-4) and math.isclose(float(p.sls_tau), 1e-2)
     # a file's [model] table selects the model; the property lists see the new properties
     o = sj.SolveOptions.from_table({"viscoelastic": "kelvin_voigt"})
-    assert o.config.viscoelastic == "kelvin_voigt"
+    assert isinstance(o.material, sj.KelvinVoigt)  # the file's older key
+    assert isinstance(sj.SolveOptions.from_table({"material": "sls"}).material, sj.SLS)
     for name in ("rotary_inertia", "kv_tau", "sls_tau", "sls_ratio"):
         assert name in sj.PROPERTY_FIELDS

@@ -308,8 +308,8 @@ def test_cushion_power_balance_of_the_right_hand_side(paper, viscoelastic):
         **CUSHION,
     )
     na, nb = 6, 4
-    cfg = sj.ModelConfig(n_axial=na, n_bending=nb, viscoelastic=viscoelastic, seat="cushion")
-    m = sj.assemble(p, cfg)
+    cfg = sj.ModelConfig(n_axial=na, n_bending=nb, seat="cushion")
+    m = sj.assemble(p, cfg, material=viscoelastic)
     s0 = initial_state(m)
     assert s0.shape == (2 * na + 2 * nb + 3 + m.n_internal + 2,)
     s = s0 + 0.05 * jnp.asarray(np.random.default_rng(3).standard_normal(s0.shape))

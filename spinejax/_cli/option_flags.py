@@ -63,7 +63,10 @@ def add_option_arguments(
         meta = f.metadata
         kind = meta["kind"]
         default = getattr(d, name)
+        default = getattr(default, "label", default)  # a component: by its name
         flag = f"--{name.replace('_', '-')}"
+        # older names of the option are still taken (--viscoelastic for --material)
+        flags = [flag] + [f"--{a.replace('_', '-')}" for a in meta.get("aliases", ())]
         if kind == "time":
             parser.add_argument(
                 f"{flag}-ms",
@@ -77,7 +80,7 @@ def add_option_arguments(
             )
         elif kind == "choice":
             parser.add_argument(
-                flag,
+                *flags,
                 dest=name,
                 choices=meta["choices"],
                 default=default,

@@ -37,7 +37,7 @@ SOLVE_FLAGS = (
     "n_bending",
     "rtol",
     "accuracy",
-    "viscoelastic",
+    "material",
     "seat",
     "kinematics",
     "n_segments",
@@ -56,8 +56,8 @@ properties (--set NAME=VALUE and --properties FILE.toml; VALUE needs a unit):
   d        extreme-fibre distance        e.g. d=0.9in (default sqrt(3) r; not in the paper)
   zeta_axial, zeta_bending  modal damping ratios (default 0)
   rotary_inertia  rotary-inertia factor omega^2 (default 0; 1: the section's own)
-  kv_tau   Kelvin-Voigt retardation time e.g. kv_tau=2ms (with --viscoelastic kelvin_voigt)
-  sls_tau, sls_ratio  standard linear solid e.g. sls_tau=15ms sls_ratio=0.5 (--viscoelastic sls)
+  kv_tau   Kelvin-Voigt retardation time e.g. kv_tau=2ms (with --material kelvin_voigt)
+  sls_tau, sls_ratio  standard linear solid e.g. sls_tau=15ms sls_ratio=0.5 (--material sls)
   head_offset  head-torso mass centre's offset from the column's top, + on the bow's
            (posterior) side, e.g. head_offset=-3cm (3 cm forward); default 0, pinned ends only
   head_inertia  its moment of inertia about its centre e.g. head_inertia=0.14kg*m**2

@@ -55,7 +55,7 @@ def solve_settings(options: SolveOptions) -> dict[str, Any]:
         "rtol": float(options.rtol),
         "atol": float(options.atol),
         "n_save": options.n_save if options.ts is None else int(np.shape(options.ts)[0]),
-        "viscoelastic": options.viscoelastic,
+        "viscoelastic": options.material.label,  # the key of every summary since 0.1
         "seat": options.seat,
         "kinematics": options.kinematics,
     }

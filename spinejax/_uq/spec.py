@@ -180,7 +180,10 @@ class McSettings:
         }
         default = SolveOptions()
         for k in _LISTED_IF_SET:
-            if getattr(o, k) != getattr(default, k):
+            if k == "viscoelastic":  # the material's name, under the summary's old key
+                if o.material.label != default.material.label:
+                    out[k] = o.material.label
+            elif getattr(o, k) != getattr(default, k):
                 out[k] = getattr(o, k)
         if self.stepping != "per-sample":  # so a spec without it keeps its digest
             out["stepping"] = self.stepping
