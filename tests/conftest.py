@@ -124,6 +124,7 @@ _LONGEST_FIRST = (
     "test_docs.py",  # the notebooks, 144 with notebook 04 (measured 2026-12-24), + the site
     "test_fit.py",  # 147
     "test_posterior.py",  # 125
+    "test_components.py",  # 90 (2026-12-24, alone)
     "test_model_gradients.py",  # 95
     "test_stress.py",  # 66
     "test_profiles.py",  # 60

@@ -20,6 +20,13 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Bool, Float
 
+from .._components.parameters import (
+    COMPONENTS,
+    check_component_parameter,
+    component_field,
+    parameter_kind,
+    with_components,
+)
 from .._errors import CampaignError
 from .._forcing import Pulse
 from .._observables import FIT_OPTIONS, OBSERVABLES, observe
@@ -59,7 +66,9 @@ def _set_si(obj: Any, attr: str, field: str, kind: str) -> None:
 class FreeParameter:
     """A free property.
 
-    Fields: ``name`` (a key of ``PROPERTY_FIELDS``); ``start``; optional ``lower`` and
+    Fields: ``name`` (a key of ``PROPERTY_FIELDS``, or a component's parameter by its path,
+    ``'material.beta'``: the field ``beta`` of the options' material, checked by the
+    ``Problem``); ``start``; optional ``lower`` and
     ``upper`` bounds (both or neither: the logit transform; without them the property is
     fitted in log space and must be positive); optional normal prior ``prior_mean`` /
     ``prior_sd`` on the physical value; ``unit``, the unit tables, figures and error
@@ -79,7 +88,7 @@ class FreeParameter:
 
     def shown(self) -> tuple[str, float]:
         """(label, factor from SI) of the unit this parameter is shown in."""
-        return shown_unit(PROPERTY_FIELDS[self.name][0], f"1 {self.unit}" if self.unit else None)
+        return shown_unit(parameter_kind(self.name), f"1 {self.unit}" if self.unit else None)
 
     def fmt(self, v: float) -> str:
         """SI value ``v`` written in the shown unit: ``'7428 psi'``."""
@@ -87,14 +96,15 @@ class FreeParameter:
         return f"{v * factor:.6g} {label}".strip()
 
     def __post_init__(self):
-        if self.name not in PROPERTY_FIELDS:
+        if self.name not in PROPERTY_FIELDS and component_field(self.name) is None:
             raise CampaignError(
                 f"free parameter {self.name!r}: unknown property; expected one of "
-                f"{sorted(PROPERTY_FIELDS)}"
+                f"{sorted(PROPERTY_FIELDS)} or a component's parameter "
+                f"({', '.join(c + '.NAME' for c in COMPONENTS)})"
             )
         if not self.unit and (written := written_unit(self.start)) is not None:
             object.__setattr__(self, "unit", f"{written:~}")
-        kind = PROPERTY_FIELDS[self.name][0]
+        kind = parameter_kind(self.name)
         for attr in ("start", "lower", "upper", "prior_mean", "prior_sd"):
             _set_si(self, attr, f"{self.name}.{attr}", kind)
         if (self.lower is None) != (self.upper is None):
@@ -301,7 +311,13 @@ class Residuals(eqx.Module):
     def props(self, z: Float[Array, " k"]) -> Properties:
         """The properties at ``z``."""
         x = self.values(z)
-        return self.base.replace(**{n: x[i] for i, n in enumerate(self.names)})
+        return self.base.replace(
+            **{n: x[i] for i, n in enumerate(self.names) if component_field(n) is None}
+        )
+
+    def solve_options(self, z: Float[Array, " k"]) -> SolveOptions:
+        """The solve options at ``z``: its components' free parameters set."""
+        return with_components(self.options, self.names, self.values(z))
 
     def predictions(self, z: Float[Array, " k"]) -> Float[Array, " n"]:
         """Model predictions [SI], shape (n_rows,), in the order of the data vector."""
@@ -311,7 +327,8 @@ class Residuals(eqx.Module):
         """(predictions [SI], within the moderate-rotation theory), each (n_rows,): a
         scalar is always 'within'; a series sample is when its solve's ``valid`` is."""
         p = self.props(z)
-        out = [observe(o, p, options=self.options)[None] for o in self.observables]
+        opts = self.solve_options(z)
+        out = [observe(o, p, options=opts)[None] for o in self.observables]
         ok = [jnp.ones(len(self.observables), bool)]
         for pulse, ts, over, chans in zip(
             self.pulses, self.times, self.overrides, self.channels, strict=True
@@ -319,7 +336,7 @@ class Residuals(eqx.Module):
             r = simulate(
                 p.replace(**over) if over else p,
                 pulse,
-                options=self.options,
+                options=opts,
                 ts=ts,
                 adjoint=ForwardSensitivity(),  # few parameters, many residuals: one augmented solve
                 throw=False,
@@ -368,6 +385,8 @@ class Problem:
             raise CampaignError(f"free parameters repeated: {names}")
         if not self.scalars and not self.series:
             raise CampaignError("a fit needs data: scalar observations or time series")
+        for n in names:
+            check_component_parameter(n, self.options)
 
     def replace(self, **changes: Any) -> Problem:
         """A copy with some fields changed; ``SolveOptions`` field names (``n_axial=8``,
@@ -420,8 +439,17 @@ class Problem:
 
     def props(self, z: Float[Array, " k"]) -> Properties:
         """The properties at unconstrained parameters ``z`` (shape (k,))."""
-        vals = {f.name: f.from_z(z[i]) for i, f in enumerate(self.free)}
+        vals = {
+            f.name: f.from_z(z[i])
+            for i, f in enumerate(self.free)
+            if component_field(f.name) is None
+        }
         return self.base.replace(**vals)
+
+    def solve_options(self, z: Float[Array, " k"]) -> SolveOptions:
+        """The solve options at ``z`` (shape (k,)): the components' free parameters set."""
+        x = [f.from_z(z[i]) for i, f in enumerate(self.free)]
+        return with_components(self.options, self.names, x)
 
     def z0(self) -> Float[Array, " k"]:
         """The starts in the unconstrained space, shape (k,)."""

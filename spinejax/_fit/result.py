@@ -9,10 +9,9 @@ from typing import Any
 import numpy as np
 
 from .._misc import to_document, write_mat_file
-from .._properties import PROPERTY_FIELDS
 from .._units import si_label
 from .optimise import DECREMENT_TOL
-from .problem import Problem
+from .problem import Problem, parameter_kind
 
 # The verdicts a parameter can get (see fit/README.md, "What the verdicts mean").
 IDENTIFIABLE = "identifiable"
@@ -143,7 +142,7 @@ class ParameterFit:
 
 def si_unit(name: str) -> str:
     """The SI unit of property ``name`` as result.json spells it ('Pa', 'm^2', '1', ...)."""
-    return si_label(PROPERTY_FIELDS[name][0]) or "1"
+    return si_label(parameter_kind(name)) or "1"
 
 
 @dataclasses.dataclass(frozen=True)

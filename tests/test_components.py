@@ -1,0 +1,167 @@
+"""A material law of one's own (docs/components.md), written outside the package as a user
+writes it (docs/examples/strain_stiffening.py: sigma = E eps (1 - beta eps)), run and
+fitted through the public API alone, and checked against an independent finite-difference
+solution with the same law added (tests/reference_fd_law.py)."""
+
+import sys
+from pathlib import Path
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from reference_fd_law import fd_solve_law
+
+import spinejax as sj
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "docs" / "examples"))
+from strain_stiffening import StrainStiffening  # noqa: E402
+
+PAPER = sj.Properties.paper_1970()
+TS = np.linspace(0.0, 0.030, 61)  # s: the 20 ms drop and 10 ms after it
+DROP = sj.half_sine(16, "20 ms")
+BETA = 3.0  # measured: the elastic column's base force is 4.9 % of peak off the law's
+
+
+def _fd(G: float, beta: float, ts: np.ndarray, n_cells: int = 256) -> dict:
+    """The FD reference's base force [N] and mid-span offset [m] under a G-level half-sine
+    of 20 ms, with the law, in SI from the paper's units."""
+    T, L, lam, Y0 = (float(v) for v in (PAPER.time_unit, PAPER.L_nd, PAPER.lam_nd, PAPER.Y0_nd))
+    au, dur = float(PAPER.accel_unit), 0.020
+
+    def a(t):
+        return G * sj.G0 / au * np.sin(np.pi * t * T / dur) if t * T < dur else 0.0
+
+    fd = fd_solve_law(L, lam, Y0, a, ts / T, beta=beta, n_cells=n_cells)
+    return dict(
+        base_force=fd["base_force"] * float(PAPER.force_unit),
+        head_force=fd["head_force"] * float(PAPER.force_unit),
+        midspan_offset=fd["midspan_deflection"] * float(PAPER.r),  # the FD's is the total y
+    )
+
+
+def _solve(material, n_axial=16, n_bending=8, ts=TS, **kw):
+    opts = sj.SolveOptions(material=material, n_axial=n_axial, n_bending=n_bending, ts=ts)
+    return sj.simulate(PAPER, DROP, options=opts, **kw)
+
+
+def _err(r, ref: dict, ch: str) -> float:
+    return float(np.max(np.abs(np.asarray(getattr(r, ch)) - ref[ch])) / np.max(np.abs(ref[ch])))
+
+
+def test_the_law_at_beta_0_is_the_papers_column():
+    # The law's every integral is the quadrature, the built-in Elastic's linear part the
+    # exact modal k W: equal to round-off only if the quadrature is exact for the modes (the
+    # default n_quad's claim). n_tail = 0 for Elastic too: the closed-form tail is the
+    # built-in linear rod's and is off for a law of one's own.
+    own = _solve(StrainStiffening(beta=0.0))
+    ref = _solve(sj.Elastic(), n_tail=0)
+    for ch in ("base_force", "head_force", "midspan_deflection", "max_stress", "strain_energy"):
+        a, b = np.asarray(getattr(own, ch)), np.asarray(getattr(ref, ch))
+        assert np.max(np.abs(a - b)) <= 1e-10 * np.max(np.abs(b)), ch
+
+
+@pytest.mark.verification
+def test_the_law_agrees_with_the_fd_reference_with_the_same_law_and_converges():
+    # FD on 256 cells, unsplit: a smooth pulse, so its own error is ~h^2, measured 3e-4 of
+    # peak against 32/16 modes. The modal error falls with the modes (measured base force
+    # 9.0e-3, 1.1e-3, 2.9e-4 at 8/4, 16/8, 32/16 modes); and the law matters: the elastic
+    # column is 4.9 % of peak off the FD with the law, far outside these bars.
+    fd = _fd(16.0, BETA, TS)
+    law = StrainStiffening(beta=BETA)
+    errs = [_err(_solve(law, na, nb), fd, "base_force") for na, nb in ((8, 4), (16, 8), (32, 16))]
+    assert errs[0] > 2 * errs[1] > 4 * errs[2] and errs[2] < 1e-3, errs
+    fine = _solve(law, 32, 16)
+    assert _err(fine, fd, "head_force") < 1.5e-3
+    assert _err(fine, fd, "midspan_offset") < 1e-3
+    assert _err(_solve(sj.Elastic(), 32, 16), fd, "base_force") > 0.03
+
+
+def test_the_law_conserves_energy_and_a_new_beta_compiles_nothing():
+    # An elastic law stores what the base puts in: the dissipated-energy channel (the
+    # balance base_work - kinetic - strain) stays at the time stepping's error, rtol 1e-8
+    # of the work (measured 3e-9); with the stored energy the law's own integral, a wrong
+    # energy or a force that is not its derivative breaks the balance at O(beta eps) = 20 %.
+    r = _solve(StrainStiffening(beta=BETA))
+    work = np.max(np.abs(np.asarray(r.base_work)))
+    assert np.max(np.abs(np.asarray(r.dissipated_energy))) < 1e-7 * work
+    n0 = sj.compile_count()
+    r2 = _solve(StrainStiffening(beta=1.5))
+    assert sj.compile_count() == n0  # beta is a leaf: the same program
+    assert not np.allclose(np.asarray(r2.base_force), np.asarray(r.base_force))
+
+
+@pytest.mark.verification  # three programs (grad, vmap of grad, the plain solve): ~17 s
+def test_the_gradient_in_beta_matches_central_differences_and_vmaps():
+    # d(peak base force)/d beta through the solve (reverse mode) against central
+    # differences of step 1e-3 (truncation ~1e-6 relative, the solves' rtol 1e-8 divided
+    # by the step ~1e-5): bar 1e-4. vmap over beta of the gradient: the same numbers.
+    def peak(beta):
+        opts = sj.SolveOptions(
+            material=StrainStiffening(beta=beta), n_axial=8, n_bending=4, ts=TS[:41]
+        )
+        return jnp.max(sj.simulate(PAPER, DROP, options=opts).base_force)
+
+    g = jax.grad(peak)(jnp.asarray(BETA))
+    h = 1e-3
+    cd = (peak(jnp.asarray(BETA + h)) - peak(jnp.asarray(BETA - h))) / (2 * h)
+    assert abs(float(g) - float(cd)) < 1e-4 * abs(float(cd)) and float(cd) > 0
+    gs = jax.vmap(jax.grad(peak))(jnp.asarray([BETA, 1.0]))
+    assert abs(float(gs[0]) - float(g)) < 1e-9 * abs(float(g))
+
+
+def test_what_the_law_cannot_run_with_is_refused():
+    with pytest.raises(sj.OptionError, match="material: got 'StrainStiffening' with kin"):
+        sj.SolveOptions(material=StrainStiffening(beta=1.0), kinematics="exact")
+    with pytest.raises(sj.OptionError, match="material: got 'maxwell', expected one of"):
+        sj.SolveOptions(material="maxwell")
+    with pytest.raises(sj.CampaignError, match="StrainStiffening has no parameter 'gamma'"):
+        sj.Problem(
+            base=PAPER,
+            free=(sj.FreeParameter("material.gamma", 1.0),),
+            scalars=(sj.ScalarData("f1", "axial_frequency", "10 Hz", "1 Hz"),),
+            options=sj.FIT_OPTIONS.replace(material=StrainStiffening()),
+        )
+
+
+@pytest.mark.verification
+def test_a_fit_recovers_e_and_beta_of_fd_drop_tests_inside_its_intervals():
+    # Two drop tests (8 and 16 G half-sines of 20 ms: the law's effect grows with the
+    # strain, so the two levels separate beta from E), the FD reference's base force with
+    # the law at 60 times, Gaussian noise of 2 % of each test's peak (seed fixed). The
+    # model's own error at the fit's 16/8 modes is 1.1e-3 of peak (above), 20x below the
+    # noise, so the profile intervals are the data's. Measured: E 6.81e7 (6.61e7, 7.00e7)
+    # Pa, truth 6.89e7; beta 3.16 (1.95, 4.47), truth 3.
+    rng = np.random.default_rng(7)
+    ts = np.linspace(0.0005, 0.030, 60)
+    series = []
+    for G in (8.0, 16.0):
+        bf = _fd(G, BETA, ts)["base_force"]
+        sigma = 0.02 * float(np.max(bf))
+        series.append(
+            sj.SeriesData(
+                id=f"drop_{G:g}g",
+                pulse=sj.half_sine(G, "20 ms"),
+                times=ts,
+                channels={"base_force": bf + sigma * rng.standard_normal(ts.size)},
+                sigmas={"base_force": f"{sigma} N"},
+            )
+        )
+    problem = sj.Problem(
+        base=PAPER,
+        free=(
+            sj.FreeParameter("E", "5000 psi", lower="2000 psi", upper="20000 psi"),
+            sj.FreeParameter("material.beta", 1.0, lower=-10.0, upper=20.0),
+        ),
+        series=tuple(series),
+        options=sj.FIT_OPTIONS.replace(material=StrainStiffening(beta=1.0)),
+    )
+    res = sj.fit(problem, multistart=2, profile_points=5)
+    assert res.converged
+    truth = {"E": float(PAPER.E), "material.beta": BETA}
+    for name, value in truth.items():
+        lo, hi = res.profile95[name]
+        assert lo is not None and hi is not None and lo < value < hi, (name, lo, hi)
+        assert res.verdict[name] == "identifiable"
+    # the estimate is the law's: the fitted beta is far from the elastic column's 0
+    assert res.profile95["material.beta"][0] > 1.0
