@@ -49,8 +49,8 @@ PROPERTY_FIELDS: dict[str, tuple[str, str]] = {
         "dimensionless",
         "rotary-inertia factor omega^2 of the bending equation (paper: 0; 1: the section's own)",
     ),
-    "kv_tau": ("time", "Kelvin-Voigt retardation time eta/E (viscoelastic='kelvin_voigt')"),
-    "sls_tau": ("time", "standard-linear-solid relaxation time (viscoelastic='sls')"),
+    "kv_tau": ("time", "Kelvin-Voigt retardation time eta/E (material='kelvin_voigt')"),
+    "sls_tau": ("time", "standard-linear-solid relaxation time (material='sls')"),
     "sls_ratio": ("dimensionless", "standard linear solid: long-term / instantaneous modulus"),
     "head_offset": (
         "length",
@@ -123,11 +123,11 @@ class Properties(eqx.Module):
             units of r, 1 is the Rayleigh beam of the section itself, rho I = rho A r^2;
             default 0, the paper's model). Diagonal for pinned ends, always on.
         kv_tau: Kelvin-Voigt retardation time eta / E [s] (sigma = E (eps + kv_tau eps_t),
-            axial strain and curvature alike); read only with ``viscoelastic='kelvin_voigt'``.
+            axial strain and curvature alike); read only with ``material='kelvin_voigt'``.
         sls_tau, sls_ratio: standard linear solid (Zener): relaxation time at constant
             strain [s] and E_inf / E [-] in (0, 1]; E stays the instantaneous modulus, the
             relaxation modulus is E (sls_ratio + (1 - sls_ratio) exp(-t / sls_tau)); read
-            only with ``viscoelastic='sls'``, which needs sls_tau > 0.
+            only with ``material='sls'``, which needs sls_tau > 0.
         head_offset: e [m], the lateral offset of the head/upper-torso mass centre from the
             column's top, in the plane of the initial curvature, positive on the side of the
             bow (+y, where y0 > 0: the convex, posterior side of the paper's column; a mass

@@ -81,3 +81,33 @@ def test_the_measured_pulse_how_to_runs(files, monkeypatch):
     assert "n_axial=4" in code
     monkeypatch.chdir(files)
     exec(compile(code, "howto_pulse.md", "exec"), {})
+
+
+def test_the_material_how_to_runs():
+    # docs/components.md's three Python blocks, as written, in order: the law (the same
+    # energy as docs/examples/strain_stiffening.py, which tests/test_components.py fits),
+    # a solve with it, and the fit's Problem (built from a small synthetic drop test; the
+    # fit itself is test_components'), with the solve made small
+    text = (ROOT / "docs" / "components.md").read_text()
+    blocks = [b.split("```")[0] for b in text.split("```python\n")[1:]]
+    assert len(blocks) == 3
+    example = (ROOT / "docs" / "examples" / "strain_stiffening.py").read_text()
+    assert "return eps**2 / 2 - self.beta * eps**3 / 3" in blocks[0] and example
+    assert "return eps**2 / 2 - self.beta * eps**3 / 3" in example
+    run = blocks[1].replace("n_axial=16, n_bending=8", "n_axial=4, n_bending=2")
+    assert "n_axial=4" in run
+    fit = blocks[2].split("result = sj.fit(problem)")[0]
+    names: dict = {}
+    exec(compile(blocks[0] + run, "components.md", "exec"), names)
+    ts = np.linspace(0.001, 0.010, 10)
+    names["drop_tests"] = (
+        sj.SeriesData(
+            id="drop",
+            pulse=sj.half_sine(16, "20 ms"),
+            times=ts,
+            channels={"base_force": np.asarray(names["r"].base_force)[:10]},
+            sigmas={"base_force": "50 N"},
+        ),
+    )
+    exec(compile(fit, "components.md", "exec"), names)
+    assert names["problem"].names == ["E", "material.beta"]

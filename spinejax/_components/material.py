@@ -192,7 +192,7 @@ class SLS(Material):
         if not isinstance(v, jax.core.Tracer) and not np.all(np.asarray(v) > 0):
             raise PropertyError(
                 f"sls_tau: got {np.min(np.asarray(v)):.6g} s, expected a positive value "
-                "with viscoelastic='sls' (docs/refinements.md, SLS)"
+                "with material='sls' (docs/refinements.md, SLS)"
             )
 
     def n_internal(self, n_axial, n_bending):
