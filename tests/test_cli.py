@@ -159,6 +159,19 @@ def test_console_script_entry_point_and_subprocess(runs, tmp_path):
     assert list(a) == list(b)
     for k in a:
         np.testing.assert_allclose(a[k], b[k], rtol=1e-10, atol=1e-12, err_msg=k)
+    # a refused input exits 2 with its message, also while the DRI's program compiles in
+    # its thread (a fresh cache: it is compiling when the solve refuses the input); an
+    # interpreter that left with the thread inside XLA aborted with 134 ("terminate called")
+    proc = subprocess.run(
+        [*cmd, "simulate", *FAST, "--material", "sls", "--out", str(tmp_path / "bad")],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        env=dict(env, SPINEJAX_CACHE_DIR=str(tmp_path / "cache2")),
+    )
+    assert proc.returncode == 2, (proc.returncode, proc.stderr)
+    assert "sls_tau: got 0 s, expected a positive value with material='sls'" in proc.stderr
+    assert "terminate" not in proc.stderr and not (tmp_path / "bad").exists()
 
 
 def test_help_is_complete(capsys):

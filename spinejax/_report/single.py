@@ -107,8 +107,13 @@ def run_simulation(
             target=ctx.run, args=(_warm_dri, pulse, options.t_end), daemon=True
         )
         warm_dri.start()
-        resp = simulate(props, pulse, options=options.replace(fields=figures or options.fields))
-        warm_dri.join()
+        try:
+            resp = simulate(props, pulse, options=options.replace(fields=figures or options.fields))
+        finally:
+            # joined before anything propagates: an interpreter that exits while the thread
+            # is inside XLA's compiler aborts (exit 134, "terminate called"), so a refused
+            # input would not exit 2 with its message
+            warm_dri.join()
         say("solved; writing")
         summary = summarize_run(resp, props, pulse, units=units, options=options, settings=record)
         files = ["timeseries.csv", "summary.json"] + (["response.png"] if figures else [])
