@@ -5,7 +5,8 @@ diffrax, differentiable in every property, with fitting, uncertainty and sensiti
 on top. Every public name is re-exported here (the modules behind them are private):
 
 - the model: ``Properties``, the material components (``Elastic``, ``KelvinVoigt``,
-  ``SLS``, and ``ElasticLaw`` for a law of one's own; ``Material`` their interface),
+  ``SLS``, and ``ElasticLaw`` for a law of one's own; ``Material`` their interface) and
+  the seats (``Rigid``, ``Cushion``; ``Seat``),
   pulses (``constant``, ``half_sine``, ``trapezoid``, ``Tabulated``), ``SolveOptions``,
   ``simulate``, ``simulate_batch``, ``Response``, ``CHANNELS``, ``linear_modes``, ``dri``,
   the observables (``observe``, ``OBSERVABLES``);
@@ -30,10 +31,13 @@ _jax.config.update("jax_enable_x64", True)
 
 from ._basis import axial_roots as axial_roots
 from ._components import SLS as SLS
+from ._components import Cushion as Cushion
 from ._components import Elastic as Elastic
 from ._components import ElasticLaw as ElasticLaw
 from ._components import KelvinVoigt as KelvinVoigt
 from ._components import Material as Material
+from ._components import Rigid as Rigid
+from ._components import Seat as Seat
 from ._dri import dri as dri
 from ._dri import pulse_end as pulse_end
 from ._errors import CampaignError as CampaignError
@@ -196,6 +200,7 @@ __all__ = [
     "Chains",
     "Constant",
     "CoverageStudy",
+    "Cushion",
     "DECREMENT_TOL",
     "Design",
     "DesignResult",
@@ -243,11 +248,13 @@ __all__ = [
     "PulseError",
     "PulseWarning",
     "Response",
+    "Rigid",
     "SCHEMA_VERSION",
     "SLOPE_LIMIT",
     "SLS",
     "STRAIN_LIMIT",
     "ScalarData",
+    "Seat",
     "SeriesData",
     "SetScore",
     "SobolEstimates",

@@ -13,6 +13,7 @@ import numpy as np
 from jaxtyping import Array, Float
 
 from ._components.material import Material
+from ._components.seat import Seat
 
 
 class Modal(eqx.Module):
@@ -46,14 +47,12 @@ class Modal(eqx.Module):
     top_sb: Float[Array, ""]  # dpsiL . B^-1 dpsiL (the top's rotational one; 0 clamped)
     kr: Float[Array, ""]  # restraint stiffness k_r r^2 / (A E)
     cr: Float[Array, ""]  # restraint damping c_r c r / (A E)
-    kc: Float[Array, ""]  # cushion stiffness k_c r / (A E)
-    cc: Float[Array, ""]  # cushion damping c_c c / (A E)
-    mp: Float[Array, ""]  # base mass m_p / (mu A r)
+    seat: Seat  # what carries the base, prepared (non-dimensional parameters)
     supports: str = eqx.field(static=True)
     n_bending: int = eqx.field(static=True)
-    seat: str = eqx.field(static=True, default="rigid")
-    # seat='cushion': the accelerations (W'', Y'') of a unit base acceleration at rest and
-    # dP(0)/da = base_force(1, W''_a) (``seat_accelerations``); None for the rigid seat
+    # a seat with states (a cushion): the accelerations (W'', Y'') of a unit base
+    # acceleration at rest and dP(0)/da = base_force(1, W''_a) (``seat_accelerations``);
+    # None for the rigid seat
     seat_Wa: Float[Array, " na"] | None = None
     seat_Ya: Float[Array, " nb"] | None = None
     seat_dPda: Float[Array, ""] | None = None
@@ -80,7 +79,7 @@ class Modal(eqx.Module):
     @property
     def n_seat(self) -> int:
         """States of the seat pan after all the others: (V_s, U_s) with a cushion."""
-        return 2 if self.seat == "cushion" else 0
+        return self.seat.n_states
 
 
 def accelerations(modal: Modal, a, W, Wd, Y, Yd, internal=None):
@@ -175,7 +174,7 @@ def split_internal(modal: Modal, state: Float[Array, " n"]):
 def split_seat(modal: Modal, state: Float[Array, " n"]):
     """(V_s, U_s), the seat pan's velocity and position (the last two states), or None for
     the rigid seat (no such states)."""
-    if modal.seat == "rigid":
+    if modal.seat.rigid:
         return None
     return state[-2], state[-1]
 
@@ -196,9 +195,9 @@ def seat_accelerations(modal: Modal, state):
     assert seat is not None and Wa is not None and Ya is not None and dPda is not None
     Vs, Us = seat
     vb, Ub = aux[0], aux[1]
-    Fc = modal.kc * (Us - Ub) + modal.cc * (Vs - vb)
+    Fc = modal.seat.force(Us - Ub, Vs - vb)
     Wdd0, Ydd0, P, extra = rates(modal, 0.0, W, Wd, Y, Yd, internal)
-    ab = (Fc - base_force(modal, 0.0, Wdd0, Ydd0)) / (modal.mp + dPda)
+    ab = (Fc - base_force(modal, 0.0, Wdd0, Ydd0)) / (modal.seat.base_mass() + dPda)
     return ab, Fc, Wdd0 + ab * Wa, Ydd0 + ab * Ya, P, extra
 
 
@@ -215,7 +214,7 @@ def vector_field(t, state, args):
     modal, pulse, tunit, aunit = args
     W, Wd, Y, Yd, aux = split_state(modal, state)
     a = pulse(t * tunit) / aunit
-    if modal.seat == "cushion":
+    if not modal.seat.rigid:
         return _cushion_field(modal, a, state)
     _, internal = split_internal(modal, state)
     Wdd, Ydd, _, extra = rates(modal, a, W, Wd, Y, Yd, internal)
@@ -237,7 +236,8 @@ def _cushion_field(modal: Modal, a_s, state):
     vb = aux[0]
     parts = [Wd, Wdd, Yd, Ydd, jnp.stack([ab, vb, Fc * Vs])]
     if extra is not None:
-        parts.append(extra.at[0].add(modal.cc * (Vs - vb) ** 2))
+        Us, Ub = seat[1], aux[1]
+        parts.append(extra.at[0].add(modal.seat.dissipated_power(Us - Ub, Vs - vb)))
     parts.append(jnp.stack([a_s, Vs]))
     return jnp.concatenate(parts)
 
@@ -343,8 +343,8 @@ def energy_terms(modal: Modal, state):
     strain = strain + 0.5 * modal.kr * modal.L * jnp.sum(Yb**2)  # the restraint's spring
     seat = split_seat(modal, state)
     if seat is not None:  # the base mass and the cushion's spring
-        kinetic = kinetic + 0.5 * modal.mp * vb**2
-        strain = strain + 0.5 * modal.kc * (seat[1] - aux[1]) ** 2
+        kinetic = kinetic + 0.5 * modal.seat.base_mass() * vb**2
+        strain = strain + modal.seat.stored_energy(seat[1] - aux[1])
     return kinetic, strain
 
 

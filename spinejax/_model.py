@@ -82,13 +82,12 @@ from ._basis import (
 )
 from ._components.material import Elastic, Material
 from ._components.material import material as as_material
+from ._components.seat import Rigid, Seat
+from ._components.seat import seat as as_seat
 from ._dynamics import Modal, base_force, rates
 from ._errors import OptionError
 from ._properties import Properties
 
-#: The seat under the column (``ModelConfig.seat``): 'rigid' (the paper's: the base moves with
-#: the pulse) or 'cushion' (a spring and damper between the seat pan and a base mass).
-SEATS = ("rigid", "cushion")
 #: The kinematics (``ModelConfig.kinematics``): 'moderate' (the paper's moderate-rotation
 #: modal model, this module) or 'exact' (the planar extensible elastica, ``_exact``).
 KINEMATICS = ("moderate", "exact")
@@ -96,17 +95,16 @@ KINEMATICS = ("moderate", "exact")
 
 class ModelConfig(eqx.Module):
     """Discretisation sizes and the model's structure (static: they shape arrays or the
-    program; changing them recompiles; the material is a component, ``assemble``'s
-    ``material``). ``seat``: 'rigid' (the paper's) or 'cushion' (two more states, the seat pan's).
-    ``kinematics``: 'moderate' (the paper's, the modal model) or 'exact' (``_exact``: the
-    planar extensible elastica on ``n_segments`` segments, the paper's elastic pinned column
-    without the refinements; the mode counts are then unused)."""
+    program; changing them recompiles; the material and the seat are components,
+    ``assemble``'s ``material`` and ``seat``). ``kinematics``: 'moderate' (the paper's, the
+    modal model) or 'exact' (``_exact``: the planar extensible elastica on ``n_segments``
+    segments, the paper's elastic pinned column without the refinements; the mode counts are
+    then unused)."""
 
     n_axial: int = eqx.field(static=True, default=32)
     n_bending: int = eqx.field(static=True, default=32)
     supports: str = eqx.field(static=True, default="pinned")
     n_quad: int = eqx.field(static=True, default=0)  # 0: default_quadrature(...)
-    seat: str = eqx.field(static=True, default="rigid")
     kinematics: str = eqx.field(static=True, default="moderate")
     n_segments: int = eqx.field(static=True, default=128)
 
@@ -119,8 +117,6 @@ class ModelConfig(eqx.Module):
             raise OptionError(f"supports: got {self.supports!r}, expected 'pinned' or 'clamped'")
         if not isinstance(self.n_quad, int) or self.n_quad < 0:
             raise OptionError(f"n_quad: got {self.n_quad!r}, expected an integer >= 0 (0 = auto)")
-        if self.seat not in SEATS:
-            raise OptionError(f"seat: got {self.seat!r}, expected one of {list(SEATS)}")
         if self.kinematics not in KINEMATICS:
             raise OptionError(
                 f"kinematics: got {self.kinematics!r}, expected one of {list(KINEMATICS)}"
@@ -128,19 +124,15 @@ class ModelConfig(eqx.Module):
         n = self.n_segments
         if not isinstance(n, int) or n < 4 or n % 2:
             raise OptionError(f"n_segments: got {n!r}, expected an even integer >= 4")
-        if self.kinematics == "exact":
+        if self.kinematics == "exact" and self.supports != "pinned":
             # the chain is the paper's elastic pinned column on a rigid seat: the refinements
-            # live in the modal model's equations only
-            for name, got, want in (
-                ("supports", self.supports, "pinned"),
-                ("seat", self.seat, "rigid"),
-            ):
-                if got != want:
-                    raise OptionError(
-                        f"{name}: got {got!r} with kinematics='exact', expected {want!r} "
-                        "(the exact-kinematics chain is the paper's elastic pinned column "
-                        "on a rigid seat; docs/refinements.md, Exact kinematics)"
-                    )
+            # live in the modal model's equations only (the material and the seat are
+            # checked where the components meet, SolveOptions)
+            raise OptionError(
+                f"supports: got {self.supports!r} with kinematics='exact', expected 'pinned' "
+                "(the exact-kinematics chain is the paper's elastic pinned column on a rigid "
+                "seat; docs/refinements.md, Exact kinematics)"
+            )
 
     @property
     def quad(self) -> int:
@@ -159,6 +151,7 @@ def assemble(
     config: ModelConfig,
     shape: Float[Array, " nb"] | None = None,
     material: Material | str | None = None,
+    seat: Seat | str | None = None,
 ) -> Modal:
     """Build the modal system from dimensional properties (differentiable in all of them,
     and in the material's parameters).
@@ -166,7 +159,8 @@ def assemble(
     ``shape``: coefficients c_j of the stress-free shape in the bending modes, scaled so that
     y0(x) = Y0 sum_j c_j psi_j(x) / r (non-dimensional); default: ``default_shape(config)``.
     ``material``: the column's law (a ``Material`` or its name; default ``Elastic()``, the
-    paper's).
+    paper's). ``seat``: what carries the base (a ``Seat`` or its name; default ``Rigid()``,
+    the paper's).
     """
     dtype = jnp.result_type(props.E)
     L = props.L_nd
@@ -238,14 +232,11 @@ def assemble(
         top_sb=top_sb,
         kr=(props.restraint_stiffness * props.r**2 / F).astype(dtype),
         cr=(props.restraint_damping * c_wave * props.r / F).astype(dtype),
-        kc=(props.cushion_stiffness * props.r / F).astype(dtype),
-        cc=(props.cushion_damping * c_wave / F).astype(dtype),
-        mp=(props.base_mass / (props.mu * props.A * props.r)).astype(dtype),
+        seat=(Rigid() if seat is None else as_seat(seat)).prepare(props),
         supports=config.supports,
         n_bending=config.n_bending,
-        seat=config.seat,
     )
-    if config.seat == "rigid":
+    if modal.seat.rigid:
         return modal
     # The response to a unit base acceleration from rest, from the model's own ``rates``
     # (whatever the mass matrix and the load of a hold), once per assembly.

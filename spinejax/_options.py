@@ -24,9 +24,12 @@ from jaxtyping import Array, Float
 
 from . import _accuracy
 from ._basis import SUPPORTS
-from ._components.material import MATERIALS, Elastic, Material, material
+from ._components.material import MATERIALS, Elastic, Material
+from ._components.material import material as as_material
+from ._components.seat import SEATS, Rigid, Seat
+from ._components.seat import seat as as_seat
 from ._errors import OptionError, PropertyError, UnitWarning
-from ._model import KINEMATICS, SEATS, ModelConfig
+from ._model import KINEMATICS, ModelConfig
 from ._plausible import user_stacklevel
 from ._properties import Properties, property_unit
 from ._units import from_text, user_value
@@ -118,11 +121,14 @@ class SolveOptions(eqx.Module):
             recompiles); its parameters, and the properties it reads, are traced. Files and
             the command line also accept the older name ``viscoelastic``. See
             docs/refinements.md.
-        seat: 'rigid' (default, the paper's: the column's base moves with the pulse) or
-            'cushion' (the pulse is the seat pan's acceleration; a spring
+        seat: what carries the column's base, a ``Seat`` component or its name: ``Rigid()``
+            ('rigid', default, the paper's: the base moves with the pulse) or ``Cushion()``
+            ('cushion': the pulse is the seat pan's acceleration; a spring
             ``cushion_stiffness`` and damper ``cushion_damping`` in series carry the base
-            mass ``base_mass`` and the column; needs both stiffness and mass > 0); static.
-            The tail-mode force recovery (``n_tail``) is not applied with a cushion.
+            mass ``base_mass`` and the column; needs both stiffness and mass > 0), or a
+            cushion law of one's own (a subclass of ``Cushion``, docs/components.md). Its
+            class shapes the program. The tail-mode force recovery (``n_tail``) is not
+            applied with a cushion.
         kinematics: 'moderate' (default, the paper's moderate-rotation theory, the modal
             model) or 'exact' (the planar extensible elastica: finite rotations and exact
             stretch, on ``n_segments`` straight segments; the paper's elastic pinned column on
@@ -176,7 +182,7 @@ class SolveOptions(eqx.Module):
     n_tail: int = _opt(512, "closed-form tail modes of the forces (0 = off)", kind="int", lo=0)
     material: Material = eqx.field(
         default=Elastic(),
-        converter=material,
+        converter=as_material,
         metadata=dict(
             kind="choice",
             help="material model of the column",
@@ -184,8 +190,12 @@ class SolveOptions(eqx.Module):
             aliases=("viscoelastic",),
         ),
     )
-    seat: str = _opt(
-        "rigid", "seat under the column: rigid or a cushion", kind="choice", choices=SEATS
+    seat: Seat = eqx.field(
+        default=Rigid(),
+        converter=as_seat,
+        metadata=dict(
+            kind="choice", help="seat under the column: rigid or a cushion", choices=tuple(SEATS)
+        ),
     )
     kinematics: str = _opt(
         "moderate",
@@ -230,12 +240,17 @@ class SolveOptions(eqx.Module):
         for f in dataclasses.fields(self):
             check_field(f, getattr(self, f.name))
         self.config  # noqa: B018  (validates the combination)
-        if self.kinematics == "exact" and not self.material.linear_elastic:
-            raise OptionError(
-                f"material: got {self.material.label!r} with kinematics='exact', expected "
-                "'elastic' (the exact-kinematics chain is the paper's elastic pinned column "
-                "on a rigid seat; docs/refinements.md, Exact kinematics)"
-            )
+        if self.kinematics == "exact":
+            for name, ok, want in (
+                ("material", self.material.linear_elastic, "elastic"),
+                ("seat", self.seat.rigid, "rigid"),
+            ):
+                if not ok:
+                    raise OptionError(
+                        f"{name}: got {getattr(self, name).label!r} with kinematics='exact', "
+                        f"expected {want!r} (the exact-kinematics chain is the paper's elastic "
+                        "pinned column on a rigid seat; docs/refinements.md, Exact kinematics)"
+                    )
         if self.kinematics == "moderate" and self.n_segments != _FIELDS["n_segments"].default:
             raise OptionError(
                 f"n_segments: got {self.n_segments!r} with kinematics='moderate', where it is "
@@ -261,7 +276,6 @@ class SolveOptions(eqx.Module):
             self.n_bending,
             self.supports,
             self.n_quad,
-            self.seat,
             self.kinematics,
             self.n_segments,
         )
@@ -358,6 +372,8 @@ class SolveOptions(eqx.Module):
             raise error(f"{where}.{e}") from None
 
 
+#: The options that hold a component, and the component's interface.
+_COMPONENTS: dict[str, type] = {"material": Material, "seat": Seat}
 OPTION_NAMES: tuple[str, ...] = tuple(f.name for f in dataclasses.fields(SolveOptions))
 _FIELDS = {f.name: f for f in dataclasses.fields(SolveOptions)}
 #: Older names of options, still read (files written before the material component).
@@ -447,10 +463,14 @@ def check_field(f: dataclasses.Field, v: Any) -> None:
     elif kind == "choice":
         if name == "solver" and isinstance(v, dfx.AbstractSolver):
             return
-        if name == "material" and isinstance(v, Material):
+        if name in _COMPONENTS and isinstance(v, _COMPONENTS[name]):
             return
         if v not in f.metadata["choices"]:
-            extra = {"solver": " or a diffrax solver", "material": " or a spinejax.Material"}
+            extra = {
+                "solver": " or a diffrax solver",
+                "material": " or a spinejax.Material",
+                "seat": " or a spinejax.Seat",
+            }
             extra = extra.get(name, "")
             raise OptionError(
                 f"{name}: got {v!r}, expected one of {list(f.metadata['choices'])}{extra}"
@@ -493,11 +513,9 @@ EXACT_ZERO = (
 def check_for_model(props: Properties, opts: SolveOptions) -> None:
     """The checks that depend on the model's components (``validate`` holds the rest): the
     material's own (``Material.check``: the SLS needs a positive relaxation time
-    ``sls_tau``); seat='cushion' needs a positive cushion stiffness (without one the base is
-    not supported) and a positive base mass (without one the base's effective mass is only
-    the truncated axial modes' residual, which tends to 0 as modes are added: a stiff
-    system, docs/refinements.md); kinematics='exact' needs the refinements of the modal
-    model off (``EXACT_ZERO``). Skipped for traced values."""
+    ``sls_tau``), the seat's (``Seat.check``: a cushion needs a positive stiffness and base
+    mass); kinematics='exact' needs the refinements of the modal model off
+    (``EXACT_ZERO``). Skipped for traced values."""
     if opts.kinematics == "exact":
         for name in EXACT_ZERO:
             v = getattr(props, name)
@@ -509,15 +527,4 @@ def check_for_model(props: Properties, opts: SolveOptions) -> None:
                     "column; docs/refinements.md, Exact kinematics)"
                 )
     opts.material.check(props)
-    if opts.seat != "cushion":
-        return
-    where = "docs/refinements.md, Seat cushion"
-    for name, unit in (("cushion_stiffness", "N/m"), ("base_mass", "kg")):
-        v = getattr(props, name)
-        if isinstance(v, jax.core.Tracer):
-            continue
-        if not np.all(np.asarray(v) > 0):
-            raise PropertyError(
-                f"{name}: got {np.min(np.asarray(v)):.6g} {unit}, expected a positive value "
-                f"with seat='cushion' ({where})"
-            )
+    opts.seat.check(props)

@@ -174,7 +174,7 @@ def tail_recovery(opts: SolveOptions) -> bool:
     not for the exact-kinematics chain, which has no modal series to complete."""
     return (
         opts.material.linear_elastic
-        and opts.seat == "rigid"
+        and opts.seat.rigid
         and opts.kinematics == "moderate"  # the modal series it completes
     )
 

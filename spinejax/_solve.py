@@ -38,7 +38,7 @@ def _solve_core(props, pulse, opts: SolveOptions):
     fields shape the program, its save times, initial shape and tolerances are traced)."""
     if opts.kinematics == "exact":
         return solve_exact(props, pulse, opts)
-    modal = assemble(props, opts.config, opts.initial_shape, opts.material)
+    modal = assemble(props, opts.config, opts.initial_shape, opts.material, opts.seat)
     tunit = props.time_unit
     args = (modal, pulse, tunit, props.accel_unit)
     ys, result, num_steps = integrate(

@@ -153,7 +153,7 @@ def power_balance(m, s, args):
         + m.cr * m.L * jnp.sum(Yd**2)
     )
     if m.seat_Wa is not None:  # the cushion's damper: c_c (V_s - V_b)^2
-        diss = diss + m.cc * (s[-2] - aux[0]) ** 2
+        diss = diss + m.seat.c * (s[-2] - aux[0]) ** 2
     return dE, ds[n + 2], diss, ds
 
 

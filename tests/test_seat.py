@@ -43,7 +43,7 @@ def test_restraint_defaults_leave_the_model(paper):
     # Off by default (0): the restraint's terms are exact zeros, the paper's rates unchanged
     # bit for bit at a random state.
     assert float(paper.restraint_stiffness) == 0 and float(paper.restraint_damping) == 0
-    assert sj.SolveOptions().seat == "rigid"
+    assert isinstance(sj.SolveOptions().seat, sj.Rigid)
     m = sj.assemble(paper, sj.ModelConfig(n_axial=6, n_bending=4))
     assert float(m.kr) == 0 and float(m.cr) == 0 and m.seat_Wa is None
     assert initial_state(m).shape == (2 * 6 + 2 * 4 + 3,)
@@ -308,8 +308,8 @@ def test_cushion_power_balance_of_the_right_hand_side(paper, viscoelastic):
         **CUSHION,
     )
     na, nb = 6, 4
-    cfg = sj.ModelConfig(n_axial=na, n_bending=nb, seat="cushion")
-    m = sj.assemble(p, cfg, material=viscoelastic)
+    cfg = sj.ModelConfig(n_axial=na, n_bending=nb)
+    m = sj.assemble(p, cfg, material=viscoelastic, seat="cushion")
     s0 = initial_state(m)
     assert s0.shape == (2 * na + 2 * nb + 3 + m.n_internal + 2,)
     s = s0 + 0.05 * jnp.asarray(np.random.default_rng(3).standard_normal(s0.shape))
@@ -317,15 +317,15 @@ def test_cushion_power_balance_of_the_right_hand_side(paper, viscoelastic):
     dE, work_rate, diss, ds = power_balance(m, s, args)
     n = 2 * na + 2 * nb
     aux = split_state(m, s)[4]
-    cushion_loss = m.cc * (s[-2] - aux[0]) ** 2
+    cushion_loss = m.seat.c * (s[-2] - aux[0]) ** 2
     if viscoelastic != "elastic":
         assert float(diss) > float(cushion_loss) > 0
     scale = float(jnp.abs(work_rate) + jnp.abs(diss))
     assert abs(float(dE - (work_rate - diss))) < 1e-11 * scale
     # the base's acceleration obeys m_p a_b = F_c - P(0)
-    Fc = m.kc * (s[-1] - aux[1]) + m.cc * (s[-2] - aux[0])
+    Fc = m.seat.k * (s[-1] - aux[1]) + m.seat.c * (s[-2] - aux[0])
     P0 = base_force(m, ds[n], ds[na : 2 * na], ds[2 * na + nb : n])
-    assert abs(float(m.mp * ds[n] - (Fc - P0))) < 1e-12 * float(jnp.abs(Fc) + jnp.abs(P0))
+    assert abs(float(m.seat.mass * ds[n] - (Fc - P0))) < 1e-12 * float(jnp.abs(Fc) + jnp.abs(P0))
 
 
 def test_cushion_energy_balance_along_a_solve(paper):
@@ -423,7 +423,7 @@ def test_cushion_options_and_properties_are_validated(paper):
     )
     assert math.isclose(float(p.restraint_stiffness), 2e4)  # N/m^2 = Pa dimensionally
     o = sj.SolveOptions.from_table({"seat": "cushion"})
-    assert o.config.seat == "cushion" and o.replace(n_tail=512).seat == "cushion"
+    assert isinstance(o.seat, sj.Cushion) and isinstance(o.replace(n_tail=512).seat, sj.Cushion)
     for name in (
         "restraint_stiffness",
         "restraint_damping",

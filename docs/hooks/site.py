@@ -34,7 +34,7 @@ _PAGES = {
 
 # the layer a public name comes from (its defining module) -> the API page's section
 _SECTIONS = [
-    ("spinejax._components", "Model components: the column's material"),
+    ("spinejax._components", "Model components: the column's material, the seat"),
     ("spinejax._errors", "Errors and warnings"),
     ("spinejax._fit", "Identification: campaigns, fits, posteriors, experiment design"),
     ("spinejax._uq", "Monte Carlo"),

@@ -92,7 +92,7 @@ class Material(eqx.Module):
 
 #: The value of a parameter that ``prepare`` sets from the properties (the built-in laws
 #: read theirs from ``Properties``, so that files, Monte Carlo and fits name them there).
-_SET_BY_PREPARE: Any = np.float64(np.nan)
+SET_BY_PREPARE: Any = np.float64(np.nan)
 
 
 def _bending_force(modal, P, dy):
@@ -132,11 +132,11 @@ class KelvinVoigt(Material):
     state."""
 
     name: ClassVar[str] = "kelvin_voigt"
-    tau: Float[Array, ""] = _SET_BY_PREPARE
+    tau: Float[Array, ""] = SET_BY_PREPARE
 
     def prepare(self, props) -> KelvinVoigt:
         tau = (props.kv_tau / props.time_unit).astype(jnp.result_type(props.E))
-        return KelvinVoigt(tau=tau)
+        return eqx.tree_at(lambda m: m.tau, self, tau)  # a subclass keeps its own fields
 
     def n_internal(self, n_axial, n_bending):
         return 1
@@ -177,15 +177,16 @@ class SLS(Material):
     Z^2/2) / k - g sum kb (Yb Q - Q^2/2)."""
 
     name: ClassVar[str] = "sls"
-    tau: Float[Array, ""] = _SET_BY_PREPARE
-    g: Float[Array, ""] = _SET_BY_PREPARE
+    tau: Float[Array, ""] = SET_BY_PREPARE
+    g: Float[Array, ""] = SET_BY_PREPARE
 
     def prepare(self, props) -> SLS:
         dtype = jnp.result_type(props.E)
-        return SLS(
-            tau=(props.sls_tau / props.time_unit).astype(dtype),
-            g=(1 - props.sls_ratio).astype(dtype),
+        values = (
+            (props.sls_tau / props.time_unit).astype(dtype),
+            (1 - props.sls_ratio).astype(dtype),
         )
+        return eqx.tree_at(lambda m: (m.tau, m.g), self, values)
 
     def check(self, props) -> None:
         v = props.sls_tau
@@ -289,14 +290,14 @@ class ElasticLaw(Material):
 MATERIALS: dict[str, type[Material]] = {m.name: m for m in (Elastic, KelvinVoigt, SLS)}
 
 
-def material(value: Any) -> Any:
-    """A material from a name ('elastic', 'kelvin_voigt', 'sls') or a ``Material`` as it
-    is; any other value is returned for the options' check to refuse, naming it. Python
-    numbers among a law's parameters become float64 arrays, so that a new value is a new
-    leaf of the same program, not a new program."""
-    if isinstance(value, str) and value in MATERIALS:
-        return MATERIALS[value]()
-    if isinstance(value, Material):
+def component(value: Any, kind: type[eqx.Module], by_name: dict[str, Any]) -> Any:
+    """A component of ``kind`` from its name (a key of ``by_name``) or as it is; any other
+    value is returned for the options' check to refuse, naming it. Python numbers among a
+    component's parameters become float64 arrays, so that a new value is a new leaf of the
+    same program, not a new program."""
+    if isinstance(value, str) and value in by_name:
+        return by_name[value]()
+    if isinstance(value, kind):
         return jax.tree.map(
             lambda v: (
                 np.float64(v) if isinstance(v, float | int) and not isinstance(v, bool) else v
@@ -304,3 +305,9 @@ def material(value: Any) -> Any:
             value,
         )
     return value
+
+
+def material(value: Any) -> Any:
+    """A material from a name ('elastic', 'kelvin_voigt', 'sls') or a ``Material`` as it
+    is (``component``)."""
+    return component(value, Material, MATERIALS)

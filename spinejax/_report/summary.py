@@ -56,7 +56,7 @@ def solve_settings(options: SolveOptions) -> dict[str, Any]:
         "atol": float(options.atol),
         "n_save": options.n_save if options.ts is None else int(np.shape(options.ts)[0]),
         "viscoelastic": options.material.label,  # the key of every summary since 0.1
-        "seat": options.seat,
+        "seat": options.seat.label,
         "kinematics": options.kinematics,
     }
     if options.kinematics == "exact":

@@ -180,9 +180,10 @@ class McSettings:
         }
         default = SolveOptions()
         for k in _LISTED_IF_SET:
-            if k == "viscoelastic":  # the material's name, under the summary's old key
-                if o.material.label != default.material.label:
-                    out[k] = o.material.label
+            if k in ("viscoelastic", "seat"):  # a component, by its name (the old key)
+                got = getattr(o, {"viscoelastic": "material"}.get(k, k)).label
+                if got != getattr(default, {"viscoelastic": "material"}.get(k, k)).label:
+                    out[k] = got
             elif getattr(o, k) != getattr(default, k):
                 out[k] = getattr(o, k)
         if self.stepping != "per-sample":  # so a spec without it keeps its digest
