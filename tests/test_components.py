@@ -165,3 +165,35 @@ def test_a_fit_recovers_e_and_beta_of_fd_drop_tests_inside_its_intervals():
         assert res.verdict[name] == "identifiable"
     # the estimate is the law's: the fitted beta is far from the elastic column's 0
     assert res.profile95["material.beta"][0] > 1.0
+
+
+# ---- a seat cushion of one's own (docs/examples/stiffening_foam.py) ----------------------
+
+from stiffening_foam import StiffeningFoam  # noqa: E402
+
+FOAM_PROPS = sj.Properties.paper_1970(cushion_stiffness="80 kN/m", base_mass="10 kg")
+FOAM_OPTS = sj.SolveOptions(duration="30 ms", n_save=61, n_axial=8, n_bending=6)
+
+
+def test_a_cushion_of_ones_own_conserves_energy_and_reduces_to_the_linear_one():
+    # With d_lock far beyond any compression the foam is the built-in linear cushion: the
+    # same to round-off (measured 6e-12 of peak), since the law's extra force and energy are
+    # (d / d_lock)^2 = 1e-12 of its own. Undamped (cushion_damping 0) and elastic, the
+    # model stores what the seat pan puts in: dissipated_energy = base_work - kinetic -
+    # strain is the time stepping's error (measured 8e-11 of the work, rtol 1e-8): the
+    # foam's stored energy is the integral of its force, or the balance breaks at the size
+    # of the nonlinearity (the foam's peak seat force is 2.9x the linear one's).
+    pulse = sj.half_sine(15, "30 ms")
+    linear = sj.simulate(FOAM_PROPS, pulse, options=FOAM_OPTS, seat="cushion")
+    far = sj.simulate(FOAM_PROPS, pulse, options=FOAM_OPTS, seat=StiffeningFoam(d_lock=1e6))
+    for ch in ("seat_force", "cushion_compression", "base_force", "strain_energy"):
+        a, b = np.asarray(getattr(far, ch)), np.asarray(getattr(linear, ch))
+        assert np.max(np.abs(a - b)) < 1e-9 * np.max(np.abs(b)), ch
+    n0 = sj.compile_count()
+    foam = sj.simulate(FOAM_PROPS, pulse, options=FOAM_OPTS, seat=StiffeningFoam(d_lock=1.0))
+    assert sj.compile_count() == n0  # d_lock is a leaf: the same program
+    work = np.max(np.abs(np.asarray(foam.base_work)))
+    assert np.max(np.abs(np.asarray(foam.dissipated_energy))) < 1e-8 * work
+    assert np.max(foam.seat_force) > 2 * np.max(linear.seat_force)
+    with pytest.raises(sj.OptionError, match="seat: got 'StiffeningFoam' with kinematics"):
+        sj.SolveOptions(seat=StiffeningFoam(), kinematics="exact")

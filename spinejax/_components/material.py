@@ -75,7 +75,8 @@ class Material(eqx.Module):
     @property
     def label(self) -> str:
         """The name a report shows: ``name``, or the class name for a law of one's own."""
-        return self.name or type(self).__name__
+        # a subclass of a built-in is one's own: its class name, not the built-in's name
+        return self.name if "name" in type(self).__dict__ else type(self).__name__
 
     def forces(self, modal, W, Wd, Y, Yd, dy, f, internal):
         raise NotImplementedError
@@ -90,9 +91,11 @@ class Material(eqx.Module):
         return Y - modal.Yrest
 
 
-#: The value of a parameter that ``prepare`` sets from the properties (the built-in laws
-#: read theirs from ``Properties``, so that files, Monte Carlo and fits name them there).
-SET_BY_PREPARE: Any = np.float64(np.nan)
+def set_by_prepare() -> Any:
+    """A field that ``prepare`` sets from the properties (the built-in components read
+    their constants from ``Properties``, so that files, Monte Carlo and fits name them
+    there): NaN until then, and not a parameter a fit may free (``metadata['prepared']``)."""
+    return eqx.field(default=np.float64(np.nan), metadata=dict(prepared=True))
 
 
 def _bending_force(modal, P, dy):
@@ -132,7 +135,7 @@ class KelvinVoigt(Material):
     state."""
 
     name: ClassVar[str] = "kelvin_voigt"
-    tau: Float[Array, ""] = SET_BY_PREPARE
+    tau: Float[Array, ""] = set_by_prepare()
 
     def prepare(self, props) -> KelvinVoigt:
         tau = (props.kv_tau / props.time_unit).astype(jnp.result_type(props.E))
@@ -177,8 +180,8 @@ class SLS(Material):
     Z^2/2) / k - g sum kb (Yb Q - Q^2/2)."""
 
     name: ClassVar[str] = "sls"
-    tau: Float[Array, ""] = SET_BY_PREPARE
-    g: Float[Array, ""] = SET_BY_PREPARE
+    tau: Float[Array, ""] = set_by_prepare()
+    g: Float[Array, ""] = set_by_prepare()
 
     def prepare(self, props) -> SLS:
         dtype = jnp.result_type(props.E)

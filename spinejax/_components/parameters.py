@@ -13,8 +13,9 @@ from .._errors import CampaignError
 from .._properties import PROPERTY_FIELDS
 
 #: The model components whose parameters a fit may free, by path: ``'material.beta'`` is
-#: the field ``beta`` of ``SolveOptions.material`` (a law of one's own, ``ElasticLaw``).
-COMPONENTS = ("material",)
+#: the field ``beta`` of ``SolveOptions.material`` (a law of one's own, ``ElasticLaw``),
+#: ``'seat.d_lock'`` a field of ``SolveOptions.seat``.
+COMPONENTS = ("material", "seat")
 
 
 def component_field(name: str) -> tuple[str, str] | None:
@@ -27,7 +28,7 @@ def component_field(name: str) -> tuple[str, str] | None:
 def parameter_kind(name: str) -> str:
     """The unit kind of a free parameter: its property's, or 'dimensionless' for a
     component's (a component's parameters are plain numbers in the units its docstring
-    gives, SI by the contract of docs/components.md)."""
+    gives: the laws are written non-dimensionally, docs/components.md)."""
     return "dimensionless" if component_field(name) else PROPERTY_FIELDS[name][0]
 
 
@@ -41,7 +42,9 @@ def check_component_parameter(name: str, options: Any) -> None:
     fields = [
         f.name
         for f in dataclasses.fields(comp)
-        if not f.metadata.get("static", False) and eqx.is_array(getattr(comp, f.name))
+        if not f.metadata.get("static", False)
+        and not f.metadata.get("prepared", False)  # set from the properties: name those
+        and eqx.is_array(getattr(comp, f.name))
     ]
     if path[1] not in fields:
         raise CampaignError(

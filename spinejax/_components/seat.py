@@ -30,7 +30,7 @@ import numpy as np
 from jaxtyping import Array, Float
 
 from .._errors import PropertyError
-from .material import SET_BY_PREPARE, component
+from .material import component, set_by_prepare
 
 
 class Seat(eqx.Module):
@@ -44,7 +44,8 @@ class Seat(eqx.Module):
     @property
     def label(self) -> str:
         """The name a report shows: ``name``, or the class name for a seat of one's own."""
-        return self.name or type(self).__name__
+        # a subclass of a built-in is one's own: its class name, not the built-in's name
+        return self.name if "name" in type(self).__dict__ else type(self).__name__
 
     @property
     def rigid(self) -> bool:
@@ -94,9 +95,9 @@ class Cushion(Seat):
 
     name: ClassVar[str] = "cushion"
     n_states: ClassVar[int] = 2
-    k: Float[Array, ""] = SET_BY_PREPARE
-    c: Float[Array, ""] = SET_BY_PREPARE
-    mass: Float[Array, ""] = SET_BY_PREPARE
+    k: Float[Array, ""] = set_by_prepare()
+    c: Float[Array, ""] = set_by_prepare()
+    mass: Float[Array, ""] = set_by_prepare()
 
     def prepare(self, props) -> Cushion:
         dtype = jnp.result_type(props.E)
