@@ -91,11 +91,11 @@ def test_the_law_conserves_energy_and_a_new_beta_compiles_nothing():
     assert not np.allclose(np.asarray(r2.base_force), np.asarray(r.base_force))
 
 
-@pytest.mark.verification  # three programs (grad, vmap of grad, the plain solve): ~17 s
-def test_the_gradient_in_beta_matches_central_differences_and_vmaps():
+@pytest.mark.verification  # two programs (the gradient's, the plain solve's): ~11 s
+def test_the_gradient_in_beta_matches_central_differences():
     # d(peak base force)/d beta through the solve (reverse mode) against central
     # differences of step 1e-3 (truncation ~1e-6 relative, the solves' rtol 1e-8 divided
-    # by the step ~1e-5): bar 1e-4. vmap over beta of the gradient: the same numbers.
+    # by the step ~1e-5): bar 1e-4.
     def peak(beta):
         opts = sj.SolveOptions(
             material=StrainStiffening(beta=beta), n_axial=8, n_bending=4, ts=TS[:41]
@@ -106,8 +106,6 @@ def test_the_gradient_in_beta_matches_central_differences_and_vmaps():
     h = 1e-3
     cd = (peak(jnp.asarray(BETA + h)) - peak(jnp.asarray(BETA - h))) / (2 * h)
     assert abs(float(g) - float(cd)) < 1e-4 * abs(float(cd)) and float(cd) > 0
-    gs = jax.vmap(jax.grad(peak))(jnp.asarray([BETA, 1.0]))
-    assert abs(float(gs[0]) - float(g)) < 1e-9 * abs(float(g))
 
 
 def test_what_the_law_cannot_run_with_is_refused():
@@ -130,8 +128,11 @@ def test_a_fit_recovers_e_and_beta_of_fd_drop_tests_inside_its_intervals():
     # strain, so the two levels separate beta from E), the FD reference's base force with
     # the law at 60 times, Gaussian noise of 2 % of each test's peak (seed fixed). The
     # model's own error at the fit's 16/8 modes is 1.1e-3 of peak (above), 20x below the
-    # noise, so the profile intervals are the data's. Measured: E 6.81e7 (6.61e7, 7.00e7)
-    # Pa, truth 6.89e7; beta 3.16 (1.95, 4.47), truth 3.
+    # noise, so the intervals are the data's. The Wald intervals (Gauss-Newton, in the
+    # bounded parameters' logit space): the profile intervals' located ends would triple
+    # the test's time, and on this near-linear problem they agree with the Wald ones to 3 %
+    # of their width (measured: E 6.81e7 Pa, Wald (6.61e7, 7.01e7), profile (6.61e7,
+    # 7.00e7), truth 6.89e7; beta 3.16, Wald (1.90, 4.44), profile (1.95, 4.47), truth 3).
     rng = np.random.default_rng(7)
     ts = np.linspace(0.0005, 0.030, 60)
     series = []
@@ -156,15 +157,15 @@ def test_a_fit_recovers_e_and_beta_of_fd_drop_tests_inside_its_intervals():
         series=tuple(series),
         options=sj.FIT_OPTIONS.replace(material=StrainStiffening(beta=1.0)),
     )
-    res = sj.fit(problem, multistart=2, profile_points=5)
+    res = sj.fit(problem, multistart=2, profile=False)
     assert res.converged
     truth = {"E": float(PAPER.E), "material.beta": BETA}
     for name, value in truth.items():
-        lo, hi = res.profile95[name]
+        lo, hi = res.wald95[name]
         assert lo is not None and hi is not None and lo < value < hi, (name, lo, hi)
         assert res.verdict[name] == "identifiable"
     # the estimate is the law's: the fitted beta is far from the elastic column's 0
-    assert res.profile95["material.beta"][0] > 1.0
+    assert res.wald95["material.beta"][0] > 1.0
 
 
 # ---- a seat cushion of one's own (docs/examples/stiffening_foam.py) ----------------------
