@@ -29,7 +29,6 @@ import jax as _jax
 
 _jax.config.update("jax_enable_x64", True)
 
-from ._basis import axial_roots as axial_roots
 from ._components import SLS as SLS
 from ._components import Cushion as Cushion
 from ._components import Elastic as Elastic
@@ -142,18 +141,13 @@ from ._sensitivity import MorrisResult as MorrisResult
 from ._sensitivity import SobolEstimates as SobolEstimates
 from ._sensitivity import SobolResult as SobolResult
 from ._sensitivity import format_sensitivity as format_sensitivity
-from ._sensitivity import ishigami as ishigami
-from ._sensitivity import ishigami_indices as ishigami_indices
 from ._sensitivity import local_sensitivity as local_sensitivity
 from ._sensitivity import morris_analysis as morris_analysis
 from ._sensitivity import plot_global as plot_global
 from ._sensitivity import plot_local as plot_local
 from ._sensitivity import plot_local_series as plot_local_series
 from ._sensitivity import run_sensitivity as run_sensitivity
-from ._sensitivity import saltelli_unit as saltelli_unit
 from ._sensitivity import sobol_analysis as sobol_analysis
-from ._sensitivity import sobol_indices as sobol_indices
-from ._sensitivity import split_saltelli as split_saltelli
 from ._solve import compile_count as compile_count
 from ._solve import default_stepping as default_stepping
 from ._solve import simulate as simulate
@@ -191,7 +185,13 @@ from ._uq import wilson_interval as wilson_interval
 from ._version import __version__ as __version__
 
 #: The public names: exactly the re-exports above (``from ._x import Name as Name``;
-#: tests/test_api.py checks that the two agree); everything else is private.
+#: tests/test_api.py checks that the two agree); everything else is private. The rule: a
+#: name is public when a user's script, a notebook or the docs need it to describe a
+#: column and its components, run, read and check a solve, fit, sample, analyse
+#: sensitivity, report, or catch an error (the compile counters are public: the
+#: no-recompile claims are the user's to check). The numerical building blocks and the
+#: instruments of the tests (root finders, sample-design helpers, test functions) stay in
+#: their private modules, where the tests import them.
 __all__ = [
     "CHANNELS",
     "Campaign",
@@ -274,7 +274,6 @@ __all__ = [
     "Verdict",
     "assemble",
     "axial_frequency",
-    "axial_roots",
     "bending_frequency",
     "candidate_jacobians",
     "check_properties",
@@ -296,8 +295,6 @@ __all__ = [
     "format_set",
     "format_summary",
     "half_sine",
-    "ishigami",
-    "ishigami_indices",
     "linear_modes",
     "load_campaign",
     "load_design",
@@ -331,7 +328,6 @@ __all__ = [
     "run_paper",
     "run_sensitivity",
     "run_simulation",
-    "saltelli_unit",
     "sample_nuts",
     "sample_posterior",
     "sample_statistics",
@@ -340,8 +336,6 @@ __all__ = [
     "simulate",
     "simulate_batch",
     "sobol_analysis",
-    "sobol_indices",
-    "split_saltelli",
     "spread_check",
     "summarize_run",
     "summarize_samples",

@@ -11,6 +11,7 @@ from helpers import central_difference, rod_roots
 
 import spinejax as sj
 from spinejax import linear_modes
+from spinejax._basis import axial_roots
 from spinejax._dynamics import initial_state, vector_field  # the right-hand side itself
 
 
@@ -19,7 +20,7 @@ def test_axial_roots_match_brentq(lam_bar):
     # Fixed-count Newton against SciPy's brentq (xtol 1e-15), over the range of lam_bar and
     # every root the tail recovery uses (32 + 512): agreement to round-off of beta (~1e-16
     # relative; 4 ulp of the largest beta allowed).
-    got = np.asarray(sj.axial_roots(jnp.asarray(lam_bar), 544))
+    got = np.asarray(axial_roots(jnp.asarray(lam_bar), 544))
     np.testing.assert_allclose(got, rod_roots(lam_bar, 544), rtol=1e-15, atol=4e-16 * 544 * 4)
 
 
@@ -27,11 +28,11 @@ def test_axial_roots_match_brentq(lam_bar):
 def test_axial_root_derivative_is_implicit_derivative(lam):
     # d beta / d lam_bar from implicit differentiation of beta tan beta = 1/lam_bar:
     # (tan b + b sec^2 b) db = -dlam / lam^2; forward and reverse mode alike.
-    d = np.asarray(jax.jacfwd(lambda l: sj.axial_roots(l, 40))(jnp.asarray(lam)))
+    d = np.asarray(jax.jacfwd(lambda l: axial_roots(l, 40))(jnp.asarray(lam)))
     b = rod_roots(lam, 40)
     expect = -1.0 / lam**2 / (np.tan(b) + b / np.cos(b) ** 2)
     np.testing.assert_allclose(d, expect, rtol=1e-9)
-    g = jax.grad(lambda l: sj.axial_roots(l, 40).sum())(jnp.asarray(lam))
+    g = jax.grad(lambda l: axial_roots(l, 40).sum())(jnp.asarray(lam))
     np.testing.assert_allclose(float(g), expect.sum(), rtol=1e-9)
 
     # second derivative (jacfwd of jacfwd) against a central difference of the first
@@ -39,10 +40,10 @@ def test_axial_root_derivative_is_implicit_derivative(lam):
     # ~1e-12 relative (a difference of the closed form above is too ill-conditioned near
     # beta = (k + 1/2) pi at small lam). One differentiable Newton step would be off by ~2 %.
     def d1(lv):
-        return np.asarray(jax.jacfwd(lambda l: sj.axial_roots(l, 40))(jnp.asarray(lv)))
+        return np.asarray(jax.jacfwd(lambda l: axial_roots(l, 40))(jnp.asarray(lv)))
 
     d2_fd = central_difference(d1, lam, 1.0, 1e-4 * lam)
-    d2 = np.asarray(jax.jacfwd(jax.jacfwd(lambda l: sj.axial_roots(l, 40)))(jnp.asarray(lam)))
+    d2 = np.asarray(jax.jacfwd(jax.jacfwd(lambda l: axial_roots(l, 40)))(jnp.asarray(lam)))
     np.testing.assert_allclose(d2, d2_fd, rtol=1e-6, atol=1e-9 * np.max(np.abs(d2_fd)))
 
 

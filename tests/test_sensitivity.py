@@ -18,17 +18,19 @@ from spinejax import (
     SCHEMA_VERSION,
     Engine,
     evaluate_samples,
-    ishigami,
-    ishigami_indices,
     local_sensitivity,
     morris_analysis,
     parse_spec,
-    saltelli_unit,
     sobol_analysis,
+)
+from spinejax._cli import main
+from spinejax._sensitivity import (
+    ishigami,
+    ishigami_indices,
+    saltelli_unit,
     sobol_indices,
     split_saltelli,
 )
-from spinejax._cli import main
 from spinejax._sensitivity.sobol import SobolIndex, _output_indices, sobol_caveats
 from spinejax._uq import CENSORING_NOTE
 
