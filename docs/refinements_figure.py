@@ -29,10 +29,10 @@ IN, LBF, PSI = 0.0254, 4.4482216152605, 6894.757293168361
 CASES = [
     ("elastic (paper)", {}, {}, "k-"),
     ("rotary inertia, omega^2 = 1", {}, dict(rotary_inertia=1.0), "C0--"),
-    ("Kelvin-Voigt, tau = 2 ms", dict(viscoelastic="kelvin_voigt"), dict(kv_tau="2 ms"), "C1-"),
+    ("Kelvin-Voigt, tau = 2 ms", dict(material="kelvin_voigt"), dict(kv_tau="2 ms"), "C1-"),
     (
         "SLS, tau = 15 ms, E_inf/E = 0.5",
-        dict(viscoelastic="sls"),
+        dict(material="sls"),
         dict(sls_tau="15 ms", sls_ratio=0.5),
         "C3-.",
     ),

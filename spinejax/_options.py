@@ -465,6 +465,11 @@ def check_field(f: dataclasses.Field, v: Any) -> None:
             return
         if name in _COMPONENTS and isinstance(v, _COMPONENTS[name]):
             return
+        if name in _COMPONENTS and isinstance(v, type) and issubclass(v, _COMPONENTS[name]):
+            raise OptionError(
+                f"{name}: got the class {v.__name__}, expected an instance of it "
+                f"({v.__name__}(...), its parameters as arguments)"
+            )
         if v not in f.metadata["choices"]:
             extra = {
                 "solver": " or a diffrax solver",

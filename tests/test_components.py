@@ -198,3 +198,10 @@ def test_a_cushion_of_ones_own_conserves_energy_and_reduces_to_the_linear_one():
     assert np.max(foam.seat_force) > 2 * np.max(linear.seat_force)
     with pytest.raises(sj.OptionError, match="seat: got 'StiffeningFoam' with kinematics"):
         sj.SolveOptions(seat=StiffeningFoam(), kinematics="exact")
+
+
+def test_a_component_class_instead_of_an_instance_says_so():
+    with pytest.raises(sj.OptionError, match=r"material: got the class StrainStiffening, exp"):
+        sj.SolveOptions(material=StrainStiffening)
+    with pytest.raises(sj.OptionError, match=r"seat: got SLS\(\), expected one of \['rigid'"):
+        sj.SolveOptions(seat=sj.SLS())
