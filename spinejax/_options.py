@@ -12,6 +12,7 @@ import dataclasses
 import math
 import warnings
 from collections.abc import Mapping
+from pathlib import Path
 from typing import Any
 
 import diffrax as dfx
@@ -24,6 +25,7 @@ from jaxtyping import Array, Float
 
 from . import _accuracy
 from ._basis import SUPPORTS
+from ._components.loading import component_from_text
 from ._components.material import MATERIALS, Elastic, Material
 from ._components.material import material as as_material
 from ._components.seat import SEATS, Rigid, Seat
@@ -348,10 +350,14 @@ class SolveOptions(eqx.Module):
         base: SolveOptions | None = None,
         aliases: Mapping[str, str] | None = None,
         error: type[Exception] = OptionError,
+        here: Path | None = None,
     ) -> SolveOptions:
         """Options from a file's table (a TOML ``[model]`` section): times are quantities
-        with a unit ("40 ms"); other fields as in ``SolveOptions``. Unknown keys and bad
-        values raise ``error`` naming ``where.key``."""
+        with a unit ("40 ms"); a component (``material``, ``seat``) by its name or, one of
+        one's own, as ``"FILE.py:Class"`` or ``{ class = "FILE.py:Class", NAME = value }``
+        (the file relative to ``here``, the file's folder; default the working directory);
+        other fields as in ``SolveOptions``. Unknown keys and bad values raise ``error``
+        naming ``where.key``."""
         aliases = {**_ALIASES, **dict(aliases or {})}
         kw: dict[str, Any] = {}
         for key, value in table.items():
@@ -363,6 +369,8 @@ class SolveOptions(eqx.Module):
                 )
                 raise error(f"{where}.{key}: unknown option; expected one of {', '.join(known)}")
             try:
+                if name in _COMPONENTS:
+                    value = component_from_text(value, here or Path.cwd(), f"{where}.{key}")
                 kw[name] = _from_text(f, value, f"{where}.{key}")
             except OptionError as e:
                 raise error(str(e)) from None

@@ -4,6 +4,7 @@ fitted through the public API alone, and checked against an independent finite-d
 solution with the same law added (tests/reference_fd_law.py)."""
 
 import sys
+import textwrap
 from pathlib import Path
 
 import jax
@@ -205,3 +206,38 @@ def test_a_component_class_instead_of_an_instance_says_so():
         sj.SolveOptions(material=StrainStiffening)
     with pytest.raises(sj.OptionError, match=r"seat: got SLS\(\), expected one of \['rigid'"):
         sj.SolveOptions(seat=sj.SLS())
+
+
+def test_a_campaign_file_names_a_law_of_ones_own_and_frees_its_parameter(tmp_path):
+    # The CLI's way in: [model] names the class by its file (relative to the campaign) with
+    # its parameters, [free."material.beta"] frees one; load_campaign gives the Problem the
+    # Python API builds (the fit itself is test_a_fit_recovers_..., through the same Problem).
+    example = Path(__file__).resolve().parents[1] / "docs" / "examples" / "strain_stiffening.py"
+    (tmp_path / "law.py").write_text(example.read_text())
+    (tmp_path / "s.csv").write_text("id,observable,value,sigma,unit\nf1,axial_frequency,10,1,Hz\n")
+    campaign = """
+        [model]
+        material = { class = "law.py:StrainStiffening", beta = 2.0 }
+        [free.E]
+        start = "6000 psi"
+        [free."material.beta"]
+        start = 1.0
+        lower = -10.0
+        upper = 20.0
+        [scalars]
+        file = "s.csv"
+    """
+    (tmp_path / "c.toml").write_text(textwrap.dedent(campaign))
+    problem = sj.load_campaign(tmp_path / "c.toml").problem
+    assert problem.names == ["E", "material.beta"]
+    assert type(problem.options.material).__name__ == "StrainStiffening"
+    assert float(problem.options.material.beta) == 2.0
+    assert float(problem.solve_options(problem.z0()).material.beta) == pytest.approx(1.0)
+    bad = campaign.replace("law.py:StrainStiffening", "law.py:Stiffening")
+    (tmp_path / "bad.toml").write_text(textwrap.dedent(bad))
+    with pytest.raises(sj.CampaignError, match="law.py:Stiffening'.*has no class Stiffening"):
+        sj.load_campaign(tmp_path / "bad.toml")
+    bad = campaign.replace('[free."material.beta"]', '[free."material.gamma"]')
+    (tmp_path / "bad.toml").write_text(textwrap.dedent(bad))
+    with pytest.raises(sj.CampaignError, match="StrainStiffening has no parameter 'gamma'"):
+        sj.load_campaign(tmp_path / "bad.toml")

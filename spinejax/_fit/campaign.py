@@ -19,6 +19,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from .._components.parameters import component_field, parameter_kind
 from .._errors import CampaignError, SpinejaxInputError
 from .._observables import FIT_OPTIONS, OBSERVABLES
 from .._options import SolveOptions
@@ -252,6 +253,8 @@ def _quantity(name: str, value: Any, where: str, *, check_range: bool = True) ->
     ``'campaign ...: [table].key'``: the message names the key."""
     head, _, key = where.rpartition(": ")
     try:
+        if component_field(name) is not None:  # a component's: a plain number
+            return from_text(value, where, parameter_kind(name))
         if check_range:
             return property_from_text(name, value, head, field=key)
         return from_text(value, where, PROPERTY_FIELDS[name][0])
@@ -261,9 +264,10 @@ def _quantity(name: str, value: Any, where: str, *, check_range: bool = True) ->
 
 def _free(name: str, f: Any, where: str) -> FreeParameter:
     key = f"{where}: [free.{name}]"
-    if name not in PROPERTY_FIELDS:
+    if name not in PROPERTY_FIELDS and component_field(name) is None:
         raise CampaignError(
-            f"{key}: unknown property {name!r}; expected one of {sorted(PROPERTY_FIELDS)}"
+            f"{key}: unknown property {name!r}; expected one of {sorted(PROPERTY_FIELDS)} "
+            'or a component\'s parameter ("material.NAME", "seat.NAME")'
         )
     if not isinstance(f, dict):
         raise CampaignError(f"{key}: expected a table with 'start' (and optional bounds)")
@@ -370,7 +374,7 @@ def _fit_options(opts: dict[str, Any], where: str) -> dict[str, Any]:
 
 
 def model_part(
-    spec: dict[str, Any], where: str
+    spec: dict[str, Any], where: str, here: Path | None = None
 ) -> tuple[Properties, tuple[FreeParameter, ...], SolveOptions]:
     """The model half of a campaign or design file: ``preset``, ``[fixed]`` (the base
     properties), ``[free.NAME]`` (the free parameters) and ``[model]`` (the solve
@@ -395,7 +399,11 @@ def model_part(
         raise CampaignError(f"{where}: no [free.NAME] parameters")
     free = tuple(_free(name, f, where) for name, f in free_spec.items())
     options = SolveOptions.from_table(
-        _table(spec, "model", where), where=f"{where}: model", base=FIT_OPTIONS, error=CampaignError
+        _table(spec, "model", where),
+        where=f"{where}: model",
+        base=FIT_OPTIONS,
+        error=CampaignError,
+        here=here,
     )
     return base, free, options
 
@@ -420,7 +428,7 @@ def load_campaign(path: str | Path) -> Campaign:
         raise CampaignError(
             f"{where}: unknown sections {sorted(unknown)}; expected {', '.join(SECTIONS)}"
         )
-    base, free, options = model_part(spec, where)
+    base, free, options = model_part(spec, where, here)
     scalars = _scalars(spec["scalars"], here, where) if "scalars" in spec else []
     series_spec = spec.get("series", [])
     if not isinstance(series_spec, list):

@@ -15,8 +15,9 @@ def format_fit(res: FitResult) -> str:
     profiled = any(p.profile.values for p in res.parameters.values())
     kind = "profile" if profiled else "Wald"
     mark = " *" if res.model_rejected else ""
+    w = max([10, *(len(n) for n in res.parameters)])  # 'material.beta' is 13
     lines.append(
-        f"{'parameter':<10} {'unit':<6} {'estimate':>11} {'std err':>10} "
+        f"{'parameter':<{w}} {'unit':<6} {'estimate':>11} {'std err':>10} "
         f"{'95 % ' + kind + mark:>24}  verdict"
     )
     notes = []
@@ -31,7 +32,7 @@ def format_fit(res: FitResult) -> str:
             )
         se = "-" if v["standard_error"] is None else format(v["standard_error"], ".3g")
         lines.append(
-            f"{n:<10} {v['unit']:<6} {v['estimate']:>11.5g} {se:>10} {iv:>24}  {p.verdict.label}"
+            f"{n:<{w}} {v['unit']:<6} {v['estimate']:>11.5g} {se:>10} {iv:>24}  {p.verdict.label}"
         )
         if p.verdict.label != "identifiable":
             notes.append(f"  {n}: {p.verdict.evidence}")
