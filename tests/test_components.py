@@ -241,3 +241,11 @@ def test_a_campaign_file_names_a_law_of_ones_own_and_frees_its_parameter(tmp_pat
     (tmp_path / "bad.toml").write_text(textwrap.dedent(bad))
     with pytest.raises(sj.CampaignError, match="StrainStiffening has no parameter 'gamma'"):
         sj.load_campaign(tmp_path / "bad.toml")
+
+
+def test_equal_options_with_components_compare_equal():
+    # the Monte Carlo engine caches its sharded program by its settings (which hold the
+    # options): equal options must compare and hash equal, or every run compiles again
+    for kw in (dict(seat="cushion"), dict(material="sls"), dict(material=StrainStiffening(2.0))):
+        a, b = sj.SolveOptions(**kw), sj.SolveOptions(**kw)
+        assert a == b and hash(a) == hash(b), kw

@@ -94,8 +94,10 @@ class Material(eqx.Module):
 def set_by_prepare() -> Any:
     """A field that ``prepare`` sets from the properties (the built-in components read
     their constants from ``Properties``, so that files, Monte Carlo and fits name them
-    there): NaN until then, and not a parameter a fit may free (``metadata['prepared']``)."""
-    return eqx.field(default=np.float64(np.nan), metadata=dict(prepared=True))
+    there): 0 until then (a number equal to itself, so that equal options compare equal
+    and a cache keyed by them hits), and not a parameter a fit may free
+    (``metadata['prepared']``)."""
+    return eqx.field(default=np.float64(0.0), metadata=dict(prepared=True))
 
 
 def _bending_force(modal, P, dy):
