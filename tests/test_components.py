@@ -237,6 +237,10 @@ def test_a_campaign_file_names_a_law_of_ones_own_and_frees_its_parameter(tmp_pat
     (tmp_path / "bad.toml").write_text(textwrap.dedent(bad))
     with pytest.raises(sj.CampaignError, match="law.py:Stiffening'.*has no class Stiffening"):
         sj.load_campaign(tmp_path / "bad.toml")
+    bad = campaign.replace("beta = 2.0 }", 'beta = "2 psi" }')
+    (tmp_path / "bad.toml").write_text(textwrap.dedent(bad))
+    with pytest.raises(sj.CampaignError, match="material.beta: got '2 psi', expected a plain"):
+        sj.load_campaign(tmp_path / "bad.toml")
     bad = campaign.replace('[free."material.beta"]', '[free."material.gamma"]')
     (tmp_path / "bad.toml").write_text(textwrap.dedent(bad))
     with pytest.raises(sj.CampaignError, match="StrainStiffening has no parameter 'gamma'"):

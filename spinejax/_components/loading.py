@@ -59,6 +59,13 @@ def component_from_text(value: Any, here: Path, where: str) -> Any:
             raise OptionError(f"{where}: a table needs 'class' (\"FILE.py:Class\")")
         cls = _load_class(str(value["class"]), here, f"{where}.class")
         params = {k: v for k, v in value.items() if k != "class"}
+        for k, v in params.items():
+            if isinstance(v, bool) or not isinstance(v, int | float):
+                raise OptionError(
+                    f"{where}.{k}: got {v!r}, expected a plain number (a component's "
+                    "parameters are numbers in the units its docstring gives; the laws are "
+                    "written non-dimensionally, docs/components.md)"
+                )
         try:
             return cls(**params)
         except TypeError as e:
