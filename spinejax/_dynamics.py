@@ -129,8 +129,9 @@ def rates(modal: Modal, a, W, Wd, Y, Yd, internal=None):
     internal rates] (``extra`` is None for an elastic law).
 
     The material (``Modal.material``, ``_components.material``) gives the stresses'
-    generalised forces and P; here the base's inertia load -a b, the modal damping and the
-    restraint are added and the masses solved. The four quadrature mat-vecs are the cost of
+    generalised forces and P; here the geometric coupling int P y' psi_j' dx, the base's
+    inertia load -a b, the modal damping and the restraint are added and the masses solved.
+    The four quadrature mat-vecs are the cost of
     a step. The bending ones use the property-independent d psi / d xi (then divide by L),
     so a batch over properties shares one matrix and vmap turns them into matrix-matrix
     products; the axial matrix depends on lam_bar through beta and is per sample, stored in
@@ -143,7 +144,8 @@ def rates(modal: Modal, a, W, Wd, Y, Yd, internal=None):
     restraint = modal.kr * modal.L * (Y - modal.Yrest)
     P, Fa, Fb, power, internal_rates = modal.material.forces(modal, W, Wd, Y, Yd, dy, f, internal)
     Fa = -a * modal.b + Fa - damp_a
-    Fb = Fb - damp_b - restraint
+    # the geometric coupling int P y' psi_j' dx: the kinematics', whatever the law
+    Fb = Fb + (modal.wq * P * dy) @ modal.dpsi_xi / modal.L - damp_b - restraint
     extra = None
     if power is not None:  # a dissipative law: its power and the modal damping's
         power = power + jnp.sum(damp_a * Wd) + jnp.sum(damp_b * Yd)

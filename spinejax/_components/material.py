@@ -12,8 +12,9 @@ x_q with weights w_q, ``Modal``):
 * ``forces(modal, W, Wd, Y, Yd, dy, f, internal)`` -> (P, Fa, Fb, power, rates): the axial
   force P(x_q) (compression > 0) that the bending equation's geometric term int P y' psi_j'
   reads; the generalised forces of the stresses on the axial modes, Fa_n = -int N phi_n' dx
-  (N = -P, the axial stress resultant), and on the bending modes, Fb_j = -(moment's
-  generalised force); the dissipated power and the rates of the law's internal states (None,
+  (N = -P, the axial stress resultant), and on the bending modes, Fb_j = -(the moment's
+  generalised force; the geometric term int P y' psi_j' is added by the model, from P); the
+  dissipated power and the rates of the law's internal states (None,
   None for a law without them). The strains: eps(x_q) = w' + f with f = (y'^2 - y0'^2) / 2
   (``dy`` = y'(x_q), ``f`` given), the curvature change in the bending coordinates Y - Y_rest.
 * ``stored_energy(modal, W, Y, dy, f, internal)``: the energy the law stores (the free
@@ -100,9 +101,15 @@ def set_by_prepare() -> Any:
     return eqx.field(default=np.float64(0.0), metadata=dict(prepared=True))
 
 
-def _bending_force(modal, P, dy):
-    """int P y' psi_j' dx by the quadrature: the geometric coupling of the axial force."""
-    return (modal.wq * P * dy) @ modal.dpsi_xi / modal.L
+def _elastic_energy(modal, W, Y, f):
+    """The linear elastic column's stored energy: sum k W^2 / 2 (exact) + int (w' f + f^2 /
+    2) dx (quadrature) + sum kb (Y - Y_rest)^2 / 2."""
+    Yb = Y - modal.Yrest
+    return (
+        0.5 * jnp.sum(modal.k * W**2)
+        + jnp.sum(modal.wq * ((modal.dphi @ W) * f + 0.5 * f**2))
+        + 0.5 * jnp.sum(modal.kb * Yb**2)
+    )
 
 
 class Elastic(Material):
@@ -116,17 +123,12 @@ class Elastic(Material):
         del Wd, Yd, internal
         P = -(modal.dphi @ W + f)
         Fa = -modal.k * W - modal.dphiT @ (modal.wq * f)
-        Fb = -modal.kb * (Y - modal.Yrest) + _bending_force(modal, P, dy)
+        Fb = -modal.kb * (Y - modal.Yrest)
         return P, Fa, Fb, None, None
 
     def stored_energy(self, modal, W, Y, dy, f, internal):
         del dy, internal
-        Yb = Y - modal.Yrest
-        return (
-            0.5 * jnp.sum(modal.k * W**2)
-            + jnp.sum(modal.wq * ((modal.dphi @ W) * f + 0.5 * f**2))
-            + 0.5 * jnp.sum(modal.kb * Yb**2)
-        )
+        return _elastic_energy(modal, W, Y, f)
 
 
 class KelvinVoigt(Material):
@@ -152,7 +154,7 @@ class KelvinVoigt(Material):
         ft = dy * ((modal.dpsi_xi @ Yd) / modal.L)
         P = -(modal.dphi @ W + f + tau * (dwt + ft))
         Fa = -modal.k * (W + tau * Wd) - modal.dphiT @ (modal.wq * (f + tau * ft))
-        Fb = -modal.kb * ((Y - modal.Yrest) + tau * Yd) + _bending_force(modal, P, dy)
+        Fb = -modal.kb * ((Y - modal.Yrest) + tau * Yd)
         power = tau * (
             jnp.sum(modal.k * Wd**2)
             + jnp.sum(modal.wq * (2 * dwt + ft) * ft)
@@ -161,7 +163,8 @@ class KelvinVoigt(Material):
         return P, Fa, Fb, power, jnp.zeros((0,), W.dtype)
 
     def stored_energy(self, modal, W, Y, dy, f, internal):
-        return Elastic.stored_energy(Elastic(), modal, W, Y, dy, f, internal)
+        del dy, internal
+        return _elastic_energy(modal, W, Y, f)
 
     def moment_coords(self, modal, Y, Yd, internal):
         return (Y - modal.Yrest) + self.tau * Yd
@@ -204,38 +207,38 @@ class SLS(Material):
     def n_internal(self, n_axial, n_bending):
         return 1 + n_axial + n_bending
 
-    def _internal(self, modal, W, Y, internal):
+    def _internal(self, modal, Y, internal):
         """(Z, Q): the axial and bending internal strains, zero when not given (the
         instantaneous response)."""
         na = modal.beta.shape[0]
         if internal is None:
-            return jnp.zeros(na, W.dtype), jnp.zeros_like(Y)
+            return jnp.zeros(na, Y.dtype), jnp.zeros_like(Y)
         return internal[:na], internal[na:]
 
     def forces(self, modal, W, Wd, Y, Yd, dy, f, internal):
-        Z, Q = self._internal(modal, W, Y, internal)
+        Z, Q = self._internal(modal, Y, internal)
         g, tau = self.g, self.tau
         Yb = Y - modal.Yrest
         S = modal.k * W + modal.dphiT @ (modal.wq * f)
         P = -(modal.dphi @ (W - g * Z / modal.k) + f)
         Fa = -S + g * Z
-        Fb = -modal.kb * (Yb - g * Q) + _bending_force(modal, P, dy)
+        Fb = -modal.kb * (Yb - g * Q)
         Zd = (S - Z) / tau
         Qd = (Yb - Q) / tau
         power = g * tau * (jnp.sum(Zd**2 / modal.k) + jnp.sum(modal.kb * Qd**2))
         return P, Fa, Fb, power, jnp.concatenate([Zd, Qd])
 
     def stored_energy(self, modal, W, Y, dy, f, internal):
-        Z, Q = self._internal(modal, W, Y, internal)
+        Z, Q = self._internal(modal, Y, internal)
         Yb = Y - modal.Yrest
         S = modal.k * W + modal.dphiT @ (modal.wq * f)
-        strain = Elastic.stored_energy(Elastic(), modal, W, Y, dy, f, internal)
+        strain = _elastic_energy(modal, W, Y, f)
         return strain - self.g * (
             jnp.sum((S * Z - 0.5 * Z**2) / modal.k) + jnp.sum(modal.kb * (Yb * Q - 0.5 * Q**2))
         )
 
     def moment_coords(self, modal, Y, Yd, internal):
-        _, Q = self._internal(modal, Y, Y, internal)
+        _, Q = self._internal(modal, Y, internal)
         return (Y - modal.Yrest) - self.g * Q
 
 
@@ -280,7 +283,7 @@ class ElasticLaw(Material):
         N = self.axial_force(self._strain(modal, W, f))
         P = -N
         Fa = -modal.dphiT @ (modal.wq * N)
-        Fb = -modal.kb * (Y - modal.Yrest) + _bending_force(modal, P, dy)
+        Fb = -modal.kb * (Y - modal.Yrest)
         return P, Fa, Fb, None, None
 
     def stored_energy(self, modal, W, Y, dy, f, internal):
