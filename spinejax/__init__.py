@@ -6,7 +6,8 @@ on top. Every public name is re-exported here (the modules behind them are priva
 
 - the model: ``Properties``, the material components (``Elastic``, ``KelvinVoigt``,
   ``SLS``, and ``ElasticLaw`` for a law of one's own; ``Material`` their interface) and
-  the seats (``Rigid``, ``Cushion``; ``Seat``),
+  the seats (``Rigid``, ``Cushion``; ``Seat``), the kinematics (``Moderate``, ``Exact``;
+  ``Kinematics``),
   pulses (``constant``, ``half_sine``, ``trapezoid``, ``Tabulated``), ``SolveOptions``,
   ``simulate``, ``simulate_batch``, ``Response``, ``CHANNELS``, ``linear_modes``, ``dri``,
   the observables (``observe``, ``OBSERVABLES``);
@@ -33,8 +34,11 @@ from ._components import SLS as SLS
 from ._components import Cushion as Cushion
 from ._components import Elastic as Elastic
 from ._components import ElasticLaw as ElasticLaw
+from ._components import Exact as Exact
 from ._components import KelvinVoigt as KelvinVoigt
+from ._components import Kinematics as Kinematics
 from ._components import Material as Material
+from ._components import Moderate as Moderate
 from ._components import Rigid as Rigid
 from ._components import Seat as Seat
 from ._dri import dri as dri
@@ -208,6 +212,7 @@ __all__ = [
     "DrawFit",
     "Elastic",
     "ElasticLaw",
+    "Exact",
     "Engine",
     "Exceedance",
     "FIT_OPTIONS",
@@ -220,6 +225,7 @@ __all__ = [
     "HalfSine",
     "Input",
     "KelvinVoigt",
+    "Kinematics",
     "LinearModes",
     "LocalSensitivity",
     "MC_ACCURACY",
@@ -228,6 +234,7 @@ __all__ = [
     "McSettings",
     "McSummary",
     "ModelConfig",
+    "Moderate",
     "MorrisResult",
     "OBSERVABLES",
     "OUTPUTS",

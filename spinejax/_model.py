@@ -88,25 +88,16 @@ from ._dynamics import Modal, base_force, rates
 from ._errors import OptionError
 from ._properties import Properties
 
-#: The kinematics (``ModelConfig.kinematics``): 'moderate' (the paper's moderate-rotation
-#: modal model, this module) or 'exact' (the planar extensible elastica, ``_exact``).
-KINEMATICS = ("moderate", "exact")
-
 
 class ModelConfig(eqx.Module):
     """Discretisation sizes and the model's structure (static: they shape arrays or the
     program; changing them recompiles; the material and the seat are components,
-    ``assemble``'s ``material`` and ``seat``). ``kinematics``: 'moderate' (the paper's, the
-    modal model) or 'exact' (``_exact``: the planar extensible elastica on ``n_segments``
-    segments, the paper's elastic pinned column without the refinements; the mode counts are
-    then unused)."""
+    ``assemble``'s ``material`` and ``seat``; the kinematics is one too, ``SolveOptions``')."""
 
     n_axial: int = eqx.field(static=True, default=32)
     n_bending: int = eqx.field(static=True, default=32)
     supports: str = eqx.field(static=True, default="pinned")
     n_quad: int = eqx.field(static=True, default=0)  # 0: default_quadrature(...)
-    kinematics: str = eqx.field(static=True, default="moderate")
-    n_segments: int = eqx.field(static=True, default=128)
 
     def __check_init__(self):
         if not isinstance(self.n_axial, int) or self.n_axial < 1:
@@ -117,22 +108,6 @@ class ModelConfig(eqx.Module):
             raise OptionError(f"supports: got {self.supports!r}, expected 'pinned' or 'clamped'")
         if not isinstance(self.n_quad, int) or self.n_quad < 0:
             raise OptionError(f"n_quad: got {self.n_quad!r}, expected an integer >= 0 (0 = auto)")
-        if self.kinematics not in KINEMATICS:
-            raise OptionError(
-                f"kinematics: got {self.kinematics!r}, expected one of {list(KINEMATICS)}"
-            )
-        n = self.n_segments
-        if not isinstance(n, int) or n < 4 or n % 2:
-            raise OptionError(f"n_segments: got {n!r}, expected an even integer >= 4")
-        if self.kinematics == "exact" and self.supports != "pinned":
-            # the chain is the paper's elastic pinned column on a rigid seat: the refinements
-            # live in the modal model's equations only (the material and the seat are
-            # checked where the components meet, SolveOptions)
-            raise OptionError(
-                f"supports: got {self.supports!r} with kinematics='exact', expected 'pinned' "
-                "(the exact-kinematics chain is the paper's elastic pinned column on a rigid "
-                "seat; docs/refinements.md, Exact kinematics)"
-            )
 
     @property
     def quad(self) -> int:

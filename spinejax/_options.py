@@ -25,15 +25,17 @@ from jaxtyping import Array, Float
 
 from . import _accuracy
 from ._basis import SUPPORTS
+from ._components.kinematics import KINEMATICS, Kinematics, Moderate
+from ._components.kinematics import kinematics as as_kinematics
 from ._components.loading import component_from_text
 from ._components.material import MATERIALS, Elastic, Material
 from ._components.material import material as as_material
 from ._components.seat import SEATS, Rigid, Seat
 from ._components.seat import seat as as_seat
-from ._errors import OptionError, PropertyError, UnitWarning
-from ._model import KINEMATICS, ModelConfig
+from ._errors import OptionError, UnitWarning
+from ._model import ModelConfig
 from ._plausible import user_stacklevel
-from ._properties import Properties, property_unit
+from ._properties import Properties
 from ._units import from_text, user_value
 
 # Solvers by name; a diffrax solver object is accepted as it is.
@@ -199,11 +201,14 @@ class SolveOptions(eqx.Module):
             kind="choice", help="seat under the column: rigid or a cushion", choices=tuple(SEATS)
         ),
     )
-    kinematics: str = _opt(
-        "moderate",
-        "moderate-rotation modal model or the exact elastica",
-        kind="choice",
-        choices=KINEMATICS,
+    kinematics: Kinematics = eqx.field(
+        default=Moderate(),
+        converter=as_kinematics,
+        metadata=dict(
+            kind="choice",
+            help="moderate-rotation modal model or the exact elastica",
+            choices=tuple(KINEMATICS),
+        ),
     )
     n_segments: int = _opt(
         128,
@@ -242,32 +247,8 @@ class SolveOptions(eqx.Module):
         for f in dataclasses.fields(self):
             check_field(f, getattr(self, f.name))
         self.config  # noqa: B018  (validates the combination)
-        if self.kinematics == "exact":
-            for name, ok, want in (
-                ("material", self.material.linear_elastic, "elastic"),
-                ("seat", self.seat.rigid, "rigid"),
-            ):
-                if not ok:
-                    raise OptionError(
-                        f"{name}: got {getattr(self, name).label!r} with kinematics='exact', "
-                        f"expected {want!r} (the exact-kinematics chain is the paper's elastic "
-                        "pinned column on a rigid seat; docs/refinements.md, Exact kinematics)"
-                    )
-        if self.kinematics == "moderate" and self.n_segments != _FIELDS["n_segments"].default:
-            raise OptionError(
-                f"n_segments: got {self.n_segments!r} with kinematics='moderate', where it is "
-                "unused; expected kinematics='exact' (the chain's segments) or the default"
-            )
-        if self.kinematics == "exact" and self.accuracy is not None:
-            raise OptionError(
-                f"accuracy: got {self.accuracy:g} with kinematics='exact', expected None (the "
-                "accuracy table is the modal model's; the chain's discretisation is n_segments)"
-            )
-        if self.kinematics == "exact" and self.initial_shape is not None:
-            raise OptionError(
-                "initial_shape: given with kinematics='exact', expected None (the exact chain "
-                "starts from the half-sine bow of Y0)"
-            )
+        # the combinations the components cannot run with, refused where they meet
+        self.kinematics.check_options(self)
 
     # ---- derived -----------------------------------------------------------------------
     @property
@@ -278,8 +259,6 @@ class SolveOptions(eqx.Module):
             self.n_bending,
             self.supports,
             self.n_quad,
-            self.kinematics,
-            self.n_segments,
         )
 
     @property
@@ -369,7 +348,7 @@ class SolveOptions(eqx.Module):
                 )
                 raise error(f"{where}.{key}: unknown option; expected one of {', '.join(known)}")
             try:
-                if name in _COMPONENTS:
+                if name in OWN_COMPONENTS:
                     value = component_from_text(value, here or Path.cwd(), f"{where}.{key}")
                 kw[name] = _from_text(f, value, f"{where}.{key}")
             except OptionError as e:
@@ -381,7 +360,10 @@ class SolveOptions(eqx.Module):
 
 
 #: The options that hold a component, and the component's interface.
-_COMPONENTS: dict[str, type] = {"material": Material, "seat": Seat}
+_COMPONENTS: dict[str, type] = {"material": Material, "seat": Seat, "kinematics": Kinematics}
+#: The components a user may write one of their own of (a file or the command line names
+#: it 'FILE.py:Class'); the kinematics is one of the solve's two (``KINEMATICS``).
+OWN_COMPONENTS = ("material", "seat")
 OPTION_NAMES: tuple[str, ...] = tuple(f.name for f in dataclasses.fields(SolveOptions))
 _FIELDS = {f.name: f for f in dataclasses.fields(SolveOptions)}
 #: Older names of options, still read (files written before the material component).
@@ -471,6 +453,14 @@ def check_field(f: dataclasses.Field, v: Any) -> None:
     elif kind == "choice":
         if name == "solver" and isinstance(v, dfx.AbstractSolver):
             return
+        if name == "kinematics" and isinstance(v, Kinematics):
+            if type(v) not in KINEMATICS.values():
+                raise OptionError(
+                    f"kinematics: got {type(v).__name__}(), expected one of "
+                    f"{[f'{k.__name__}()' for k in KINEMATICS.values()]} (the solve has these "
+                    "two; a kinematics of one's own is not supported)"
+                )
+            return
         if name in _COMPONENTS and isinstance(v, _COMPONENTS[name]):
             return
         if name in _COMPONENTS and isinstance(v, type) and issubclass(v, _COMPONENTS[name]):
@@ -483,6 +473,7 @@ def check_field(f: dataclasses.Field, v: Any) -> None:
                 "solver": " or a diffrax solver",
                 "material": " or a spinejax.Material",
                 "seat": " or a spinejax.Seat",
+                "kinematics": " or a spinejax.Kinematics",
             }
             extra = extra.get(name, "")
             raise OptionError(
@@ -511,33 +502,12 @@ def option_help(name: str) -> str:
     return _FIELDS[name].metadata["help"]
 
 
-#: Properties the exact-kinematics chain (``_exact``) does not model: they must be 0 there.
-EXACT_ZERO = (
-    "zeta_axial",
-    "zeta_bending",
-    "rotary_inertia",
-    "head_offset",
-    "head_inertia",
-    "restraint_stiffness",
-    "restraint_damping",
-)
-
-
 def check_for_model(props: Properties, opts: SolveOptions) -> None:
     """The checks that depend on the model's components (``validate`` holds the rest): the
     material's own (``Material.check``: the SLS needs a positive relaxation time
     ``sls_tau``), the seat's (``Seat.check``: a cushion needs a positive stiffness and base
     mass); kinematics='exact' needs the refinements of the modal model off
     (``EXACT_ZERO``). Skipped for traced values."""
-    if opts.kinematics == "exact":
-        for name in EXACT_ZERO:
-            v = getattr(props, name)
-            if not isinstance(v, jax.core.Tracer) and np.any(np.asarray(v) != 0):
-                got = np.asarray(v)[np.flatnonzero(np.asarray(v) != 0)[0]] if np.ndim(v) else v
-                raise PropertyError(
-                    f"{name}: got {float(got):.6g} {property_unit(name)} with kinematics='exact', "
-                    "expected 0 (the exact-kinematics chain is the paper's undamped elastic "
-                    "column; docs/refinements.md, Exact kinematics)"
-                )
+    opts.kinematics.check(props)
     opts.material.check(props)
     opts.seat.check(props)

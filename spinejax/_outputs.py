@@ -175,7 +175,7 @@ def tail_recovery(opts: SolveOptions) -> bool:
     return (
         opts.material.linear_elastic
         and opts.seat.rigid
-        and opts.kinematics == "moderate"  # the modal series it completes
+        and opts.kinematics.modal  # the modal series it completes
     )
 
 

@@ -36,7 +36,7 @@ from ._tangent import integrate
 def _solve_core(props, pulse, opts: SolveOptions):
     """One solve under the options ``opts`` of ``_prepare`` (the whole object: its static
     fields shape the program, its save times, initial shape and tolerances are traced)."""
-    if opts.kinematics == "exact":
+    if not opts.kinematics.modal:  # the exact chain: its own state and channels
         return solve_exact(props, pulse, opts)
     modal = assemble(props, opts.config, opts.initial_shape, opts.material, opts.seat)
     tunit = props.time_unit
@@ -366,7 +366,7 @@ def batch_solve(
     # that picks shared keeps the whole batch as one system, whatever the chunk)
     pack = batch_chunk(n, chunk) if stepping == "shared" and chunk != "auto" else None
     chunk = batch_chunk(n, chunk)  # validated whichever stepping is used
-    if opts.kinematics == "exact":  # the packed system is the modal one
+    if not opts.kinematics.modal:  # the packed system is the modal one
         if stepping == "shared":
             raise OptionError(
                 "stepping: got 'shared' with kinematics='exact', expected 'auto' or "

@@ -3,6 +3,7 @@ writes it (docs/examples/strain_stiffening.py: sigma = E eps (1 - beta eps)), ru
 fitted through the public API alone, and checked against an independent finite-difference
 solution with the same law added (tests/reference_fd_law.py)."""
 
+import re
 import sys
 import textwrap
 from pathlib import Path
@@ -253,3 +254,52 @@ def test_equal_options_with_components_compare_equal():
     for kw in (dict(seat="cushion"), dict(material="sls"), dict(material=StrainStiffening(2.0))):
         a, b = sj.SolveOptions(**kw), sj.SolveOptions(**kw)
         assert a == b and hash(a) == hash(b), kw
+
+
+def test_the_command_line_runs_a_law_of_ones_own_as_the_python_api_does(
+    tmp_path, monkeypatch, capsys
+):
+    # --material FILE.py:Class (relative to the working directory, its parameters at their
+    # defaults) is the Python API's material=StrainStiffening(): the same peaks to round-off
+    # (the same program: the CLI's half-sine and save times are _solve's)
+    import json
+
+    from spinejax._cli.main import main
+
+    example = Path(__file__).resolve().parents[1] / "docs" / "examples" / "strain_stiffening.py"
+    (tmp_path / "law.py").write_text(
+        example.read_text().replace("beta: float = 0.0", "beta: float = 3.0")
+    )
+    monkeypatch.chdir(tmp_path)
+    flags = ["--gz", "16", "--pulse", "half-sine:20", "--duration-ms", "30"]
+    flags += ["--save-every-ms", "0.5", "--n-axial", "16", "--n-bending", "8", "--no-figures"]
+    assert main(["simulate", "--material", "law.py:StrainStiffening", *flags, "--out", "o"]) == 0
+    summary = json.loads((tmp_path / "o" / "summary.json").read_text())
+    assert summary["settings"]["viscoelastic"] == "StrainStiffening"
+    api = _solve(StrainStiffening(beta=BETA))
+    peak = summary["peaks"]["base_force_max"]["value_si"]
+    assert peak == pytest.approx(float(np.max(np.asarray(api.base_force))), rel=1e-12)
+    for bad, says in (
+        ("nofile.py:X", "no file"),
+        ("law.py:Nope", "law.py has no class Nope"),
+        ("plastic", r"expected one of \['elastic'"),
+    ):
+        assert main(["simulate", "--material", bad, *flags]) == 2, bad
+        err = capsys.readouterr().err
+        assert re.search(f"argument --material/--viscoelastic: .*{says}", err), err
+
+
+def test_the_kinematics_is_a_component_with_its_refusals():
+    # the name and the object are one option; a kinematics of one's own is refused (the
+    # solve has the two), and so are the combinations the exact chain cannot run with
+    assert sj.SolveOptions(kinematics="exact") == sj.SolveOptions(kinematics=sj.Exact())
+    assert sj.SolveOptions().kinematics == sj.Moderate() and sj.Moderate().modal
+    assert not sj.Exact().modal and sj.Exact().label == "exact"
+
+    class Sideways(sj.Moderate):
+        pass
+
+    with pytest.raises(sj.OptionError, match=r"kinematics: got Sideways\(\), expected one of"):
+        sj.SolveOptions(kinematics=Sideways())
+    with pytest.raises(sj.OptionError, match="material: got 'StrainStiffening' with kinematics"):
+        sj.SolveOptions(material=StrainStiffening(), kinematics=sj.Exact())

@@ -213,7 +213,9 @@ def test_refused_properties(paper, name, value):
 def test_campaign_and_spec_tables_take_it():
     # the [model] table of a fit campaign or an uncertainty spec selects it like any option
     opts = sj.SolveOptions.from_table({"kinematics": "exact", "n_segments": 64})
-    assert opts.config.kinematics == "exact" and opts.config.n_segments == 64
+    assert opts.kinematics == sj.Exact() and opts.n_segments == 64
+    # the name and the component are one option: equal options, one program
+    assert opts == sj.SolveOptions(kinematics=sj.Exact(), n_segments=64)
     with pytest.raises(sj.OptionError, match="model.kinematics"):
         sj.SolveOptions.from_table({"kinematics": "finite"})
     assert isinstance(sj.SolveOptions(kinematics="exact").diffrax_solver, dfx.Dopri8)

@@ -7,13 +7,15 @@ from __future__ import annotations
 import argparse
 import dataclasses
 from collections.abc import Iterable, Mapping
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from .._accuracy import finest
+from .._components.loading import component_from_text
 from .._errors import OptionError
-from .._options import SolveOptions, check_field, option_field
+from .._options import OWN_COMPONENTS, SolveOptions, check_field, option_field
 
 
 def _converter(f: dataclasses.Field):
@@ -39,6 +41,27 @@ def _converter(f: dataclasses.Field):
             }[meta["kind"]]
             raise argparse.ArgumentTypeError(f"expected {expected}, got {text!r}") from None
         return v
+
+    return conv
+
+
+def _component_converter(name: str, choices: tuple[str, ...]):
+    """argparse type of a component's flag: a built-in's name, or ``FILE.py:Class`` (a
+    component of one's own, its parameters at their defaults; a file relative to the
+    working directory), loaded and made here so that a wrong file or class names the flag."""
+
+    def conv(text: str):
+        if text in choices:
+            return text
+        if ":" in text:
+            try:
+                return component_from_text(text, Path.cwd(), "")
+            except OptionError as e:  # argparse names the flag
+                raise argparse.ArgumentTypeError(str(e).removeprefix(": ")) from None
+        raise argparse.ArgumentTypeError(
+            f"expected one of {list(choices)} or FILE.py:Class (a {name} of one's own), "
+            f"got {text!r}"
+        )
 
     return conv
 
@@ -77,6 +100,16 @@ def add_option_arguments(
                 help=f"{meta['help']} in milliseconds (default: "
                 + (later[name] if name in later else "%(default)g")
                 + ")",
+            )
+        elif name in OWN_COMPONENTS:
+            parser.add_argument(
+                *flags,
+                dest=name,
+                type=_component_converter(name, meta["choices"]),
+                default=default,
+                metavar="{" + ",".join(meta["choices"]) + ",FILE.py:Class}",
+                help=f"{meta['help']}; FILE.py:Class names a {name} of one's own, its "
+                "parameters at their defaults (docs/components.md) (default: %(default)s)",
             )
         elif kind == "choice":
             parser.add_argument(

@@ -1,10 +1,15 @@
 """The model's components: one file per kind, each an ``eqx.Module`` with one interface.
 
-Today: the column's material (``material``) and the seat (``seat``). The head mass, the
-restraint and the kinematics are still properties (``Properties``) and an option of the
-solve (``SolveOptions.kinematics``); docs/components.md says what a component must
+The column's material (``material``), the seat (``seat``) and the kinematics
+(``kinematics``), each a field of ``SolveOptions``. The head mass and the restraint are
+properties (``Properties``: physical constants with units that fits, Monte Carlo and
+sensitivity name by their own names); docs/components.md says what a component must
 provide."""
 
+from .kinematics import KINEMATICS as KINEMATICS
+from .kinematics import Exact as Exact
+from .kinematics import Kinematics as Kinematics
+from .kinematics import Moderate as Moderate
 from .material import MATERIALS as MATERIALS
 from .material import SLS as SLS
 from .material import Elastic as Elastic

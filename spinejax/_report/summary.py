@@ -57,9 +57,9 @@ def solve_settings(options: SolveOptions) -> dict[str, Any]:
         "n_save": options.n_save if options.ts is None else int(np.shape(options.ts)[0]),
         "viscoelastic": options.material.label,  # the key of every summary since 0.1
         "seat": options.seat.label,
-        "kinematics": options.kinematics,
+        "kinematics": options.kinematics.label,
     }
-    if options.kinematics == "exact":
+    if not options.kinematics.modal:
         out["n_segments"] = options.n_segments
     out["n_tail"] = options.n_tail
     # the discretisation's accuracy: asked for (None: set by hand or the defaults) and

@@ -136,7 +136,7 @@ class McSettings:
                 raise OptionError(
                     f"{name}: got {getattr(self, name)!r}, expected one of {list(choices)}"
                 )
-        if self.stepping == "shared" and self.options.kinematics == "exact":
+        if self.stepping == "shared" and not self.options.kinematics.modal:
             raise OptionError(
                 "stepping: got 'shared' with kinematics='exact', expected 'per-sample' (the "
                 "batch-as-one-system path is the modal model's)"
