@@ -59,6 +59,13 @@ MAX_SEGMENTS = 1024
 _MODES_WHY = "the limit of mode counts: beyond it one solve takes minutes"
 
 
+def _component(default, converter, by_name, help: str, aliases: tuple[str, ...] = ()):
+    """A field holding a component: the object (a pytree: its class shapes the program, its
+    parameters are leaves) or one of ``by_name``'s names (``converter`` makes the object)."""
+    meta = dict(kind="choice", help=help, choices=tuple(by_name), aliases=aliases)
+    return eqx.field(default=default, converter=converter, metadata=meta)
+
+
 def _opt(default: Any, help: str, *, kind: str, static: bool = True, **meta: Any):
     """A field with its metadata: ``kind`` is how a file or the command line writes it
     ('time' = a quantity with a time unit, 'int', 'tolerance', 'choice', 'bool', 'array',
@@ -184,31 +191,12 @@ class SolveOptions(eqx.Module):
     fields: bool = _opt(False, "also return the span-wise fields", kind="bool", cli=False)
     n_field: int = _opt(65, "stations of the span-wise fields", kind="int", lo=2, cli=False)
     n_tail: int = _opt(512, "closed-form tail modes of the forces (0 = off)", kind="int", lo=0)
-    material: Material = eqx.field(
-        default=Elastic(),
-        converter=as_material,
-        metadata=dict(
-            kind="choice",
-            help="material model of the column",
-            choices=tuple(MATERIALS),
-            aliases=("viscoelastic",),
-        ),
+    material: Material = _component(
+        Elastic(), as_material, MATERIALS, "material model of the column", ("viscoelastic",)
     )
-    seat: Seat = eqx.field(
-        default=Rigid(),
-        converter=as_seat,
-        metadata=dict(
-            kind="choice", help="seat under the column: rigid or a cushion", choices=tuple(SEATS)
-        ),
-    )
-    kinematics: Kinematics = eqx.field(
-        default=Moderate(),
-        converter=as_kinematics,
-        metadata=dict(
-            kind="choice",
-            help="moderate-rotation modal model or the exact elastica",
-            choices=tuple(KINEMATICS),
-        ),
+    seat: Seat = _component(Rigid(), as_seat, SEATS, "seat under the column: rigid or a cushion")
+    kinematics: Kinematics = _component(
+        Moderate(), as_kinematics, KINEMATICS, "moderate-rotation modal model or the exact elastica"
     )
     n_segments: int = _opt(
         128,
