@@ -45,7 +45,7 @@ def configure_environment(environ=os.environ, command: str | None = None) -> Non
 
     - ``EQX_ON_ERROR=nan``: equinox's runtime checks are host callbacks otherwise, and JAX
       never stores a program with a host callback in its persistent compilation cache (nor
-      can ``jax.export`` store it: ``spinejax._programs``). The solves hold none whatever
+      can ``jax.export`` store it: ``spinejax._solve.programs``). The solves hold none whatever
       the mode (``spinejax._checks``); this covers any other check of the libraries'. The
       CLI validates its inputs on the host first, and a NaN is reported as a failed solve.
       The Python API keeps equinox's default.

@@ -40,7 +40,7 @@ import numpy as np  # noqa: E402
 import spinejax as sj  # noqa: E402
 from spinejax._cli.main import enable_compilation_cache  # noqa: E402
 from spinejax._misc import write_json  # noqa: E402
-from spinejax._programs import program_cache  # noqa: E402
+from spinejax._solve.programs import program_cache  # noqa: E402
 
 META = json.loads((ROOT / "data" / "synthetic_drop_truth.json").read_text())
 #: The noise-free FD data of each case (at the truth of data/synthetic_drop_truth.json), the

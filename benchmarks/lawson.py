@@ -27,7 +27,13 @@ from spinejax import assemble
 
 # The model's right-hand side and its pieces are internals on purpose: the trial transforms
 # them directly.
-from spinejax._dynamics import accelerations, base_force, initial_state, split_state, vector_field
+from spinejax._model.dynamics import (
+    accelerations,
+    base_force,
+    initial_state,
+    split_state,
+    vector_field,
+)
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))

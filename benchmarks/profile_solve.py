@@ -43,7 +43,7 @@ from spinejax import assemble
 
 # The model's right-hand side and rest state are internals on purpose: this profile times
 # them alone and runs diffeqsolve on them without simulate's assembly and output recovery.
-from spinejax._dynamics import initial_state, vector_field
+from spinejax._model.dynamics import initial_state, vector_field
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))

@@ -25,7 +25,7 @@ RESULTS = ROOT / "benchmarks" / "results"
 
 def properties() -> str:
     from spinejax import PROPERTY_FIELDS
-    from spinejax._properties import property_unit
+    from spinejax._inputs.properties import property_unit
 
     rows = ["| name | unit kind | SI unit | what |", "| --- | --- | --- | --- |"]
     for name, (kind, what) in PROPERTY_FIELDS.items():

@@ -54,8 +54,8 @@ import numpy as np
 
 from ._checks import nan_checks
 from ._errors import SolveError, UnitError
-from ._forcing import Pulse, pulse_end
-from ._programs import Program
+from ._inputs.forcing import Pulse, pulse_end
+from ._solve.programs import Program
 from ._units import (
     G0,
     SI_PATH_HINT,

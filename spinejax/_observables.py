@@ -12,11 +12,11 @@ import jax.numpy as jnp
 from jaxtyping import Array, Float
 
 from ._errors import OptionError
-from ._forcing import Constant
-from ._linear import linear_modes
-from ._options import SolveOptions
-from ._properties import Properties
-from ._solve import simulate
+from ._inputs.forcing import Constant
+from ._inputs.properties import Properties
+from ._model.linear import linear_modes
+from ._solve.options import SolveOptions
+from ._solve.solve import simulate
 from ._units import G0
 
 #: Scalar observables a fit can use: name -> (unit kind, SI unit, description).

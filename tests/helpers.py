@@ -139,7 +139,7 @@ def power_balance(m, s, args):
     includes modal damping and the dashpots), else modal damping's, the restraint dashpot's
     and the cushion damper's power from the state. The balance is dE = work_rate -
     dissipated, exactly for the discrete system."""
-    from spinejax._dynamics import energy_terms, split_state, vector_field
+    from spinejax._model.dynamics import energy_terms, split_state, vector_field
 
     ds = vector_field(0.0, s, args)
     _, dE = jax.jvp(lambda x: sum(energy_terms(m, x)), (s,), (ds,))

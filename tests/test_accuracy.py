@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import spinejax as sj
-from spinejax import _accuracy
+from spinejax._solve import accuracy as _accuracy
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
 from accuracy_table import REFERENCE, draw_cases, headline_error  # noqa: E402
@@ -56,7 +56,7 @@ def test_a_bad_accuracy_or_a_clash_is_refused_naming_the_field(kw, match):
 def test_an_accuracy_with_a_model_without_the_tail_recovery_keeps_its_choice():
     # a viscoelastic column has no closed-form tail (n_tail is 0 in the program): the
     # program's options keep the mode counts and tolerances the accuracy chose
-    from spinejax._solve import _prepare
+    from spinejax._solve.solve import _prepare
 
     props = sj.Properties.paper_1970(kv_tau="1 ms")
     opts = sj.SolveOptions(accuracy=3e-3, material="kelvin_voigt")

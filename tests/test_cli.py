@@ -148,7 +148,7 @@ def test_console_script_entry_point_and_subprocess(runs, tmp_path):
     # the solve and the DRI programs went into the persistent compilation cache (JAX skips
     # any program with a host callback, which equinox's runtime checks are unless the CLI
     # process turns them into NaN), and their traced programs into cache/programs
-    # (spinejax._programs): the next run loads both instead of tracing and compiling
+    # (spinejax._solve.programs): the next run loads both instead of tracing and compiling
     stored = sorted(p.name.split("-")[0] for p in (cache / "programs").iterdir())
     assert stored == ["dri", "solve"], stored
     compiled = [p for p in cache.iterdir() if p.name.startswith("jit_")]

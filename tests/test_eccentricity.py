@@ -22,7 +22,7 @@ import spinejax as sj
 from spinejax._basis import bending_modes_at
 from spinejax._cli import main
 from spinejax._cli.common import build_properties, parse_set, read_properties_file
-from spinejax._dynamics import (
+from spinejax._model.dynamics import (
     energy_terms,
     head_moment,
     initial_state,
@@ -30,7 +30,7 @@ from spinejax._dynamics import (
     split_state,
     vector_field,
 )
-from spinejax._outputs import _observe
+from spinejax._solve.outputs import _observe
 
 # one xdist worker runs this file: the few compiled programs are shared by its tests
 pytestmark = pytest.mark.xdist_group("eccentricity")

@@ -1,4 +1,4 @@
-"""The exact-kinematics option (``kinematics='exact'``, spinejax/_exact.py): the JAX chain
+"""The exact-kinematics option (``kinematics='exact'``, spinejax/_solve/exact.py): the JAX chain
 against the independent numpy elastica (tests/reference_elastica.py, verified in
 tests/test_elastica.py against Euler's elastica, its own second-order grid convergence and
 the moderate-rotation FD reference), its energy balance, the small-rotation limit against

@@ -53,7 +53,7 @@ def _importing() -> Callable[[int, str], bool]:
 
 
 def _compiling(cache: Path, name: str) -> Callable[[int, str], bool]:
-    """A second into XLA's compile of the program ``name``: spinejax._programs stores the
+    """A second into XLA's compile of the program ``name``: spinejax._solve.programs stores the
     traced program just before XLA compiles it, in C++, while a Python signal handler waits
     (with XLA's default flags the 32/32-mode solve compiles for 7 s on the CI VM)."""
     seen: list[float] = []

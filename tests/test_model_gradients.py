@@ -11,7 +11,7 @@ from canonical import TINY
 from helpers import SHORT, finite_difference_jvp, tree_allclose
 
 import spinejax as sj
-from spinejax._solve import batch_chunk, serial_is_faster
+from spinejax._solve.solve import batch_chunk, serial_is_faster
 
 # one xdist worker runs this file: its module fixtures (and caches) are built once
 pytestmark = pytest.mark.xdist_group("gradients")

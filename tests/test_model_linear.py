@@ -12,7 +12,7 @@ from helpers import central_difference, rod_roots
 import spinejax as sj
 from spinejax import linear_modes
 from spinejax._basis import axial_roots
-from spinejax._dynamics import initial_state, vector_field  # the right-hand side itself
+from spinejax._model.dynamics import initial_state, vector_field  # the right-hand side itself
 
 
 @pytest.mark.parametrize("lam_bar", [1e-4, 0.05, 0.33, 3.0, 1e4])

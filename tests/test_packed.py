@@ -10,7 +10,7 @@ import pytest
 from canonical import TINY
 
 import spinejax as sj
-from spinejax._packed import assemble_batch
+from spinejax._solve.packed import assemble_batch
 
 # The canonical configuration (tests/canonical.py: 8 axial / 6 bending modes, 11 saved
 # times) over 20 ms at 20 G, long enough for the bending response and the wave reflections

@@ -1,4 +1,4 @@
-"""The disk cache of traced programs (spinejax._programs, the CLI's warm start): a stored
+"""The disk cache of traced programs (spinejax._solve.programs, the CLI's warm start): a stored
 program gives the jitted function's numbers bit for bit, is reused for new parameter
 values, is stored again for a new shape or a damaged file, and anything that cannot be
 exported runs through jax.jit unchanged."""
@@ -17,7 +17,7 @@ import pytest
 from canonical import TINY
 
 import spinejax as sj
-from spinejax._programs import Program, program_cache
+from spinejax._solve.programs import Program, program_cache
 
 # Run where equinox's checks are NaN-valued (EQX_ON_ERROR is read at import: the suite's
 # own processes keep 'raise'), as the console script runs. argv: the cache folder, output.
@@ -29,8 +29,8 @@ import numpy as np
 
 import spinejax as sj
 from spinejax._fit.optimise import _solve_chunk
-from spinejax._programs import program_cache
-from spinejax._solve import _solve_program
+from spinejax._solve.programs import program_cache
+from spinejax._solve.solve import _solve_program
 
 folder, out = Path(sys.argv[1]), Path(sys.argv[2])
 opts = sj.SolveOptions(duration="10 ms", n_save=6, n_axial=5, n_bending=3)

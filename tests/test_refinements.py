@@ -14,7 +14,7 @@ from helpers import finite_difference_jvp, power_balance
 from scipy.optimize import brentq
 
 import spinejax as sj
-from spinejax._dynamics import initial_state, rates, split_state, vector_field
+from spinejax._model.dynamics import initial_state, rates, split_state, vector_field
 
 # one xdist worker runs this file: the few compiled programs are shared by its tests
 pytestmark = pytest.mark.xdist_group("refinements")
@@ -346,7 +346,7 @@ def test_grad_through_simulate_matches_central_difference(paper):
 @pytest.mark.verification  # a shared-stepping program of the SLS model
 def test_batch_shared_stepping_equals_single(paper):
     # A batch over the new properties (sls_ratio and rotary_inertia per sample) stepped as one
-    # system (stepping='shared', spinejax/_packed.py: the internal strains and the dissipation
+    # system (stepping='shared', spinejax/_solve/packed.py: the internal strains and the dissipation
     # state are part of each sample's state) equals the single solves to the tolerance: the
     # batch's worst-sample norm gives steps at most each sample's own, rel 1e-6 of each
     # channel's peak. (stepping='per-sample' runs simulate's own program under lax.map; it

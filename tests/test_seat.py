@@ -17,7 +17,7 @@ import scipy.linalg
 from helpers import finite_difference_jvp, power_balance
 
 import spinejax as sj
-from spinejax._dynamics import (
+from spinejax._model.dynamics import (
     base_force,
     initial_state,
     rates,

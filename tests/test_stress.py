@@ -1,4 +1,4 @@
-"""The column's critical section: the span-wise fibre-stress maxima of spinejax/_stress.py.
+"""The column's critical section: the span-wise fibre-stress maxima of spinejax/_outputs/stress.py.
 
 Measured on the paper's 20 G case over 0-40 ms (201 saved times, default 32 + 32 modes),
 the numbers the README quotes (pinned / clamped):
@@ -20,7 +20,7 @@ import pytest
 from helpers import STRESS_FD_CASE, STRESS_FD_TIMES, finite_difference_jvp, stress_fd
 
 import spinejax as sj
-from spinejax._stress import refined_max
+from spinejax._outputs.stress import refined_max
 
 IN = 0.0254  # m
 PSI = 6894.757293168361  # Pa

@@ -8,15 +8,15 @@ import math
 from typing import Any
 
 from .._errors import SpinejaxInputError
-from .._misc import read_toml
-from .._options import SolveOptions
-from .._properties import (
+from .._inputs.properties import (
     PROPERTY_ALIASES,
     PROPERTY_FIELDS,
     Properties,
     property_from_text,
 )
-from .._pulses import parse_pulse
+from .._inputs.pulses import parse_pulse
+from .._misc import read_toml
+from .._solve.options import SolveOptions
 from .._units import as_si
 from .option_flags import add_option_arguments, options_from_args
 

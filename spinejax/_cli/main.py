@@ -24,7 +24,7 @@ import jax
 
 from .._errors import OutputError, SolveError, SpinejaxInputError
 from .._misc import begin_command, interrupt_note
-from .._programs import program_cache
+from .._solve.programs import program_cache
 from .._version import __version__
 from . import design, fit, mc, paper, sensitivity, simulate
 from .common import CLIError, Parser
@@ -94,7 +94,7 @@ def enable_compilation_cache() -> Path | None:
     """Keep compiled solves between runs (JAX's persistent compilation cache), so a second
     `spinejax simulate` skips the compile. SPINEJAX_CACHE_DIR moves it (default
     ~/.cache/spinejax/jax); SPINEJAX_NO_CACHE=1 turns it off. Returns the folder for the
-    traced programs (``programs`` inside it: see ``spinejax._programs``), None when off."""
+    traced programs (``programs`` inside it: see ``spinejax._solve.programs``), None when off."""
     if os.environ.get("SPINEJAX_NO_CACHE") == "1":
         return None
     d = os.environ.get("SPINEJAX_CACHE_DIR") or os.path.join(

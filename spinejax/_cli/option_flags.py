@@ -1,5 +1,5 @@
 """The command line's ``--NAME`` flags of ``SolveOptions`` fields, generated from the fields'
-metadata (``spinejax._options``): each flag parses and range-checks by its field's own rule,
+metadata (``spinejax._solve.options``): each flag parses and range-checks by its field's own rule,
 so a bad value's error names the flag."""
 
 from __future__ import annotations
@@ -12,10 +12,10 @@ from typing import Any
 
 import numpy as np
 
-from .._accuracy import finest
 from .._components.loading import component_from_text
 from .._errors import OptionError
-from .._options import OWN_COMPONENTS, SolveOptions, check_field, option_field
+from .._solve.accuracy import finest
+from .._solve.options import OWN_COMPONENTS, SolveOptions, check_field, option_field
 
 
 def _converter(f: dataclasses.Field):

@@ -6,7 +6,7 @@ import sys
 
 import numpy as np
 
-from .._forcing import covering_duration
+from .._inputs.forcing import covering_duration
 from .._report import FORMATS, run_simulation
 from .common import (
     EXIT_STATUS,

@@ -1,9 +1,9 @@
 """The kinematics, as one component: how the column's shape is described and integrated.
 
 ``Moderate`` (the paper's): the moderate-rotation theory, the modal Galerkin series of
-``_model`` and ``_dynamics`` (axial strain eps = w' + (y'^2 - y0'^2) / 2, curvature y'',
+``_model.modal`` and ``_model.dynamics`` (axial strain eps = w' + (y'^2 - y0'^2) / 2, curvature y'',
 valid while |y'| stays small: ``Response.valid``). ``Exact``: the planar extensible elastica
-of ``_exact`` on ``SolveOptions.n_segments`` straight segments (finite rotations, exact
+of ``_solve.exact`` on ``SolveOptions.n_segments`` straight segments (finite rotations, exact
 stretch), the paper's linear elastic pinned column on a rigid seat, without the modal
 model's refinements; docs/refinements.md, *Exact kinematics*.
 
@@ -25,7 +25,7 @@ import jax.core
 import numpy as np
 
 from .._errors import OptionError, PropertyError
-from .._properties import property_unit
+from .._inputs.properties import property_unit
 from .material import component
 
 _WHERE = "docs/refinements.md, Exact kinematics"
@@ -36,7 +36,7 @@ class Kinematics(eqx.Module):
 
     #: The name files and the command line choose it by.
     name: ClassVar[str] = ""
-    #: Whether the solve's state is the modal series of ``_model``.
+    #: Whether the solve's state is the modal series of ``_model.modal``.
     modal: ClassVar[bool] = True
 
     @property
@@ -81,7 +81,7 @@ EXACT_ZERO = (
 
 
 class Exact(Kinematics):
-    """The planar extensible elastica on ``n_segments`` segments (``_exact``): the paper's
+    """The planar extensible elastica on ``n_segments`` segments (``_solve.exact``): the paper's
     elastic pinned column on a rigid seat from the half-sine bow; 5-50x slower than the
     modal model. Past 0.5 rad the moderate-rotation base force is off by up to 35 %
     (docs/model.md)."""

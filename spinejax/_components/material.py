@@ -27,7 +27,7 @@ x_q with weights w_q, ``Modal``):
 * ``prepare(props)``: the non-dimensional copy the solve uses, reading what it needs from
   the ``Properties`` (``check(props)`` refuses what the law cannot run with).
 
-The exact kinematics (``_exact``) models the paper's linear elastic chain only, and the
+The exact kinematics (``_solve.exact``) models the paper's linear elastic chain only, and the
 closed-form tail recovery of the forces (``n_tail``) is the linear elastic rod's: both need
 ``linear_elastic`` (only ``Elastic`` has it).
 """

@@ -10,7 +10,7 @@ from typing import Any
 import equinox as eqx
 
 from .._errors import CampaignError
-from .._properties import PROPERTY_FIELDS
+from .._inputs.properties import PROPERTY_FIELDS
 
 #: The model components whose parameters a fit may free, by path: ``'material.beta'`` is
 #: the field ``beta`` of ``SolveOptions.material`` (a law of one's own, ``ElasticLaw``),

@@ -21,11 +21,11 @@ import numpy as np
 
 from .._components.parameters import component_field, parameter_kind
 from .._errors import CampaignError, SpinejaxInputError
+from .._inputs.properties import PROPERTY_FIELDS, Properties, property_from_text
+from .._inputs.pulses import parse_pulse
 from .._observables import FIT_OPTIONS, OBSERVABLES
-from .._options import SolveOptions
-from .._properties import PROPERTY_FIELDS, Properties, property_from_text
-from .._pulses import parse_pulse
-from .._response import CHANNELS
+from .._outputs.response import CHANNELS
+from .._solve.options import SolveOptions
 from .._units import UNIT_SYSTEMS, as_si, from_text, time_column_scale, to_si, ureg, written_unit
 from .problem import FreeParameter, Problem, ScalarData, SeriesData
 

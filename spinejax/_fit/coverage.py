@@ -23,9 +23,9 @@ import jax.numpy as jnp
 import numpy as np
 
 from .._errors import CampaignError
+from .._inputs.properties import PROPERTY_FIELDS
 from .._misc import jsonable
 from .._misc import progress as progress_bar
-from .._properties import PROPERTY_FIELDS
 from .._units import user_value
 from .identify import fit
 from .optimise import solve_batch

@@ -29,12 +29,12 @@ import jax.numpy as jnp
 import numpy as np
 
 from .._errors import CampaignError
-from .._forcing import Pulse
+from .._inputs.forcing import Pulse
+from .._inputs.properties import Properties
 from .._misc import to_document
 from .._observables import FIT_OPTIONS, OBSERVABLES
-from .._options import SolveOptions
-from .._properties import Properties
-from .._response import CHANNELS
+from .._outputs.response import CHANNELS
+from .._solve.options import SolveOptions
 from .._units import si_label, user_value
 from .problem import FreeParameter, Problem, ScalarData, SeriesData
 

@@ -11,10 +11,10 @@ from typing import Any
 import numpy as np
 
 from .._errors import CampaignError, SpinejaxInputError
+from .._inputs.pulses import parse_pulse
 from .._misc import read_toml
 from .._observables import OBSERVABLES
-from .._pulses import parse_pulse
-from .._response import CHANNELS
+from .._outputs.response import CHANNELS
 from .._units import from_text, ureg
 from .campaign import _quote, _table, model_part
 from .design import _SIGMA_KIND, Candidate, Design

@@ -36,7 +36,7 @@ from jax.typing import ArrayLike
 from jaxtyping import Array, Bool, Float, Int
 
 from .._errors import OptionError
-from .._programs import Program
+from .._solve.programs import Program
 from .problem import Problem, Residuals
 
 METHODS = ("lm", "adam")

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from .._misc import new_figure
-from .._response import CHANNELS
+from .._outputs.response import CHANNELS
 from .._units import display_unit
 from .campaign import channel_column
 from .posterior import Posterior

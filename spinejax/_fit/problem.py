@@ -28,13 +28,13 @@ from .._components.parameters import (
     with_components,
 )
 from .._errors import CampaignError
-from .._forcing import Pulse
+from .._inputs.forcing import Pulse
+from .._inputs.properties import PROPERTY_FIELDS, Properties
 from .._observables import FIT_OPTIONS, OBSERVABLES, observe
-from .._options import OPTION_NAMES, SolveOptions
-from .._properties import PROPERTY_FIELDS, Properties
-from .._response import CHANNELS
-from .._solve import simulate
-from .._tangent import ForwardSensitivity
+from .._outputs.response import CHANNELS
+from .._solve.options import OPTION_NAMES, SolveOptions
+from .._solve.solve import simulate
+from .._solve.tangent import ForwardSensitivity
 from .._units import shown_unit, user_value, written_unit
 
 

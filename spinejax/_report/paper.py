@@ -10,12 +10,12 @@ from typing import Any, TextIO
 import numpy as np
 
 from .._errors import OptionError
+from .._inputs.properties import Properties
+from .._inputs.pulses import constant
 from .._misc import staged_output, write_json
-from .._options import SolveOptions
-from .._properties import Properties
-from .._pulses import constant
-from .._response import Response
-from .._solve import simulate
+from .._outputs.response import Response
+from .._solve.options import SolveOptions
+from .._solve.solve import simulate
 from .._units import G0
 from .._version import __version__
 from .output import OUTPUT_FILES, print_to

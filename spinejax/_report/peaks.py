@@ -9,10 +9,10 @@ from typing import Any
 
 import numpy as np
 
-from .._forcing import Pulse
-from .._options import SolveOptions
-from .._properties import Properties
-from .._response import Response
+from .._inputs.forcing import Pulse
+from .._inputs.properties import Properties
+from .._outputs.response import Response
+from .._solve.options import SolveOptions
 from .._version import __version__
 from .summary import (
     bending_shares,

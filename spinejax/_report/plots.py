@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from .._misc import new_figure
-from .._response import FOLD_LIMIT, SLOPE_LIMIT, STRAIN_LIMIT, Response
+from .._outputs.response import FOLD_LIMIT, SLOPE_LIMIT, STRAIN_LIMIT, Response
 from .summary import channel_unit, first_true_ms
 
 #: The critical-section marker is drawn where the column's maximum stress is at least this

@@ -12,12 +12,12 @@ from typing import Any, TextIO
 
 from .._dri import dri
 from .._errors import OptionError
-from .._forcing import Pulse
+from .._inputs.forcing import Pulse
+from .._inputs.properties import Properties
 from .._misc import staged_output, write_json
-from .._options import SolveOptions
-from .._properties import Properties
-from .._response import Response
-from .._solve import simulate
+from .._outputs.response import Response
+from .._solve.options import SolveOptions
+from .._solve.solve import simulate
 from .._units import display_unit
 from .output import OUTPUT_FILES, print_to
 from .peaks import summarize_run

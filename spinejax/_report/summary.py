@@ -10,10 +10,10 @@ import numpy as np
 
 from .._dri import OMEGA, ZETA, dri
 from .._errors import OptionError
-from .._forcing import Pulse, pulse_end_time
-from .._options import SolveOptions
-from .._properties import PROPERTY_FIELDS, Properties
-from .._response import CHANNELS, STRAIN_LIMIT, Response
+from .._inputs.forcing import Pulse, pulse_end_time
+from .._inputs.properties import PROPERTY_FIELDS, Properties
+from .._outputs.response import CHANNELS, STRAIN_LIMIT, Response
+from .._solve.options import SolveOptions
 from .._units import G0, UNIT_SYSTEMS, display_unit, si_label
 
 UNITS = ("imperial", "si")

@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 
 from .._misc import write_mat_file
-from .._response import Response
+from .._outputs.response import Response
 
 
 def write_timeseries(path: str | Path, resp: Response, units: str = "imperial") -> None:

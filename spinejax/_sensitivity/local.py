@@ -16,9 +16,9 @@ import numpy as np
 
 from .._dri import dri
 from .._errors import SolveError
+from .._inputs.properties import Properties
 from .._misc import to_document
-from .._properties import Properties
-from .._solve import simulate
+from .._solve.solve import simulate
 from .._units import G0
 from .._uq import CENSORING_NOTE, FIELDS, Spec, peak_outputs, pulse_end_time, scaled_pulse
 

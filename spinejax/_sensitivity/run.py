@@ -13,7 +13,7 @@ import numpy as np
 
 from .._errors import OptionError
 from .._misc import staged_output, write_json
-from .._response import CHANNELS
+from .._outputs.response import CHANNELS
 from .._units import UNIT_SYSTEMS
 from .._uq import Engine, Spec
 from .common import require_independent

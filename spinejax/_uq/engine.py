@@ -16,10 +16,10 @@ import numpy as np
 from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
 from .._dri import dri
-from .._forcing import Pulse
-from .._properties import Properties
-from .._response import STRAIN_LIMIT, Response
-from .._solve import batch_solve, serial_is_faster
+from .._inputs.forcing import Pulse
+from .._inputs.properties import Properties
+from .._outputs.response import STRAIN_LIMIT, Response
+from .._solve.solve import batch_solve, serial_is_faster
 from .pulses import scaled_pulse
 from .spec import FIELDS, OUTPUTS, McSettings, Spec
 

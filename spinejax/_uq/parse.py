@@ -11,11 +11,8 @@ from typing import Any
 
 import numpy as np
 
-from .._accuracy import CHOSEN
 from .._errors import SpecError, SpinejaxInputError, UnitError
-from .._misc import read_toml
-from .._options import SolveOptions
-from .._properties import (
+from .._inputs.properties import (
     MAX_INITIAL_SLOPE,
     PROPERTY_ALIASES,
     PROPERTY_FIELDS,
@@ -23,6 +20,9 @@ from .._properties import (
     check_properties,
     in_range,
 )
+from .._misc import read_toml
+from .._solve.accuracy import CHOSEN
+from .._solve.options import SolveOptions
 from .._units import G0, from_text, in_user_unit, si_label, to_si
 from .distributions import DIST_ALIASES, DIST_KEYS, EPS, Dist, correlation_matrix
 from .pulses import pulse_end_time, unit_pulse

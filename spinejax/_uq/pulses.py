@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-from .._forcing import Pulse
-from .._forcing import pulse_end_time as pulse_end_time
-from .._pulses import parse_pulse
+from .._inputs.forcing import Pulse
+from .._inputs.forcing import pulse_end_time as pulse_end_time
+from .._inputs.pulses import parse_pulse
 
 
 def unit_pulse(pulse_spec: str) -> Pulse:

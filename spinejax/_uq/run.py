@@ -17,6 +17,7 @@ import jax
 import numpy as np
 
 from .._errors import OptionError, OutputError, SpecError
+from .._inputs.properties import PROPERTY_FIELDS
 from .._misc import (
     commit,
     keep_partial,
@@ -28,7 +29,6 @@ from .._misc import (
     write_json,
 )
 from .._misc import progress as progress_bar
-from .._properties import PROPERTY_FIELDS
 from .._units import si_label
 from .._version import __version__
 from .engine import Engine, evaluate_samples, sample_table

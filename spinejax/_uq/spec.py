@@ -14,10 +14,10 @@ from typing import Any
 import numpy as np
 
 from .._errors import OptionError, SpecError
-from .._forcing import Pulse
-from .._options import OPTION_NAMES, SolveOptions
-from .._properties import PAPER_1970, PROPERTY_FIELDS, Properties, check_properties
-from .._pulses import parse_pulse
+from .._inputs.forcing import Pulse
+from .._inputs.properties import PAPER_1970, PROPERTY_FIELDS, Properties, check_properties
+from .._inputs.pulses import parse_pulse
+from .._solve.options import OPTION_NAMES, SolveOptions
 from .._units import G0, as_si, display_unit, si_label
 from .distributions import EPS, Dist, gaussian_copula, sample_unit
 from .pulses import pulse_end_time, scaled_pulse, unit_pulse

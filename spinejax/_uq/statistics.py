@@ -11,7 +11,7 @@ import diffrax as dfx
 import numpy as np
 
 from .._misc import to_document
-from .._response import SLOPE_LIMIT, STRAIN_LIMIT
+from .._outputs.response import SLOPE_LIMIT, STRAIN_LIMIT
 from .._units import display_unit, si_label
 from .spec import DEFAULT_QUANTILES, OUTPUTS, Spec
 

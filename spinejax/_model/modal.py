@@ -47,7 +47,7 @@ Refinements the paper names (docs/refinements.md), each off by default:
   mass coupling is solved in closed form (``_solve_masses``); the base force gains
   -lam e theta'' (momentum of the mass centre). Pinned ends only: the clamped modes have
   psi_j'(L) = 0, the clamp reacts the moment, and nothing is carried. Stress outputs recover
-  the moment at the top (``_outputs._mode_values``), which the sine series puts at 0.
+  the moment at the top (``_solve.outputs._mode_values``), which the sine series puts at 0.
 * a lateral restraint (properties ``restraint_stiffness`` k_r, ``restraint_damping`` c_r,
   always on, default 0): a distributed support q = -k_r (y - y0) - c_r y_t on the right of
   (1), non-dimensional k = k_r r^2 / (A E), c = c_r c r / (A E). Its Galerkin force is
@@ -73,20 +73,20 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
 
-from ._basis import (
+from .._basis import (
     axial_roots,
     bending_basis,
     bending_slope_gram,
     default_quadrature,
     gauss_legendre,
 )
-from ._components.material import Elastic, Material
-from ._components.material import material as as_material
-from ._components.seat import Rigid, Seat
-from ._components.seat import seat as as_seat
-from ._dynamics import Modal, base_force, rates
-from ._errors import OptionError
-from ._properties import Properties
+from .._components.material import Elastic, Material
+from .._components.material import material as as_material
+from .._components.seat import Rigid, Seat
+from .._components.seat import seat as as_seat
+from .._errors import OptionError
+from .._inputs.properties import Properties
+from .dynamics import Modal, base_force, rates
 
 
 class ModelConfig(eqx.Module):

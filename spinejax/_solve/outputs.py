@@ -2,7 +2,7 @@
 time (forces by momentum balance, the moment with the head's end moment recovered, energies,
 span-wise fields), the closed-form force recovery of the truncated axial modes after a jump
 of the base acceleration, and the success flag. Shared by the per-sample and the packed
-batch solves (``_solve``, ``_packed``)."""
+batch solves (``_solve.solve``, ``_solve.packed``)."""
 
 from __future__ import annotations
 
@@ -11,8 +11,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ._basis import axial_roots, bending_basis
-from ._dynamics import (
+from .._basis import axial_roots, bending_basis
+from .._model.dynamics import (
     accelerations,
     axial_force_integral,
     base_force,
@@ -25,9 +25,9 @@ from ._dynamics import (
     split_seat,
     split_state,
 )
-from ._options import SolveOptions
-from ._response import Response
-from ._stress import span_maxima
+from .._outputs.response import Response
+from .._outputs.stress import span_maxima
+from .options import SolveOptions
 
 
 def _observe(modal, pulse, tunit, aunit, t, state, xi_field):
@@ -181,7 +181,7 @@ def tail_recovery(opts: SolveOptions) -> bool:
 
 def outputs(props, modal, pulse, ys, result, num_steps, opts: SolveOptions):
     """The ``Response`` of one sample from its solved modal states ``ys`` (T, n) at the
-    dimensional save times ``opts.ts`` (T,) (``opts`` as ``_solve._prepare`` makes them):
+    dimensional save times ``opts.ts`` (T,) (``opts`` as ``_solve.solve._prepare`` makes them):
     observations, the closed-form tail-mode forces, dimensional channels, span maxima, and
     the success flag (diffrax ``result`` and every output finite). Shared by the per-sample
     and the packed batch solves."""

@@ -1,8 +1,8 @@
-"""The assembled modal system (``Modal``, built by ``_model.assemble``) and its equations of
+"""The assembled modal system (``Modal``, built by ``_model.modal.assemble``) and its equations of
 motion: the accelerations and their mass solve, the diffrax vector field on the flat state,
 the forces by momentum balance, the energies, the moment's coordinates. The equations
-themselves, and the refinements' terms, are in ``_model``'s docstring. ``Modal`` lives here,
-with the functions that read it, so that ``_model`` (which assembles it, and computes the
+themselves, and the refinements' terms, are in ``_model.modal``'s docstring. ``Modal`` lives here,
+with the functions that read it, so that ``_model.modal`` (which assembles it, and computes the
 cushion's unit response with ``rates``) imports this module and not the other way round."""
 
 from __future__ import annotations
@@ -12,8 +12,8 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
 
-from ._components.material import Material
-from ._components.seat import Seat
+from .._components.material import Material
+from .._components.seat import Seat
 
 
 class Modal(eqx.Module):

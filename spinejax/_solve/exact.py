@@ -1,6 +1,6 @@
 """Exact kinematics (``kinematics='exact'``): the column as a planar extensible elastica.
 
-The moderate-rotation model (``_model``) expands the kinematics in the slope; past 0.5 rad
+The moderate-rotation model (``_model.modal``) expands the kinematics in the slope; past 0.5 rad
 its base force is off by up to 35 % and its fibre stresses by up to 24 % of peak on the
 paper's 20 G case (docs/model.md, *How far the moderate-rotation theory holds*, measured against
 the numpy reference ``tests/reference_elastica.py``). This module is the same
@@ -52,10 +52,10 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
 
-from ._options import SolveOptions
-from ._outputs import build_response
-from ._response import Response
-from ._tangent import integrate
+from .._outputs.response import Response
+from .options import SolveOptions
+from .outputs import build_response
+from .tangent import integrate
 
 #: Gauss-Legendre points of the bow's arc-length integral (analytic integrand: far below
 #: round-off for any bow a column can have, b = pi Y0 / L < 1).
@@ -190,13 +190,13 @@ def _observe(ch: Chain, pulse, tunit, aunit, t, z):
 
 def solve_exact(props, pulse, opts: SolveOptions) -> Response:
     """One solve of the chain from the stress-free bow at rest; the ``Response`` of the
-    moderate-rotation model's channels (``_outputs.outputs``), read off the nodes:
+    moderate-rotation model's channels (``_solve.outputs.outputs``), read off the nodes:
     mid-span is the material point s = S / 2 (x0 = L / 2), the axial force at a node the
     mean of its two segments', the curvature change the turning angle's per unit rest
     length, ``max_slope`` the largest |theta| (the tangent's angle, not tan theta), the span
     maxima over the nodes (refined in s, located at the bow's x of that material point).
     ``axial_coords`` / ``bending_coords`` hold the nodes' dX_1..dX_N / dY_1..dY_{N-1}
-    (non-dimensional, per r). ``opts``: the solve's options, as ``_solve._prepare`` makes
+    (non-dimensional, per r). ``opts``: the solve's options, as ``_solve.solve._prepare`` makes
     them (save times and tolerances as arrays)."""
     dtype = jnp.result_type(props.E)
     n_segments = opts.n_segments

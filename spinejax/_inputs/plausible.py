@@ -18,7 +18,7 @@ from collections.abc import Mapping
 
 import equinox as eqx
 
-from ._errors import UnitWarning
+from .._errors import UnitWarning
 
 #: What a human or cadaver spinal column (or a segment of one) plausibly has, in SI, and
 #: the imperial units a slip would come from: name -> (low, high, SI unit, ((unit, factor to
@@ -36,7 +36,10 @@ PLAUSIBLE: dict[str, tuple[float, float, str, tuple[tuple[str, float], ...]]] = 
 # Frames that are never the user's line: spinejax's, equinox's (a Module's construction)
 # and dataclasses.replace's (SolveOptions.replace).
 _INSIDE = (
-    *(os.path.dirname(m.__file__ or "") + os.sep for m in (sys.modules[__package__ or ""], eqx)),
+    *(
+        os.path.dirname(m.__file__ or "") + os.sep
+        for m in (sys.modules[(__package__ or "").partition(".")[0]], eqx)
+    ),
     dataclasses.__file__,
 )
 

@@ -14,10 +14,10 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
 
-from ._basis import axial_roots
-from ._errors import PropertyError, UnitError
-from ._plausible import warn_implausible
-from ._units import from_text, in_user_unit, user_value
+from .._basis import axial_roots
+from .._errors import PropertyError, UnitError
+from .._units import from_text, in_user_unit, user_value
+from .plausible import warn_implausible
 
 
 def _si(name: str) -> Callable[[Any], Array]:
@@ -507,7 +507,7 @@ def property_from_text(name: str, value: Any, where: str = "", field: str | None
 def validate(props: Properties, *, plausibility: bool = True) -> None:
     """Raise ``PropertyError`` naming the field when a concrete property is non-physical
     (``check_properties`` on every field), and warn (``UnitWarning``) when a single value is
-    far outside what a spinal column has (``_plausible``: most likely a unit slip; the
+    far outside what a spinal column has (``_inputs.plausible``: most likely a unit slip; the
     construction paths warn, the solve, with ``plausibility=False``, does not again). Skipped
     for traced values (inside jit/vmap), where checks cannot be made in Python."""
     leaves = [getattr(props, k) for k in PROPERTY_FIELDS]

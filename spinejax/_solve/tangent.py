@@ -53,7 +53,7 @@ import numpy as np
 import optimistix as optx
 from jax.custom_derivatives import SymbolicZero
 
-from ._checks import nan_checks
+from .._checks import nan_checks
 
 
 class ForwardSensitivity(dfx.ForwardMode):
@@ -102,7 +102,7 @@ def _diffeqsolve(
 
 def integrate(field: Callable, args: Any, y0: jax.Array, opts: Any, *, pulse, tunit):
     """Solve y' = field(t, y, args) in non-dimensional time (t [s] / ``tunit``) from ``y0``
-    and save at the save times of ``opts`` (``_solve._prepare``'s copy of a
+    and save at the save times of ``opts`` (``_solve.solve._prepare``'s copy of a
     ``SolveOptions``: its save times, tolerances, solver, step limit and adjoint; the one
     prelude of the modal and the exact-kinematics solves): (ys (T, n), diffrax result,
     step count). The steps are clipped at the ``pulse``'s jump times. With a

@@ -23,20 +23,20 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
 
-from . import _accuracy
-from ._basis import SUPPORTS
-from ._components.kinematics import KINEMATICS, Kinematics, Moderate
-from ._components.kinematics import kinematics as as_kinematics
-from ._components.loading import component_from_text
-from ._components.material import MATERIALS, Elastic, Material
-from ._components.material import material as as_material
-from ._components.seat import SEATS, Rigid, Seat
-from ._components.seat import seat as as_seat
-from ._errors import OptionError, UnitWarning
-from ._model import ModelConfig
-from ._plausible import user_stacklevel
-from ._properties import Properties
-from ._units import from_text, user_value
+from .._basis import SUPPORTS
+from .._components.kinematics import KINEMATICS, Kinematics, Moderate
+from .._components.kinematics import kinematics as as_kinematics
+from .._components.loading import component_from_text
+from .._components.material import MATERIALS, Elastic, Material
+from .._components.material import material as as_material
+from .._components.seat import SEATS, Rigid, Seat
+from .._components.seat import seat as as_seat
+from .._errors import OptionError, UnitWarning
+from .._inputs.plausible import user_stacklevel
+from .._inputs.properties import Properties
+from .._model.modal import ModelConfig
+from .._units import from_text, user_value
+from . import accuracy as _accuracy
 
 # Solvers by name; a diffrax solver object is accepted as it is.
 SOLVERS: dict[str, type[dfx.AbstractSolver]] = {

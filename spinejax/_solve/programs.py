@@ -43,7 +43,7 @@ import equinox as eqx
 import jax
 import jax.core
 
-from ._misc import whole_file
+from .._misc import whole_file
 
 _FOLDER: ContextVar[Path | None] = ContextVar("spinejax_program_cache", default=None)
 _DISTRIBUTIONS = ("jax", "jaxlib", "equinox", "diffrax", "optimistix", "lineax")
@@ -61,7 +61,7 @@ def _environment_key() -> str:
     """What every stored program depends on besides its own arguments (computed once a
     process: the package source is read once, ~60 files)."""
     src = hashlib.sha256()
-    root = Path(__file__).resolve().parent
+    root = Path(__file__).resolve().parents[1]  # the package, spinejax/
     for path in sorted(root.rglob("*.py")):
         src.update(str(path.relative_to(root)).encode())
         src.update(path.read_bytes())

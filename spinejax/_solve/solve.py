@@ -12,25 +12,25 @@ import jax.core
 import jax.numpy as jnp
 import numpy as np
 
-from ._checks import raise_if
-from ._dynamics import (
+from .._checks import raise_if
+from .._errors import OptionError, PropertyError, PulseError, SolveError
+from .._inputs.forcing import Pulse
+from .._inputs.properties import PROPERTY_FIELDS, Properties, validate
+from .._model.dynamics import (
     initial_state,
     vector_field,
 )
-from ._errors import OptionError, PropertyError, PulseError, SolveError
-from ._exact import solve_exact
-from ._forcing import Pulse
-from ._model import assemble
-from ._options import SolveOptions, check_for_model
-from ._outputs import outputs, tail_recovery
-from ._packed import solve_packed
-from ._programs import Program
-from ._properties import PROPERTY_FIELDS, Properties, validate
-from ._response import CHANNELS as CHANNELS
-from ._response import SLOPE_LIMIT as SLOPE_LIMIT
-from ._response import STRAIN_LIMIT as STRAIN_LIMIT
-from ._response import Response
-from ._tangent import integrate
+from .._model.modal import assemble
+from .._outputs.response import CHANNELS as CHANNELS
+from .._outputs.response import SLOPE_LIMIT as SLOPE_LIMIT
+from .._outputs.response import STRAIN_LIMIT as STRAIN_LIMIT
+from .._outputs.response import Response
+from .exact import solve_exact
+from .options import SolveOptions, check_for_model
+from .outputs import outputs, tail_recovery
+from .packed import solve_packed
+from .programs import Program
+from .tangent import integrate
 
 
 def _solve_core(props, pulse, opts: SolveOptions):
@@ -118,7 +118,7 @@ def _solve_packed_jit(props, pulse, opts, pulse_axis, pack=None, reduce=None):
 
 #: How ``simulate_batch`` steps a batch: 'per-sample' (each sample its own adaptive solve,
 #: vmapped or in chunks) or 'shared' (the batch, or each pack of ``chunk``, as one system,
-#: ``_packed``).
+#: ``_solve.packed``).
 STEPPINGS = ("auto", "per-sample", "shared")
 
 
@@ -304,7 +304,7 @@ def simulate_batch(
     ``stepping``: 'per-sample' (each sample its own adaptive step sequence, as above),
     'shared' (the batch as one system under one step-size controller whose norm is the
     worst sample's, so each sample meets its tolerance; the stages are matrix-matrix
-    products over the batch; see ``_packed``), or 'auto' (default: ``default_stepping``).
+    products over the batch; see ``_solve.packed``), or 'auto' (default: ``default_stepping``).
     With 'shared', an integer ``chunk`` is the size of the packs solved as one system each
     (in turn, under ``lax.map``; the last pack padded by repeating the last sample), and
     'auto' or None the whole batch as one ('auto' stepping that picks shared: the whole

@@ -26,11 +26,11 @@ import jax
 import jax.extend
 import jax.numpy as jnp
 
-from ._checks import nan_checks
-from ._dynamics import Modal, initial_state, vector_field
-from ._model import assemble
-from ._options import SolveOptions
-from ._properties import Properties
+from .._checks import nan_checks
+from .._inputs.properties import Properties
+from .._model.dynamics import Modal, initial_state, vector_field
+from .._model.modal import assemble
+from .options import SolveOptions
 
 
 def _depends_on(fn, dyn: Any) -> list[bool]:
@@ -82,7 +82,7 @@ def _worst_sample_rms(err) -> jax.Array:
 
 def solve_packed(props, pulse, opts: SolveOptions, pulse_axis):
     """Integrate a batch as one (B, n) system (see the module docstring) under the solve's
-    options ``opts`` (as ``_solve._prepare`` makes them). Returns (ys of shape (B, T, n),
+    options ``opts`` (as ``_solve.solve._prepare`` makes them). Returns (ys of shape (B, T, n),
     non-dimensional per sample; diffrax result; number of steps; modal; modal_axes;
     props_axes)."""
     dtype = jnp.result_type(props.E)

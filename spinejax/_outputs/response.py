@@ -10,8 +10,8 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float, Int
 
-from ._errors import OptionError
-from ._units import UNIT_SYSTEMS
+from .._errors import OptionError
+from .._units import UNIT_SYSTEMS
 
 # Moderate-rotation (von Karman) validity limits used for the flags. At a slope of 0.5 rad
 # the stretching term y'^2/2 overstates the exact 1 - cos(theta) by 2 % and tan(theta)
@@ -100,7 +100,7 @@ CHANNELS: dict[str, tuple[str, str]] = {
         "|theta| (kinematics='exact')",
     ),
     "max_strain": ("strain", "maximum |axial strain| over the column"),
-    # The column's critical section (spinejax/_stress.py): each maximum over the span and
+    # The column's critical section (spinejax/_outputs/stress.py): each maximum over the span and
     # where it is, at every saved time.
     "max_stress": ("stress", "largest compressive fibre stress over the column (either fibre)"),
     "max_stress_x": ("length", "where max_stress is: distance from the base"),
@@ -129,7 +129,7 @@ class Response(eqx.Module):
     section, either fibre) are filled when ``fields=True``; ``result`` is diffrax's result code
     (0 = success) and ``ok`` says the solve succeeded and stayed finite. ``axial_coords`` and
     ``bending_coords`` are the modal coordinates W, Y (moderate rotation) or the nodes'
-    displacements per r (``kinematics='exact'``, see ``_exact.solve_exact``);
+    displacements per r (``kinematics='exact'``, see ``_solve.exact.solve_exact``);
     ``kinematics`` says which model made the response.
     """
 

@@ -20,9 +20,9 @@ import jax.numpy as jnp
 import jax.scipy.linalg
 from jaxtyping import Array, Float
 
-from ._dynamics import accelerations
-from ._model import ModelConfig, assemble
-from ._properties import Properties
+from .._inputs.properties import Properties
+from .dynamics import accelerations
+from .modal import ModelConfig, assemble
 
 
 class LinearModes(eqx.Module):

@@ -18,9 +18,9 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
 
-from ._errors import PulseError, PulseWarning, UnitError
-from ._plausible import user_stacklevel
-from ._units import G0, time_column_scale, user_value
+from .._errors import PulseError, PulseWarning, UnitError
+from .._units import G0, time_column_scale, user_value
+from .plausible import user_stacklevel
 
 _asarray = jnp.asarray
 #: Peak [G] of an analytic ``--pulse`` when no ``gz`` is given.
@@ -55,7 +55,7 @@ class Pulse(eqx.Module):
     def steps(self) -> list:
         """Discontinuities of a(t) itself, as (time [s], jump [m/s^2]) pairs. A jump excites
         every axial mode at once; the solver adds the response of the modes beyond the
-        truncation to the force outputs in closed form (see ``_outputs._tail_forces``)."""
+        truncation to the force outputs in closed form (see ``_solve.outputs._tail_forces``)."""
         return []
 
     def jumps_after_start(self) -> bool:

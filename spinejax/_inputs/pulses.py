@@ -1,14 +1,15 @@
 """The pulses a user builds by hand: ``constant``, ``half_sine``, ``trapezoid`` and the CLI's
 ``--pulse`` strings (``parse_pulse``), with the API's unit rule at the boundary (times carry
-their unit; ``gz`` counts G). The pulse classes themselves are in ``_forcing``."""
+their unit; ``gz`` counts G). The pulse classes themselves are in ``_inputs.forcing``."""
 
 from __future__ import annotations
 
 import warnings
 from typing import Any
 
-from ._errors import PulseError, UnitWarning
-from ._forcing import (
+from .._errors import PulseError, UnitWarning
+from .._units import G0, to_si, user_value
+from .forcing import (
     DEFAULT_GZ,
     Constant,
     HalfSine,
@@ -18,8 +19,7 @@ from ._forcing import (
     _nonneg,
     _positive,
 )
-from ._plausible import user_stacklevel
-from ._units import G0, to_si, user_value
+from .plausible import user_stacklevel
 
 
 def constant(gz: Any) -> Constant:
