@@ -7,7 +7,7 @@ on top. Every public name is re-exported here (the modules behind them are priva
 - the model: ``Properties``, the material components (``Elastic``, ``KelvinVoigt``,
   ``SLS``, and ``ElasticLaw`` for a law of one's own; ``Material`` their interface) and
   the seats (``Rigid``, ``Cushion``; ``Seat``), the kinematics (``Moderate``, ``Exact``;
-  ``Kinematics``),
+  ``Kinematics``), the restraint (``LinearRestraint``; ``Restraint``),
   pulses (``constant``, ``half_sine``, ``trapezoid``, ``Tabulated``), ``SolveOptions``,
   ``simulate``, ``simulate_batch``, ``Response``, ``CHANNELS``, ``linear_modes``, ``dri``,
   the observables (``observe``, ``OBSERVABLES``);
@@ -37,8 +37,10 @@ from ._components import ElasticLaw as ElasticLaw
 from ._components import Exact as Exact
 from ._components import KelvinVoigt as KelvinVoigt
 from ._components import Kinematics as Kinematics
+from ._components import LinearRestraint as LinearRestraint
 from ._components import Material as Material
 from ._components import Moderate as Moderate
+from ._components import Restraint as Restraint
 from ._components import Rigid as Rigid
 from ._components import Seat as Seat
 from ._dri import dri as dri
@@ -227,6 +229,7 @@ __all__ = [
     "KelvinVoigt",
     "Kinematics",
     "LinearModes",
+    "LinearRestraint",
     "LocalSensitivity",
     "MC_ACCURACY",
     "Material",
@@ -255,6 +258,7 @@ __all__ = [
     "PulseError",
     "PulseWarning",
     "Response",
+    "Restraint",
     "Rigid",
     "SCHEMA_VERSION",
     "SLOPE_LIMIT",

@@ -150,7 +150,7 @@ def power_balance(m, s, args):
     diss = (
         jnp.sum(2 * m.zeta_a * m.omega_a * m.m * Wd**2)
         + jnp.sum(2 * m.zeta_b * m.omega_b * m.mb * Yd**2)
-        + m.cr * m.L * jnp.sum(Yd**2)
+        + m.restraint.c * m.L * jnp.sum(Yd**2)
     )
     if m.seat_Wa is not None:  # the cushion's damper: c_c (V_s - V_b)^2
         diss = diss + m.seat.c * (s[-2] - aux[0]) ** 2

@@ -303,3 +303,52 @@ def test_the_kinematics_is_a_component_with_its_refusals():
         sj.SolveOptions(kinematics=Sideways())
     with pytest.raises(sj.OptionError, match="material: got 'StrainStiffening' with kinematics"):
         sj.SolveOptions(material=StrainStiffening(), kinematics=sj.Exact())
+
+
+class Harness(sj.Restraint):
+    """A restraint of one's own, as a user writes it: the built-in linear one's spring and
+    dashpot per unit length, carried as its own constants (non-dimensional: k r^2 / (A E),
+    c c r / (A E))."""
+
+    k: float = 0.0
+    c: float = 0.0
+
+    def stiffness(self):
+        return self.k
+
+    def force(self, modal, Y, Yd):
+        return self.c * modal.L * Yd + self.k * modal.L * (Y - modal.Yrest)
+
+    def stored_energy(self, modal, Y):
+        return 0.5 * self.k * modal.L * jnp.sum((Y - modal.Yrest) ** 2)
+
+    def dissipated_power(self, modal, Y, Yd):
+        return jnp.sum(self.c * modal.L * Yd**2)
+
+
+def test_a_restraint_of_ones_own_is_the_built_in_one_with_its_constants():
+    # The same law through the component's interface: the built-in's response from the
+    # properties and one's own from its fields agree to round-off (the model asks either the
+    # same questions); the undamped one's energy closes on the work; with the exact chain it
+    # is refused, naming it.
+    props = PAPER.replace(restraint_stiffness="20 kN/m**2", restraint_damping="300 N*s/m**2")
+    built_in = sj.LinearRestraint().prepare(props)
+    own = Harness(k=float(built_in.k), c=float(built_in.c))
+    opts = sj.SolveOptions(n_axial=8, n_bending=4, ts=TS)
+    a = sj.simulate(props, DROP, options=opts)
+    b = sj.simulate(PAPER, DROP, options=opts.replace(restraint=own))
+    assert np.max(np.abs(np.asarray(a.midspan_deflection))) > 0
+    for ch in ("base_force", "midspan_deflection", "max_stress", "dissipated_energy"):
+        x, y = np.asarray(getattr(a, ch)), np.asarray(getattr(b, ch))
+        assert np.max(np.abs(x - y)) <= 1e-9 * np.max(np.abs(x)), ch
+    # undamped: the balance base_work - kinetic - strain (the restraint's spring in the
+    # strain) stays at the time stepping's error (rtol 1e-8), as for the laws above
+    undamped = sj.simulate(PAPER, DROP, options=opts.replace(restraint=Harness(k=own.k)))
+    work = np.max(np.abs(np.asarray(undamped.base_work)))
+    assert np.max(np.abs(np.asarray(undamped.dissipated_energy))) < 1e-7 * work
+    # and a new constant is a new leaf of the same program
+    n0 = sj.compile_count()
+    sj.simulate(PAPER, DROP, options=opts.replace(restraint=Harness(k=2 * own.k)))
+    assert sj.compile_count() == n0
+    with pytest.raises(sj.OptionError, match="restraint: got 'Harness' with kinematics='exact'"):
+        sj.SolveOptions(restraint=own, kinematics="exact")

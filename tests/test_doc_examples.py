@@ -88,13 +88,18 @@ def test_the_material_how_to_runs():
     # docs/examples/strain_stiffening.py, which tests/test_components.py fits), a solve with
     # it, and the fit's Problem (built from a small synthetic drop test; the fit itself is
     # test_components'), with the solve made small; then the seat of one's own (the same
-    # force and energy as docs/examples/stiffening_foam.py, which test_components runs)
+    # force and energy as docs/examples/stiffening_foam.py, which test_components runs) and
+    # the restraint of one's own (test_components' Harness)
     text = (ROOT / "docs" / "components.md").read_text()
     blocks = [b.split("```")[0] for b in text.split("```python\n")[1:]]
-    assert len(blocks) == 4
+    assert len(blocks) == 5
     foam = (ROOT / "docs" / "examples" / "stiffening_foam.py").read_text()
     for line in blocks[3].splitlines()[3:]:
         assert line.split("#")[0].strip() in foam, line
+    # the restraint of one's own: the class tests/test_components.py checks, line by line
+    tested = (ROOT / "tests" / "test_components.py").read_text()
+    for line in blocks[4].splitlines():
+        assert line.split("#")[0].strip() in tested, line
     example = (ROOT / "docs" / "examples" / "strain_stiffening.py").read_text()
     assert "return eps**2 / 2 - self.beta * eps**3 / 3" in blocks[0] and example
     assert "return eps**2 / 2 - self.beta * eps**3 / 3" in example

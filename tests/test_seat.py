@@ -45,7 +45,7 @@ def test_restraint_defaults_leave_the_model(paper):
     assert float(paper.restraint_stiffness) == 0 and float(paper.restraint_damping) == 0
     assert isinstance(sj.SolveOptions().seat, sj.Rigid)
     m = sj.assemble(paper, sj.ModelConfig(n_axial=6, n_bending=4))
-    assert float(m.kr) == 0 and float(m.cr) == 0 and m.seat_Wa is None
+    assert float(m.restraint.k) == 0 and float(m.restraint.c) == 0 and m.seat_Wa is None
     assert initial_state(m).shape == (2 * 6 + 2 * 4 + 3,)
 
 
@@ -142,7 +142,7 @@ def test_restraint_static_beam_column_on_elastic_support(paper):
     # 1 / lam_bar^2 of the argument); at 1e3, bound 1e-6.
     p = paper.replace(Y0="5 mm", lam_bar=1e3, restraint_stiffness="20 kN/m**2")
     m = sj.assemble(p, sj.ModelConfig(n_axial=8, n_bending=6))
-    L, lam, k = float(m.L), float(m.lam), float(m.kr)
+    L, lam, k = float(m.L), float(m.lam), float(m.restraint.k)
     pw = math.pi / L
     P_crit = pw**2 + k / pw**2  # the restrained column's buckling load (one sine)
     a = 0.6 * P_crit / (lam + L / 2)

@@ -680,6 +680,11 @@ def test_shared_stepping_meets_the_tolerance_and_is_named(uq_small):
         spec.replace_model(stepping="x")
     with pytest.raises(SpecError, match=r"model\.stepping: got 'shared' with kinematics='exact'"):
         shared.replace_model(kinematics="exact", accuracy=None, n_segments=8)
+    # a component is recorded by its name (summary.json is JSON), only when not the default
+    exact = spec.replace_model(kinematics="exact", accuracy=None, n_segments=8).model.as_dict()
+    assert exact["kinematics"] == "exact" and exact["n_segments"] == 8
+    assert "kinematics" not in spec.model.as_dict() and "restraint" not in exact
+    json.dumps(exact)
 
 
 def test_stepping_on_the_command_line(tmp_path, uq_small):

@@ -39,6 +39,7 @@ SOLVE_FLAGS = (
     "accuracy",
     "material",
     "seat",
+    "restraint",
     "kinematics",
     "n_segments",
 )

@@ -1,10 +1,9 @@
 """The model's components: one file per kind, each an ``eqx.Module`` with one interface.
 
-The column's material (``material``), the seat (``seat``) and the kinematics
-(``kinematics``), each a field of ``SolveOptions``. The head mass and the restraint are
-properties (``Properties``: physical constants with units that fits, Monte Carlo and
-sensitivity name by their own names); docs/components.md says what a component must
-provide."""
+The column's material (``material``), the seat (``seat``), the lateral restraint
+(``restraint``) and the kinematics (``kinematics``), each a field of ``SolveOptions``. The
+head-torso mass (lam_bar, ``head_offset``, ``head_inertia``) stays in the ``Properties``;
+docs/components.md says why, and what a component must provide."""
 
 from .kinematics import KINEMATICS as KINEMATICS
 from .kinematics import Exact as Exact
@@ -16,6 +15,9 @@ from .material import Elastic as Elastic
 from .material import ElasticLaw as ElasticLaw
 from .material import KelvinVoigt as KelvinVoigt
 from .material import Material as Material
+from .restraint import RESTRAINTS as RESTRAINTS
+from .restraint import LinearRestraint as LinearRestraint
+from .restraint import Restraint as Restraint
 from .seat import SEATS as SEATS
 from .seat import Cushion as Cushion
 from .seat import Rigid as Rigid

@@ -27,6 +27,7 @@ import numpy as np
 from .._errors import OptionError, PropertyError
 from .._inputs.properties import property_unit
 from .material import component
+from .restraint import LinearRestraint
 
 _WHERE = "docs/refinements.md, Exact kinematics"
 
@@ -93,6 +94,7 @@ class Exact(Kinematics):
         for name, ok, want in (
             ("material", options.material.linear_elastic, "elastic"),
             ("seat", options.seat.rigid, "rigid"),
+            ("restraint", type(options.restraint) is LinearRestraint, "linear"),
             ("supports", options.supports == "pinned", "pinned"),
         ):
             if not ok:
@@ -101,7 +103,7 @@ class Exact(Kinematics):
                 raise OptionError(
                     f"{name}: got {got!r} with kinematics='exact', expected {want!r} (the "
                     "exact-kinematics chain is the paper's elastic pinned column on a rigid "
-                    f"seat; {_WHERE})"
+                    f"seat, unrestrained; {_WHERE})"
                 )
         if options.n_segments % 2:
             raise OptionError(

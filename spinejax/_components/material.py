@@ -77,7 +77,7 @@ class Material(eqx.Module):
     def label(self) -> str:
         """The name a report shows: ``name``, or the class name for a law of one's own."""
         # a subclass of a built-in is one's own: its class name, not the built-in's name
-        return self.name if "name" in type(self).__dict__ else type(self).__name__
+        return (self.name if "name" in type(self).__dict__ else "") or type(self).__name__
 
     def forces(self, modal, W, Wd, Y, Yd, dy, f, internal):
         raise NotImplementedError

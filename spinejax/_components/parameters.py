@@ -15,7 +15,7 @@ from .._inputs.properties import PROPERTY_FIELDS
 #: The model components whose parameters a fit may free, by path: ``'material.beta'`` is
 #: the field ``beta`` of ``SolveOptions.material`` (a law of one's own, ``ElasticLaw``),
 #: ``'seat.d_lock'`` a field of ``SolveOptions.seat``.
-COMPONENTS = ("material", "seat")
+COMPONENTS = ("material", "seat", "restraint")
 
 
 def component_field(name: str) -> tuple[str, str] | None:

@@ -45,7 +45,7 @@ class Seat(eqx.Module):
     def label(self) -> str:
         """The name a report shows: ``name``, or the class name for a seat of one's own."""
         # a subclass of a built-in is one's own: its class name, not the built-in's name
-        return self.name if "name" in type(self).__dict__ else type(self).__name__
+        return (self.name if "name" in type(self).__dict__ else "") or type(self).__name__
 
     @property
     def rigid(self) -> bool:

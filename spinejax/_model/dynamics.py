@@ -13,6 +13,7 @@ import numpy as np
 from jaxtyping import Array, Float
 
 from .._components.material import Material
+from .._components.restraint import Restraint
 from .._components.seat import Seat
 
 
@@ -45,8 +46,7 @@ class Modal(eqx.Module):
     top_g: Float[Array, " nb"] | None  # pinned: B^-1 dpsiL (B the bending mass matrix)
     top_sa: Float[Array, ""]  # sum phiL^2 / m (the top's axial modal flexibility)
     top_sb: Float[Array, ""]  # dpsiL . B^-1 dpsiL (the top's rotational one; 0 clamped)
-    kr: Float[Array, ""]  # restraint stiffness k_r r^2 / (A E)
-    cr: Float[Array, ""]  # restraint damping c_r c r / (A E)
+    restraint: Restraint  # the lateral restraint, prepared (non-dimensional parameters)
     seat: Seat  # what carries the base, prepared (non-dimensional parameters)
     supports: str = eqx.field(static=True)
     n_bending: int = eqx.field(static=True)
@@ -68,7 +68,7 @@ class Modal(eqx.Module):
         reference, so that ``zeta_bending`` stays each mode's fraction of critical damping
         with a restraint (exact for pinned ends; for clamped ends with rotary inertia, of
         the diagonal of the mass matrix)."""
-        return jnp.sqrt((self.kb + self.kr * self.L) / self.mb)
+        return jnp.sqrt((self.kb + self.restraint.stiffness() * self.L) / self.mb)
 
     @property
     def n_internal(self) -> int:
@@ -139,9 +139,8 @@ def rates(modal: Modal, a, W, Wd, Y, Yd, internal=None):
     dy = (modal.dpsi_xi @ Y) / modal.L
     f = 0.5 * (dy**2 - modal.dy0**2)
     damp_a = 2 * modal.zeta_a * modal.omega_a * modal.m * Wd
-    # modal damping + the restraint's dashpot c G Y' (G = L I); its spring -k G (Y - Y_rest)
-    damp_b = 2 * modal.zeta_b * modal.omega_b * modal.mb * Yd + modal.cr * modal.L * Yd
-    restraint = modal.kr * modal.L * (Y - modal.Yrest)
+    damp_b = 2 * modal.zeta_b * modal.omega_b * modal.mb * Yd
+    restraint = modal.restraint.force(modal, Y, Yd)  # ``_components.restraint``
     P, Fa, Fb, power, internal_rates = modal.material.forces(modal, W, Wd, Y, Yd, dy, f, internal)
     Fa = -a * modal.b + Fa - damp_a
     # the geometric coupling int P y' psi_j' dx: the kinematics', whatever the law
@@ -149,6 +148,7 @@ def rates(modal: Modal, a, W, Wd, Y, Yd, internal=None):
     extra = None
     if power is not None:  # a dissipative law: its power and the modal damping's
         power = power + jnp.sum(damp_a * Wd) + jnp.sum(damp_b * Yd)
+        power = power + modal.restraint.dissipated_power(modal, Y, Yd)
         extra = jnp.concatenate([power[None], internal_rates])
     return *_solve_masses(modal, a, Fa, Fb), P, extra
 
@@ -339,10 +339,9 @@ def energy_terms(modal: Modal, state):
         )
     dy = (modal.dpsi_xi @ Y) / modal.L
     f = 0.5 * (dy**2 - modal.dy0**2)
-    Yb = Y - modal.Yrest
     _, internal = split_internal(modal, state)
     strain = modal.material.stored_energy(modal, W, Y, dy, f, internal)
-    strain = strain + 0.5 * modal.kr * modal.L * jnp.sum(Yb**2)  # the restraint's spring
+    strain = strain + modal.restraint.stored_energy(modal, Y)  # the restraint's springs
     seat = split_seat(modal, state)
     if seat is not None:  # the base mass and the cushion's spring
         kinetic = kinetic + 0.5 * modal.seat.base_mass() * vb**2

@@ -82,6 +82,8 @@ from .._basis import (
 )
 from .._components.material import Elastic, Material
 from .._components.material import material as as_material
+from .._components.restraint import LinearRestraint, Restraint
+from .._components.restraint import restraint as as_restraint
 from .._components.seat import Rigid, Seat
 from .._components.seat import seat as as_seat
 from .._errors import OptionError
@@ -127,6 +129,7 @@ def assemble(
     shape: Float[Array, " nb"] | None = None,
     material: Material | str | None = None,
     seat: Seat | str | None = None,
+    restraint: Restraint | str | None = None,
 ) -> Modal:
     """Build the modal system from dimensional properties (differentiable in all of them,
     and in the material's parameters).
@@ -135,7 +138,9 @@ def assemble(
     y0(x) = Y0 sum_j c_j psi_j(x) / r (non-dimensional); default: ``default_shape(config)``.
     ``material``: the column's law (a ``Material`` or its name; default ``Elastic()``, the
     paper's). ``seat``: what carries the base (a ``Seat`` or its name; default ``Rigid()``,
-    the paper's).
+    the paper's). ``restraint``: the lateral restraint (a ``Restraint`` or its name; default
+    ``LinearRestraint()``, of the properties ``restraint_stiffness`` and ``restraint_damping``,
+    0 in the paper). ``SolveOptions.components`` holds the three, by these names.
     """
     dtype = jnp.result_type(props.E)
     L = props.L_nd
@@ -176,8 +181,6 @@ def assemble(
         dpsiL = jnp.asarray(bending_basis("pinned", config.n_bending, (1.0,))[1][0], dtype) / L
         top_g = dpsiL / mb
         top_sb = dpsiL @ top_g
-    F = props.force_unit
-    c_wave = props.wave_speed
     modal = Modal(
         L=L,
         lam=lam,
@@ -205,8 +208,9 @@ def assemble(
         top_g=top_g,
         top_sa=jnp.sum(sb**2 / m),
         top_sb=top_sb,
-        kr=(props.restraint_stiffness * props.r**2 / F).astype(dtype),
-        cr=(props.restraint_damping * c_wave * props.r / F).astype(dtype),
+        restraint=(LinearRestraint() if restraint is None else as_restraint(restraint)).prepare(
+            props
+        ),
         seat=(Rigid() if seat is None else as_seat(seat)).prepare(props),
         supports=config.supports,
         n_bending=config.n_bending,

@@ -44,7 +44,8 @@ def solve_settings(options: SolveOptions) -> dict[str, Any]:
     """The solve options recorded in ``settings`` of summary.json (the same keys as always:
     ``duration_ms``, ``supports``, ``n_axial``, ``n_bending``, ``rtol``, ``atol``,
     ``n_save``; with ``ts`` given, its end time and length), then the model's options
-    ``viscoelastic``, ``seat``, ``kinematics`` (and ``n_segments`` for the exact chain),
+    ``viscoelastic``, ``seat``, ``kinematics`` (and ``n_segments`` for the exact chain,
+    ``restraint`` for a restraint of one's own),
     ``n_tail``, the ``accuracy`` asked for and the discretisation's ``measured_error``
     (``SolveOptions.measured_error``: a fraction of peak, None where not measured)."""
     out = {
@@ -61,6 +62,8 @@ def solve_settings(options: SolveOptions) -> dict[str, Any]:
     }
     if not options.kinematics.modal:
         out["n_segments"] = options.n_segments
+    if options.restraint.label != "linear":  # one's own (the built-in's key is the properties')
+        out["restraint"] = options.restraint.label
     out["n_tail"] = options.n_tail
     # the discretisation's accuracy: asked for (None: set by hand or the defaults) and
     # measured (the accuracy table's peak error; None where not measured)
@@ -221,7 +224,9 @@ def model_record(props: Properties, settings: dict[str, Any], units: str) -> dic
         f"base mass {q('base_mass')}, stroke {q('cushion_stroke')})"
     )
     restraint = (
-        f"lateral restraint (k_r = {q('restraint_stiffness')}, c_r = {q('restraint_damping')})"
+        f"{settings['restraint']} restraint"
+        if "restraint" in settings
+        else f"lateral restraint (k_r = {q('restraint_stiffness')}, c_r = {q('restraint_damping')})"
         if nonzero("restraint_stiffness", "restraint_damping")
         else "no restraint"
     )

@@ -29,6 +29,8 @@ from .._components.kinematics import kinematics as as_kinematics
 from .._components.loading import component_from_text
 from .._components.material import MATERIALS, Elastic, Material
 from .._components.material import material as as_material
+from .._components.restraint import RESTRAINTS, LinearRestraint, Restraint
+from .._components.restraint import restraint as as_restraint
 from .._components.seat import SEATS, Rigid, Seat
 from .._components.seat import seat as as_seat
 from .._errors import OptionError, UnitWarning
@@ -195,6 +197,9 @@ class SolveOptions(eqx.Module):
         Elastic(), as_material, MATERIALS, "material model of the column", ("viscoelastic",)
     )
     seat: Seat = _component(Rigid(), as_seat, SEATS, "seat under the column: rigid or a cushion")
+    restraint: Restraint = _component(
+        LinearRestraint(), as_restraint, RESTRAINTS, "lateral restraint along the column"
+    )
     kinematics: Kinematics = _component(
         Moderate(), as_kinematics, KINEMATICS, "moderate-rotation modal model or the exact elastica"
     )
@@ -248,6 +253,12 @@ class SolveOptions(eqx.Module):
             self.supports,
             self.n_quad,
         )
+
+    @property
+    def components(self) -> dict[str, Any]:
+        """The model's components that ``assemble`` composes, by its keywords (material,
+        seat, restraint; the kinematics chooses the model itself)."""
+        return {"material": self.material, "seat": self.seat, "restraint": self.restraint}
 
     @property
     def measured_error(self) -> float | None:
@@ -348,10 +359,15 @@ class SolveOptions(eqx.Module):
 
 
 #: The options that hold a component, and the component's interface.
-_COMPONENTS: dict[str, type] = {"material": Material, "seat": Seat, "kinematics": Kinematics}
+_COMPONENTS: dict[str, type] = {
+    "material": Material,
+    "seat": Seat,
+    "restraint": Restraint,
+    "kinematics": Kinematics,
+}
 #: The components a user may write one of their own of (a file or the command line names
 #: it 'FILE.py:Class'); the kinematics is one of the solve's two (``KINEMATICS``).
-OWN_COMPONENTS = ("material", "seat")
+OWN_COMPONENTS = ("material", "seat", "restraint")
 OPTION_NAMES: tuple[str, ...] = tuple(f.name for f in dataclasses.fields(SolveOptions))
 _FIELDS = {f.name: f for f in dataclasses.fields(SolveOptions)}
 #: Older names of options, still read (files written before the material component).
@@ -461,6 +477,7 @@ def check_field(f: dataclasses.Field, v: Any) -> None:
                 "solver": " or a diffrax solver",
                 "material": " or a spinejax.Material",
                 "seat": " or a spinejax.Seat",
+                "restraint": " or a spinejax.Restraint",
                 "kinematics": " or a spinejax.Kinematics",
             }
             extra = extra.get(name, "")

@@ -47,7 +47,7 @@ def _depends_on(fn, dyn: Any) -> list[bool]:
 
 
 def assemble_batch(
-    props: Properties, config, shape, material=None, seat=None
+    props: Properties, config, shape, **components
 ) -> tuple[Modal, Modal, Properties]:
     """The modal systems of a batch of properties (fields scalar or with one batch axis):
     returns (modal, modal_axes, props_axes), where a leaf of ``modal`` has a leading batch
@@ -59,7 +59,7 @@ def assemble_batch(
     first = jax.tree_util.tree_map(lambda v: v[0], dyn)
 
     def build(d):
-        return assemble(eqx.combine(d, static), config, shape, material, seat)
+        return assemble(eqx.combine(d, static), config, shape, **components)
 
     batched = _depends_on(build, first)
     shared_modal = build(first)
@@ -88,7 +88,7 @@ def solve_packed(props, pulse, opts: SolveOptions, pulse_axis):
     dtype = jnp.result_type(props.E)
     ts = opts.save_times()  # the array _prepare made
     modal, modal_axes, props_axes = assemble_batch(
-        props, opts.config, opts.initial_shape, opts.material, opts.seat
+        props, opts.config, opts.initial_shape, **opts.components
     )
     tunit, aunit = props.time_unit, props.accel_unit
     unit_axis = 0 if jnp.ndim(tunit) == 1 else None

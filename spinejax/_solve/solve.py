@@ -38,7 +38,7 @@ def _solve_core(props, pulse, opts: SolveOptions):
     fields shape the program, its save times, initial shape and tolerances are traced)."""
     if not opts.kinematics.modal:  # the exact chain: its own state and channels
         return solve_exact(props, pulse, opts)
-    modal = assemble(props, opts.config, opts.initial_shape, opts.material, opts.seat)
+    modal = assemble(props, opts.config, opts.initial_shape, **opts.components)
     tunit = props.time_unit
     args = (modal, pulse, tunit, props.accel_unit)
     ys, result, num_steps = integrate(

@@ -87,6 +87,7 @@ DTYPES = ("float64", "float32")
 MC_STEPPINGS = ("per-sample", "shared")
 #: The Monte Carlo settings beside the solve options, and the values each may take.
 CHOICES = {"peak_window": PEAK_WINDOWS, "dtype": DTYPES, "stepping": MC_STEPPINGS}
+_COMPONENT_OPTIONS = ("material", "seat", "restraint", "kinematics")
 # Solve options that summary.json lists only when a spec changes them from the default
 # (so the files of specs that do not name them stay as they were).
 _LISTED_IF_SET = (
@@ -94,6 +95,7 @@ _LISTED_IF_SET = (
     "n_tail",
     "seat",
     "viscoelastic",
+    "restraint",
     "kinematics",
     "n_segments",
     "accuracy",
@@ -180,9 +182,10 @@ class McSettings:
         }
         default = SolveOptions()
         for k in _LISTED_IF_SET:
-            if k in ("viscoelastic", "seat"):  # a component, by its name (the old key)
-                got = getattr(o, {"viscoelastic": "material"}.get(k, k)).label
-                if got != getattr(default, {"viscoelastic": "material"}.get(k, k)).label:
+            field = {"viscoelastic": "material"}.get(k, k)  # the material by its old key
+            if field in _COMPONENT_OPTIONS:  # a component, by its name
+                got = getattr(o, field).label
+                if got != getattr(default, field).label:
                     out[k] = got
             elif getattr(o, k) != getattr(default, k):
                 out[k] = getattr(o, k)
