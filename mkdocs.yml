@@ -66,7 +66,7 @@ nav:
       - Refinements: refinements.md
   - How-to:
       - A measured pulse: howto_pulse.md
-      - A material law of your own: components.md
+      - A law, seat or restraint of your own: components.md
       - Identification: identification.md
       - Uncertainty and sensitivity: uncertainty.md
   - Reference:

@@ -20,38 +20,26 @@ from __future__ import annotations
 import dataclasses
 from typing import Any, ClassVar
 
-import equinox as eqx
 import jax.core
 import numpy as np
 
 from .._errors import OptionError, PropertyError
 from .._inputs.properties import property_unit
-from .material import component
+from .base import Component, component
 from .restraint import LinearRestraint
 
 _WHERE = "docs/refinements.md, Exact kinematics"
 
 
-class Kinematics(eqx.Module):
+class Kinematics(Component):
     """The interface of a kinematics (see the module docstring for the contract)."""
 
-    #: The name files and the command line choose it by.
-    name: ClassVar[str] = ""
     #: Whether the solve's state is the modal series of ``_model.modal``.
     modal: ClassVar[bool] = True
-
-    @property
-    def label(self) -> str:
-        """The name a report shows (summary.json's ``kinematics``, ``Response.kinematics``)."""
-        return self.name
 
     def check_options(self, options: Any) -> None:
         """Refuse the options it cannot run with (``OptionError``, naming the option)."""
         del options
-
-    def check(self, props: Any) -> None:
-        """Refuse properties it cannot run with (``PropertyError``); traced values pass."""
-        del props
 
 
 class Moderate(Kinematics):

@@ -44,40 +44,21 @@ import numpy as np
 from jaxtyping import Array, Float
 
 from .._errors import PropertyError
+from .base import Component, component, set_by_prepare
 
 
-class Material(eqx.Module):
+class Material(Component):
     """The interface of a column material (see the module docstring for the contract).
     Parameters are the module's fields, pytree leaves: a change of value recompiles nothing,
     and a fit or a gradient reaches them (``FreeParameter('material.NAME', ...)``)."""
 
-    #: The name files and the command line choose it by ('' for a law of one's own: its
-    #: class name is shown).
-    name: ClassVar[str] = ""
     #: True only for the paper's linear elastic law: the tail recovery and the exact chain.
     linear_elastic: ClassVar[bool] = False
-
-    def prepare(self, props: Any) -> Material:
-        """The non-dimensional copy the solve uses (default: this one, for a law whose
-        parameters are already non-dimensional)."""
-        del props
-        return self
-
-    def check(self, props: Any) -> None:
-        """Refuse properties the law cannot run with (``PropertyError``); skipped for traced
-        values. Default: nothing to check."""
-        del props
 
     def n_internal(self, n_axial: int, n_bending: int) -> int:
         """Internal states of the law (0: none, and no dissipation state)."""
         del n_axial, n_bending
         return 0
-
-    @property
-    def label(self) -> str:
-        """The name a report shows: ``name``, or the class name for a law of one's own."""
-        # a subclass of a built-in is one's own: its class name, not the built-in's name
-        return (self.name if "name" in type(self).__dict__ else "") or type(self).__name__
 
     def forces(self, modal, W, Wd, Y, Yd, dy, f, internal):
         raise NotImplementedError
@@ -90,15 +71,6 @@ class Material(eqx.Module):
         moment; a law with a rate or a memory in bending overrides it)."""
         del Yd, internal
         return Y - modal.Yrest
-
-
-def set_by_prepare() -> Any:
-    """A field that ``prepare`` sets from the properties (the built-in components read
-    their constants from ``Properties``, so that files, Monte Carlo and fits name them
-    there): 0 until then (a number equal to itself, so that equal options compare equal
-    and a cache keyed by them hits), and not a parameter a fit may free
-    (``metadata['prepared']``)."""
-    return eqx.field(default=np.float64(0.0), metadata=dict(prepared=True))
 
 
 def _elastic_energy(modal, W, Y, f):
@@ -296,23 +268,6 @@ class ElasticLaw(Material):
 
 #: The materials files and the command line choose by name.
 MATERIALS: dict[str, type[Material]] = {m.name: m for m in (Elastic, KelvinVoigt, SLS)}
-
-
-def component(value: Any, kind: type[eqx.Module], by_name: dict[str, Any]) -> Any:
-    """A component of ``kind`` from its name (a key of ``by_name``) or as it is; any other
-    value is returned for the options' check to refuse, naming it. Python numbers among a
-    component's parameters become float64 arrays, so that a new value is a new leaf of the
-    same program, not a new program."""
-    if isinstance(value, str) and value in by_name:
-        return by_name[value]()
-    if isinstance(value, kind):
-        return jax.tree.map(
-            lambda v: (
-                np.float64(v) if isinstance(v, float | int) and not isinstance(v, bool) else v
-            ),
-            value,
-        )
-    return value
 
 
 def material(value: Any) -> Any:

@@ -28,28 +28,11 @@ import equinox as eqx
 import jax.numpy as jnp
 from jaxtyping import Array, Float
 
-from .material import component, set_by_prepare
+from .base import Component, component, set_by_prepare
 
 
-class Restraint(eqx.Module):
+class Restraint(Component):
     """The interface of a lateral restraint (see the module docstring for the contract)."""
-
-    #: The name files and the command line choose it by ('' for a restraint of one's own).
-    name: ClassVar[str] = ""
-
-    @property
-    def label(self) -> str:
-        """The name a report shows: ``name``, or the class name for one of one's own."""
-        return (self.name if "name" in type(self).__dict__ else "") or type(self).__name__
-
-    def prepare(self, props: Any) -> Restraint:
-        """The non-dimensional copy the solve uses."""
-        del props
-        return self
-
-    def check(self, props: Any) -> None:
-        """Refuse properties the restraint cannot run with (``PropertyError``)."""
-        del props
 
     def stiffness(self) -> Any:
         """Its stiffness per unit length on the straight column (non-dimensional)."""

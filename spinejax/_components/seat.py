@@ -30,36 +30,19 @@ import numpy as np
 from jaxtyping import Array, Float
 
 from .._errors import PropertyError
-from .material import component, set_by_prepare
+from .base import Component, component, set_by_prepare
 
 
-class Seat(eqx.Module):
+class Seat(Component):
     """The interface of a seat (see the module docstring for the contract)."""
 
-    #: The name files and the command line choose it by ('' for a seat of one's own).
-    name: ClassVar[str] = ""
     #: States after all the others' (0: the base moves with the pulse).
     n_states: ClassVar[int] = 0
-
-    @property
-    def label(self) -> str:
-        """The name a report shows: ``name``, or the class name for a seat of one's own."""
-        # a subclass of a built-in is one's own: its class name, not the built-in's name
-        return (self.name if "name" in type(self).__dict__ else "") or type(self).__name__
 
     @property
     def rigid(self) -> bool:
         """Whether the base moves with the pulse (no seat states)."""
         return self.n_states == 0
-
-    def prepare(self, props: Any) -> Seat:
-        """The non-dimensional copy the solve uses."""
-        del props
-        return self
-
-    def check(self, props: Any) -> None:
-        """Refuse properties the seat cannot run with (``PropertyError``)."""
-        del props
 
     # A seat with states (``n_states`` 2) carries the base on a force law:
     def base_mass(self) -> Any:
