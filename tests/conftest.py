@@ -117,29 +117,37 @@ def uq_small():
 # `--dist loadfile` hands whole files to the workers in collection order, and a file handed
 # out last can leave the other worker idle for minutes (measured: 113 s of 1310 on two
 # workers). Handing out the longest files first (longest first is the classic
-# list-scheduling rule) shortens the tail. The order inside a file is kept. CPU seconds each
-# file took in a full run on the 2-core VM (both tiers, 2026-12-23, benchmarks/compile_log.py:
-# the tests' own and their subprocesses'); the fast tier keeps the same order.
+# list-scheduling rule) shortens the tail. The order inside a file is kept. Seconds each file
+# took on its worker in a full run on the 2-core VM (both tiers, `pytest --durations=0`,
+# summed by file; 2026-12-24 at 1571a4d: 1146 s of tests on two workers, 613 s of wall);
+# the fast tier keeps the same order.
 _LONGEST_FIRST = (
-    "test_docs.py",  # the notebooks, 144 with notebook 04 (measured 2026-12-24), + the site
-    "test_fit.py",  # 147
-    "test_posterior.py",  # 125
-    "test_components.py",  # 90 (2026-12-24, alone)
-    "test_model_gradients.py",  # 95
-    "test_stress.py",  # 66
-    "test_profiles.py",  # 60
-    "test_uq.py",  # 58
-    "test_cli.py",  # 54
-    "test_interrupts.py",  # 68 alone (-n 0) on the shared dev VM, not in the measured run
-    "test_model_dynamics.py",  # 49
-    "test_tangent.py",  # 47
-    "test_refinements.py",  # 47
-    "test_exact.py",  # 46
-    "test_seat.py",  # 36
-    "test_programs.py",  # 33
+    "test_docs.py",  # 138: the site with the four notebooks
+    "test_fit.py",  # 115
+    "test_posterior.py",  # 97
+    "test_components.py",  # 96
+    "test_model_gradients.py",  # 69
+    "test_uq.py",  # 54
+    "test_tangent.py",  # 51
+    "test_profiles.py",  # 44
+    "test_cli.py",  # 42
+    "test_interrupts.py",  # 40
+    "test_model_dynamics.py",  # 36
+    "test_accuracy.py",  # 32
     "test_packed.py",  # 30
-    "test_eccentricity.py",  # 22
-    "test_reference_fd.py",  # 20
+    "test_exact.py",  # 30
+    "test_refinements.py",  # 29
+    "test_seat.py",  # 26
+    "test_programs.py",  # 25
+    "test_stress.py",  # 23
+    "test_reporting.py",  # 23
+    "test_design.py",  # 17
+    "test_failures.py",  # 17
+    "test_reference_fd.py",  # 16
+    "test_eccentricity.py",  # 14
+    "test_sensitivity.py",  # 12
+    "test_dri.py",  # 11
+    "test_api_errors.py",  # 10
 )
 
 
