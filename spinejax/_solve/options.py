@@ -142,12 +142,18 @@ class SolveOptions(eqx.Module):
             cushion law of one's own (a subclass of ``Cushion``, docs/components.md). Its
             class shapes the program. The tail-mode force recovery (``n_tail``) is not
             applied with a cushion.
-        kinematics: 'moderate' (default, the paper's moderate-rotation theory, the modal
-            model) or 'exact' (the planar extensible elastica: finite rotations and exact
-            stretch, on ``n_segments`` straight segments; the paper's elastic pinned column on
-            a rigid seat with the half-sine bow, without modal damping or the other
-            refinements; 5-50x slower; ``docs/refinements.md``, *Exact kinematics*). Past
-            0.5 rad the moderate-rotation base force is off by up to 35 % (docs/model.md).
+        restraint: the lateral restraint along the column, a ``Restraint`` component or its
+            name: ``LinearRestraint()`` ('linear', default: a spring and dashpot per unit
+            length, the properties ``restraint_stiffness`` and ``restraint_damping``, both 0
+            in the paper) or one of one's own (a subclass of ``Restraint``,
+            docs/components.md). Its class shapes the program.
+        kinematics: a ``Kinematics`` component or its name: ``Moderate()`` ('moderate',
+            default, the paper's moderate-rotation theory, the modal model) or ``Exact()``
+            ('exact', the planar extensible elastica: finite rotations and exact stretch, on
+            ``n_segments`` straight segments; the paper's elastic pinned column on a rigid
+            seat with the half-sine bow, without modal damping or the other refinements;
+            5-50x slower; ``docs/refinements.md``, *Exact kinematics*). Past 0.5 rad the
+            moderate-rotation base force is off by up to 35 % (docs/model.md).
         n_segments: segments of the exact chain (even, 4 to ``MAX_SEGMENTS``; default 128:
             within 6e-3 of peak of 256 on the paper's 20 G case; the step count grows like
             its square).
