@@ -113,7 +113,7 @@ def test_new_property_values_do_not_recompile(paper):
 
 
 def test_new_times_tolerances_and_unused_tail_modes_do_not_recompile(paper):
-    # The options go whole into the program (_solve._prepare): their save times, duration
+    # The options go whole into the program (_solve.solve._prepare): their save times, duration
     # and tolerances are traced, their static fields shape it; n_tail, where the tail
     # recovery does not apply (a viscoelastic column), is set to 0 and compiles nothing new.
     pulse = sj.constant(20)

@@ -141,8 +141,8 @@ def test_solves_hold_no_host_callback_under_equinox_default(paper):
     # NaN-valued ones instead (spinejax._checks: the save times are checked on the host),
     # so the solves are programs JAX's persistent compilation cache can store. One program
     # through each of the three places spinejax calls diffrax (the single and per-sample
-    # solves in _tangent, with its forward-sensitivity solve; the shared-stepping batch in
-    # _packed; the DRI), traced, not compiled.
+    # solves in _solve.tangent, with its forward-sensitivity solve; the shared-stepping
+    # batch in _solve.packed; the DRI), traced, not compiled.
     assert os.environ.get("EQX_ON_ERROR", "raise") == "raise"
     pulse = sj.constant(20.0)
     batch = eqx.tree_at(lambda p: p.E, paper, paper.E * np.linspace(0.9, 1.1, 16))

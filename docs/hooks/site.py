@@ -32,16 +32,25 @@ _PAGES = {
     "CHANGELOG.md": "changelog.md",
 }
 
-# the layer a public name comes from (its defining module) -> the API page's section
+# the room a public name comes from (its defining module) -> the API page's section, in the
+# page's order; a name from no listed room (the shared modules, plain constants) goes to the
+# last
 _SECTIONS = [
-    ("spinejax._components", "Model components: the column's material, the seat"),
-    ("spinejax._errors", "Errors and warnings"),
+    ("spinejax._inputs", "Inputs: the column's properties and the pulses"),
+    (
+        "spinejax._components",
+        "Model components: the material, the seat, the restraint, the kinematics",
+    ),
+    ("spinejax._model", "The modal model"),
+    ("spinejax._solve", "The solve: options, single and batch solves"),
+    ("spinejax._outputs", "Outputs: the response"),
     ("spinejax._fit", "Identification: campaigns, fits, posteriors, experiment design"),
     ("spinejax._uq", "Monte Carlo"),
     ("spinejax._sensitivity", "Sensitivity"),
     ("spinejax._report", "Reports and figures"),
+    ("spinejax._errors", "Errors and warnings"),
     ("spinejax._cli", "Command line"),
-    ("spinejax", "The model: properties, pulses, options, solves, responses"),
+    ("spinejax", "Shared: units, the DRI, observables, constants"),
 ]
 
 
@@ -99,7 +108,7 @@ def api_page() -> str:
         "modules behind them are private; this list is `spinejax.__all__`.",
         "",
     ]
-    for _, title in reversed(_SECTIONS):
+    for _, title in _SECTIONS:
         names = groups[title]
         if not names:
             continue

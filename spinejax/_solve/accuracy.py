@@ -1,7 +1,7 @@
 """Accuracy as an input: ``SolveOptions(accuracy=...)`` picks the discretisation (mode counts,
 tolerances and closed-form tail modes) measured to meet a target error.
 
-The table (``accuracy_table.json`` beside this module) is written by
+The table (``spinejax/accuracy_table.json``, in the package's root) is written by
 ``benchmarks/accuracy_table.py``: for each level, the cheapest candidate (measured warm
 solve time) whose error on the training cases is at most half the level, where the error is
 

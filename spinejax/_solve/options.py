@@ -160,8 +160,8 @@ class SolveOptions(eqx.Module):
 
         accuracy: the target error of the headline peaks (the column's maximum fibre
             stress, the base force, the mid-span deflection) as a fraction of the peak,
-            from the finest level of the table (``_accuracy.finest()``) up to 1; None (the
-            default): the discretisation as given. Set, it chooses ``n_axial``,
+            from the finest level of the table (``spinejax._solve.accuracy.finest()``) up to
+            1; None (the default): the discretisation as given. Set, it chooses ``n_axial``,
             ``n_bending``, ``rtol``, ``atol`` and ``n_tail`` from a table measured against a
             finer solve (``benchmarks/accuracy_table.py``; the coarsest level at or below
             the request), which must then be left at their defaults; ``measured_error``

@@ -47,7 +47,7 @@ def _solve_core(props, pulse, opts: SolveOptions):
     return outputs(props, modal, pulse, ys, result, num_steps, opts)
 
 
-# the single solve: stored and reused across runs inside _programs.program_cache (the CLI)
+# the single solve: stored and reused across runs inside programs.program_cache (the CLI)
 _solve_program = Program("solve", _solve_core)
 _solve_jit = _solve_program.jit
 
