@@ -352,3 +352,34 @@ def test_a_restraint_of_ones_own_is_the_built_in_one_with_its_constants():
     assert sj.compile_count() == n0
     with pytest.raises(sj.OptionError, match="restraint: got 'Harness' with kinematics='exact'"):
         sj.SolveOptions(restraint=own, kinematics="exact")
+
+
+def test_a_campaign_names_a_restraint_of_ones_own_and_frees_its_constant(tmp_path):
+    # the restraint goes the material's way in a file (nothing is solved here): its class by
+    # its file, its constants as plain numbers, [free."restraint.k"] accepted and checked
+    import inspect
+
+    (tmp_path / "harness.py").write_text(
+        "import jax.numpy as jnp\nimport spinejax as sj\n\n\n" + inspect.getsource(Harness)
+    )
+    (tmp_path / "s.csv").write_text("id,observable,value,sigma,unit\nf1,axial_frequency,10,1,Hz\n")
+    campaign = """
+        [model]
+        restraint = { class = "harness.py:Harness", k = 0.5 }
+        [free."restraint.k"]
+        start = 0.25
+        lower = 0.0
+        upper = 5.0
+        [scalars]
+        file = "s.csv"
+    """
+    (tmp_path / "c.toml").write_text(textwrap.dedent(campaign))
+    problem = sj.load_campaign(tmp_path / "c.toml").problem
+    assert problem.names == ["restraint.k"]
+    assert type(problem.options.restraint).__name__ == "Harness"
+    assert float(problem.options.restraint.k) == 0.5
+    assert float(problem.solve_options(problem.z0()).restraint.k) == pytest.approx(0.25)
+    bad = campaign.replace('"restraint.k"', '"restraint.stiffness"')
+    (tmp_path / "bad.toml").write_text(textwrap.dedent(bad))
+    with pytest.raises(sj.CampaignError, match="Harness has no parameter 'stiffness'"):
+        sj.load_campaign(tmp_path / "bad.toml")
