@@ -383,3 +383,20 @@ def test_a_campaign_names_a_restraint_of_ones_own_and_frees_its_constant(tmp_pat
     (tmp_path / "bad.toml").write_text(textwrap.dedent(bad))
     with pytest.raises(sj.CampaignError, match="Harness has no parameter 'stiffness'"):
         sj.load_campaign(tmp_path / "bad.toml")
+
+
+def test_a_component_parameter_is_sampled_under_vmap():
+    # "sampled": a batch over beta is one vmapped program of the law's parameter (a leaf),
+    # each sample equal to its own solve (rel 1e-11: the same arithmetic, batched; measured
+    # 1.4e-13)
+    opts = sj.SolveOptions(n_axial=8, n_bending=4, ts=TS)
+
+    def peak(beta):
+        r = sj.simulate(PAPER, DROP, options=opts.replace(material=StrainStiffening(beta=beta)))
+        return r.base_force.max()
+
+    betas = jnp.array([0.0, 1.5, 3.0])
+    batched = np.asarray(jax.vmap(peak)(betas))
+    each = np.array([float(peak(b)) for b in np.asarray(betas)])
+    assert np.max(np.abs(batched - each) / np.abs(each)) < 1e-11
+    assert batched[2] > batched[0]  # stiffer in compression: a larger peak force
