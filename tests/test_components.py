@@ -47,6 +47,17 @@ def _solve(material, n_axial=16, n_bending=8, ts=TS, **kw):
     return sj.simulate(PAPER, DROP, options=opts, **kw)
 
 
+#: One axial frequency: the scalar data of the campaigns below (nothing is fitted there).
+SCALARS = "id,observable,value,sigma,unit\nf1,axial_frequency,10,1,Hz\n"
+
+
+def _load(tmp_path, campaign: str):
+    """The campaign of the TOML text ``campaign`` (dedented), written in ``tmp_path``."""
+    path = tmp_path / "c.toml"
+    path.write_text(textwrap.dedent(campaign))
+    return sj.load_campaign(path)
+
+
 def _err(r, ref: dict, ch: str) -> float:
     return float(np.max(np.abs(np.asarray(getattr(r, ch)) - ref[ch])) / np.max(np.abs(ref[ch])))
 
@@ -215,7 +226,7 @@ def test_a_campaign_file_names_a_law_of_ones_own_and_frees_its_parameter(tmp_pat
     # Python API builds (the fit itself is test_a_fit_recovers_..., through the same Problem).
     example = Path(__file__).resolve().parents[1] / "docs" / "examples" / "strain_stiffening.py"
     (tmp_path / "law.py").write_text(example.read_text())
-    (tmp_path / "s.csv").write_text("id,observable,value,sigma,unit\nf1,axial_frequency,10,1,Hz\n")
+    (tmp_path / "s.csv").write_text(SCALARS)
     campaign = """
         [model]
         material = { class = "law.py:StrainStiffening", beta = 2.0 }
@@ -228,24 +239,20 @@ def test_a_campaign_file_names_a_law_of_ones_own_and_frees_its_parameter(tmp_pat
         [scalars]
         file = "s.csv"
     """
-    (tmp_path / "c.toml").write_text(textwrap.dedent(campaign))
-    problem = sj.load_campaign(tmp_path / "c.toml").problem
+    problem = _load(tmp_path, campaign).problem
     assert problem.names == ["E", "material.beta"]
     assert type(problem.options.material).__name__ == "StrainStiffening"
     assert float(problem.options.material.beta) == 2.0
     assert float(problem.solve_options(problem.z0()).material.beta) == pytest.approx(1.0)
     bad = campaign.replace("law.py:StrainStiffening", "law.py:Stiffening")
-    (tmp_path / "bad.toml").write_text(textwrap.dedent(bad))
     with pytest.raises(sj.CampaignError, match="law.py:Stiffening'.*has no class Stiffening"):
-        sj.load_campaign(tmp_path / "bad.toml")
+        _load(tmp_path, bad)
     bad = campaign.replace("beta = 2.0 }", 'beta = "2 psi" }')
-    (tmp_path / "bad.toml").write_text(textwrap.dedent(bad))
     with pytest.raises(sj.CampaignError, match="material.beta: got '2 psi', expected a plain"):
-        sj.load_campaign(tmp_path / "bad.toml")
+        _load(tmp_path, bad)
     bad = campaign.replace('[free."material.beta"]', '[free."material.gamma"]')
-    (tmp_path / "bad.toml").write_text(textwrap.dedent(bad))
     with pytest.raises(sj.CampaignError, match="StrainStiffening has no parameter 'gamma'"):
-        sj.load_campaign(tmp_path / "bad.toml")
+        _load(tmp_path, bad)
 
 
 def test_equal_options_with_components_compare_equal():
@@ -328,9 +335,9 @@ class Harness(sj.Restraint):
 
 def test_a_restraint_of_ones_own_is_the_built_in_one_with_its_constants():
     # The same law through the component's interface: the built-in's response from the
-    # properties and one's own from its fields agree to round-off (the model asks either the
-    # same questions); the undamped one's energy closes on the work; with the exact chain it
-    # is refused, naming it.
+    # properties and one's own from its fields agree to 1e-12 of peak (measured: bit for
+    # bit, the same arithmetic; the model asks either the same questions); the undamped
+    # one's energy closes on the work; with the exact chain it is refused, naming it.
     props = PAPER.replace(restraint_stiffness="20 kN/m**2", restraint_damping="300 N*s/m**2")
     built_in = sj.LinearRestraint().prepare(props)
     own = Harness(k=float(built_in.k), c=float(built_in.c))
@@ -340,7 +347,7 @@ def test_a_restraint_of_ones_own_is_the_built_in_one_with_its_constants():
     assert np.max(np.abs(np.asarray(a.midspan_deflection))) > 0
     for ch in ("base_force", "midspan_deflection", "max_stress", "dissipated_energy"):
         x, y = np.asarray(getattr(a, ch)), np.asarray(getattr(b, ch))
-        assert np.max(np.abs(x - y)) <= 1e-9 * np.max(np.abs(x)), ch
+        assert np.max(np.abs(x - y)) <= 1e-12 * np.max(np.abs(x)), ch
     # undamped: the balance base_work - kinetic - strain (the restraint's spring in the
     # strain) stays at the time stepping's error (rtol 1e-8), as for the laws above
     undamped = sj.simulate(PAPER, DROP, options=opts.replace(restraint=Harness(k=own.k)))
@@ -362,7 +369,7 @@ def test_a_campaign_names_a_restraint_of_ones_own_and_frees_its_constant(tmp_pat
     (tmp_path / "harness.py").write_text(
         "import jax.numpy as jnp\nimport spinejax as sj\n\n\n" + inspect.getsource(Harness)
     )
-    (tmp_path / "s.csv").write_text("id,observable,value,sigma,unit\nf1,axial_frequency,10,1,Hz\n")
+    (tmp_path / "s.csv").write_text(SCALARS)
     campaign = """
         [model]
         restraint = { class = "harness.py:Harness", k = 0.5 }
@@ -373,16 +380,14 @@ def test_a_campaign_names_a_restraint_of_ones_own_and_frees_its_constant(tmp_pat
         [scalars]
         file = "s.csv"
     """
-    (tmp_path / "c.toml").write_text(textwrap.dedent(campaign))
-    problem = sj.load_campaign(tmp_path / "c.toml").problem
+    problem = _load(tmp_path, campaign).problem
     assert problem.names == ["restraint.k"]
     assert type(problem.options.restraint).__name__ == "Harness"
     assert float(problem.options.restraint.k) == 0.5
     assert float(problem.solve_options(problem.z0()).restraint.k) == pytest.approx(0.25)
     bad = campaign.replace('"restraint.k"', '"restraint.stiffness"')
-    (tmp_path / "bad.toml").write_text(textwrap.dedent(bad))
     with pytest.raises(sj.CampaignError, match="Harness has no parameter 'stiffness'"):
-        sj.load_campaign(tmp_path / "bad.toml")
+        _load(tmp_path, bad)
 
 
 def test_a_component_parameter_is_sampled_under_vmap():

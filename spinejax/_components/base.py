@@ -8,6 +8,7 @@ from typing import Any, ClassVar
 
 import equinox as eqx
 import jax
+import jax.numpy as jnp
 import numpy as np
 
 
@@ -37,6 +38,18 @@ class Component(eqx.Module):
         """Refuse properties it cannot run with (``PropertyError``); skipped for traced
         values. Default: nothing to check."""
         del props
+
+    def with_prepared(self, props: Any, **values: Any) -> Any:
+        """A copy with the fields ``values`` (``set_by_prepare`` ones, non-dimensional) set
+        in the properties' dtype: ``eqx.tree_at``, not a new instance, so that a subclass
+        keeps its own fields."""
+        dtype = jnp.result_type(props.E)
+        names = tuple(values)
+        return eqx.tree_at(
+            lambda s: tuple(getattr(s, n) for n in names),
+            self,
+            tuple(jnp.asarray(v).astype(dtype) for v in values.values()),
+        )
 
 
 def set_by_prepare() -> Any:

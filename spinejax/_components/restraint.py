@@ -24,7 +24,6 @@ from __future__ import annotations
 
 from typing import Any, ClassVar
 
-import equinox as eqx
 import jax.numpy as jnp
 from jaxtyping import Array, Float
 
@@ -61,14 +60,12 @@ class LinearRestraint(Restraint):
     c: Float[Array, ""] = set_by_prepare()
 
     def prepare(self, props) -> LinearRestraint:
-        dtype = jnp.result_type(props.E)
         F = props.force_unit
-        values = (
-            (props.restraint_stiffness * props.r**2 / F).astype(dtype),
-            (props.restraint_damping * props.wave_speed * props.r / F).astype(dtype),
+        return self.with_prepared(
+            props,
+            k=props.restraint_stiffness * props.r**2 / F,
+            c=props.restraint_damping * props.wave_speed * props.r / F,
         )
-        # tree_at, not a new instance: a subclass keeps its own fields
-        return eqx.tree_at(lambda s: (s.k, s.c), self, values)
 
     def stiffness(self):
         return self.k

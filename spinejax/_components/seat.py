@@ -23,9 +23,7 @@ from __future__ import annotations
 
 from typing import Any, ClassVar
 
-import equinox as eqx
 import jax.core
-import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
 
@@ -83,15 +81,13 @@ class Cushion(Seat):
     mass: Float[Array, ""] = set_by_prepare()
 
     def prepare(self, props) -> Cushion:
-        dtype = jnp.result_type(props.E)
         F = props.force_unit
-        values = (
-            (props.cushion_stiffness * props.r / F).astype(dtype),
-            (props.cushion_damping * props.wave_speed / F).astype(dtype),
-            (props.base_mass / (props.mu * props.A * props.r)).astype(dtype),
+        return self.with_prepared(
+            props,
+            k=props.cushion_stiffness * props.r / F,
+            c=props.cushion_damping * props.wave_speed / F,
+            mass=props.base_mass / (props.mu * props.A * props.r),
         )
-        # tree_at, not a new Cushion: a subclass keeps its own fields
-        return eqx.tree_at(lambda s: (s.k, s.c, s.mass), self, values)
 
     def check(self, props) -> None:
         where = "docs/refinements.md, Seat cushion"

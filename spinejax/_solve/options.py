@@ -29,6 +29,7 @@ from .._components.kinematics import kinematics as as_kinematics
 from .._components.loading import component_from_text
 from .._components.material import MATERIALS, Elastic, Material
 from .._components.material import material as as_material
+from .._components.parameters import COMPONENTS as PARAMETER_COMPONENTS
 from .._components.restraint import RESTRAINTS, LinearRestraint, Restraint
 from .._components.restraint import restraint as as_restraint
 from .._components.seat import SEATS, Rigid, Seat
@@ -264,7 +265,7 @@ class SolveOptions(eqx.Module):
     def components(self) -> dict[str, Any]:
         """The model's components that ``assemble`` composes, by its keywords (material,
         seat, restraint; the kinematics chooses the model itself)."""
-        return {"material": self.material, "seat": self.seat, "restraint": self.restraint}
+        return {name: getattr(self, name) for name in OWN_COMPONENTS}
 
     @property
     def measured_error(self) -> float | None:
@@ -371,9 +372,12 @@ _COMPONENTS: dict[str, type] = {
     "restraint": Restraint,
     "kinematics": Kinematics,
 }
+#: The options that hold a component, by name (summary files record them by their labels).
+COMPONENT_OPTIONS = tuple(_COMPONENTS)
 #: The components a user may write one of their own of (a file or the command line names
-#: it 'FILE.py:Class'); the kinematics is one of the solve's two (``KINEMATICS``).
-OWN_COMPONENTS = ("material", "seat", "restraint")
+#: it 'FILE.py:Class', a fit frees its parameters by path), which ``assemble`` composes;
+#: the kinematics is one of the solve's two (``KINEMATICS``).
+OWN_COMPONENTS = PARAMETER_COMPONENTS
 OPTION_NAMES: tuple[str, ...] = tuple(f.name for f in dataclasses.fields(SolveOptions))
 _FIELDS = {f.name: f for f in dataclasses.fields(SolveOptions)}
 #: Older names of options, still read (files written before the material component).

@@ -17,7 +17,7 @@ from .._errors import OptionError, SpecError
 from .._inputs.forcing import Pulse
 from .._inputs.properties import PAPER_1970, PROPERTY_FIELDS, Properties, check_properties
 from .._inputs.pulses import parse_pulse
-from .._solve.options import OPTION_NAMES, SolveOptions
+from .._solve.options import COMPONENT_OPTIONS, OPTION_NAMES, SolveOptions
 from .._units import G0, as_si, display_unit, si_label
 from .distributions import EPS, Dist, gaussian_copula, sample_unit
 from .pulses import pulse_end_time, scaled_pulse, unit_pulse
@@ -87,7 +87,6 @@ DTYPES = ("float64", "float32")
 MC_STEPPINGS = ("per-sample", "shared")
 #: The Monte Carlo settings beside the solve options, and the values each may take.
 CHOICES = {"peak_window": PEAK_WINDOWS, "dtype": DTYPES, "stepping": MC_STEPPINGS}
-_COMPONENT_OPTIONS = ("material", "seat", "restraint", "kinematics")
 # Solve options that summary.json lists only when a spec changes them from the default
 # (so the files of specs that do not name them stay as they were).
 _LISTED_IF_SET = (
@@ -183,7 +182,7 @@ class McSettings:
         default = SolveOptions()
         for k in _LISTED_IF_SET:
             field = {"viscoelastic": "material"}.get(k, k)  # the material by its old key
-            if field in _COMPONENT_OPTIONS:  # a component, by its name
+            if field in COMPONENT_OPTIONS:  # a component, by its name
                 got = getattr(o, field).label
                 if got != getattr(default, field).label:
                     out[k] = got
