@@ -7,10 +7,10 @@ on top. Every public name is re-exported here (the modules behind them are priva
 - the model: ``Properties``, the material components (``Elastic``, ``KelvinVoigt``,
   ``SLS``, and ``ElasticLaw`` for a law of one's own; ``Material`` their interface) and
   the seats (``Rigid``, ``Cushion``; ``Seat``), the kinematics (``Moderate``, ``Exact``;
-  ``Kinematics``), the restraint (``LinearRestraint``; ``Restraint``),
-  pulses (``constant``, ``half_sine``, ``trapezoid``, ``Tabulated``), ``SolveOptions``,
-  ``simulate``, ``simulate_batch``, ``Response``, ``CHANNELS``, ``linear_modes``, ``dri``,
-  the observables (``observe``, ``OBSERVABLES``);
+  ``Kinematics``), the restraint (``LinearRestraint``; ``Restraint``), the head-torso mass
+  (``PointMass``), pulses (``constant``, ``half_sine``, ``trapezoid``, ``Tabulated``),
+  ``SolveOptions``, ``simulate``, ``simulate_batch``, ``Response``, ``CHANNELS``,
+  ``linear_modes``, ``dri``, the observables (``observe``, ``OBSERVABLES``);
 - identification: ``load_campaign``, ``fit``, ``FitResult``, ``coverage_study``;
 - uncertainty: ``load_spec``, ``run_mc``, ``McResult``, ``evaluate_samples``, ...;
 - sensitivity: ``local_sensitivity``, ``sobol_analysis``, ``morris_analysis``, ...;
@@ -40,6 +40,7 @@ from ._components import Kinematics as Kinematics
 from ._components import LinearRestraint as LinearRestraint
 from ._components import Material as Material
 from ._components import Moderate as Moderate
+from ._components import PointMass as PointMass
 from ._components import Restraint as Restraint
 from ._components import Rigid as Rigid
 from ._components import Seat as Seat
@@ -249,6 +250,7 @@ __all__ = [
     "ParameterCoverage",
     "ParameterFit",
     "ParameterPosterior",
+    "PointMass",
     "Posterior",
     "Problem",
     "Profile",

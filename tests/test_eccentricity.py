@@ -30,6 +30,7 @@ from spinejax._model.dynamics import (
     split_state,
     vector_field,
 )
+from spinejax._model.modal import assemble
 from spinejax._solve.outputs import _observe
 
 # one xdist worker runs this file: the few compiled programs are shared by its tests
@@ -373,3 +374,28 @@ def test_linear_modes_with_the_eccentric_mass(paper):
         )
     )
     assert np.all(fJ <= f0 * (1 + 1e-12)) and np.any(fJ < f0 * (1 - 1e-3))
+
+
+def test_the_head_component_is_the_properties_rigid_body_and_its_terms_agree(paper):
+    """``sj.PointMass`` (``Modal.head``) is prepared from the properties (lam_bar L / r,
+    e / r, J / (mu A r^3)), and its terms are one body's: the mass coupling is the Hessian
+    of its kinetic energy in (v_top, theta_t), and its moment is minus the rate of that
+    energy's theta_t-momentum, lam e a_top - (lam e^2 + J) theta_tt (Lagrange), for any
+    accelerations. Exact identities of a quadratic form, checked to round-off (1e-12)."""
+    props = paper.replace(head_offset="2 cm", head_inertia="0.02 kg*m**2")
+    head = sj.PointMass().prepare(props)
+    mu_A_r = props.force_unit * props.time_unit**2 / props.r  # mass unit: force time^2 / r
+    np.testing.assert_allclose(float(head.ratio), float(props.lam_bar * props.L / props.r))
+    np.testing.assert_allclose(float(head.offset), float(props.head_offset / props.r))
+    np.testing.assert_allclose(
+        float(head.inertia), float(props.head_inertia / (mu_A_r * props.r**2)), rtol=1e-12
+    )
+    assert float(head.offset) > 0 and float(head.inertia) > 0  # the check is not 0 == 0
+    H = jax.hessian(lambda q: head.kinetic_energy(q[0], q[1]))(jnp.array([0.3, -0.7]))
+    le, c = head.coupling()
+    np.testing.assert_allclose(np.asarray(H), [[0.0, -float(le)], [-float(le), float(c)]])
+    top, thdd = 1.7, -0.4
+    momentum_rate = jax.grad(head.kinetic_energy, argnums=1)(top, thdd)  # d/dt dT/dtheta_t
+    np.testing.assert_allclose(float(head.moment(top, thdd)), -float(momentum_rate), rtol=1e-12)
+    m = assemble(props, sj.ModelConfig(n_axial=4, n_bending=3))  # the assembly's head
+    assert jax.tree.all(jax.tree.map(lambda a, b: bool(a == b), m.head, head))

@@ -39,7 +39,7 @@ _SECTIONS = [
     ("spinejax._inputs", "Inputs: the column's properties and the pulses"),
     (
         "spinejax._components",
-        "Model components: the material, the seat, the restraint, the kinematics",
+        "Model components: the material, the seat, the restraint, the kinematics, the head",
     ),
     ("spinejax._model", "The modal model"),
     ("spinejax._solve", "The solve: options, single and batch solves"),

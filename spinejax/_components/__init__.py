@@ -1,10 +1,12 @@
 """The model's components: one file per kind, each an ``eqx.Module`` with one interface.
 
 The column's material (``material``), the seat (``seat``), the lateral restraint
-(``restraint``) and the kinematics (``kinematics``), each a field of ``SolveOptions``. The
-head-torso mass (lam_bar, ``head_offset``, ``head_inertia``) stays in the ``Properties``;
-docs/components.md says why, and what a component must provide."""
+(``restraint``) and the kinematics (``kinematics``), each a field of ``SolveOptions``, and
+the head-torso mass (``head``: ``PointMass``, the one head, of the properties lam_bar,
+``head_offset``, ``head_inertia``; the module says why there is one).
+docs/components.md says what a component must provide."""
 
+from .head import PointMass as PointMass
 from .kinematics import KINEMATICS as KINEMATICS
 from .kinematics import Exact as Exact
 from .kinematics import Kinematics as Kinematics

@@ -12,6 +12,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
 
+from .._components.head import PointMass
 from .._components.material import Material
 from .._components.restraint import Restraint
 from .._components.seat import Seat
@@ -21,7 +22,6 @@ class Modal(eqx.Module):
     """The assembled non-dimensional modal system for one set of properties (all traced)."""
 
     L: Float[Array, ""]
-    lam: Float[Array, ""]
     beta: Float[Array, " na"]
     m: Float[Array, " na"]  # axial modal masses
     k: Float[Array, " na"]  # axial modal stiffnesses = omega^2 m
@@ -40,8 +40,7 @@ class Modal(eqx.Module):
     zeta_a: Float[Array, ""]
     zeta_b: Float[Array, ""]
     material: Material  # the column's law, prepared (non-dimensional parameters)
-    ecc: Float[Array, ""]  # head-torso mass centre's lateral offset e / r
-    J_head: Float[Array, ""]  # its moment of inertia J / (mu A r^3)
+    head: PointMass  # the head-torso mass, prepared (its ratio lam, offset e, inertia J)
     dpsiL: Float[Array, " nb"] | None  # pinned: psi_j'(L), the top's slope per mode
     top_g: Float[Array, " nb"] | None  # pinned: B^-1 dpsiL (B the bending mass matrix)
     top_sa: Float[Array, ""]  # sum phiL^2 / m (the top's axial modal flexibility)
@@ -56,6 +55,11 @@ class Modal(eqx.Module):
     seat_Wa: Float[Array, " na"] | None = None
     seat_Ya: Float[Array, " nb"] | None = None
     seat_dPda: Float[Array, ""] | None = None
+
+    @property
+    def lam(self):
+        """The head-torso mass lam_bar L / r (unit mu A r): the axial modes' end mass."""
+        return self.head.ratio
 
     @property
     def omega_a(self):
@@ -111,8 +115,7 @@ def _solve_masses(modal: Modal, a, Fa, Fb):
     Ydd = _bending_solve(modal, Fb)
     if modal.dpsiL is None or modal.top_g is None:
         return Wdd, Ydd
-    le = modal.lam * modal.ecc
-    c = le * modal.ecc + modal.J_head
+    le, c = modal.head.coupling()
     sa, sb = modal.top_sa, modal.top_sb
     u0 = modal.phiL @ Wdd
     theta0 = modal.dpsiL @ Ydd + le * a * sb
@@ -269,7 +272,7 @@ def base_force(modal: Modal, a, Wdd, Ydd):
     out = a * (modal.L + modal.lam) + modal.b @ Wdd
     if modal.dpsiL is None:
         return out
-    return out - modal.lam * modal.ecc * top_rotation(modal, Ydd)
+    return out - modal.head.coupling()[0] * top_rotation(modal, Ydd)
 
 
 def head_acceleration(modal: Modal, a, Wdd, Ydd):
@@ -278,7 +281,7 @@ def head_acceleration(modal: Modal, a, Wdd, Ydd):
     out = a + modal.phiL @ Wdd
     if modal.dpsiL is None:
         return out
-    return out - modal.ecc * top_rotation(modal, Ydd)
+    return modal.head.acceleration(out, top_rotation(modal, Ydd))
 
 
 def head_moment(modal: Modal, a, Wdd, Ydd):
@@ -287,8 +290,7 @@ def head_moment(modal: Modal, a, Wdd, Ydd):
     pinned ends, the weak form's natural boundary condition). 0 for clamped ends."""
     if modal.dpsiL is None:
         return jnp.zeros((), modal.L.dtype)
-    thdd = top_rotation(modal, Ydd)
-    return modal.lam * modal.ecc * head_acceleration(modal, a, Wdd, Ydd) - modal.J_head * thdd
+    return modal.head.moment(a + modal.phiL @ Wdd, top_rotation(modal, Ydd))
 
 
 def axial_force_integral(modal: Modal, a, Wdd, Ydd, xi):
@@ -333,10 +335,7 @@ def energy_terms(modal: Modal, state):
     )
     if modal.dpsiL is not None:  # the eccentric mass: 1/2 lam (v - e theta')^2 + 1/2 J theta'^2
         thd = top_rotation(modal, Yd)
-        kinetic = kinetic + thd * (
-            -modal.lam * modal.ecc * (vb + modal.phiL @ Wd)
-            + 0.5 * (modal.lam * modal.ecc**2 + modal.J_head) * thd
-        )
+        kinetic = kinetic + modal.head.kinetic_energy(vb + modal.phiL @ Wd, thd)
     dy = (modal.dpsi_xi @ Y) / modal.L
     f = 0.5 * (dy**2 - modal.dy0**2)
     _, internal = split_internal(modal, state)

@@ -62,8 +62,7 @@ def _linear_modes(props, config):
         s = jnp.sqrt(mass)
         n = na + config.n_bending
         # the eccentric head-torso mass's rank-2 coupling R (exact zeros at e = J = 0)
-        le = modal.lam * modal.ecc
-        c = le * modal.ecc + modal.J_head
+        le, c = modal.head.coupling()
         off = -le * jnp.outer(modal.phiL, modal.dpsiL)
         R = jnp.block(
             [[jnp.zeros((na, na), J.dtype), off], [off.T, c * jnp.outer(modal.dpsiL, modal.dpsiL)]]

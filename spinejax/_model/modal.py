@@ -80,6 +80,7 @@ from .._basis import (
     default_quadrature,
     gauss_legendre,
 )
+from .._components.head import PointMass
 from .._components.material import Elastic, Material
 from .._components.material import material as as_material
 from .._components.restraint import LinearRestraint, Restraint
@@ -144,7 +145,8 @@ def assemble(
     """
     dtype = jnp.result_type(props.E)
     L = props.L_nd
-    lam = props.lam_nd
+    head = PointMass().prepare(props)
+    lam = head.ratio
     xq, wq = gauss_legendre(config.quad)
     psi, dpsi_xi, _, kappa, shape0 = bending_basis(config.supports, config.n_bending, tuple(xq))
     c = jnp.asarray(shape0 if shape is None else shape, dtype)
@@ -183,7 +185,6 @@ def assemble(
         top_sb = dpsiL @ top_g
     modal = Modal(
         L=L,
-        lam=lam,
         beta=beta,
         m=m,
         k=k,
@@ -202,8 +203,7 @@ def assemble(
         zeta_a=props.zeta_axial.astype(dtype),
         zeta_b=props.zeta_bending.astype(dtype),
         material=(Elastic() if material is None else as_material(material)).prepare(props),
-        ecc=props.head_offset_nd.astype(dtype),
-        J_head=props.head_inertia_nd.astype(dtype),
+        head=head,
         dpsiL=dpsiL,
         top_g=top_g,
         top_sa=jnp.sum(sb**2 / m),
