@@ -17,6 +17,8 @@
 
 # %%
 import os
+import tempfile
+from pathlib import Path
 
 import numpy as np
 
@@ -26,6 +28,11 @@ SMOKE = os.environ.get("SPINEJAX_SMOKE") == "1"
 # one options object for every solve: 40 ms, 401 saved times, pinned ends by default
 options = sj.SolveOptions(n_axial=8, n_bending=6) if SMOKE else sj.SolveOptions()
 props = sj.Properties.paper_1970()
+if SMOKE:  # said in the output, so that a page of smoke-mode numbers reads as one
+    print(
+        "smoke mode (SPINEJAX_SMOKE=1): 8 axial / 6 bending modes; the numbers below differ "
+        "by a few per cent from the converged ones (32/32) of docs/paper_comparison.md"
+    )
 print(f"c = sqrt(E/mu) = {float(props.wave_speed) / 0.3048:.1f} ft/s (paper: 120 ft/s)")
 print(
     f"lumped spring-mass frequency = {float(props.lumped_axial_frequency()):.2f} Hz"
@@ -89,7 +96,10 @@ for a, t in zip(ax, titles):
     a.set_title(t)
     a.set_xlabel("t [ms]")
     a.legend(fontsize=7)
-fig.savefig(os.environ.get("SPINEJAX_NB_OUT", "/tmp") + "/01_paper.png", dpi=90)
+# a copy on disk: in SPINEJAX_NB_OUT (made if missing), else the system's temporary folder
+out = Path(os.environ.get("SPINEJAX_NB_OUT") or tempfile.gettempdir())
+out.mkdir(parents=True, exist_ok=True)
+fig.savefig(out / "01_paper.png", dpi=90)
 
 # %% [markdown]
 # ## Validity

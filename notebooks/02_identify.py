@@ -27,6 +27,11 @@ SMOKE = os.environ.get("SPINEJAX_SMOKE") == "1"
 # (the notebook's folder, here or in the docs), the first folder that holds fit/ and uq/
 HERE = Path(__file__).resolve().parent if "__file__" in globals() else Path.cwd()
 ROOT = next(p for p in (HERE, *HERE.parents) if (p / "fit").is_dir() and (p / "uq").is_dir())
+if SMOKE:  # said in the output, so that a page of smoke-mode results reads as one
+    print(
+        "smoke mode (SPINEJAX_SMOKE=1): one camp, and the drop test on a coarse model with "
+        "one start and Wald intervals only; a quick run of the same code, not its results"
+    )
 
 # %% [markdown]
 # ## The two literature camps, and both together

@@ -29,6 +29,11 @@ SMOKE = os.environ.get("SPINEJAX_SMOKE") == "1"
 PSI = 6894.757293168361  # Pa, for printing only
 # the model's resolution: coarse and loose in smoke mode
 MODES = dict(n_axial=4, n_bending=2, rtol=1e-6) if SMOKE else dict(n_axial=16, n_bending=8)
+if SMOKE:  # said in the output, so that a page of smoke-mode results reads as one
+    print(
+        "smoke mode (SPINEJAX_SMOKE=1): 4 axial / 2 bending modes, no profiles, 10 NUTS "
+        "draws; a quick run of the same code, not its results"
+    )
 
 # %% [markdown]
 # ## The measurements (here: made up, with known truth)

@@ -126,7 +126,10 @@ def add_option_arguments(
                 type=_converter(f),
                 default=None if name in later else default,
                 metavar="N" if kind == "int" else "R",
-                help=f"{meta['help']} (default: "
+                # an option unset by default says so in its own help (accuracy)
+                help=meta["help"]
+                if default is None and name not in later
+                else f"{meta['help']} (default: "
                 + (later[name] if name in later else "%(default)s")
                 + ")",
             )

@@ -221,7 +221,8 @@ class SolveOptions(eqx.Module):
     accuracy: float | None = _opt(
         None,
         "target error of the headline peaks as a fraction of the peak: picks the mode "
-        "counts, tolerances and tail modes from a measured table (unset: as given)",
+        "counts, tolerances and tail modes from a measured table (unset: the mode counts "
+        "and tolerance as given)",
         kind="accuracy",
     )
 
