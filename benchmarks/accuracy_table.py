@@ -45,7 +45,7 @@ import numpy as np
 import spinejax as sj
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench import machine, script_parser, write_results  # noqa: E402
+from bench import commit, machine, script_parser, write_results  # noqa: E402
 
 #: The levels the table serves (fractions of peak); a request between two picks the finer.
 LEVELS = (1e-2, 3e-3, 1e-3, 3e-4, 1e-4)
@@ -225,6 +225,7 @@ def main(argv=None):
 
     meta = dict(
         machine=machine(),
+        commit=commit(),
         reference=REFERENCE,
         headline_channels=list(HEADLINE),
         margin=MARGIN,

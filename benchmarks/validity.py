@@ -35,6 +35,8 @@ import spinejax as sj
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 sys.path.insert(0, str(ROOT / "tests"))
+sys.path.insert(0, str(HERE))
+from bench import machine  # noqa: E402
 from reference_elastica import elastica_solve  # noqa: E402  # pyright: ignore[reportMissingImports]
 
 CHANNELS = (
@@ -408,6 +410,7 @@ def main(argv=None):
         "seconds": time.perf_counter() - t_start,
         "spinejax_version": sj.__version__,
         "git": _git_state(),
+        "machine": machine(),
     }
     Path(a.out).parent.mkdir(parents=True, exist_ok=True)
     Path(a.out).write_text(json.dumps(result, indent=1, allow_nan=False))

@@ -464,7 +464,105 @@ def paper_dri() -> str:
     return _table("| | 10 G | 20 G |", rows, doc)
 
 
+def _pct(x) -> str:
+    return "–" if x is None else f"{100 * x:.2g} %"
+
+
+def validity() -> str:
+    doc = json.loads((RESULTS / "validity.json").read_text())
+    head = [
+        "| paper's case | output | at 0.5 rad | worst past 0.5 rad | at 40 ms |",
+        "| --- | --- | --- | --- | --- |",
+    ]
+    c20, c10 = doc["cases"]["paper_20G"], doc["cases"]["paper_10G"]
+    keys = ("error_at_slope_0.5", "max_error_slope_gt_0.5", "error_at_40ms")
+    rows = []
+    label = (
+        f"20 G (0.5 rad at {c20['t_ms_slope_0.5']:.1f} ms; {c20['slope_at_40ms']:.2f} rad at "
+        f"40 ms, largest strain {100 * c20['max_strain_window']:.1f} %)"
+    )
+    names = (
+        ("midspan_deflection", "mid-span deflection"),
+        ("base_force", "base force"),
+        ("midspan_stress_total", "mid-span fibre stress"),
+        ("max_stress", "column's maximum fibre stress"),
+    )
+    for i, (ch, name) in enumerate(names):
+        e = c20["channels"][ch]
+        cells = " | ".join(_pct(e[k]) for k in keys)
+        rows.append(f"| {label if i == 0 else ''} | {name} | {cells} |")
+    x = c20["channels"]["max_stress_x"]
+    at = c20["max_stress_x_at_40ms_in"]
+    loc = [f"{_pct(x[k])[:-2]} % of L" if x[k] is not None else "–" for k in keys]
+    loc[-1] += f" ({at['model']:.1f} vs {at['elastica']:.1f} in)"
+    rows.append("| | its location | " + " | ".join(loc) + " |")
+    chans = [n[0] for n in names]
+    cells = " | ".join(
+        " / ".join(_pct(c10["channels"][ch][k])[:-2] for ch in chans) + " %" for k in keys
+    )
+    rows.append(
+        f"| 10 G (0.5 rad at {c10['t_ms_slope_0.5']:.1f} ms) | deflection / base force / "
+        f"mid-span stress / max stress | {cells} |"
+    )
+    git = doc.get("git") or {}
+    commit = (git.get("head") or "")[:7] + ("+changes" if git.get("spinejax_dirty") else "")
+    machine = doc.get("machine")
+    line = (
+        "*From `benchmarks/results/validity.json`: "
+        + (machine if machine else "a run that recorded no machine")
+        + (f", commit {commit}" if commit else "")
+        + ".*"
+    )
+    return "\n".join([*head, *rows, "", line])
+
+
+def accuracy() -> str:
+    doc = json.loads((ROOT / "spinejax" / "accuracy_table.json").read_text())
+    meta = doc["meta"]
+    rows = [
+        "| `accuracy` | modes (axial/bending) | rtol | `n_tail` | error, training cases "
+        "| single solve |",
+        "| --- | --- | --- | --- | --- | --- |",
+    ]
+    groups: dict[tuple, list[float]] = {}
+    picks: dict[tuple, dict] = {}
+    for r in doc["table"]:
+        key = (r["n_axial"], r["n_bending"], r["rtol"], r["n_tail"])
+        groups.setdefault(key, []).append(r["accuracy"])
+        picks[key] = r
+    from spinejax import MC_ACCURACY
+
+    def e(v: float) -> str:
+        return f"{v:.0e}".replace("e-0", "e-")
+
+    for key, levels in groups.items():
+        r = picks[key]
+        names = ", ".join(
+            e(v) + (" (`sj.MC_ACCURACY`)" if v == MC_ACCURACY else "")
+            for v in sorted(levels, reverse=True)
+        )
+        rows.append(
+            f"| {names} | {r['n_axial']}/{r['n_bending']} | {e(r['rtol'])} | {r['n_tail']} "
+            f"| {r['measured_error']:.1e} | {r['solve_ms']:.1f} ms ({r['vs_converged']:.2f}×) |"
+        )
+    rows.append(
+        f"| unset: the converged defaults | 32/32 | 1e-8 | 512 "
+        f"| {meta['converged_default_error']:.1e} | {meta['converged_default_ms']:.1f} ms (1×) |"
+    )
+    line = (
+        f"*From `spinejax/accuracy_table.json` (`benchmarks/accuracy_table.py`, "
+        f"{meta['cases']} training cases against {meta['reference']['n_axial']}/"
+        f"{meta['reference']['n_bending']} modes at rtol {meta['reference']['rtol']:g}): "
+        f"{meta['machine']}"
+        + (f", commit {meta['commit']}" if meta.get("commit") else ", commit not recorded")
+        + ".*"
+    )
+    return "\n".join([*rows, "", line])
+
+
 TABLES: dict[str, Callable[[], str]] = {
+    "accuracy": accuracy,
+    "validity": validity,
     "paper_stress": paper_stress,
     "paper_points": paper_points,
     "paper_bending_share": paper_bending_share,
