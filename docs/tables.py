@@ -560,7 +560,72 @@ def accuracy() -> str:
     return "\n".join([*rows, "", line])
 
 
+def exact_cost() -> str:
+    doc = json.loads((RESULTS / "exact.json").read_text())
+    rows = [
+        "| solve | steps | warm solve | vs the modal solve |",
+        "| --- | --- | --- | --- |",
+    ]
+    for r in doc["rows"]:
+        case = r["case"].replace("exact, 128 segments", "exact, 128 segments (default)")
+        warm = r["warm_s"]
+        shown = f"{warm:.2f} s" if warm < 1 else f"{warm:.1f} s"
+        rows.append(f"| {case} | {r['steps']:,} | {shown} | {r['ratio_to_modal']:.1f}× |")
+    return "\n".join(rows) + "\n\n" + _run_line(doc, "benchmarks/results/exact.json")
+
+
+#: What each shipped campaign fits to (its inputs, not its results).
+_CAMPAIGN_DATA = {
+    "literature_soft": ("soft camp", "100 ft/s, 10 Hz"),
+    "literature_stiff": ("stiff camp", "191 ft/s, 44 Hz"),
+    "literature_both": ("both camps", "all four"),
+    "non_identifiable": ("non-identifiable", "100 ft/s, 10 Hz; E, λ̄, M free"),
+    "synthetic_drop": ("synthetic drop (FD data, 2 % noise)", "3 channels × 61 samples"),
+}
+_SYMBOLS = {"lam_bar": "λ̄", "Y0": "Ȳ0"}
+
+
+def _g(v: float) -> str:
+    return f"{v:,.0f}" if abs(v) >= 1000 else f"{v:.4g}"
+
+
+def identification() -> str:
+    doc = json.loads((RESULTS / "identification.json").read_text())
+    truth = doc["synthetic_drop_truth"]
+    rows = [
+        "| campaign | data | estimate (95 % interval), verdict | χ² / dof, p |",
+        "| --- | --- | --- | --- |",
+    ]
+    for name, res in doc["results"].items():
+        label, data = _CAMPAIGN_DATA[name]
+        cells = []
+        for par, e in res["parameters"].items():
+            shown = e["in_campaign_unit"]
+            unit = "" if shown["unit"] in ("", "1") else f" {shown['unit']}"
+            interval = shown.get("profile_95") or shown.get("wald_95")
+            if e["verdict"] in ("identifiable", "practically non-identifiable") and interval:
+                lo, hi = ("…" if v is None else _g(v) for v in interval)
+                value = f"**{_g(shown['estimate'])}{unit}** ({lo}–{hi})"
+            else:  # at a bound, non-identifiable, undetermined: no number to trust
+                value = "no estimate"
+            if e["conditional_on_rejected_model"]:
+                value += "*"
+            if name == "synthetic_drop" and par in truth:
+                t = truth[par] / (e["estimate"] / shown["estimate"])  # SI -> campaign unit
+                value += f", truth {_g(t)}{unit}"
+            cells.append(f"{_SYMBOLS.get(par, par)} {value}: {e['verdict']}")
+        fit = f"{res['chi2']:.3g} / {res['dof']}"
+        if res["p_value"] is not None:
+            fit += f", p = {res['p_value']:.2g}"
+        if res["model_rejected"]:
+            fit += ": **model rejected** (* conditional on it)"
+        rows.append(f"| {label} | {data} | " + "; ".join(cells) + f" | {fit} |")
+    return "\n".join(rows) + "\n\n" + _run_line(doc, "benchmarks/results/identification.json")
+
+
 TABLES: dict[str, Callable[[], str]] = {
+    "identification": identification,
+    "exact_cost": exact_cost,
     "accuracy": accuracy,
     "validity": validity,
     "paper_stress": paper_stress,
