@@ -563,14 +563,17 @@ def accuracy() -> str:
 def exact_cost() -> str:
     doc = json.loads((RESULTS / "exact.json").read_text())
     rows = [
-        "| solve | steps | warm solve | vs the modal solve |",
-        "| --- | --- | --- | --- |",
+        "| solve | steps | warm solve | vs the modal solve | first call (trace, compile) |",
+        "| --- | --- | --- | --- | --- |",
     ]
     for r in doc["rows"]:
         case = r["case"].replace("exact, 128 segments", "exact, 128 segments (default)")
         warm = r["warm_s"]
         shown = f"{warm:.2f} s" if warm < 1 else f"{warm:.1f} s"
-        rows.append(f"| {case} | {r['steps']:,} | {shown} | {r['ratio_to_modal']:.1f}× |")
+        rows.append(
+            f"| {case} | {r['steps']:,} | {shown} | {r['ratio_to_modal']:.1f}× "
+            f"| {r['first_call_s']:.1f} s |"
+        )
     return "\n".join(rows) + "\n\n" + _run_line(doc, "benchmarks/results/exact.json")
 
 
