@@ -27,6 +27,7 @@ import jax.numpy as jnp
 import numpy as np
 
 import spinejax as sj
+from spinejax._misc import jsonable
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
@@ -81,7 +82,8 @@ def write_results(out, name: str, res: dict) -> None:
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     res = {**res, "commit": res.get("commit", commit())}
-    (out / name).write_text(json.dumps(res, indent=2, default=float) + "\n")
+    # arrays as lists, non-finite floats as null: as spinejax writes its own JSON
+    (out / name).write_text(json.dumps(jsonable(res), indent=2) + "\n")
     print("wrote", out / name)
 
 
