@@ -10,6 +10,8 @@ strict: true
 exclude_docs: |
   hooks/
   refinements_figure.py
+  tables.py
+  table_*.py
 theme:
   name: material
   features:
