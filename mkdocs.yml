@@ -55,7 +55,6 @@ nav:
   - Home: index.md
   - Getting started:
       - Using spinejax: guide.md
-      - Fitting campaigns: fit.md
       - Data sets: data.md
   - Tutorials:
       - The paper, reproduced: tutorials/01_paper.py
@@ -65,12 +64,13 @@ nav:
   - The model:
       - Equations and verification: model.md
       - The paper, point by point: paper_comparison.md
-      - Refinements: refinements.md
   - How-to:
       - A measured pulse: howto_pulse.md
+      - Your own campaign, and experiment design: fit.md
+      - Identification, the results: identification.md
+      - An uncertainty spec, Monte Carlo and sensitivity: uncertainty.md
+      - The exact kinematics and the refinements: refinements.md
       - A law, seat or restraint of your own: components.md
-      - Identification: identification.md
-      - Uncertainty and sensitivity: uncertainty.md
   - Reference:
       - Python API: api.md
       - Command line: cli.md
