@@ -295,3 +295,18 @@ def test_pulse_reprs_show_values():
     # was: HalfSine(amplitude=weak_f64[], duration=weak_f64[])
     assert repr(sj.half_sine(20, "30 ms")) == "HalfSine(half-sine:30, 20 G)"
     assert repr(sj.constant(12.5)) == "Constant(constant, 12.5 G)"
+
+
+def test_the_stress_maps_cells_are_centred_on_the_saved_times_and_stations():
+    # the map is drawn as one image (pcolorfast) on these edges: each cell centred on its
+    # saved time or station as pcolormesh's shading="auto" centres it, half a cell beyond
+    # the ends; between unevenly spaced neighbours the edge is their midpoint
+    from spinejax._report.plots import _cell_edges
+
+    t = np.linspace(0.0, 40.0, 401)
+    e = _cell_edges(t)
+    assert e.shape == (402,)
+    np.testing.assert_allclose(0.5 * (e[1:] + e[:-1]), t, atol=1e-12)
+    np.testing.assert_allclose(e[[0, -1]], [-0.05, 40.05], atol=1e-12)
+    np.testing.assert_allclose(_cell_edges(np.array([0.0, 1.0, 3.0])), [-0.5, 0.5, 2.0, 4.0])
+    np.testing.assert_allclose(_cell_edges(np.array([2.0])), [1.5, 2.5])

@@ -106,6 +106,16 @@ def _shade_map(a, resp: Response) -> None:
         a.axvspan(first, t_ms[-1], facecolor="none", edgecolor="0.3", hatch="//", lw=0, zorder=3)
 
 
+def _cell_edges(c: np.ndarray) -> np.ndarray:
+    """The edges of cells centred on the increasing coordinates ``c`` (n,): (n + 1,), the
+    midpoints between neighbours and the ends mirrored."""
+    c = np.asarray(c, float)
+    if c.size == 1:
+        return np.array([c[0] - 0.5, c[0] + 0.5])
+    mid = 0.5 * (c[1:] + c[:-1])
+    return np.concatenate([[2 * c[0] - mid[0]], mid, [2 * c[-1] - mid[-1]]])
+
+
 def _plot_stress_map(fig, a, resp: Response, units: str) -> None:
     """The span x time map of the largest compressive fibre stress (either fibre) with the
     critical section (where the column's maximum is, at each time) on it."""
@@ -125,7 +135,10 @@ def _plot_stress_map(fig, a, resp: Response, units: str) -> None:
     t_ms = np.asarray(resp.t) * 1e3
     x = np.asarray(resp.fields_x) * xscale
     z = np.asarray(resp.stress_field).T * scale
-    mesh = a.pcolormesh(t_ms, x, z, shading="auto", cmap="magma")
+    # pcolorfast draws the rectilinear grid as one image (pcolormesh draws every one of the
+    # ~26,000 cells as a path: 0.4-0.6 s of a 1.3-2.1 s figure, measured); the cells are
+    # centred on the saved times and stations as pcolormesh's shading="auto" centres them
+    mesh = a.pcolorfast(_cell_edges(t_ms), _cell_edges(x), z, cmap="magma")
     fig.colorbar(mesh, ax=a, label=f"compressive fibre stress, compression > 0 [{label}]")
     xs = np.asarray(resp.max_stress_x) * xscale
     # Where the column is still nearly unstressed (the first instants of a pulse that starts
