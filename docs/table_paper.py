@@ -32,6 +32,11 @@ def _at(entry: dict, unit: str = "psi") -> str:
     return f"{entry['value']:.0f} {unit} at {where}, {entry['t_ms']:.1f} ms"
 
 
+def _row(label: str, cell) -> str:
+    """A row of a two-level table: its label, then ``cell(level)`` at 10 G and at 20 G."""
+    return f"| {label} | {cell('10G')} | {cell('20G')} |"
+
+
 def _never(t) -> str:
     return "never" if t is None else f"{t:.1f} ms"
 
@@ -41,42 +46,39 @@ def paper_stress() -> str:
     c = {g: lv[g]["column_stress"] for g in ("10G", "20G")}
     s = {g: lv[g]["stress"] for g in ("10G", "20G")}
 
-    def row(label, cell):
-        return f"| {label} | {cell('10G')} | {cell('20G')} |"
-
     rows = [
-        row(
+        _row(
             "over 0–40 ms",
             lambda g: (
                 f"**{_at(c[g]['max_stress_max'])}**"
                 + (", outside the theory" if c[g]["max_stress_max"]["outside_theory"] else "")
             ),
         ),
-        row(
+        _row(
             "within the theory (before the first validity flag)",
             lambda g: f"**{_at(c[g]['max_stress_max']['in_theory'])}**",
         ),
-        row(
+        _row(
             "anterior (concave) fibre, over 0–40 ms", lambda g: _at(c[g]["max_stress_anterior_max"])
         ),
-        row(
+        _row(
             "posterior (convex) fibre, within the theory",
             lambda g: _at(c[g]["max_stress_posterior_max"]["in_theory"]),
         ),
-        row(
+        _row(
             "mid-span, either fibre (peak)",
             lambda g: (
                 f"{s[g]['peak_total_curved']:.0f} psi at {s[g]['t_peak_total_curved_ms']:.1f} ms"
             ),
         ),
-        row(
+        _row(
             "mid-span, anterior fibre (the paper's Fig. 4, peak)",
             lambda g: (
                 f"{s[g]['peak_anterior_curved']:.0f} psi at "
                 f"{s[g]['t_peak_anterior_curved_ms']:.1f} ms"
             ),
         ),
-        row(
+        _row(
             "straight column (Y0 = 0), over the column", lambda g: _at(c[g]["straight_max_stress"])
         ),
     ]
@@ -146,31 +148,28 @@ def paper_bending_share() -> str:
     at = {g: lv[g]["bending_share_at_ms"] for g in G}
     pk = {g: lv[g]["bending_share"]["at_peak_total_stress"] for g in G}
 
-    def row(label, cell):
-        return f"| {label} | {cell('10G')} | {cell('20G')} |"
-
     rows = [
-        row(
+        _row(
             "at 40 ms: axial part / bending part / total",
             lambda g: (
                 f"{end[g]['axial']:.1f} / {end[g]['bending']:.1f} / {end[g]['total']:.1f} psi"
             ),
         ),
-        row("**share at 40 ms**", lambda g: f"**{100 * end[g]['share']:.0f} %**"),
-        row(
+        _row("**share at 40 ms**", lambda g: f"**{100 * end[g]['share']:.0f} %**"),
+        _row(
             "share at 10, 20, 25, 30, 35 ms",
             lambda g: (
                 ", ".join(f"{100 * at[g][t]:.0f}" for t in ("10", "20", "25", "30", "35")) + " %"
             ),
         ),
-        row("at or above 30 % from", lambda g: _never(at[g]["at_or_above_30pct_from_ms"])),
-        row(
+        _row("at or above 30 % from", lambda g: _never(at[g]["at_or_above_30pct_from_ms"])),
+        _row(
             "at the peak total stress",
             lambda g: (
                 f"{100 * pk[g]['share']:.0f} % ({pk[g]['total']:.0f} psi at {pk[g]['t_ms']:.1f} ms)"
             ),
         ),
-        row(
+        _row(
             "1 bending mode: share at 40 ms, at or above 30 % from",
             lambda g: (
                 f"{100 * one[g]['bending_share']['at_end']['share']:.0f} %, "
@@ -186,24 +185,21 @@ def paper_base_force() -> str:
     bf = {g: lv[g]["base_force_max"] for g in ("10G", "20G")}
     drf = {g: lv[g]["dynamic_response_factor"] for g in ("10G", "20G")}
 
-    def row(label, cell):
-        return f"| {label} | {cell('10G')} | {cell('20G')} |"
-
     rows = [
-        row(
+        _row(
             "peak base force, curved",
             lambda g: f"{bf[g]['curved']:.0f} lbf at {bf[g]['t_curved_ms']:.1f} ms",
         ),
-        row(
+        _row(
             "peak base force, straight",
             lambda g: f"{bf[g]['straight']:.0f} lbf at {bf[g]['t_straight_ms']:.1f} ms",
         ),
-        row("curved / straight", lambda g: f"**{100 * bf[g]['ratio_curved_to_straight']:.0f} %**"),
-        row(
+        _row("curved / straight", lambda g: f"**{100 * bf[g]['ratio_curved_to_straight']:.0f} %**"),
+        _row(
             "dynamic response factor (peak / ((M + μAL̄) a)), curved vs straight",
             lambda g: f"{drf[g]['curved']:.2f} vs {drf[g]['straight']:.2f}",
         ),
-        row(
+        _row(
             "1 bending mode: curved / straight",
             lambda g: f"{100 * one[g]['base_force_max']['ratio_curved_to_straight']:.0f} %",
         ),
@@ -222,23 +218,20 @@ def paper_head_force() -> str:
     doc, lv, one = _paper()
     h = {g: lv[g]["head_force"] for g in ("10G", "20G")}
 
-    def row(label, cell):
-        return f"| {label} | {cell('10G')} | {cell('20G')} |"
-
     rows = [
-        row(
+        _row(
             "peak head force, curved (straight)",
             lambda g: (
                 f"{h[g]['max_curved']:.0f} lbf at {h[g]['t_max_curved_ms']:.1f} ms "
                 f"({h[g]['max_straight']:.0f} lbf at {h[g]['t_max_straight_ms']:.1f} ms)"
             ),
         ),
-        row("head force at 40 ms, curved", lambda g: f"**{h[g]['end_curved']:.0f} lbf**"),
-        row(
+        _row("head force at 40 ms, curved", lambda g: f"**{h[g]['end_curved']:.0f} lbf**"),
+        _row(
             "tensile from (after its peak)",
             lambda g: f"**{_never(h[g]['first_tension_after_peak_ms'])}**",
         ),
-        row("1 bending mode: at 40 ms", lambda g: _force_at_end(one[g]["head_force"])),
+        _row("1 bending mode: at 40 ms", lambda g: _force_at_end(one[g]["head_force"])),
     ]
     return _table("| | 10 G | 20 G |", rows, doc)
 
@@ -260,31 +253,28 @@ def paper_deflection() -> str:
 def paper_validity() -> str:
     doc, lv, one = _paper()
 
-    def row(label, cell):
-        return f"| {label} | {cell('10G')} | {cell('20G')} |"
-
     v = {g: lv[g]["validity"] for g in ("10G", "20G")}
     vs = {g: lv[g]["validity_straight"] for g in ("10G", "20G")}
     st = {g: lv[g]["max_strain_max"] for g in ("10G", "20G")}
     rows = [
-        row("slope > 0.5 rad from", lambda g: f"**{_never(v[g]['first_slope_exceeded_t_ms'])}**"),
-        row("max slope at 40 ms", lambda g: f"{lv[g]['max_slope_end_rad']:.2f} rad"),
-        row(
+        _row("slope > 0.5 rad from", lambda g: f"**{_never(v[g]['first_slope_exceeded_t_ms'])}**"),
+        _row("max slope at 40 ms", lambda g: f"{lv[g]['max_slope_end_rad']:.2f} rad"),
+        _row(
             "strain > 10 % from, curved (straight column)",
             lambda g: (
                 f"{_never(v[g]['first_strain_exceeded_t_ms'])} "
                 f"({_never(vs[g]['first_strain_exceeded_t_ms'])})"
             ),
         ),
-        row(
+        _row(
             "largest axial strain, curved (straight)",
             lambda g: f"{100 * st[g]['curved']:.1f} % ({100 * st[g]['straight']:.1f} %)",
         ),
-        row(
+        _row(
             "1 bending mode: slope > 0.5 rad from",
             lambda g: _never(one[g]["validity"]["first_slope_exceeded_t_ms"]),
         ),
-        row(
+        _row(
             "1 bending mode: strain > 10 % from (largest strain)",
             lambda g: (
                 f"{_never(one[g]['validity']['first_strain_exceeded_t_ms'])} "
