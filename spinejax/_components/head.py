@@ -1,6 +1,6 @@
 """The head-torso mass on the column's top, as one component.
 
-The built-in ``PointMass`` is the paper's rigid body: its mass ratio lam_bar = M / (rho A L)
+The built-in ``PointMass`` is the paper's rigid body: its mass ratio lam_bar = M / (mu A L)
 (the property ``lam_bar``), its mass centre at the lateral offset e from the column's top
 (``head_offset``, 0 in the paper) and its moment of inertia J about that centre
 (``head_inertia``, 0 in the paper). With the top's axial acceleration a_top = a + w_tt(L) and
@@ -65,12 +65,10 @@ class PointMass(Component):
 
     def moment(self, top, theta) -> Any:
         """M_e = lam e (a_top - e theta_tt) - J theta_tt: the moment it puts on the top."""
-        return self.ratio * self.offset * self.acceleration(top, theta) - self.inertia * theta
+        return self.coupling()[0] * self.acceleration(top, theta) - self.inertia * theta
 
     def kinetic_energy(self, v_top, theta_t) -> Any:
         """Its kinetic energy beyond a point mass lam at the top:
         theta_t (-lam e v_top + (lam e^2 + J) theta_t / 2)."""
-        return theta_t * (
-            -self.ratio * self.offset * v_top
-            + 0.5 * (self.ratio * self.offset**2 + self.inertia) * theta_t
-        )
+        le, c = self.coupling()
+        return theta_t * (-le * v_top + 0.5 * c * theta_t)
