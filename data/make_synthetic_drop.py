@@ -30,10 +30,13 @@ REPLICATES = dict(gz=12.0, pulse_ms=25.0, t_end_ms=60.0, n_t=61)
 REPLICATES_FILE = here.parent / "tests" / "data" / "drop_12g_25ms_to_60ms_clean.csv"
 
 
-def clean_drop(gz: float, pulse_ms: float, t_end_ms: float, n_t: int) -> tuple[np.ndarray, dict]:
-    """The FD solution at the truth under a ``gz`` G, ``pulse_ms`` half-sine, at ``n_t``
-    times over 0 .. ``t_end_ms``: (times [s], column -> values in the column's unit)."""
-    p = sj.Properties.paper_1970(**TRUTH)
+def clean_drop(
+    gz: float, pulse_ms: float, t_end_ms: float, n_t: int, truth: dict | None = None
+) -> tuple[np.ndarray, dict]:
+    """The FD solution at ``truth`` (default ``TRUTH``; the paper's values for the rest)
+    under a ``gz`` G, ``pulse_ms`` half-sine, at ``n_t`` times over 0 .. ``t_end_ms``:
+    (times [s], column -> values in the column's unit)."""
+    p = sj.Properties.paper_1970(**(TRUTH if truth is None else truth))
     T, aunit = float(p.time_unit), float(p.accel_unit)
     L, lam, Y0 = float(p.L_nd), float(p.lam_nd), float(p.Y0_nd)
     a_peak = gz * sj.G0 / aunit

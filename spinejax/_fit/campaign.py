@@ -12,6 +12,7 @@ a ``CampaignError`` naming the file and the key.
 from __future__ import annotations
 
 import csv
+import dataclasses
 import math
 import tomllib
 from pathlib import Path
@@ -28,10 +29,25 @@ from .._outputs.response import CHANNELS
 from .._solve.options import SolveOptions
 from .._units import UNIT_SYSTEMS, as_si, from_text, time_column_scale, to_si, ureg, written_unit
 from .problem import FreeParameter, Problem, ScalarData, SeriesData
+from .specimens import Specimen
 
 SCALAR_COLUMNS = ("id", "observable", "value", "sigma", "unit")
-SECTIONS = ("name", "description", "preset", "fixed", "model", "free", "scalars", "series", "fit")
+SECTIONS = (
+    "name",
+    "description",
+    "preset",
+    "fixed",
+    "model",
+    "free",
+    "scalars",
+    "series",
+    "specimen",
+    "fit",
+)
+SPECIMEN_KEYS = ("name", "properties", "free", "scalars", "series")
 FREE_KEYS = ("start", "lower", "upper", "prior_mean", "prior_sd")
+#: ... and in a specimen's [specimen.free.NAME] table also
+SPECIMEN_FREE_KEYS = (*FREE_KEYS, "population")
 SERIES_KEYS = ("id", "file", "pulse", "gz", "sigma", "overrides")
 # [fit] key -> (test, what is expected): the settings of ``fit`` a campaign may carry
 FIT_KEYS: dict[str, tuple[Any, str]] = {
@@ -262,8 +278,9 @@ def _quantity(name: str, value: Any, where: str, *, check_range: bool = True) ->
         raise CampaignError(str(e)) from None
 
 
-def _free(name: str, f: Any, where: str) -> FreeParameter:
-    key = f"{where}: [free.{name}]"
+def _free(name: str, f: Any, where: str, specimen: str = "") -> FreeParameter:
+    key = f"{where}: [{'specimen.' if specimen else ''}free.{name}]"
+    allowed = SPECIMEN_FREE_KEYS if specimen else FREE_KEYS
     if name not in PROPERTY_FIELDS and component_field(name) is None:
         raise CampaignError(
             f"{key}: unknown property {name!r}; expected one of {sorted(PROPERTY_FIELDS)} "
@@ -273,9 +290,12 @@ def _free(name: str, f: Any, where: str) -> FreeParameter:
         raise CampaignError(f"{key}: expected a table with 'start' (and optional bounds)")
     if "start" not in f:
         raise CampaignError(f"{key}: missing 'start'")
-    extra = set(f) - set(FREE_KEYS)
+    extra = set(f) - set(allowed)
     if extra:
-        raise CampaignError(f"{key}: unknown keys {sorted(extra)}; expected {list(FREE_KEYS)}")
+        raise CampaignError(f"{key}: unknown keys {sorted(extra)}; expected {list(allowed)}")
+    population = f.get("population", False)
+    if not isinstance(population, bool):
+        raise CampaignError(f"{key}.population: got {population!r}, expected true or false")
     q = {
         k: _quantity(name, f[k], f"{key}.{k}", check_range=k != "prior_sd")
         for k in FREE_KEYS
@@ -283,7 +303,13 @@ def _free(name: str, f: Any, where: str) -> FreeParameter:
     }
     unit = written_unit(f["start"])
     try:
-        return FreeParameter(name=name, unit="" if unit is None else str(unit), **as_si(q))
+        return FreeParameter(
+            name=name,
+            unit="" if unit is None else str(unit),
+            specimen=specimen,
+            population=population,
+            **as_si(q),
+        )
     except CampaignError as e:
         raise CampaignError(f"{key}: {e}") from None
 
@@ -361,6 +387,47 @@ def _series(s: Any, j: int, here: Path, where: str) -> SeriesData:
     )
 
 
+def _specimen(
+    sp: Any, j: int, here: Path, where: str
+) -> tuple[Specimen, tuple[FreeParameter, ...], list[ScalarData], list[SeriesData]]:
+    """A ``[[specimen]]`` table: its ``Specimen``, its own free parameters and its data
+    (series ids prefixed by the specimen's name, ``'S1/drop-1'``)."""
+    key = f"{where}: [[specimen]] {j + 1}"
+    if not isinstance(sp, dict):
+        raise CampaignError(f"{key}: expected a table")
+    if "name" not in sp or not isinstance(sp["name"], str):
+        raise CampaignError(f"{key}: missing 'name' (a string)")
+    name = sp["name"]
+    key = f"{where}: [[specimen]] {name!r}"
+    extra = set(sp) - set(SPECIMEN_KEYS)
+    if extra:
+        raise CampaignError(f"{key}: unknown keys {sorted(extra)}; expected {list(SPECIMEN_KEYS)}")
+    props = _table(sp, "properties", key)
+    for k, v in props.items():
+        if k not in PROPERTY_FIELDS:
+            raise CampaignError(
+                f"{key}.properties: unknown property {k!r}; expected one of "
+                f"{sorted(PROPERTY_FIELDS)}"
+            )
+    props_si = {k: _quantity(k, v, f"{key}.properties.{k}") for k, v in props.items()}
+    units = {k: f"{u:~}" for k, v in props.items() if (u := written_unit(v)) is not None}
+    try:
+        specimen = Specimen(name=name, properties=as_si(props_si), units=units)
+    except CampaignError as e:
+        raise CampaignError(f"{key}: {e}") from None
+    own = tuple(_free(n, f, key, specimen=name) for n, f in _table(sp, "free", key).items())
+    sc = _scalars(sp["scalars"], here, key) if "scalars" in sp else []
+    sc = [dataclasses.replace(d, specimen=name) for d in sc]
+    series_spec = sp.get("series", [])
+    if not isinstance(series_spec, list):
+        raise CampaignError(f"{key}: series must be [[specimen.series]] tables")
+    se = []
+    for i, s in enumerate(series_spec):
+        d = _series(s, i, here, key)
+        se.append(dataclasses.replace(d, id=f"{name}/{d.id}", specimen=name))
+    return specimen, own, sc, se
+
+
 def _fit_options(opts: dict[str, Any], where: str) -> dict[str, Any]:
     for k, v in opts.items():
         if k not in FIT_KEYS:
@@ -374,12 +441,12 @@ def _fit_options(opts: dict[str, Any], where: str) -> dict[str, Any]:
 
 
 def model_part(
-    spec: dict[str, Any], where: str, here: Path | None = None
+    spec: dict[str, Any], where: str, here: Path | None = None, *, need_free: bool = True
 ) -> tuple[Properties, tuple[FreeParameter, ...], SolveOptions]:
     """The model half of a campaign or design file: ``preset``, ``[fixed]`` (the base
-    properties), ``[free.NAME]`` (the free parameters) and ``[model]`` (the solve
-    options, default ``FIT_OPTIONS``). Raises ``CampaignError`` naming ``where`` and the
-    key."""
+    properties), ``[free.NAME]`` (the free parameters; at least one when ``need_free``) and
+    ``[model]`` (the solve options, default ``FIT_OPTIONS``). Raises ``CampaignError``
+    naming ``where`` and the key."""
     if spec.get("preset", "paper-1970") != "paper-1970":
         raise CampaignError(f"{where}: preset: got {spec['preset']!r}, expected 'paper-1970'")
     fixed = _table(spec, "fixed", where)
@@ -395,7 +462,7 @@ def model_part(
     except SpinejaxInputError as e:
         raise CampaignError(f"{where}: [fixed]: {e}") from None
     free_spec = _table(spec, "free", where)
-    if not free_spec:
+    if not free_spec and need_free:
         raise CampaignError(f"{where}: no [free.NAME] parameters")
     free = tuple(_free(name, f, where) for name, f in free_spec.items())
     options = SolveOptions.from_table(
@@ -428,12 +495,27 @@ def load_campaign(path: str | Path) -> Campaign:
         raise CampaignError(
             f"{where}: unknown sections {sorted(unknown)}; expected {', '.join(SECTIONS)}"
         )
-    base, free, options = model_part(spec, where, here)
+    specimen_spec = spec.get("specimen", [])
+    if not isinstance(specimen_spec, list):
+        raise CampaignError(f"{where}: specimen must be [[specimen]] tables")
+    base, free, options = model_part(spec, where, here, need_free=not specimen_spec)
     scalars = _scalars(spec["scalars"], here, where) if "scalars" in spec else []
     series_spec = spec.get("series", [])
     if not isinstance(series_spec, list):
         raise CampaignError(f"{where}: series must be [[series]] tables")
     series = [_series(s, j, here, where) for j, s in enumerate(series_spec)]
+    if specimen_spec and (scalars or series):
+        raise CampaignError(
+            f"{where}: data at the campaign level ([scalars] or [[series]]) beside "
+            "[[specimen]] tables: put each datum in its specimen's table"
+        )
+    specimens = []
+    for j, sp in enumerate(specimen_spec):
+        specimen, own, sc, se = _specimen(sp, j, here, where)
+        specimens.append(specimen)
+        free += own
+        scalars += sc
+        series += se
     opts = _fit_options(_table(spec, "fit", where), where)
     try:
         problem = Problem(
@@ -443,6 +525,7 @@ def load_campaign(path: str | Path) -> Campaign:
             series=tuple(series),
             options=options,
             name=str(spec.get("name", path.stem)),
+            specimens=tuple(specimens),
         )
     except CampaignError as e:
         raise CampaignError(f"{where}: {e}") from None

@@ -87,7 +87,7 @@ def coverage_study(
     converged; in 'as-fit' mode the ``DrawFit`` of every draw."""
     if isinstance(n_draws, bool) or not isinstance(n_draws, int) or n_draws < 1:
         raise CampaignError(f"n_draws: got {n_draws!r}, expected an integer >= 1")
-    missing = [f.name for f in problem.free if f.name not in truth]
+    missing = [f.key for f in problem.free if f.key not in truth]
     if missing:
         raise CampaignError(f"truth: no value for the free parameters {missing}")
     # the unit rule: '5000 psi', a pint Quantity or an array in SI
@@ -132,16 +132,16 @@ def coverage_study(
     fits = tuple(done[d] for d in range(n_draws))
     params = {}
     for f in problem.free:
-        t = float(truth[f.name])
+        t = float(truth[f.key])
         cov = {}
         for kind in ("wald", "profile"):
-            p = float(np.mean([r.covers(f.name, t, kind) for r in fits]))
+            p = float(np.mean([r.covers(f.key, t, kind) for r in fits]))
             cov[kind] = (p, math.sqrt(p * (1 - p) / n_draws))
         profiled = fit_options.get("profile", True)
-        params[f.name] = ParameterCoverage(
+        params[f.key] = ParameterCoverage(
             coverage=cov["wald"][0],
             mc_standard_error=cov["wald"][1],
-            mean_estimate=float(np.mean([r.estimate[f.name] for r in fits])),
+            mean_estimate=float(np.mean([r.estimate[f.key] for r in fits])),
             truth=t,
             profile_coverage=cov["profile"][0] if profiled else None,
             profile_mc_standard_error=cov["profile"][1] if profiled else None,
@@ -195,7 +195,7 @@ def _truth_start(
     n_draws = draws.shape[0]
     res = problem.residuals()
     k = len(problem.free)
-    z_true = np.array([float(f.to_z(jnp.asarray(truth[f.name]))) for f in problem.free])
+    z_true = np.array([float(f.to_z(jnp.asarray(truth[f.key]))) for f in problem.free])
     fits = solve_batch(
         res, np.repeat(z_true[None], n_draws, 0), data=draws, chunk=chunk, max_steps=max_steps
     )
@@ -240,11 +240,11 @@ def _truth_start(
         for kind, c in covered.items():
             p = float(c[ok, i].mean()) if n else float("nan")
             cov[kind] = (p, math.sqrt(p * (1 - p) / n) if n else float("nan"))
-        params[f.name] = ParameterCoverage(
+        params[f.key] = ParameterCoverage(
             coverage=cov["wald"][0],
             mc_standard_error=cov["wald"][1],
             mean_estimate=float(np.mean([float(f.from_z(v)) for v in fits.z[ok, i]])),
-            truth=float(truth[f.name]),
+            truth=float(truth[f.key]),
             profile_coverage=cov["profile"][0] if profile else None,
             profile_mc_standard_error=cov["profile"][1] if profile else None,
         )

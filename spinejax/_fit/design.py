@@ -218,7 +218,7 @@ class Design:
     @property
     def names(self) -> list[str]:
         """The free parameters' names, in order."""
-        return [f.name for f in self.free]
+        return [f.key for f in self.free]
 
     def problem(self) -> tuple[Problem, list[tuple[str, int]]]:
         """The candidates as one ``Problem`` (series under the same pulse and sampling share
@@ -343,7 +343,7 @@ class DesignResult:
             name=d.name,
             coordinates="u_i = ln x_i; relative SE = sqrt(diag(F^-1))",
             free=d.names,
-            nominal={f.name: dict(si=self.nominal[f.name], shown=f.fmt(f.start)) for f in d.free},
+            nominal={f.key: dict(si=self.nominal[f.key], shown=f.fmt(f.start)) for f in d.free},
             target_relative_se=d.target_relative_se,
             search=self.search,
             candidates=[
@@ -495,7 +495,7 @@ def design_experiment(design: Design) -> DesignResult:
         recommended = none if none.meets(target) else recommended
     return DesignResult(
         design=design,
-        nominal={f.name: f.start for f in design.free},
+        nominal={f.key: f.start for f in design.free},
         predictions=preds,
         jacobians=jacs,
         fisher={c.id: fc[i] for i, c in enumerate(cands)},

@@ -77,8 +77,8 @@ def spread_check(
         ids=tuple(ids),
         n_draws=n_draws,
         n_converged=int(ok.sum()),
-        predicted={f.name: float(se[0, i]) for i, f in enumerate(free)},
-        empirical={f.name: float(emp[i]) for i, f in enumerate(free)},
+        predicted={f.key: float(se[0, i]) for i, f in enumerate(free)},
+        empirical={f.key: float(emp[i]) for i, f in enumerate(free)},
     )
 
 
@@ -92,7 +92,7 @@ def format_design(res: DesignResult) -> str:
     SEs in %, log det of F in ln x (dimensionless)."""
     d = res.design
     names = d.names
-    nominal = ", ".join(f"{f.name} = {f.fmt(f.start)}" for f in d.free)
+    nominal = ", ".join(f"{f.key} = {f.fmt(f.start)}" for f in d.free)
     lines = [
         f"{d.name}: nominal {nominal}; target relative SE {_pct(d.target_relative_se)} %",
         f"Fisher information in ln x (relative SE = sqrt(diag F^-1)); search: {res.search}",

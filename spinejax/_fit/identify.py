@@ -12,6 +12,7 @@ from .._misc import progress as progress_bar
 from .._observables import OBSERVABLES
 from .._units import shown_unit
 from .optimise import multistart as run_multistart
+from .population import fit_population
 from .problem import Problem
 from .profiles import ProfileScan, profile_scan
 from .result import NO_INTERVAL, FitResult, ParameterFit, Profile, si_unit
@@ -92,7 +93,7 @@ def fit(
         kept, dropped = within_theory(problem, res)
         start = kept.replace(
             free=tuple(
-                dataclasses.replace(f, start=np.float64(res.estimate[f.name])) for f in kept.free
+                dataclasses.replace(f, start=np.float64(res.estimate[f.key])) for f in kept.free
             )
         )
         res = dataclasses.replace(_fit(start, **kw), dropped=dropped)
@@ -248,7 +249,7 @@ def _fit(
             )
             bar.update(1)
     profiles = {
-        f.name: (profile_of(f, scan, i) if scan is not None else Profile())
+        f.key: (profile_of(f, scan, i) if scan is not None else Profile())
         for i, f in enumerate(problem.free)
     }
     verdict = verdicts(
@@ -265,13 +266,13 @@ def _fit(
     parameters = {}
     for i, f in enumerate(problem.free):
         x = float(f.from_z(z[i]))
-        v = verdict[f.name]
+        v = verdict[f.key]
         hide = v.label in NO_INTERVAL
-        prof = profiles[f.name]
+        prof = profiles[f.key]
         if hide:
             prof = dataclasses.replace(prof, lower=None, upper=None)
-        parameters[f.name] = ParameterFit(
-            name=f.name,
+        parameters[f.key] = ParameterFit(
+            name=f.key,
             estimate=x,
             unit=si_unit(f.name),
             standard_error=None if hide else float(se_z[i] * f.dx_dz(x)),
@@ -285,6 +286,20 @@ def _fit(
             verdict=v,
             shown=f.shown(),
             conditional=rejected,
+        )
+
+    populations = {}
+    for name in dict.fromkeys(f.name for f in problem.free if f.population):
+        idx = [i for i, f in enumerate(problem.free) if f.population and f.name == name]
+        fs = [problem.free[i] for i in idx]
+        x = np.array([float(f.from_z(z[i])) for f, i in zip(fs, idx, strict=True)])
+        populations[name] = fit_population(
+            name,
+            tuple(f.specimen for f in fs),
+            x,
+            curv.covariance[np.ix_(idx, idx)],
+            np.array([float(f.dx_dz(v)) for f, v in zip(fs, x, strict=True)]),
+            shown=fs[0].shown(),
         )
 
     pred = batch.predictions[best.index]
@@ -344,4 +359,5 @@ def _fit(
         sigma=svec,
         warnings=tuple(warnings),
         outside_theory=outside,
+        populations=populations,
     )

@@ -30,8 +30,7 @@ def plot_fit(res: FitResult, path: str | Path) -> None:
     problem = res.problem
     ns = len(problem.scalars)
     nax = (1 if ns else 0) + sum(len(s.channels) for s in problem.series)
-    fig, axes = new_figure(1, max(nax, 1), (8, 4.5))
-    axes = axes[0]
+    fig, axes = _grid(nax, max([len(s.channels) for s in problem.series] or [1]), (8, 4.5))
     k = 0
     if ns:
         ax = axes[k]
@@ -87,7 +86,20 @@ def plot_fit(res: FitResult, path: str | Path) -> None:
             ax.legend(fontsize=7)
             off += len(v)
             k += 1
+    for ax in axes[k:]:
+        ax.set_axis_off()
     fig.savefig(path, dpi=110)
+
+
+def _grid(n: int, per_row: int, small: tuple[float, float]):
+    """A figure of ``n`` panels and its axes, flat: one row of them at size ``small`` when
+    n <= 4, else rows of ``per_row`` (a specimen campaign: a series to a row)."""
+    if n <= 4:
+        fig, axes = new_figure(1, max(n, 1), small)
+    else:
+        rows = -(-n // per_row)
+        fig, axes = new_figure(rows, per_row, (3.3 * per_row, 2.5 * rows + 0.4))
+    return fig, list(axes.flat)
 
 
 def _column_unit(column: str | None, ch: str) -> tuple[str, float]:
@@ -102,8 +114,15 @@ def plot_profiles(res: FitResult, path: str | Path) -> None:
     """Delta chi^2 against each parameter in the campaign's unit, with the 95 % line, the
     estimate and the interval's ends."""
     names = res.problem.names
-    fig, axes = new_figure(1, len(names), (3.2 * len(names), 3))
-    for ax, n in zip(axes[0], names, strict=True):
+    if len(names) <= 4:
+        fig, axes = new_figure(1, len(names), (3.2 * len(names), 3))
+    else:
+        rows = -(-len(names) // 4)
+        fig, axes = new_figure(rows, 4, (12.8, 2.9 * rows))
+    axes = list(axes.flat)
+    for ax in axes[len(names) :]:
+        ax.set_axis_off()
+    for ax, n in zip(axes, names, strict=False):
         p = res.parameters[n]
         label, f = p.shown
         if p.profile.values:

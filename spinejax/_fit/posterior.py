@@ -387,7 +387,7 @@ def _laplace_factor(start: FitResult) -> np.ndarray:
     and correlation), or a diagonal stand-in where that is not positive definite."""
     se_z = []
     for f in start.problem.free:
-        p = start.parameters[f.name]
+        p = start.parameters[f.key]
         se = p.standard_error  # None where the fit reports none (non-identifiable)
         se_z.append(float("nan") if se is None else se / float(f.dx_dz(p.estimate)))
     se = np.asarray(se_z, dtype=float)
@@ -490,8 +490,8 @@ def sample_posterior(
         xi = x[..., i]
         flat = xi.ravel()
         lo, hi = np.quantile(flat, [0.025, 0.975])
-        params[f.name] = ParameterPosterior(
-            name=f.name,
+        params[f.key] = ParameterPosterior(
+            name=f.key,
             unit=si_unit(f.name),
             samples=xi,
             mean=float(np.mean(flat)),
@@ -503,9 +503,9 @@ def sample_posterior(
             shown=f.shown(),
         )
         if not rhat[i] < RHAT_MAX:
-            warnings.append(f"{f.name}: R-hat {float(rhat[i]):.4g} >= {RHAT_MAX}")
+            warnings.append(f"{f.key}: R-hat {float(rhat[i]):.4g} >= {RHAT_MAX}")
         if not ess[i] > ESS_MIN:
-            warnings.append(f"{f.name}: effective sample size {float(ess[i]):.4g} <= {ESS_MIN:g}")
+            warnings.append(f"{f.key}: effective sample size {float(ess[i]):.4g} <= {ESS_MIN:g}")
     divergences = int(chains.divergent.sum())
     if divergences:
         warnings.append(f"{divergences} divergent transitions after warmup")

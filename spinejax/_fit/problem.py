@@ -18,7 +18,7 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
-from jaxtyping import Array, Bool, Float
+from jaxtyping import Array, Bool, Float, Int
 
 from .._components.parameters import (
     COMPONENTS,
@@ -30,12 +30,18 @@ from .._components.parameters import (
 from .._errors import CampaignError
 from .._inputs.forcing import Pulse
 from .._inputs.properties import PROPERTY_FIELDS, Properties
-from .._observables import FIT_OPTIONS, OBSERVABLES, observe
+from .._observables import FIT_OPTIONS, OBSERVABLES
 from .._outputs.response import CHANNELS
 from .._solve.options import OPTION_NAMES, SolveOptions
-from .._solve.solve import simulate
-from .._solve.tangent import ForwardSensitivity
 from .._units import shown_unit, user_value, written_unit
+from .specimens import (
+    Specimen,
+    SpecimenGroup,
+    build_groups,
+    check_specimens,
+    model_outputs,
+    specimen_outputs,
+)
 
 
 def from_unconstrained(z, bounded: bool, lower, upper):
@@ -73,7 +79,12 @@ class FreeParameter:
     fitted in log space and must be positive); optional normal prior ``prior_mean`` /
     ``prior_sd`` on the physical value; ``unit``, the unit tables, figures and error
     messages show it in (a pint spelling such as ``'psi'``; '' for SI, MPa for a modulus;
-    default: the unit ``start`` was written in). The values follow the API's unit rule
+    default: the unit ``start`` was written in); ``specimen``: '' for a parameter shared by
+    the campaign, else the ``Specimen`` whose alone it is (its ``key`` is then
+    ``'Y0[S1]'``); ``population``: a specimen's parameter whose values over the
+    specimens are drawn from one lognormal population, fitted after the joint fit
+    (``fit_population``; every specimen freeing it must say so, at least two). The values
+    follow the API's unit rule
     (``'8000 psi'``, a pint Quantity, or an array in SI; a bare Python number only for a
     dimensionless property such as ``lam_bar``) and are stored in SI.
     Bad values raise ``CampaignError`` (``UnitError`` for a missing or wrong unit)."""
@@ -85,6 +96,14 @@ class FreeParameter:
     prior_mean: float | None = None
     prior_sd: float | None = None
     unit: str = ""
+    specimen: str = ""
+    population: bool = False
+
+    @property
+    def key(self) -> str:
+        """The parameter's name in results and tables: ``name``, or ``'name[specimen]'``
+        for a specimen's own."""
+        return f"{self.name}[{self.specimen}]" if self.specimen else self.name
 
     def shown(self) -> tuple[str, float]:
         """(label, factor from SI) of the unit this parameter is shown in."""
@@ -106,31 +125,31 @@ class FreeParameter:
             object.__setattr__(self, "unit", f"{written:~}")
         kind = parameter_kind(self.name)
         for attr in ("start", "lower", "upper", "prior_mean", "prior_sd"):
-            _set_si(self, attr, f"{self.name}.{attr}", kind)
+            _set_si(self, attr, f"{self.key}.{attr}", kind)
         if (self.lower is None) != (self.upper is None):
-            raise CampaignError(f"{self.name}: give both bounds or neither")
+            raise CampaignError(f"{self.key}: give both bounds or neither")
         if not math.isfinite(self.start):
-            raise CampaignError(f"{self.name}: start {self.start} is not finite")
+            raise CampaignError(f"{self.key}: start {self.start} is not finite")
         f = self.fmt
         if self.lower is not None and self.upper is not None:
             if not self.lower < self.upper:
                 raise CampaignError(
-                    f"{self.name}: lower bound {f(self.lower)} >= upper bound {f(self.upper)}"
+                    f"{self.key}: lower bound {f(self.lower)} >= upper bound {f(self.upper)}"
                 )
             if not self.lower < self.start < self.upper:
                 raise CampaignError(
-                    f"{self.name}: start {f(self.start)} is outside the bounds "
+                    f"{self.key}: start {f(self.start)} is outside the bounds "
                     f"({f(self.lower)}, {f(self.upper)})"
                 )
         elif self.start <= 0:
             raise CampaignError(
-                f"{self.name}: start {f(self.start)} must be positive (log transform); give "
+                f"{self.key}: start {f(self.start)} must be positive (log transform); give "
                 "bounds for a parameter that can be zero or negative"
             )
         if (self.prior_mean is None) != (self.prior_sd is None):
-            raise CampaignError(f"{self.name}: give both prior_mean and prior_sd or neither")
+            raise CampaignError(f"{self.key}: give both prior_mean and prior_sd or neither")
         if self.prior_sd is not None and not self.prior_sd > 0:
-            raise CampaignError(f"{self.name}: prior sd {f(self.prior_sd)} must be positive")
+            raise CampaignError(f"{self.key}: prior sd {f(self.prior_sd)} must be positive")
 
     @property
     def bounded(self) -> bool:
@@ -158,7 +177,8 @@ class ScalarData:
     """One scalar observation: ``id``; ``observable`` (a key of ``OBSERVABLES``); ``value``
     and ``sigma`` (> 0), by the API's unit rule (``'150 ft/s'``, a pint Quantity, or an
     array in the observable's SI unit), stored in SI; ``source`` (free text); ``unit`` the
-    unit the data file wrote it in (messages show it; '' for SI)."""
+    unit the data file wrote it in (messages show it; '' for SI); ``specimen`` the
+    ``Specimen`` it was measured on ('' in a campaign without specimens)."""
 
     id: str
     observable: str
@@ -166,6 +186,7 @@ class ScalarData:
     sigma: float
     source: str = ""
     unit: str = ""
+    specimen: str = ""
 
     def __post_init__(self):
         if self.observable not in OBSERVABLES:
@@ -197,7 +218,9 @@ class SeriesData:
     channel -> the data file's column name (its unit suffix, e.g. ``base_force_lbf``, is the
     unit figures show it in; SI when absent);
     ``t_max`` [s]: samples at or after it stay in the data vector but are not fitted
-    (weight 0; ``fit(valid_only=True)`` sets it where the theory ends), None: all used."""
+    (weight 0; ``fit(valid_only=True)`` sets it where the theory ends), None: all used;
+    ``specimen`` the ``Specimen`` it was measured on ('' in a campaign without specimens:
+    then ``overrides`` say what differs)."""
 
     id: str
     pulse: Pulse
@@ -207,6 +230,7 @@ class SeriesData:
     overrides: dict[str, float] = dataclasses.field(default_factory=dict)
     columns: dict[str, str] = dataclasses.field(default_factory=dict)
     t_max: float | None = None
+    specimen: str = ""
 
     @property
     def used(self) -> np.ndarray:
@@ -276,6 +300,10 @@ class Residuals(eqx.Module):
     the fit's compiled programs take a new campaign of the same shape (other data, starts,
     bounds or fixed values) without recompiling.
 
+    With specimens (``Problem.specimens``), ``groups`` hold them (``SpecimenGroup``s; the
+    series fields are then empty) and ``order`` takes their outputs to the data vector's
+    order.
+
     ``res(z)`` -> r, shape (n_rows + n_priors,): w_i (m_i(theta(z)) - d_i) / sigma_i (w_i 0
     for a sample past its series' ``t_max``, else 1), then
     (x_j - prior_mean_j) / prior_sd_j for each parameter with a prior; ``res(z, data)``
@@ -293,6 +321,8 @@ class Residuals(eqx.Module):
     times: tuple[Float[Array, " T"], ...]
     overrides: tuple[dict[str, Float[Array, ""]], ...]
     options: SolveOptions
+    groups: tuple[SpecimenGroup, ...]
+    order: Int[Array, " n"]
     names: tuple[str, ...] = eqx.field(static=True)
     bounded: tuple[bool, ...] = eqx.field(static=True)
     observables: tuple[str, ...] = eqx.field(static=True)
@@ -325,25 +355,24 @@ class Residuals(eqx.Module):
 
     def predict(self, z: Float[Array, " k"]) -> tuple[Float[Array, " n"], Bool[Array, " n"]]:
         """(predictions [SI], within the moderate-rotation theory), each (n_rows,): a
-        scalar is always 'within'; a series sample is when its solve's ``valid`` is."""
-        p = self.props(z)
-        opts = self.solve_options(z)
-        out = [observe(o, p, options=opts)[None] for o in self.observables]
-        ok = [jnp.ones(len(self.observables), bool)]
-        for pulse, ts, over, chans in zip(
-            self.pulses, self.times, self.overrides, self.channels, strict=True
-        ):
-            r = simulate(
-                p.replace(**over) if over else p,
-                pulse,
-                options=opts,
-                ts=ts,
-                adjoint=ForwardSensitivity(),  # few parameters, many residuals: one augmented solve
-                throw=False,
-            )
-            out.extend(getattr(r, ch) for ch in chans)
-            ok.extend([r.valid] * len(chans))
-        return jnp.concatenate(out), jnp.concatenate(ok)
+        scalar is always 'within'; a series sample is when its solve's ``valid`` is. With
+        specimens, every specimen group is one vmapped evaluation (``specimen_outputs``)."""
+        if self.groups:
+            x = self.values(z)
+            outs = [specimen_outputs(x[g.index], g, self.options) for g in self.groups]
+            pred = jnp.concatenate([y.reshape(-1) for y, _ in outs])[self.order]
+            ok = jnp.concatenate([w.reshape(-1) for _, w in outs])[self.order]
+            return pred, ok > 0.5
+        pred, ok = model_outputs(
+            self.props(z),
+            self.solve_options(z),
+            self.observables,
+            self.pulses,
+            self.times,
+            self.overrides,
+            self.channels,
+        )
+        return pred, ok > 0.5
 
     def __call__(self, z: Float[Array, " k"], data: Float[Array, " n"] | None = None):
         return self.whiten(z, self.predictions(z), data)
@@ -368,7 +397,9 @@ class Problem:
     one, no repeats); ``scalars`` and ``series`` (the data, at least one of them);
     ``options``: the ``SolveOptions`` of every model evaluation (mode counts, supports,
     tolerances, solver; default ``FIT_OPTIONS``: 16 axial, 8 bending modes, pinned; the save
-    times come from each series); ``name``."""
+    times come from each series); ``name``; ``specimens``: the ``Specimen``s of a campaign
+    of several (each datum's ``specimen`` names its own; a ``FreeParameter`` with a
+    ``specimen`` is that specimen's alone, one without is shared), () for one specimen."""
 
     base: Properties
     free: tuple[FreeParameter, ...]
@@ -376,17 +407,19 @@ class Problem:
     series: tuple[SeriesData, ...] = ()
     options: SolveOptions = FIT_OPTIONS
     name: str = "fit"
+    specimens: tuple[Specimen, ...] = ()
 
     def __post_init__(self):
         if not self.free:
             raise CampaignError("a fit needs at least one free parameter")
-        names = [f.name for f in self.free]
+        names = self.names
         if len(set(names)) != len(names):
             raise CampaignError(f"free parameters repeated: {names}")
         if not self.scalars and not self.series:
             raise CampaignError("a fit needs data: scalar observations or time series")
-        for n in names:
-            check_component_parameter(n, self.options)
+        check_specimens(self.specimens, self.free, self.scalars, self.series, self.base)
+        for f in self.free:
+            check_component_parameter(f.name, self.options)
 
     def replace(self, **changes: Any) -> Problem:
         """A copy with some fields changed; ``SolveOptions`` field names (``n_axial=8``,
@@ -421,8 +454,9 @@ class Problem:
 
     @property
     def names(self) -> list[str]:
-        """The free parameters' names, in order (the order of z)."""
-        return [f.name for f in self.free]
+        """The free parameters' keys (``FreeParameter.key``: ``'E'``, ``'Y0[S1]'``), in
+        order (the order of z)."""
+        return [f.key for f in self.free]
 
     @property
     def n_data(self) -> int:
@@ -482,6 +516,12 @@ class Problem:
             return jnp.asarray(v, dtype)
 
         priors = tuple(i for i, f in enumerate(self.free) if f.prior_sd is not None)
+        groups, order = (
+            build_groups(self.specimens, self.base, self.free, self.scalars, self.series, dtype)
+            if self.specimens
+            else ((), np.zeros(0, np.int64))
+        )
+        own = self.specimens != ()
         return Residuals(
             base=self.base,
             lower=arr([f.lower if f.bounded else 0.0 for f in self.free]),
@@ -491,14 +531,18 @@ class Problem:
             data=arr(d if data is None else data),
             sigma=arr(s),
             weight=arr(self.weights()),
-            pulses=tuple(sd.pulse for sd in self.series),
-            times=tuple(arr(sd.times) for sd in self.series),
-            overrides=tuple({k: arr(v) for k, v in sd.overrides.items()} for sd in self.series),
+            pulses=() if own else tuple(sd.pulse for sd in self.series),
+            times=() if own else tuple(arr(sd.times) for sd in self.series),
+            overrides=()
+            if own
+            else tuple({k: arr(v) for k, v in sd.overrides.items()} for sd in self.series),
             options=self.options,
-            names=tuple(self.names),
+            groups=groups,
+            order=jnp.asarray(order, jnp.int32),
+            names=tuple(f.name for f in self.free),
             bounded=tuple(f.bounded for f in self.free),
-            observables=tuple(d.observable for d in self.scalars),
-            channels=tuple(tuple(sd.channels) for sd in self.series),
+            observables=() if own else tuple(d.observable for d in self.scalars),
+            channels=() if own else tuple(tuple(sd.channels) for sd in self.series),
             priors=priors,
         )
 

@@ -11,6 +11,7 @@ import numpy as np
 from .._misc import to_document, write_mat_file
 from .._units import si_label
 from .optimise import DECREMENT_TOL
+from .population import PopulationFit
 from .problem import Problem, parameter_kind
 
 # The verdicts a parameter can get (see fit/README.md, "What the verdicts mean").
@@ -165,7 +166,8 @@ class FitResult:
     the model cannot reproduce, data outside the theory's validity), in that order;
     ``outside_theory``: series id -> (points outside the moderate-rotation theory at the
     estimate, the first such time [s] or None); ``dropped``: series id -> points dropped
-    by ``valid_only``.
+    by ``valid_only``; ``populations``: property -> ``PopulationFit`` for each
+    per-specimen parameter with ``population`` (the lognormal over the specimens).
 
     The dict views ``estimate``, ``se``, ``wald95``, ``profile95``, ``profiles``,
     ``verdict`` and ``evidence`` are keyed by parameter name."""
@@ -190,6 +192,7 @@ class FitResult:
     dropped: dict[str, int] = dataclasses.field(default_factory=dict)
     convergence: str = ""
     decrement: float = float("nan")
+    populations: dict[str, PopulationFit] = dataclasses.field(default_factory=dict)
 
     def __repr__(self) -> str:
         # short: the estimates and the test, not the nested problem and arrays
@@ -274,6 +277,29 @@ class FitResult:
                 k: dict(points=n, first_time_s=t) for k, (n, t) in self.outside_theory.items()
             },
             dropped_outside_theory=dict(self.dropped),
+            **self._specimens_json(),
+        )
+
+    def _specimens_json(self) -> dict[str, Any]:
+        """result.json's view by specimen (nothing for a campaign without specimens): the
+        shared parameters' names; per specimen its fixed properties [SI], its own
+        parameters' entries (by property name) and its data ids; the populations."""
+        prob = self.problem
+        if not prob.specimens:
+            return {}
+        specimens = {}
+        for sp in prob.specimens:
+            own = [f for f in prob.free if f.specimen == sp.name]
+            specimens[sp.name] = dict(
+                properties={k: float(v) for k, v in sp.properties.items()},
+                parameters={f.name: self.parameters[f.key].to_json() for f in own},
+                series=[s.id for s in prob.series if s.specimen == sp.name],
+                scalars=[d.id for d in prob.scalars if d.specimen == sp.name],
+            )
+        return dict(
+            shared_parameters=[f.key for f in prob.free if not f.specimen],
+            specimens=specimens,
+            populations={n: p.to_json() for n, p in self.populations.items()},
         )
 
 

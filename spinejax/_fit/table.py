@@ -21,7 +21,18 @@ def format_fit(res: FitResult) -> str:
         f"{'95 % ' + kind + mark:>24}  verdict"
     )
     notes = []
+    specimen = {f.key: f.specimen for f in res.problem.free}
+    fixed = {sp.name: sp for sp in res.problem.specimens}
+    heading = None
     for n, p in res.parameters.items():
+        sp = specimen.get(n, "")
+        if res.problem.specimens and sp != heading:
+            heading = sp
+            if not sp:
+                lines.append("shared:")
+            else:
+                props = ", ".join(f"{k} = {fixed[sp].shown(k)}" for k in fixed[sp].properties)
+                lines.append(f"specimen {sp}" + (f" (fixed: {props}):" if props else ":"))
         v = p.in_shown_unit()
         lo, hi = v["profile_95"] if profiled else v["wald_95"]
         if v["standard_error"] is None:
@@ -37,6 +48,16 @@ def format_fit(res: FitResult) -> str:
         if p.verdict.label != "identifiable":
             notes.append(f"  {n}: {p.verdict.evidence}")
     lines += notes
+    for name, pop in res.populations.items():
+        label, f = pop.shown
+        m_lo, m_hi = pop.median_95
+        t_lo, t_hi = pop.log_sd_95
+        lines.append(
+            f"population of {name} over {len(pop.specimens)} specimens (lognormal): median "
+            f"{pop.median * f:.4g} {label} [{m_lo * f:.4g}, {m_hi * f:.4g}], log-sd "
+            f"{pop.log_sd:.3g} [{t_lo:.3g}, {t_hi:.3g}] (geometric sd {pop.gsd:.3g})"
+        )
+        lines.append(f"  as a Monte Carlo spec's entry: {pop.mc_entry()}")
     if mark:
         lines.append("  * conditional on a model the chi2 test rejects")
     pv = "n/a (dof <= 0)" if res.p_value is None else f"{res.p_value:.3g}"

@@ -141,43 +141,43 @@ def verdicts(
     out = {}
     for i, f in enumerate(problem.free):
         loads = [abs(evecs[i, j]) for j in null]
-        prof = profiles[f.name]
+        prof = profiles[f.key]
         flat = bool(prof.delta_chi2) and max(prof.delta_chi2) < 1.0
         lo, hi = prof.interval
         edge = None if converged and not f.bounded else at_edge(f, float(z[i]), float(z_start[i]))
         if edge is not None:
-            out[f.name] = Verdict(
+            out[f.key] = Verdict(
                 AT_BOUND,
-                f"{f.name} {edge}: the model cannot reach the data inside the parameter "
+                f"{f.key} {edge}: the model cannot reach the data inside the parameter "
                 "space (see the misfit of each observation)",
             )
         elif loads and max(loads) > 0.1 and (flat or not profiled):
             top = max(prof.delta_chi2) if prof.delta_chi2 else float("nan")
-            out[f.name] = Verdict(
+            out[f.key] = Verdict(
                 STRUCTURALLY_NON_IDENTIFIABLE,
                 f"Fisher matrix eigenvalue {float(evals[null[0]]):.3g} (vs max {lam_max:.3g}) "
-                f"with loading {max(loads):.2f} on {f.name}: the data fix only a combination "
+                f"with loading {max(loads):.2f} on {f.key}: the data fix only a combination "
                 f"of parameters (profile max Delta chi2 {top:.3g} < 1 over the explored "
                 "range); no standard error or interval",
             )
         elif not converged:
             text = f"the fit did not converge ({why or 'see its warnings'}): no standard error or "
             text += "interval can be trusted"
-            out[f.name] = Verdict(UNDETERMINED, f"{text}; {prof.note}" if prof.note else text)
+            out[f.key] = Verdict(UNDETERMINED, f"{text}; {prof.note}" if prof.note else text)
         elif prof.note:
-            out[f.name] = Verdict(UNDETERMINED, f"{prof.note}: no standard error or interval")
+            out[f.key] = Verdict(UNDETERMINED, f"{prof.note}: no standard error or interval")
         elif profiled and (lo is None or hi is None):
             side = (
                 "both sides" if lo is None and hi is None else ("below" if lo is None else "above")
             )
-            out[f.name] = Verdict(
+            out[f.key] = Verdict(
                 PRACTICALLY_NON_IDENTIFIABLE,
                 f"profile Delta chi2 stays below 3.84 {side} over the explored range "
                 f"{f.fmt(prof.values[0])} .. {f.fmt(prof.values[-1])} (and out to a factor "
                 "e^3 in z)",
             )
         else:
-            out[f.name] = Verdict(
+            out[f.key] = Verdict(
                 IDENTIFIABLE,
                 f"profile 95 % interval closed: [{f.fmt(lo)}, {f.fmt(hi)}]"
                 if profiled and lo is not None and hi is not None
@@ -217,7 +217,7 @@ def convergence(
     if not np.isfinite(best.chi2):
         return False, "no start could be solved: the objective is not finite at any of them"
     edges = [
-        f"{f.name} {e}"
+        f"{f.key} {e}"
         for i, f in enumerate(problem.free)
         if f.bounded and (e := at_edge(f, float(z[i]), float(z[i]))) is not None
     ]
@@ -246,7 +246,7 @@ def convergence(
         j = int(np.argmax(share))
         if lam[j] < 1e-6 * lam[-1]:
             combo = " ".join(
-                f"{v:+.3f} {'logit' if f.bounded else 'ln'} {f.name}"
+                f"{v:+.3f} {'logit' if f.bounded else 'ln'} {f.key}"
                 for v, f in zip(vec[:, j], problem.free, strict=True)
                 if abs(v) > 0.05
             )
