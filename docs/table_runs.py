@@ -339,3 +339,81 @@ def sobol_headline() -> str:
         rows.append(f"| `{o}` | {cells} | {sum(ind[n]['S1'] for n in names):.2f} |")
     line = run_line(doc, "benchmarks/results/mc_headline.json")
     return "\n".join([*rows, "", line])
+
+
+def _specimens() -> dict:
+    return json.loads((RESULTS / "specimens.json").read_text())
+
+
+def specimens_fit() -> str:
+    doc = _specimens()
+    fit, truth = doc["fit"], doc["truth"]
+    rows = [
+        "| parameter | truth | estimate | 95 % profile interval | verdict |",
+        "| --- | --- | --- | --- | --- |",
+    ]
+    for key, e in fit["parameters"].items():
+        shown = e["in_campaign_unit"]
+        f = shown["estimate"] / e["estimate"]  # SI -> campaign unit
+        unit = "" if shown["unit"] in ("", "1") else f" {shown['unit']}"
+        lo, hi = shown["profile_95"]
+        name = key.replace("lam_bar", "λ̄").replace("Y0", "Ȳ0")
+        rows.append(
+            f"| {name} | {_g(truth[key] * f)}{unit} | {_g(shown['estimate'])}{unit} | "
+            f"{_g(lo)}–{_g(hi)}{unit} | {e['verdict']} |"
+        )
+    for name, p in fit["populations"].items():
+        pt = doc["population_truth"][name]
+        u = p["in_campaign_unit"]
+        lo, hi = u["median_95"]
+        sym = {"Y0": "Ȳ0"}.get(name, name)
+        rows.append(
+            f"| population median of {sym} | {pt['median']} | {_g(u['median'])} {u['unit']} | "
+            f"{_g(lo)}–{_g(hi)} {u['unit']} | |"
+        )
+        lo, hi = p["log_sd_95"]
+        rows.append(
+            f"| population log-sd of {sym} | {pt['log_sd']:g} | {p['log_sd']:.3g} | "
+            f"{lo:.3g}–{hi:.3g} | |"
+        )
+    p = fit["p_value"]
+    return (
+        "\n".join(rows)
+        + f"\n\nχ² = {fit['chi2']:.4g} on {fit['dof']} degrees of freedom, p = {p:.2g}.\n\n"
+        + run_line(doc, "benchmarks/results/specimens.json")
+    )
+
+
+def specimens_cost() -> str:
+    doc = _specimens()
+    cost = doc["cost"]
+    ref = cost["pooled"]["second_s"]
+    what = {
+        "joint": "the campaign: 5 specimens, E and λ̄ shared, each Ȳ0 its own",
+        "pooled": "the same 915 data as one specimen (one Ȳ0)",
+        "separate": "five single-specimen fits (E, λ̄, Ȳ0 each)",
+    }
+    rows = [
+        "| fit | parameters | first call (traces, compiles) | second call | second / pooled |",
+        "| --- | --- | --- | --- | --- |",
+    ]
+    for k, c in cost.items():
+        rows.append(
+            f"| {k}: {what[k]} | {c['parameters']} | {c['first_s']:.1f} s | "
+            f"{c['second_s']:.1f} s | {c['second_s'] / ref:.2f}× |"
+        )
+    cov = doc["coverage"]
+    n = cov["n_converged"]
+    rows += [
+        "",
+        f"Coverage of the 95 % Wald intervals over {cov['n_draws']} noise draws "
+        f"({n} converged; {doc['coverage_modes']} modes; nominal 0.95, 3 Monte Carlo s.e. = "
+        f"{3 * (0.95 * 0.05 / n) ** 0.5:.3f}):",
+        "",
+        "| parameter | coverage | Monte Carlo s.e. |",
+        "| --- | --- | --- |",
+    ]
+    for k, p in cov["parameters"].items():
+        name = k.replace("lam_bar", "λ̄").replace("Y0", "Ȳ0")
+        rows.append(f"| {name} | {p['coverage']:.3f} | {p['mc_standard_error']:.3f} |")
+    return "\n".join(rows) + "\n\n" + run_line(doc, "benchmarks/results/specimens.json")

@@ -65,6 +65,8 @@ TABLES: dict[str, Callable[[], str]] = {
     "mc_headline": table_runs.mc_headline,
     "sobol_headline": table_runs.sobol_headline,
     "identification": table_runs.identification,
+    "specimens_fit": table_runs.specimens_fit,
+    "specimens_cost": table_runs.specimens_cost,
     "exact_cost": table_runs.exact_cost,
     "accuracy": table_runs.accuracy,
     "validity": table_runs.validity,

@@ -72,12 +72,14 @@ from ._fit import FreeParameter as FreeParameter
 from ._fit import ParameterCoverage as ParameterCoverage
 from ._fit import ParameterFit as ParameterFit
 from ._fit import ParameterPosterior as ParameterPosterior
+from ._fit import PopulationFit as PopulationFit
 from ._fit import Posterior as Posterior
 from ._fit import Problem as Problem
 from ._fit import Profile as Profile
 from ._fit import ScalarData as ScalarData
 from ._fit import SeriesData as SeriesData
 from ._fit import SetScore as SetScore
+from ._fit import Specimen as Specimen
 from ._fit import SpreadCheck as SpreadCheck
 from ._fit import Verdict as Verdict
 from ._fit import candidate_jacobians as candidate_jacobians
@@ -251,6 +253,7 @@ __all__ = [
     "ParameterFit",
     "ParameterPosterior",
     "PointMass",
+    "PopulationFit",
     "Posterior",
     "Problem",
     "Profile",
@@ -269,6 +272,7 @@ __all__ = [
     "ScalarData",
     "Seat",
     "SeriesData",
+    "Specimen",
     "SetScore",
     "SobolEstimates",
     "SobolResult",

@@ -23,7 +23,7 @@ def files(tmp_path_factory):
     out = tmp_path_factory.mktemp("formats")
     blocks = BLOCK.findall(PAGE.read_text())
     names = [name for _, name, _ in blocks]
-    assert len(names) == len(set(names)) == 7, names
+    assert len(names) == len(set(names)) == 8, names
     for _, name, text in blocks:
         (out / name).write_text(text)
     return out
@@ -70,6 +70,11 @@ def test_campaign_spec_and_design_files(files):
     assert {i.name for i in spec.inputs} >= {"E", "Y0"}
     design = sj.load_design(files / "design.toml")
     assert [c.id for c in design.candidates] == ["wave_speed", "base_force_10g"]
+    two = sj.load_campaign(files / "specimens.toml").problem
+    assert two.names == ["E", "Y0[A]", "Y0[B]"] and [s.name for s in two.specimens] == ["A", "B"]
+    assert [s.id for s in two.series] == ["A/drop-1", "B/drop-1"]
+    assert all(f.population for f in two.free[1:])
+    assert np.isclose(two.specimens[1].properties["L"], 17 * 0.0254)
 
 
 def test_the_measured_pulse_how_to_runs(files, monkeypatch):

@@ -307,6 +307,29 @@ def test_statistics_formulas():
     assert st["quantiles"]["q50"]["se"] == pytest.approx(2 * math.sqrt(math.pi / 80000), rel=0.15)
 
 
+def test_truncated_lognormal_is_the_lognormal_conditioned_on_its_range():
+    # low / high on a lognormal: its cdf is the untruncated one renormalised on [low, high],
+    # F_t(x) = (F(x) - F(low)) / (F(high) - F(low)), closed form through the normal cdf; the
+    # inverse maps the uniforms' ends inside the range
+    from scipy import stats
+
+    spec = parse_spec(
+        "outputs = ['peak_base_force']\n[forcing]\npulse = 'constant'\ngz = 10\n"
+        "[properties]\nY0 = {dist = 'lognormal', median = '1.4 in', gsd = 1.3, "
+        "low = '1 in', high = '2.4 in'}\n"
+    )
+    d = next(i.dist for i in spec.inputs if i.name == "Y0")
+    full = stats.lognorm(s=math.log(1.3), scale=1.4 * 0.0254)
+    lo, hi = 0.0254, 2.4 * 0.0254
+    x = np.linspace(lo, hi, 9)
+    expect = (full.cdf(x) - full.cdf(lo)) / (full.cdf(hi) - full.cdf(lo))
+    np.testing.assert_allclose(d.cdf(x), expect, rtol=1e-12, atol=1e-15)
+    u = np.array([1e-12, 0.3, 0.5, 1 - 1e-12])
+    np.testing.assert_allclose(d.cdf(d.ppf(u)), u, rtol=1e-9, atol=1e-15)
+    assert lo <= d.ppf(u).min() and d.ppf(u).max() <= hi
+    assert d.support() == (lo, hi, True, True)
+
+
 # ---------------------------------------------------------------------------------------------
 # Monte Carlo against known answers
 

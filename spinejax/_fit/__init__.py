@@ -34,6 +34,7 @@ from .optimise import fit_compile_count as fit_compile_count
 from .plots import FIGURES as FIGURES
 from .plots import plot_all as plot_all
 from .plots import plot_posterior as plot_posterior
+from .population import PopulationFit as PopulationFit
 from .posterior import ESS_MIN as ESS_MIN
 from .posterior import POSTERIOR_FIGURE as POSTERIOR_FIGURE
 from .posterior import RHAT_MAX as RHAT_MAX
@@ -59,4 +60,5 @@ from .result import ParameterFit as ParameterFit
 from .result import Profile as Profile
 from .result import Verdict as Verdict
 from .result import write_fit_mat as write_fit_mat
+from .specimens import Specimen as Specimen
 from .table import format_fit as format_fit

@@ -498,17 +498,17 @@ def load_campaign(path: str | Path) -> Campaign:
     specimen_spec = spec.get("specimen", [])
     if not isinstance(specimen_spec, list):
         raise CampaignError(f"{where}: specimen must be [[specimen]] tables")
+    if specimen_spec and ("scalars" in spec or spec.get("series")):
+        raise CampaignError(
+            f"{where}: data at the campaign level ([scalars] or [[series]]) beside "
+            "[[specimen]] tables: put each datum in its specimen's table"
+        )
     base, free, options = model_part(spec, where, here, need_free=not specimen_spec)
     scalars = _scalars(spec["scalars"], here, where) if "scalars" in spec else []
     series_spec = spec.get("series", [])
     if not isinstance(series_spec, list):
         raise CampaignError(f"{where}: series must be [[series]] tables")
     series = [_series(s, j, here, where) for j, s in enumerate(series_spec)]
-    if specimen_spec and (scalars or series):
-        raise CampaignError(
-            f"{where}: data at the campaign level ([scalars] or [[series]]) beside "
-            "[[specimen]] tables: put each datum in its specimen's table"
-        )
     specimens = []
     for j, sp in enumerate(specimen_spec):
         specimen, own, sc, se = _specimen(sp, j, here, where)

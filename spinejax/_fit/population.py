@@ -108,9 +108,21 @@ def _parts(u: np.ndarray, C: np.ndarray, tau: float):
 
 
 def _reml(u: np.ndarray, C: np.ndarray, tau: float) -> float:
-    """The restricted log-likelihood at tau (up to a constant)."""
-    V, _, s, _, q = _parts(u, C, tau)
+    """The restricted log-likelihood at tau (up to a constant); -inf where V is singular
+    (tau = 0 with estimates known exactly)."""
+    try:
+        V, _, s, _, q = _parts(u, C, tau)
+    except np.linalg.LinAlgError:
+        return -math.inf
     return -0.5 * (np.linalg.slogdet(V)[1] + math.log(s) + q)
+
+
+def _q(u: np.ndarray, C: np.ndarray, tau: float) -> float:
+    """The generalised Q statistic at tau; +inf where V is singular."""
+    try:
+        return _parts(u, C, tau)[4]
+    except np.linalg.LinAlgError:
+        return math.inf
 
 
 def population_estimate(
@@ -130,21 +142,22 @@ def population_estimate(
     ll = np.array([_reml(u, C, t) for t in grid])
     i = int(np.argmax(ll))
     lo_b, hi_b = grid[max(i - 1, 0)], grid[min(i + 1, len(grid) - 1)]
-    tau = (
-        0.0
-        if i == 0 and _reml(u, C, 0.0) >= _reml(u, C, grid[1] / 2)
-        else float(
-            optimize.minimize_scalar(
-                lambda t: -_reml(u, C, t), bounds=(lo_b, hi_b), method="bounded"
-            ).x
+    if i == 0 and math.isfinite(ll[0]) and ll[0] >= _reml(u, C, grid[1] / 2):
+        tau = 0.0
+    else:
+        best: Any = optimize.minimize_scalar(
+            lambda t: -_reml(u, C, t),
+            bounds=(lo_b, hi_b),
+            method="bounded",
+            options={"xatol": 1e-10 * hi},
         )
-    )
+        tau = float(best.x)
     # Q-profile: Q(tau) falls from Q(0) to 0 as tau grows
     alpha = 1.0 - level
     q_hi, q_lo = stats.chi2.ppf(1 - alpha / 2, n - 1), stats.chi2.ppf(alpha / 2, n - 1)
 
     def Q(t):
-        return _parts(u, C, t)[4]
+        return _q(u, C, t)
 
     def solve(target):
         if Q(0.0) <= target:
@@ -152,7 +165,8 @@ def population_estimate(
         top = hi
         while Q(top) > target:
             top *= 2.0
-        return float(optimize.brentq(lambda t: Q(t) - target, 0.0, top, xtol=1e-12))
+        root: Any = optimize.brentq(lambda t: Q(t) - target, 0.0, top, xtol=1e-12)
+        return float(root)
 
     tau_95 = (solve(q_hi), solve(q_lo))
     _, _, s, m, q = _parts(u, C, tau)

@@ -412,12 +412,12 @@ class Problem:
     def __post_init__(self):
         if not self.free:
             raise CampaignError("a fit needs at least one free parameter")
-        names = self.names
-        if len(set(names)) != len(names):
-            raise CampaignError(f"free parameters repeated: {names}")
         if not self.scalars and not self.series:
             raise CampaignError("a fit needs data: scalar observations or time series")
         check_specimens(self.specimens, self.free, self.scalars, self.series, self.base)
+        names = self.names
+        if len(set(names)) != len(names):
+            raise CampaignError(f"free parameters repeated: {names}")
         for f in self.free:
             check_component_parameter(f.name, self.options)
 
@@ -471,14 +471,29 @@ class Problem:
             w += [s.used.astype(float)] * len(s.channels)
         return np.concatenate(w)
 
-    def props(self, z: Float[Array, " k"]) -> Properties:
-        """The properties at unconstrained parameters ``z`` (shape (k,))."""
+    def props(self, z: Float[Array, " k"], specimen: str | None = None) -> Properties:
+        """The properties at unconstrained parameters ``z`` (shape (k,)); in a campaign of
+        several specimens, ``specimen``'s (its fixed properties, the shared parameters and
+        its own)."""
+        if self.specimens and specimen is None:
+            raise CampaignError(
+                "props: this campaign has several specimens, each with its own properties; "
+                f"name one: props(z, specimen=...) with one of {[s.name for s in self.specimens]}"
+            )
+        base = self.base
+        if specimen is not None:
+            sp = next((s for s in self.specimens if s.name == specimen), None)
+            if sp is None:
+                raise CampaignError(
+                    f"props: specimen {specimen!r} is not one of {[s.name for s in self.specimens]}"
+                )
+            base = base.replace(**sp.properties)
         vals = {
             f.name: f.from_z(z[i])
             for i, f in enumerate(self.free)
-            if component_field(f.name) is None
+            if component_field(f.name) is None and f.specimen in ("", specimen or "")
         }
-        return self.base.replace(**vals)
+        return base.replace(**vals)
 
     def solve_options(self, z: Float[Array, " k"]) -> SolveOptions:
         """The solve options at ``z`` (shape (k,)): the components' free parameters set."""

@@ -22,7 +22,7 @@ EPS = 1e-12
 DIST_KEYS: dict[str, tuple[set[str], set[str]]] = {
     "normal": ({"mean", "sd"}, {"low", "high"}),
     "truncnormal": ({"mean", "sd"}, {"low", "high"}),
-    "lognormal": (set(), set()),  # {median, gsd} or {mean, sd}
+    "lognormal": (set(), set()),  # {median, gsd} or {mean, sd}, optional {low, high}
     "uniform": ({"low", "high"}, set()),
     "triangular": ({"low", "mode", "high"}, set()),
 }
@@ -39,8 +39,9 @@ DIST_ALIASES = {
 class Dist:
     """A univariate distribution of one input.
 
-    ``kind``: 'normal', 'truncnormal', 'lognormal' (parameters median, gsd), 'uniform' or
-    'triangular'; ``params``: (name, value) pairs in SI (G for the G level; gsd is a ratio).
+    ``kind``: 'normal', 'truncnormal', 'lognormal' (parameters median, gsd, and optional
+    low / high: truncated there), 'uniform' or 'triangular'; ``params``: (name, value)
+    pairs in SI (G for the G level; gsd is a ratio).
     """
 
     kind: str
@@ -57,6 +58,11 @@ class Dist:
         from scipy import stats
 
         p = self.p
+        if self.kind == "lognormal" and ("low" in p or "high" in p):
+            # truncated: a truncated normal of ln x (ppf and cdf map through exp / log)
+            m, sd = math.log(p["median"]), math.log(p["gsd"])
+            lo, hi = math.log(p.get("low", 0.0) or 1e-300), math.log(p.get("high", math.inf))
+            return stats.truncnorm(a=(lo - m) / sd, b=(hi - m) / sd, loc=m, scale=sd)
         if self.kind == "lognormal":
             return stats.lognorm(s=math.log(p["gsd"]), scale=p["median"])
         if self.kind == "uniform":
@@ -76,12 +82,18 @@ class Dist:
             )
         raise AssertionError(self.kind)
 
+    @property
+    def _in_logs(self) -> bool:
+        """A truncated lognormal, held as its logarithm's truncated normal."""
+        return self.kind == "lognormal" and ("low" in self.p or "high" in self.p)
+
     def ppf(self, u: np.ndarray) -> np.ndarray:
         """Inverse CDF of uniforms ``u`` (any shape)."""
-        return np.asarray(self.frozen.ppf(u), dtype=float)
+        x = np.asarray(self.frozen.ppf(u), dtype=float)
+        return np.exp(x) if self._in_logs else x
 
     def cdf(self, x):
-        return self.frozen.cdf(x)
+        return self.frozen.cdf(np.log(x)) if self._in_logs else self.frozen.cdf(x)
 
     def median(self) -> float:
         return float(self.ppf(np.asarray(0.5)))
@@ -90,7 +102,8 @@ class Dist:
         """(low, high, low attained, high attained) of the support."""
         p = self.p
         if self.kind == "lognormal":
-            return 0.0, math.inf, False, False
+            lo, hi = p.get("low", 0.0), p.get("high", math.inf)
+            return lo, hi, "low" in p, "high" in p
         if self.kind == "normal":
             return -math.inf, math.inf, False, False
         if self.kind == "truncnormal":

@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 import tomllib
 from pathlib import Path
@@ -43,6 +44,8 @@ _TOP = {"title", "outputs", "units", "model", "forcing", "properties", "correlat
 # The range of an input that is not a property (the G level, a duration, a strength).
 _POSITIVE = (0.0, math.inf, False, False, "a positive value")
 _IN = 0.0254
+# what a spec's dist may be: a law, or a fitted population (a specimen campaign's result)
+_DISTS = ", ".join([*DIST_KEYS, "population"])
 
 
 def load_spec(path: str | Path) -> Spec:
@@ -122,15 +125,22 @@ class SpecParser:
     # ---- distributions -----------------------------------------------------------------
     def dist(self, where: str, name: str, table: dict, kind: str) -> Dist:
         if "dist" not in table:
-            raise self.err(where, f"no 'dist' key; expected dist = one of {', '.join(DIST_KEYS)}")
+            raise self.err(
+                where,
+                f"no 'dist' key; expected dist = one of {', '.join([*DIST_KEYS, 'population'])}",
+            )
         kind_d = table["dist"]
         if not isinstance(kind_d, str):
             raise self.err(f"{where}.dist", f"expected a string, got {kind_d!r}")
         kind_d = DIST_ALIASES.get(kind_d.lower(), kind_d.lower())
+        if kind_d == "population":
+            d = self._population(where, name, table, kind)
+            self._check_domain(where, name, d, kind)
+            return d
         if kind_d not in DIST_KEYS:
             raise self.err(
                 f"{where}.dist",
-                f"unknown distribution {table['dist']!r}; expected one of {', '.join(DIST_KEYS)}",
+                f"unknown distribution {table['dist']!r}; expected one of {_DISTS}",
             )
         keys = set(table) - {"dist"}
         d = (
@@ -149,7 +159,55 @@ class SpecParser:
             )
         return d
 
+    def _population(self, where: str, name: str, table: dict, kind: str) -> Dist:
+        """``{dist = "population", fit = "result.json"}``: the lognormal population of
+        ``name`` that a specimen campaign's fit wrote (its ``populations`` entry; median and
+        geometric sd as estimated, plug-in), the path relative to the spec; optional ``low``
+        and ``high`` truncate it."""
+        keys = set(table) - {"dist"}
+        if "fit" not in keys or keys - {"fit", "low", "high"}:
+            raise self.err(
+                where,
+                "population takes fit (a result.json of `spinejax fit`) and optional low, "
+                f"high (a truncation); got {sorted(keys)}",
+            )
+        path = table["fit"]
+        if not isinstance(path, str):
+            raise self.err(f"{where}.fit", f"expected a path to result.json, got {path!r}")
+        full = Path(path) if Path(path).is_absolute() else Path(self.source).parent / path
+        try:
+            doc = json.loads(full.read_text())
+        except OSError as e:
+            raise self.err(f"{where}.fit", f"cannot read {str(full)!r} ({e.strerror})") from None
+        except (json.JSONDecodeError, UnicodeDecodeError):
+            raise self.err(f"{where}.fit", f"{str(full)!r} is not a JSON document") from None
+        pops = doc.get("populations") if isinstance(doc, dict) else None
+        if not isinstance(pops, dict) or name not in pops:
+            have = sorted(pops) if isinstance(pops, dict) else []
+            raise self.err(
+                f"{where}.fit",
+                f"{str(full)!r} has no fitted population of {name} (populations: "
+                f"{have or 'none'}); fit a specimen campaign with population = true for it",
+            )
+        p = pops[name]
+        try:
+            med, gsd = float(p["median"]), float(p["gsd"])
+        except (KeyError, TypeError, ValueError):
+            raise self.err(
+                f"{where}.fit", f"{str(full)!r}: population {name} lacks median and gsd"
+            ) from None
+        if not (med > 0 and gsd > 1 and math.isfinite(med) and math.isfinite(gsd)):
+            raise self.err(
+                f"{where}.fit",
+                f"population {name}: median {med:g} (SI) and gsd {gsd:g}, expected a median "
+                "> 0 and a gsd > 1 (a spread of zero cannot be sampled)",
+            )
+        ends = self._truncation(where, table, keys, kind)
+        return Dist("lognormal", (("median", med), ("gsd", gsd)) + ends)
+
     def _lognormal(self, where: str, table: dict, keys: set[str], kind: str) -> Dist:
+        ends = self._truncation(where, table, keys, kind)
+        keys = keys - {"low", "high"}
         if keys == {"median", "gsd"}:
             med = self.quantity(f"{where}.median", table["median"], kind)
             gsd = self._number(f"{where}.gsd", table["gsd"])
@@ -173,8 +231,25 @@ class SpecParser:
             s2 = math.log1p((sd / mean) ** 2)
             params = {"median": mean * math.exp(-s2 / 2), "gsd": math.exp(math.sqrt(s2))}
         else:
-            raise self.err(where, f"lognormal takes median + gsd, or mean + sd; got {sorted(keys)}")
-        return Dist("lognormal", tuple(params.items()))
+            raise self.err(
+                where,
+                f"lognormal takes median + gsd, or mean + sd (and optional low, high); got "
+                f"{sorted(keys)}",
+            )
+        return Dist("lognormal", tuple(params.items()) + ends)
+
+    def _truncation(self, where: str, table: dict, keys: set[str], kind: str):
+        """The optional ``low`` / ``high`` of a lognormal as params: ((name, SI value), ...);
+        both positive, low < high."""
+        ends = tuple(
+            (k, self.quantity(f"{where}.{k}", table[k], kind)) for k in ("low", "high") if k in keys
+        )
+        for k, v in ends:
+            if not v > 0:
+                raise self.err(f"{where}.{k}", f"got {table[k]!r}, expected > 0 for a lognormal")
+        if len(ends) == 2 and not ends[0][1] < ends[1][1]:
+            raise self.err(where, f"low {table['low']!r} must be below high {table['high']!r}")
+        return ends
 
     def _bounded(self, where: str, kind_d: str, table: dict, keys: set[str], kind: str) -> Dist:
         from scipy.stats import norm
