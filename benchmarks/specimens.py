@@ -17,6 +17,8 @@ the programs):
 - *separate*: five single-specimen fits, one a specimen (E, lam_bar, Y0 each): what a
   campaign without specimens does, with five E's and no shared estimate.
 
+and the joint and pooled fits without profiles (the estimation alone), best of 3 warm.
+
 Then the coverage of the joint fit's 95 % Wald intervals over ``--draws`` noise draws on the
 noise-free FD data, at 8 axial / 4 bending modes (the estimates within 0.25 standard
 errors of the truth on the noise-free data). Writes ``specimens.json``; ``docs/tables.py``
@@ -127,6 +129,17 @@ def main(argv: list[str] | None = None) -> None:
     first, second, _ = timed(lambda: [sj.fit(p, **opts) for p in separate])
     cost["separate"] = dict(first_s=first, second_s=second, parameters=3 * len(separate))
     print(f"separate: {first:.1f} s, then {second:.1f} s", flush=True)
+    # the estimation alone (starts, curvature, populations; no profiles): best of 3 warm
+    bare = dict(opts, profile=False)
+    for name, p in (("joint", prob), ("pooled", pooled)):
+        sj.fit(p, **bare)
+        runs = []
+        for _ in range(3):
+            t0 = time.perf_counter()
+            sj.fit(p, **bare)
+            runs.append(time.perf_counter() - t0)
+        cost[name]["no_profiles_s"] = min(runs)
+        print(f"{name} without profiles: {min(runs):.2f} s", flush=True)
 
     small = prob.replace(n_axial=8, n_bending=4)
     t0 = time.perf_counter()

@@ -393,14 +393,18 @@ def specimens_cost() -> str:
         "pooled": "the same 915 data as one specimen (one Ȳ0)",
         "separate": "five single-specimen fits (E, λ̄, Ȳ0 each)",
     }
+    bare = cost["pooled"].get("no_profiles_s")
     rows = [
-        "| fit | parameters | first call (traces, compiles) | second call | second / pooled |",
-        "| --- | --- | --- | --- | --- |",
+        "| fit | parameters | first call (traces, compiles) | second call | second / pooled "
+        "| without profiles (best of 3), / pooled |",
+        "| --- | --- | --- | --- | --- | --- |",
     ]
     for k, c in cost.items():
+        np_s = c.get("no_profiles_s")
+        cell = "" if np_s is None or bare is None else f"{np_s:.2f} s, {np_s / bare:.2f}×"
         rows.append(
             f"| {k}: {what[k]} | {c['parameters']} | {c['first_s']:.1f} s | "
-            f"{c['second_s']:.1f} s | {c['second_s'] / ref:.2f}× |"
+            f"{c['second_s']:.1f} s | {c['second_s'] / ref:.2f}× | {cell} |"
         )
     cov = doc["coverage"]
     n = cov["n_converged"]

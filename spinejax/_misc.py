@@ -339,16 +339,22 @@ def write_mat_file(path: str | Path, arrays: dict[str, Any], summary: dict[str, 
     of its name (numeric, or an object array of strings: a cell array), and ``summary``, a
     struct of the numeric scalars of a JSON-like dict, nested keys joined by '_'
     (``peaks_max_stress_max_value``; true/false as 1/0, nulls and strings left out; names
-    cut to MATLAB's 63 characters)."""
+    cut to MATLAB's 63 characters). A character MATLAB does not allow in a name becomes
+    '_' (a specimen's parameter ``Y0[S1]``: ``profile_Y0_S1``)."""
     from scipy.io import savemat  # optional heavy dependency
+
+    def name(k: str) -> str:
+        return re.sub(r"[^0-9A-Za-z_]", "_", k.replace("[", "_").replace("]", ""))[:63]
 
     flat: dict[str, float] = {}
     _flat_scalars(jsonable(summary), "", flat)
     data: dict[str, Any] = {
-        k: v if isinstance(v, np.ndarray) and v.dtype == object else np.asarray(v, dtype=float)
+        name(k): v
+        if isinstance(v, np.ndarray) and v.dtype == object
+        else np.asarray(v, dtype=float)
         for k, v in arrays.items()
     }
-    data["summary"] = {k[:63]: v for k, v in flat.items()}
+    data["summary"] = {name(k): v for k, v in flat.items()}
     savemat(path, data, long_field_names=True, do_compression=True)
 
 

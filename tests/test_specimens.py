@@ -247,6 +247,10 @@ _POP = '\n[specimen.free.Y0]\nstart = "2 in"\npopulation = true\n'
         ),
         (_specimen("A", '\n[specimen.free.Y0]\nstart = "2 in"\npopulation = 1\n'), "population"),
         (_specimen("A[1]", _Y0), "expected no"),
+        (
+            _specimen("A", _Y0) + "\n[free.lam_bar]\nstart = 0.4\npopulation = true\n",
+            "a population is of per-specimen values",
+        ),
         (_specimen("A", "colour = 3\n"), "unknown keys \\['colour'\\]"),
         (
             _specimen("A", _Y0).replace('M = "', 'M = "1 psi" }\n#'),
@@ -262,6 +266,7 @@ _POP = '\n[specimen.free.Y0]\nstart = "2 in"\npopulation = true\n'
         "campaign-level-data",
         "population-not-bool",
         "bracket-in-name",
+        "population-shared",
         "unknown-key",
         "wrong-unit",
     ],
@@ -281,6 +286,7 @@ import jax
 import numpy as np
 
 import spinejax as sj
+from spinejax._fit.result import write_fit_mat
 from spinejax._misc import jsonable
 
 jax.config.update("jax_numpy_rank_promotion", "raise")
@@ -304,6 +310,7 @@ for sp in meta["specimens"]:
     vec += [c.channels[ch] for ch in s.channels]
 rec = sj.fit(prob, multistart=2, profile_points=5)
 (out.parent / "result.json").write_text(json.dumps(jsonable(rec.to_json())))
+write_fit_mat(out.parent / "result.mat", rec, rec.to_json())
 cov = sj.coverage_study(
     prob, {k: np.float64(v) for k, v in truth.items()}, np.concatenate(vec), n_draws=60,
     seed=5, profile=False, chunk=2, max_steps=200,
@@ -362,6 +369,12 @@ def test_five_specimens_recover_the_truth_and_its_population(five):
     assert d.kind == "lognormal" and d.support()[:2] == (0.5 * 0.0254, 2.5 * 0.0254)
     assert math.isclose(dict(d.params)["median"], pop["median"], rel_tol=1e-12)
     assert math.isclose(dict(d.params)["gsd"], pop["gsd"], rel_tol=1e-12)
+    # result.mat: MATLAB names (a specimen's parameter Y0[S1] as Y0_S1)
+    from scipy.io import loadmat
+
+    mat = loadmat(result.parent / "result.mat")
+    assert "profile_Y0_S1" in mat and "profile_E" in mat
+    assert "parameters_Y0_S1_estimate" in mat["summary"].dtype.names
 
 
 @pytest.mark.verification  # 60 refits of five specimens
@@ -375,3 +388,93 @@ def test_five_specimens_intervals_cover_over_noise_draws(five):
     tol = 3 * math.sqrt(0.95 * 0.05 / cov["n_converged"])
     for k, rec in cov["parameters"].items():
         assert abs(rec["coverage"] - 0.95) <= tol, (k, rec["coverage"])
+
+
+_DESIGN = """
+preset = "paper-1970"
+[model]
+n_axial = 8
+n_bending = 4
+[free.E]
+start = "8000 psi"
+[design]
+target_relative_se = 0.05
+
+[[specimen]]
+name = "A"
+properties = { M = "0.05 lbf*s**2/in" }
+[specimen.free.Y0]
+start = "1.5 in"
+
+[[specimen]]
+name = "B"
+properties = { M = "0.065 lbf*s**2/in", L = "17 in" }
+[specimen.free.Y0]
+start = "1.2 in"
+
+[[candidate]]
+id = "wave_speed_A"
+kind = "scalar"
+observable = "wave_speed"
+sigma = "10 ft/s"
+specimen = "A"
+
+[[candidate]]
+id = "deflection_A"
+kind = "series"
+channel = "midspan_deflection"
+pulse = "half-sine:30"
+gz = 10
+window = ["0 ms", "20 ms"]
+rate = "1 kHz"
+sigma = "0.007 in"
+specimen = "A"
+
+[[candidate]]
+id = "deflection_B"
+kind = "series"
+channel = "midspan_deflection"
+pulse = "half-sine:30"
+gz = 10
+window = ["0 ms", "20 ms"]
+rate = "1 kHz"
+sigma = "0.007 in"
+specimen = "B"
+"""
+
+
+@pytest.mark.verification  # two designs' tangent programs
+def test_a_design_over_specimens_is_each_specimen_designed_alone(tmp_path):
+    # spinejax design over two specimens (E shared, each Y0 its own): each candidate's
+    # whitened Jacobian in ln x is that of the same candidate in a design of its specimen
+    # alone (its M and L fixed, E and its Y0 free), scattered into the joint columns; a
+    # specimen's candidates carry nothing about another's Y0 (exact zeros); and the
+    # recommendation names what pins each specimen's own curvature.
+    f = tmp_path / "d.toml"
+    f.write_text(_DESIGN)
+    design = sj.load_design(f)
+    assert design.names == ["E", "Y0[A]", "Y0[B]"]
+    _, jac = sj.candidate_jacobians(design)
+    for name, cols in (("A", [0, 1]), ("B", [0, 2])):
+        sp = next(s for s in design.specimens if s.name == name)
+        alone = design.replace(
+            base=design.base.replace(**sp.properties),
+            free=tuple(dataclasses.replace(design.free[i], specimen="") for i in cols),
+            candidates=tuple(
+                dataclasses.replace(c, specimen="") for c in design.candidates if c.specimen == name
+            ),
+            specimens=(),
+        )
+        _, j1 = sj.candidate_jacobians(alone)
+        other = [i for i in range(3) if i not in cols]
+        for cid, J in j1.items():
+            scale = np.max(np.abs(J))
+            np.testing.assert_allclose(jac[cid][:, cols] / scale, J / scale, atol=1e-9)
+            assert np.all(jac[cid][:, other] == 0.0), cid
+    # without B's candidate the information has rank 2: nothing else sees Y0[B]
+    J_a = np.concatenate([jac["wave_speed_A"], jac["deflection_A"]])
+    assert np.linalg.matrix_rank(J_a.T @ J_a) == 2
+    res = sj.design_experiment(design)
+    assert all(math.isfinite(v) for v in res.full.relative_se.values())
+    if res.recommended is not None:
+        assert "deflection_B" in res.recommended.ids

@@ -48,9 +48,12 @@ Fit properties of the curved-spine model to data, with uncertainty.
 A campaign (TOML; see fit/README.md) names the free parameters (start, optional bounds and
 priors, with units), the scalar observations (wave speeds, resonances, static moduli, by id
 from a data CSV) and measured time histories (a t_ms or t_s column and channels named as
-'spinejax simulate' names them). The fit is vmapped multistart Levenberg-Marquardt through
-the solved model; then the Gauss-Newton covariance, profile likelihoods, a verdict per
-parameter and a chi2 goodness-of-fit test.
+'spinejax simulate' names them). A campaign of several specimens puts them in
+[[specimen]] tables, each with its fixed properties, its data and its own free parameters
+(Y0[S1]); the campaign's are shared, and population = true fits a lognormal over the
+specimens' values (fit/specimens.toml). The fit is vmapped multistart Levenberg-Marquardt
+through the solved model; then the Gauss-Newton covariance, profile likelihoods, a verdict
+per parameter and a chi2 goodness-of-fit test.
 
 outputs in --out:
   result.json   per parameter: estimate, unit, standard error, 95 % Wald and profile
@@ -58,7 +61,10 @@ outputs in --out:
                 unit its start was written in, MPa for a modulus in SI), verdict
                 (below) and its evidence; correlation matrix; objective, chi2, dof,
                 p-value, consistent flag; converged flag and convergence (the reason, the
-                chi2 still to be gained); warnings; settings; version
+                chi2 still to be gained); warnings; settings; version; with specimens,
+                shared_parameters, specimens (each one's properties, parameters, data)
+                and populations (median, log-sd, their 95 % intervals, the Monte Carlo
+                spec entry)
   result.mat    (--format mat) the same numbers, and the data, sigma and predictions
   fit.png       data against the fit, in the data files' units
   profiles.png  profile likelihoods in the campaign's units (not with --no-profile)
@@ -178,14 +184,21 @@ def result_document(
             supports=o.supports,
             accuracy=o.accuracy,
             measured_error=o.measured_error,
-            fixed={k: v for k, v in problem.base.as_dict().items() if k not in problem.names},
+            fixed={
+                k: v
+                for k, v in problem.base.as_dict().items()
+                if k not in {f.name for f in problem.free}
+            },
         ),
         data=[
             dict(id=d.id, observable=d.observable, value=d.value, sigma=d.sigma, source=d.source)
+            | ({"specimen": d.specimen} if d.specimen else {})
             for d in problem.scalars
         ]
         + [
-            dict(id=s.id, channels=sorted(s.channels), n_times=len(s.times)) for s in problem.series
+            dict(id=s.id, channels=sorted(s.channels), n_times=len(s.times))
+            | ({"specimen": s.specimen} if s.specimen else {})
+            for s in problem.series
         ],
         version=__version__,
     )

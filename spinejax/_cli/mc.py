@@ -38,6 +38,8 @@ the spec (TOML; docs/uncertainty.md has the schema, uq/ the shipped specs):
                 L  = {dist = "uniform", low = "17 in", high = "19 in"}
                 M  = {dist = "triangular", low = "0.045 lbf*s**2/in", mode = "0.055 lbf*s**2/in",
                       high = "0.065 lbf*s**2/in"}
+                Y0 = {dist = "population", fit = "runs/five/result.json", high = "2.6 in"}
+                      (the lognormal a specimen campaign's fit estimated; optional low/high)
   [correlation] names = ["E", "A"], matrix = [[1, 0.4], [0.4, 1]]   (Gaussian copula)
   [failure]     output = "peak_max_stress" (the default: the column's largest fibre stress),
                 strength = "1000 psi" or a distribution (every dimensional value needs its

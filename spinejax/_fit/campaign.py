@@ -290,6 +290,11 @@ def _free(name: str, f: Any, where: str, specimen: str = "") -> FreeParameter:
         raise CampaignError(f"{key}: expected a table with 'start' (and optional bounds)")
     if "start" not in f:
         raise CampaignError(f"{key}: missing 'start'")
+    if not specimen and "population" in f:
+        raise CampaignError(
+            f"{key}.population: a population is of per-specimen values; free {name} in each "
+            "[[specimen]]'s own table ([specimen.free." + name + "]) with population = true"
+        )
     extra = set(f) - set(allowed)
     if extra:
         raise CampaignError(f"{key}: unknown keys {sorted(extra)}; expected {list(allowed)}")
@@ -387,11 +392,12 @@ def _series(s: Any, j: int, here: Path, where: str) -> SeriesData:
     )
 
 
-def _specimen(
-    sp: Any, j: int, here: Path, where: str
-) -> tuple[Specimen, tuple[FreeParameter, ...], list[ScalarData], list[SeriesData]]:
-    """A ``[[specimen]]`` table: its ``Specimen``, its own free parameters and its data
-    (series ids prefixed by the specimen's name, ``'S1/drop-1'``)."""
+def specimen_head(
+    sp: Any, j: int, where: str, keys: tuple[str, ...] = SPECIMEN_KEYS
+) -> tuple[Specimen, tuple[FreeParameter, ...], str]:
+    """A ``[[specimen]]`` table's name, fixed ``properties`` and ``[specimen.free.NAME]``
+    parameters (its only keys among ``keys``): (its ``Specimen``, its own free parameters,
+    the key that names it in messages)."""
     key = f"{where}: [[specimen]] {j + 1}"
     if not isinstance(sp, dict):
         raise CampaignError(f"{key}: expected a table")
@@ -399,11 +405,11 @@ def _specimen(
         raise CampaignError(f"{key}: missing 'name' (a string)")
     name = sp["name"]
     key = f"{where}: [[specimen]] {name!r}"
-    extra = set(sp) - set(SPECIMEN_KEYS)
+    extra = set(sp) - set(keys)
     if extra:
-        raise CampaignError(f"{key}: unknown keys {sorted(extra)}; expected {list(SPECIMEN_KEYS)}")
+        raise CampaignError(f"{key}: unknown keys {sorted(extra)}; expected {list(keys)}")
     props = _table(sp, "properties", key)
-    for k, v in props.items():
+    for k in props:
         if k not in PROPERTY_FIELDS:
             raise CampaignError(
                 f"{key}.properties: unknown property {k!r}; expected one of "
@@ -416,6 +422,16 @@ def _specimen(
     except CampaignError as e:
         raise CampaignError(f"{key}: {e}") from None
     own = tuple(_free(n, f, key, specimen=name) for n, f in _table(sp, "free", key).items())
+    return specimen, own, key
+
+
+def _specimen(
+    sp: Any, j: int, here: Path, where: str
+) -> tuple[Specimen, tuple[FreeParameter, ...], list[ScalarData], list[SeriesData]]:
+    """A campaign's ``[[specimen]]`` table: its ``Specimen``, its own free parameters and its
+    data (series ids prefixed by the specimen's name, ``'S1/drop-1'``)."""
+    specimen, own, key = specimen_head(sp, j, where)
+    name = specimen.name
     sc = _scalars(sp["scalars"], here, key) if "scalars" in sp else []
     sc = [dataclasses.replace(d, specimen=name) for d in sc]
     series_spec = sp.get("series", [])

@@ -37,6 +37,7 @@ from .._outputs.response import CHANNELS
 from .._solve.options import SolveOptions
 from .._units import si_label, user_value
 from .problem import FreeParameter, Problem, ScalarData, SeriesData
+from .specimens import Specimen
 
 #: How the best set is searched: every subset ('exhaustive'), one candidate at a time
 #: ('greedy'), or exhaustive up to ``EXHAUSTIVE_MAX`` candidates and greedy beyond ('auto').
@@ -61,7 +62,8 @@ class Candidate:
     API's unit rule (``sigma="2 ft/s"``, ``window=("0 ms", "30 ms")``, ``rate="2 kHz"``, or
     arrays in SI; a bare Python number is refused for a dimensional value) and are stored
     in SI. ``sigma_text``: the sigma as written (the table shows it; default: ``sigma`` if
-    it was a string). Bad values raise ``CampaignError``."""
+    it was a string); ``specimen``: in a design over several specimens (``Design.specimens``)
+    the one it would be measured on. Bad values raise ``CampaignError``."""
 
     id: str
     sigma: float
@@ -71,6 +73,7 @@ class Candidate:
     window: tuple[Any, Any] = (0.0, np.float64(0.04))
     rate: Any = np.float64(1000.0)
     sigma_text: str = ""
+    specimen: str = ""
 
     def __post_init__(self):
         where = f"candidate {self.id!r}"
@@ -184,7 +187,9 @@ class Design:
     information when ``use_priors``); ``candidates`` (at least one, ids unique);
     ``options`` the ``SolveOptions`` of the predictions (default ``FIT_OPTIONS``);
     ``target_relative_se`` (> 0) the relative SE every free parameter must reach;
-    ``search`` one of ``SEARCHES``; ``name``."""
+    ``search`` one of ``SEARCHES``; ``name``; ``specimens``: a design over several
+    specimens (each candidate's ``specimen`` names its own; free parameters shared or a
+    specimen's, as in a campaign: ``Problem``), () for one."""
 
     base: Properties
     free: tuple[FreeParameter, ...]
@@ -194,6 +199,7 @@ class Design:
     search: str = "auto"
     use_priors: bool = True
     name: str = "design"
+    specimens: tuple[Specimen, ...] = ()
 
     def __post_init__(self):
         if not self.candidates:
@@ -230,7 +236,7 @@ class Design:
                 continue
             assert c.pulse is not None
             key = (type(c.pulse).__name__, c.pulse.describe(), float(c.pulse.amplitude))
-            key += (c.window, c.rate)
+            key += (c.window, c.rate, c.specimen)
             for k, members in groups:
                 if k == key and all(m.channel != c.channel for m in members):
                     members.append(c)
@@ -248,6 +254,7 @@ class Design:
                     times=members[0].times,
                     channels={str(m.channel): np.zeros(m.n_data) for m in members},
                     sigmas={str(m.channel): np.float64(m.sigma) for m in members},
+                    specimen=members[0].specimen,
                 )
             )
         order = [(c.id, 1) for c in scalars]
@@ -255,10 +262,15 @@ class Design:
         problem = Problem(
             base=self.base,
             free=self.free,
-            scalars=tuple(d for c in scalars if isinstance(d := c.data(), ScalarData)),
+            scalars=tuple(
+                dataclasses.replace(d, specimen=c.specimen)
+                for c in scalars
+                if isinstance(d := c.data(), ScalarData)
+            ),
             series=tuple(series),
             options=self.options,
             name=self.name,
+            specimens=self.specimens,
         )
         return problem, order
 

@@ -16,12 +16,33 @@ from .._misc import read_toml
 from .._observables import OBSERVABLES
 from .._outputs.response import CHANNELS
 from .._units import from_text, ureg
-from .campaign import _quote, _table, model_part
+from .campaign import _quote, _table, model_part, specimen_head
 from .design import _SIGMA_KIND, Candidate, Design
 
 DESIGN_KEYS = ("target_relative_se", "search", "use_priors")
-CANDIDATE_KEYS = ("id", "kind", "observable", "channel", "pulse", "gz", "window", "rate", "sigma")
-SECTIONS = ("name", "description", "preset", "fixed", "model", "free", "design", "candidate")
+CANDIDATE_KEYS = (
+    "id",
+    "kind",
+    "observable",
+    "channel",
+    "pulse",
+    "gz",
+    "window",
+    "rate",
+    "sigma",
+    "specimen",
+)
+SECTIONS = (
+    "name",
+    "description",
+    "preset",
+    "fixed",
+    "model",
+    "free",
+    "specimen",
+    "design",
+    "candidate",
+)
 
 
 def _channel_sigma(channel: str, value: Any, field: str) -> float:
@@ -52,6 +73,9 @@ def _candidate(c: Any, j: int, here: Path, where: str) -> Candidate:
     for need in ("id", "kind", "sigma"):
         if need not in c:
             raise CampaignError(f"{key}: missing {need!r}")
+    specimen = c.get("specimen", "")
+    if not isinstance(specimen, str):
+        raise CampaignError(f"{key}.specimen: got {specimen!r}, expected a specimen's name")
     cid = c["id"]
     if not isinstance(cid, str) or not cid:
         raise CampaignError(f"{key}.id: got {cid!r}, expected a name")
@@ -77,7 +101,9 @@ def _candidate(c: Any, j: int, here: Path, where: str) -> Candidate:
             s = from_text(sigma, f"{key}.sigma", OBSERVABLES[obs][0])
             if not s > 0:
                 raise CampaignError(f"{key}.sigma: got {sigma!r}, expected a positive value")
-            return Candidate(id=cid, sigma=np.float64(s), observable=obs, sigma_text=shown)
+            return Candidate(
+                id=cid, sigma=np.float64(s), observable=obs, sigma_text=shown, specimen=specimen
+            )
         ch = c["channel"]
         if ch not in CHANNELS:
             raise CampaignError(f"{key}.channel: got {ch!r}, expected one of {sorted(CHANNELS)}")
@@ -121,6 +147,7 @@ def _candidate(c: Any, j: int, here: Path, where: str) -> Candidate:
             window=(np.float64(window[0]), np.float64(window[1])),
             rate=np.float64(rate),
             sigma_text=shown,
+            specimen=specimen,
         )
     except CampaignError:
         raise
@@ -139,7 +166,15 @@ def load_design(path: str | Path) -> Design:
     unknown = set(spec) - set(SECTIONS)
     if unknown:
         raise CampaignError(f"{where}: unknown sections {sorted(unknown)}; expected {SECTIONS}")
-    base, free, options = model_part(spec, where)
+    specimen_spec = spec.get("specimen", [])
+    if not isinstance(specimen_spec, list):
+        raise CampaignError(f"{where}: specimen must be [[specimen]] tables")
+    base, free, options = model_part(spec, where, need_free=not specimen_spec)
+    specimens = []
+    for j, sp in enumerate(specimen_spec):
+        specimen, own, _ = specimen_head(sp, j, where, ("name", "properties", "free"))
+        specimens.append(specimen)
+        free += own
     settings = _table(spec, "design", where)
     for k in settings:
         if k not in DESIGN_KEYS:
@@ -163,6 +198,7 @@ def load_design(path: str | Path) -> Design:
             search=settings.get("search", "auto"),
             use_priors=use_priors,
             name=str(spec.get("name", path.stem)),
+            specimens=tuple(specimens),
         )
     except CampaignError as e:
         raise CampaignError(f"{where}: [design]: {e}") from None

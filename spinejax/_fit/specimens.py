@@ -267,6 +267,12 @@ def check_specimens(
         ("series", s.id, s.specimen) for s in series
     ]
     tagged_free = [f for f in free if f.specimen]
+    for f in free:
+        if f.population and not f.specimen:
+            raise CampaignError(
+                f"free {f.key}: population = true on a shared parameter; a population is "
+                "of per-specimen values: free it in each specimen's table"
+            )
     if not specimens:
         for kind, i, sp in tagged:
             if sp:
@@ -326,12 +332,6 @@ def check_specimens(
                         f"free {f.key}: a lognormal population needs a positive parameter; "
                         f"its lower bound is {f.fmt(f.lower)}"
                     )
-    for f in free:
-        if f.population and not f.specimen:
-            raise CampaignError(
-                f"free {f.key}: population = true on a shared parameter; a population is "
-                "of per-specimen values: free it in each specimen's table"
-            )
     for sp in specimens:
         if not any(t[2] == sp.name for t in tagged):
             raise CampaignError(
