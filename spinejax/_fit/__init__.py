@@ -7,12 +7,12 @@ test; ``coverage_study`` checks the intervals' coverage over noise draws.
 """
 
 from .campaign import Campaign as Campaign
-from .campaign import channel_column as channel_column
 from .campaign import load_campaign as load_campaign
-from .campaign import read_scalar_data as read_scalar_data
-from .campaign import read_series as read_series
-from .campaign import scalar_from_row as scalar_from_row
 from .coverage import coverage_study as coverage_study
+from .data_files import channel_column as channel_column
+from .data_files import read_scalar_data as read_scalar_data
+from .data_files import read_series as read_series
+from .data_files import scalar_from_row as scalar_from_row
 from .design import Candidate as Candidate
 from .design import Design as Design
 from .design import DesignResult as DesignResult

@@ -16,7 +16,8 @@ from .._misc import read_toml
 from .._observables import OBSERVABLES
 from .._outputs.response import CHANNELS
 from .._units import from_text, ureg
-from .campaign import _quote, _table, model_part, specimen_head
+from .campaign import _table, model_part, specimen_head
+from .data_files import _quote
 from .design import _SIGMA_KIND, Candidate, Design
 
 DESIGN_KEYS = ("target_relative_se", "search", "use_priors")

@@ -37,7 +37,8 @@ from jaxtyping import Array, Bool, Float, Int
 
 from .._errors import OptionError
 from .._solve.programs import Program
-from .problem import Problem, Residuals
+from .problem import Problem
+from .residuals import Residuals
 
 METHODS = ("lm", "adam")
 #: The convergence test: at most this chi^2 still to be gained (the Newton decrement; see

@@ -12,7 +12,7 @@ import numpy as np
 from .._misc import new_figure
 from .._outputs.response import CHANNELS
 from .._units import display_unit
-from .campaign import channel_column
+from .data_files import channel_column
 from .posterior import Posterior
 from .profiles import CHI2_95_1DOF
 from .result import FitResult

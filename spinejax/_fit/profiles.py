@@ -17,7 +17,7 @@ import dataclasses
 import numpy as np
 
 from .optimise import solve_batch
-from .problem import Residuals
+from .residuals import Residuals
 
 CHI2_95_1DOF = 3.841458820694124
 Z_95 = 1.959963984540054
