@@ -325,13 +325,19 @@ def write_json(path: str | Path, data: Any) -> None:
         fh.write(text.encode())
 
 
+def _mat_name(k: str) -> str:
+    """``k`` as a MATLAB name: a specimen's ``Y0[S1]`` as ``Y0_S1``, any other character
+    MATLAB refuses as '_', a leading non-letter behind 'k', at most 63 characters."""
+    name = re.sub(r"\W", "_", k.replace("[", "_").replace("]", ""))
+    return (name if name[:1].isalpha() else "k" + name)[:63]
+
+
 def _flat_scalars(d: Any, prefix: str, out: dict[str, float]) -> None:
     if isinstance(d, dict):
         for k, v in d.items():
             _flat_scalars(v, f"{prefix}_{k}" if prefix else str(k), out)
     elif isinstance(d, bool | int | float) and not isinstance(d, str):
-        name = re.sub(r"\W", "_", prefix)
-        out[name if name[:1].isalpha() else "k" + name] = float(d)
+        out[_mat_name(prefix)] = float(d)
 
 
 def write_mat_file(path: str | Path, arrays: dict[str, Any], summary: dict[str, Any]) -> None:
@@ -339,22 +345,19 @@ def write_mat_file(path: str | Path, arrays: dict[str, Any], summary: dict[str, 
     of its name (numeric, or an object array of strings: a cell array), and ``summary``, a
     struct of the numeric scalars of a JSON-like dict, nested keys joined by '_'
     (``peaks_max_stress_max_value``; true/false as 1/0, nulls and strings left out; names
-    cut to MATLAB's 63 characters). A character MATLAB does not allow in a name becomes
-    '_' (a specimen's parameter ``Y0[S1]``: ``profile_Y0_S1``)."""
+    cut to MATLAB's 63 characters); every name as MATLAB takes it (``_mat_name``: a
+    specimen's parameter ``Y0[S1]`` gives ``profile_Y0_S1``)."""
     from scipy.io import savemat  # optional heavy dependency
-
-    def name(k: str) -> str:
-        return re.sub(r"[^0-9A-Za-z_]", "_", k.replace("[", "_").replace("]", ""))[:63]
 
     flat: dict[str, float] = {}
     _flat_scalars(jsonable(summary), "", flat)
     data: dict[str, Any] = {
-        name(k): v
+        _mat_name(k): v
         if isinstance(v, np.ndarray) and v.dtype == object
         else np.asarray(v, dtype=float)
         for k, v in arrays.items()
     }
-    data["summary"] = {name(k): v for k, v in flat.items()}
+    data["summary"] = flat
     savemat(path, data, long_field_names=True, do_compression=True)
 
 

@@ -104,17 +104,23 @@ def test_joint_model_is_each_specimen_alone(two_groups):
     # column would be wrong by O(1).
     prob = two_groups
     res = prob.residuals()
+
     # jitted, so that the specimens alone of one shape (S1, S2) share one program: (J, m)
-    jac = eqx.filter_jit(
-        lambda r, z: jax.jacfwd(lambda y: (r.predictions(y),) * 2, has_aux=True)(z)
-    )
+    def with_valid(r, y):
+        pred, valid = r.predict(y)
+        return pred, (pred, valid)
+
+    jac = eqx.filter_jit(lambda r, z: jax.jacfwd(lambda y: with_valid(r, y), has_aux=True)(z))
     assert len(res.groups) == 2 and sorted(g.index.shape[0] for g in res.groups) == [1, 2]
-    z = prob.z0() + 0.05 * jnp.arange(
-        len(prob.free), dtype=float
-    )  # off the starts: every column moves
-    J, pred = (np.asarray(a) for a in jac(res, z))
+    # off the starts, every column moved; S3's curvature (z[1]) raised past the theory's
+    # initial slope (pi Y0 / L > 0.5 rad), so its rows are flagged outside it
+    z = prob.z0() + 0.05 * jnp.arange(len(prob.free), dtype=float)
+    z = z.at[1].add(0.7)
+    J, (pred, valid) = jac(res, z)
+    J, pred, valid = np.asarray(J), np.asarray(pred), np.asarray(valid)
     d, _ = prob.data_vector()
     ref, Jref, rows = np.zeros_like(d), np.zeros_like(J), 0
+    vref = np.zeros(len(d), bool)
     order = []
     for d_ in prob.scalars:
         order.append(("scalar", d_.id, d_.specimen))
@@ -130,7 +136,7 @@ def test_joint_model_is_each_specimen_alone(two_groups):
         j += len(s.times) * len(s.channels)
     for sp in prob.specimens:
         alone, idx = _alone(prob, sp.name)
-        J1, p1 = (np.asarray(a) for a in jac(alone.residuals(), z[jnp.asarray(idx)]))
+        J1, (p1, v1) = jac(alone.residuals(), z[jnp.asarray(idx)])
         rows_of = [
             np.arange(*((a, a + n)))
             for kind, i, owner in order
@@ -139,10 +145,15 @@ def test_joint_model_is_each_specimen_alone(two_groups):
         ]
         r = np.concatenate(rows_of)
         ref[r] = p1
+        vref[r] = v1
         Jref[np.ix_(r, idx)] = J1
         rows += len(r)
     assert rows == len(d)
     np.testing.assert_allclose(pred, ref, rtol=1e-9, atol=1e-9 * np.max(np.abs(ref)))
+    # the theory's validity flags in the data vector's order too (what valid_only reads)
+    np.testing.assert_array_equal(valid, vref)
+    assert 0 < int((~vref).sum()) < len(vref)
+    print("outside the theory:", int((~vref).sum()), "of", len(vref))
     scale = np.max(np.abs(Jref), axis=0)
     np.testing.assert_allclose(J / scale, Jref / scale, rtol=0, atol=1e-8)
     # a specimen's rows do not move with another specimen's parameter: the block structure
@@ -166,6 +177,25 @@ def test_a_specimens_properties_are_its_own():
     assert math.isclose(float(p.E), 9000 * 6894.757293168361, rel_tol=1e-12)
     assert math.isclose(float(p.M), float(prob.specimens[2].properties["M"]), rel_tol=1e-15)
     assert math.isclose(float(prob.props(z, specimen="S1").Y0), 1.6 * 0.0254, rel_tol=1e-12)
+
+
+def test_valid_only_drops_a_specimens_samples_past_the_theory():
+    # fit(valid_only=True) on a specimen campaign: the series of the specimen whose record
+    # leaves the theory at the estimate is fitted only before that time (t_max, its samples
+    # kept at weight 0); the other specimens' series and the specimens themselves unchanged
+    from types import SimpleNamespace
+
+    from spinejax._fit.identify import within_theory
+
+    prob = _three()
+    s = prob.series[1]  # S3's drop
+    t_out = float(s.times[15])
+    res = SimpleNamespace(outside_theory={s.id: (6 * len(s.channels), t_out)})
+    kept, dropped = within_theory(prob, res)  # type: ignore[arg-type]
+    assert dropped == {s.id: 6 * len(s.channels)}
+    assert [x.t_max for x in kept.series] == [None, t_out, None, None]
+    assert kept.specimens == prob.specimens and kept.n_data == prob.n_data - dropped[s.id]
+    assert [x.specimen for x in kept.series] == [x.specimen for x in prob.series]
 
 
 def test_population_estimate_closed_forms():

@@ -90,6 +90,19 @@ def _quantity(name: str, value: Any, where: str, *, check_range: bool = True) ->
         raise CampaignError(str(e)) from None
 
 
+def _property_table(v: Any, key: str) -> dict[str, float]:
+    """A table of properties as the campaign wrote it (``key`` names it in messages), each
+    in SI by the unit rule and checked against its range."""
+    if not isinstance(v, dict):
+        raise CampaignError(f"{key}: expected a table of properties")
+    for k in v:
+        if k not in PROPERTY_FIELDS:
+            raise CampaignError(
+                f"{key}: unknown property {k!r}; expected one of {sorted(PROPERTY_FIELDS)}"
+            )
+    return {k: _quantity(k, x, f"{key}.{k}") for k, x in v.items()}
+
+
 def _free(name: str, f: Any, where: str, specimen: str = "") -> FreeParameter:
     key = f"{where}: [{'specimen.' if specimen else ''}free.{name}]"
     allowed = SPECIMEN_FREE_KEYS if specimen else FREE_KEYS
@@ -173,16 +186,7 @@ def _series(s: Any, j: int, here: Path, where: str) -> SeriesData:
         raise CampaignError(
             f"{key}.gz: got {gz!r}, expected the pulse's peak in G (a positive number)"
         )
-    ov = s.get("overrides", {})
-    if not isinstance(ov, dict):
-        raise CampaignError(f"{key}.overrides: expected a table of properties")
-    for k in ov:
-        if k not in PROPERTY_FIELDS:
-            raise CampaignError(
-                f"{key}.overrides: unknown property {k!r}; expected one of "
-                f"{sorted(PROPERTY_FIELDS)}"
-            )
-    ov_si = {k: _quantity(k, v, f"{key}.overrides.{k}") for k, v in ov.items()}
+    ov_si = _property_table(s.get("overrides", {}), f"{key}.overrides")
     pulse = s["pulse"]
     if not isinstance(pulse, str):
         raise CampaignError(f"{key}.pulse: got {pulse!r}, expected a pulse spec or a CSV path")
@@ -220,14 +224,8 @@ def specimen_head(
     extra = set(sp) - set(keys)
     if extra:
         raise CampaignError(f"{key}: unknown keys {sorted(extra)}; expected {list(keys)}")
-    props = _table(sp, "properties", key)
-    for k in props:
-        if k not in PROPERTY_FIELDS:
-            raise CampaignError(
-                f"{key}.properties: unknown property {k!r}; expected one of "
-                f"{sorted(PROPERTY_FIELDS)}"
-            )
-    props_si = {k: _quantity(k, v, f"{key}.properties.{k}") for k, v in props.items()}
+    props = sp.get("properties", {})
+    props_si = _property_table(props, f"{key}.properties")
     units = {k: f"{u:~}" for k, v in props.items() if (u := written_unit(v)) is not None}
     try:
         specimen = Specimen(name=name, properties=as_si(props_si), units=units)
