@@ -8,12 +8,12 @@ test; ``coverage_study`` checks the intervals' coverage over noise draws.
 
 from .campaign import Campaign as Campaign
 from .campaign import load_campaign as load_campaign
+from .candidate import Candidate as Candidate
 from .coverage import coverage_study as coverage_study
 from .data_files import channel_column as channel_column
 from .data_files import read_scalar_data as read_scalar_data
 from .data_files import read_series as read_series
 from .data_files import scalar_from_row as scalar_from_row
-from .design import Candidate as Candidate
 from .design import Design as Design
 from .design import DesignResult as DesignResult
 from .design import SetScore as SetScore

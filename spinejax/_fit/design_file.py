@@ -17,8 +17,9 @@ from .._observables import OBSERVABLES
 from .._outputs.response import CHANNELS
 from .._units import from_text, ureg
 from .campaign import _table, model_part, specimen_head
+from .candidate import _SIGMA_KIND, Candidate
 from .data_files import _quote
-from .design import _SIGMA_KIND, Candidate, Design
+from .design import Design
 
 DESIGN_KEYS = ("target_relative_se", "search", "use_priors")
 CANDIDATE_KEYS = (
