@@ -36,7 +36,6 @@ import math
 from typing import Any
 
 import numpy as np
-from scipy import optimize, stats
 
 from .._errors import CampaignError
 
@@ -130,6 +129,8 @@ def population_estimate(
 ) -> tuple[float, tuple[float, float], float, tuple[float, float]]:
     """(m_hat, its interval, tau_hat, its interval) for ln-values ``u`` (n,) with
     covariance ``C`` (n, n), by the module's method at ``level``."""
+    from scipy import optimize, stats  # here, not at import: scipy.stats costs ~1 s to load
+
     u = np.asarray(u, float)
     C = np.asarray(C, float)
     n = len(u)
