@@ -277,7 +277,8 @@ def check_specimens(
         for kind, i, sp in tagged:
             if sp:
                 raise CampaignError(f"{kind} {i!r}: specimen {sp!r} is not one of the campaign's")
-        for f in tagged_free:
+        if tagged_free:
+            f = tagged_free[0]
             raise CampaignError(
                 f"free {f.key}: specimen {f.specimen!r} is not one of the campaign's"
             )
@@ -311,7 +312,7 @@ def check_specimens(
                 f"free {f.key}: a component's parameter can be free only at the campaign "
                 "level (shared); per specimen, free a property"
             )
-    for name in {f.name for f in tagged_free}:
+    for name in dict.fromkeys(f.name for f in tagged_free):  # in order: the same message each run
         mine = [f for f in tagged_free if f.name == name]
         says = {f.population for f in mine}
         if len(says) > 1:
