@@ -421,3 +421,28 @@ def specimens_cost() -> str:
         name = k.replace("lam_bar", "λ̄").replace("Y0", "Ȳ0")
         rows.append(f"| {name} | {p['coverage']:.3f} | {p['mc_standard_error']:.3f} |")
     return "\n".join(rows) + "\n\n" + run_line(doc, "benchmarks/results/specimens.json")
+
+
+def refinements() -> str:
+    doc = json.loads((RESULTS / "refinements.json").read_text())
+    rows = [
+        "| case | deflection at 40 ms | peak base force | `max_stress` at 10 / 40 ms "
+        "| dissipated / work at 40 ms | steps |",
+        "| --- | --- | --- | --- | --- | --- |",
+    ]
+    for r in doc["rows"]:
+        ratio = r["dissipated_over_work_40ms"]  # null: a damper outside the column dissipates
+        shown = "–" if ratio is None else "0" if round(ratio, 3) == 0 else f"{ratio:.3f}"
+        rows.append(
+            f"| {r['case']} | {r['deflection_40ms_in']:.3f} in "
+            f"| {r['peak_base_force_lbf']:.0f} lbf "
+            f"| {r['max_stress_10ms_psi']:.0f} / {r['max_stress_40ms_psi']:.0f} psi "
+            f"| {shown} | {r['steps']:,} |"
+        )
+    s = doc["settings"]
+    rtol = f"{s['rtol']:.0e}".replace("e-0", "e-")
+    line = run_line(doc, "benchmarks/results/refinements.json")[: -len(".*")] + (
+        f"; {s['n_axial']}/{s['n_bending']} modes (the exact kinematics: {s['n_segments']} "
+        f"segments), rtol {rtol}, `n_tail={s['n_tail']}`.*"
+    )
+    return "\n".join([*rows, "", line])

@@ -25,6 +25,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import table_paper  # noqa: E402
 import table_runs  # noqa: E402
+import table_verification  # noqa: E402
 
 
 def properties() -> str:
@@ -80,10 +81,14 @@ TABLES: dict[str, Callable[[], str]] = {
     "paper_dri": table_paper.paper_dri,
     "mode_convergence": table_runs.mode_convergence,
     "domain_map": table_runs.domain_map,
+    "verification": table_verification.verification,
+    "exact_checks": table_verification.exact_checks,
+    "early_response": table_verification.early_response,
     "properties": properties,
     "model": model,
     "mc_throughput": table_runs.mc_throughput,
     "cold_start": table_runs.cold_start,
+    "refinements": table_runs.refinements,
 }
 
 

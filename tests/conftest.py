@@ -117,40 +117,75 @@ def uq_small():
 # `--dist loadfile` hands whole files to the workers in collection order, and a file handed
 # out last can leave the other worker idle for minutes (measured: 113 s of 1310 on two
 # workers). Handing out the longest files first (longest first is the classic
-# list-scheduling rule) shortens the tail. The order inside a file is kept. Seconds each file
-# took on its worker in a full run on the 2-core VM (both tiers, `pytest --durations=0`,
-# summed by file; 2026-12-24 at 1571a4d: 1146 s of tests on two workers, 613 s of wall);
-# the fast tier keeps the same order.
+# list-scheduling rule) shortens the tail. The order inside a file is kept. CPU seconds each
+# file took in a full run on the 2-core VM (both tiers, its tests' and their subprocesses',
+# benchmarks/suite_report.py; 2026-12-25 at 60027ca: 1178 CPU s, 729 s of wall on a busy
+# machine); the fast tier keeps the same order. A file left out of the list runs after it.
 _LONGEST_FIRST = (
-    "test_docs.py",  # 138: the site with the four notebooks
-    "test_fit.py",  # 115
-    "test_posterior.py",  # 97
-    "test_components.py",  # 96
-    "test_model_gradients.py",  # 69
-    "test_uq.py",  # 54
-    "test_tangent.py",  # 51
+    "test_specimens.py",  # 158: the joint fit, its coverage, the joint model
+    "test_docs.py",  # 116: the site with the four notebooks
+    "test_fit.py",  # 105
+    "test_posterior.py",  # 80
+    "test_components.py",  # 76
+    "test_model_gradients.py",  # 74
+    "test_uq.py",  # 49
     "test_profiles.py",  # 44
-    "test_cli.py",  # 42
-    "test_interrupts.py",  # 40
-    "test_model_dynamics.py",  # 36
-    "test_accuracy.py",  # 32
-    "test_packed.py",  # 30
-    "test_exact.py",  # 30
-    "test_refinements.py",  # 29
-    "test_seat.py",  # 26
-    "test_programs.py",  # 25
+    "test_cli.py",  # 41
+    "test_seat.py",  # 36
+    "test_model_dynamics.py",  # 34
+    "test_tangent.py",  # 34
+    "test_exact.py",  # 33
+    "test_interrupts.py",  # 32
+    "test_packed.py",  # 31
+    "test_refinements.py",  # 25
+    "test_accuracy.py",  # 24
     "test_stress.py",  # 23
-    "test_reporting.py",  # 23
-    "test_design.py",  # 17
-    "test_failures.py",  # 17
-    "test_reference_fd.py",  # 16
-    "test_eccentricity.py",  # 14
-    "test_sensitivity.py",  # 12
-    "test_dri.py",  # 11
-    "test_api_errors.py",  # 10
+    "test_reporting.py",  # 20
+    "test_programs.py",  # 18
+    "test_design.py",  # 16
+    "test_failures.py",  # 16
+    "test_eccentricity.py",  # 15
+    "test_sensitivity.py",  # 13
+    "test_api_errors.py",  # 12
 )
 
 
 def pytest_collection_modifyitems(config, items):
+    if os.environ.get(_RECORD):  # a recording run: only the tests that feed the tables
+        kept = [item for item in items if "measured" in getattr(item, "fixturenames", ())]
+        config.hook.pytest_deselected(items=[i for i in items if i not in kept])
+        items[:] = kept
     rank = {name: i for i, name in enumerate(_LONGEST_FIRST)}
     items.sort(key=lambda item: rank.get(item.path.name, len(rank)))  # stable: file order kept
+
+
+# ---- the verification tables' measured values -------------------------------------------
+# The docs' verification tables (docs/model.md, docs/refinements.md) give each check's
+# tolerance and what it measured. The test that makes the check states both through this
+# fixture: ``measured(key, value, tol)`` asserts ``value <= tol`` (``tol=None``: a value the
+# table reports and the test bounds otherwise). In a recording run
+# (``python benchmarks/verification.py``, which sets SPINEJAX_RECORD_MEASURED=DIR and runs
+# only the tests that take this fixture) each process appends its values to DIR/<pid>.jsonl;
+# the script merges them into benchmarks/results/verification.json and docs/tables.py writes
+# the tables from it, so a table's numbers are the tests' own.
+_RECORD = "SPINEJAX_RECORD_MEASURED"
+
+
+@pytest.fixture
+def measured(request):
+    import json
+    import math
+
+    folder = os.environ.get(_RECORD)
+
+    def record(key: str, value, tol: float | None = None) -> None:
+        value = float(value)
+        assert math.isfinite(value), f"{key}: measured {value}"
+        if tol is not None:
+            assert value <= tol, f"{key}: measured {value:.3g}, tolerance {tol:.3g}"
+        if folder:
+            line = dict(key=key, value=value, tol=tol, test=request.node.nodeid)
+            with open(os.path.join(folder, f"{os.getpid()}.jsonl"), "a") as f:
+                f.write(json.dumps(line) + "\n")
+
+    return record

@@ -23,7 +23,7 @@ pytestmark = [pytest.mark.verification, pytest.mark.xdist_group("paper_fd")]
 
 
 @pytest.mark.parametrize("supports", ["pinned", "clamped"])
-def test_modal_defaults_agree_with_finite_differences(paper, supports):
+def test_modal_defaults_agree_with_finite_differences(paper, supports, measured):
     p = paper
     Y0 = PAPER_ND["Y0"]
     assert np.isclose(Y0, float(p.Y0_nd), rtol=1e-14)  # the FD case is the paper's
@@ -43,4 +43,4 @@ def test_modal_defaults_agree_with_finite_differences(paper, supports):
         got = np.asarray(getattr(r, ch))
         err = np.max(np.abs(got - want)) / np.max(np.abs(want))
         print(supports, ch, f"{err:.2e}")
-        assert err < 5e-3, (supports, ch, err)
+        measured(f"fd_defaults_{supports}_{ch}", err, tol=5e-3)

@@ -101,7 +101,7 @@ def _static_state(p, n_axial, n_bending, a):
     return m, s
 
 
-def test_static_limit_against_the_beam_column_with_an_end_moment(paper):
+def test_static_limit_against_the_beam_column_with_an_end_moment(paper, measured):
     # The model's static equilibrium under half the Euler load at the base (a constant a, so
     # P(0) = a (L + lam) = 0.5 pi^2 / L^2) against the reference above, with the mass forward
     # (e = -3 cm) and J given (which has no static effect): deflection over 21 stations and
@@ -136,11 +136,11 @@ def test_static_limit_against_the_beam_column_with_an_end_moment(paper):
     assert me == pytest.approx(Me, rel=1e-12)  # static: M_e = lam e a
     y, k = np.asarray(o["dy_field"]), np.asarray(o["curv_field"])
     scale_y, scale_k = np.max(np.abs(z_ref)), np.max(np.abs(k_ref))
-    assert np.max(np.abs(y - z_ref)) < 3.2e-4 * scale_y
+    measured("eccentric_static_deflection", np.max(np.abs(y - z_ref)) / scale_y, tol=3.2e-4)
     mid = float(o["midspan_y"] - o["midspan_y0"])
     assert abs(mid - z_ref[10]) < 3.2e-4 * scale_y
-    assert np.max(np.abs(k - k_ref)) < 5.4e-4 * scale_k
-    assert abs(k[-2] - k_ref[-2]) < 2.4e-3 * abs(k_ref[-2])  # xi = 0.95
+    measured("eccentric_static_moment", np.max(np.abs(k - k_ref)) / scale_k, tol=5.4e-4)
+    measured("eccentric_static_moment_095", abs(k[-2] / k_ref[-2] - 1), tol=2.4e-3)
     assert abs(float(o["midspan_curv"]) - k_ref[10]) < 2.6e-4 * abs(k_ref[10])
     assert k[-1] == pytest.approx(k_ref[-1], rel=1e-12)  # the top carries M_e
     # the plain modal series: 0 at the top, 14 % of the largest moment off there
@@ -194,7 +194,7 @@ def test_power_balance_of_the_right_hand_side(paper, viscoelastic, extra):
 LONGER = SMALL.replace(duration="20 ms")
 
 
-def test_energy_balance_along_the_20g_solve(paper):
+def test_energy_balance_along_the_20g_solve(paper, measured):
     # The paper's 20 G case, 20 ms, pinned, with e = -3 cm and J: base work = kinetic +
     # strain (elastic, undamped: nothing dissipated but the integrator's defect), rel 1e-8
     # of the work (as for the refinements; measured 7.9e-12 at rtol 1e-10). The eccentricity
@@ -204,7 +204,7 @@ def test_energy_balance_along_the_20g_solve(paper):
     r = sj.simulate(paper.replace(**ECC), sj.constant(20), options=LONGER)
     W = np.asarray(r.base_work)
     E = np.asarray(r.kinetic_energy + r.strain_energy)
-    assert np.max(np.abs(E - W)) < 1e-8 * np.max(np.abs(W))
+    measured("eccentric_energy_balance", np.max(np.abs(E - W)) / np.max(np.abs(W)), tol=1e-8)
     base = sj.simulate(paper, sj.constant(20), options=LONGER)
     for ch, lo in (("midspan_moment", 0.1), ("head_force", 0.02), ("max_stress", 1e-3)):
         a, b = np.asarray(getattr(base, ch)), np.asarray(getattr(r, ch))

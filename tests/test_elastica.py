@@ -37,7 +37,7 @@ def test_rest_state_is_stress_free_and_arc_length_exact():
 
 
 @pytest.mark.parametrize("bending", ["reissner", "deformed"])
-def test_energy_balance(bending):
+def test_energy_balance(bending, measured):
     # dE/dt = R_x U_b' holds exactly for the semi-discrete chain (it is Lagrangian), and the
     # work is integrated as an ODE state, so E - W is the integrator's error only: with
     # DOP853 at rtol 1e-8 the accumulated relative error stays far below 1e-6 (measured
@@ -45,13 +45,13 @@ def test_energy_balance(bending):
     t = np.linspace(0.0, 60.0, 31)
     o = elastica_solve(L, LAM, Y0, 2 * A20X, t, n_cells=24, rtol=1e-8, atol=1e-10, bending=bending)
     err = np.max(np.abs(o["energy"] - o["work"])) / np.max(o["work"])
-    assert err < 1e-6, err
+    measured(f"elastica_energy_{bending}", err, tol=1e-6)
     assert np.all(o["stretch_energy"] >= 0) and np.all(o["bending_energy"] >= 0)
     assert np.max(o["work"]) > 0
 
 
 @pytest.mark.verification  # grid convergence
-def test_second_order_grid_convergence():
+def test_second_order_grid_convergence(measured):
     # A smooth (C-infinity) base pulse a(t) = a0 sin^2(pi t / 40) avoids the onset kinks that
     # limit pointwise convergence after a sudden step; then every output converges at O(h^2).
     # Observed orders log2(|q_N - q_2N| / |q_2N - q_4N|) on 16/32/64 cells at t = 40, for
@@ -64,15 +64,18 @@ def test_second_order_grid_convergence():
         n: elastica_solve(L, LAM, Y0, acc, t, n_cells=n, rtol=1e-11, atol=1e-13)
         for n in (16, 32, 64)
     }
+    orders = []
     for key in ("midspan_deflection", "midspan_moment", "base_force", "midspan_force"):
         q = [res[n][key][-1] for n in (16, 32, 64)]
-        order = np.log2(abs(q[0] - q[1]) / abs(q[1] - q[2]))
-        print(key, q, order)
-        assert 1.8 < order < 2.3, (key, order)
+        orders.append(np.log2(abs(q[0] - q[1]) / abs(q[1] - q[2])))
+        print(key, q, orders[-1])
+        assert 1.8 < orders[-1] < 2.3, (key, orders[-1])
+    measured("elastica_grid_order_min", min(orders))
+    measured("elastica_grid_order_max", max(orders))
 
 
 @pytest.mark.parametrize("load", [1.2, 3.0])
-def test_static_euler_elastica(load):
+def test_static_euler_elastica(load, measured):
     # Pinned straight column, end load P = load * P_Euler: the exact extensible elastica
     # (quadrature, euler_elastica_length) gives P from the end rotation alpha; the chain's
     # equilibrium must reproduce it at second order. load = 3 is a large rotation
@@ -90,7 +93,9 @@ def test_static_euler_elastica(load):
         assert alpha > 0.5  # the buckled branch, not the straight one
     orders = np.log2(np.array(errs[:-1]) / np.array(errs[1:]))
     print(load, errs, orders)
-    assert errs[-1] < 1e-3 and np.all((orders > 1.8) & (orders < 2.2)), (errs, orders)
+    assert np.all((orders > 1.8) & (orders < 2.2)), (errs, orders)
+    measured(f"euler_elastica_{load * 10:.0f}_error_16", errs[0])
+    measured(f"euler_elastica_{load * 10:.0f}_error_64", errs[-1], tol=1e-3)
 
 
 def test_inextensible_limit_of_the_elastica_formula():

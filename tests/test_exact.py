@@ -43,7 +43,7 @@ def paper_exact(paper):
 
 
 @pytest.mark.verification  # the paper's 20 G case on 32 segments over 40 ms
-def test_agrees_with_the_numpy_elastica(paper, paper_exact):
+def test_agrees_with_the_numpy_elastica(paper, paper_exact, measured):
     # The same discrete model (nodes at equal arc length on the bow, exact turning angles,
     # lumped masses) written twice: the JAX one in the base frame relative to rest, its arc
     # length by Gauss-Legendre and Newton, the numpy one in absolute coordinates with
@@ -74,24 +74,26 @@ def test_agrees_with_the_numpy_elastica(paper, paper_exact):
     for name, scale in scales.items():
         ours = np.asarray(getattr(resp, name)) / scale
         theirs = ref["work" if name == "base_work" else name]
-        err = np.max(np.abs(ours - theirs)) / np.max(np.abs(theirs))
-        assert err < 5e-6, (name, err)
+        measured(
+            f"exact_vs_numpy_{name}", np.max(np.abs(ours - theirs)) / np.max(np.abs(theirs)), 5e-6
+        )
     # where the column's maximum stress is: the refined location moves by the value's error
     # over the profile's curvature, so compare to 1e-4 of the span (t = 0: no stress, no place)
     x_ours = np.asarray(resp.max_stress_x)[1:] / r
-    assert np.max(np.abs(x_ours - ref["max_stress_x"][1:])) < 1e-4 * float(paper.L_nd)
+    dx = np.max(np.abs(x_ours - ref["max_stress_x"][1:])) / float(paper.L_nd)
+    measured("exact_max_stress_location", dx, tol=1e-4)
     assert bool(resp.ok) and resp.kinematics == "exact"
 
 
 @pytest.mark.verification  # the paper's 20 G case on 32 segments over 40 ms
-def test_energy_balance(paper_exact):
+def test_energy_balance(paper_exact, measured):
     # The chain is the Euler-Lagrange system of its discrete Lagrangian, so kinetic + strain
     # energy equals the base's work exactly, semi-discretely; what is left is the
     # integrator's error (measured 5e-12 of the work at rtol 1e-8). Bar 1e-9.
     resp, _ = paper_exact
     work = np.asarray(resp.base_work)
     err = np.max(np.abs(work - np.asarray(resp.kinetic_energy + resp.strain_energy)))
-    assert err < 1e-9 * work.max(), err / work.max()
+    measured("exact_energy_balance", err / work.max(), tol=1e-9)
     assert np.max(np.abs(np.asarray(resp.dissipated_energy))) < 1e-9 * work.max()
 
 
@@ -113,7 +115,7 @@ def test_validity_holds_past_0_5_rad_and_ends_where_the_column_folds_back(paper_
 
 
 @pytest.mark.verification  # beside the modal defaults (32 / 32 modes)
-def test_small_rotation_limit_is_the_moderate_rotation_model(paper):
+def test_small_rotation_limit_is_the_moderate_rotation_model(paper, measured):
     # A bow of 0.1 in (slope b = pi Y0 / L = 0.017 rad) at 2 G over 40 ms: rotations and
     # strains are small, and the two theories differ by what the moderate-rotation one
     # drops, O(b^2) = 3e-4 (the arc is b^2 / 4 longer than its chord, the inclined ends),
@@ -131,11 +133,11 @@ def test_small_rotation_limit_is_the_moderate_rotation_model(paper):
         ("base_force", 2e-2),
     ):
         a, b = np.asarray(getattr(exact, name)), np.asarray(getattr(modal, name))
-        assert np.max(np.abs(a - b)) < bar * np.max(np.abs(b)), name
+        measured(f"exact_small_rotation_{name}", np.max(np.abs(a - b)) / np.max(np.abs(b)), bar)
 
 
 @pytest.mark.verification  # reverse- and forward-mode programs of the chain
-def test_derivatives_against_central_differences(paper):
+def test_derivatives_against_central_differences(paper, measured):
     # The chain's geometry (arc length, Newton inversion) and the solve are traced, so the
     # outputs are differentiable in the bow Y0, the mass ratio and E. Forward sensitivities
     # (the fits' path, jacfwd) and reverse mode (jax.grad, the default adjoint) against
@@ -153,15 +155,20 @@ def test_derivatives_against_central_differences(paper):
     small: dict[str, Any] = dict(n_segments=8, duration="10 ms", n_save=11)
     jac = jax.jacfwd(lambda th: outputs(th, adjoint=sj.ForwardSensitivity(), **small))(theta)
     grad = jax.grad(lambda th: outputs(th, **small)[0])(theta)
+    jac_err, grad_err = [], []
     for i in range(3):
         t = jnp.zeros(3).at[i].set(1.0)
-        fd = central_difference(lambda th: outputs(th, **small), theta, t, 1e-4 * theta[i])
-        assert np.allclose(jac[:, i], fd, rtol=1e-6, atol=0), (i, jac[:, i], fd)
-        assert abs(grad[i] - fd[0]) < 1e-6 * abs(fd[0]), (i, grad[i], fd[0])
+        fd = np.asarray(
+            central_difference(lambda th: outputs(th, **small), theta, t, 1e-4 * theta[i])
+        )
+        jac_err.append(np.max(np.abs(np.asarray(jac[:, i]) - fd) / np.abs(fd)))
+        grad_err.append(abs(float(grad[i]) - fd[0]) / abs(fd[0]))
+    measured("exact_jacfwd_vs_central_difference", max(jac_err), tol=1e-6)
+    measured("exact_grad_vs_central_difference", max(grad_err), tol=1e-6)
 
 
 @pytest.mark.verification  # the paper's 20 G case on 32 segments over 40 ms
-def test_batch_matches_single_and_does_not_recompile(paper, paper_exact):
+def test_batch_matches_single_and_does_not_recompile(paper, paper_exact, measured):
     # A batch over E and Y0 gives each sample's single solve (round-off), and new property
     # values reuse the compiled programs (the chain's geometry is traced, not static).
     resp, _ = paper_exact
@@ -170,10 +177,13 @@ def test_batch_matches_single_and_does_not_recompile(paper, paper_exact):
     assert sj.compile_count() == before
     batch = paper.replace(E=jnp.stack([paper.E, paper.E * 1.1]), Y0=jnp.stack([paper.Y0] * 2))
     rb = sj.simulate_batch(batch, sj.constant(20), **KW)
+    worst = 0.0
     for k, single in enumerate((resp, other)):
         for name in ("midspan_deflection", "base_force", "max_stress"):
             a, b = np.asarray(getattr(rb, name))[k], np.asarray(getattr(single, name))
             assert np.allclose(a, b, rtol=1e-10, atol=1e-12 * np.max(np.abs(b))), name
+            worst = max(worst, float(np.max(np.abs(a - b)) / np.max(np.abs(b))))
+    measured("exact_batch_vs_single", worst)
     assert np.all(np.asarray(rb.ok))
     with pytest.raises(sj.OptionError, match="stepping"):
         sj.simulate_batch(batch, sj.constant(20), stepping="shared", **KW)

@@ -16,7 +16,7 @@ import spinejax as sj
 pytestmark = pytest.mark.verification
 
 
-def test_work_energy_balance_paper_20g(paper):
+def test_work_energy_balance_paper_20g(paper, measured):
     # The semi-discrete Galerkin system is exactly Lagrangian (quadrature energy), so
     # kinetic + strain energy - base work is zero up to the integrator's error; at rtol 1e-10
     # the defect is ~1e-10 of the work. 1e-7 leaves margin without hiding a wrong term (a
@@ -24,11 +24,11 @@ def test_work_energy_balance_paper_20g(paper):
     r = sj.simulate(paper, sj.constant(20), n_axial=16, n_bending=8, rtol=1e-10, atol=1e-12)
     E = np.asarray(r.kinetic_energy + r.strain_energy)
     W = np.asarray(r.base_work)
-    assert np.max(np.abs(E - W)) < 1e-7 * np.max(np.abs(W))
+    measured("energy_balance_20g", np.max(np.abs(E - W)) / np.max(np.abs(W)), tol=1e-7)
     assert np.max(W) > 0
 
 
-def test_free_vibration_conserves_energy(paper):
+def test_free_vibration_conserves_energy(paper, measured):
     # One full 10 ms sine period of base acceleration (peak 30 G, a tabulated pulse) leaves the
     # seat at rest again and the column in large free vibration (slopes > 0.5 rad); from then
     # on a = 0 and the base, at rest, does no work, so the energy is constant. 300 ms is ~4
@@ -42,7 +42,7 @@ def test_free_vibration_conserves_energy(paper):
     W = np.asarray(r.base_work)
     # the seat velocity after the pulse is zero only to the integrator tolerance
     assert np.ptp(W) < 1e-7 * abs(W[0])
-    assert np.max(np.abs(E - E[0])) / E[0] < 1e-6
+    measured("free_vibration_drift", np.max(np.abs(E - E[0])) / E[0], tol=1e-6)
     # the perturbation is large: slopes swing well beyond the rest value pi Y0/L = 0.35 rad
     assert float(np.max(r.max_slope)) > 0.42
 
@@ -57,7 +57,7 @@ def straight_case(straight):
     return p, ts, exact
 
 
-def test_straight_rod_against_characteristics(straight_case):
+def test_straight_rod_against_characteristics(straight_case, measured):
     # Y0 = 0: no bending; the axial problem is linear and the characteristics solution is
     # exact. Plain modal forces converge like 1/N (the onset kinks travelling along the rod
     # give modal coefficients ~ 1/n^2; measured base force 5.2e-3, 2.5e-3, 1.3e-3 of peak at
@@ -88,13 +88,18 @@ def test_straight_rod_against_characteristics(straight_case):
     plain = {na: errors(na, 0) for na in (32, 64)}
     rate = {ch: math.log2(plain[32][ch] / plain[64][ch]) for ch in plain[64]}
     print("plain modal error vs exact", plain, "observed rates", rate)
-    assert rate["base_force"] > 0.8  # first order, as the kink argument predicts
+    for na in (32, 64):
+        measured(f"characteristics_plain_base_force_{na}", plain[na]["base_force"])
+    # first order, as the kink argument predicts: a rate above 0.8
+    measured("characteristics_plain_base_force_rate", rate["base_force"])
+    assert rate["base_force"] > 0.8
+    measured("characteristics_plain_head_displacement_rate", rate["head_displacement"])
     assert rate["head_displacement"] > 2.5
-    assert plain[64]["head_displacement"] < 1e-7
-    for na in (8, 32):
-        e = errors(na, 512)
-        print("with tail modes", na, e)
-        assert e["base_force"] < 3e-4 and e["head_force"] < 3e-4
+    measured("characteristics_plain_head_displacement_64", plain[64]["head_displacement"], 1e-7)
+    tail = {na: errors(na, 512) for na in (8, 32)}
+    print("with tail modes", tail)
+    for ch in ("base_force", "head_force"):
+        measured(f"characteristics_tail_{ch}", max(e[ch] for e in tail.values()), tol=3e-4)
 
 
 def test_tail_modes_carry_the_axial_damping(straight_case):
@@ -117,7 +122,7 @@ def test_tail_modes_carry_the_axial_damping(straight_case):
 
 
 @pytest.mark.parametrize("ratio", [0.5, 0.8])
-def test_quasi_static_amplification(paper, ratio):
+def test_quasi_static_amplification(paper, ratio, measured):
     # Below buckling a slowly-settled uniform compression P amplifies the initial bow by
     # 1/(1 - P/P_cr). A heavy end mass (lam_bar = 100) makes P(x) = a (lam + L - x) uniform to
     # 0.5 %, which moves the amplification only at second order (~1e-5); damping settles the
@@ -137,7 +142,9 @@ def test_quasi_static_amplification(paper, ratio):
         atol=1e-13,
     )
     amp = float(r.midspan_offset[-1] / p.Y0)
-    assert abs(amp - 1 / (1 - ratio)) < 1e-4 * (1 / (1 - ratio))
+    measured(
+        f"quasi_static_amplification_{ratio * 100:.0f}pc", abs(amp * (1 - ratio) - 1), tol=1e-4
+    )
 
 
 def test_quadrature_is_converged(paper):

@@ -45,7 +45,7 @@ def ad_grad(paper):
 
 
 @pytest.mark.parametrize("name", ["E", "lam_bar", "Y0", "L", "M", "amplitude"])
-def test_grad_matches_central_difference(paper, ad_grad, name):
+def test_grad_matches_central_difference(paper, ad_grad, name, measured):
     amp0 = 20 * sj.G0
     gp, ga = ad_grad
     if name == "amplitude":
@@ -56,11 +56,11 @@ def test_grad_matches_central_difference(paper, ad_grad, name):
         f = lambda s: _loss(paper.replace(**{name: x0 * (1 + s)}), amp0)  # noqa: E731
     fd = float(finite_difference_jvp(f, 0.0, 1.0, scale=100.0))  # d loss / d ln(x)
     ad = g * x0
-    assert abs(ad - fd) <= 1e-5 * abs(fd), (name, ad, fd)
+    measured(f"grad_vs_central_difference_{name}", abs(ad - fd) / abs(fd), tol=1e-5)
 
 
 @pytest.mark.verification  # a ForwardMode Jacobian program
-def test_jacfwd_equals_grad(paper, ad_grad):
+def test_jacfwd_equals_grad(paper, ad_grad, measured):
     # Forward mode (diffrax.ForwardMode) and reverse mode must give the same gradient, to
     # round-off of the two different linearisations (rel 1e-9).
     names = ["E", "lam_bar", "Y0"]
@@ -73,11 +73,12 @@ def test_jacfwd_equals_grad(paper, ad_grad):
     jf = jax.jacfwd(f)(theta)
     gp, _ = ad_grad
     rev = jnp.stack([getattr(gp, n) for n in names])
-    np.testing.assert_allclose(np.asarray(jf), np.asarray(rev), rtol=1e-9)
+    jf, rev = np.asarray(jf), np.asarray(rev)
+    measured("jacfwd_vs_grad", np.max(np.abs(jf - rev) / np.abs(rev)), tol=1e-9)
 
 
 @pytest.mark.verification  # four programs: vmap of grad, grad of vmap, vmap, loop
-def test_vmap_of_grad_equals_grad_of_vmap(paper):
+def test_vmap_of_grad_equals_grad_of_vmap(paper, measured):
     amp = jnp.asarray(15 * sj.G0)
     Es = jnp.array([8e6, 1e7, 1.3e7]) * 6894.757 / 1e4 * 1.0  # 800..1300 psi in Pa
 
@@ -86,7 +87,8 @@ def test_vmap_of_grad_equals_grad_of_vmap(paper):
 
     vg = jax.vmap(jax.grad(loss_E))(Es)
     gv = jax.grad(lambda e: jnp.sum(jax.vmap(loss_E)(e)))(Es)
-    np.testing.assert_allclose(np.asarray(vg), np.asarray(gv), rtol=1e-10)
+    vg, gv = np.asarray(vg), np.asarray(gv)
+    measured("vmap_of_grad_vs_grad_of_vmap", np.max(np.abs(vg - gv) / np.abs(gv)), tol=1e-10)
     # and vmap equals a Python loop: the same steps, so the last save (a step end) agrees to
     # round-off (1e-12); the saves in between come from Dopri8's degree-7 dense output,
     # whose large coefficients turn the batched arithmetic's round-off into ~1e-12 of the

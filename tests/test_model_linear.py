@@ -47,7 +47,7 @@ def test_axial_root_derivative_is_implicit_derivative(lam):
     np.testing.assert_allclose(d2, d2_fd, rtol=1e-6, atol=1e-9 * np.max(np.abs(d2_fd)))
 
 
-def test_straight_axial_frequencies(straight):
+def test_straight_axial_frequencies(straight, measured):
     # The straight column's linear axial frequencies are the end-mass rod's:
     # beta tan beta = 1/lam_bar, f = beta c / (2 pi L). rel 1e-6 is the tolerance; the
     # modal basis contains these modes exactly, so the agreement is to round-off.
@@ -57,12 +57,12 @@ def test_straight_axial_frequencies(straight):
     axial = np.sort(f[np.asarray(modes.axial_fraction) > 0.5])
     c, L = float(p.wave_speed), float(p.L)
     expect = rod_roots(0.33, 8) * c / (2 * math.pi * L)
-    np.testing.assert_allclose(axial, expect, rtol=1e-6)
+    measured("axial_frequencies", np.max(np.abs(axial / expect - 1)), tol=1e-6)
     # the property helper gives the same first mode
     np.testing.assert_allclose(float(p.axial_frequency()), expect[0], rtol=1e-10)
 
 
-def test_pinned_bending_frequencies(straight):
+def test_pinned_bending_frequencies(straight, measured):
     # Unloaded pinned beam: f_j = (j pi / L)^2 sqrt(EI / (mu A)) / (2 pi); the sine modes are
     # exact eigenfunctions, so rel 1e-4 is met with margin.
     p = straight
@@ -71,10 +71,10 @@ def test_pinned_bending_frequencies(straight):
     bend = np.sort(f[np.asarray(modes.axial_fraction) < 0.5])
     EI, mu, A, L = float(p.EI), float(p.mu), float(p.A), float(p.L)
     expect = (np.arange(1, 7) * math.pi / L) ** 2 * math.sqrt(EI / (mu * A)) / (2 * math.pi)
-    np.testing.assert_allclose(bend, expect, rtol=1e-4)
+    measured("pinned_bending_frequencies", np.max(np.abs(bend / expect - 1)), tol=1e-4)
 
 
-def test_clamped_bending_frequencies(straight):
+def test_clamped_bending_frequencies(straight, measured):
     # Clamped-clamped beam: (k L) = 4.7300..., 7.8532..., 10.9956...; the Galerkin basis
     # exact clamped modes are in the basis, so rel 1e-4 holds with margin.
     p = straight
@@ -84,7 +84,7 @@ def test_clamped_bending_frequencies(straight):
     EI, mu, A, L = float(p.EI), float(p.mu), float(p.A), float(p.L)
     kl = np.array([4.730040744862704, 7.853204624095838, 10.995607838001671])
     expect = (kl / L) ** 2 * math.sqrt(EI / (mu * A)) / (2 * math.pi)
-    np.testing.assert_allclose(bend, expect, rtol=1e-4)
+    measured("clamped_bending_frequencies", np.max(np.abs(bend / expect - 1)), tol=1e-4)
 
 
 def test_curvature_couples_and_shifts_frequencies(paper, straight):

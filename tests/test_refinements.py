@@ -111,7 +111,7 @@ def test_refinements_at_zero_are_the_elastic_model(paper, supports):
 
 
 @pytest.mark.parametrize("rho", [0.3, 1.0])
-def test_rayleigh_beam_pinned_frequencies(straight, rho):
+def test_rayleigh_beam_pinned_frequencies(straight, rho, measured):
     # Straight column, pinned ends: the Rayleigh beam y'''' - rho y_tt'' + y_tt = 0 has
     # omega_n^2 = (n pi/L)^4 / (1 + rho (n pi/L)^2) (units r, r/c) on the sine modes, which are
     # its exact eigenfunctions and the diagonal of the Galerkin mass: rel 1e-12 (round-off).
@@ -121,7 +121,7 @@ def test_rayleigh_beam_pinned_frequencies(straight, rho):
     got = np.sort(f[np.asarray(modes.axial_fraction) < 0.5])
     k = np.arange(1, 7) * math.pi / float(p.L_nd)
     expect = np.sqrt(k**4 / (1 + rho * k**2)) / (2 * math.pi * float(p.time_unit))
-    np.testing.assert_allclose(got, expect, rtol=1e-12)
+    measured(f"rayleigh_pinned_rho{rho * 10:.0f}", np.max(np.abs(got / expect - 1)), tol=1e-12)
     # and rotary inertia lowers every bending frequency (relative drop ~ rho (n pi/L)^2 / 2)
     base = np.sort(np.asarray(sj.linear_modes(straight, n_axial=4, n_bending=6).frequencies))
     assert np.all(got < np.sort(base[np.asarray(modes.axial_fraction)[np.argsort(f)] < 0.5]))
@@ -157,7 +157,7 @@ def _clamped_rayleigh_omegas(L, rho, n):
     return np.array(roots)
 
 
-def test_rayleigh_beam_clamped_frequencies(straight):
+def test_rayleigh_beam_clamped_frequencies(straight, measured):
     # Clamped ends: the rotary mass matrix is full (psi_j' are not orthogonal), inverted in
     # assemble. The first three frequencies of the straight clamped Rayleigh beam (rho = 1)
     # against the roots of its exact frequency determinant: the Galerkin values are upper
@@ -171,7 +171,7 @@ def test_rayleigh_beam_clamped_frequencies(straight):
     got = np.sort(f[np.asarray(modes.axial_fraction) < 0.5])[:3] * 2 * math.pi
     got = got * float(p.time_unit)
     exact = _clamped_rayleigh_omegas(float(p.L_nd), rho, 3)
-    np.testing.assert_allclose(got, exact, rtol=1e-6)
+    measured("rayleigh_clamped", np.max(np.abs(got / exact - 1)), tol=1e-6)
     assert np.all(got >= exact * (1 - 1e-12))
 
 
@@ -179,7 +179,7 @@ def test_rayleigh_beam_clamped_frequencies(straight):
 
 
 @pytest.mark.parametrize("supports", ["pinned", "clamped"])
-def test_kelvin_voigt_modal_damping(straight, supports):
+def test_kelvin_voigt_modal_damping(straight, supports, measured):
     # Straight column at rest: axial and bending modes decouple and are linear; with
     # sigma = E (eps + tau eps_t) each mode obeys m q'' + k (q + tau q') = 0, so its eigenvalues
     # are s = w (-zeta +- i sqrt(1 - zeta^2)) with |s| = w, the elastic frequency, and
@@ -193,12 +193,12 @@ def test_kelvin_voigt_modal_damping(straight, supports):
     w = np.sort(np.asarray(lin.frequencies)) * 2 * math.pi * float(p.time_unit)
     tau = float(p.kv_tau / p.time_unit)
     order = np.argsort(np.abs(s))
-    np.testing.assert_allclose(np.abs(s)[order], w, rtol=1e-9)
+    measured(f"kv_frequencies_{supports}", np.max(np.abs(np.abs(s)[order] / w - 1)), tol=1e-9)
     zeta = -np.real(s[order]) / np.abs(s[order])
-    np.testing.assert_allclose(zeta, tau * w / 2, rtol=1e-9)
+    measured(f"kv_damping_{supports}", np.max(np.abs(zeta / (tau * w / 2) - 1)), tol=1e-9)
 
 
-def test_sls_dispersion_relation(straight):
+def test_sls_dispersion_relation(straight, measured):
     # Standard linear solid, E(t) = E (r + (1 - r) e^{-t/tau}): complex modulus
     # E*(s) = E (1 - g / (1 + s tau)), g = 1 - r. A linear mode of elastic frequency w then obeys
     # s^2 + w^2 E*(s)/E = 0, i.e. tau s^3 + s^2 + tau w^2 s + (1 - g) w^2 = 0: two decaying
@@ -213,7 +213,9 @@ def test_sls_dispersion_relation(straight):
     expect = np.concatenate([np.roots([tau, 1.0, tau * v, (1 - g) * v]) for v in w2])
     key = lambda z: (round(np.real(z), 6), round(np.imag(z), 6))  # noqa: E731
     got, expect = sorted(s, key=key), sorted(expect, key=key)
-    np.testing.assert_allclose(np.array(got), np.array(expect), rtol=1e-9, atol=1e-12)
+    got, expect = np.array(got), np.array(expect)
+    np.testing.assert_allclose(got, expect, rtol=1e-9, atol=1e-12)
+    measured("sls_roots", np.max(np.abs(got - expect) / np.abs(expect)))
     # the oscillating roots decay (the loss, Im E* at the modal frequency)
     osc = np.array([z for z in got if np.imag(z) > 1e-9])
     assert np.all(np.real(osc) < 0)
@@ -253,7 +255,7 @@ def test_power_balance_of_the_right_hand_side(paper, supports, viscoelastic, ext
 
 
 @pytest.mark.parametrize("viscoelastic,extra", [("kelvin_voigt", KV), ("sls", SLS)])
-def test_energy_balance_with_dissipation_paper_20g(paper, viscoelastic, extra):
+def test_energy_balance_with_dissipation_paper_20g(paper, viscoelastic, extra, measured):
     # Along the solve (the paper's 20 G case, 10 ms, rotary inertia on): base work = kinetic +
     # stored + dissipated, the dissipated energy a state integrated along like the work; at
     # rtol 1e-10 the defect is ~5e-12 of the work (measured); 1e-8 leaves margin without
@@ -264,14 +266,14 @@ def test_energy_balance_with_dissipation_paper_20g(paper, viscoelastic, extra):
     W = np.asarray(r.base_work)
     D = np.asarray(r.dissipated_energy)
     E = np.asarray(r.kinetic_energy + r.strain_energy) + D
-    assert np.max(np.abs(E - W)) < 1e-8 * np.max(np.abs(W))
+    measured(f"energy_balance_{viscoelastic}", np.max(np.abs(E - W)) / np.max(np.abs(W)), 1e-8)
     assert D[-1] > 1e-4 * W[-1] and np.all(np.diff(D) >= -1e-12 * W[-1])
 
 
 # ---- the paper's claim: early elastic and damped responses almost coincide ------------------
 
 
-def test_early_response_elastic_and_damped_almost_identical(paper):
+def test_early_response_elastic_and_damped_almost_identical(paper, measured):
     # "the early time response for the elastic and damped models is almost identical": the
     # 20 G case over the first 5 ms (the axial wave reaches the head at 12.9 ms) with the
     # plausible values above. n_tail (the elastic rod's closed form) is off for the
@@ -303,8 +305,8 @@ def test_early_response_elastic_and_damped_almost_identical(paper):
         ("sls", "base_force"): 0.05,
         ("sls", "max_stress"): 0.055,
     }
-    for k, bound in bounds.items():
-        assert out[k] < bound, (k, out)
+    for (model, ch), bound in bounds.items():
+        measured(f"early_response_{model}_{ch}", out[model, ch], tol=bound)
     # the damping is there: not identical
     assert out["kv", "base_force"] > 0.1 and out["sls", "base_force"] > 0.01, out
 

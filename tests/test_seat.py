@@ -62,7 +62,7 @@ def test_restraint_gram_is_diagonal(supports):
 
 
 @pytest.mark.parametrize("supports", ["pinned", "clamped"])
-def test_winkler_foundation_frequencies(straight, supports):
+def test_winkler_foundation_frequencies(straight, supports, measured):
     # Straight column on an elastic foundation: y'''' + k y + y_tt = 0, so every bending mode's
     # omega^2 rises by k (units r, r/c): omega_n^2 = (n pi / L)^4 + k for pinned ends (the
     # sines are the exact modes), kappa_n / L^4 + k for clamped ones (the foundation is
@@ -81,7 +81,7 @@ def test_winkler_foundation_frequencies(straight, supports):
         L = float(p.L_nd)
         np.testing.assert_allclose(w0**2, (np.arange(1, 7) * math.pi / L) ** 4, rtol=1e-12)
     expect = np.sqrt(w0**2 + k_nd) / (2 * math.pi * float(p.time_unit))
-    np.testing.assert_allclose(got, expect, rtol=1e-12)
+    measured(f"winkler_{supports}", np.max(np.abs(got / expect - 1)), tol=1e-12)
     assert k_nd > 0.5 * (math.pi / float(p.L_nd)) ** 4  # the shift is not negligible
 
 
@@ -128,7 +128,7 @@ def _static_equilibrium(m, a, n_newton=30):
     return q[:na], q[na:], float(jnp.max(jnp.abs(res(q))))
 
 
-def test_restraint_static_beam_column_on_elastic_support(paper):
+def test_restraint_static_beam_column_on_elastic_support(paper, measured):
     # A pinned beam-column with the initial bow y0 = Y0 sin(pi x / L) under a uniform axial
     # compression P on an elastic support k: (y - y0)'''' + P y'' + k (y - y0) = 0 has the
     # one-mode solution y = A sin(pi x / L), A = Y0 (p^4 + k) / (p^4 + k - P p^2), p = pi / L.
@@ -151,8 +151,7 @@ def test_restraint_static_beam_column_on_elastic_support(paper):
     y_mid = float(np.sqrt(2.0) * np.sum(np.asarray(Y) * np.sin(np.arange(1, 7) * math.pi / 2)))
     Y0 = float(p.Y0_nd)
     A = Y0 * (pw**4 + k) / (pw**4 + k - 0.6 * P_crit * pw**2)
-    err = abs((y_mid - Y0) - (A - Y0)) / (A - Y0)
-    assert err < 1e-6, err
+    measured("restraint_static", abs((y_mid - Y0) - (A - Y0)) / (A - Y0), tol=1e-6)
     # and without the support the same load deflects more (the restraint is there)
     assert (A - Y0) < 0.6 * Y0 / (1 - 0.6 * P_crit / pw**2)
 
@@ -176,7 +175,7 @@ def _linear_step_response(Mass, C, K, force, ts):
     return out[:, :n], out[:, n : 2 * n]
 
 
-def test_cushion_two_dof_limit(paper):
+def test_cushion_two_dof_limit(paper, measured):
     # A column whose own mass is negligible (lam_bar = 1e3) and straight (Y0 = 0: no bending):
     # the base mass m_p on the cushion (k_c, c_c) and the head mass M on the column's axial
     # spring k_a = A E / L, under a constant seat acceleration a from rest. In the relative
@@ -207,10 +206,10 @@ def test_cushion_two_dof_limit(paper):
     for ch, want in expect.items():
         got = np.asarray(getattr(r, ch))
         errs[ch] = float(np.max(np.abs(got - want)) / np.max(np.abs(want)))
-    assert all(e < 1.0 / lb for e in errs.values()), errs
+    measured("cushion_two_dof", max(errs.values()), tol=1.0 / lb)
 
 
-def test_cushion_rigid_column_limit(paper):
+def test_cushion_rigid_column_limit(paper, measured):
     # A very stiff column (E x 1e4) moves as one body: total mass m = m_p + M + mu A L on
     # the cushion, m z'' + c_c z' + k_c z = m a, z the compression; the base force is the
     # column's and head's (M + mu A L) (a - z''). Measured max errors of each channel's peak
@@ -243,14 +242,14 @@ def test_cushion_rigid_column_limit(paper):
     ka = float(p.E * p.A / p.L)
     assert errs["cushion_compression"] < 10 * 8e4 / ka, errs
     assert errs["seat_force"] < 10 * 8e4 / ka, errs
-    assert errs["base_force"] < 3e-3, errs
+    measured("cushion_rigid_column_base_force", errs["base_force"], tol=3e-3)
 
 
 # ---- the cushion: convergence to the rigid seat ---------------------------------------------
 
 
 @pytest.mark.verification  # a convergence study (half-sine programs)
-def test_cushion_converges_to_rigid_seat(paper):
+def test_cushion_converges_to_rigid_seat(paper, measured):
     # The paper's column (curved, 20 G) under a 10 ms half-sine seat pulse (undamped cushion,
     # m_p = 10 kg): as k_c grows the cushioned response tends to the rigid seat's. Max-norm
     # errors over 20 ms relative to the rigid peak, k_c = 1, 4, 16, 64 MN/m (the table in
@@ -281,6 +280,9 @@ def test_cushion_converges_to_rigid_seat(paper):
     }
     for ch in ("midspan_deflection", "axial_shortening"):
         assert np.all(np.abs(orders[ch] - 1.0) < 0.2), (ch, errs[ch], orders[ch])
+    displacement_orders = np.concatenate([orders["midspan_deflection"], orders["axial_shortening"]])
+    measured("cushion_order_min", displacement_orders.min())
+    measured("cushion_order_max", displacement_orders.max())
     for ch in ("base_force", "max_stress"):
         assert np.all(orders[ch] > 0.55) and orders[ch][-1] > 0.9, (ch, errs[ch], orders[ch])
 
@@ -328,7 +330,7 @@ def test_cushion_power_balance_of_the_right_hand_side(paper, viscoelastic):
     assert abs(float(m.seat.mass * ds[n] - (Fc - P0))) < 1e-12 * float(jnp.abs(Fc) + jnp.abs(P0))
 
 
-def test_cushion_energy_balance_along_a_solve(paper):
+def test_cushion_energy_balance_along_a_solve(paper, measured):
     # Undamped cushion and column (c_c = 0, zeta = 0): nothing is dissipated, so the
     # balance channel base_work - kinetic - strain (the seat pan's work, with the base mass's
     # kinetic and the cushion's spring energy) stays at the integrator's defect: measured
@@ -338,7 +340,8 @@ def test_cushion_energy_balance_along_a_solve(paper):
         paper.replace(cushion_stiffness="80 kN/m", base_mass="10 kg"), sj.constant(20), options=OPTS
     )
     work = np.asarray(r.base_work)
-    assert float(np.max(np.abs(np.asarray(r.dissipated_energy)))) < 1e-8 * float(np.max(work))
+    defect = float(np.max(np.abs(np.asarray(r.dissipated_energy)))) / float(np.max(work))
+    measured("cushion_energy_balance", defect, tol=1e-8)
     r = sj.simulate(paper.replace(**CUSHION), sj.constant(20), options=OPTS)
     d = np.asarray(r.dissipated_energy)
     assert np.all(np.diff(d) > -1e-9 * float(np.max(np.asarray(r.base_work)))) and d[-1] > 0

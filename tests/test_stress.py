@@ -99,7 +99,7 @@ def fine(request, paper):
 
 
 @pytest.mark.verification  # 32 / 32 modes on 1,025 stations
-def test_default_stations_resolve_the_maximum(fine):
+def test_default_stations_resolve_the_maximum(fine, measured):
     """2. The default stations (65, refined) against 1025 stations of the same solve: the
     maximum within 1e-3 of its peak and its location within 0.15 in (measured pinned 3.9e-4
     and 0.08 in: the profile's peak near the base is sharp, h = 0.27 in at 65 stations)."""
@@ -110,7 +110,8 @@ def test_default_stations_resolve_the_maximum(fine):
     dx = np.max(np.abs(msx - fx)) / IN
     print(supports, f"resolution err {err:.2e} of peak, location {dx:.3f} in")
     print(supports, f"peak {fs.max() / PSI:.1f} psi at {fx[np.argmax(fs)] / IN:.3f} in")
-    assert err < 1e-3 and dx < 0.15, (err, dx)
+    measured(f"stations_{supports}_max", err, tol=1e-3)
+    measured(f"stations_{supports}_location_in", dx, tol=0.15)
 
 
 @pytest.mark.verification  # 32 / 32 modes on 1,025 stations
@@ -135,7 +136,7 @@ def test_other_channels_are_consistent(fine, paper):
 
 # ---- 3. against the independent finite-difference reference -------------------------------
 @pytest.mark.verification  # 32 / 32 modes on 1,025 stations against the stored FD
-def test_max_stress_agrees_with_finite_differences(fine, paper):
+def test_max_stress_agrees_with_finite_differences(fine, paper, measured):
     """The FD solution's span-wise maximum compressive fibre stress, sigma = P/A + E d
     |y'' - y0''| at its nodes, against spinejax's default-station max_stress: within 1 % of
     peak over 0-40 ms (the issue's bar; measured 9.7e-4 / 5.0e-3 pinned / clamped at
@@ -164,10 +165,11 @@ def test_max_stress_agrees_with_finite_differences(fine, paper):
     h = xfd[1] / IN
     print(supports, f"FD err {err:.2e}, at FD section {err_at:.2e}, ", end="")
     print(f"separated {separated.sum()} of {TS.size}, location {dx.max():.3f} in (h {h:.3f})")
-    assert err < 1e-2, err
+    measured(f"fd_max_stress_{supports}", err, tol=1e-2)
     assert err_at < 1e-2, err_at
     assert separated.sum() > TS.size // 3  # measured 98 of 201 (pinned): the later times
-    assert dx.max() < 3 * h, dx.max()
+    measured(f"fd_max_stress_{supports}_location_in", dx.max())
+    measured(f"fd_max_stress_{supports}_location_cells", dx.max() / h, tol=3)
 
 
 # ---- 5. differentiability ------------------------------------------------------------------

@@ -110,24 +110,24 @@ def jacobians():
         pytest.param("table", marks=pytest.mark.verification),  # and a third
     ],
 )
-def test_sensitivity_jacobian_matches_central_differences(jacobians, pulse):
+def test_sensitivity_jacobian_matches_central_differences(jacobians, pulse, measured):
     # The sensitivity equations ride on the state's step sequence (rtol 1e-10) without an
     # error control of their own, so the tangent's error is of the order of the state's,
     # grown by the ~100 steps; 2e-6 of each column's peak bounds that and the central
     # difference's own error (measured: 1e-11 to 1.0e-6 at these settings; the largest is
     # the half-sine's head force in lam_bar, as large under either compile, see above).
     sens, _, fd, _, _ = jacobians(pulse)
-    assert np.all(_rel(sens, fd) < 2e-6), _rel(sens, fd)
+    measured(f"sensitivity_vs_central_difference_{pulse}", np.max(_rel(sens, fd)), tol=2e-6)
 
 
 @pytest.mark.verification  # a further Jacobian program each
-def test_sensitivity_agrees_with_forward_mode_autodiff(jacobians):
+def test_sensitivity_agrees_with_forward_mode_autodiff(jacobians, measured):
     # ForwardMode differentiates the discrete solve, including the adaptive step choice,
     # whose derivative is noise of the order of the tolerance: the two agree to that
     # (measured up to 3.4e-6 of a column's peak at rtol 1e-10, where the sensitivity is
     # within 2e-6 of the converged central difference).
     sens, fm, _, _, _ = jacobians("half-sine")
-    assert np.all(_rel(sens, fm) < 1e-5), _rel(sens, fm)
+    measured("sensitivity_vs_forward_mode", np.max(_rel(sens, fm)), tol=1e-5)
 
 
 def test_forward_sensitivity_takes_the_forward_solves_steps(paper, jacobians):
