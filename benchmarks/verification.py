@@ -7,8 +7,9 @@ measured value and its tolerance there) with SPINEJAX_RECORD_MEASURED set, both 
 if every one of them passes, writes ``benchmarks/results/verification.json``: each key's
 value, tolerance and test, with the machine and the commit. ``python docs/tables.py`` then
 writes the tables of docs/model.md and docs/refinements.md from it. Extra arguments go to
-pytest (``-k exact`` records the exact kinematics' checks again); keys recorded by this run
-replace those stored, the others are kept with the commit that recorded them. Takes about
+pytest (``-k exact`` records the exact kinematics' checks again): keys recorded by this run
+replace those stored, the others are kept with the commit that recorded them; a run without
+arguments writes the record anew (a check whose test is gone leaves it). Takes about
 5 minutes on two cores (the FD comparisons and the exact chain's solves are in it).
 """
 
@@ -46,7 +47,7 @@ def main() -> int:
     if not lines:
         print("no test recorded a value: nothing written", file=sys.stderr)
         return 1
-    doc = json.loads(out.read_text()) if out.exists() else {"checks": {}}
+    doc = json.loads(out.read_text()) if out.exists() and pytest_args else {"checks": {}}
     here, rev = machine(), commit()
     for r in lines:
         if r["key"] in doc["checks"] and doc["checks"][r["key"]].get("commit") == rev:

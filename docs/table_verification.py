@@ -340,6 +340,65 @@ EXACT: list[Row] = [
 ]
 
 
+def _fit_row(c: Checks, name: str, scale: float, unit: str) -> str:
+    est, lo, hi, truth = (
+        c.value(f"law_fit_{name}_{w}") / scale for w in ("estimate", "low", "high", "truth")
+    )
+    return f"{est:.3g}{unit}, Wald ({lo:.3g}, {hi:.3g}), truth {truth:.3g}"
+
+
+COMPONENTS: list[Row] = [
+    (
+        "at β = 0 it is the paper's column (the quadrature is exact for the modes): base and "
+        "head force, deflection, max stress, strain energy",
+        lambda c: f"{c.tol(*c.keys('law_beta0_'))} of peak",
+        lambda c: c.worst("law_beta0_"),
+    ),
+    (
+        "against an independent finite-difference solution with the same law "
+        "([tests/reference_fd_law.py](../tests/reference_fd_law.py), 256 cells), 16 G "
+        "half-sine of 20 ms, β = 3: base force at 8/4, 16/8, 32/16 modes; head force and "
+        "mid-span offset at 32/16",
+        lambda c: (
+            "falls with the modes, "
+            f"< {c.tol('law_vs_fd_base_force_32_16')} at 32/16; "
+            f"{c.tol('law_vs_fd_head_force_32_16')}, {c.tol('law_vs_fd_midspan_offset_32_16')}"
+        ),
+        lambda c: (
+            f"{c['law_vs_fd_base_force_8_4']}, {c['law_vs_fd_base_force_16_8']}, "
+            f"{c['law_vs_fd_base_force_32_16']} of peak; {c['law_vs_fd_head_force_32_16']}, "
+            f"{c['law_vs_fd_midspan_offset_32_16']}"
+        ),
+    ),
+    (
+        "the law matters there: the elastic column against the same FD solution (base force)",
+        lambda c: "> 0.03 of peak",
+        lambda c: f"{c['law_vs_fd_elastic_base_force']} of peak",
+    ),
+    (
+        "energy: base work = kinetic + stored, no dissipation",
+        lambda c: f"{c.tol('law_energy_balance')} of the work",
+        lambda c: c["law_energy_balance"],
+    ),
+    (
+        "a new β compiles nothing (asserted); d(peak force)/dβ through the solve against "
+        "central differences",
+        lambda c: f"same program; rel {c.tol('law_grad_beta')}",
+        lambda c: f"same program; {c['law_grad_beta']}",
+    ),
+    (
+        "E and β fitted to two FD drop tests (8 and 16 G, base force with 2 % noise): the truth "
+        "inside both 95 % Wald intervals, both identifiable",
+        lambda c: "truth inside",
+        lambda c: f"E {_fit_row(c, 'E', 1e6, ' MPa')}; β {_fit_row(c, 'material.beta', 1.0, '')}",
+    ),
+]
+
+
+def components() -> str:
+    return _table(COMPONENTS)
+
+
 def _early(c: Checks) -> str:
     rows = [
         "| channel | Kelvin–Voigt, τ = 2 ms | SLS, τ = 15 ms, E∞/E = 0.5 | bound (KV / SLS) |",

@@ -62,6 +62,29 @@ def model() -> str:
     return "\n".join(rows)
 
 
+def axial_frequencies() -> str:
+    import math
+
+    import spinejax as sj
+
+    p = sj.Properties.paper_1970()
+    k = float(p.E * p.A / p.L)
+    spring = lambda m: math.sqrt(k / m) / (2 * math.pi)  # noqa: E731
+    M, rod = float(p.M), float(p.mu * p.A * p.L)
+    return "\n".join(
+        [
+            "| model | frequency |",
+            "| --- | --- |",
+            "| spring k = EA/L̄ carrying M + ½ μAL̄ (`props.lumped_axial_frequency()`) | "
+            f"**{float(p.lumped_axial_frequency()):.2f} Hz** |",
+            "| continuum rod with end mass, β tan β = 1/λ̄, f = βc/(2πL̄) "
+            f"(`props.axial_frequency()`) | **{float(p.axial_frequency()):.2f} Hz** |",
+            f"| the same spring carrying M alone / M + μAL̄ | {spring(M):.1f} Hz / "
+            f"{spring(M + rod):.1f} Hz |",
+        ]
+    )
+
+
 TABLES: dict[str, Callable[[], str]] = {
     "mc_headline": table_runs.mc_headline,
     "sobol_headline": table_runs.sobol_headline,
@@ -84,7 +107,9 @@ TABLES: dict[str, Callable[[], str]] = {
     "verification": table_verification.verification,
     "exact_checks": table_verification.exact_checks,
     "early_response": table_verification.early_response,
+    "components_checks": table_verification.components,
     "properties": properties,
+    "axial_frequencies": axial_frequencies,
     "model": model,
     "mc_throughput": table_runs.mc_throughput,
     "cold_start": table_runs.cold_start,

@@ -167,12 +167,25 @@ def pytest_collection_modifyitems(config, items):
 # (``python benchmarks/verification.py``, which sets SPINEJAX_RECORD_MEASURED=DIR and runs
 # only the tests that take this fixture) each process appends its values to DIR/<pid>.jsonl;
 # the script merges them into benchmarks/results/verification.json and docs/tables.py writes
-# the tables from it, so a table's numbers are the tests' own.
+# the tables from it, so a table's numbers are the tests' own. In every other run a key the
+# record lacks, or a tolerance that differs from the recorded one, fails the test: the
+# tables cannot state a tolerance the tests no longer hold.
 _RECORD = "SPINEJAX_RECORD_MEASURED"
+_RECORDED = os.path.join(
+    os.path.dirname(__file__), "..", "benchmarks", "results", "verification.json"
+)
+
+
+@pytest.fixture(scope="session")
+def _recorded_checks() -> dict:
+    import json
+
+    with open(_RECORDED) as f:
+        return json.load(f)["checks"]
 
 
 @pytest.fixture
-def measured(request):
+def measured(request, _recorded_checks):
     import json
     import math
 
@@ -183,7 +196,14 @@ def measured(request):
         assert math.isfinite(value), f"{key}: measured {value}"
         if tol is not None:
             assert value <= tol, f"{key}: measured {value:.3g}, tolerance {tol:.3g}"
-        if folder:
+        if not folder:
+            stored = _recorded_checks.get(key)
+            assert stored is not None and stored["tol"] == tol, (
+                f"{key}: tolerance {tol} is not the recorded "
+                f"{'(none recorded)' if stored is None else stored['tol']}: run "
+                "python benchmarks/verification.py, then python docs/tables.py"
+            )
+        else:
             line = dict(key=key, value=value, tol=tol, test=request.node.nodeid)
             with open(os.path.join(folder, f"{os.getpid()}.jsonl"), "a") as f:
                 f.write(json.dumps(line) + "\n")

@@ -62,7 +62,7 @@ def _err(r, ref: dict, ch: str) -> float:
     return float(np.max(np.abs(np.asarray(getattr(r, ch)) - ref[ch])) / np.max(np.abs(ref[ch])))
 
 
-def test_the_law_at_beta_0_is_the_papers_column():
+def test_the_law_at_beta_0_is_the_papers_column(measured):
     # The law's every integral is the quadrature, the built-in Elastic's linear part the
     # exact modal k W: equal to round-off only if the quadrature is exact for the modes (the
     # default n_quad's claim). n_tail = 0 for Elastic too: the closed-form tail is the
@@ -71,11 +71,11 @@ def test_the_law_at_beta_0_is_the_papers_column():
     ref = _solve(sj.Elastic(), n_tail=0)
     for ch in ("base_force", "head_force", "midspan_deflection", "max_stress", "strain_energy"):
         a, b = np.asarray(getattr(own, ch)), np.asarray(getattr(ref, ch))
-        assert np.max(np.abs(a - b)) <= 1e-10 * np.max(np.abs(b)), ch
+        measured(f"law_beta0_{ch}", np.max(np.abs(a - b)) / np.max(np.abs(b)), tol=1e-10)
 
 
 @pytest.mark.verification
-def test_the_law_agrees_with_the_fd_reference_with_the_same_law_and_converges():
+def test_the_law_agrees_with_the_fd_reference_with_the_same_law_and_converges(measured):
     # FD on 256 cells, unsplit: a smooth pulse, so its own error is ~h^2, measured 3e-4 of
     # peak against 32/16 modes. The modal error falls with the modes (measured base force
     # 9.0e-3, 1.1e-3, 2.9e-4 at 8/4, 16/8, 32/16 modes); and the law matters: the elastic
@@ -83,21 +83,25 @@ def test_the_law_agrees_with_the_fd_reference_with_the_same_law_and_converges():
     fd = _fd(16.0, BETA, TS)
     law = StrainStiffening(beta=BETA)
     errs = [_err(_solve(law, na, nb), fd, "base_force") for na, nb in ((8, 4), (16, 8), (32, 16))]
-    assert errs[0] > 2 * errs[1] > 4 * errs[2] and errs[2] < 1e-3, errs
+    assert errs[0] > 2 * errs[1] > 4 * errs[2], errs
+    for (na, nb), err in zip(((8, 4), (16, 8), (32, 16)), errs):
+        measured(f"law_vs_fd_base_force_{na}_{nb}", err, tol=1e-3 if na == 32 else None)
     fine = _solve(law, 32, 16)
-    assert _err(fine, fd, "head_force") < 1.5e-3
-    assert _err(fine, fd, "midspan_offset") < 1e-3
-    assert _err(_solve(sj.Elastic(), 32, 16), fd, "base_force") > 0.03
+    measured("law_vs_fd_head_force_32_16", _err(fine, fd, "head_force"), tol=1.5e-3)
+    measured("law_vs_fd_midspan_offset_32_16", _err(fine, fd, "midspan_offset"), tol=1e-3)
+    elastic = _err(_solve(sj.Elastic(), 32, 16), fd, "base_force")
+    measured("law_vs_fd_elastic_base_force", elastic)
+    assert elastic > 0.03
 
 
-def test_the_law_conserves_energy_and_a_new_beta_compiles_nothing():
+def test_the_law_conserves_energy_and_a_new_beta_compiles_nothing(measured):
     # An elastic law stores what the base puts in: the dissipated-energy channel (the
     # balance base_work - kinetic - strain) stays at the time stepping's error, rtol 1e-8
     # of the work (measured 3e-9); with the stored energy the law's own integral, a wrong
     # energy or a force that is not its derivative breaks the balance at O(beta eps) = 20 %.
     r = _solve(StrainStiffening(beta=BETA))
     work = np.max(np.abs(np.asarray(r.base_work)))
-    assert np.max(np.abs(np.asarray(r.dissipated_energy))) < 1e-7 * work
+    measured("law_energy_balance", np.max(np.abs(np.asarray(r.dissipated_energy))) / work, 1e-7)
     n0 = sj.compile_count()
     r2 = _solve(StrainStiffening(beta=1.5))
     assert sj.compile_count() == n0  # beta is a leaf: the same program
@@ -105,7 +109,7 @@ def test_the_law_conserves_energy_and_a_new_beta_compiles_nothing():
 
 
 @pytest.mark.verification  # two programs (the gradient's, the plain solve's): ~11 s
-def test_the_gradient_in_beta_matches_central_differences():
+def test_the_gradient_in_beta_matches_central_differences(measured):
     # d(peak base force)/d beta through the solve (reverse mode) against central
     # differences of step 1e-3 (truncation ~1e-6 relative, the solves' rtol 1e-8 divided
     # by the step ~1e-5): bar 1e-4.
@@ -118,7 +122,8 @@ def test_the_gradient_in_beta_matches_central_differences():
     g = jax.grad(peak)(jnp.asarray(BETA))
     h = 1e-3
     cd = (peak(jnp.asarray(BETA + h)) - peak(jnp.asarray(BETA - h))) / (2 * h)
-    assert abs(float(g) - float(cd)) < 1e-4 * abs(float(cd)) and float(cd) > 0
+    measured("law_grad_beta", abs(float(g) - float(cd)) / abs(float(cd)), tol=1e-4)
+    assert float(cd) > 0
 
 
 def test_what_the_law_cannot_run_with_is_refused():
@@ -136,7 +141,7 @@ def test_what_the_law_cannot_run_with_is_refused():
 
 
 @pytest.mark.verification
-def test_a_fit_recovers_e_and_beta_of_fd_drop_tests_inside_its_intervals():
+def test_a_fit_recovers_e_and_beta_of_fd_drop_tests_inside_its_intervals(measured):
     # Two drop tests (8 and 16 G half-sines of 20 ms: the law's effect grows with the
     # strain, so the two levels separate beta from E), the FD reference's base force with
     # the law at 60 times, Gaussian noise of 2 % of each test's peak (seed fixed). The
@@ -176,6 +181,13 @@ def test_a_fit_recovers_e_and_beta_of_fd_drop_tests_inside_its_intervals():
     for name, value in truth.items():
         lo, hi = res.wald95[name]
         assert lo is not None and hi is not None and lo < value < hi, (name, lo, hi)
+        for what, v in (
+            ("estimate", res.estimate[name]),
+            ("low", lo),
+            ("high", hi),
+            ("truth", value),
+        ):
+            measured(f"law_fit_{name}_{what}", v)
         assert res.verdict[name] == "identifiable"
     # the estimate is the law's: the fitted beta is far from the elastic column's 0
     assert res.wald95["material.beta"][0] > 1.0

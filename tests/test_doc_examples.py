@@ -44,6 +44,23 @@ def test_the_generated_tables_are_current():
         assert any(f"<!-- table:{name}:start" in p.read_text() for p in tables.pages()), name
 
 
+def test_a_verification_table_value_is_held_by_its_test(request):
+    # the fixture the verification tables are written from (tests/conftest.py) fails a value
+    # over its tolerance, a non-finite one, and a tolerance other than the recorded one (so
+    # a table cannot go on stating a tolerance its test changed); taken by name, so that a
+    # recording run (which runs the tests that take it) leaves this test out
+    measured = request.getfixturevalue("measured")
+    with pytest.raises(AssertionError, match="measured 2, tolerance 1"):
+        measured("axial_frequencies", 2.0, tol=1.0)
+    with pytest.raises(AssertionError, match="measured nan"):
+        measured("axial_frequencies", float("nan"))
+    with pytest.raises(AssertionError, match="is not the recorded 1e-06"):
+        measured("axial_frequencies", 0.0, tol=1e-3)
+    with pytest.raises(AssertionError, match="none recorded"):
+        measured("no_such_check", 0.0, tol=1.0)
+    measured("axial_frequencies", 1e-16, tol=1e-6)  # the recorded tolerance: passes
+
+
 def test_properties_file(files):
     values = tomllib.loads((files / "subject.toml").read_text())
     p = sj.Properties.paper_1970(**values)  # what --properties does with the same strings
