@@ -9,6 +9,7 @@ site_dir: site
 strict: true
 exclude_docs: |
   hooks/
+  __pycache__/
   refinements_figure.py
   tables.py
   table_*.py
@@ -19,6 +20,8 @@ theme:
     - content.code.copy
   palette:
     scheme: default
+extra_css:
+  - stylesheets/extra.css
 markdown_extensions:
   - admonition
   - tables
