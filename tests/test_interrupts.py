@@ -80,13 +80,24 @@ SLOW_COMPILE = {"XLA_FLAGS": ""}
     [
         pytest.param(FAST, "importing", {}, "spinejax", id="importing"),
         pytest.param(FAST, "spinejax: solving", {}, None, id="tracing"),
-        pytest.param(["--duration-ms", "5"], "solve", SLOW_COMPILE, None, id="compiling"),
+        # the two moments inside XLA's compile at its default flags (each a 32/32-mode
+        # compile in a fresh process, ~7 s): the verification tier's, beside the fast tier's
+        # three moments of the same handler
+        pytest.param(
+            ["--duration-ms", "5"],
+            "solve",
+            SLOW_COMPILE,
+            None,
+            id="compiling",
+            marks=pytest.mark.verification,
+        ),
         pytest.param(  # was "pure virtual method called" and status 134
             ["--duration-ms", "5", "--kinematics", "exact"],
             "solve",
             SLOW_COMPILE,
             None,
             id="compiling-exact",
+            marks=pytest.mark.verification,
         ),
         # the summary, the DRI, timeseries.csv and response.png are being made
         pytest.param(FAST, "spinejax: solved; writing", {}, None, id="writing"),
@@ -124,6 +135,7 @@ def test_fit_interrupted_while_fitting_writes_nothing(tmp_path):
     assert _entries(tmp_path) == []
 
 
+@pytest.mark.verification  # the handler of the fit and simulate cases, in another command
 def test_sensitivity_interrupted_while_differentiating_writes_nothing(tmp_path, uq_small):
     (tmp_path / "spec.toml").write_text(uq_small(MC_BODY, outputs='["peak_stress_total"]'))
     code, lines, seconds = interrupt_cli(
@@ -139,6 +151,7 @@ def test_sensitivity_interrupted_while_differentiating_writes_nothing(tmp_path, 
     assert _entries(tmp_path) == ["spec.toml"]
 
 
+@pytest.mark.verification  # the same, in a fourth command (the fast tier resumes in test_uq)
 def test_mc_interrupted_before_its_first_chunk_leaves_nothing(tmp_path, uq_small):
     # issue 25.4: this left an empty chunks/ that both reruns refused
     (tmp_path / "spec.toml").write_text(uq_small(MC_BODY, outputs='["peak_stress_total"]'))

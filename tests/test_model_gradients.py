@@ -44,6 +44,7 @@ def ad_grad(paper):
     return jax.grad(_loss, argnums=(0, 1))(paper, amp)
 
 
+@pytest.mark.verification  # a reverse-mode program (~13 s); test_failures' grad is the fast tier's
 @pytest.mark.parametrize("name", ["E", "lam_bar", "Y0", "L", "M", "amplitude"])
 def test_grad_matches_central_difference(paper, ad_grad, name, measured):
     amp0 = 20 * sj.G0

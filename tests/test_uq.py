@@ -517,6 +517,7 @@ def test_cli_mc_interrupted_in_process_says_what_it_kept(
 
 
 @pytest.mark.skipif(not Path("/proc/self/task").is_dir(), reason="needs pseudo-terminals")
+@pytest.mark.verification  # a CLI run in a subprocess; the in-process resume is the fast tier's
 def test_cli_mc_interrupted_after_a_chunk_resumes_with_one_command(
     spec_d_text, tmp_path, monkeypatch
 ):
