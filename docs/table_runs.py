@@ -13,11 +13,18 @@ ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "benchmarks" / "results"
 
 
+def _unrecorded(doc: dict) -> str:
+    """For a run made before the scripts recorded their commit: the commit its JSON came in
+    with (``committed_in``, written once from ``git log``), the nearest record there is."""
+    kept = doc.get("committed_in")
+    return ", commit not recorded by that run" + (f" (its JSON committed in {kept})" if kept else "")
+
+
 def run_line(doc: dict, source: str) -> str:
     commit = doc.get("commit")
     return (
         f"*From `{source}`: {doc['machine']}"
-        + (f", commit {commit}" if commit else ", commit not recorded by that run")
+        + (f", commit {commit}" if commit else _unrecorded(doc))
         + ".*"
     )
 
@@ -211,7 +218,7 @@ def accuracy() -> str:
         f"{meta['cases']} training cases against {meta['reference']['n_axial']}/"
         f"{meta['reference']['n_bending']} modes at rtol {meta['reference']['rtol']:g}): "
         f"{meta['machine']}"
-        + (f", commit {meta['commit']}" if meta.get("commit") else ", commit not recorded")
+        + (f", commit {meta['commit']}" if meta.get("commit") else _unrecorded(meta))
         + ".*"
     )
     return "\n".join([*rows, "", line])
