@@ -17,7 +17,9 @@ def _unrecorded(doc: dict) -> str:
     """For a run made before the scripts recorded their commit: the commit its JSON came in
     with (``committed_in``, written once from ``git log``), the nearest record there is."""
     kept = doc.get("committed_in")
-    return ", commit not recorded by that run" + (f" (its JSON committed in {kept})" if kept else "")
+    return ", commit not recorded by that run" + (
+        f" (its JSON committed in {kept})" if kept else ""
+    )
 
 
 def run_line(doc: dict, source: str) -> str:
