@@ -5,8 +5,9 @@
 Runs the tests that take the ``measured`` fixture (tests/conftest.py: each states a check's
 measured value and its tolerance there) with SPINEJAX_RECORD_MEASURED set, both tiers, and,
 if every one of them passes, writes ``benchmarks/results/verification.json``: each key's
-value, tolerance and test, with the machine and the commit. ``python docs/tables.py`` then
-writes the tables of docs/model.md and docs/refinements.md from it. Extra arguments go to
+value, bounds (``tol``, ``lo``) and test, with the machine and the commit. ``python
+docs/tables.py`` then writes the tables of docs/model.md, docs/refinements.md and
+docs/components.md from it. Extra arguments go to
 pytest (``-k exact`` records the exact kinematics' checks again): keys recorded by this run
 replace those stored, the others are kept with the commit that recorded them; a run without
 arguments writes the record anew (a check whose test is gone leaves it). Takes about
@@ -20,6 +21,7 @@ import os
 import subprocess
 import sys
 import tempfile
+from collections import Counter
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
@@ -47,17 +49,16 @@ def main() -> int:
     if not lines:
         print("no test recorded a value: nothing written", file=sys.stderr)
         return 1
+    # a key recorded twice in one run: two tests, parameters or loop passes share a name
+    twice = [k for k, n in Counter(r["key"] for r in lines).items() if n > 1]
+    if twice:
+        print(f"keys recorded more than once: {twice}: nothing written", file=sys.stderr)
+        return 1
     doc = json.loads(out.read_text()) if out.exists() and pytest_args else {"checks": {}}
     here, rev = machine(), commit()
     for r in lines:
-        if r["key"] in doc["checks"] and doc["checks"][r["key"]].get("commit") == rev:
-            # the same key twice in one run: two tests (or parameters) share a name
-            prev = doc["checks"][r["key"]]
-            if prev["test"] != r["test"]:
-                print(f"key {r['key']!r} recorded by {prev['test']} and {r['test']}")
-                return 1
         doc["checks"][r["key"]] = dict(
-            value=r["value"], tol=r["tol"], test=r["test"], commit=rev, machine=here
+            value=r["value"], tol=r["tol"], lo=r["lo"], test=r["test"], commit=rev, machine=here
         )
     doc["checks"] = dict(sorted(doc["checks"].items()))
     out.write_text(json.dumps(doc, indent=1) + "\n")

@@ -1,9 +1,10 @@
 """The docs' verification tables, from what the tests measured
 (``benchmarks/results/verification.json``, written by ``python benchmarks/verification.py``):
-each row names a check, its tolerance and its measured value, and both numbers are the ones
-the test itself states (``measured(key, value, tol)``, tests/conftest.py), so a table cannot
-claim a tolerance its test does not hold or a value it did not measure. The row texts are
-here; ``docs/tables.py`` writes the tables into docs/model.md and docs/refinements.md."""
+each row names a check, its bounds and its measured value, and the numbers are the ones the
+test itself states (``measured(key, value, tol, lo)``, tests/conftest.py), so a table cannot
+claim a bound its test does not hold or a value it did not measure. The row texts are here;
+``docs/tables.py`` writes the tables into docs/model.md, docs/refinements.md and
+docs/components.md."""
 
 from __future__ import annotations
 
@@ -46,18 +47,26 @@ class Checks:
     def fixed(self, key: str, digits: int = 2) -> str:
         return f"{self.value(key):.{digits}f}"
 
-    def tol(self, *keys: str) -> str:
+    def _bound(self, which: str, keys: tuple[str, ...]) -> str:
         for k in keys:
             self.value(k)  # a missing key is named
-        tols = {self.checks[k]["tol"] for k in keys}
-        if len(tols) != 1 or None in tols:
-            raise ValueError(f"{keys}: not one stated tolerance ({tols})")
-        return _num(tols.pop())
+        bounds = {self.checks[k].get(which) for k in keys}
+        if len(bounds) != 1 or None in bounds:
+            raise ValueError(f"{keys}: not one stated {which} ({bounds})")
+        return _num(bounds.pop())
 
-    def keys(self, prefix: str) -> list[str]:
-        found = [k for k in self.checks if k.startswith(prefix)]
+    def tol(self, *keys: str) -> str:
+        """The keys' one upper bound, as text."""
+        return self._bound("tol", keys)
+
+    def lo(self, *keys: str) -> str:
+        """The keys' one lower bound, as text."""
+        return self._bound("lo", keys)
+
+    def keys(self, prefix: str, suffix: str = "") -> list[str]:
+        found = [k for k in self.checks if k.startswith(prefix) and k.endswith(suffix)]
         if not found:
-            raise KeyError(f"{SOURCE} has no check starting {prefix!r}")
+            raise KeyError(f"{SOURCE} has no check {prefix!r}...{suffix!r}")
         return found
 
     def span(self, prefix: str) -> str:
@@ -120,7 +129,9 @@ MODEL: list[Row] = [
         "straight rod vs exact characteristics (3 reflections): plain modal forces (no tail "
         "recovery), N = 32 and 64",
         lambda c: (
-            "first order in N (rate > 0.8); head displacement rate > 2.5, "
+            "first order in N (base force rate > "
+            f"{c.lo('characteristics_plain_base_force_rate')}); head displacement rate > "
+            f"{c.lo('characteristics_plain_head_displacement_rate')}, "
             f"{c.tol('characteristics_plain_head_displacement_64')} at N = 64"
         ),
         lambda c: (
@@ -153,20 +164,23 @@ MODEL: list[Row] = [
         "column's maximum fibre stress vs the FD solution's span-wise maximum, 20 G, 0–40 ms; "
         "its location where the maximum is well separated",
         lambda c: (
-            f"{c.tol('fd_max_stress_pinned', 'fd_max_stress_clamped')} of peak; "
-            f"within {c.tol('fd_max_stress_pinned_location_cells')} FD cells"
+            f"{c.tol('fd_max_stress_pinned', 'fd_max_stress_clamped')} of peak; within "
+            f"{c.tol(*c.keys('fd_max_stress_', '_location_cells'))} FD cells"
         ),
         lambda c: (
             f"{c['fd_max_stress_pinned']} pinned, {c['fd_max_stress_clamped']} clamped "
             "(peak at the clamp, where the FD's end curvature is first order); "
-            f"{c.fixed('fd_max_stress_pinned_location_in')} / "
-            f"{c.fixed('fd_max_stress_clamped_location_in')} in"
+            f"{c.fixed('fd_max_stress_pinned_location_cells')} / "
+            f"{c.fixed('fd_max_stress_clamped_location_cells')} cells "
+            f"({c.fixed('fd_max_stress_pinned_location_in')} / "
+            f"{c.fixed('fd_max_stress_clamped_location_in')} in)"
         ),
     ),
     (
         "65 refined stations vs 1025, same solve (pinned / clamped)",
         lambda c: (
-            f"{c.tol('stations_pinned_max')} of peak, {c.tol('stations_pinned_location_in')} in"
+            f"{c.tol('stations_pinned_max', 'stations_clamped_max')} of peak, "
+            f"{c.tol('stations_pinned_location_in', 'stations_clamped_location_in')} in"
         ),
         lambda c: (
             f"{c['stations_pinned_max']} / {c['stations_clamped_max']} of peak, "
@@ -204,8 +218,10 @@ MODEL: list[Row] = [
         "refinement; Euler's elastica at 1.2× and 3× the Euler load (16 → 64 cells)",
         lambda c: (
             f"{c.tol('elastica_energy_reissner', 'elastica_energy_deformed')} of work; "
-            f"order in (1.8, 2.3); error < {c.tol('euler_elastica_12_error_64')}, "
-            "order in (1.8, 2.2)"
+            f"order in ({c.lo('elastica_grid_order_min')}, {c.tol('elastica_grid_order_max')}); "
+            f"error < {c.tol('euler_elastica_12_error_64', 'euler_elastica_30_error_64')}, "
+            f"order in ({c.lo('euler_elastica_12_order_min', 'euler_elastica_30_order_min')}, "
+            f"{c.tol('euler_elastica_12_order_max', 'euler_elastica_30_order_max')})"
         ),
         lambda c: (
             f"{c.worst('elastica_energy_')}; {c.fixed('elastica_grid_order_min')}–"
@@ -225,7 +241,8 @@ MODEL: list[Row] = [
             f"{c.tol('exact_small_rotation_head_displacement')} / "
             f"{c.tol('exact_small_rotation_midspan_deflection')} / "
             f"{c.tol('exact_small_rotation_base_force')}; "
-            f"rel {c.tol('exact_jacfwd_vs_central_difference')}"
+            "rel "
+            f"{c.tol('exact_jacfwd_vs_central_difference', 'exact_grad_vs_central_difference')}"
         ),
         lambda c: (
             f"{c.span('exact_vs_numpy_')}; {c['exact_energy_balance']}; "
@@ -248,7 +265,7 @@ MODEL: list[Row] = [
         "Kelvin–Voigt modal frequencies and damping ζ = τω/2 (pinned, clamped); SLS dispersion "
         "relation; work = kinetic + stored + dissipated (20 G)",
         lambda c: (
-            f"rel {c.tol(*c.keys('kv_'))}; rel 1e-9; "
+            f"rel {c.tol(*c.keys('kv_'))}; rel {c.tol('sls_roots')}; "
             f"{c.tol('energy_balance_kelvin_voigt', 'energy_balance_sls')} of work"
         ),
         lambda c: (
@@ -282,7 +299,8 @@ MODEL: list[Row] = [
         "to the rigid seat (half-sine); energy balance along a solve",
         lambda c: (
             f"{c.tol('cushion_two_dof')} (1/λ̄); "
-            f"{c.tol('cushion_rigid_column_base_force')}; within 0.2 of 1; "
+            f"{c.tol('cushion_rigid_column_base_force')}; in "
+            f"({c.lo('cushion_order_min')}, {c.tol('cushion_order_max')}); "
             f"{c.tol('cushion_energy_balance')} of work"
         ),
         lambda c: (
@@ -319,22 +337,24 @@ EXACT: list[Row] = [
             f"{c.tol('exact_small_rotation_base_force')} of peak"
         ),
         lambda c: (
-            f"{c['exact_small_rotation_head_displacement']} (on 64 segments it scales as "
-            f"Y0², the theory's b²), {c['exact_small_rotation_midspan_deflection']}, "
+            f"{c['exact_small_rotation_head_displacement']}, "
+            f"{c['exact_small_rotation_midspan_deflection']}, "
             f"{c['exact_small_rotation_base_force']} (the chain's dispersion of the onset front)"
         ),
     ),
     (
         "forward sensitivities (`ForwardSensitivity`, jacfwd) and reverse mode (`jax.grad`) "
         "against central differences, in Y0, λ̄, E",
-        lambda c: f"rel {c.tol('exact_jacfwd_vs_central_difference')}",
+        lambda c: (
+            f"rel {c.tol('exact_jacfwd_vs_central_difference', 'exact_grad_vs_central_difference')}"
+        ),
         lambda c: (
             f"{c['exact_jacfwd_vs_central_difference']}, {c['exact_grad_vs_central_difference']}"
         ),
     ),
     (
         "batch (E, Y0 per sample) against single solves; new property values do not recompile",
-        lambda c: "rel 1e-10 at each saved time; 0 compiles",
+        lambda c: f"{c.tol('exact_batch_vs_single')} of peak; 0 compiles",
         lambda c: f"{c['exact_batch_vs_single']} of peak; 0 compiles",
     ),
 ]
@@ -372,7 +392,7 @@ COMPONENTS: list[Row] = [
     ),
     (
         "the law matters there: the elastic column against the same FD solution (base force)",
-        lambda c: "> 0.03 of peak",
+        lambda c: f"> {c.lo('law_vs_fd_elastic_base_force')} of peak",
         lambda c: f"{c['law_vs_fd_elastic_base_force']} of peak",
     ),
     (

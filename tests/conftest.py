@@ -160,16 +160,18 @@ def pytest_collection_modifyitems(config, items):
 
 
 # ---- the verification tables' measured values -------------------------------------------
-# The docs' verification tables (docs/model.md, docs/refinements.md) give each check's
-# tolerance and what it measured. The test that makes the check states both through this
-# fixture: ``measured(key, value, tol)`` asserts ``value <= tol`` (``tol=None``: a value the
-# table reports and the test bounds otherwise). In a recording run
+# The docs' verification tables (docs/model.md, docs/refinements.md, docs/components.md)
+# give each check's tolerance and what it measured. The test that makes the check states
+# both through this fixture: ``measured(key, value, tol, lo=None)`` asserts ``value <= tol``
+# and ``value >= lo`` (``tol=None``: no upper bound; a value the table reports, bounded
+# otherwise or not at all). In a recording run
 # (``python benchmarks/verification.py``, which sets SPINEJAX_RECORD_MEASURED=DIR and runs
 # only the tests that take this fixture) each process appends its values to DIR/<pid>.jsonl;
 # the script merges them into benchmarks/results/verification.json and docs/tables.py writes
 # the tables from it, so a table's numbers are the tests' own. In every other run a key the
-# record lacks, or a tolerance that differs from the recorded one, fails the test: the
-# tables cannot state a tolerance the tests no longer hold.
+# record lacks, or bounds that differ from the recorded ones, fail the test: the tables
+# cannot state a bound the tests no longer hold (tests/test_doc_examples.py checks the other
+# way: each recorded check's test is still there and still records it).
 _RECORD = "SPINEJAX_RECORD_MEASURED"
 _RECORDED = os.path.join(
     os.path.dirname(__file__), "..", "benchmarks", "results", "verification.json"
@@ -180,8 +182,13 @@ _RECORDED = os.path.join(
 def _recorded_checks() -> dict:
     import json
 
-    with open(_RECORDED) as f:
-        return json.load(f)["checks"]
+    if os.environ.get(_RECORD):
+        return {}  # a recording run writes the record; it need not read one
+    try:
+        with open(_RECORDED) as f:
+            return json.load(f)["checks"]
+    except (OSError, ValueError, KeyError) as e:
+        pytest.fail(f"cannot read {_RECORDED} ({e}): run python benchmarks/verification.py")
 
 
 @pytest.fixture
@@ -191,20 +198,24 @@ def measured(request, _recorded_checks):
 
     folder = os.environ.get(_RECORD)
 
-    def record(key: str, value, tol: float | None = None) -> None:
+    def record(key: str, value, tol: float | None = None, lo: float | None = None) -> None:
         value = float(value)
+        tol, lo = (None if b is None else float(b) for b in (tol, lo))
         assert math.isfinite(value), f"{key}: measured {value}"
         if tol is not None:
             assert value <= tol, f"{key}: measured {value:.3g}, tolerance {tol:.3g}"
+        if lo is not None:
+            assert value >= lo, f"{key}: measured {value:.3g}, lower bound {lo:.3g}"
         if not folder:
             stored = _recorded_checks.get(key)
-            assert stored is not None and stored["tol"] == tol, (
-                f"{key}: tolerance {tol} is not the recorded "
-                f"{'(none recorded)' if stored is None else stored['tol']}: run "
+            recorded = None if stored is None else (stored["tol"], stored.get("lo"))
+            assert recorded == (tol, lo), (
+                f"{key}: bounds (tol, lo) = {(tol, lo)} are not the recorded "
+                f"{'(none recorded)' if stored is None else recorded}: run "
                 "python benchmarks/verification.py, then python docs/tables.py"
             )
         else:
-            line = dict(key=key, value=value, tol=tol, test=request.node.nodeid)
+            line = dict(key=key, value=value, tol=tol, lo=lo, test=request.node.nodeid)
             with open(os.path.join(folder, f"{os.getpid()}.jsonl"), "a") as f:
                 f.write(json.dumps(line) + "\n")
 

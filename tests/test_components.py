@@ -90,8 +90,7 @@ def test_the_law_agrees_with_the_fd_reference_with_the_same_law_and_converges(me
     measured("law_vs_fd_head_force_32_16", _err(fine, fd, "head_force"), tol=1.5e-3)
     measured("law_vs_fd_midspan_offset_32_16", _err(fine, fd, "midspan_offset"), tol=1e-3)
     elastic = _err(_solve(sj.Elastic(), 32, 16), fd, "base_force")
-    measured("law_vs_fd_elastic_base_force", elastic)
-    assert elastic > 0.03
+    measured("law_vs_fd_elastic_base_force", elastic, lo=0.03)
 
 
 def test_the_law_conserves_energy_and_a_new_beta_compiles_nothing(measured):

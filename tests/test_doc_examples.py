@@ -2,6 +2,7 @@
 written out under its title's name and read by the library, as a user's file would be; the
 generated tables (every property, every [model] key) are what the code makes now."""
 
+import json
 import re
 import tomllib
 from importlib.util import module_from_spec, spec_from_file_location
@@ -14,6 +15,7 @@ import spinejax as sj
 
 ROOT = Path(__file__).resolve().parents[1]
 PAGE = ROOT / "docs" / "formats.md"
+RECORD = ROOT / "benchmarks" / "results" / "verification.json"
 BLOCK = re.compile(r'```(toml|csv) title="([^"]+)"\n(.*?)```', re.S)
 
 
@@ -50,15 +52,45 @@ def test_a_verification_table_value_is_held_by_its_test(request):
     # a table cannot go on stating a tolerance its test changed); taken by name, so that a
     # recording run (which runs the tests that take it) leaves this test out
     measured = request.getfixturevalue("measured")
-    with pytest.raises(AssertionError, match="measured 2, tolerance 1"):
-        measured("axial_frequencies", 2.0, tol=1.0)
+    checks = json.loads(RECORD.read_text())["checks"]
+    key = next(k for k, c in checks.items() if c["tol"] is not None and c.get("lo") is None)
+    tol = checks[key]["tol"]
+    with pytest.raises(AssertionError, match=f"measured {2 * tol:.3g}, tolerance {tol:.3g}"):
+        measured(key, 2 * tol, tol=tol)
     with pytest.raises(AssertionError, match="measured nan"):
-        measured("axial_frequencies", float("nan"))
-    with pytest.raises(AssertionError, match="is not the recorded 1e-06"):
-        measured("axial_frequencies", 0.0, tol=1e-3)
+        measured(key, float("nan"))
+    with pytest.raises(AssertionError, match="lower bound"):
+        measured(key, 0.0, tol=tol, lo=0.5 * tol)
+    with pytest.raises(AssertionError, match=r"are not the recorded \("):
+        measured(key, 0.0, tol=2 * tol)
     with pytest.raises(AssertionError, match="none recorded"):
         measured("no_such_check", 0.0, tol=1.0)
-    measured("axial_frequencies", 1e-16, tol=1e-6)  # the recorded tolerance: passes
+    measured(key, 0.5 * tol, tol=tol)  # the recorded bounds: passes
+
+
+def test_each_recorded_check_is_still_made_by_its_test():
+    # the other direction: a check in the record (so in a table) whose test was deleted,
+    # renamed or no longer records it would go on being shown; each recorded key must be
+    # the first argument of a measured(...) call in its test's function (an f-string key
+    # matched with its fields as wildcards)
+    for key, check in json.loads(RECORD.read_text())["checks"].items():
+        path, _, name = check["test"].partition("::")
+        name = name.split("[")[0]
+        source = (ROOT / path).read_text()
+        start = source.find(f"def {name}(")
+        assert start >= 0, f"{key}: {check['test']} is gone: run python benchmarks/verification.py"
+        end = min(
+            (i for i in (source.find("\ndef ", start + 1), source.find("\n@", start + 1)) if i > 0),
+            default=len(source),
+        )
+        calls = re.findall(r'measured\(\s*(f?)"([^"]*)"', source[start:end])
+        patterns = [
+            re.escape(k) if not f else re.sub(r"\\\{[^}]*\\\}", ".+", re.escape(k))
+            for f, k in calls
+        ]
+        assert any(re.fullmatch(p, key) for p in patterns), (
+            f"{key}: {check['test']} no longer records it: run python benchmarks/verification.py"
+        )
 
 
 def test_properties_file(files):

@@ -197,10 +197,11 @@ LONGER = SMALL.replace(duration="20 ms")
 def test_energy_balance_along_the_20g_solve(paper, measured):
     # The paper's 20 G case, 20 ms, pinned, with e = -3 cm and J: base work = kinetic +
     # strain (elastic, undamped: nothing dissipated but the integrator's defect), rel 1e-8
-    # of the work (as for the refinements; measured 7.9e-12 at rtol 1e-10). The eccentricity
-    # matters: the mid-span moment moves by 16 % of its peak by 20 ms (measured), the head
-    # force by 4.6 %, the largest fibre stress by 0.26 % (the column's maximum is near the
-    # base by then, far from the top's moment).
+    # of the work (as for the refinements; measured ~1e-11 at rtol 1e-10, the record in
+    # benchmarks/results/verification.json). The eccentricity matters: the mid-span moment
+    # moves by 16 % of its peak by 20 ms (measured), the head force by 4.6 %, the largest
+    # fibre stress by 0.26 % (the column's maximum is near the base by then, far from the
+    # top's moment).
     r = sj.simulate(paper.replace(**ECC), sj.constant(20), options=LONGER)
     W = np.asarray(r.base_work)
     E = np.asarray(r.kinetic_energy + r.strain_energy)

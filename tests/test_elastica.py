@@ -70,8 +70,8 @@ def test_second_order_grid_convergence(measured):
         orders.append(np.log2(abs(q[0] - q[1]) / abs(q[1] - q[2])))
         print(key, q, orders[-1])
         assert 1.8 < orders[-1] < 2.3, (key, orders[-1])
-    measured("elastica_grid_order_min", min(orders))
-    measured("elastica_grid_order_max", max(orders))
+    measured("elastica_grid_order_min", min(orders), lo=1.8)
+    measured("elastica_grid_order_max", max(orders), tol=2.3)
 
 
 @pytest.mark.parametrize("load", [1.2, 3.0])
@@ -94,6 +94,8 @@ def test_static_euler_elastica(load, measured):
     orders = np.log2(np.array(errs[:-1]) / np.array(errs[1:]))
     print(load, errs, orders)
     assert np.all((orders > 1.8) & (orders < 2.2)), (errs, orders)
+    measured(f"euler_elastica_{load * 10:.0f}_order_min", orders.min(), lo=1.8)
+    measured(f"euler_elastica_{load * 10:.0f}_order_max", orders.max(), tol=2.2)
     measured(f"euler_elastica_{load * 10:.0f}_error_16", errs[0])
     measured(f"euler_elastica_{load * 10:.0f}_error_64", errs[-1], tol=1e-3)
 

@@ -183,7 +183,7 @@ def test_batch_matches_single_and_does_not_recompile(paper, paper_exact, measure
             a, b = np.asarray(getattr(rb, name))[k], np.asarray(getattr(single, name))
             assert np.allclose(a, b, rtol=1e-10, atol=1e-12 * np.max(np.abs(b))), name
             worst = max(worst, float(np.max(np.abs(a - b)) / np.max(np.abs(b))))
-    measured("exact_batch_vs_single", worst)
+    measured("exact_batch_vs_single", worst, tol=1e-10)
     assert np.all(np.asarray(rb.ok))
     with pytest.raises(sj.OptionError, match="stepping"):
         sj.simulate_batch(batch, sj.constant(20), stepping="shared", **KW)

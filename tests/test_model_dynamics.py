@@ -17,10 +17,10 @@ pytestmark = pytest.mark.verification
 
 
 def test_work_energy_balance_paper_20g(paper, measured):
-    # The semi-discrete Galerkin system is exactly Lagrangian (quadrature energy), so
-    # kinetic + strain energy - base work is zero up to the integrator's error; at rtol 1e-10
-    # the defect is ~1e-10 of the work. 1e-7 leaves margin without hiding a wrong term (a
-    # missing stretching or end-mass term breaks this at the 1e-2 level).
+    # The semi-discrete Galerkin system is exactly Lagrangian (quadrature energy), so kinetic +
+    # strain energy - base work is zero up to the integrator's error; at rtol 1e-10 the defect is
+    # ~1e-12 of the work (benchmarks/results/verification.json). 1e-7 leaves margin without hiding a
+    # wrong term (a missing stretching or end-mass term breaks this at the 1e-2 level).
     r = sj.simulate(paper, sj.constant(20), n_axial=16, n_bending=8, rtol=1e-10, atol=1e-12)
     E = np.asarray(r.kinetic_energy + r.strain_energy)
     W = np.asarray(r.base_work)
@@ -91,10 +91,8 @@ def test_straight_rod_against_characteristics(straight_case, measured):
     for na in (32, 64):
         measured(f"characteristics_plain_base_force_{na}", plain[na]["base_force"])
     # first order, as the kink argument predicts: a rate above 0.8
-    measured("characteristics_plain_base_force_rate", rate["base_force"])
-    assert rate["base_force"] > 0.8
-    measured("characteristics_plain_head_displacement_rate", rate["head_displacement"])
-    assert rate["head_displacement"] > 2.5
+    measured("characteristics_plain_base_force_rate", rate["base_force"], lo=0.8)
+    measured("characteristics_plain_head_displacement_rate", rate["head_displacement"], lo=2.5)
     measured("characteristics_plain_head_displacement_64", plain[64]["head_displacement"], 1e-7)
     tail = {na: errors(na, 512) for na in (8, 32)}
     print("with tail modes", tail)

@@ -215,7 +215,7 @@ def test_sls_dispersion_relation(straight, measured):
     got, expect = sorted(s, key=key), sorted(expect, key=key)
     got, expect = np.array(got), np.array(expect)
     np.testing.assert_allclose(got, expect, rtol=1e-9, atol=1e-12)
-    measured("sls_roots", np.max(np.abs(got - expect) / np.abs(expect)))
+    measured("sls_roots", np.max(np.abs(got - expect) / np.abs(expect)), tol=1e-9)
     # the oscillating roots decay (the loss, Im E* at the modal frequency)
     osc = np.array([z for z in got if np.imag(z) > 1e-9])
     assert np.all(np.real(osc) < 0)
@@ -257,10 +257,10 @@ def test_power_balance_of_the_right_hand_side(paper, supports, viscoelastic, ext
 @pytest.mark.parametrize("viscoelastic,extra", [("kelvin_voigt", KV), ("sls", SLS)])
 def test_energy_balance_with_dissipation_paper_20g(paper, viscoelastic, extra, measured):
     # Along the solve (the paper's 20 G case, 10 ms, rotary inertia on): base work = kinetic +
-    # stored + dissipated, the dissipated energy a state integrated along like the work; at
-    # rtol 1e-10 the defect is ~5e-12 of the work (measured); 1e-8 leaves margin without
-    # hiding a wrong term (the dissipated energy, asserted > 1e-4 of the work, would be missing
-    # from the balance). The dissipated energy is positive and never decreases.
+    # stored + dissipated, the dissipated energy a state integrated along like the work; at rtol
+    # 1e-10 the defect is 1e-12 to 1e-10 of the work (measured: the record); 1e-8 leaves margin
+    # without hiding a wrong term (the dissipated energy, asserted > 1e-4 of the work, would be
+    # missing from the balance). The dissipated energy is positive and never decreases.
     p = paper.replace(rotary_inertia=1.0, **extra)
     r = sj.simulate(p, sj.constant(20), options=SMALL, viscoelastic=viscoelastic)
     W = np.asarray(r.base_work)

@@ -281,8 +281,8 @@ def test_cushion_converges_to_rigid_seat(paper, measured):
     for ch in ("midspan_deflection", "axial_shortening"):
         assert np.all(np.abs(orders[ch] - 1.0) < 0.2), (ch, errs[ch], orders[ch])
     displacement_orders = np.concatenate([orders["midspan_deflection"], orders["axial_shortening"]])
-    measured("cushion_order_min", displacement_orders.min())
-    measured("cushion_order_max", displacement_orders.max())
+    measured("cushion_order_min", displacement_orders.min(), lo=0.8)
+    measured("cushion_order_max", displacement_orders.max(), tol=1.2)
     for ch in ("base_force", "max_stress"):
         assert np.all(orders[ch] > 0.55) and orders[ch][-1] > 0.9, (ch, errs[ch], orders[ch])
 

@@ -111,11 +111,11 @@ def jacobians():
     ],
 )
 def test_sensitivity_jacobian_matches_central_differences(jacobians, pulse, measured):
-    # The sensitivity equations ride on the state's step sequence (rtol 1e-10) without an
-    # error control of their own, so the tangent's error is of the order of the state's,
-    # grown by the ~100 steps; 2e-6 of each column's peak bounds that and the central
-    # difference's own error (measured: 1e-11 to 1.0e-6 at these settings; the largest is
-    # the half-sine's head force in lam_bar, as large under either compile, see above).
+    # The sensitivity equations ride on the state's step sequence (rtol 1e-10) without an error
+    # control of their own, so the tangent's error is of the order of the state's, grown by the ~100
+    # steps; 2e-6 of each column's peak bounds that and the central difference's own error
+    # (measured: up to 1.0e-6 at these settings; the record has this run's; the largest is the
+    # half-sine's head force in lam_bar, as large under either compile, see above).
     sens, _, fd, _, _ = jacobians(pulse)
     measured(f"sensitivity_vs_central_difference_{pulse}", np.max(_rel(sens, fd)), tol=2e-6)
 
