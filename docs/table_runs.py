@@ -455,3 +455,65 @@ def refinements() -> str:
         f"segments), rtol {rtol}, `n_tail={s['n_tail']}`.*"
     )
     return "\n".join([*rows, "", line])
+
+
+def issue13() -> str:
+    """The issue-13 run of ``benchmarks/bench.py`` (the design notes' history): each
+    measured cell and each verdict's ratio from its JSON."""
+    d = json.loads((RESULTS / "results.json").read_text())
+    tp, b = d["throughput_samples_per_s"], d["baselines"]
+    solve_ms = d["single_solve_s"] * 1e3
+    best_batched = d["throughput_per_core_devices"]["samples_per_s"]
+    fit, cli = d["fit_synthetic_drop_s"], d["cli_cold_start_s"]
+    fd = [b[f"fd_{n}"] for n in (32, 64, 128)]
+    rtol32 = f"{d['float32']['rtol']:.0e}".replace("e-0", "e-")
+    rows = [
+        "| measurement | issue 13's goal | measured | verdict |",
+        "| --- | --- | --- | --- |",
+        f"| single solve after compilation | ≤ 3 ms | {solve_ms:.1f} ms ({d['steps']} Dopri8 "
+        f"steps, {solve_ms * 1e3 / d['steps']:.0f} µs a step); compile {d['compile_s']:.1f} s; "
+        f"Tsit5 {d['single_solve_tsit5_s'] * 1e3:.1f} ms ({d['steps_tsit5']} steps) "
+        f"| missed by {solve_ms / 3:.0f}× |",
+        "| batch of 1,000, E, λ̄, Ȳ0 varying: `simulate_batch` default (CPU: one sample at a "
+        f"time) | ≥ 1,000 samples/s | {tp['default']['1000']:.1f} samples/s (batch 1 / 100: "
+        f"{tp['default']['1']:.1f} / {tp['default']['100']:.1f}) "
+        f"| missed by {1000 / tp['default']['1000']:.0f}× |",
+        "| same, one XLA device per core (`spinejax mc`), "
+        f"{d['throughput_per_core_devices']['samples']:,} samples |  | {best_batched:.1f} "
+        f"samples/s | missed by {1000 / best_batched:.0f}× |",
+        '| same, the batch as one system (`stepping="shared"`), λ̄ varying / λ̄ and L̄ shared '
+        f"|  | {tp['shared']['1000']:.1f} / {tp['shared_shared_lam']['1000']:.1f} samples/s "
+        f"| the shared-λ̄ batch is {tp['shared_shared_lam']['1000'] / tp['default']['1000']:.2f}"
+        "× the default |",
+        "| same, whole batch vmapped (`chunk=None`), λ̄ varying / shared |  | "
+        f"{tp['vmap']['1000']:.1f} / {tp['vmap_shared_lam']['1000']:.1f} samples/s | slower "
+        "than one at a time on a CPU, except shared |",
+        "| `solve_ivp` DOP853 on the same ODE (NumPy right-hand side) | spinejax ≥ 100× | "
+        f"{b['DOP853']['time_s']:.2f} s/sample | spinejax {b['DOP853']['ratio_to_single']:.0f}× "
+        f"(single solve), {b['DOP853']['ratio_to_batched']:.0f}× (best batched): missed |",
+        f"| `solve_ivp` RK45, same |  | {b['RK45']['time_s']:.2f} s/sample | spinejax "
+        f"{b['RK45']['ratio_to_single']:.0f}× / {b['RK45']['ratio_to_batched']:.0f}× |",
+        f"| reverse-mode gradient of a scalar loss | ≤ 3× a solve | {d['grad_over_forward']:.1f}× "
+        f"({d['grad_checkpoints4096_over_forward']:.1f}× with 4,096 checkpoints) | missed |",
+        "| Jacobian of 3 × 401 outputs w.r.t. (E, λ̄, Ȳ0), `jacfwd` | ≤ 2.5×, in the library | "
+        f"{d['jacobian3_forward_sensitivity_over_forward']:.1f}× with `sj.ForwardSensitivity()`;"
+        f" {d['jacobian3_over_forward']:.1f}× with `diffrax.ForwardMode` | missed |",
+        "| `spinejax fit fit/synthetic_drop.toml` | ≤ 20 s warm, ≤ 45 s cold | "
+        f"{fit['warm_cache']:.1f} s warm cache, {fit['cold_cache']:.0f} s cold | missed |",
+        f"| `spinejax simulate`, end to end | ≤ 3 s warm | {cli['warm_cache']:.1f} s warm cache, "
+        f"{cli['no_cache']:.1f} s without | missed |",
+        "| FD reference, 32 / 64 / 128 cells |  | "
+        + " / ".join(f"{r['time_s']:.2f}" for r in fd)
+        + " s, deflection error "
+        + " / ".join(f"{r['error']:.1e}" for r in fd)
+        + f" | spinejax: {d['spinejax_default_error']:.1e} in {solve_ms:.0f} ms |",
+        f"| float32 (rtol {rtol32}) vs float64, batch 100 |  | "
+        f"{d['float32']['speedup_vs_float64']:.2f}× throughput, stress error "
+        f"{d['float32']['stress_error']:.1e} of peak |  |",
+    ]
+    line = (
+        f"*From `benchmarks/results/results.json`: {d['machine']}, jax {d['jax']}, diffrax "
+        f"{d['diffrax']}; the run of commit 26c95fe (2026-12-17), its JSON committed in "
+        f"{d['committed_in']}.*"
+    )
+    return "\n".join([*rows, "", line])

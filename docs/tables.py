@@ -114,6 +114,7 @@ TABLES: dict[str, Callable[[], str]] = {
     "mc_throughput": table_runs.mc_throughput,
     "cold_start": table_runs.cold_start,
     "refinements": table_runs.refinements,
+    "issue13": table_runs.issue13,
 }
 
 
