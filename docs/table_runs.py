@@ -517,3 +517,57 @@ def issue13() -> str:
         f"{d['committed_in']}.*"
     )
     return "\n".join([*rows, "", line])
+
+
+def coverage_drop() -> str:
+    """fit/README.md's coverage table: ``benchmarks/coverage_drop.py``'s replicates, one row
+    per number of starts."""
+    d = json.loads((RESULTS / "coverage_drop.json").read_text())
+    names = list(d["truth"])
+    label = {"E": "E", "lam_bar": "λ̄", "Y0": "Ȳ0"}
+    head = " | ".join(f"{label.get(n, n)} profile / Wald" for n in names)
+    rows = [
+        f"| multistart | converged (exit 0) | verdicts | {head} "
+        '| "not reproduced" in a consistent fit | s per fit |',
+        "|---|---|---|" + "---|" * len(names) + "---|---|",
+    ]
+    for m, r in sorted(d["multistart"].items(), key=lambda kv: int(kv[0])):
+        verdicts = ", ".join(
+            f"{n} × all identifiable"
+            if set(v.split(", ")) == {f"{x}: identifiable" for x in names}
+            else f"{n} × {v}"
+            for v, n in r["verdict_counts"].items()
+        )
+        cov = " | ".join(
+            f"{r['coverage'][n]['profile']:.3f} / {r['coverage'][n]['wald']:.3f}" for n in names
+        )
+        rows.append(
+            f"| {m} | {r['n_converged']} / {r['n_draws']} | {verdicts} | {cov} "
+            f"| {r['consistent_warned_not_reproduced']} | {r['seconds_per_fit']:.0f} |"
+        )
+    line = (
+        f"*From `benchmarks/results/coverage_drop.json`: {d['machine_from_notes']}; the run "
+        f"did not record its commit (its JSON committed in {d['committed_in']}).*"
+    )
+    return "\n".join([*rows, "", line])
+
+
+def design_table() -> str:
+    """fit/README.md's "what fixes it" table: the wave speed + resonance pair with each time
+    history added (``benchmarks/design_table.py``)."""
+    d = json.loads((RESULTS / "design_table.json").read_text())
+    names = list(d["rows"][0]["relative_se"])
+    label = {"E": "E", "lam_bar": "λ̄", "Y0": "Ȳ0"}
+    target = d["target"]
+    rows = [
+        "| added to wave speed + resonance | "
+        + " | ".join(label.get(n, n) for n in names)
+        + f" | meets {target * 100:g} % |",
+        "| --- | " + " | ".join("---" for _ in names) + " | --- |",
+    ]
+    for r in d["rows"]:
+        se = r["relative_se"]
+        cells = " | ".join(f"{100 * se[n]:.3g} %" for n in names)
+        meets = "yes" if all(se[n] <= target for n in names) else "no"
+        rows.append(f"| {r['describe']} | {cells} | {meets} |")
+    return "\n".join([*rows, "", run_line(d, "benchmarks/results/design_table.json")])

@@ -2,7 +2,7 @@
 every ``[model]`` key) or from the JSON a benchmark wrote (``benchmarks/results/``), and
 sits in its page between ``<!-- table:NAME:start ... -->`` and ``<!-- table:NAME:end -->``.
 
-    python docs/tables.py          # rewrite every table in docs/*.md
+    python docs/tables.py          # rewrite every table in docs/*.md and fit/README.md
     python docs/tables.py --check  # exit 1 naming each page whose tables are stale
 
 ``tests/test_doc_examples.py`` runs the check, so a committed table always says what its
@@ -115,6 +115,8 @@ TABLES: dict[str, Callable[[], str]] = {
     "cold_start": table_runs.cold_start,
     "refinements": table_runs.refinements,
     "issue13": table_runs.issue13,
+    "coverage_drop": table_runs.coverage_drop,
+    "design_table": table_runs.design_table,
 }
 
 
@@ -133,19 +135,20 @@ def filled(text: str) -> str:
 
 
 def pages() -> list[Path]:
-    return sorted((ROOT / "docs").glob("*.md"))
+    """The pages with tables: docs/*.md and the READMEs the site shows (docs/hooks/site.py)."""
+    return sorted((ROOT / "docs").glob("*.md")) + [ROOT / "fit" / "README.md"]
 
 
 def stale() -> list[str]:
     """The pages whose committed tables differ from what their sources give now."""
-    return [p.name for p in pages() if filled(p.read_text()) != p.read_text()]
+    return [str(p.relative_to(ROOT)) for p in pages() if filled(p.read_text()) != p.read_text()]
 
 
 def main(argv: list[str]) -> int:
     if argv == ["--check"]:
         bad = stale()
         for name in bad:
-            print(f"docs/{name}: a generated table is stale: run python docs/tables.py")
+            print(f"{name}: a generated table is stale: run python docs/tables.py")
         return 1 if bad else 0
     if argv:
         print(__doc__)
@@ -154,7 +157,7 @@ def main(argv: list[str]) -> int:
         new = filled(p.read_text())
         if new != p.read_text():
             p.write_text(new)
-            print(f"wrote docs/{p.name}")
+            print(f"wrote {p.relative_to(ROOT)}")
     return 0
 
 
