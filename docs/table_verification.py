@@ -92,22 +92,16 @@ class Checks:
 
 Row = tuple[str, Callable[[Checks], str], Callable[[Checks], str]]
 
+
+def _one(check: str, key: str, bound: str = "rel {}") -> Row:
+    """A row of one recorded key: its upper bound written into ``bound``, its value."""
+    return (check, lambda c: bound.format(c.tol(key)), lambda c: c[key])
+
+
 MODEL: list[Row] = [
-    (
-        "straight-rod axial frequencies vs roots of β tan β = 1/λ̄",
-        lambda c: f"rel {c.tol('axial_frequencies')}",
-        lambda c: c["axial_frequencies"],
-    ),
-    (
-        "pinned bending frequencies (jπ/L̄)²√(EI/μA)",
-        lambda c: f"rel {c.tol('pinned_bending_frequencies')}",
-        lambda c: c["pinned_bending_frequencies"],
-    ),
-    (
-        "clamped bending frequencies (4.7300…, 7.8532…, 10.9956…)",
-        lambda c: f"rel {c.tol('clamped_bending_frequencies')}",
-        lambda c: c["clamped_bending_frequencies"],
-    ),
+    _one("straight-rod axial frequencies vs roots of β tan β = 1/λ̄", "axial_frequencies"),
+    _one("pinned bending frequencies (jπ/L̄)²√(EI/μA)", "pinned_bending_frequencies"),
+    _one("clamped bending frequencies (4.7300…, 7.8532…, 10.9956…)", "clamped_bending_frequencies"),
     (
         "quasi-static amplification Y/Y0 = 1/(1 − P/P_cr), P = 0.5 and 0.8 P_cr",
         lambda c: (
@@ -115,16 +109,8 @@ MODEL: list[Row] = [
         ),
         lambda c: f"{c['quasi_static_amplification_50pc']}, {c['quasi_static_amplification_80pc']}",
     ),
-    (
-        "free vibration energy drift over 300 ms (large amplitude)",
-        lambda c: f"rel {c.tol('free_vibration_drift')}",
-        lambda c: c["free_vibration_drift"],
-    ),
-    (
-        "forced: energy − base work, paper's 20 G case",
-        lambda c: f"{c.tol('energy_balance_20g')} of the work",
-        lambda c: c["energy_balance_20g"],
-    ),
+    _one("free vibration energy drift over 300 ms (large amplitude)", "free_vibration_drift"),
+    _one("forced: energy − base work, paper's 20 G case", "energy_balance_20g", "{} of the work"),
     (
         "straight rod vs exact characteristics (3 reflections): plain modal forces (no tail "
         "recovery), N = 32 and 64",
@@ -323,11 +309,7 @@ EXACT: list[Row] = [
         lambda c: f"{c.tol('exact_max_stress_location')} of L",
         lambda c: f"{c['exact_max_stress_location']} of L",
     ),
-    (
-        "energy: kinetic + strain − base work",
-        lambda c: f"{c.tol('exact_energy_balance')} of the work",
-        lambda c: c["exact_energy_balance"],
-    ),
+    _one("energy: kinetic + strain − base work", "exact_energy_balance", "{} of the work"),
     (
         "small-rotation limit against the modal model (bow 0.1 in, 2 G, 40 ms, 32 segments): "
         "head displacement, mid-span deflection, base force",
@@ -395,10 +377,10 @@ COMPONENTS: list[Row] = [
         lambda c: f"> {c.lo('law_vs_fd_elastic_base_force')} of peak",
         lambda c: f"{c['law_vs_fd_elastic_base_force']} of peak",
     ),
-    (
+    _one(
         "energy: base work = kinetic + stored, no dissipation",
-        lambda c: f"{c.tol('law_energy_balance')} of the work",
-        lambda c: c["law_energy_balance"],
+        "law_energy_balance",
+        "{} of the work",
     ),
     (
         "a new β compiles nothing (asserted); d(peak force)/dβ through the solve against "
